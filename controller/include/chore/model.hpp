@@ -1,0 +1,178 @@
+// Rigid-body model of the robot and the algorithms on it (Featherstone, "Rigid Body Dynamics
+// Algorithms", 2008). Same split as Pinocchio: an immutable Model built once from the URDF, a
+// Data workspace preallocated from it, and free functions that write into Data and never
+// allocate.
+//
+// Coordinates. The URDF tree has one joint per moving body ("URDF joints", nu of them). The
+// tendon-coupled torso joint q_t4 = -(q_t2 + q_t3) (thesis 3.41) is not a degree of freedom,
+// so chore's generalized coordinates q (nq of them) map to URDF joints by a constant matrix:
+// q_urdf = A q. All reduced quantities follow from that: M = A^T M_u A, tau = A^T tau_u.
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace chore {
+
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using MatrixX = Eigen::MatrixXd;
+using VectorX = Eigen::VectorXd;
+
+// Rigid transform from frame A (parent) to frame B (child) in Featherstone's form:
+// E maps A coordinates to B coordinates, r is B's origin in A coordinates.
+struct Transform {
+  Eigen::Matrix3d E = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d r = Eigen::Vector3d::Zero();
+};
+
+// Spatial inertia about a frame's origin: mass, first moment h = m c, rotational inertia Io.
+struct Inertia {
+  double m = 0.0;
+  Eigen::Vector3d h = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d Io = Eigen::Matrix3d::Zero();
+  static Inertia fromCom(double mass, const Eigen::Vector3d& com, const Eigen::Matrix3d& I_com);
+  Eigen::Vector3d com() const { return m > 0 ? Eigen::Vector3d(h / m) : Eigen::Vector3d::Zero(); }
+};
+
+enum class JointType { Revolute, Prismatic };
+enum class VolumeType { Sphere, Capsule };
+
+// A swept-sphere collision volume (Fig. 3.2): a sphere (a == b) or a capsule from a to b.
+struct Volume {
+  std::string name;
+  int body = -1;  // moving body it is attached to (-1: world)
+  VolumeType type = VolumeType::Sphere;
+  double radius = 0.0;
+  Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = Eigen::Vector3d::Zero();  // body frame
+};
+
+// A named frame rigidly attached to a body (every URDF link has one; TCPs are frames too).
+struct Frame {
+  std::string name;
+  int body = -1;  // -1: world
+  Transform placement;  // body frame -> this frame
+};
+
+struct CouplingTerm {
+  int coord;
+  double coeff;
+};
+
+struct Model {
+  std::string urdf_path;
+  std::string robot_name;
+  int nu = 0;  // URDF moving joints = bodies
+  int nq = 0;  // generalized coordinates
+  // per body (topologically ordered: parent < child)
+  std::vector<int> parent;
+  std::vector<Transform> X_tree;  // parent body frame -> joint frame at q = 0
+  std::vector<JointType> joint_type;
+  std::vector<Eigen::Vector3d> axis;  // unit axis in the joint (= body) frame
+  std::vector<Inertia> inertia;       // in the body frame, fixed children merged
+  std::vector<std::string> joint_name, body_name;
+  std::vector<double> urdf_lower, urdf_upper;  // URDF joint ranges
+  // q_urdf[i] = sum over terms[i] of coeff * q[coord]
+  std::vector<std::vector<CouplingTerm>> terms;
+  MatrixX A;  // nu x nq, the same map as a matrix
+  // per generalized coordinate
+  std::vector<std::string> coord_name;
+  VectorX lower, upper, effort, velocity;
+  VectorX armature;  // reflected rotor inertia added to diag(M) [kg m^2 or kg]
+  int n_base = 0;  // leading coordinates that are the planar base (x, y, theta)
+  std::vector<Frame> frames;
+  std::vector<Volume> volumes;
+  Eigen::Vector3d gravity{0.0, 0.0, -9.81};
+
+  int frameId(const std::string& name) const;   // -1 if absent
+  int coordId(const std::string& name) const;   // -1 if absent
+  double totalMass() const;
+};
+
+class ModelError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Parse a URDF file with urdfdom. Fixed joints are merged into their parent body; a
+// <chore_coupling joint="J" terms="A:c B:d"/> element makes joint J = c*A + d*B a coupled joint;
+// <chore_armature joint="J" value="B"/> adds the drive's reflected rotor inertia B to diag(M).
+// Throws ModelError with a one-line reason on a missing file or an invalid model.
+Model loadUrdf(const std::string& path);
+Model loadUrdfString(const std::string& xml, const std::string& label = "<string>");
+// Absolute path of the robot model shipped with chore.
+std::string defaultUrdfPath();
+
+// Attach a rigid payload (a tool) at a frame: mass and centre of mass in that frame.
+void attachPayload(Model& model, int frame, double mass, const Eigen::Vector3d& com,
+                   const Eigen::Matrix3d& inertia_com = Eigen::Matrix3d::Zero());
+// Perturb link masses by a factor in [1 - mass_frac, 1 + mass_frac] and shift centres of mass
+// by up to com_shift [m] per axis, deterministically from seed (robustness runs).
+void perturbModel(Model& model, unsigned seed, double mass_frac = 0.1, double com_shift = 0.05);
+
+// Workspace for the algorithms, sized once from a Model.
+struct Data {
+  explicit Data(const Model& model);
+  // per body
+  std::vector<Transform> X_up;     // parent -> body at the current q
+  std::vector<Eigen::Matrix3d> oR; // body orientation in world
+  std::vector<Eigen::Vector3d> op; // body origin in world
+  std::vector<Vector6d> v, a, f;   // spatial velocity, acceleration, force (body coordinates)
+  std::vector<Inertia> Ic;         // composite inertia
+  VectorX qu, vu, au, tau_u;       // URDF joint space
+  VectorX tau;                     // reduced, output of rnea()
+  MatrixX Mu, Tmp;                 // URDF-space inertia, nu x nq temporary
+  MatrixX M;                       // reduced joint-space inertia, output of crba()
+  MatrixX J6;                      // 6 x nq scratch
+  VectorX g, c, h, qdd, tmp1, tmp2, tmp3;
+  Eigen::LLT<MatrixX> llt;
+  Eigen::LLT<MatrixX> llt_sub;     // for forwardDynamicsPrescribed
+  MatrixX M_sub;
+  VectorX rhs_sub;
+};
+
+// ---- algorithms: none allocates -------------------------------------------------------
+// Joint transforms and world poses of all bodies.
+void forwardKinematics(const Model& model, Data& data, const VectorX& q);
+// Recursive Newton-Euler: data.tau = M(q) qdd + C(q, qd) qd + (with_gravity ? g(q) : 0).
+// Also leaves body velocities/accelerations in data.v, data.a (gravity excluded from a if off).
+const VectorX& rnea(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
+                    const VectorX& qdd, bool with_gravity = true);
+// Composite Rigid Body Algorithm: data.M = M(q).
+const MatrixX& crba(const Model& model, Data& data, const VectorX& q);
+// data.g = g(q).
+const VectorX& computeGravity(const Model& model, Data& data, const VectorX& q);
+// data.c = C(q, qd) qd.
+const VectorX& computeCoriolis(const Model& model, Data& data, const VectorX& q, const VectorX& qd);
+// out = C(q, qd) b with C from Christoffel symbols, by polarization of the Coriolis vector:
+// C(q, a) b = (c(q, a + b) - c(q, a - b)) / 4. Two RNEA passes; out must not alias qd or b.
+void coriolisTimes(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
+                   const VectorX& b, Eigen::Ref<VectorX> out);
+// C(q, qd) as a matrix (nq x nq), n polarizations. For tests and analysis, not the hot loop.
+void coriolisMatrix(const Model& model, Data& data, const VectorX& q, const VectorX& qd, MatrixX& C);
+// World pose of a frame; forwardKinematics must have run.
+void framePose(const Model& model, const Data& data, int frame, Eigen::Matrix3d& R, Eigen::Vector3d& p);
+// Frame Jacobian in world coordinates at the frame origin, linear rows first (6 x nq).
+// forwardKinematics must have run. J must be 6 x nq.
+void frameJacobian(const Model& model, const Data& data, int frame, Eigen::Ref<MatrixX> J);
+// Jacobian of a body-fixed point given in the body frame (3 x nq, world), for contacts.
+void pointJacobian(const Model& model, const Data& data, int body, const Eigen::Vector3d& p_body,
+                   Eigen::Ref<MatrixX> J);
+// Jdot * qd of a frame (world, linear first): its classical acceleration when qdd = 0.
+Vector6d frameJdotQdot(const Model& model, Data& data, int frame, const VectorX& q, const VectorX& qd);
+// qdd = M^-1 (tau - C qd - g). Returns data.qdd.
+const VectorX& forwardDynamics(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
+                               const VectorX& tau);
+// The first np coordinates have prescribed accelerations qdd_p (a kinematically controlled
+// base); solve the rest: M_uu qdd_u = tau_u - h_u - M_up qdd_p. Returns data.qdd (all nq).
+const VectorX& forwardDynamicsPrescribed(const Model& model, Data& data, const VectorX& q,
+                                         const VectorX& qd, const VectorX& tau, int np,
+                                         const Eigen::Ref<const VectorX>& qdd_p);
+double kineticEnergy(const Model& model, Data& data, const VectorX& q, const VectorX& qd);
+double potentialEnergy(const Model& model, Data& data, const VectorX& q);
+
+}  // namespace chore

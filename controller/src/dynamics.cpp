@@ -1,0 +1,341 @@
+// Featherstone's recursive algorithms in body coordinates, spatial vectors [angular; linear].
+#include <cmath>
+#include <random>
+
+#include "chore/model.hpp"
+#include "spatial.hpp"
+
+namespace chore {
+namespace {
+
+using namespace spatial;
+
+inline Vector6d motionSubspace(const Model& model, int i) {
+  Vector6d S = Vector6d::Zero();
+  if (model.joint_type[i] == JointType::Revolute)
+    S.head<3>() = model.axis[i];
+  else
+    S.tail<3>() = model.axis[i];
+  return S;
+}
+
+inline void toUrdf(const Model& model, const VectorX& x, VectorX& xu) {
+  for (int i = 0; i < model.nu; ++i) {
+    double s = 0.0;
+    for (const auto& t : model.terms[i]) s += t.coeff * x[t.coord];
+    xu[i] = s;
+  }
+}
+
+inline void fromUrdfForces(const Model& model, const VectorX& tu, VectorX& t) {
+  t.setZero();
+  for (int i = 0; i < model.nu; ++i)
+    for (const auto& tm : model.terms[i]) t[tm.coord] += tm.coeff * tu[i];
+}
+
+void jointTransforms(const Model& model, Data& data) {
+  for (int i = 0; i < model.nu; ++i) {
+    const Transform& T = model.X_tree[i];
+    Transform& X = data.X_up[i];
+    const double qi = data.qu[i];
+    if (model.joint_type[i] == JointType::Revolute) {
+      const Matrix3d Rj = Eigen::AngleAxisd(qi, model.axis[i]).toRotationMatrix();
+      X.E.noalias() = Rj.transpose() * T.E;
+      X.r = T.r;
+    } else {
+      X.E = T.E;
+      X.r = T.r + T.E.transpose() * (qi * model.axis[i]);
+    }
+    const int p = model.parent[i];
+    if (p < 0) {
+      data.oR[i] = X.E.transpose();
+      data.op[i] = X.r;
+    } else {
+      data.oR[i].noalias() = data.oR[p] * X.E.transpose();
+      data.op[i] = data.op[p] + data.oR[p] * X.r;
+    }
+  }
+}
+
+}  // namespace
+
+Inertia Inertia::fromCom(double mass, const Eigen::Vector3d& c, const Eigen::Matrix3d& I_com) {
+  Inertia I;
+  I.m = mass;
+  I.h = mass * c;
+  const Matrix3d S = skew(c);
+  I.Io = I_com - mass * S * S;
+  return I;
+}
+
+int Model::frameId(const std::string& name) const {
+  for (size_t i = 0; i < frames.size(); ++i)
+    if (frames[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+int Model::coordId(const std::string& name) const {
+  for (size_t i = 0; i < coord_name.size(); ++i)
+    if (coord_name[i] == name) return static_cast<int>(i);
+  return -1;
+}
+
+double Model::totalMass() const {
+  double m = 0;
+  for (const auto& I : inertia) m += I.m;
+  return m;
+}
+
+Data::Data(const Model& model)
+    : X_up(model.nu), oR(model.nu), op(model.nu), v(model.nu), a(model.nu), f(model.nu),
+      Ic(model.nu), qu(model.nu), vu(model.nu), au(model.nu), tau_u(model.nu), tau(model.nq),
+      Mu(model.nu, model.nu), Tmp(model.nu, model.nq), M(model.nq, model.nq), J6(6, model.nq),
+      g(model.nq), c(model.nq), h(model.nq), qdd(model.nq), tmp1(model.nq), tmp2(model.nq),
+      tmp3(model.nq), llt(model.nq), llt_sub(model.nq), M_sub(model.nq, model.nq),
+      rhs_sub(model.nq) {
+  qu.setZero();
+  // factor once so the LLT objects own storage of the right size
+  M.setIdentity();
+  llt.compute(M);
+}
+
+void forwardKinematics(const Model& model, Data& data, const VectorX& q) {
+  toUrdf(model, q, data.qu);
+  jointTransforms(model, data);
+}
+
+const VectorX& rnea(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
+                    const VectorX& qdd, bool with_gravity) {
+  toUrdf(model, q, data.qu);
+  toUrdf(model, qd, data.vu);
+  toUrdf(model, qdd, data.au);
+  jointTransforms(model, data);
+  Vector6d a0 = Vector6d::Zero();
+  if (with_gravity) a0.tail<3>() = -model.gravity;
+  for (int i = 0; i < model.nu; ++i) {
+    const int p = model.parent[i];
+    const Transform& X = data.X_up[i];
+    const Vector6d S = motionSubspace(model, i);
+    const Vector6d vJ = S * data.vu[i];
+    if (p < 0) {
+      data.v[i] = vJ;
+      data.a[i] = motionToChild(X, a0) + S * data.au[i];
+    } else {
+      data.v[i] = motionToChild(X, data.v[p]) + vJ;
+      data.a[i] = motionToChild(X, data.a[p]) + S * data.au[i] + crossMotion(data.v[i], vJ);
+    }
+    data.f[i] = inertiaTimes(model.inertia[i], data.a[i]) +
+                crossForce(data.v[i], inertiaTimes(model.inertia[i], data.v[i]));
+  }
+  for (int i = model.nu - 1; i >= 0; --i) {
+    data.tau_u[i] = motionSubspace(model, i).dot(data.f[i]);
+    const int p = model.parent[i];
+    if (p >= 0) data.f[p] += forceToParent(data.X_up[i], data.f[i]);
+  }
+  fromUrdfForces(model, data.tau_u, data.tau);
+  data.tau += model.armature.cwiseProduct(qdd);
+  return data.tau;
+}
+
+const MatrixX& crba(const Model& model, Data& data, const VectorX& q) {
+  toUrdf(model, q, data.qu);
+  jointTransforms(model, data);
+  for (int i = 0; i < model.nu; ++i) data.Ic[i] = model.inertia[i];
+  data.Mu.setZero();  // pairs that are neither ancestor nor descendant stay zero
+  for (int i = model.nu - 1; i >= 0; --i) {
+    Vector6d F = inertiaTimes(data.Ic[i], motionSubspace(model, i));
+    data.Mu(i, i) = motionSubspace(model, i).dot(F);
+    int j = i;
+    while (model.parent[j] >= 0) {
+      F = forceToParent(data.X_up[j], F);
+      j = model.parent[j];
+      data.Mu(i, j) = data.Mu(j, i) = motionSubspace(model, j).dot(F);
+    }
+    const int p = model.parent[i];
+    if (p >= 0) addInertiaToParent(data.X_up[i], data.Ic[i], data.Ic[p]);
+  }
+  // M = A^T Mu A, with A sparse
+  data.Tmp.setZero();
+  for (int j = 0; j < model.nu; ++j)
+    for (const auto& t : model.terms[j]) data.Tmp.col(t.coord) += t.coeff * data.Mu.col(j);
+  data.M.setZero();
+  for (int i = 0; i < model.nu; ++i)
+    for (const auto& t : model.terms[i]) data.M.row(t.coord) += t.coeff * data.Tmp.row(i);
+  data.M.diagonal() += model.armature;
+  return data.M;
+}
+
+const VectorX& computeGravity(const Model& model, Data& data, const VectorX& q) {
+  data.tmp1.setZero();
+  data.g = rnea(model, data, q, data.tmp1, data.tmp1, true);
+  return data.g;
+}
+
+const VectorX& computeCoriolis(const Model& model, Data& data, const VectorX& q, const VectorX& qd) {
+  data.tmp1.setZero();
+  data.c = rnea(model, data, q, qd, data.tmp1, false);
+  return data.c;
+}
+
+void coriolisTimes(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
+                   const VectorX& b, Eigen::Ref<VectorX> out) {
+  data.tmp1.setZero();
+  data.tmp2 = qd + b;
+  out = rnea(model, data, q, data.tmp2, data.tmp1, false);
+  data.tmp2 = qd - b;
+  out -= rnea(model, data, q, data.tmp2, data.tmp1, false);
+  out *= 0.25;
+}
+
+void coriolisMatrix(const Model& model, Data& data, const VectorX& q, const VectorX& qd, MatrixX& C) {
+  C.resize(model.nq, model.nq);
+  for (int j = 0; j < model.nq; ++j) {
+    data.tmp3.setZero();
+    data.tmp3[j] = 1.0;
+    coriolisTimes(model, data, q, qd, data.tmp3, C.col(j));
+  }
+}
+
+void framePose(const Model& model, const Data& data, int frame, Eigen::Matrix3d& R, Eigen::Vector3d& p) {
+  const Frame& f = model.frames[frame];
+  if (f.body < 0) {
+    R = f.placement.E.transpose();
+    p = f.placement.r;
+    return;
+  }
+  R.noalias() = data.oR[f.body] * f.placement.E.transpose();
+  p = data.op[f.body] + data.oR[f.body] * f.placement.r;
+}
+
+void pointJacobian(const Model& model, const Data& data, int body, const Eigen::Vector3d& p_body,
+                   Eigen::Ref<MatrixX> J) {
+  J.setZero();
+  if (body < 0) return;
+  const Vector3d p = data.op[body] + data.oR[body] * p_body;
+  for (int j = body; j >= 0; j = model.parent[j]) {
+    const Vector3d a = data.oR[j] * model.axis[j];
+    Vector3d col;
+    if (model.joint_type[j] == JointType::Revolute)
+      col = a.cross(p - data.op[j]);
+    else
+      col = a;
+    for (const auto& t : model.terms[j]) J.col(t.coord) += t.coeff * col;
+  }
+}
+
+void frameJacobian(const Model& model, const Data& data, int frame, Eigen::Ref<MatrixX> J) {
+  J.setZero();
+  const Frame& f = model.frames[frame];
+  if (f.body < 0) return;
+  const Vector3d p = data.op[f.body] + data.oR[f.body] * f.placement.r;
+  for (int j = f.body; j >= 0; j = model.parent[j]) {
+    const Vector3d a = data.oR[j] * model.axis[j];
+    Vector3d lin, ang;
+    if (model.joint_type[j] == JointType::Revolute) {
+      lin = a.cross(p - data.op[j]);
+      ang = a;
+    } else {
+      lin = a;
+      ang.setZero();
+    }
+    for (const auto& t : model.terms[j]) {
+      J.col(t.coord).head<3>() += t.coeff * lin;
+      J.col(t.coord).tail<3>() += t.coeff * ang;
+    }
+  }
+}
+
+Vector6d frameJdotQdot(const Model& model, Data& data, int frame, const VectorX& q, const VectorX& qd) {
+  data.tmp1.setZero();
+  rnea(model, data, q, qd, data.tmp1, false);  // leaves v, a with qdd = 0, no gravity
+  const Frame& f = model.frames[frame];
+  Vector6d out = Vector6d::Zero();
+  if (f.body < 0) return out;
+  const Vector6d& v = data.v[f.body];
+  const Vector6d& a = data.a[f.body];
+  const Vector3d pf = f.placement.r;
+  const Vector3d w = v.head<3>();
+  const Vector3d vp = v.tail<3>() + w.cross(pf);
+  const Vector3d ap = a.tail<3>() + a.head<3>().cross(pf) + w.cross(vp);
+  out.head<3>() = data.oR[f.body] * ap;
+  out.tail<3>() = data.oR[f.body] * a.head<3>();
+  return out;
+}
+
+const VectorX& forwardDynamics(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
+                               const VectorX& tau) {
+  data.tmp3.setZero();
+  data.h = rnea(model, data, q, qd, data.tmp3, true);
+  crba(model, data, q);
+  data.llt.compute(data.M);
+  data.qdd = tau - data.h;
+  data.llt.solveInPlace(data.qdd);
+  return data.qdd;
+}
+
+const VectorX& forwardDynamicsPrescribed(const Model& model, Data& data, const VectorX& q,
+                                         const VectorX& qd, const VectorX& tau, int np,
+                                         const Eigen::Ref<const VectorX>& qdd_p) {
+  const int n = model.nq, nf = n - np;
+  data.tmp3.setZero();
+  data.h = rnea(model, data, q, qd, data.tmp3, true);
+  crba(model, data, q);
+  // Fixed-size views into preallocated storage: no allocation.
+  auto Mff = data.M_sub.topLeftCorner(nf, nf);
+  Mff = data.M.bottomRightCorner(nf, nf);
+  auto rhs = data.rhs_sub.head(nf);
+  rhs = tau.tail(nf) - data.h.tail(nf);
+  rhs.noalias() -= data.M.bottomLeftCorner(nf, np) * qdd_p;
+  // in-place Cholesky on the block (Eigen's LLT<Ref> avoids a copy)
+  Eigen::LLT<Eigen::Ref<MatrixX>> llt(Mff);
+  llt.solveInPlace(rhs);
+  data.qdd.head(np) = qdd_p;
+  data.qdd.tail(nf) = rhs;
+  return data.qdd;
+}
+
+double kineticEnergy(const Model& model, Data& data, const VectorX& q, const VectorX& qd) {
+  crba(model, data, q);
+  return 0.5 * qd.dot(data.M * qd);
+}
+
+double potentialEnergy(const Model& model, Data& data, const VectorX& q) {
+  forwardKinematics(model, data, q);
+  double U = 0.0;
+  for (int i = 0; i < model.nu; ++i) {
+    const Vector3d com_w = data.op[i] * model.inertia[i].m + data.oR[i] * model.inertia[i].h;
+    U -= model.gravity.dot(com_w);
+  }
+  return U;
+}
+
+void attachPayload(Model& model, int frame, double mass, const Eigen::Vector3d& com,
+                   const Eigen::Matrix3d& inertia_com) {
+  if (frame < 0 || frame >= static_cast<int>(model.frames.size()))
+    throw ModelError("attachPayload: unknown frame");
+  if (!(mass >= 0.0) || !std::isfinite(mass) || !com.allFinite())
+    throw ModelError("attachPayload: mass must be finite and >= 0, centre of mass finite");
+  const Frame& f = model.frames[frame];
+  if (f.body < 0) throw ModelError("attachPayload: frame is fixed to the world");
+  // payload inertia in the frame, moved to the body frame
+  Inertia P = Inertia::fromCom(mass, com, inertia_com);
+  Transform bodyToFrame = f.placement;
+  Inertia& B = model.inertia[f.body];
+  addInertiaToParent(bodyToFrame, P, B);
+}
+
+void perturbModel(Model& model, unsigned seed, double mass_frac, double com_shift) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> um(1.0 - mass_frac, 1.0 + mass_frac), uc(-com_shift, com_shift);
+  for (auto& I : model.inertia) {
+    if (I.m <= 0) continue;
+    const Vector3d c = I.com();
+    const Matrix3d Sc = skew(c);
+    const Matrix3d Icom = I.Io + I.m * Sc * Sc;
+    const double s = um(rng);
+    const Vector3d c2 = c + Vector3d(uc(rng), uc(rng), uc(rng));
+    I = Inertia::fromCom(I.m * s, c2, s * Icom);
+  }
+}
+
+}  // namespace chore

@@ -1,0 +1,213 @@
+// Rigid-body dynamics of the robot model, checked against identities that must hold.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include <Eigen/Eigenvalues>
+
+#include "chore/model.hpp"
+
+using namespace chore;
+
+namespace {
+
+const Model& robot() {
+  static Model m = loadUrdf(defaultUrdfPath());
+  return m;
+}
+
+VectorX randomQ(const Model& m, std::mt19937& rng) {
+  VectorX q(m.nq);
+  for (int i = 0; i < m.nq; ++i) {
+    double lo = std::isfinite(m.lower[i]) ? m.lower[i] : -3.0;
+    double hi = std::isfinite(m.upper[i]) ? m.upper[i] : 3.0;
+    lo = std::max(lo, -3.0);
+    hi = std::min(hi, 3.0);
+    q[i] = std::uniform_real_distribution<double>(lo, hi)(rng);
+  }
+  return q;
+}
+
+VectorX randomV(int n, std::mt19937& rng, double s = 1.0) {
+  VectorX v(n);
+  for (int i = 0; i < n; ++i) v[i] = std::uniform_real_distribution<double>(-s, s)(rng);
+  return v;
+}
+
+}  // namespace
+
+TEST(Model, StructureOfTheRobot) {
+  const Model& m = robot();
+  EXPECT_EQ(m.nu, 23);  // 3 base + 4 torso + 14 arm + 2 neck URDF joints
+  EXPECT_EQ(m.nq, 22);  // torso_4 is coupled
+  EXPECT_EQ(m.n_base, 3);
+  EXPECT_EQ(m.volumes.size(), 27u);
+  EXPECT_GE(m.frameId("right_tcp"), 0);
+  EXPECT_GE(m.frameId("left_tcp"), 0);
+  EXPECT_NEAR(m.totalMass(), 150.0 + 45.0, 5.0);
+}
+
+TEST(Dynamics, TorsoCouplingHolds) {
+  const Model& m = robot();
+  Data d(m);
+  std::mt19937 rng(1);
+  const int t2 = m.coordId("torso_2"), t3 = m.coordId("torso_3");
+  int u4 = -1;
+  for (int i = 0; i < m.nu; ++i)
+    if (m.joint_name[i] == "torso_4") u4 = i;
+  ASSERT_GE(u4, 0);
+  for (int k = 0; k < 20; ++k) {
+    VectorX q = randomQ(m, rng);
+    forwardKinematics(m, d, q);
+    EXPECT_DOUBLE_EQ(d.qu[u4], -(q[t2] + q[t3]));
+    // the chest stays upright: its z axis is the base's z axis
+    int chest = -1, base = -1;
+    for (int i = 0; i < m.nu; ++i) {
+      if (m.body_name[i] == "torso_4_link") chest = i;
+      if (m.body_name[i] == "base_link") base = i;
+    }
+    EXPECT_NEAR((d.oR[chest].col(2) - d.oR[base].col(2)).norm(), 0.0, 1e-12);
+  }
+}
+
+TEST(Dynamics, MassMatrixSymmetricPositiveDefinite) {
+  const Model& m = robot();
+  Data d(m);
+  std::mt19937 rng(2);
+  for (int k = 0; k < 20; ++k) {
+    crba(m, d, randomQ(m, rng));
+    EXPECT_LT((d.M - d.M.transpose()).norm(), 1e-12);
+    Eigen::SelfAdjointEigenSolver<MatrixX> es(d.M);
+    EXPECT_GT(es.eigenvalues().minCoeff(), 0.0);
+  }
+}
+
+TEST(Dynamics, RneaEqualsMqddPlusCPlusG) {
+  const Model& m = robot();
+  Data d(m);
+  std::mt19937 rng(3);
+  for (int k = 0; k < 20; ++k) {
+    const VectorX q = randomQ(m, rng), qd = randomV(m.nq, rng, 2.0), qdd = randomV(m.nq, rng, 5.0);
+    const VectorX tau = rnea(m, d, q, qd, qdd, true);
+    const MatrixX M = crba(m, d, q);
+    const VectorX c = computeCoriolis(m, d, q, qd);
+    const VectorX g = computeGravity(m, d, q);
+    EXPECT_LT((tau - (M * qdd + c + g)).norm(), 1e-9 * (1.0 + tau.norm()));
+    // the Coriolis matrix reproduces the Coriolis vector
+    MatrixX C;
+    coriolisMatrix(m, d, q, qd, C);
+    EXPECT_LT((C * qd - c).norm(), 1e-9 * (1.0 + c.norm()));
+  }
+}
+
+TEST(Dynamics, MdotEqualsCPlusCTransposed) {
+  const Model& m = robot();
+  Data d(m);
+  std::mt19937 rng(4);
+  const double h = 1e-6;
+  for (int k = 0; k < 10; ++k) {
+    const VectorX q = randomQ(m, rng), qd = randomV(m.nq, rng, 2.0);
+    const MatrixX Mp = crba(m, d, q + h * qd);
+    const MatrixX Mm = crba(m, d, q - h * qd);
+    const MatrixX Mdot = (Mp - Mm) / (2 * h);
+    MatrixX C;
+    coriolisMatrix(m, d, q, qd, C);
+    const MatrixX err = Mdot - (C + C.transpose());
+    EXPECT_LT(err.norm(), 1e-6 * (1.0 + Mdot.norm())) << "sample " << k;
+    // and N = Mdot - 2C is skew-symmetric
+    const MatrixX N = Mdot - 2 * C;
+    EXPECT_LT((N + N.transpose()).norm(), 1e-6 * (1.0 + Mdot.norm()));
+  }
+}
+
+TEST(Dynamics, JacobiansMatchFiniteDifferences) {
+  const Model& m = robot();
+  Data d(m);
+  std::mt19937 rng(5);
+  const double h = 1e-7;
+  for (const char* fname : {"right_tcp", "left_tcp", "head_link"}) {
+    const int f = m.frameId(fname);
+    ASSERT_GE(f, 0);
+    for (int k = 0; k < 5; ++k) {
+      const VectorX q = randomQ(m, rng);
+      forwardKinematics(m, d, q);
+      MatrixX J(6, m.nq);
+      frameJacobian(m, d, f, J);
+      Eigen::Matrix3d R0;
+      Eigen::Vector3d p0;
+      framePose(m, d, f, R0, p0);
+      for (int j = 0; j < m.nq; ++j) {
+        VectorX qp = q;
+        qp[j] += h;
+        forwardKinematics(m, d, qp);
+        Eigen::Matrix3d R1;
+        Eigen::Vector3d p1;
+        framePose(m, d, f, R1, p1);
+        const Eigen::Vector3d dp = (p1 - p0) / h;
+        const Eigen::AngleAxisd aa(R1 * R0.transpose());
+        const Eigen::Vector3d dw = aa.axis() * aa.angle() / h;
+        EXPECT_LT((dp - J.col(j).head<3>()).norm(), 1e-5) << fname << " col " << j;
+        EXPECT_LT((dw - J.col(j).tail<3>()).norm(), 1e-5) << fname << " col " << j;
+      }
+    }
+  }
+}
+
+TEST(Dynamics, JdotQdotMatchesFiniteDifferences) {
+  const Model& m = robot();
+  Data d(m);
+  std::mt19937 rng(6);
+  const int f = m.frameId("right_tcp");
+  const double h = 1e-6;
+  for (int k = 0; k < 5; ++k) {
+    const VectorX q = randomQ(m, rng), qd = randomV(m.nq, rng, 1.5);
+    const Vector6d jdqd = frameJdotQdot(m, d, f, q, qd);
+    MatrixX Jp(6, m.nq), Jm(6, m.nq);
+    forwardKinematics(m, d, q + h * qd);
+    frameJacobian(m, d, f, Jp);
+    forwardKinematics(m, d, q - h * qd);
+    frameJacobian(m, d, f, Jm);
+    const Vector6d fd = (Jp - Jm) / (2 * h) * qd;
+    EXPECT_LT((fd - jdqd).norm(), 1e-5 * (1.0 + fd.norm()));
+  }
+}
+
+TEST(Dynamics, PointJacobianMatchesFrameJacobian) {
+  const Model& m = robot();
+  Data d(m);
+  std::mt19937 rng(7);
+  const int f = m.frameId("right_tcp");
+  const VectorX q = randomQ(m, rng);
+  forwardKinematics(m, d, q);
+  MatrixX J(6, m.nq), Jp(3, m.nq);
+  frameJacobian(m, d, f, J);
+  pointJacobian(m, d, m.frames[f].body, m.frames[f].placement.r, Jp);
+  EXPECT_LT((J.topRows<3>() - Jp).norm(), 1e-12);
+}
+
+// The unactuated, undamped robot (all 22 coordinates free, gravity on) conserves energy.
+// Integrated with RK4 at 1 kHz for 10 s, the plant integrator.
+TEST(Dynamics, EnergyConservationOfUnactuatedPlant) {
+  const Model& m = robot();
+  Data d(m);
+  std::mt19937 rng(8);
+  VectorX q = randomQ(m, rng), qd = randomV(m.nq, rng, 0.5);
+  const VectorX tau = VectorX::Zero(m.nq);
+  auto energy = [&](const VectorX& x, const VectorX& v) { return kineticEnergy(m, d, x, v) + potentialEnergy(m, d, x); };
+  const double E0 = energy(q, qd);
+  const double scale = kineticEnergy(m, d, q, qd) + m.totalMass() * 9.81 * 1.0;  // J, a 1 m drop of the robot
+  const double dt = 1e-3;
+  double max_drift = 0;
+  for (int k = 0; k < 10000; ++k) {
+    const VectorX k1v = forwardDynamics(m, d, q, qd, tau), k1q = qd;
+    const VectorX k2v = forwardDynamics(m, d, q + 0.5 * dt * k1q, qd + 0.5 * dt * k1v, tau), k2q = qd + 0.5 * dt * k1v;
+    const VectorX k3v = forwardDynamics(m, d, q + 0.5 * dt * k2q, qd + 0.5 * dt * k2v, tau), k3q = qd + 0.5 * dt * k2v;
+    const VectorX k4v = forwardDynamics(m, d, q + dt * k3q, qd + dt * k3v, tau), k4q = qd + dt * k3v;
+    q += dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q);
+    qd += dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+    if (k % 100 == 99) max_drift = std::max(max_drift, std::abs(energy(q, qd) - E0) / scale);
+  }
+  EXPECT_LT(max_drift, 1e-6);
+  // and the motion was not trivial
+  EXPECT_GT(qd.norm(), 0.1);
+}
