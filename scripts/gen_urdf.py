@@ -155,7 +155,8 @@ for side, sy in (("right", -1), ("left", 1)):
     joint(f"{side}_flange_joint", "fixed", parent, f"{side}_flange", xyz=(0, 0, 0.078))
     # TCP where a tool attaches; the tool's mass and offset are given at run time
     link(f"{side}_tcp")
-    joint(f"{side}_tcp_joint", "fixed", f"{side}_flange", f"{side}_tcp", xyz=(0, 0, 0.0))
+    # TCP x axis = flange z axis: the tool points along TCP x (the pressing axis of Table 7.1)
+    joint(f"{side}_tcp_joint", "fixed", f"{side}_flange", f"{side}_tcp", xyz=(0, 0, 0.0), rpy=(0, -math.pi / 2, 0))
 # Reflected rotor inertia of the joint drives (armature), added to the diagonal of M by chore's
 # loader: for harmonic-drive joints like the LWR's it dominates the light distal links.
 armature = {"torso_1": 1.0, "torso_2": 1.0, "torso_3": 1.0, "neck_pan": 0.02, "neck_tilt": 0.02}

@@ -228,7 +228,7 @@
   </link>
   <joint name="right_tcp_joint" type="fixed">
     <parent link="right_flange"/><child link="right_tcp"/>
-    <origin xyz="0.0000 0.0000 0.0000" rpy="0.000000 0.000000 0.000000"/>
+    <origin xyz="0.0000 0.0000 0.0000" rpy="0.000000 -1.570796 0.000000"/>
   </joint>
   <link name="left_arm_mount">
   </link>
@@ -317,7 +317,7 @@
   </link>
   <joint name="left_tcp_joint" type="fixed">
     <parent link="left_flange"/><child link="left_tcp"/>
-    <origin xyz="0.0000 0.0000 0.0000" rpy="0.000000 0.000000 0.000000"/>
+    <origin xyz="0.0000 0.0000 0.0000" rpy="0.000000 -1.570796 0.000000"/>
   </joint>
   <chore_armature joint="torso_1" value="1.0"/>
   <chore_armature joint="torso_2" value="1.0"/>

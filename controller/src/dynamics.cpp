@@ -223,6 +223,27 @@ void pointJacobian(const Model& model, const Data& data, int body, const Eigen::
   }
 }
 
+void addPointForce(const Model& model, const Data& data, int body, const Eigen::Vector3d& p_w,
+                   const Eigen::Vector3d& f_w, Eigen::Ref<VectorX> tau) {
+  for (int j = body; j >= 0; j = model.parent[j]) {
+    const Vector3d a = data.oR[j] * model.axis[j];
+    const double tj = model.joint_type[j] == JointType::Revolute ? a.cross(p_w - data.op[j]).dot(f_w) : a.dot(f_w);
+    for (const auto& t : model.terms[j]) tau[t.coord] += t.coeff * tj;
+  }
+}
+
+Eigen::Vector3d pointVelocity(const Model& model, const Data& data, int body, const Eigen::Vector3d& p_w,
+                              const VectorX& qd) {
+  Vector3d v = Vector3d::Zero();
+  for (int j = body; j >= 0; j = model.parent[j]) {
+    double qdj = 0;
+    for (const auto& t : model.terms[j]) qdj += t.coeff * qd[t.coord];
+    const Vector3d a = data.oR[j] * model.axis[j];
+    v += (model.joint_type[j] == JointType::Revolute ? Vector3d(a.cross(p_w - data.op[j])) : a) * qdj;
+  }
+  return v;
+}
+
 void frameJacobian(const Model& model, const Data& data, int frame, Eigen::Ref<MatrixX> J) {
   J.setZero();
   const Frame& f = model.frames[frame];

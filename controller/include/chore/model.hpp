@@ -162,6 +162,12 @@ void frameJacobian(const Model& model, const Data& data, int frame, Eigen::Ref<M
 // Jacobian of a body-fixed point given in the body frame (3 x nq, world), for contacts.
 void pointJacobian(const Model& model, const Data& data, int body, const Eigen::Vector3d& p_body,
                    Eigen::Ref<MatrixX> J);
+// Generalized force of a world force f_w acting at world point p_w on a body (tau += J_p^T f_w),
+// and the world velocity of that body point (J_p qd); forwardKinematics must have run.
+void addPointForce(const Model& model, const Data& data, int body, const Eigen::Vector3d& p_w,
+                   const Eigen::Vector3d& f_w, Eigen::Ref<VectorX> tau);
+Eigen::Vector3d pointVelocity(const Model& model, const Data& data, int body, const Eigen::Vector3d& p_w,
+                              const VectorX& qd);
 // Jdot * qd of a frame (world, linear first): its classical acceleration when qdd = 0.
 Vector6d frameJdotQdot(const Model& model, Data& data, int frame, const VectorX& q, const VectorX& qd);
 // qdd = M^-1 (tau - C qd - g). Returns data.qdd.

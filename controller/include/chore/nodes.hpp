@@ -1,0 +1,54 @@
+// The controller and the plant as LCM nodes. They talk only through the typed messages in
+// messages/, so they run in one process on memq:// (chore sim) or as separate processes.
+#pragma once
+
+#include <lcm/lcm-cpp.hpp>
+#include <memory>
+#include <string>
+
+#include "chore/controller.hpp"
+#include "chore/plant.hpp"
+#include "chore_msgs/controller_config_t.hpp"
+#include "chore_msgs/controller_status_t.hpp"
+
+namespace chore {
+
+namespace channels {
+inline constexpr const char* kState = "CHORE_ROBOT_STATE";
+inline constexpr const char* kCommand = "CHORE_JOINT_COMMAND";
+inline constexpr const char* kConfig = "CHORE_CONTROLLER_CONFIG";
+inline constexpr const char* kStatus = "CHORE_CONTROLLER_STATUS";
+inline constexpr const char* kDisturbance = "CHORE_PLANT_DISTURBANCE";
+}  // namespace channels
+
+chore_msgs::controller_config_t configToMsg(const ControllerConfig& cfg);
+// Converts without judging values (validateConfig does that); fails on structural errors.
+bool configFromMsg(const chore_msgs::controller_config_t& msg, ControllerConfig* cfg, std::string* why);
+
+class ControllerNode {
+ public:
+  ControllerNode(lcm::LCM& lcm, const Model& model);
+  ~ControllerNode();
+  long droppedMessages() const;
+  long cycles() const;
+  const WholeBodyController& controller() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+class PlantNode {
+ public:
+  PlantNode(lcm::LCM& lcm, Plant& plant);
+  ~PlantNode();
+  void publishState();
+  long droppedMessages() const;
+  bool haveCommand() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace chore

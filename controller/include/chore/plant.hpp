@@ -1,0 +1,117 @@
+// Simulated wheeled humanoid on simulated time: torque-controlled joints with torque limits and
+// mechanical end stops, a velocity-controlled base with a first-order lag (so the admittance
+// assumption rdot ~ rdot_des only holds approximately, as on the robot), compliant contact of
+// the robot's swept-sphere volumes and tools with scene planes and boxes (spring-damper normal
+// force, regularized Coulomb friction), and scripted external pushes. Integrated with classic
+// RK4 at a fixed step; deterministic: the same inputs give the same bits.
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "chore/model.hpp"
+
+namespace chore {
+
+struct PlantParams {
+  double dt = 1e-3;                // integration step [s]
+  double base_lag = 0.03;          // time constant of the base velocity loop [s]; 0: ideal
+  bool base_free = false;          // base coordinates unactuated (energy checks only)
+  bool torque_limits = true;
+  bool end_stops = true;
+  double end_stop_stiffness = 3000;  // [Nm/rad]
+  double end_stop_damping = 30;      // [Nm s/rad]
+  double contact_stiffness = 2e4;    // [N/m]
+  double contact_damping = 150;      // [N s/m]
+  double friction = 0.3;             // Coulomb coefficient
+  double friction_vreg = 0.01;       // regularization velocity [m/s]
+};
+
+struct Surface {
+  enum Type { Plane, Box } type = Plane;
+  std::string name;
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();   // plane: a point; box: centre
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ(); // plane: outward unit normal
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();   // box orientation
+  Eigen::Vector3d half = Eigen::Vector3d::Zero();    // box half extents
+};
+
+// A tool rigidly attached at a TCP: its mass changes the dynamics, its tip is a contact sphere.
+struct Tool {
+  double mass = 0;
+  Eigen::Vector3d com = Eigen::Vector3d::Zero();      // in the TCP frame
+  Eigen::Vector3d tip = Eigen::Vector3d::Zero();      // contact sphere centre in the TCP frame
+  double tip_radius = 0;                              // 0: no contact volume
+};
+
+struct ContactInfo {
+  int volume = -1;        // index into the plant's contact volumes
+  std::string surface;
+  Eigen::Vector3d point_w, force_w;  // world contact point and force on the robot
+  double depth = 0;
+};
+
+class Plant {
+ public:
+  Plant(const Model& model, const PlantParams& params);
+  void attachTool(int side, const Tool& tool);  // configuration time
+  void addSurface(const Surface& s);
+  // Which robot volumes touch the scene: by default all but the base's.
+  void setContactBodies(const std::vector<std::string>& volume_names);
+
+  void setState(const VectorX& q, const VectorX& qd);
+  // Command held until the next one: torques (nq; base rows ignored), base velocity now and its
+  // rate (the velocity loop tracks v(t) = base_vel + base_acc (t - t_cmd)).
+  void setCommand(const VectorX& tau, const Eigen::Vector3d& base_vel, const Eigen::Vector3d& base_acc);
+  // External force [N, world] on a body point (body frame) until time t_end.
+  void addPush(int body, const Eigen::Vector3d& point_body, const Eigen::Vector3d& force_w, double t_end);
+  void step();
+
+  double time() const { return t_; }
+  const VectorX& q() const { return q_; }
+  const VectorX& qd() const { return qd_; }
+  const VectorX& tauApplied() const { return tau_applied_; }
+  const Model& model() const { return model_; }
+  const PlantParams& params() const { return params_; }
+  // Force and torque the environment exerts on the tool/hand, in the TCP frame (wrist F/T).
+  Vector6d tcpWrench(int side) const { return ft_[side]; }
+  const std::vector<ContactInfo>& contacts() const { return contacts_; }
+  double energy();  // kinetic + gravitational [J]
+
+ private:
+  struct ContactVolume {
+    std::string name;
+    int body;
+    bool capsule;
+    double radius;
+    Eigen::Vector3d a, b;
+    int side;  // TCP side whose wrist sensor sees it, -1 none
+  };
+  struct Push {
+    int body;
+    Eigen::Vector3d point, force;
+    double t_end;
+  };
+  void derivative(double t, const VectorX& q, const VectorX& qd, VectorX& qdd, bool record);
+  void addContactForces(const VectorX& qd, bool record);
+
+  Model model_;
+  PlantParams params_;
+  Data data_;
+  double t_ = 0;
+  VectorX q_, qd_, tau_cmd_, tau_applied_, tau_total_;
+  Eigen::Vector3d base_vel_ = Eigen::Vector3d::Zero(), base_acc_ = Eigen::Vector3d::Zero();
+  double t_cmd_ = 0;
+  std::vector<Surface> surfaces_;
+  std::vector<ContactVolume> volumes_;
+  std::vector<Push> pushes_;
+  std::vector<ContactInfo> contacts_;
+  std::array<Vector6d, 2> ft_;
+  std::array<int, 2> tcp_frame_{-1, -1};
+  // RK4 scratch
+  VectorX k1q_, k1v_, k2q_, k2v_, k3q_, k3v_, k4q_, k4v_, qs_, vs_, Jrow_;
+  MatrixX Jp_;
+};
+
+}  // namespace chore

@@ -1,0 +1,358 @@
+#include "chore/nodes.hpp"
+
+#include <cmath>
+#include <vector>
+
+#include "chore_msgs/joint_command_t.hpp"
+#include "chore_msgs/plant_disturbance_t.hpp"
+#include "chore_msgs/robot_state_t.hpp"
+
+namespace chore {
+
+chore_msgs::controller_config_t configToMsg(const ControllerConfig& c) {
+  chore_msgs::controller_config_t m{};
+  m.version = chore_msgs::controller_config_t::VERSION;
+  m.config_id = c.config_id;
+  m.n_cartesian = static_cast<int32_t>(c.cartesian.size());
+  for (const auto& t : c.cartesian) {
+    chore_msgs::cartesian_task_t ct{};
+    ct.name = t.name;
+    ct.frame = sideName(t.side);
+    ct.active = t.active;
+    ct.level = t.level;
+    for (int i = 0; i < 3; ++i) {
+      ct.k_tra[i] = t.k_tra[i];
+      ct.k_rot[i] = t.k_rot[i];
+      ct.ref_pos[i] = t.ref_pos[i];
+    }
+    for (int i = 0; i < 6; ++i) {
+      ct.wrench_lower[i] = t.wrench_lower[i];
+      ct.wrench_upper[i] = t.wrench_upper[i];
+    }
+    ct.ref_quat[0] = t.ref_quat.w();
+    ct.ref_quat[1] = t.ref_quat.x();
+    ct.ref_quat[2] = t.ref_quat.y();
+    ct.ref_quat[3] = t.ref_quat.z();
+    ct.damping_ratio = t.damping_ratio;
+    ct.traj_duration = t.traj_duration;
+    m.cartesian.push_back(ct);
+  }
+  m.joint_damping = c.joint_damping;
+  m.damping_floor = c.damping_floor;
+  m.base_active = c.base_active;
+  for (int i = 0; i < 3; ++i) {
+    m.adm_mass[i] = c.adm_mass[i];
+    m.adm_damping[i] = c.adm_damping[i];
+  }
+  m.coupling_compensation = c.coupling_compensation;
+  m.gravity_compensation = c.gravity_compensation;
+  m.status_rate_hz = c.status_rate_hz;
+  for (int s = 0; s < 2; ++s) {
+    m.tool_mass[s] = c.tool_mass[s];
+    for (int i = 0; i < 3; ++i) m.tool_com[s][i] = c.tool_com[s][i];
+  }
+  return m;
+}
+
+bool configFromMsg(const chore_msgs::controller_config_t& m, ControllerConfig* c, std::string* why) {
+  if (m.version != chore_msgs::controller_config_t::VERSION) {
+    *why = "config version " + std::to_string(m.version) + " not supported (expected " +
+           std::to_string(chore_msgs::controller_config_t::VERSION) + ")";
+    return false;
+  }
+  ControllerConfig o;
+  o.config_id = m.config_id;
+  for (const auto& ct : m.cartesian) {
+    CartesianTaskConfig t;
+    t.name = ct.name;
+    if (ct.frame == "right")
+      t.side = kRight;
+    else if (ct.frame == "left")
+      t.side = kLeft;
+    else {
+      *why = "cartesian task '" + ct.name + "': unknown frame '" + ct.frame + "' (right or left)";
+      return false;
+    }
+    t.active = ct.active != 0;
+    t.level = ct.level;
+    for (int i = 0; i < 3; ++i) {
+      t.k_tra[i] = ct.k_tra[i];
+      t.k_rot[i] = ct.k_rot[i];
+      t.ref_pos[i] = ct.ref_pos[i];
+    }
+    for (int i = 0; i < 6; ++i) {
+      t.wrench_lower[i] = ct.wrench_lower[i];
+      t.wrench_upper[i] = ct.wrench_upper[i];
+    }
+    t.ref_quat = Eigen::Quaterniond(ct.ref_quat[0], ct.ref_quat[1], ct.ref_quat[2], ct.ref_quat[3]);
+    t.damping_ratio = ct.damping_ratio;
+    t.traj_duration = ct.traj_duration;
+    o.cartesian.push_back(t);
+  }
+  o.joint_damping = m.joint_damping;
+  o.damping_floor = m.damping_floor;
+  o.base_active = m.base_active != 0;
+  for (int i = 0; i < 3; ++i) {
+    o.adm_mass[i] = m.adm_mass[i];
+    o.adm_damping[i] = m.adm_damping[i];
+  }
+  o.coupling_compensation = m.coupling_compensation != 0;
+  o.gravity_compensation = m.gravity_compensation != 0;
+  o.status_rate_hz = m.status_rate_hz;
+  for (int s = 0; s < 2; ++s) {
+    o.tool_mass[s] = m.tool_mass[s];
+    o.tool_com[s] = Eigen::Vector3d(m.tool_com[s][0], m.tool_com[s][1], m.tool_com[s][2]);
+  }
+  *c = o;
+  return true;
+}
+
+// ---------------------------------------------------------------------------------------
+struct ControllerNode::Impl {
+  lcm::LCM& lcm;
+  WholeBodyController ctrl;
+  const int n;
+  chore_msgs::robot_state_t state;
+  chore_msgs::joint_command_t cmd;
+  chore_msgs::controller_status_t status;
+  std::vector<uint8_t> buf;
+  VectorX q, qd;
+  bool have_state = false;
+  bool pending_config = false;
+  ControllerConfig pending;
+  long dropped = 0, cycles = 0;
+  double next_status_t = 0, V_last = 0, V_inc_max = 0;
+  bool have_V = false;
+  int8_t health = chore_msgs::controller_status_t::HEALTH_NO_CONFIG;
+  std::string health_msg = "no configuration received";
+  std::array<Vector6d, 2> ft;
+  std::vector<lcm::Subscription*> subs;
+
+  Impl(lcm::LCM& l, const Model& model) : lcm(l), ctrl(model), n(model.nq) {
+    state.q.reserve(n);
+    state.qd.reserve(n);
+    state.tau_measured.reserve(n);
+    cmd.version = chore_msgs::joint_command_t::VERSION;
+    cmd.n = n;
+    cmd.tau.assign(n, 0.0);
+    status.version = chore_msgs::controller_status_t::VERSION;
+    status.n_levels = 1;
+    status.S.assign(1, 0.0);
+    status.Sdot.assign(1, 0.0);
+    status.level_err.assign(1, 0.0);
+    status.activation.assign(1, 1.0);
+    status.message.reserve(256);
+    buf.resize(64 * 1024);
+    q = qd = VectorX::Zero(n);
+    for (auto& w : ft) w.setZero();
+    subs.push_back(lcm.subscribe(channels::kState, &Impl::onState, this));
+    subs.push_back(lcm.subscribe(channels::kConfig, &Impl::onConfig, this));
+  }
+
+  void applyConfig(const ControllerConfig& cfg) {
+    std::string why;
+    if (ctrl.configure(cfg, state.utime * 1e-6, q, &why)) {
+      health = chore_msgs::controller_status_t::HEALTH_OK;
+      health_msg.clear();
+    } else {
+      // keep running the last good configuration and say why
+      health = ctrl.configured() ? chore_msgs::controller_status_t::HEALTH_CONFIG_REJECTED
+                                 : chore_msgs::controller_status_t::HEALTH_NO_CONFIG;
+      health_msg = "config " + std::to_string(cfg.config_id) + " rejected: " + why;
+    }
+  }
+
+  void onConfig(const lcm::ReceiveBuffer* rb, const std::string&) {
+    chore_msgs::controller_config_t msg;
+    if (msg.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) {
+      ++dropped;
+      return;
+    }
+    ControllerConfig cfg;
+    std::string why;
+    if (!configFromMsg(msg, &cfg, &why)) {
+      health = ctrl.configured() ? chore_msgs::controller_status_t::HEALTH_CONFIG_REJECTED
+                                 : chore_msgs::controller_status_t::HEALTH_NO_CONFIG;
+      health_msg = "config rejected: " + why;
+      return;
+    }
+    if (!have_state) {
+      pending = cfg;
+      pending_config = true;
+      return;
+    }
+    applyConfig(cfg);
+  }
+
+  // The 1 kHz path: decode into preallocated storage, compute, encode into a preallocated buffer.
+  void onState(const lcm::ReceiveBuffer* rb, const std::string&) {
+    if (state.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size) || state.n != n ||
+        static_cast<int>(state.q.size()) != n || state.version != chore_msgs::robot_state_t::VERSION) {
+      ++dropped;
+      return;
+    }
+    for (int i = 0; i < n; ++i) {
+      q[i] = state.q[i];
+      qd[i] = state.qd[i];
+    }
+    if (!q.allFinite() || !qd.allFinite()) {
+      ++dropped;
+      return;
+    }
+    have_state = true;
+    if (pending_config) {
+      pending_config = false;
+      applyConfig(pending);
+    }
+    const double t = state.utime * 1e-6;
+    const ControllerOutput& o = ctrl.update(t, q, qd);
+    ++cycles;
+    cmd.utime = state.utime;
+    cmd.state_seq = state.seq;
+    for (int i = 0; i < n; ++i) cmd.tau[i] = o.tau[i];
+    for (int i = 0; i < 3; ++i) {
+      cmd.base_vel[i] = o.base_vel[i];
+      cmd.base_acc[i] = o.base_acc[i];
+    }
+    const int len = cmd.encode(buf.data(), 0, static_cast<int>(buf.size()));
+    if (len > 0) lcm.publish(channels::kCommand, buf.data(), len);
+    if (have_V) V_inc_max = std::max(V_inc_max, o.V - V_last);
+    V_last = o.V;
+    have_V = true;
+    if (t + 1e-9 >= next_status_t) {
+      publishStatus(o, t);
+      const double rate = ctrl.configured() ? ctrl.config().status_rate_hz : 100.0;
+      next_status_t = t + 1.0 / rate - 1e-7;
+      V_inc_max = -INFINITY;
+    }
+  }
+
+  void publishStatus(const ControllerOutput& o, double t) {
+    status.utime = state.utime;
+    status.config_id = ctrl.configured() ? ctrl.config().config_id : -1;
+    status.health = o.finite ? health : chore_msgs::controller_status_t::HEALTH_NUMERIC;
+    status.message = o.finite ? health_msg : "non-finite control output: holding with gravity compensation";
+    status.cycles = cycles;
+    status.dropped_messages = dropped;
+    for (int s = 0; s < 2; ++s) {
+      for (int i = 0; i < 7; ++i) {
+        status.tcp_pose[s][i] = o.tcp_pose[s][i];
+        status.tcp_ref[s][i] = o.tcp_ref[s][i];
+      }
+      status.tcp_pos_err[s] = o.pos_err[s];
+      status.tcp_rot_err[s] = o.rot_err[s];
+      for (int i = 0; i < 6; ++i) {
+        status.wrench_spring[s][i] = o.wrench_spring[s][i];
+        status.wrench_estimate[s][i] = state.ft_wrench[s][i];  // wrist F/T sensor
+      }
+    }
+    status.S[0] = o.V;
+    status.Sdot[0] = o.Vdot;
+    status.level_err[0] = std::max(o.pos_err[0], o.pos_err[1]);
+    status.activation[0] = 1.0;
+    status.V = o.V;
+    status.Vdot = o.Vdot;
+    status.V_inc_max = std::isfinite(V_inc_max) ? V_inc_max : 0.0;
+    status.P_diss = o.P_diss;
+    status.E_kin = o.E_kin;
+    for (int i = 0; i < 3; ++i) status.base_vel_des[i] = o.base_vel_des[i];
+    const int len = status.encode(buf.data(), 0, static_cast<int>(buf.size()));
+    if (len > 0) lcm.publish(channels::kStatus, buf.data(), len);
+  }
+};
+
+ControllerNode::ControllerNode(lcm::LCM& lcm, const Model& model) : impl_(std::make_unique<Impl>(lcm, model)) {}
+ControllerNode::~ControllerNode() {
+  for (auto* s : impl_->subs) impl_->lcm.unsubscribe(s);
+}
+long ControllerNode::droppedMessages() const { return impl_->dropped; }
+long ControllerNode::cycles() const { return impl_->cycles; }
+const WholeBodyController& ControllerNode::controller() const { return impl_->ctrl; }
+
+// ---------------------------------------------------------------------------------------
+struct PlantNode::Impl {
+  lcm::LCM& lcm;
+  Plant& plant;
+  const int n;
+  chore_msgs::robot_state_t state;
+  chore_msgs::joint_command_t cmd;
+  std::vector<uint8_t> buf;
+  VectorX tau;
+  long dropped = 0, seq = 0;
+  bool have_cmd = false;
+  std::vector<lcm::Subscription*> subs;
+
+  Impl(lcm::LCM& l, Plant& p) : lcm(l), plant(p), n(p.model().nq) {
+    state.version = chore_msgs::robot_state_t::VERSION;
+    state.n = n;
+    state.q.assign(n, 0.0);
+    state.qd.assign(n, 0.0);
+    state.tau_measured.assign(n, 0.0);
+    cmd.tau.reserve(n);
+    buf.resize(16 * 1024);
+    tau = VectorX::Zero(n);
+    subs.push_back(lcm.subscribe(channels::kCommand, &Impl::onCommand, this));
+    subs.push_back(lcm.subscribe(channels::kDisturbance, &Impl::onDisturbance, this));
+  }
+
+  void onCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
+    if (cmd.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size) || cmd.n != n ||
+        static_cast<int>(cmd.tau.size()) != n || cmd.version != chore_msgs::joint_command_t::VERSION) {
+      ++dropped;
+      return;
+    }
+    for (int i = 0; i < n; ++i) tau[i] = cmd.tau[i];
+    const Eigen::Vector3d v(cmd.base_vel[0], cmd.base_vel[1], cmd.base_vel[2]);
+    const Eigen::Vector3d a(cmd.base_acc[0], cmd.base_acc[1], cmd.base_acc[2]);
+    if (!tau.allFinite() || !v.allFinite() || !a.allFinite()) {
+      ++dropped;
+      return;
+    }
+    plant.setCommand(tau, v, a);
+    have_cmd = true;
+  }
+
+  void onDisturbance(const lcm::ReceiveBuffer* rb, const std::string&) {
+    chore_msgs::plant_disturbance_t d;
+    if (d.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) {
+      ++dropped;
+      return;
+    }
+    const int f = plant.model().frameId(d.link);
+    const Eigen::Vector3d force(d.force[0], d.force[1], d.force[2]), pt(d.point[0], d.point[1], d.point[2]);
+    if (f < 0 || plant.model().frames[f].body < 0 || !force.allFinite() || !pt.allFinite() ||
+        !std::isfinite(d.duration) || d.duration < 0) {
+      ++dropped;
+      return;
+    }
+    const Frame& fr = plant.model().frames[f];
+    const Eigen::Vector3d p_body = fr.placement.r + fr.placement.E.transpose() * pt;
+    plant.addPush(fr.body, p_body, force, plant.time() + d.duration);
+  }
+
+  void publish() {
+    state.utime = static_cast<int64_t>(std::llround(plant.time() * 1e6));
+    state.seq = seq++;
+    for (int i = 0; i < n; ++i) {
+      state.q[i] = plant.q()[i];
+      state.qd[i] = plant.qd()[i];
+      state.tau_measured[i] = plant.tauApplied()[i];
+    }
+    for (int s = 0; s < 2; ++s) {
+      const Vector6d w = plant.tcpWrench(s);
+      for (int i = 0; i < 6; ++i) state.ft_wrench[s][i] = w[i];
+    }
+    const int len = state.encode(buf.data(), 0, static_cast<int>(buf.size()));
+    if (len > 0) lcm.publish(channels::kState, buf.data(), len);
+  }
+};
+
+PlantNode::PlantNode(lcm::LCM& lcm, Plant& plant) : impl_(std::make_unique<Impl>(lcm, plant)) {}
+PlantNode::~PlantNode() {
+  for (auto* s : impl_->subs) impl_->lcm.unsubscribe(s);
+}
+void PlantNode::publishState() { impl_->publish(); }
+long PlantNode::droppedMessages() const { return impl_->dropped; }
+bool PlantNode::haveCommand() const { return impl_->have_cmd; }
+
+}  // namespace chore

@@ -1,0 +1,253 @@
+#include "chore/plant.hpp"
+
+#include <cmath>
+
+namespace chore {
+
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+
+Plant::Plant(const Model& model, const PlantParams& params) : model_(model), params_(params), data_(model) {
+  const int n = model_.nq;
+  q_ = qd_ = tau_cmd_ = tau_applied_ = tau_total_ = VectorX::Zero(n);
+  for (VectorX* v : {&k1q_, &k1v_, &k2q_, &k2v_, &k3q_, &k3v_, &k4q_, &k4v_, &qs_, &vs_, &Jrow_}) *v = VectorX::Zero(n);
+  Jp_ = MatrixX::Zero(3, n);
+  for (auto& w : ft_) w.setZero();
+  for (int s = 0; s < 2; ++s) tcp_frame_[s] = model_.frameId(s == 0 ? "right_tcp" : "left_tcp");
+  std::vector<std::string> names;
+  for (const auto& v : model_.volumes)
+    if (v.body >= 0 && model_.body_name[v.body] != "base_link") names.push_back(v.name);
+  setContactBodies(names);
+  volumes_.reserve(model_.volumes.size() + 2);
+  contacts_.reserve(64);
+  pushes_.reserve(16);
+}
+
+void Plant::setContactBodies(const std::vector<std::string>& names) {
+  // keep tool tips, replace the robot's own volumes
+  std::vector<ContactVolume> keep;
+  for (const auto& cv : volumes_)
+    if (cv.name.rfind("tool_", 0) == 0) keep.push_back(cv);
+  volumes_ = keep;
+  for (const auto& n : names)
+    for (const auto& v : model_.volumes)
+      if (v.name == n) {
+        int side = -1;
+        for (int s = 0; s < 2; ++s)
+          if (tcp_frame_[s] >= 0 && model_.frames[tcp_frame_[s]].body == v.body) side = s;
+        volumes_.push_back({v.name, v.body, v.type == VolumeType::Capsule, v.radius, v.a, v.b, side});
+      }
+}
+
+void Plant::attachTool(int side, const Tool& tool) {
+  const int f = tcp_frame_[side];
+  if (f < 0) throw ModelError("attachTool: the model has no TCP frame for this side");
+  if (tool.mass > 0) attachPayload(model_, f, tool.mass, tool.com);
+  data_ = Data(model_);
+  if (tool.tip_radius > 0) {
+    const Frame& fr = model_.frames[f];
+    const Vector3d c = fr.placement.r + fr.placement.E.transpose() * tool.tip;
+    volumes_.push_back({std::string("tool_") + (side == 0 ? "right" : "left"), fr.body, false, tool.tip_radius, c, c, side});
+  }
+}
+
+void Plant::addSurface(const Surface& s) { surfaces_.push_back(s); }
+
+void Plant::setState(const VectorX& q, const VectorX& qd) {
+  q_ = q;
+  qd_ = qd;
+  base_vel_ = model_.n_base == 3 ? Vector3d(qd.head<3>()) : Vector3d::Zero();
+  base_acc_.setZero();
+  t_cmd_ = t_;
+}
+
+void Plant::setCommand(const VectorX& tau, const Vector3d& base_vel, const Vector3d& base_acc) {
+  tau_cmd_ = tau;
+  for (int i = 0; i < model_.nq; ++i) {
+    double t = (i < model_.n_base && !params_.base_free) ? 0.0 : tau[i];
+    if (params_.torque_limits && std::isfinite(model_.effort[i])) t = std::clamp(t, -model_.effort[i], model_.effort[i]);
+    if (!std::isfinite(t)) t = 0.0;
+    tau_applied_[i] = t;
+  }
+  base_vel_ = base_vel.allFinite() ? base_vel : Vector3d::Zero();
+  base_acc_ = base_acc.allFinite() ? base_acc : Vector3d::Zero();
+  t_cmd_ = t_;
+}
+
+void Plant::addPush(int body, const Vector3d& point_body, const Vector3d& force_w, double t_end) {
+  if (pushes_.size() < pushes_.capacity()) pushes_.push_back({body, point_body, force_w, t_end});
+}
+
+namespace {
+
+// Closest point on a box to x, and the outward normal there (for x inside: the nearest face).
+void boxClosest(const Surface& s, const Vector3d& x, Vector3d& closest, Vector3d& normal, double& dist) {
+  const Vector3d l = s.R.transpose() * (x - s.point);
+  const Vector3d c = l.cwiseMax(-s.half).cwiseMin(s.half);
+  if ((l - c).squaredNorm() > 0) {
+    const Vector3d d = l - c;
+    dist = d.norm();
+    closest = s.point + s.R * c;
+    normal = s.R * (d / dist);
+    return;
+  }
+  // inside: push out through the nearest face
+  int axis = 0;
+  double best = INFINITY, sign = 1;
+  for (int i = 0; i < 3; ++i) {
+    const double dp = s.half[i] - l[i], dm = l[i] + s.half[i];
+    if (dp < best) best = dp, axis = i, sign = 1;
+    if (dm < best) best = dm, axis = i, sign = -1;
+  }
+  Vector3d cl = l;
+  cl[axis] = sign * s.half[axis];
+  closest = s.point + s.R * cl;
+  normal = s.R.col(axis) * sign;
+  dist = -best;
+}
+
+}  // namespace
+
+void Plant::addContactForces(const VectorX& qd, bool record) {
+  if (record) contacts_.clear();
+  auto sphereContact = [&](int vi, const ContactVolume& cv, const Vector3d& c) {
+    for (const auto& s : surfaces_) {
+      Vector3d n, closest;
+      double dist;
+      if (s.type == Surface::Plane) {
+        n = s.normal;
+        dist = n.dot(c - s.point);
+        closest = c - dist * n;
+      } else {
+        boxClosest(s, c, closest, n, dist);
+      }
+      const double depth = cv.radius - dist;
+      if (depth <= 0) continue;
+      const Vector3d p = c - cv.radius * n;  // deepest point of the robot volume
+      const Vector3d v = pointVelocity(model_, data_, cv.body, p, qd);
+      const double vn = n.dot(v);
+      const double fn = std::max(0.0, params_.contact_stiffness * depth - params_.contact_damping * vn);
+      const Vector3d vt = v - vn * n;
+      const Vector3d ft = -params_.friction * fn * vt / std::sqrt(vt.squaredNorm() + params_.friction_vreg * params_.friction_vreg);
+      const Vector3d F = fn * n + ft;
+      addPointForce(model_, data_, cv.body, p, F, tau_total_);
+      if (record && contacts_.size() < contacts_.capacity()) contacts_.push_back({vi, s.name, p, F, depth});
+    }
+  };
+  for (int vi = 0; vi < static_cast<int>(volumes_.size()); ++vi) {
+    const auto& cv = volumes_[vi];
+    const Matrix3d& R = data_.oR[cv.body];
+    const Vector3d& o = data_.op[cv.body];
+    const Vector3d a = o + R * cv.a;
+    if (!cv.capsule) {
+      sphereContact(vi, cv, a);
+    } else {
+      // capsule: its two end spheres and the middle one (swept-sphere approximation)
+      const Vector3d b = o + R * cv.b;
+      sphereContact(vi, cv, a);
+      sphereContact(vi, cv, 0.5 * (a + b));
+      sphereContact(vi, cv, b);
+    }
+  }
+}
+
+void Plant::derivative(double t, const VectorX& q, const VectorX& qd, VectorX& qdd, bool record) {
+  const int nb = params_.base_free ? 0 : model_.n_base;
+  tau_total_ = tau_applied_;
+  if (params_.end_stops)
+    for (int i = model_.n_base; i < model_.nq; ++i) {
+      if (q[i] > model_.upper[i])
+        tau_total_[i] -= params_.end_stop_stiffness * (q[i] - model_.upper[i]) + params_.end_stop_damping * std::max(0.0, qd[i]);
+      else if (q[i] < model_.lower[i])
+        tau_total_[i] -= params_.end_stop_stiffness * (q[i] - model_.lower[i]) + params_.end_stop_damping * std::min(0.0, qd[i]);
+    }
+  if (!volumes_.empty() && !surfaces_.empty()) {
+    forwardKinematics(model_, data_, q);
+    addContactForces(qd, record);
+  }
+  if (!pushes_.empty()) {
+    forwardKinematics(model_, data_, q);
+    for (const auto& p : pushes_)
+      if (t < p.t_end) addPointForce(model_, data_, p.body, data_.op[p.body] + data_.oR[p.body] * p.point, p.force, tau_total_);
+  }
+  if (nb == 0) {
+    qdd = forwardDynamics(model_, data_, q, qd, tau_total_);
+    return;
+  }
+  Vector3d a;
+  if (params_.base_lag > 0) {
+    const Vector3d vcmd = base_vel_ + base_acc_ * (t - t_cmd_);
+    a = (vcmd - qd.head<3>()) / params_.base_lag;
+  } else {
+    a = base_acc_;
+  }
+  qdd = forwardDynamicsPrescribed(model_, data_, q, qd, tau_total_, nb, a);
+}
+
+void Plant::step() {
+  const double h = params_.dt;
+  const int nb = params_.base_free ? 0 : model_.n_base;
+  if (nb == 3 && params_.base_lag <= 0) {
+    // ideal velocity loop: the base velocity jumps to the command; the upper body feels the
+    // impulse M_ub dv (momentum of the upper body is continuous in its own coordinates)
+    const Vector3d dv = base_vel_ + base_acc_ * (t_ - t_cmd_) - qd_.head<3>();
+    if (dv.squaredNorm() > 0) {
+      crba(model_, data_, q_);
+      const int nf = model_.nq - nb;
+      auto Mff = data_.M_sub.topLeftCorner(nf, nf);
+      Mff = data_.M.bottomRightCorner(nf, nf);
+      auto rhs = data_.rhs_sub.head(nf);
+      rhs.noalias() = data_.M.bottomLeftCorner(nf, nb) * dv;
+      Eigen::LLT<Eigen::Ref<MatrixX>> llt(Mff);
+      llt.solveInPlace(rhs);
+      qd_.tail(nf) -= rhs;
+      qd_.head<3>() += dv;
+    }
+  }
+  derivative(t_, q_, qd_, k1v_, false);
+  k1q_ = qd_;
+  qs_ = q_ + 0.5 * h * k1q_;
+  vs_ = qd_ + 0.5 * h * k1v_;
+  derivative(t_ + 0.5 * h, qs_, vs_, k2v_, false);
+  k2q_ = vs_;
+  qs_ = q_ + 0.5 * h * k2q_;
+  vs_ = qd_ + 0.5 * h * k2v_;
+  derivative(t_ + 0.5 * h, qs_, vs_, k3v_, false);
+  k3q_ = vs_;
+  qs_ = q_ + h * k3q_;
+  vs_ = qd_ + h * k3v_;
+  derivative(t_ + h, qs_, vs_, k4v_, false);
+  k4q_ = vs_;
+  q_ += (h / 6.0) * (k1q_ + 2.0 * k2q_ + 2.0 * k3q_ + k4q_);
+  qd_ += (h / 6.0) * (k1v_ + 2.0 * k2v_ + 2.0 * k3v_ + k4v_);
+  t_ += h;
+  // contacts and wrist wrenches at the new state
+  for (auto& w : ft_) w.setZero();
+  contacts_.clear();
+  if (!volumes_.empty() && !surfaces_.empty()) {
+    forwardKinematics(model_, data_, q_);
+    tau_total_.setZero();
+    addContactForces(qd_, true);
+    for (const auto& c : contacts_) {
+      const int s = volumes_[c.volume].side;
+      if (s < 0) continue;
+      Matrix3d R;
+      Vector3d p;
+      framePose(model_, data_, tcp_frame_[s], R, p);
+      ft_[s].head<3>() += R.transpose() * c.force_w;
+      ft_[s].tail<3>() += R.transpose() * (c.point_w - p).cross(c.force_w);
+    }
+  }
+  for (size_t i = 0; i < pushes_.size();) {
+    if (pushes_[i].t_end <= t_) {
+      pushes_[i] = pushes_.back();
+      pushes_.pop_back();
+    } else {
+      ++i;
+    }
+  }
+}
+
+double Plant::energy() { return kineticEnergy(model_, data_, q_, qd_) + potentialEnergy(model_, data_, q_); }
+
+}  // namespace chore

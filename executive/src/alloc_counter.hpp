@@ -1,0 +1,7 @@
+// Counts heap allocations made through operator new / malloc-backed new in this process, so that
+// benchmarks and tests can assert "0 allocations per control cycle".
+#pragma once
+#include <cstdint>
+namespace chore {
+uint64_t heapAllocations();
+}

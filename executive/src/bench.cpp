@@ -1,0 +1,237 @@
+#include "bench.hpp"
+
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "chore/controller.hpp"
+#include "chore/plant.hpp"
+#include "params.hpp"
+#include "sim.hpp"
+
+namespace chore::cli {
+
+using nlohmann::json;
+
+namespace {
+
+const char* kBenchHelp =
+    "usage: chore bench controller-core [--json FILE|-] [--cycles N] [--gbench]\n"
+    "\n"
+    "controller-core: the 1 kHz loop of the full robot (22 coordinates, right-TCP Cartesian\n"
+    "impedance with Double Diagonalization, platform admittance with coupling compensation,\n"
+    "gravity compensation) and the plant step (RK4 with contacts and a tool), closed loop on\n"
+    "the `step` scenario. Prints per-cycle median, p99, p99.9 and max in microseconds, and heap\n"
+    "allocations per cycle (malloc calls counted). --gbench also runs the Google Benchmark\n"
+    "micro-benchmarks of the dynamics algorithms.\n";
+
+// A closed-loop rig without LCM: what the nodes do in their handlers.
+struct Rig {
+  Model model;
+  Plant plant;
+  WholeBodyController ctrl;
+  VectorX q0;
+  Eigen::Vector3d p0;
+  Eigen::Quaterniond r0;
+  ControllerConfig cfg;
+
+  static PlantParams plantParams() { return PlantParams{}; }
+  Rig() : model(loadUrdf(defaultUrdfPath())), plant(model, plantParams()), ctrl(model) {
+    Tool tool;
+    tool.mass = 0.3;
+    tool.com = Eigen::Vector3d(0.06, 0, 0);
+    tool.tip = Eigen::Vector3d(0.12, 0, 0);
+    tool.tip_radius = 0.03;
+    plant.attachTool(kRight, tool);
+    Surface floor;
+    floor.name = "floor";
+    plant.addSurface(floor);
+    q0 = homePosture(model);
+    plant.setState(q0, VectorX::Zero(model.nq));
+    Data d(model);
+    forwardKinematics(model, d, q0);
+    Eigen::Matrix3d R;
+    framePose(model, d, model.frameId("right_tcp"), R, p0);
+    r0 = Eigen::Quaterniond(R);
+    CartesianTaskConfig t;
+    t.ref_pos = p0;
+    t.ref_quat = r0;
+    cfg.cartesian.push_back(t);
+    cfg.tool_mass[kRight] = 0.3;
+    cfg.tool_com[kRight] = tool.com;
+    std::string why;
+    if (!ctrl.configure(cfg, 0.0, q0, &why)) throw std::runtime_error(why);
+  }
+  void stepReference(double t) {
+    ControllerConfig c = cfg;
+    c.cartesian[0].ref_pos = p0 + Eigen::Vector3d(0.2, 0, 0);
+    std::string why;
+    ctrl.configure(c, t, plant.q(), &why);
+  }
+  void cycle() {
+    const ControllerOutput& o = ctrl.update(plant.time(), plant.q(), plant.qd());
+    plant.setCommand(o.tau, o.base_vel, o.base_acc);
+    plant.step();
+  }
+};
+
+struct Stats {
+  double median, p99, p999, max, mean;
+};
+
+Stats stats(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  auto at = [&](double f) { return v[std::min(v.size() - 1, static_cast<size_t>(f * (v.size() - 1)))]; };
+  double s = 0;
+  for (double x : v) s += x;
+  return {at(0.5), at(0.99), at(0.999), v.back(), s / v.size()};
+}
+
+json statsJson(const Stats& s) {
+  return {{"median", s.median}, {"p99", s.p99}, {"p99_9", s.p999}, {"max", s.max}, {"mean", s.mean}};
+}
+
+void BM_ControllerUpdate(benchmark::State& st) {
+  Rig rig;
+  for (int k = 0; k < 200; ++k) rig.cycle();
+  rig.stepReference(rig.plant.time());
+  for (auto _ : st) {
+    const ControllerOutput& o = rig.ctrl.update(rig.plant.time(), rig.plant.q(), rig.plant.qd());
+    benchmark::DoNotOptimize(o.tau.data());
+  }
+}
+void BM_PlantStep(benchmark::State& st) {
+  Rig rig;
+  const ControllerOutput& o = rig.ctrl.update(0, rig.plant.q(), rig.plant.qd());
+  rig.plant.setCommand(o.tau, o.base_vel, o.base_acc);
+  for (auto _ : st) {
+    rig.plant.step();
+    if (rig.plant.time() > 1.0) rig.plant.setState(rig.q0, VectorX::Zero(rig.model.nq));
+  }
+}
+void BM_Crba(benchmark::State& st) {
+  Rig rig;
+  Data d(rig.model);
+  for (auto _ : st) benchmark::DoNotOptimize(crba(rig.model, d, rig.q0).data());
+}
+void BM_Rnea(benchmark::State& st) {
+  Rig rig;
+  Data d(rig.model);
+  const VectorX v = VectorX::Constant(rig.model.nq, 0.3), a = VectorX::Constant(rig.model.nq, 0.1);
+  for (auto _ : st) benchmark::DoNotOptimize(rnea(rig.model, d, rig.q0, v, a).data());
+}
+void BM_ForwardDynamicsPrescribedBase(benchmark::State& st) {
+  Rig rig;
+  Data d(rig.model);
+  const VectorX v = VectorX::Constant(rig.model.nq, 0.3), tau = VectorX::Zero(rig.model.nq);
+  const Eigen::Vector3d ab(0.1, 0, 0);
+  for (auto _ : st) benchmark::DoNotOptimize(forwardDynamicsPrescribed(rig.model, d, rig.q0, v, tau, 3, ab).data());
+}
+
+}  // namespace
+
+int cmdBench(int argc, char** argv) {
+  std::string name, json_path;
+  long cycles = 20000;
+  bool gbench = false;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << kBenchHelp;
+      return 0;
+    } else if (a == "--json") {
+      if (i + 1 >= argc) throw UsageError("--json needs a value");
+      json_path = argv[++i];
+    } else if (a == "--cycles") {
+      if (i + 1 >= argc) throw UsageError("--cycles needs a value");
+      const std::string v = argv[++i];
+      char* end = nullptr;
+      cycles = std::strtol(v.c_str(), &end, 10);
+      if (v.empty() || *end != '\0' || cycles < 100 || cycles > 10000000) throw UsageError("--cycles: expects 100 .. 1e7");
+    } else if (a == "--gbench") {
+      gbench = true;
+    } else if (!a.empty() && a[0] == '-') {
+      throw UsageError("chore bench: unknown option '" + a + "'");
+    } else if (name.empty()) {
+      name = a;
+    } else {
+      throw UsageError("chore bench: one benchmark at a time");
+    }
+  }
+  if (name.empty()) {
+    std::cerr << kBenchHelp;
+    return 2;
+  }
+  if (name != "controller-core") throw UsageError("chore bench: unknown benchmark '" + name + "' (known: controller-core)");
+
+  Rig rig;
+  std::vector<double> tc, tp;
+  tc.reserve(cycles);
+  tp.reserve(cycles);
+  // warm up, then step the reference so the timed cycles include a transient
+  for (int k = 0; k < 500; ++k) rig.cycle();
+  rig.stepReference(rig.plant.time());
+  uint64_t alloc_ctrl = 0, alloc_plant = 0;
+  using clk = std::chrono::steady_clock;
+  for (long k = 0; k < cycles; ++k) {
+    const uint64_t a0 = heapAllocations();
+    const auto t0 = clk::now();
+    const ControllerOutput& o = rig.ctrl.update(rig.plant.time(), rig.plant.q(), rig.plant.qd());
+    const auto t1 = clk::now();
+    const uint64_t a1 = heapAllocations();
+    rig.plant.setCommand(o.tau, o.base_vel, o.base_acc);
+    rig.plant.step();
+    const auto t2 = clk::now();
+    const uint64_t a2 = heapAllocations();
+    alloc_ctrl += a1 - a0;
+    alloc_plant += a2 - a1;
+    tc.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    tp.push_back(std::chrono::duration<double, std::micro>(t2 - t1).count());
+  }
+  const Stats sc = stats(tc), sp = stats(tp);
+  json out;
+  out["benchmark"] = "controller-core";
+  out["cycles"] = cycles;
+  out["nq"] = rig.model.nq;
+  out["controller_cycle_us"] = statsJson(sc);
+  out["plant_step_us"] = statsJson(sp);
+  out["allocations_per_cycle"] = {{"controller", double(alloc_ctrl) / cycles}, {"plant", double(alloc_plant) / cycles}};
+  out["targets"] = {{"controller_cycle_median_us", 20}, {"plant_step_median_us", 20}, {"allocations_per_cycle", 0}};
+  std::printf("chore bench controller-core: %ld closed-loop cycles, %d coordinates\n", cycles, rig.model.nq);
+  std::printf("  %-34s %9s %9s %9s %9s\n", "stage [us]", "median", "p99", "p99.9", "max");
+  std::printf("  %-34s %9.2f %9.2f %9.2f %9.2f\n", "controller (dyn+impedance+adm)", sc.median, sc.p99, sc.p999, sc.max);
+  std::printf("  %-34s %9.2f %9.2f %9.2f %9.2f\n", "plant step (RK4, contacts)", sp.median, sp.p99, sp.p999, sp.max);
+  std::printf("  heap allocations per cycle: controller %.3f, plant %.3f\n", double(alloc_ctrl) / cycles,
+              double(alloc_plant) / cycles);
+  if (gbench) {
+    benchmark::RegisterBenchmark("controller_update", BM_ControllerUpdate);
+    benchmark::RegisterBenchmark("plant_step", BM_PlantStep);
+    benchmark::RegisterBenchmark("crba", BM_Crba);
+    benchmark::RegisterBenchmark("rnea", BM_Rnea);
+    benchmark::RegisterBenchmark("forward_dynamics_prescribed_base", BM_ForwardDynamicsPrescribedBase);
+    int bargc = 1;
+    char* bargv[] = {argv[0], nullptr};
+    benchmark::Initialize(&bargc, bargv);
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+  }
+  if (!json_path.empty()) {
+    if (json_path == "-")
+      std::cout << out.dump() << "\n";
+    else {
+      std::ofstream f(json_path);
+      if (!f) throw UsageError("cannot write '" + json_path + "'");
+      f << out.dump() << "\n";
+    }
+  }
+  return 0;
+}
+
+}  // namespace chore::cli

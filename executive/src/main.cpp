@@ -1,0 +1,253 @@
+// The `chore` command. Exit codes: 0 ok, 1 mission/run failed, 2 usage or input error.
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "bench.hpp"
+#include "chore/model.hpp"
+#include "params.hpp"
+#include "sim.hpp"
+
+using namespace chore;
+using namespace chore::cli;
+using nlohmann::json;
+
+namespace {
+
+const char* kTopHelp =
+    "chore - household chores with whole-body impedance control of a wheeled humanoid\n"
+    "\n"
+    "usage: chore COMMAND [options]\n"
+    "\n"
+    "commands:\n"
+    "  sim SCENARIO     simulate plant + controller on simulated time (chore sim --help)\n"
+    "  model dump       dynamics of the robot model at a configuration, as JSON\n"
+    "  bench NAME       benchmarks (chore bench --help)\n"
+    "\n"
+    "Every command takes --help and --json FILE (- for stdout).\n"
+    "Exit codes: 0 ok, 1 run failed, 2 usage or input error.\n";
+
+const char* kSimHelp =
+    "usage: chore sim SCENARIO [--duration S] [--set key=value]... [--json FILE|-] [--log FILE]\n"
+    "                          [--urdf FILE] [--quiet]\n"
+    "       chore sim --list          scenarios\n"
+    "       chore sim --list-params   parameters for --set, with units and defaults\n"
+    "\n"
+    "Runs the controller and plant nodes in one process on memq:// at 1 kHz simulated time,\n"
+    "prints progress and a summary; --json writes {scenario, params, series, summary},\n"
+    "--log records every LCM message stamped with simulation time (an LCM log file).\n";
+
+const char* kModelHelp =
+    "usage: chore model dump [--q v1,v2,...|--random SEED] [--qd v1,v2,...] [--urdf FILE] [--json FILE|-]\n"
+    "\n"
+    "Prints the model's dynamics at q, qd as JSON: dofs, q, qd, M, g, c (= C(q,qd) qd),\n"
+    "J.right, J.left (6 x n, world frame at the TCP, linear rows first), urdf, urdf_joints,\n"
+    "coupling (A with q_urdf = A q). Without --json the JSON goes to stdout.\n";
+
+void writeJson(const std::string& path, const json& j) {
+  if (path == "-") {
+    std::cout << j.dump() << "\n";
+    return;
+  }
+  std::ofstream f(path);
+  if (!f) throw UsageError("cannot write '" + path + "'");
+  f << j.dump() << "\n";
+  if (!f) throw UsageError("failed writing '" + path + "'");
+}
+
+std::vector<double> parseList(const std::string& flag, const std::string& s) {
+  std::vector<double> v;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    char* end = nullptr;
+    const double x = std::strtod(item.c_str(), &end);
+    if (item.empty() || *end != '\0' || !std::isfinite(x)) throw UsageError(flag + ": '" + item + "' is not a finite number");
+    v.push_back(x);
+  }
+  return v;
+}
+
+json matrixJson(const MatrixX& M) {
+  json a = json::array();
+  for (int i = 0; i < M.rows(); ++i) {
+    json r = json::array();
+    for (int j = 0; j < M.cols(); ++j) r.push_back(M(i, j));
+    a.push_back(r);
+  }
+  return a;
+}
+
+json vectorJson(const VectorX& v) { return json(std::vector<double>(v.data(), v.data() + v.size())); }
+
+std::string need(int& i, int argc, char** argv) {
+  if (i + 1 >= argc) throw UsageError(std::string(argv[i]) + " needs a value");
+  return argv[++i];
+}
+
+int cmdSim(int argc, char** argv) {
+  SimRequest req;
+  std::string json_path;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << kSimHelp;
+      return 0;
+    } else if (a == "--list") {
+      for (const auto& s : scenarios()) std::printf("%-22s %5.1f s  %s\n", s.name.c_str(), s.duration, s.description.c_str());
+      return 0;
+    } else if (a == "--list-params") {
+      SimParams p;
+      std::printf("%-36s %-10s %-22s %s\n", "key", "unit", "default", "meaning");
+      for (const auto& pi : paramRegistry())
+        std::printf("%-36s %-10s %-22s %s\n", pi.key.c_str(), pi.unit.c_str(), formatValue(p, pi).c_str(), pi.help.c_str());
+      std::printf("(scenarios change some defaults; `chore sim NAME --json -` shows the values used)\n");
+      return 0;
+    } else if (a == "--duration") {
+      const std::string v = need(i, argc, argv);
+      char* end = nullptr;
+      req.duration = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0' || !std::isfinite(req.duration) || req.duration <= 0)
+        throw UsageError("--duration: expects a positive number of seconds, got '" + v + "'");
+    } else if (a == "--set") {
+      req.sets.push_back(need(i, argc, argv));
+    } else if (a.rfind("--set=", 0) == 0) {
+      req.sets.push_back(a.substr(6));
+    } else if (a == "--json") {
+      json_path = need(i, argc, argv);
+    } else if (a == "--log") {
+      req.log_path = need(i, argc, argv);
+    } else if (a == "--urdf") {
+      req.urdf = need(i, argc, argv);
+    } else if (a == "--quiet") {
+      req.progress = false;
+    } else if (!a.empty() && a[0] == '-') {
+      throw UsageError("chore sim: unknown option '" + a + "' (see chore sim --help)");
+    } else if (req.scenario.empty()) {
+      req.scenario = a;
+    } else {
+      throw UsageError("chore sim: one scenario at a time, got '" + req.scenario + "' and '" + a + "'");
+    }
+  }
+  if (req.scenario.empty()) throw UsageError("chore sim: which scenario? (chore sim --list)");
+  const json r = runSim(req);
+  if (!json_path.empty()) writeJson(json_path, r);
+  (json_path == "-" ? std::cerr : std::cout) << summaryTable(r);
+  return 0;
+}
+
+int cmdModel(int argc, char** argv) {
+  if (argc < 3 || std::string(argv[2]) == "--help" || std::string(argv[2]) == "-h") {
+    std::cout << kModelHelp;
+    return argc < 3 ? 2 : 0;
+  }
+  if (std::string(argv[2]) != "dump") throw UsageError("chore model: unknown subcommand '" + std::string(argv[2]) + "' (dump)");
+  std::string urdf, json_path = "-";
+  std::vector<double> qv, qdv;
+  long seed = -1;
+  for (int i = 3; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << kModelHelp;
+      return 0;
+    } else if (a == "--q") {
+      qv = parseList("--q", need(i, argc, argv));
+    } else if (a == "--qd") {
+      qdv = parseList("--qd", need(i, argc, argv));
+    } else if (a == "--random") {
+      const std::string v = need(i, argc, argv);
+      char* end = nullptr;
+      seed = std::strtol(v.c_str(), &end, 10);
+      if (v.empty() || *end != '\0' || seed < 0) throw UsageError("--random: expects a seed >= 0, got '" + v + "'");
+    } else if (a == "--urdf") {
+      urdf = need(i, argc, argv);
+    } else if (a == "--json") {
+      json_path = need(i, argc, argv);
+    } else {
+      throw UsageError("chore model dump: unknown option '" + a + "'");
+    }
+  }
+  const Model m = loadUrdf(urdf.empty() ? defaultUrdfPath() : urdf);
+  VectorX q = VectorX::Zero(m.nq), qd = VectorX::Zero(m.nq);
+  if (seed >= 0) {
+    std::mt19937 rng(static_cast<unsigned>(seed));
+    for (int i = 0; i < m.nq; ++i) {
+      const double lo = std::max(m.lower[i], i < m.n_base ? -2.0 : -M_PI), hi = std::min(m.upper[i], i < m.n_base ? 2.0 : M_PI);
+      q[i] = std::uniform_real_distribution<double>(lo, hi)(rng);
+      qd[i] = std::uniform_real_distribution<double>(-1, 1)(rng);
+    }
+  }
+  if (!qv.empty()) {
+    if (static_cast<int>(qv.size()) != m.nq) throw UsageError("--q: expects " + std::to_string(m.nq) + " values, got " + std::to_string(qv.size()));
+    q = Eigen::Map<VectorX>(qv.data(), m.nq);
+  }
+  if (!qdv.empty()) {
+    if (static_cast<int>(qdv.size()) != m.nq) throw UsageError("--qd: expects " + std::to_string(m.nq) + " values, got " + std::to_string(qdv.size()));
+    qd = Eigen::Map<VectorX>(qdv.data(), m.nq);
+  }
+  Data d(m);
+  json j;
+  j["dofs"] = m.coord_name;
+  j["q"] = vectorJson(q);
+  j["qd"] = vectorJson(qd);
+  j["M"] = matrixJson(crba(m, d, q));
+  j["g"] = vectorJson(computeGravity(m, d, q));
+  j["c"] = vectorJson(computeCoriolis(m, d, q, qd));
+  forwardKinematics(m, d, q);
+  for (const char* side : {"right", "left"}) {
+    const int f = m.frameId(std::string(side) + "_tcp");
+    if (f < 0) continue;
+    MatrixX J(6, m.nq);
+    frameJacobian(m, d, f, J);
+    j[std::string("J.") + side] = matrixJson(J);
+    Eigen::Matrix3d R;
+    Eigen::Vector3d p;
+    framePose(m, d, f, R, p);
+    j[std::string("tcp_pos.") + side] = {p.x(), p.y(), p.z()};
+  }
+  j["urdf"] = m.urdf_path;
+  j["urdf_joints"] = m.joint_name;
+  j["coupling"] = matrixJson(m.A);
+  j["armature"] = vectorJson(m.armature);
+  writeJson(json_path, j);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    if (argc < 2) {
+      std::cerr << kTopHelp;
+      return 2;
+    }
+    const std::string cmd = argv[1];
+    if (cmd == "--help" || cmd == "-h" || cmd == "help") {
+      std::cout << kTopHelp;
+      return 0;
+    }
+    if (cmd == "--version") {
+      std::cout << "chore 0.1.0\n";
+      return 0;
+    }
+    if (cmd == "sim") return cmdSim(argc, argv);
+    if (cmd == "model") return cmdModel(argc, argv);
+    if (cmd == "bench") return cmdBench(argc, argv);
+    throw UsageError("unknown command '" + cmd + "' (see chore --help)");
+  } catch (const UsageError& e) {
+    std::cerr << "chore: " << e.what() << "\n";
+    return 2;
+  } catch (const ModelError& e) {
+    std::cerr << "chore: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "chore: failed: " << e.what() << "\n";
+    return 1;
+  }
+}
