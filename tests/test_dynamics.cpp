@@ -211,3 +211,21 @@ TEST(Dynamics, EnergyConservationOfUnactuatedPlant) {
   // and the motion was not trivial
   EXPECT_GT(qd.norm(), 0.1);
 }
+
+// Forward dynamics (world-frame passes) inverts the body-frame RNEA.
+TEST(Dynamics, ForwardDynamicsInvertsRnea) {
+  const Model& m = robot();
+  Data d(m);
+  std::mt19937 rng(9);
+  for (int k = 0; k < 10; ++k) {
+    const VectorX q = randomQ(m, rng), qd = randomV(m.nq, rng, 2.0), tau = randomV(m.nq, rng, 50.0);
+    const VectorX qdd = forwardDynamics(m, d, q, qd, tau);
+    EXPECT_LT((rnea(m, d, q, qd, qdd) - tau).norm(), 1e-8 * (1.0 + tau.norm()));
+    // with the base prescribed, the free rows satisfy the equations of motion
+    const Eigen::Vector3d ab(0.3, -0.2, 0.5);
+    const VectorX qdd2 = forwardDynamicsPrescribed(m, d, q, qd, tau, 3, ab);
+    EXPECT_LT((qdd2.head<3>() - ab).norm(), 1e-15);
+    const VectorX res = rnea(m, d, q, qd, qdd2) - tau;
+    EXPECT_LT(res.tail(m.nq - 3).norm(), 1e-8 * (1.0 + tau.norm()));
+  }
+}

@@ -39,8 +39,18 @@ void jointTransforms(const Model& model, Data& data) {
     Transform& X = data.X_up[i];
     const double qi = data.qu[i];
     if (model.joint_type[i] == JointType::Revolute) {
-      const Matrix3d Rj = Eigen::AngleAxisd(qi, model.axis[i]).toRotationMatrix();
-      X.E.noalias() = Rj.transpose() * T.E;
+      const double c = std::cos(qi), sn = std::sin(qi);
+      const int ax = model.axis_index[i];
+      if (ax >= 0) {
+        // rotation about +e_ax: rows of R_j^T T.E mix the two rows orthogonal to the axis
+        const int a1 = (ax + 1) % 3, a2 = (ax + 2) % 3;
+        X.E.row(ax) = T.E.row(ax);
+        X.E.row(a1) = c * T.E.row(a1) + sn * T.E.row(a2);
+        X.E.row(a2) = -sn * T.E.row(a1) + c * T.E.row(a2);
+      } else {
+        const Matrix3d Rj = Eigen::AngleAxisd(qi, model.axis[i]).toRotationMatrix();
+        X.E.noalias() = Rj.transpose() * T.E;
+      }
       X.r = T.r;
     } else {
       X.E = T.E;
@@ -88,8 +98,8 @@ double Model::totalMass() const {
 
 Data::Data(const Model& model)
     : X_up(model.nu), oR(model.nu), op(model.nu), v(model.nu), a(model.nu), f(model.nu),
-      Ic(model.nu), qu(model.nu), vu(model.nu), au(model.nu), tau_u(model.nu), tau(model.nq),
-      Mu(model.nu, model.nu), Tmp(model.nu, model.nq), M(model.nq, model.nq), J6(6, model.nq),
+      Ic(model.nu), Iw(model.nu), Sw(model.nu), qu(model.nu), vu(model.nu), au(model.nu), tau_u(model.nu), tau(model.nq),
+      Mu(model.nu, model.nu), M(model.nq, model.nq), J6(6, model.nq),
       g(model.nq), c(model.nq), h(model.nq), qdd(model.nq), tmp1(model.nq), tmp2(model.nq),
       tmp3(model.nq), llt(model.nq), llt_sub(model.nq), M_sub(model.nq, model.nq),
       rhs_sub(model.nq) {
@@ -104,12 +114,10 @@ void forwardKinematics(const Model& model, Data& data, const VectorX& q) {
   jointTransforms(model, data);
 }
 
-const VectorX& rnea(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
-                    const VectorX& qdd, bool with_gravity) {
-  toUrdf(model, q, data.qu);
-  toUrdf(model, qd, data.vu);
-  toUrdf(model, qdd, data.au);
-  jointTransforms(model, data);
+namespace {
+
+// RNEA passes on data.qu (transforms current), data.vu, data.au.
+void rneaCore(const Model& model, Data& data, const VectorX& qdd, bool with_gravity) {
   Vector6d a0 = Vector6d::Zero();
   if (with_gravity) a0.tail<3>() = -model.gravity;
   for (int i = 0; i < model.nu; ++i) {
@@ -134,36 +142,106 @@ const VectorX& rnea(const Model& model, Data& data, const VectorX& q, const Vect
   }
   fromUrdfForces(model, data.tau_u, data.tau);
   data.tau += model.armature.cwiseProduct(qdd);
+}
+
+void worldQuantities(const Model& model, Data& data);
+void crbaWorld(const Model& model, Data& data);
+void rneaWorld(const Model& model, Data& data, const VectorX& qdd, bool with_gravity);
+
+}  // namespace
+
+const VectorX& rnea(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
+                    const VectorX& qdd, bool with_gravity) {
+  toUrdf(model, q, data.qu);
+  toUrdf(model, qd, data.vu);
+  toUrdf(model, qdd, data.au);
+  jointTransforms(model, data);
+  rneaCore(model, data, qdd, with_gravity);
   return data.tau;
 }
 
 const MatrixX& crba(const Model& model, Data& data, const VectorX& q) {
   toUrdf(model, q, data.qu);
   jointTransforms(model, data);
-  for (int i = 0; i < model.nu; ++i) data.Ic[i] = model.inertia[i];
-  data.Mu.setZero();  // pairs that are neither ancestor nor descendant stay zero
-  for (int i = model.nu - 1; i >= 0; --i) {
-    Vector6d F = inertiaTimes(data.Ic[i], motionSubspace(model, i));
-    data.Mu(i, i) = motionSubspace(model, i).dot(F);
-    int j = i;
-    while (model.parent[j] >= 0) {
-      F = forceToParent(data.X_up[j], F);
-      j = model.parent[j];
-      data.Mu(i, j) = data.Mu(j, i) = motionSubspace(model, j).dot(F);
-    }
-    const int p = model.parent[i];
-    if (p >= 0) addInertiaToParent(data.X_up[i], data.Ic[i], data.Ic[p]);
-  }
-  // M = A^T Mu A, with A sparse
-  data.Tmp.setZero();
-  for (int j = 0; j < model.nu; ++j)
-    for (const auto& t : model.terms[j]) data.Tmp.col(t.coord) += t.coeff * data.Mu.col(j);
-  data.M.setZero();
-  for (int i = 0; i < model.nu; ++i)
-    for (const auto& t : model.terms[i]) data.M.row(t.coord) += t.coeff * data.Tmp.row(i);
-  data.M.diagonal() += model.armature;
+  worldQuantities(model, data);
+  crbaWorld(model, data);
   return data.M;
 }
+
+namespace {
+// Body inertias and joint motion subspaces in world coordinates (transforms current).
+void worldQuantities(const Model& model, Data& data) {
+  for (int i = 0; i < model.nu; ++i) {
+    Transform X;  // world -> body i
+    X.E = data.oR[i].transpose();
+    X.r = data.op[i];
+    data.Iw[i] = Inertia{};
+    addInertiaToParent(X, model.inertia[i], data.Iw[i]);
+    const Vector3d a = data.oR[i] * model.axis[i];
+    Vector6d& S = data.Sw[i];
+    if (model.joint_type[i] == JointType::Revolute) {
+      S.head<3>() = a;
+      S.tail<3>() = data.op[i].cross(a);
+    } else {
+      S.head<3>().setZero();
+      S.tail<3>() = a;
+    }
+  }
+}
+
+// RNEA in world coordinates (Featherstone 2008, Sec. 5.3 in base coordinates) on worldQuantities:
+// no transforms in the passes, the backward pass is a plain sum. Gives data.tau = M qdd + h.
+void rneaWorld(const Model& model, Data& data, const VectorX& qdd, bool with_gravity) {
+  Vector6d a0 = Vector6d::Zero();
+  if (with_gravity) a0.tail<3>() = -model.gravity;
+  for (int i = 0; i < model.nu; ++i) {
+    const int p = model.parent[i];
+    const Vector6d vJ = data.Sw[i] * data.vu[i];
+    if (p < 0) {
+      data.v[i] = vJ;
+      data.a[i] = a0 + data.Sw[i] * data.au[i];
+    } else {
+      data.v[i] = data.v[p] + vJ;
+      data.a[i] = data.a[p] + data.Sw[i] * data.au[i] + crossMotion(data.v[i], vJ);
+    }
+    data.f[i] = inertiaTimes(data.Iw[i], data.a[i]) + crossForce(data.v[i], inertiaTimes(data.Iw[i], data.v[i]));
+  }
+  for (int i = model.nu - 1; i >= 0; --i) {
+    data.tau_u[i] = data.Sw[i].dot(data.f[i]);
+    const int p = model.parent[i];
+    if (p >= 0) data.f[p] += data.f[i];
+  }
+  fromUrdfForces(model, data.tau_u, data.tau);
+  data.tau += model.armature.cwiseProduct(qdd);
+}
+
+// CRBA in world coordinates (as Pinocchio does) on worldQuantities: composite inertias add
+// without transforms, and F = Ic_i S_i stays valid for every ancestor j, M_ij = S_j . F.
+void crbaWorld(const Model& model, Data& data) {
+  for (int i = 0; i < model.nu; ++i) data.Ic[i] = data.Iw[i];
+  data.Mu.setZero();  // pairs that are neither ancestor nor descendant stay zero
+  for (int i = model.nu - 1; i >= 0; --i) {
+    const Vector6d F = inertiaTimes(data.Ic[i], data.Sw[i]);
+    for (int j = i; j >= 0; j = model.parent[j]) data.Mu(i, j) = data.Mu(j, i) = data.Sw[j].dot(F);
+    const int p = model.parent[i];
+    if (p >= 0) {
+      Inertia& P = data.Ic[p];
+      P.m += data.Ic[i].m;
+      P.h += data.Ic[i].h;
+      P.Io += data.Ic[i].Io;
+    }
+  }
+  // M = A^T Mu A with A sparse: M(a, b) = sum over the URDF joints of a and b
+  for (int b = 0; b < model.nq; ++b)
+    for (int a = b; a < model.nq; ++a) {
+      double v = 0.0;
+      for (const auto& ta : model.urdf_of_coord[a])
+        for (const auto& tb : model.urdf_of_coord[b]) v += ta.coeff * tb.coeff * data.Mu(ta.coord, tb.coord);
+      data.M(a, b) = data.M(b, a) = v;
+    }
+  data.M.diagonal() += model.armature;
+}
+}  // namespace
 
 const VectorX& computeGravity(const Model& model, Data& data, const VectorX& q) {
   data.tmp1.setZero();
@@ -284,10 +362,18 @@ Vector6d frameJdotQdot(const Model& model, Data& data, int frame, const VectorX&
 }
 
 const VectorX& forwardDynamics(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
-                               const VectorX& tau) {
+                               const VectorX& tau, bool kinematics_current) {
+  if (!kinematics_current) {
+    toUrdf(model, q, data.qu);
+    jointTransforms(model, data);
+  }
   data.tmp3.setZero();
-  data.h = rnea(model, data, q, qd, data.tmp3, true);
-  crba(model, data, q);
+  toUrdf(model, qd, data.vu);
+  data.au.setZero();
+  worldQuantities(model, data);
+  rneaWorld(model, data, data.tmp3, true);
+  data.h = data.tau;
+  crbaWorld(model, data);
   data.llt.compute(data.M);
   data.qdd = tau - data.h;
   data.llt.solveInPlace(data.qdd);
@@ -296,11 +382,19 @@ const VectorX& forwardDynamics(const Model& model, Data& data, const VectorX& q,
 
 const VectorX& forwardDynamicsPrescribed(const Model& model, Data& data, const VectorX& q,
                                          const VectorX& qd, const VectorX& tau, int np,
-                                         const Eigen::Ref<const VectorX>& qdd_p) {
+                                         const Eigen::Ref<const VectorX>& qdd_p, bool kinematics_current) {
   const int n = model.nq, nf = n - np;
+  if (!kinematics_current) {
+    toUrdf(model, q, data.qu);
+    jointTransforms(model, data);
+  }
   data.tmp3.setZero();
-  data.h = rnea(model, data, q, qd, data.tmp3, true);
-  crba(model, data, q);
+  toUrdf(model, qd, data.vu);
+  data.au.setZero();
+  worldQuantities(model, data);
+  rneaWorld(model, data, data.tmp3, true);
+  data.h = data.tau;
+  crbaWorld(model, data);
   // Fixed-size views into preallocated storage: no allocation.
   auto Mff = data.M_sub.topLeftCorner(nf, nf);
   Mff = data.M.bottomRightCorner(nf, nf);

@@ -161,17 +161,14 @@ void Plant::derivative(double t, const VectorX& q, const VectorX& qd, VectorX& q
       else if (q[i] < model_.lower[i])
         tau_total_[i] -= params_.end_stop_stiffness * (q[i] - model_.lower[i]) + params_.end_stop_damping * std::min(0.0, qd[i]);
     }
-  if (!volumes_.empty() && !surfaces_.empty()) {
-    forwardKinematics(model_, data_, q);
-    addContactForces(qd, record);
-  }
+  forwardKinematics(model_, data_, q);
+  if (!volumes_.empty() && !surfaces_.empty()) addContactForces(qd, record);
   if (!pushes_.empty()) {
-    forwardKinematics(model_, data_, q);
     for (const auto& p : pushes_)
       if (t < p.t_end) addPointForce(model_, data_, p.body, data_.op[p.body] + data_.oR[p.body] * p.point, p.force, tau_total_);
   }
   if (nb == 0) {
-    qdd = forwardDynamics(model_, data_, q, qd, tau_total_);
+    qdd = forwardDynamics(model_, data_, q, qd, tau_total_, true);
     return;
   }
   Vector3d a;
@@ -181,7 +178,7 @@ void Plant::derivative(double t, const VectorX& q, const VectorX& qd, VectorX& q
   } else {
     a = base_acc_;
   }
-  qdd = forwardDynamicsPrescribed(model_, data_, q, qd, tau_total_, nb, a);
+  qdd = forwardDynamicsPrescribed(model_, data_, q, qd, tau_total_, nb, a, true);
 }
 
 void Plant::step() {

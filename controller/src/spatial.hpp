@@ -56,15 +56,20 @@ inline Vector6d inertiaTimes(const Inertia& I, const Vector6d& m) {
   return o;
 }
 
-// X^T I X: a child-frame inertia expressed in the parent frame.
+// X^T I X: a child-frame inertia expressed in the parent frame, added to out.
+// With h~ = E^T h: Io' = E^T Io E - [m sk(r)^2 + sk(r) sk(h~) + sk(h~) sk(r)], expanded with
+// sk(a) sk(b) = b a^T - (a.b) 1 so that no 3x3 products of skew matrices are needed.
 inline void addInertiaToParent(const Transform& X, const Inertia& I, Inertia& out) {
+  if (I.m == 0.0 && I.Io.isZero(0.0)) return;
   const Matrix3d Et = X.E.transpose();
   const Vector3d ht = Et * I.h;
-  const Matrix3d Sr = skew(X.r), Sh = skew(ht);
+  const Vector3d& r = X.r;
   out.m += I.m;
-  out.h += I.m * X.r + ht;
+  out.h += I.m * r + ht;
   out.Io.noalias() += Et * I.Io * X.E;
-  out.Io -= I.m * Sr * Sr + Sr * Sh + Sh * Sr;
+  const double diag = I.m * r.squaredNorm() + 2.0 * r.dot(ht);
+  out.Io.diagonal().array() += diag;
+  out.Io.noalias() -= I.m * r * r.transpose() + ht * r.transpose() + r * ht.transpose();
 }
 
 }  // namespace chore::spatial

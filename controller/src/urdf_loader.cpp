@@ -217,6 +217,13 @@ Model loadUrdfString(const std::string& xml, const std::string& label) {
     }
     for (const auto& t : m.terms[i]) m.A(i, t.coord) += t.coeff;
   }
+  m.urdf_of_coord.assign(m.nq, {});
+  for (int i = 0; i < m.nu; ++i)
+    for (const auto& t : m.terms[i]) m.urdf_of_coord[t.coord].push_back({i, t.coeff});
+  m.axis_index.assign(m.nu, -1);
+  for (int i = 0; i < m.nu; ++i)
+    for (int k = 0; k < 3; ++k)
+      if (m.axis[i] == Eigen::Vector3d::Unit(k)) m.axis_index[i] = k;
   m.armature = VectorX::Zero(m.nq);
   std::regex ar("<chore_armature\\s+joint\\s*=\\s*\"([^\"]+)\"\\s+value\\s*=\\s*\"([^\"]+)\"\\s*/>");
   for (auto it = std::sregex_iterator(xml.begin(), xml.end(), ar); it != std::sregex_iterator(); ++it) {

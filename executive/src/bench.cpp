@@ -121,6 +121,14 @@ void BM_Crba(benchmark::State& st) {
   Data d(rig.model);
   for (auto _ : st) benchmark::DoNotOptimize(crba(rig.model, d, rig.q0).data());
 }
+void BM_ForwardKinematics(benchmark::State& st) {
+  Rig rig;
+  Data d(rig.model);
+  for (auto _ : st) {
+    forwardKinematics(rig.model, d, rig.q0);
+    benchmark::DoNotOptimize(d.op.back().data());
+  }
+}
 void BM_Rnea(benchmark::State& st) {
   Rig rig;
   Data d(rig.model);
@@ -213,6 +221,7 @@ int cmdBench(int argc, char** argv) {
   if (gbench) {
     benchmark::RegisterBenchmark("controller_update", BM_ControllerUpdate);
     benchmark::RegisterBenchmark("plant_step", BM_PlantStep);
+    benchmark::RegisterBenchmark("forward_kinematics", BM_ForwardKinematics);
     benchmark::RegisterBenchmark("crba", BM_Crba);
     benchmark::RegisterBenchmark("rnea", BM_Rnea);
     benchmark::RegisterBenchmark("forward_dynamics_prescribed_base", BM_ForwardDynamicsPrescribedBase);

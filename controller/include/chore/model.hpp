@@ -73,12 +73,15 @@ struct Model {
   std::vector<Transform> X_tree;  // parent body frame -> joint frame at q = 0
   std::vector<JointType> joint_type;
   std::vector<Eigen::Vector3d> axis;  // unit axis in the joint (= body) frame
+  std::vector<int> axis_index;        // 0/1/2 if axis is +x/+y/+z exactly, else -1
   std::vector<Inertia> inertia;       // in the body frame, fixed children merged
   std::vector<std::string> joint_name, body_name;
   std::vector<double> urdf_lower, urdf_upper;  // URDF joint ranges
   // q_urdf[i] = sum over terms[i] of coeff * q[coord]
   std::vector<std::vector<CouplingTerm>> terms;
   MatrixX A;  // nu x nq, the same map as a matrix
+  // per coordinate: the URDF joints it drives, as (urdf joint in .coord, coeff)
+  std::vector<std::vector<CouplingTerm>> urdf_of_coord;
   // per generalized coordinate
   std::vector<std::string> coord_name;
   VectorX lower, upper, effort, velocity;
@@ -121,11 +124,15 @@ struct Data {
   std::vector<Transform> X_up;     // parent -> body at the current q
   std::vector<Eigen::Matrix3d> oR; // body orientation in world
   std::vector<Eigen::Vector3d> op; // body origin in world
-  std::vector<Vector6d> v, a, f;   // spatial velocity, acceleration, force (body coordinates)
-  std::vector<Inertia> Ic;         // composite inertia
+  // spatial velocity, acceleration, force: body coordinates after rnea(), world coordinates
+  // inside the forward-dynamics routines
+  std::vector<Vector6d> v, a, f;
+  std::vector<Inertia> Ic;         // composite inertia (world coordinates in crba)
+  std::vector<Inertia> Iw;         // body inertias in world coordinates
+  std::vector<Vector6d> Sw;        // joint motion subspaces in world coordinates
   VectorX qu, vu, au, tau_u;       // URDF joint space
   VectorX tau;                     // reduced, output of rnea()
-  MatrixX Mu, Tmp;                 // URDF-space inertia, nu x nq temporary
+  MatrixX Mu;                      // URDF-space inertia
   MatrixX M;                       // reduced joint-space inertia, output of crba()
   MatrixX J6;                      // 6 x nq scratch
   VectorX g, c, h, qdd, tmp1, tmp2, tmp3;
@@ -170,14 +177,16 @@ Eigen::Vector3d pointVelocity(const Model& model, const Data& data, int body, co
                               const VectorX& qd);
 // Jdot * qd of a frame (world, linear first): its classical acceleration when qdd = 0.
 Vector6d frameJdotQdot(const Model& model, Data& data, int frame, const VectorX& q, const VectorX& qd);
-// qdd = M^-1 (tau - C qd - g). Returns data.qdd.
+// qdd = M^-1 (tau - C qd - g). Returns data.qdd. kinematics_current: forwardKinematics(q)
+// already ran on data (skips it).
 const VectorX& forwardDynamics(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
-                               const VectorX& tau);
+                               const VectorX& tau, bool kinematics_current = false);
 // The first np coordinates have prescribed accelerations qdd_p (a kinematically controlled
 // base); solve the rest: M_uu qdd_u = tau_u - h_u - M_up qdd_p. Returns data.qdd (all nq).
 const VectorX& forwardDynamicsPrescribed(const Model& model, Data& data, const VectorX& q,
                                          const VectorX& qd, const VectorX& tau, int np,
-                                         const Eigen::Ref<const VectorX>& qdd_p);
+                                         const Eigen::Ref<const VectorX>& qdd_p,
+                                         bool kinematics_current = false);
 double kineticEnergy(const Model& model, Data& data, const VectorX& q, const VectorX& qd);
 double potentialEnergy(const Model& model, Data& data, const VectorX& q);
 
