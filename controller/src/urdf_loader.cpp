@@ -1,4 +1,5 @@
 // Build a chore::Model from a URDF with urdfdom.
+#include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
 #include <cmath>
@@ -149,7 +150,8 @@ struct Builder {
 std::string defaultUrdfPath() { return std::string(CHORE_SOURCE_DIR) + "/controller/models/justin.urdf"; }
 
 Model loadUrdfString(const std::string& xml, const std::string& label) {
-  // urdfdom prints its own diagnostics on stderr through console_bridge; ours is the one line.
+  // urdfdom prints its own diagnostics through console_bridge; ours is the one line.
+  console_bridge::setLogLevel(console_bridge::CONSOLE_BRIDGE_LOG_NONE);
   urdf::ModelInterfaceSharedPtr u = urdf::parseURDF(xml);
   if (!u) throw ModelError("invalid URDF '" + label + "': urdfdom could not parse it");
   if (!u->getRoot()) throw ModelError("invalid URDF '" + label + "': no root link");

@@ -1,0 +1,199 @@
+// The `chore` command end to end: scenarios meet the issue's figures, bad input exits 2 with a
+// one-line reason, runs are deterministic, logs are LCM logs.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <lcm/lcm-cpp.hpp>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+
+using nlohmann::json;
+
+namespace {
+
+struct CmdResult {
+  int code;
+  std::string out, err;
+};
+
+std::string tmpPath(const std::string& name) { return std::string(CHORE_TEST_TMP) + "/" + name; }
+
+CmdResult run(const std::string& args) {
+  const std::string err_file = tmpPath("stderr.txt");
+  const std::string cmd = std::string(CHORE_BIN) + " " + args + " 2>" + err_file;
+  CmdResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  std::ifstream e(err_file);
+  std::stringstream ss;
+  ss << e.rdbuf();
+  r.err = ss.str();
+  return r;
+}
+
+json sim(const std::string& args) {
+  const std::string f = tmpPath("sim.json");
+  const CmdResult r = run("sim " + args + " --quiet --json " + f);
+  EXPECT_EQ(r.code, 0) << r.err;
+  std::ifstream in(f);
+  return json::parse(in);
+}
+
+double num(const json& j, const char* k) {
+  EXPECT_TRUE(j.contains(k) && j[k].is_number()) << k << " missing or null in " << j.dump();
+  return j.contains(k) && j[k].is_number() ? j[k].get<double>() : NAN;
+}
+
+}  // namespace
+
+TEST(Cli, StepSettlesWithinHalfASecondAndIsPassiveWithIdealBase) {
+  const json r = sim("step --set plant.base_lag=0");
+  const json& s = r["summary"];
+  EXPECT_LT(num(s, "settle_time_1cm"), 0.5);
+  EXPECT_LT(num(s, "V_increase_max_per_step"), 1e-6);
+  EXPECT_EQ(num(s, "torque_saturated_cycles"), 0);
+  EXPECT_LT(num(s, "peak_rss_mb"), 100);
+  // the series the issue names, at >= 100 Hz
+  const json& se = r["series"];
+  for (const char* k : {"t", "tcp_pos_err.right", "tcp_rot_err.right", "F_contact.right", "V", "Vdot", "E_kin",
+                        "base_pose", "base_vel", "tau", "tau_rate_max", "S.1", "Sdot.1"})
+    EXPECT_TRUE(se.contains(k)) << k;
+  const auto& t = se["t"];
+  ASSERT_GT(t.size(), 100u);
+  EXPECT_LE(t[1].get<double>() - t[0].get<double>(), 0.01 + 1e-9);
+  EXPECT_EQ(se["F_contact.right"][0].size(), 3u);
+  EXPECT_EQ(se["base_pose"][0].size(), 3u);
+}
+
+TEST(Cli, StepWithBaseLagStillSettles) {
+  const json r = sim("step");
+  EXPECT_LT(num(r["summary"], "settle_time_1cm"), 0.5);
+  EXPECT_TRUE(r["summary"].contains("overshoot_pct"));
+}
+
+// The thesis's central stability result (Fig. 5.9 vs 5.10).
+TEST(Cli, CriticalAdmittanceNeedsCouplingCompensation) {
+  const json with = sim("admittance-critical");
+  EXPECT_LT(num(with["summary"], "V_ratio_5s"), 0.01);
+  EXPECT_LT(num(with["summary"], "V_max_after_5s_ratio"), 0.01);
+  const json without = sim("admittance-critical --set controller.coupling_compensation=false");
+  EXPECT_GT(num(without["summary"], "V_max_after_5s_ratio"), 0.01);
+  EXPECT_FALSE(without["summary"]["converged"].get<bool>());
+}
+
+TEST(Cli, PhysicalInteractionPushIsAbsorbedAndReleased) {
+  const json r = sim("phri");
+  EXPECT_TRUE(r["summary"]["converged"].get<bool>());
+  EXPECT_GT(num(r["summary"], "max_deviation_m"), 0.005);  // the push did move the hand
+  EXPECT_LT(num(r["summary"], "final_pos_err"), 0.005);
+}
+
+TEST(Cli, WallContactForceIsBoundedByTheLimit) {
+  const json r = sim("wall-contact");
+  const json& s = r["summary"];
+  EXPECT_GE(num(s, "normal_force_steady_min"), 9.0);
+  EXPECT_LE(num(s, "normal_force_steady_max"), 10.5);
+  EXPECT_LT(num(s, "tangential_force_steady_max"), 0.5);
+}
+
+TEST(Cli, SameCommandSameLogBytes) {
+  const std::string a = tmpPath("a.lcmlog"), b = tmpPath("b.lcmlog");
+  ASSERT_EQ(run("sim step --duration 1.5 --quiet --log " + a).code, 0);
+  ASSERT_EQ(run("sim step --duration 1.5 --quiet --log " + b).code, 0);
+  std::ifstream fa(a, std::ios::binary), fb(b, std::ios::binary);
+  const std::string sa((std::istreambuf_iterator<char>(fa)), {}), sb((std::istreambuf_iterator<char>(fb)), {});
+  EXPECT_GT(sa.size(), 10000u);
+  EXPECT_TRUE(sa == sb);
+  // and it is an LCM log with every channel, stamped with simulation time
+  lcm::LogFile log(a, "r");
+  ASSERT_TRUE(log.good());
+  std::map<std::string, int> count;
+  int64_t last = -1;
+  bool monotonic = true;
+  while (const lcm::LogEvent* e = log.readNextEvent()) {
+    ++count[e->channel];
+    monotonic &= e->timestamp >= last;
+    last = e->timestamp;
+  }
+  EXPECT_TRUE(monotonic);
+  EXPECT_EQ(count["CHORE_ROBOT_STATE"], 1501);
+  EXPECT_EQ(count["CHORE_JOINT_COMMAND"], 1501);
+  EXPECT_GE(count["CHORE_CONTROLLER_CONFIG"], 2);
+  EXPECT_GT(count["CHORE_CONTROLLER_STATUS"], 100);
+  EXPECT_LE(last, 1500000);
+}
+
+TEST(Cli, BadInputExitsTwoWithOneLineReason) {
+  const std::string bad_urdf = tmpPath("bad.urdf");
+  {
+    std::ofstream f(bad_urdf);
+    f << "<robot name='x'><link name='a'/><joint name='j' type='revolute'><parent link='a'/>";
+  }
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"sim nosuch", "unknown scenario"},
+      {"sim step --set controller.nosuch=1", "unknown key"},
+      {"sim step --set controller.k_tra=nan", "NaN"},
+      {"sim step --set controller.k_tra=-100", ">= 0"},
+      {"sim step --set controller.k_tra=1,2", "1 or 3"},
+      {"sim step --set controller.damping_ratio=3", "damping_ratio"},
+      {"sim step --set controller.force_lower=5", "lower <= 0 <= upper"},
+      {"sim step --set plant.base_lag=abc", "not a number"},
+      {"sim step --duration -1", "duration"},
+      {"sim step --urdf /nonexistent.urdf", "cannot read URDF"},
+      {"sim step --urdf " + bad_urdf, "invalid URDF"},
+      {"sim step --bogus", "unknown option"},
+      {"frobnicate", "unknown command"},
+      {"model dump --q 1,2,3", "expects 22 values"},
+      {"bench nosuch", "unknown benchmark"},
+  };
+  for (const auto& [args, expect] : cases) {
+    const CmdResult r = run(args);
+    EXPECT_EQ(r.code, 2) << args << ": " << r.err;
+    EXPECT_NE(r.err.find(expect), std::string::npos) << args << " said: " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << " said: " << r.err;
+  }
+}
+
+TEST(Cli, ModelDumpIsConsistent) {
+  const CmdResult r = run("model dump --random 3 --json -");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json j = json::parse(r.out);
+  const int n = j["dofs"].size();
+  EXPECT_EQ(n, 22);
+  EXPECT_EQ(j["M"].size(), static_cast<size_t>(n));
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b) EXPECT_NEAR(j["M"][a][b].get<double>(), j["M"][b][a].get<double>(), 1e-12);
+  EXPECT_EQ(j["J.right"].size(), 6u);
+  EXPECT_EQ(j["J.right"][0].size(), static_cast<size_t>(n));
+  EXPECT_EQ(j["coupling"].size(), j["urdf_joints"].size());
+  EXPECT_EQ(j["c"].size(), static_cast<size_t>(n));
+  EXPECT_EQ(j["g"].size(), static_cast<size_t>(n));
+  EXPECT_TRUE(j["urdf"].get<std::string>().find("justin.urdf") != std::string::npos);
+  // the coupling row of torso_4 is -(torso_2 + torso_3)
+  int row = -1;
+  for (size_t i = 0; i < j["urdf_joints"].size(); ++i)
+    if (j["urdf_joints"][i] == "torso_4") row = i;
+  ASSERT_GE(row, 0);
+  double sum = 0;
+  for (const auto& x : j["coupling"][row]) sum += x.get<double>();
+  EXPECT_DOUBLE_EQ(sum, -2.0);
+}
+
+TEST(Cli, HelpEverywhere) {
+  for (const char* c : {"--help", "sim --help", "model --help", "bench --help"}) {
+    const CmdResult r = run(c);
+    EXPECT_EQ(r.code, 0) << c;
+    EXPECT_NE(r.out.find("usage"), std::string::npos) << c;
+  }
+  const CmdResult lp = run("sim --list-params");
+  EXPECT_NE(lp.out.find("controller.coupling_compensation"), std::string::npos);
+  EXPECT_NE(lp.out.find("plant.base_lag"), std::string::npos);
+}

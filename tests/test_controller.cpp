@@ -1,0 +1,190 @@
+// Controller behaviour that does not need a full simulation: validation, the torque as the
+// gradient of the storage function, real-time discipline, malformed LCM input.
+#include <gtest/gtest.h>
+
+#include <lcm/lcm-cpp.hpp>
+#include <random>
+
+#include "alloc_counter.hpp"
+#include "chore/controller.hpp"
+#include "chore/nodes.hpp"
+#include "chore/plant.hpp"
+#include "chore_msgs/robot_state_t.hpp"
+
+using namespace chore;
+
+namespace {
+
+const Model& robot() {
+  static Model m = loadUrdf(defaultUrdfPath());
+  return m;
+}
+
+VectorX home(const Model& m) {
+  VectorX q = VectorX::Zero(m.nq);
+  q[m.coordId("torso_2")] = 0.15;
+  q[m.coordId("torso_3")] = 0.3;
+  const double arm[7] = {-0.5203, 1.4253, -0.8111, 1.2768, -0.2249, -1.5844, -0.2236};
+  for (int i = 0; i < 7; ++i) q[m.coordId("right_arm_" + std::to_string(i + 1))] = arm[i];
+  return q;
+}
+
+ControllerConfig holdConfig(const Model& m, const VectorX& q) {
+  Data d(m);
+  forwardKinematics(m, d, q);
+  Eigen::Matrix3d R;
+  Eigen::Vector3d p;
+  framePose(m, d, m.frameId("right_tcp"), R, p);
+  ControllerConfig c;
+  CartesianTaskConfig t;
+  t.ref_pos = p + Eigen::Vector3d(0.05, -0.02, 0.03);
+  t.ref_quat = Eigen::Quaterniond(R) * Eigen::Quaterniond(Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitY()));
+  c.cartesian.push_back(t);
+  return c;
+}
+
+}  // namespace
+
+TEST(Controller, RejectsInvalidConfigurationsWithReasons) {
+  const Model& m = robot();
+  const VectorX q = home(m);
+  const ControllerConfig good = holdConfig(m, q);
+  EXPECT_EQ(validateConfig(good, m), "");
+  struct Case {
+    std::function<void(ControllerConfig&)> edit;
+    std::string expect;
+  };
+  const std::vector<Case> cases = {
+      {[](ControllerConfig& c) { c.cartesian[0].k_tra.x() = -1; }, "k_tra"},
+      {[](ControllerConfig& c) { c.cartesian[0].k_rot.y() = NAN; }, "k_rot"},
+      {[](ControllerConfig& c) { c.cartesian[0].damping_ratio = 3; }, "damping_ratio"},
+      {[](ControllerConfig& c) { c.cartesian[0].wrench_lower[0] = 5; }, "lower <= 0 <= upper"},
+      {[](ControllerConfig& c) { c.cartesian[0].wrench_upper[2] = NAN; }, "NaN"},
+      {[](ControllerConfig& c) { c.cartesian[0].ref_quat.coeffs() << 0, 0, 0, 2; }, "unit quaternion"},
+      {[](ControllerConfig& c) { c.cartesian.push_back(c.cartesian[0]); }, "duplicate"},
+      {[](ControllerConfig& c) { c.cartesian[0].level = 2; }, "level"},
+      {[](ControllerConfig& c) { c.adm_mass.z() = 0; }, "adm_mass"},
+      {[](ControllerConfig& c) { c.joint_damping = -1; }, "joint_damping"},
+      {[](ControllerConfig& c) { c.status_rate_hz = 5000; }, "status_rate"},
+      {[](ControllerConfig& c) { c.tool_mass[0] = -0.1; }, "tool_mass"},
+  };
+  for (const auto& cs : cases) {
+    ControllerConfig c = good;
+    cs.edit(c);
+    const std::string why = validateConfig(c, m);
+    EXPECT_NE(why.find(cs.expect), std::string::npos) << "got '" << why << "' expected to mention " << cs.expect;
+  }
+  // a rejected configuration leaves the previous one running
+  WholeBodyController ctrl(m);
+  std::string why;
+  ASSERT_TRUE(ctrl.configure(good, 0, q, &why)) << why;
+  ControllerConfig bad = good;
+  bad.config_id = 7;
+  bad.cartesian[0].k_tra.x() = -5;
+  EXPECT_FALSE(ctrl.configure(bad, 0, q, &why));
+  EXPECT_EQ(ctrl.config().config_id, good.config_id);
+}
+
+// At rest, tau (minus gravity) is -dV_imp/dq: finite differences of the storage function.
+TEST(Controller, TorqueIsNegativeGradientOfStorageAtRest) {
+  const Model& m = robot();
+  const VectorX q = home(m);
+  ControllerConfig cfg = holdConfig(m, q);
+  cfg.base_active = false;
+  cfg.gravity_compensation = false;
+  WholeBodyController ctrl(m);
+  std::string why;
+  ASSERT_TRUE(ctrl.configure(cfg, 0, q, &why)) << why;
+  const VectorX zero = VectorX::Zero(m.nq);
+  const VectorX tau = ctrl.update(0, q, zero).tau;
+  const double h = 1e-6;
+  for (int j = m.n_base; j < m.nq; ++j) {
+    VectorX qp = q, qm = q;
+    qp[j] += h;
+    qm[j] -= h;
+    WholeBodyController c1(m), c2(m);
+    c1.configure(cfg, 0, q, &why);
+    c2.configure(cfg, 0, q, &why);
+    const double dV = (c1.update(0, qp, zero).V_imp - c2.update(0, qm, zero).V_imp) / (2 * h);
+    EXPECT_NEAR(tau[j], -dV, 1e-4 * (1 + std::abs(dV))) << m.coord_name[j];
+  }
+}
+
+TEST(Controller, NoHeapAllocationInTheCycle) {
+  const Model& m = robot();
+  VectorX q = home(m);
+  const ControllerConfig cfg = holdConfig(m, q);
+  WholeBodyController ctrl(m);
+  std::string why;
+  ASSERT_TRUE(ctrl.configure(cfg, 0, q, &why));
+  Plant plant(m, PlantParams{});
+  Tool tool;
+  tool.tip = Eigen::Vector3d(0.12, 0, 0);
+  tool.tip_radius = 0.03;
+  plant.attachTool(kRight, tool);
+  Surface floor;
+  plant.addSurface(floor);
+  plant.setState(q, VectorX::Zero(m.nq));
+  for (int k = 0; k < 10; ++k) {
+    const auto& o = ctrl.update(plant.time(), plant.q(), plant.qd());
+    plant.setCommand(o.tau, o.base_vel, o.base_acc);
+    plant.step();
+  }
+  // the counter counts: an Eigen vector and a std::vector allocate
+  const uint64_t a0 = heapAllocations();
+  { VectorX v(1000); v.setZero(); std::vector<int> w(10); EXPECT_EQ(w.size(), 10u); }
+  EXPECT_GE(heapAllocations() - a0, 2u);
+  const uint64_t a1 = heapAllocations();
+  for (int k = 0; k < 500; ++k) {
+    const auto& o = ctrl.update(plant.time(), plant.q(), plant.qd());
+    plant.setCommand(o.tau, o.base_vel, o.base_acc);
+    plant.step();
+  }
+  EXPECT_EQ(heapAllocations() - a1, 0u);
+}
+
+// A malformed or truncated message is counted and dropped; the controller keeps running.
+TEST(ControllerNode, DropsMalformedMessagesAndKeepsRunning) {
+  const Model& m = robot();
+  lcm::LCM lcm("memq://");
+  ASSERT_TRUE(lcm.good());
+  ControllerNode node(lcm, m);
+  chore_msgs::robot_state_t s{};
+  s.version = chore_msgs::robot_state_t::VERSION;
+  s.n = m.nq;
+  const VectorX q = home(m);
+  s.q.assign(q.data(), q.data() + m.nq);
+  s.qd.assign(m.nq, 0.0);
+  s.tau_measured.assign(m.nq, 0.0);
+  auto drain = [&] {
+    while (lcm.handleTimeout(0) > 0) {
+    }
+  };
+  s.utime = 1000;
+  lcm.publish(channels::kState, &s);
+  drain();
+  EXPECT_EQ(node.cycles(), 1);
+  // garbage, a truncated copy of a valid message, a wrong dimension, NaN
+  const uint8_t garbage[7] = {1, 2, 3, 4, 5, 6, 7};
+  lcm.publish(channels::kState, garbage, sizeof garbage);
+  std::vector<uint8_t> buf(s.getEncodedSize());
+  s.encode(buf.data(), 0, buf.size());
+  lcm.publish(channels::kState, buf.data(), buf.size() / 2);
+  chore_msgs::robot_state_t wrong = s;
+  wrong.n = 5;
+  wrong.q.resize(5);
+  wrong.qd.resize(5);
+  wrong.tau_measured.resize(5);
+  lcm.publish(channels::kState, &wrong);
+  chore_msgs::robot_state_t nan = s;
+  nan.q[4] = NAN;
+  lcm.publish(channels::kState, &nan);
+  lcm.publish(channels::kConfig, garbage, sizeof garbage);
+  drain();
+  EXPECT_EQ(node.droppedMessages(), 5);
+  EXPECT_EQ(node.cycles(), 1);
+  s.utime = 2000;
+  lcm.publish(channels::kState, &s);
+  drain();
+  EXPECT_EQ(node.cycles(), 2);  // still running
+}
