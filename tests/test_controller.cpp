@@ -188,3 +188,110 @@ TEST(ControllerNode, DropsMalformedMessagesAndKeepsRunning) {
   drain();
   EXPECT_EQ(node.cycles(), 2);  // still running
 }
+
+// Both TCPs under Cartesian impedance at once, closed loop with the plant (no LCM).
+TEST(Controller, BothHandsConvergeToTheirReferences) {
+  const Model& m = robot();
+  VectorX q = home(m);
+  const double arm[7] = {-0.5203, 1.4253, -0.8111, 1.2768, -0.2249, -1.5844, -0.2236};
+  const double mirror[7] = {-1, 1, -1, 1, -1, 1, -1};
+  for (int i = 0; i < 7; ++i) q[m.coordId("left_arm_" + std::to_string(i + 1))] = arm[i] * mirror[i];
+  Data d(m);
+  forwardKinematics(m, d, q);
+  ControllerConfig cfg;
+  Eigen::Vector3d target[2];
+  for (int s = 0; s < 2; ++s) {
+    Eigen::Matrix3d R;
+    Eigen::Vector3d p;
+    framePose(m, d, m.frameId(s ? "left_tcp" : "right_tcp"), R, p);
+    CartesianTaskConfig t;
+    t.name = s ? "cartesian_left" : "cartesian_right";
+    t.side = s;
+    target[s] = p + Eigen::Vector3d(0.05, s ? 0.03 : -0.03, 0.04);
+    t.ref_pos = target[s];
+    t.ref_quat = Eigen::Quaterniond(R);
+    t.traj_duration = 0.5;  // quintic
+    cfg.cartesian.push_back(t);
+  }
+  WholeBodyController ctrl(m);
+  std::string why;
+  ASSERT_TRUE(ctrl.configure(cfg, 0, q, &why)) << why;
+  Plant plant(m, PlantParams{});
+  plant.setState(q, VectorX::Zero(m.nq));
+  for (int k = 0; k < 3000; ++k) {
+    const auto& o = ctrl.update(plant.time(), plant.q(), plant.qd());
+    plant.setCommand(o.tau, o.base_vel, o.base_acc);
+    plant.step();
+  }
+  const auto& o = ctrl.update(plant.time(), plant.q(), plant.qd());
+  for (int s = 0; s < 2; ++s) {
+    EXPECT_LT(o.pos_err[s], 2e-3) << s;
+    EXPECT_LT((o.tcp_pose[s].head<3>() - target[s]).norm(), 2e-3) << s;
+  }
+  EXPECT_LT(o.E_kin, 1e-3);
+}
+
+// Contact with a box: a sphere pressed 1 mm into its top feels k * depth upwards, and the
+// wrist sensor sees it.
+TEST(Plant, SphereOnBoxTopGivesSpringForce) {
+  const Model& m = robot();
+  const VectorX q = home(m);
+  Data d(m);
+  forwardKinematics(m, d, q);
+  Eigen::Matrix3d R;
+  Eigen::Vector3d p;
+  framePose(m, d, m.frameId("right_tcp"), R, p);
+  PlantParams pp;
+  Plant plant(m, pp);
+  Tool tool;
+  tool.tip = Eigen::Vector3d(0.1, 0, 0);
+  tool.tip_radius = 0.02;
+  plant.attachTool(kRight, tool);
+  const Eigen::Vector3d tip = p + R * tool.tip;
+  Surface box;
+  box.type = Surface::Box;
+  box.name = "table";
+  box.half = Eigen::Vector3d(0.03, 0.03, 0.05);  // small: only the tool tip reaches it
+  box.point = tip - Eigen::Vector3d(0, 0, tool.tip_radius - 0.001 + box.half.z());
+  plant.addSurface(box);
+  plant.setState(q, VectorX::Zero(m.nq));
+  VectorX g = computeGravity(m, d, q);
+  plant.setCommand(g, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+  plant.step();
+  ASSERT_EQ(plant.contacts().size(), 1u);
+  const ContactInfo& c = plant.contacts().front();
+  EXPECT_EQ(c.surface, "table");
+  EXPECT_NEAR(c.force_w.z(), pp.contact_stiffness * 0.001, 0.3 * pp.contact_stiffness * 0.001);
+  EXPECT_LE(c.force_w.head<2>().norm(), pp.friction * c.force_w.z() + 1e-9);  // inside the friction cone
+  // the sensor reports the same force in the TCP frame
+  const Vector6d w = plant.tcpWrench(kRight);
+  EXPECT_NEAR((R * w.head<3>() - c.force_w).norm(), 0.0, 0.05 * c.force_w.norm() + 1e-9);
+}
+
+// A perturbed plant (the controller's model is off by +-10 % masses, 5 cm centres of mass)
+// keeps the hand near its reference under the impedance: the gravity mismatch leaves an error
+// of a few centimetres at 500 N/m, and the task-free null space sags slowly.
+TEST(Plant, PerturbedModelDiffersAndStaysControllable) {
+  const Model& m = robot();
+  Model pm = m;
+  perturbModel(pm, 42, 0.1, 0.05);
+  double dm = 0;
+  for (int i = 0; i < m.nu; ++i) dm = std::max(dm, std::abs(pm.inertia[i].m - m.inertia[i].m) / std::max(1e-9, m.inertia[i].m));
+  EXPECT_GT(dm, 0.01);
+  EXPECT_LE(dm, 0.1 + 1e-12);
+  const VectorX q = home(m);
+  ControllerConfig cfg = holdConfig(m, q);
+  WholeBodyController ctrl(m);
+  std::string why;
+  ASSERT_TRUE(ctrl.configure(cfg, 0, q, &why));
+  Plant plant(pm, PlantParams{});
+  plant.setState(q, VectorX::Zero(m.nq));
+  for (int k = 0; k < 4000; ++k) {
+    const auto& o = ctrl.update(plant.time(), plant.q(), plant.qd());
+    plant.setCommand(o.tau, o.base_vel, o.base_acc);
+    plant.step();
+  }
+  const auto& o = ctrl.update(plant.time(), plant.q(), plant.qd());
+  EXPECT_TRUE(o.finite);
+  EXPECT_LT(o.pos_err[0], 0.05);
+}

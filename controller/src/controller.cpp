@@ -53,6 +53,7 @@ std::string validateConfig(const ControllerConfig& c, const Model& model) {
   for (int s = 0; s < 2; ++s) {
     if (!std::isfinite(c.tool_mass[s]) || c.tool_mass[s] < 0) return "tool_mass must be finite and >= 0 [kg]";
     if (!finiteVec(c.tool_com[s])) return "tool_com must be finite [m]";
+    if (!finiteVec(c.tool_tip[s]) || c.tool_tip[s].norm() > 2.0) return "tool_tip must be finite and within 2 m of the TCP";
   }
   if (model.n_base != 3 && c.base_active) return "base_active needs a model with a planar base";
   return "";
@@ -106,7 +107,10 @@ struct WholeBodyController::Impl {
     yb = VectorX::Zero(model.nq);
     cvec = VectorX::Zero(model.nq);
     tmp_u = VectorX::Zero(nu);
-    for (int s = 0; s < 2; ++s) tcp_frame[s] = model.frameId(std::string(sideName(s)) + "_tcp");
+    for (int s = 0; s < 2; ++s) {
+      tcp_frame[s] = model.frameId(std::string(sideName(s)) + "_tool");
+      if (tcp_frame[s] < 0) tcp_frame[s] = model.frameId(std::string(sideName(s)) + "_tcp");
+    }
     out.tau = VectorX::Zero(model.nq);
     for (auto& p : out.tcp_pose) p.setZero();
     for (auto& p : out.tcp_ref) p.setZero();
@@ -140,12 +144,18 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
     ts.reference(t, p, qq);
     current.push_back({ts.cfg.side, {p, qq}});
   }
-  const bool tools_changed = !I.configured || cfg.tool_mass != I.cfg.tool_mass || cfg.tool_com != I.cfg.tool_com;
+  const bool tools_changed = !I.configured || cfg.tool_mass != I.cfg.tool_mass || cfg.tool_com != I.cfg.tool_com ||
+                             cfg.tool_tip != I.cfg.tool_tip;
   if (tools_changed) {
     I.model = I.base_model;
-    for (int s = 0; s < 2; ++s)
-      if (cfg.tool_mass[s] > 0)
-        attachPayload(I.model, I.model.frameId(std::string(sideName(s)) + "_tcp"), cfg.tool_mass[s], cfg.tool_com[s]);
+    for (int s = 0; s < 2; ++s) {
+      const int tcp = I.model.frameId(std::string(sideName(s)) + "_tcp");
+      if (cfg.tool_mass[s] > 0) attachPayload(I.model, tcp, cfg.tool_mass[s], cfg.tool_com[s]);
+      Frame tool = I.model.frames[tcp];
+      tool.name = std::string(sideName(s)) + "_tool";
+      tool.placement.r += tool.placement.E.transpose() * cfg.tool_tip[s];
+      I.model.frames.push_back(tool);
+    }
     I.data = Data(I.model);
     I.resize();
   }
@@ -155,7 +165,7 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
     if (!tc.active) continue;
     TaskState ts;
     ts.cfg = tc;
-    ts.frame = I.model.frameId(std::string(sideName(tc.side)) + "_tcp");
+    ts.frame = I.model.frameId(std::string(sideName(tc.side)) + "_tool");
     ts.p1 = tc.ref_pos;
     ts.q1 = tc.ref_quat.normalized();
     ts.T = tc.traj_duration;

@@ -49,7 +49,10 @@ chore_msgs::controller_config_t configToMsg(const ControllerConfig& c) {
   m.status_rate_hz = c.status_rate_hz;
   for (int s = 0; s < 2; ++s) {
     m.tool_mass[s] = c.tool_mass[s];
-    for (int i = 0; i < 3; ++i) m.tool_com[s][i] = c.tool_com[s][i];
+    for (int i = 0; i < 3; ++i) {
+      m.tool_com[s][i] = c.tool_com[s][i];
+      m.tool_tip[s][i] = c.tool_tip[s][i];
+    }
   }
   return m;
 }
@@ -102,6 +105,7 @@ bool configFromMsg(const chore_msgs::controller_config_t& m, ControllerConfig* c
   for (int s = 0; s < 2; ++s) {
     o.tool_mass[s] = m.tool_mass[s];
     o.tool_com[s] = Eigen::Vector3d(m.tool_com[s][0], m.tool_com[s][1], m.tool_com[s][2]);
+    o.tool_tip[s] = Eigen::Vector3d(m.tool_tip[s][0], m.tool_tip[s][1], m.tool_tip[s][2]);
   }
   *c = o;
   return true;

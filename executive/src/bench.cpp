@@ -66,6 +66,9 @@ struct Rig {
     cfg.cartesian.push_back(t);
     cfg.tool_mass[kRight] = 0.3;
     cfg.tool_com[kRight] = tool.com;
+    cfg.tool_tip[kRight] = Eigen::Vector3d(0.15, 0, 0);
+    p0 += R * cfg.tool_tip[kRight];
+    cfg.cartesian[0].ref_pos = p0;
     std::string why;
     if (!ctrl.configure(cfg, 0.0, q0, &why)) throw std::runtime_error(why);
   }

@@ -353,12 +353,15 @@ json runSim(const SimRequest& req) {
   Eigen::Matrix3d R0;
   Eigen::Vector3d p0;
   framePose(model, d, model.frameId("right_tcp"), R0, p0);
+  // the controlled point: the tool's working point, the surface of its tip along TCP x
+  const Eigen::Vector3d tool_tip(p.tool_length + p.tool_radius, 0, 0);
+  p0 += R0 * tool_tip;
 
   if (info->name == "wall-contact") {
     Surface wall;
     wall.name = "wall";
     wall.normal = -Eigen::Vector3d::UnitX();  // facing the robot
-    wall.point = Eigen::Vector3d(p0.x() + p.tool_length + p.tool_radius + p.wall_gap, 0, 0);
+    wall.point = Eigen::Vector3d(p0.x() + p.wall_gap, 0, 0);
     plant.addSurface(wall);
   }
 
@@ -386,6 +389,7 @@ json runSim(const SimRequest& req) {
   cfg.status_rate_hz = p.status_rate;
   cfg.tool_mass[kRight] = p.tool_mass;
   cfg.tool_com[kRight] = tool.com;
+  cfg.tool_tip[kRight] = tool_tip;
   {
     const std::string why = validateConfig(cfg, model);
     if (!why.empty()) throw UsageError("invalid controller parameters: " + why);

@@ -47,6 +47,8 @@ struct ControllerConfig {
   double status_rate_hz = 100.0;
   std::array<double, 2> tool_mass{0.0, 0.0};
   std::array<Eigen::Vector3d, 2> tool_com{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  // working point of the tool in the TCP frame: the controlled frame ("<side>_tool", TCP axes)
+  std::array<Eigen::Vector3d, 2> tool_tip{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
 };
 
 // Empty when valid, else a one-line reason naming the field and the rule.
@@ -57,7 +59,8 @@ struct ControllerOutput {
   VectorX tau;                  // nq; base rows are zero (the base is velocity-controlled)
   Eigen::Vector3d base_vel = Eigen::Vector3d::Zero(), base_acc = Eigen::Vector3d::Zero();
   double V = 0, Vdot = 0, P_diss = 0, E_kin = 0, V_imp = 0;
-  std::array<Eigen::Matrix<double, 7, 1>, 2> tcp_pose, tcp_ref;  // p, quat (w x y z)
+  // pose of the controlled frame (TCP + tool tip) and its reference: p, quat (w x y z)
+  std::array<Eigen::Matrix<double, 7, 1>, 2> tcp_pose, tcp_ref;
   std::array<double, 2> pos_err{0, 0}, rot_err{0, 0};
   std::array<Vector6d, 2> wrench_spring;
   Eigen::Vector3d base_vel_des = Eigen::Vector3d::Zero();
