@@ -10,6 +10,8 @@
 #include <vector>
 
 #include "bench.hpp"
+#include "chore/knowledge.hpp"
+#include "cli_util.hpp"
 #include "chore/model.hpp"
 #include "params.hpp"
 #include "sim.hpp"
@@ -29,6 +31,7 @@ const char* kTopHelp =
     "  sim SCENARIO     simulate plant + controller on simulated time (chore sim --help)\n"
     "  model dump       dynamics of the robot model at a configuration, as JSON\n"
     "  bench NAME       benchmarks (chore bench --help)\n"
+    "  kb COMMAND       the object knowledge base (chore kb --help)\n"
     "\n"
     "Every command takes --help and --json FILE (- for stdout).\n"
     "Exit codes: 0 ok, 1 run failed, 2 usage or input error.\n";
@@ -49,17 +52,6 @@ const char* kModelHelp =
     "Prints the model's dynamics at q, qd as JSON: dofs, q, qd, M, g, c (= C(q,qd) qd),\n"
     "J.right, J.left (6 x n, world frame at the TCP, linear rows first), urdf, urdf_joints,\n"
     "coupling (A with q_urdf = A q). Without --json the JSON goes to stdout.\n";
-
-void writeJson(const std::string& path, const json& j) {
-  if (path == "-") {
-    std::cout << j.dump() << "\n";
-    return;
-  }
-  std::ofstream f(path);
-  if (!f) throw UsageError("cannot write '" + path + "'");
-  f << j.dump() << "\n";
-  if (!f) throw UsageError("failed writing '" + path + "'");
-}
 
 std::vector<double> parseList(const std::string& flag, const std::string& s) {
   std::vector<double> v;
@@ -86,11 +78,6 @@ json matrixJson(const MatrixX& M) {
 
 json vectorJson(const VectorX& v) { return json(std::vector<double>(v.data(), v.data() + v.size())); }
 
-std::string need(int& i, int argc, char** argv) {
-  if (i + 1 >= argc) throw UsageError(std::string(argv[i]) + " needs a value");
-  return argv[++i];
-}
-
 int cmdSim(int argc, char** argv) {
   SimRequest req;
   std::string json_path;
@@ -110,21 +97,21 @@ int cmdSim(int argc, char** argv) {
       std::printf("(scenarios change some defaults; `chore sim NAME --json -` shows the values used)\n");
       return 0;
     } else if (a == "--duration") {
-      const std::string v = need(i, argc, argv);
+      const std::string v = needValue(i, argc, argv);
       char* end = nullptr;
       req.duration = std::strtod(v.c_str(), &end);
       if (v.empty() || *end != '\0' || !std::isfinite(req.duration) || req.duration <= 0)
         throw UsageError("--duration: expects a positive number of seconds, got '" + v + "'");
     } else if (a == "--set") {
-      req.sets.push_back(need(i, argc, argv));
+      req.sets.push_back(needValue(i, argc, argv));
     } else if (a.rfind("--set=", 0) == 0) {
       req.sets.push_back(a.substr(6));
     } else if (a == "--json") {
-      json_path = need(i, argc, argv);
+      json_path = needValue(i, argc, argv);
     } else if (a == "--log") {
-      req.log_path = need(i, argc, argv);
+      req.log_path = needValue(i, argc, argv);
     } else if (a == "--urdf") {
-      req.urdf = need(i, argc, argv);
+      req.urdf = needValue(i, argc, argv);
     } else if (a == "--quiet") {
       req.progress = false;
     } else if (!a.empty() && a[0] == '-') {
@@ -157,18 +144,18 @@ int cmdModel(int argc, char** argv) {
       std::cout << kModelHelp;
       return 0;
     } else if (a == "--q") {
-      qv = parseList("--q", need(i, argc, argv));
+      qv = parseList("--q", needValue(i, argc, argv));
     } else if (a == "--qd") {
-      qdv = parseList("--qd", need(i, argc, argv));
+      qdv = parseList("--qd", needValue(i, argc, argv));
     } else if (a == "--random") {
-      const std::string v = need(i, argc, argv);
+      const std::string v = needValue(i, argc, argv);
       char* end = nullptr;
       seed = std::strtol(v.c_str(), &end, 10);
       if (v.empty() || *end != '\0' || seed < 0) throw UsageError("--random: expects a seed >= 0, got '" + v + "'");
     } else if (a == "--urdf") {
-      urdf = need(i, argc, argv);
+      urdf = needValue(i, argc, argv);
     } else if (a == "--json") {
-      json_path = need(i, argc, argv);
+      json_path = needValue(i, argc, argv);
     } else {
       throw UsageError("chore model dump: unknown option '" + a + "'");
     }
@@ -239,8 +226,12 @@ int main(int argc, char** argv) {
     if (cmd == "sim") return cmdSim(argc, argv);
     if (cmd == "model") return cmdModel(argc, argv);
     if (cmd == "bench") return cmdBench(argc, argv);
+    if (cmd == "kb") return cmdKb(argc, argv);
     throw UsageError("unknown command '" + cmd + "' (see chore --help)");
   } catch (const UsageError& e) {
+    std::cerr << "chore: " << e.what() << "\n";
+    return 2;
+  } catch (const kb::KbError& e) {
     std::cerr << "chore: " << e.what() << "\n";
     return 2;
   } catch (const ModelError& e) {

@@ -1,0 +1,18 @@
+// Small helpers shared by the `chore` subcommands.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "params.hpp"
+
+namespace chore::cli {
+
+// Writes JSON to a file, or to stdout for "-"; UsageError when the file cannot be written.
+void writeJson(const std::string& path, const nlohmann::json& j);
+// The value after option argv[i] (advancing i); UsageError when there is none.
+std::string needValue(int& i, int argc, char** argv);
+
+int cmdKb(int argc, char** argv);
+
+}  // namespace chore::cli

@@ -1,0 +1,259 @@
+// What every knowledge-base key means: type, unit, documented default, rule.
+#include <cmath>
+#include <sstream>
+
+#include "chore/knowledge.hpp"
+
+namespace chore::kb {
+
+using nlohmann::json;
+
+namespace {
+
+json numJson(double v) {
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  return v;
+}
+
+double numFromJson(const json& j) {
+  if (j.is_number()) return j.get<double>();
+  if (j.is_string()) {
+    const std::string s = j.get<std::string>();
+    if (s == "inf" || s == "+inf" || s == ".inf") return INFINITY;
+    if (s == "-inf" || s == "-.inf") return -INFINITY;
+  }
+  throw KbError(KbError::Input, "expected a number, got " + j.dump());
+}
+
+Value mkNum(double v) {
+  Value x;
+  x.type = Value::Number;
+  x.num = v;
+  return x;
+}
+Value mkVec(std::vector<double> v) {
+  Value x;
+  x.type = Value::Vector;
+  x.vec = std::move(v);
+  return x;
+}
+Value mkStr(const std::string& s) {
+  Value x;
+  x.type = Value::String;
+  x.str = s;
+  return x;
+}
+Value mkLst(std::vector<std::string> l) {
+  Value x;
+  x.type = Value::List;
+  x.list = std::move(l);
+  return x;
+}
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\n");
+  if (b == std::string::npos) return "";
+  return s.substr(b, s.find_last_not_of(" \t\n") - b + 1);
+}
+
+}  // namespace
+
+json Value::toJson() const {
+  switch (type) {
+    case Number:
+      return numJson(num);
+    case Vector: {
+      json a = json::array();
+      for (double v : vec) a.push_back(numJson(v));
+      return a;
+    }
+    case String:
+      return str;
+    case List:
+      return list;
+  }
+  return nullptr;
+}
+
+Value Value::fromJson(const json& j) {
+  if (j.is_number() || (j.is_string() && (j == "inf" || j == "-inf" || j == "+inf"))) return mkNum(numFromJson(j));
+  if (j.is_string()) return mkStr(j.get<std::string>());
+  if (j.is_array()) {
+    bool all_num = !j.empty(), all_str = true;
+    for (const auto& e : j) {
+      const bool isnum = e.is_number() || (e.is_string() && (e == "inf" || e == "-inf" || e == "+inf"));
+      all_num &= isnum;
+      all_str &= e.is_string();
+    }
+    if (all_num) {
+      std::vector<double> v;
+      for (const auto& e : j) v.push_back(numFromJson(e));
+      return mkVec(v);
+    }
+    if (all_str) return mkLst(j.get<std::vector<std::string>>());
+  }
+  throw KbError(KbError::Input, "unsupported value " + j.dump());
+}
+
+std::string Value::text() const {
+  auto n = [](double v) {
+    if (std::isinf(v)) return std::string(v > 0 ? "inf" : "-inf");
+    std::ostringstream o;
+    o << v;
+    return o.str();
+  };
+  switch (type) {
+    case Number:
+      return n(num);
+    case Vector: {
+      std::string s = "[";
+      for (size_t i = 0; i < vec.size(); ++i) s += (i ? ", " : "") + n(vec[i]);
+      return s + "]";
+    }
+    case String:
+      return str;
+    case List: {
+      std::string s = "[";
+      for (size_t i = 0; i < list.size(); ++i) s += (i ? ", " : "") + list[i];
+      return s + "]";
+    }
+  }
+  return "";
+}
+
+const std::vector<std::string>& knownTasks() {
+  // the controller's task library (thesis Ch. 3 and 4, default hierarchy Ch. 6)
+  static const std::vector<std::string> t = {
+      "cartesian_impedance",    "joint_impedance",         "joint_damping",
+      "end_stops",              "singularity_avoidance",   "self_collision_avoidance",
+      "environment_collision_avoidance", "torso_workspace", "platform_singularity_avoidance"};
+  return t;
+}
+
+const std::vector<std::string>& knownSteps() {
+  static const std::vector<std::string> s = {"fetch_tool", "drive", "place_base", "approach",
+                                             "execute", "retreat", "stow_tool"};
+  return s;
+}
+
+const std::vector<std::string>& knownActuators() {
+  static const std::vector<std::string> a = {"right_arm", "left_arm", "torso", "base", "neck"};
+  return a;
+}
+
+const std::vector<ParamSpec>& schema() {
+  const double inf = INFINITY;
+  using V = Value;
+  static const std::vector<ParamSpec> s = {
+      // ---- tools
+      {"tool", "mass", V::Number, 0, "kg", mkNum(0.3), 0, 20, false, "", "tool mass"},
+      {"tool", "com", V::Vector, 3, "m", mkVec({0.1, 0, 0}), -2, 2, false, "", "centre of mass in the TCP frame"},
+      {"tool", "tcp_offset", V::Vector, 3, "m", mkVec({0.2, 0, 0}), -2, 2, false, "",
+       "working point of the tool in the hand's TCP frame (the controlled frame)"},
+      {"tool", "footprint", V::Vector, 2, "m", mkVec({0.1, 0.02}), 0.001, 2, false, "", "contact footprint: width, length"},
+      {"tool", "grasp", V::String, 0, "-", mkStr("right"), 0, 0, false, "hand", "hand that holds it: right, left or both"},
+      {"tool", "storage", V::String, 0, "-", mkStr(""), 0, 0, false, "target_or_empty", "target where the tool is stowed"},
+      // ---- targets
+      {"target", "position", V::Vector, 3, "m", mkVec({0, 0, 0}), -100, 100, false, "", "position in the home (world)"},
+      {"target", "yaw", V::Number, 0, "rad", mkNum(0), -7, 7, false, "", "heading about world z"},
+      {"target", "size", V::Vector, 3, "m", mkVec({0.1, 0.1, 0.1}), 0, 50, false, "",
+       "extent: surfaces width, height (or length), thickness; objects x, y, z"},
+      {"target", "surface_normal", V::Vector, 3, "-", mkVec({0, 0, 1}), -1, 1, false, "unit",
+       "outward unit normal of the working surface (world)"},
+      // ---- chores
+      {"chore", "tool", V::String, 0, "-", mkStr(""), 0, 0, false, "tool", "the tool this chore uses"},
+      {"chore", "target_class", V::String, 0, "-", mkStr(""), 0, 0, false, "target_class", "class of targets it works on"},
+      {"chore", "steps", V::List, 0, "-", mkLst(knownSteps()), 0, 0, false, "step", "action template: ordered symbolic steps"},
+      {"chore", "actuators", V::List, 0, "-", mkLst({"right_arm", "torso", "base"}), 0, 0, false, "actuator",
+       "actuators used (Table 7.1)"},
+      {"chore", "hierarchy", V::List, 0, "-", mkLst({"cartesian_impedance", "joint_impedance"}), 0, 0, false, "task",
+       "controller tasks, top priority first (Table 7.1)"},
+      {"chore", "cartesian.stiffness.translational", V::Vector, 3, "N/m", mkVec({500, 500, 500}), 0, 1e5, false, "",
+       "tool-frame x y z"},
+      {"chore", "cartesian.stiffness.rotational", V::Vector, 3, "Nm/rad", mkVec({50, 50, 50}), 0, 1e4, false, "",
+       "tool-frame x y z"},
+      {"chore", "cartesian.damping_ratio", V::Number, 0, "-", mkNum(0.7), 0, 2, false, "", "Double Diagonalization"},
+      {"chore", "cartesian.force_limit.lower", V::Vector, 3, "N", mkVec({-inf, -inf, -inf}), -inf, 0, true, "",
+       "lower spring force limit per tool axis (-inf: none)"},
+      {"chore", "cartesian.force_limit.upper", V::Vector, 3, "N", mkVec({inf, inf, inf}), 0, inf, true, "",
+       "upper spring force limit per tool axis (inf: none)"},
+      {"chore", "cartesian.torque_limit.lower", V::Vector, 3, "Nm", mkVec({-inf, -inf, -inf}), -inf, 0, true, "", ""},
+      {"chore", "cartesian.torque_limit.upper", V::Vector, 3, "Nm", mkVec({inf, inf, inf}), 0, inf, true, "", ""},
+      {"chore", "joint_impedance.stiffness", V::Number, 0, "Nm/rad", mkNum(30), 0, 1e4, false, "", "spring on q - q_des"},
+      {"chore", "joint_impedance.damping_ratio", V::Number, 0, "-", mkNum(0.7), 0, 2, false, "", ""},
+      {"chore", "joint_damping", V::Number, 0, "Nm s/rad", mkNum(2), 0, 1e3, false, "", "upper-body joint damping"},
+      {"chore", "end_stops.stiffness", V::Number, 0, "Nm/rad", mkNum(200), 0, 1e5, false, "", "(3.58)-(3.59)"},
+      {"chore", "end_stops.margin", V::Number, 0, "rad", mkNum(0.1), 0, 1, false, "", "activation distance to the limit"},
+      {"chore", "singularity_avoidance.threshold", V::Number, 0, "-", mkNum(0.03), 0, 1, false, "",
+       "manipulability m_kin,0 below which the potential (3.56) acts"},
+      {"chore", "singularity_avoidance.gain", V::Number, 0, "Nm", mkNum(1), 0, 1e3, false, "", ""},
+      {"chore", "self_collision.force_max", V::Number, 0, "N", mkNum(25), 0, 1e3, false, "", "F_max (Table 3.1)"},
+      {"chore", "self_collision.d0", V::Number, 0, "m", mkNum(0.15), 0.001, 1, false, "", "activation distance (Table 3.1)"},
+      {"chore", "self_collision.damping_ratio", V::Number, 0, "-", mkNum(0.7), 0, 2, false, "", "(3.11)-(3.23)"},
+      {"chore", "environment_collision.force_max", V::Number, 0, "N", mkNum(50), 0, 1e3, false, "", ""},
+      {"chore", "environment_collision.d0", V::Number, 0, "m", mkNum(0.2), 0.001, 2, false, "", ""},
+      {"chore", "reference_offset", V::Number, 0, "m", mkNum(0.05), 0, 0.5, false, "",
+       "reference behind the surface, so that the force limit bounds the contact force (Sec. 7.3)"},
+      {"chore", "path.lane_spacing", V::Number, 0, "m", mkNum(0.1), 0.001, 2, false, "", "distance between lanes"},
+      {"chore", "path.overlap", V::Number, 0, "-", mkNum(0.2), 0, 0.9, false, "", "fraction of the footprint overlapped"},
+      {"chore", "path.speed", V::Number, 0, "m/s", mkNum(0.1), 0.001, 2, false, "", "tool speed along the path"},
+      {"chore", "monitor.position_tolerance", V::Number, 0, "m", mkNum(0.02), 0, 1, false, "", "converged below this"},
+      {"chore", "monitor.stall_time", V::Number, 0, "s", mkNum(2), 0.01, 600, false, "",
+       "T: local minimum when the error stays above tolerance while S_i and E_kin stop falling"},
+      {"chore", "monitor.conflict_ratio", V::Number, 0, "-", mkNum(0.2), 0, 1, false, "",
+       "a level is starved when r_i = |tau_i^p| / |tau_i| stays below this for T"},
+      {"chore", "monitor.force_saturation_time", V::Number, 0, "s", mkNum(3), 0.01, 600, false, "",
+       "force limit saturated longer than this is a detection"},
+      {"chore", "monitor.max_retries", V::Number, 0, "-", mkNum(2), 0, 20, false, "integer", "replans before giving up"},
+  };
+  return s;
+}
+
+Value parseValue(const ParamSpec& spec, const std::string& text0) {
+  std::string text = trim(text0);
+  const std::string where = spec.key + ": ";
+  // strip the unit if given
+  if (spec.unit != "-" && text.size() > spec.unit.size() &&
+      text.compare(text.size() - spec.unit.size(), spec.unit.size(), spec.unit) == 0)
+    text = trim(text.substr(0, text.size() - spec.unit.size()));
+  if (!text.empty() && text.front() == '[' && text.back() == ']') text = text.substr(1, text.size() - 2);
+  std::vector<std::string> items;
+  {
+    std::stringstream ss(text);
+    std::string item;
+    while (std::getline(ss, item, ',')) items.push_back(trim(item));
+    if (text.empty()) items.clear();
+  }
+  auto number = [&](const std::string& s) -> double {
+    if (s == "inf" || s == "+inf" || s == "∞") return INFINITY;
+    if (s == "-inf" || s == "-∞") return -INFINITY;
+    char* end = nullptr;
+    const double v = std::strtod(s.c_str(), &end);
+    if (s.empty() || *end != '\0') {
+      // a value with another unit than the key's
+      throw KbError(KbError::Input, where + "'" + s + "' is not a number" +
+                                        (spec.unit != "-" ? " in " + spec.unit : ""));
+    }
+    return v;
+  };
+  switch (spec.type) {
+    case Value::Number:
+      if (items.size() != 1) throw KbError(KbError::Input, where + "expects one value, got '" + text0 + "'");
+      return mkNum(number(items[0]));
+    case Value::Vector: {
+      std::vector<double> v;
+      for (const auto& i : items) v.push_back(number(i));
+      if (v.size() == 1 && spec.dim > 1) v.assign(spec.dim, v[0]);
+      if (static_cast<int>(v.size()) != spec.dim)
+        throw KbError(KbError::Input, where + "expects " + std::to_string(spec.dim) + " values, got " + std::to_string(v.size()));
+      return mkVec(v);
+    }
+    case Value::String:
+      return mkStr(text);
+    case Value::List:
+      return mkLst(items);
+  }
+  return Value{};
+}
+
+}  // namespace chore::kb
