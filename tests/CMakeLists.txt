@@ -17,3 +17,10 @@ target_compile_definitions(test_cli PRIVATE CHORE_BIN="$<TARGET_FILE:chore>" CHO
 target_link_libraries(test_cli nlohmann_json::nlohmann_json PkgConfig::LCM GTest::gtest_main)
 add_dependencies(test_cli chore)
 add_test(NAME cli COMMAND test_cli)
+
+find_package(SQLite3 REQUIRED)
+add_executable(test_knowledge test_knowledge.cpp)
+target_compile_definitions(test_knowledge PRIVATE CHORE_BIN="$<TARGET_FILE:chore>" CHORE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
+target_link_libraries(test_knowledge chore_knowledge SQLite::SQLite3 GTest::gtest_main)
+add_dependencies(test_knowledge chore)
+add_test(NAME knowledge COMMAND test_knowledge)

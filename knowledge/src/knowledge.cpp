@@ -174,12 +174,14 @@ std::vector<std::string> validateState(const State& st) {
 }
 
 // ---- a thin sqlite3 wrapper -----------------------------------------------------------------
+KbError sqlError(sqlite3* db, int rc, const std::string& what);
+
 struct Stmt {
   sqlite3_stmt* s = nullptr;
   sqlite3* db;
   Stmt(sqlite3* d, const std::string& sql) : db(d) {
-    if (sqlite3_prepare_v2(d, sql.c_str(), -1, &s, nullptr) != SQLITE_OK)
-      throw KbError(KbError::Io, std::string("knowledge base: ") + sqlite3_errmsg(d));
+    const int rc = sqlite3_prepare_v2(d, sql.c_str(), -1, &s, nullptr);
+    if (rc != SQLITE_OK) throw sqlError(d, rc, "read");
   }
   ~Stmt() { sqlite3_finalize(s); }
   Stmt& bind(int i, const std::string& v) {
@@ -466,13 +468,16 @@ json entityJson(const Entity& e) {
   return {{"kind", e.kind}, {"class", e.cls}, {"description", e.description}, {"params", params}};
 }
 
-Entity entityFromJson(const std::string& name, const json& j) {
+// An entity of the file, applied over base (the stored entity, or defaults for a new one).
+Entity entityFromJson(const std::string& name, const json& j, const Entity* base) {
   if (!j.is_object()) throw KbError(KbError::Input, "import: entity '" + name + "' must be an object");
   for (const char* f : {"kind", "class", "params"})
     if (!j.contains(f)) throw KbError(KbError::Input, "import: entity '" + name + "' lacks '" + f + "'");
   if (!j["kind"].is_string() || !j["class"].is_string() || !j["params"].is_object())
     throw KbError(KbError::Input, "import: entity '" + name + "': kind and class must be strings, params an object");
-  Entity e = newEntity(name, j["kind"].get<std::string>(), j["class"].get<std::string>());
+  Entity e = base && base->kind == j["kind"].get<std::string>() ? *base
+                                                                  : newEntity(name, j["kind"].get<std::string>(), j["class"].get<std::string>());
+  e.cls = j["class"].get<std::string>();
   if (j.contains("description")) {
     if (!j["description"].is_string()) throw KbError(KbError::Input, "import: '" + name + "'.description must be a string");
     e.description = j["description"].get<std::string>();
@@ -563,6 +568,30 @@ KnowledgeBase::KnowledgeBase(const std::string& path) : impl_(std::make_unique<I
     I.version = latest;
   }
   sqlite3_exec(I.db, "PRAGMA journal_mode=WAL", nullptr, nullptr, nullptr);  // fails harmlessly read-only
+  // Keys this version of chore knows but the file lacks (an older database) get their
+  // documented defaults, in one audited transaction.
+  auto missing = [](const State& st) {
+    for (const auto& [n, e] : st)
+      for (const auto& sp : schema())
+        if (sp.kind == e.kind && !e.params.count(sp.key)) return true;
+    return false;
+  };
+  if (missing(I.snapshot())) {
+    const int rc = sqlite3_exec(I.db, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr);
+    if (rc != SQLITE_OK) throw sqlError(I.db, rc, "fill defaults in '" + path + "'");
+    try {
+      const State before = I.load();
+      State after = before;
+      for (auto& [n, e] : after)
+        for (const auto& sp : schema())
+          if (sp.kind == e.kind && !e.params.count(sp.key)) e.params[sp.key] = sp.def;
+      I.writeDiff(before, after, 0);
+      exec(I.db, "COMMIT", "fill defaults");
+    } catch (...) {
+      sqlite3_exec(I.db, "ROLLBACK", nullptr, nullptr, nullptr);
+      throw;
+    }
+  }
 }
 
 void KnowledgeBase::createAtVersion(const std::string& path, int version) {
@@ -666,11 +695,12 @@ std::vector<std::string> KnowledgeBase::importJson(const json& doc, bool dry_run
   if (!doc.is_object() || !doc.contains("entities") || !doc["entities"].is_object())
     throw KbError(KbError::Input, "import: expected an object with 'entities' (as chore kb export writes)");
   if (doc.contains("format") && doc["format"] != "chore-kb") throw KbError(KbError::Input, "import: not a chore-kb file");
-  std::map<std::string, Entity> incoming;
-  for (const auto& [n, j] : doc["entities"].items()) incoming[n] = entityFromJson(n, j);
   return impl_->mutate(
       [&](State& st) {
-        for (const auto& [n, e] : incoming) st[n] = e;
+        for (const auto& [n, j] : doc["entities"].items()) {
+          const auto it = st.find(n);
+          st[n] = entityFromJson(n, j, it == st.end() ? nullptr : &it->second);
+        }
       },
       dry_run);
 }
