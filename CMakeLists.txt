@@ -23,6 +23,7 @@ set(CHORE_DATA_DIR ${CMAKE_SOURCE_DIR})
 add_subdirectory(messages)
 add_subdirectory(controller)
 add_subdirectory(knowledge)
+add_subdirectory(planner)
 add_subdirectory(executive)
 
 enable_testing()

@@ -1,8 +1,8 @@
 # The `chore` command. The executive proper (missions, replanning) lands here too.
 find_package(yaml-cpp REQUIRED)
-add_library(chore_cli STATIC src/params.cpp src/sim.cpp src/cli_util.cpp src/kb_cmd.cpp)
+add_library(chore_cli STATIC src/params.cpp src/sim.cpp src/cli_util.cpp src/kb_cmd.cpp src/plan_cmd.cpp)
 target_include_directories(chore_cli PUBLIC src)
-target_link_libraries(chore_cli PUBLIC chore_control chore_knowledge nlohmann_json::nlohmann_json yaml-cpp)
+target_link_libraries(chore_cli PUBLIC chore_control chore_knowledge chore_planner nlohmann_json::nlohmann_json yaml-cpp)
 
 add_executable(chore src/main.cpp src/bench.cpp src/alloc_counter.cpp)
 target_link_libraries(chore PRIVATE chore_cli benchmark::benchmark)

@@ -24,3 +24,10 @@ target_compile_definitions(test_knowledge PRIVATE CHORE_BIN="$<TARGET_FILE:chore
 target_link_libraries(test_knowledge chore_knowledge SQLite::SQLite3 GTest::gtest_main)
 add_dependencies(test_knowledge chore)
 add_test(NAME knowledge COMMAND test_knowledge)
+
+add_executable(test_planner test_planner.cpp)
+target_compile_definitions(test_planner PRIVATE CHORE_BIN="$<TARGET_FILE:chore>" CHORE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
+target_include_directories(test_planner PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+target_link_libraries(test_planner chore_planner ${OCTOMAP_LIBRARIES} nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(test_planner chore)
+add_test(NAME planner COMMAND test_planner)

@@ -14,5 +14,7 @@ void writeJson(const std::string& path, const nlohmann::json& j);
 std::string needValue(int& i, int argc, char** argv);
 
 int cmdKb(int argc, char** argv);
+int cmdScene(int argc, char** argv);
+int cmdPlan(int argc, char** argv);
 
 }  // namespace chore::cli

@@ -11,6 +11,7 @@
 
 #include "bench.hpp"
 #include "chore/knowledge.hpp"
+#include "chore/planner.hpp"
 #include "cli_util.hpp"
 #include "chore/model.hpp"
 #include "params.hpp"
@@ -32,6 +33,8 @@ const char* kTopHelp =
     "  model dump       dynamics of the robot model at a configuration, as JSON\n"
     "  bench NAME       benchmarks (chore bench --help)\n"
     "  kb COMMAND       the object knowledge base (chore kb --help)\n"
+    "  scene build|show the home as an OctoMap (chore scene --help)\n"
+    "  plan base        platform paths with OMPL (chore plan --help)\n"
     "\n"
     "Every command takes --help and --json FILE (- for stdout).\n"
     "Exit codes: 0 ok, 1 run failed, 2 usage or input error.\n";
@@ -227,10 +230,15 @@ int main(int argc, char** argv) {
     if (cmd == "model") return cmdModel(argc, argv);
     if (cmd == "bench") return cmdBench(argc, argv);
     if (cmd == "kb") return cmdKb(argc, argv);
+    if (cmd == "scene") return cmdScene(argc, argv);
+    if (cmd == "plan") return cmdPlan(argc, argv);
     throw UsageError("unknown command '" + cmd + "' (see chore --help)");
   } catch (const UsageError& e) {
     std::cerr << "chore: " << e.what() << "\n";
     return 2;
+  } catch (const planner::PlannerError& e) {
+    std::cerr << "chore: " << e.what() << "\n";
+    return e.kind == planner::PlannerError::Input ? 2 : 1;
   } catch (const kb::KbError& e) {
     std::cerr << "chore: " << e.what() << "\n";
     return 2;

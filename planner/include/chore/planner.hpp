@@ -1,0 +1,131 @@
+// Geometric planning for the wheeled humanoid: a home as an OctoMap, robot-vs-map collision with
+// FCL behind a 2-D broadphase, and OMPL platform paths in SE(2) with a time parameterization.
+// Composed like OMPL itself: map + robot footprint + checker + planner, each replaceable.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace octomap {
+class OcTree;
+}
+
+namespace chore::planner {
+
+class PlannerError : public std::runtime_error {
+ public:
+  enum Kind { Input, Failed };
+  PlannerError(Kind k, const std::string& w) : std::runtime_error(w), kind(k) {}
+  Kind kind;
+};
+
+// A scene description: axis-aligned boxes (optionally rotated about z) in a bounded home.
+struct SceneBox {
+  std::string name;
+  Eigen::Vector3d center, size;
+  double yaw = 0;
+};
+struct SceneDescription {
+  std::string name;
+  Eigen::Vector3d min, max;
+  double resolution = 0.05;
+  std::vector<SceneBox> boxes;
+};
+SceneDescription loadSceneDescription(const std::string& path);  // JSON
+std::string defaultScenePath();                                    // data/scenes/home.json
+
+// The map the planner works in: an OctoMap plus its bounds and a 2-D column summary (for each
+// x-y cell the lowest and highest occupied z), which is the broadphase of the checker.
+class Map {
+ public:
+  static Map fromScene(const SceneDescription& scene);
+  // .bt (binary) or .ot; PlannerError(Input) for a missing, corrupt or empty file
+  static Map load(const std::string& path);
+  void save(const std::string& path) const;  // .bt
+  ~Map();
+  Map(Map&&) noexcept;
+  Map& operator=(Map&&) noexcept;
+
+  const octomap::OcTree& octree() const;
+  std::shared_ptr<const octomap::OcTree> sharedOctree() const;
+  double resolution() const;
+  Eigen::Vector3d min() const;
+  Eigen::Vector3d max() const;
+  size_t occupiedLeaves() const;
+  // broadphase: is any occupied voxel in the column of (x, y) between z0 and z1?
+  bool columnOccupied(double x, double y, double z0, double z1) const;
+  // top view as SVG or PNG (occupied cells, darker when taller; optional path overlay)
+  void writeSvg(const std::string& path, const std::vector<Eigen::Vector3d>& base_path = {}) const;
+  void writePng(const std::string& path, const std::vector<Eigen::Vector3d>& base_path = {}) const;
+
+ private:
+  Map();
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The robot for base planning: boxes in the base frame (x forward, z up) covering the platform
+// with its legs and the upper body in the driving posture, grown by a clearance margin.
+struct Footprint {
+  struct Box {
+    Eigen::Vector3d center, size;
+  };
+  std::vector<Box> boxes;
+  static Footprint justinDriving(double margin);
+};
+
+// Collision of the footprint at a base pose (x, y, theta) against the map: a 2-D column test
+// rejects poses far from anything; near obstacles FCL decides (box vs fcl::OcTree).
+class CollisionChecker {
+ public:
+  CollisionChecker(const Map& map, const Footprint& footprint);
+  ~CollisionChecker();
+  bool inBounds(const Eigen::Vector3d& pose) const;
+  bool free(const Eigen::Vector3d& pose) const;
+  long fclCalls() const;
+  const Map& map() const;
+  const Footprint& footprint() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+struct BasePlanRequest {
+  Eigen::Vector3d start, goal;  // x [m], y [m], theta [rad]
+  std::string planner = "rrtconnect";  // rrtconnect, prmstar, bitstar, informedrrtstar
+  double time_limit = 2.0;             // [s] wall-clock cap: a solve never hangs
+  long max_iterations = 200000;        // deterministic termination for anytime planners
+  // [m] the farthest footprint point moves between checks; with a clearance margin >= half of
+  // it, the swept robot without margin is collision-free (no obstacle is thinner than 0)
+  double check_resolution = 0.05;
+  double v_max = 0.5, w_max = 1.0, a_max = 0.5, alpha_max = 1.0;  // base limits
+};
+
+struct TrajectoryPoint {
+  double t;
+  Eigen::Vector3d pose, vel;
+};
+
+struct BasePlan {
+  bool success = false;
+  std::string reason;
+  std::vector<Eigen::Vector3d> path;  // simplified waypoints
+  double length = 0;                  // translational length [m]
+  double rotation = 0;                // total |dtheta| [rad]
+  double time_ms = 0;                 // planning + simplification, wall clock
+  std::vector<TrajectoryPoint> trajectory;  // time-parameterized at 10 Hz
+  double duration = 0;
+};
+
+// Plans with OMPL; seed makes the result reproducible (OMPL's RNG is seeded once, before any
+// planner exists, from the first seed a process uses).
+BasePlan planBase(const CollisionChecker& checker, const BasePlanRequest& req, unsigned seed);
+// Interpolate a waypoint path so that no footprint point moves more than step between samples.
+std::vector<Eigen::Vector3d> densify(const std::vector<Eigen::Vector3d>& path, double step, double radius);
+// Largest distance of a footprint point from the base origin in the x-y plane.
+double footprintRadius(const Footprint& f);
+
+}  // namespace chore::planner

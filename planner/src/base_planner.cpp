@@ -1,0 +1,259 @@
+#include <fcl/geometry/octree/octree.h>
+#include <fcl/geometry/shape/box.h>
+#include <fcl/narrowphase/collision.h>
+#include <ompl/base/objectives/PathLengthOptimizationObjective.h>
+#include <ompl/base/spaces/SE2StateSpace.h>
+#include <ompl/geometric/PathSimplifier.h>
+#include <ompl/geometric/SimpleSetup.h>
+#include <ompl/geometric/planners/informedtrees/BITstar.h>
+#include <ompl/geometric/planners/prm/PRMstar.h>
+#include <ompl/geometric/planners/rrt/InformedRRTstar.h>
+#include <ompl/geometric/planners/rrt/RRTConnect.h>
+#include <ompl/util/Console.h>
+#include <ompl/util/RandomNumbers.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "chore/planner.hpp"
+
+namespace chore::planner {
+
+using Eigen::Vector3d;
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+Footprint Footprint::justinDriving(double m) {
+  Footprint f;
+  // Driving: legs retracted and arms tucked, so that the robot is about 0.9 m wide overall as
+  // Rollin' Justin is when it passes doors (Sec. 2.3.1). Platform 0.8 m square up to 0.6 m,
+  // upper body 0.6 m deep and 0.9 m wide from 0.6 m to 1.9 m.
+  f.boxes.push_back({Vector3d(0, 0, 0.3), Vector3d(0.8 + 2 * m, 0.8 + 2 * m, 0.6)});
+  f.boxes.push_back({Vector3d(0.1, 0, 1.25), Vector3d(0.6 + 2 * m, 0.9 + 2 * m, 1.3)});
+  return f;
+}
+
+double footprintRadius(const Footprint& f) {
+  double r = 0;
+  for (const auto& b : f.boxes)
+    for (int sx : {-1, 1})
+      for (int sy : {-1, 1}) r = std::max(r, std::hypot(b.center.x() + sx * b.size.x() / 2, b.center.y() + sy * b.size.y() / 2));
+  return r;
+}
+
+struct CollisionChecker::Impl {
+  const Map& map;
+  Footprint fp;
+  std::shared_ptr<fcl::OcTree<double>> tree;
+  std::unique_ptr<fcl::CollisionObject<double>> tree_obj;
+  std::vector<std::unique_ptr<fcl::CollisionObject<double>>> boxes;
+  mutable long fcl_calls = 0;
+  Impl(const Map& m, const Footprint& f) : map(m), fp(f) {
+    tree = std::make_shared<fcl::OcTree<double>>(m.sharedOctree());
+    tree_obj = std::make_unique<fcl::CollisionObject<double>>(tree);
+    for (const auto& b : fp.boxes) boxes.push_back(std::make_unique<fcl::CollisionObject<double>>(
+                                        std::make_shared<fcl::Box<double>>(b.size.x(), b.size.y(), b.size.z())));
+  }
+};
+
+CollisionChecker::CollisionChecker(const Map& map, const Footprint& fp) : impl_(std::make_unique<Impl>(map, fp)) {}
+CollisionChecker::~CollisionChecker() = default;
+long CollisionChecker::fclCalls() const { return impl_->fcl_calls; }
+
+const Map& CollisionChecker::map() const { return impl_->map; }
+const Footprint& CollisionChecker::footprint() const { return impl_->fp; }
+
+bool CollisionChecker::inBounds(const Vector3d& pose) const {
+  const Vector3d lo = impl_->map.min(), hi = impl_->map.max();
+  return pose.allFinite() && pose.x() >= lo.x() && pose.x() <= hi.x() && pose.y() >= lo.y() && pose.y() <= hi.y();
+}
+
+bool CollisionChecker::free(const Vector3d& pose) const {
+  if (!inBounds(pose)) return false;
+  const Impl& I = *impl_;
+  const double c = std::cos(pose.z()), s = std::sin(pose.z()), res = I.map.resolution();
+  for (size_t k = 0; k < I.fp.boxes.size(); ++k) {
+    const auto& b = I.fp.boxes[k];
+    const Vector3d cw(pose.x() + c * b.center.x() - s * b.center.y(), pose.y() + s * b.center.x() + c * b.center.y(), b.center.z());
+    const double ex = 0.5 * (std::abs(c) * b.size.x() + std::abs(s) * b.size.y());
+    const double ey = 0.5 * (std::abs(s) * b.size.x() + std::abs(c) * b.size.y());
+    const double z0 = cw.z() - b.size.z() / 2, z1 = cw.z() + b.size.z() / 2;
+    // broadphase: the columns under the box's x-y bounding rectangle
+    bool near = false;
+    for (double x = cw.x() - ex; x <= cw.x() + ex + res && !near; x += res)
+      for (double y = cw.y() - ey; y <= cw.y() + ey + res && !near; y += res)
+        near = I.map.columnOccupied(std::min(x, cw.x() + ex), std::min(y, cw.y() + ey), z0, z1);
+    if (!near) continue;
+    // narrow phase: FCL box against the octree
+    ++I.fcl_calls;
+    fcl::Transform3d T = fcl::Transform3d::Identity();
+    T.translation() = cw;
+    T.linear() = Eigen::AngleAxisd(pose.z(), Vector3d::UnitZ()).toRotationMatrix();
+    I.boxes[k]->setTransform(T);
+    I.boxes[k]->computeAABB();
+    fcl::CollisionRequest<double> req;
+    fcl::CollisionResult<double> result;
+    fcl::collide(I.boxes[k].get(), I.tree_obj.get(), req, result);
+    if (result.isCollision()) return false;
+  }
+  return true;
+}
+
+std::vector<Vector3d> densify(const std::vector<Vector3d>& path, double step, double radius) {
+  std::vector<Vector3d> out;
+  if (path.empty()) return out;
+  out.push_back(path.front());
+  for (size_t i = 1; i < path.size(); ++i) {
+    const Vector3d a = path[i - 1], b = path[i];
+    double dth = std::remainder(b.z() - a.z(), 2 * M_PI);
+    const double move = (b - a).head<2>().norm() + radius * std::abs(dth);
+    const int n = std::max(1, static_cast<int>(std::ceil(move / step)));
+    for (int k = 1; k <= n; ++k) {
+      const double f = double(k) / n;
+      out.push_back(Vector3d(a.x() + f * (b.x() - a.x()), a.y() + f * (b.y() - a.y()), a.z() + f * dth));
+    }
+  }
+  return out;
+}
+
+namespace {
+
+// Trapezoidal profile over distance d with limits v, a: duration and s(t) in [0, 1].
+struct Trapezoid {
+  double d, v, a, T, ta;
+  Trapezoid(double dist, double vmax, double amax) : d(dist), v(vmax), a(amax) {
+    if (d <= 0) {
+      T = ta = 0;
+      return;
+    }
+    ta = v / a;
+    if (a * ta * ta > d) {  // triangular
+      ta = std::sqrt(d / a);
+      v = a * ta;
+      T = 2 * ta;
+    } else {
+      T = 2 * ta + (d - a * ta * ta) / v;
+    }
+  }
+  // progress (fraction of d) and its rate, for a profile stretched to duration Tn >= T
+  void at(double t, double Tn, double& s, double& sd) const {
+    if (d <= 0 || Tn <= 0) {
+      s = 1, sd = 0;
+      return;
+    }
+    const double k = T / Tn, tt = t * k;  // time scaling keeps the shape, lowers the peaks
+    double x, xd;
+    if (tt < ta) {
+      x = 0.5 * a * tt * tt, xd = a * tt;
+    } else if (tt < T - ta) {
+      x = 0.5 * a * ta * ta + v * (tt - ta), xd = v;
+    } else {
+      const double r = std::max(0.0, T - tt);
+      x = d - 0.5 * a * r * r, xd = a * r;
+    }
+    s = std::clamp(x / d, 0.0, 1.0);
+    sd = xd * k / d;
+  }
+};
+
+bool g_seeded = false;
+
+}  // namespace
+
+BasePlan planBase(const CollisionChecker& checker, const BasePlanRequest& req, unsigned seed) {
+  BasePlan out;
+  if (!checker.inBounds(req.start)) throw PlannerError(PlannerError::Input, "start is outside the map");
+  if (!checker.inBounds(req.goal)) throw PlannerError(PlannerError::Input, "goal is outside the map");
+  if (!checker.free(req.start)) throw PlannerError(PlannerError::Input, "start is in collision");
+  if (!checker.free(req.goal)) throw PlannerError(PlannerError::Input, "goal is in collision");
+  if (!(req.time_limit > 0 && req.time_limit <= 600)) throw PlannerError(PlannerError::Input, "time limit must be in (0, 600] s");
+  if (!(req.check_resolution > 0 && req.check_resolution <= 0.2)) throw PlannerError(PlannerError::Input, "check resolution must be in (0, 0.2] m");
+  ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
+  if (!g_seeded) {  // OMPL seeds every RNG from this one, before any planner exists
+    ompl::RNG::setSeed(seed);
+    g_seeded = true;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  auto space = std::make_shared<ob::SE2StateSpace>();
+  ob::RealVectorBounds bounds(2);
+  const Vector3d lo = checker.map().min(), hi = checker.map().max();
+  bounds.setLow(0, lo.x());
+  bounds.setHigh(0, hi.x());
+  bounds.setLow(1, lo.y());
+  bounds.setHigh(1, hi.y());
+  space->setBounds(bounds);
+  // distance = |dp| + r |dtheta|: an upper bound on how far any footprint point moves
+  const double radius = footprintRadius(checker.footprint());
+  space->setSubspaceWeight(1, radius);
+  og::SimpleSetup ss(space);
+  const ob::SpaceInformationPtr si = ss.getSpaceInformation();
+  ss.setStateValidityChecker([&checker](const ob::State* st) {
+    const auto* s = st->as<ob::SE2StateSpace::StateType>();
+    return checker.free(Vector3d(s->getX(), s->getY(), s->getYaw()));
+  });
+  si->setStateValidityCheckingResolution(req.check_resolution / space->getMaximumExtent());
+  ob::ScopedState<ob::SE2StateSpace> start(space), goal(space);
+  start->setXY(req.start.x(), req.start.y());
+  start->setYaw(req.start.z());
+  goal->setXY(req.goal.x(), req.goal.y());
+  goal->setYaw(req.goal.z());
+  ss.setStartAndGoalStates(start, goal);
+  if (req.planner == "rrtconnect")
+    ss.setPlanner(std::make_shared<og::RRTConnect>(si));
+  else if (req.planner == "prmstar")
+    ss.setPlanner(std::make_shared<og::PRMstar>(si));
+  else if (req.planner == "bitstar")
+    ss.setPlanner(std::make_shared<og::BITstar>(si));
+  else if (req.planner == "informedrrtstar")
+    ss.setPlanner(std::make_shared<og::InformedRRTstar>(si));
+  else
+    throw PlannerError(PlannerError::Input, "unknown planner '" + req.planner + "' (rrtconnect, prmstar, bitstar, informedrrtstar)");
+  ss.getProblemDefinition()->setOptimizationObjective(std::make_shared<ob::PathLengthOptimizationObjective>(si));
+  ss.setup();
+  // Deterministic termination by iteration count; the wall-clock cap only ends runaway solves.
+  long calls = 0;
+  const auto deadline = t0 + std::chrono::duration<double>(req.time_limit);
+  const ob::PlannerTerminationCondition ptc([&] {
+    return ++calls > req.max_iterations || std::chrono::steady_clock::now() > deadline;
+  });
+  const ob::PlannerStatus status = ss.solve(ptc);
+  if (status != ob::PlannerStatus::EXACT_SOLUTION) {
+    out.reason = std::chrono::steady_clock::now() > deadline ? "no path within the time limit" : "no path found";
+    out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+  }
+  og::PathGeometric path = ss.getSolutionPath();
+  og::PathSimplifier ps(si);
+  ps.simplifyMax(path);  // no wall clock: the same seed gives the same path
+  out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  for (size_t i = 0; i < path.getStateCount(); ++i) {
+    const auto* s = path.getState(i)->as<ob::SE2StateSpace::StateType>();
+    out.path.emplace_back(s->getX(), s->getY(), s->getYaw());
+  }
+  out.success = true;
+  // time parameterization: stop at each waypoint, trapezoidal in the slower of translation and
+  // rotation, the other axis scaled to the same duration (so both stay within their limits)
+  double t = 0;
+  out.trajectory.push_back({0, out.path.front(), Vector3d::Zero()});
+  for (size_t i = 1; i < out.path.size(); ++i) {
+    const Vector3d a = out.path[i - 1], b = out.path[i];
+    const double L = (b - a).head<2>().norm(), dth = std::remainder(b.z() - a.z(), 2 * M_PI);
+    out.length += L;
+    out.rotation += std::abs(dth);
+    const Trapezoid tr(L, req.v_max, req.a_max), rr(std::abs(dth), req.w_max, req.alpha_max);
+    const Trapezoid& lead = tr.T >= rr.T ? tr : rr;
+    const double T = lead.T;
+    for (double tau = 0.1; tau < T + 0.1 - 1e-9; tau += 0.1) {
+      const double tc = std::min(tau, T);
+      double sp, sd;
+      lead.at(tc, T, sp, sd);
+      const Vector3d delta(b.x() - a.x(), b.y() - a.y(), dth);
+      out.trajectory.push_back({t + tc, a + sp * delta, sd * delta});
+    }
+    t += T;
+  }
+  out.duration = t;
+  return out;
+}
+
+}  // namespace chore::planner

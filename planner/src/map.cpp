@@ -1,0 +1,284 @@
+#include <octomap/AbstractOcTree.h>
+#include <octomap/OcTree.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <nlohmann/json.hpp>
+#include <zlib.h>
+
+#include "chore/planner.hpp"
+
+#ifndef CHORE_SOURCE_DIR
+#define CHORE_SOURCE_DIR "."
+#endif
+
+namespace chore::planner {
+
+using Eigen::Vector3d;
+using nlohmann::json;
+
+std::string defaultScenePath() { return std::string(CHORE_SOURCE_DIR) + "/data/scenes/home.json"; }
+
+SceneDescription loadSceneDescription(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw PlannerError(PlannerError::Input, "cannot read scene description '" + path + "'");
+  json j;
+  try {
+    j = json::parse(f);
+  } catch (const json::exception& e) {
+    throw PlannerError(PlannerError::Input, "scene description '" + path + "' is not valid JSON");
+  }
+  auto v3 = [&](const json& a, const std::string& what) {
+    if (!a.is_array() || a.size() != 3) throw PlannerError(PlannerError::Input, "scene '" + path + "': " + what + " must be [x, y, z]");
+    Vector3d v(a[0].get<double>(), a[1].get<double>(), a[2].get<double>());
+    if (!v.allFinite()) throw PlannerError(PlannerError::Input, "scene '" + path + "': " + what + " must be finite");
+    return v;
+  };
+  try {
+    SceneDescription s;
+    s.name = j.value("name", "scene");
+    s.min = v3(j.at("bounds").at("min"), "bounds.min");
+    s.max = v3(j.at("bounds").at("max"), "bounds.max");
+    s.resolution = j.value("resolution", 0.05);
+    if (!(s.resolution >= 0.01 && s.resolution <= 0.5)) throw PlannerError(PlannerError::Input, "scene: resolution must be in [0.01, 0.5] m");
+    if (!((s.max - s.min).array() > 0).all()) throw PlannerError(PlannerError::Input, "scene: bounds.max must exceed bounds.min");
+    for (const auto& b : j.at("boxes")) {
+      SceneBox x{b.at("name").get<std::string>(), v3(b.at("center"), "center"), v3(b.at("size"), "size"), b.value("yaw", 0.0)};
+      if ((x.size.array() <= 0).any()) throw PlannerError(PlannerError::Input, "scene: box '" + x.name + "' needs a positive size");
+      s.boxes.push_back(x);
+    }
+    return s;
+  } catch (const json::exception& e) {
+    throw PlannerError(PlannerError::Input, "scene description '" + path + "': " + e.what());
+  }
+}
+
+struct Map::Impl {
+  std::shared_ptr<octomap::OcTree> tree;
+  Vector3d lo, hi;
+  double res = 0.05;
+  // column summary on the map's x-y grid
+  int nx = 0, ny = 0;
+  std::vector<float> zlo, zhi;
+  size_t leaves = 0;
+
+  void buildColumns() {
+    nx = static_cast<int>(std::ceil((hi.x() - lo.x()) / res));
+    ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / res));
+    zlo.assign(static_cast<size_t>(nx) * ny, INFINITY);
+    zhi.assign(static_cast<size_t>(nx) * ny, -INFINITY);
+    leaves = 0;
+    for (auto it = tree->begin_leafs(), end = tree->end_leafs(); it != end; ++it) {
+      if (!tree->isNodeOccupied(*it)) continue;
+      ++leaves;
+      const double s = it.getSize() / 2;
+      const double x = it.getX(), y = it.getY(), z = it.getZ();
+      const int i0 = std::max(0, static_cast<int>(std::floor((x - s - lo.x()) / res + 1e-9)));
+      const int i1 = std::min(nx - 1, static_cast<int>(std::ceil((x + s - lo.x()) / res - 1e-9)) - 1);
+      const int j0 = std::max(0, static_cast<int>(std::floor((y - s - lo.y()) / res + 1e-9)));
+      const int j1 = std::min(ny - 1, static_cast<int>(std::ceil((y + s - lo.y()) / res - 1e-9)) - 1);
+      for (int i = i0; i <= i1; ++i)
+        for (int jj = j0; jj <= j1; ++jj) {
+          const size_t k = static_cast<size_t>(jj) * nx + i;
+          zlo[k] = std::min(zlo[k], static_cast<float>(z - s));
+          zhi[k] = std::max(zhi[k], static_cast<float>(z + s));
+        }
+    }
+  }
+};
+
+Map::Map() : impl_(std::make_unique<Impl>()) {}
+Map::~Map() = default;
+Map::Map(Map&&) noexcept = default;
+Map& Map::operator=(Map&&) noexcept = default;
+
+Map Map::fromScene(const SceneDescription& scene) {
+  Map m;
+  Impl& I = *m.impl_;
+  I.res = scene.resolution;
+  I.lo = scene.min;
+  I.hi = scene.max;
+  I.tree = std::make_shared<octomap::OcTree>(I.res);
+  for (const auto& b : scene.boxes) {
+    const double c = std::cos(b.yaw), s = std::sin(b.yaw);
+    const double ex = 0.5 * (std::abs(c) * b.size.x() + std::abs(s) * b.size.y());
+    const double ey = 0.5 * (std::abs(s) * b.size.x() + std::abs(c) * b.size.y());
+    const Vector3d lo(b.center.x() - ex, b.center.y() - ey, b.center.z() - b.size.z() / 2);
+    const Vector3d hi(b.center.x() + ex, b.center.y() + ey, b.center.z() + b.size.z() / 2);
+    // voxel centres inside the (rotated) box
+    for (double x = std::floor(lo.x() / I.res) * I.res + I.res / 2; x < hi.x(); x += I.res)
+      for (double y = std::floor(lo.y() / I.res) * I.res + I.res / 2; y < hi.y(); y += I.res)
+        for (double z = std::floor(lo.z() / I.res) * I.res + I.res / 2; z < hi.z(); z += I.res) {
+          const double dx = x - b.center.x(), dy = y - b.center.y();
+          const double lx = c * dx + s * dy, ly = -s * dx + c * dy;
+          if (std::abs(lx) > b.size.x() / 2 + 1e-9 || std::abs(ly) > b.size.y() / 2 + 1e-9) continue;
+          I.tree->updateNode(octomap::point3d(x, y, z), true, true);
+        }
+  }
+  I.tree->updateInnerOccupancy();
+  I.tree->prune();
+  I.buildColumns();
+  return m;
+}
+
+Map Map::load(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw PlannerError(PlannerError::Input, "map file '" + path + "' does not exist");
+  if (std::filesystem::file_size(path) == 0) throw PlannerError(PlannerError::Input, "map file '" + path + "' is empty");
+  Map m;
+  Impl& I = *m.impl_;
+  const std::string ext = std::filesystem::path(path).extension();
+  if (ext == ".bt") {
+    auto t = std::make_shared<octomap::OcTree>(0.05);
+    std::ifstream f(path, std::ios::binary);
+    // octomap reports on std::cout; keep stdout for our output (JSON may go there)
+    std::ostringstream sink;
+    std::streambuf* old = std::cout.rdbuf(sink.rdbuf());
+    const bool ok = t->readBinary(f);
+    std::cout.rdbuf(old);
+    if (!ok) throw PlannerError(PlannerError::Input, "map file '" + path + "' is not a readable OctoMap (.bt)");
+    I.tree = t;
+  } else if (ext == ".ot") {
+    std::ostringstream sink;
+    std::streambuf* old = std::cout.rdbuf(sink.rdbuf());
+    std::unique_ptr<octomap::AbstractOcTree> a(octomap::AbstractOcTree::read(path));
+    std::cout.rdbuf(old);
+    auto* t = dynamic_cast<octomap::OcTree*>(a.get());
+    if (!t) throw PlannerError(PlannerError::Input, "map file '" + path + "' is not a readable OcTree (.ot)");
+    a.release();
+    I.tree.reset(t);
+  } else {
+    throw PlannerError(PlannerError::Input, "map file '" + path + "': expected .bt or .ot");
+  }
+  if (I.tree->size() == 0) throw PlannerError(PlannerError::Input, "map file '" + path + "' holds an empty octree");
+  I.res = I.tree->getResolution();
+  double x0, y0, z0, x1, y1, z1;
+  I.tree->getMetricMin(x0, y0, z0);
+  I.tree->getMetricMax(x1, y1, z1);
+  I.lo = Vector3d(x0, y0, std::min(0.0, z0));
+  I.hi = Vector3d(x1, y1, z1);
+  I.buildColumns();
+  if (I.leaves == 0) throw PlannerError(PlannerError::Input, "map file '" + path + "' has no occupied cells");
+  return m;
+}
+
+void Map::save(const std::string& path) const {
+  if (!impl_->tree->writeBinary(path)) throw PlannerError(PlannerError::Input, "cannot write map '" + path + "'");
+}
+
+const octomap::OcTree& Map::octree() const { return *impl_->tree; }
+std::shared_ptr<const octomap::OcTree> Map::sharedOctree() const { return impl_->tree; }
+double Map::resolution() const { return impl_->res; }
+Vector3d Map::min() const { return impl_->lo; }
+Vector3d Map::max() const { return impl_->hi; }
+size_t Map::occupiedLeaves() const { return impl_->leaves; }
+
+bool Map::columnOccupied(double x, double y, double z0, double z1) const {
+  const Impl& I = *impl_;
+  const int i = static_cast<int>(std::floor((x - I.lo.x()) / I.res)), j = static_cast<int>(std::floor((y - I.lo.y()) / I.res));
+  if (i < 0 || j < 0 || i >= I.nx || j >= I.ny) return false;
+  const size_t k = static_cast<size_t>(j) * I.nx + i;
+  return I.zlo[k] <= z1 && I.zhi[k] >= z0;
+}
+
+namespace {
+
+// grey level of a column by its height: taller is darker
+unsigned char shade(float zhi) {
+  if (!std::isfinite(zhi)) return 255;
+  const double f = std::clamp(zhi / 2.6, 0.0, 1.0);
+  return static_cast<unsigned char>(200 - 170 * f);
+}
+
+void pngChunk(std::ofstream& f, const char* type, const std::vector<unsigned char>& data) {
+  auto be32 = [&](uint32_t v) {
+    const unsigned char b[4] = {static_cast<unsigned char>(v >> 24), static_cast<unsigned char>(v >> 16),
+                                static_cast<unsigned char>(v >> 8), static_cast<unsigned char>(v)};
+    f.write(reinterpret_cast<const char*>(b), 4);
+  };
+  be32(static_cast<uint32_t>(data.size()));
+  std::vector<unsigned char> td(type, type + 4);
+  td.insert(td.end(), data.begin(), data.end());
+  f.write(reinterpret_cast<const char*>(td.data()), td.size());
+  be32(static_cast<uint32_t>(crc32(0, td.data(), td.size())));
+}
+
+}  // namespace
+
+void Map::writeSvg(const std::string& path, const std::vector<Vector3d>& base_path) const {
+  const Impl& I = *impl_;
+  const double px = 80;  // pixels per metre
+  const double W = (I.hi.x() - I.lo.x()) * px, H = (I.hi.y() - I.lo.y()) * px;
+  std::ofstream f(path);
+  if (!f) throw PlannerError(PlannerError::Input, "cannot write '" + path + "'");
+  f << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H << "' viewBox='0 0 " << W << " " << H << "'>\n";
+  f << "<rect width='100%' height='100%' fill='white'/>\n";
+  for (int j = 0; j < I.ny; ++j)
+    for (int i = 0; i < I.nx; ++i) {
+      const float z = I.zhi[static_cast<size_t>(j) * I.nx + i];
+      if (!std::isfinite(z)) continue;
+      const int g = shade(z);
+      f << "<rect x='" << i * I.res * px << "' y='" << H - (j + 1) * I.res * px << "' width='" << I.res * px + 0.5
+        << "' height='" << I.res * px + 0.5 << "' fill='rgb(" << g << "," << g << "," << g << ")'/>\n";
+    }
+  if (!base_path.empty()) {
+    f << "<polyline fill='none' stroke='#d62728' stroke-width='3' points='";
+    for (const auto& p : base_path) f << (p.x() - I.lo.x()) * px << "," << H - (p.y() - I.lo.y()) * px << " ";
+    f << "'/>\n";
+  }
+  f << "</svg>\n";
+}
+
+void Map::writePng(const std::string& path, const std::vector<Vector3d>& base_path) const {
+  const Impl& I = *impl_;
+  const int s = 4;  // pixels per cell
+  const int W = I.nx * s, H = I.ny * s;
+  std::vector<unsigned char> rgb(static_cast<size_t>(W) * H * 3, 255);
+  auto put = [&](int x, int y, unsigned char r, unsigned char g, unsigned char b) {
+    if (x < 0 || y < 0 || x >= W || y >= H) return;
+    unsigned char* p = &rgb[(static_cast<size_t>(y) * W + x) * 3];
+    p[0] = r, p[1] = g, p[2] = b;
+  };
+  for (int j = 0; j < I.ny; ++j)
+    for (int i = 0; i < I.nx; ++i) {
+      const unsigned char g = shade(I.zhi[static_cast<size_t>(j) * I.nx + i]);
+      for (int a = 0; a < s; ++a)
+        for (int b = 0; b < s; ++b) put(i * s + a, (I.ny - 1 - j) * s + b, g, g, g);
+    }
+  for (size_t k = 1; k < base_path.size(); ++k) {
+    const Vector3d a = base_path[k - 1], b = base_path[k];
+    const int n = static_cast<int>((b - a).head<2>().norm() / I.res * s) + 1;
+    for (int q = 0; q <= n; ++q) {
+      const Vector3d p = a + (b - a) * (double(q) / n);
+      const int x = static_cast<int>((p.x() - I.lo.x()) / I.res * s), y = H - 1 - static_cast<int>((p.y() - I.lo.y()) / I.res * s);
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy) put(x + dx, y + dy, 214, 39, 40);
+    }
+  }
+  std::vector<unsigned char> raw;
+  raw.reserve(static_cast<size_t>(H) * (W * 3 + 1));
+  for (int y = 0; y < H; ++y) {
+    raw.push_back(0);
+    raw.insert(raw.end(), rgb.begin() + static_cast<size_t>(y) * W * 3, rgb.begin() + static_cast<size_t>(y + 1) * W * 3);
+  }
+  uLongf clen = compressBound(raw.size());
+  std::vector<unsigned char> comp(clen);
+  compress2(comp.data(), &clen, raw.data(), raw.size(), 6);
+  comp.resize(clen);
+  std::ofstream f(path, std::ios::binary);
+  if (!f) throw PlannerError(PlannerError::Input, "cannot write '" + path + "'");
+  const unsigned char sig[8] = {137, 80, 78, 71, 13, 10, 26, 10};
+  f.write(reinterpret_cast<const char*>(sig), 8);
+  std::vector<unsigned char> ihdr = {static_cast<unsigned char>(W >> 24), static_cast<unsigned char>(W >> 16),
+                                     static_cast<unsigned char>(W >> 8),  static_cast<unsigned char>(W),
+                                     static_cast<unsigned char>(H >> 24), static_cast<unsigned char>(H >> 16),
+                                     static_cast<unsigned char>(H >> 8),  static_cast<unsigned char>(H),
+                                     8, 2, 0, 0, 0};
+  pngChunk(f, "IHDR", ihdr);
+  pngChunk(f, "IDAT", comp);
+  pngChunk(f, "IEND", {});
+}
+
+}  // namespace chore::planner

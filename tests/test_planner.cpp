@@ -1,0 +1,188 @@
+// Base planning in the built-in home: paths between seeded random free poses succeed and are
+// collision-free when re-checked at 1 cm with the robot's physical footprint.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+
+#include <octomap/OcTree.h>
+
+#include "chore/planner.hpp"
+
+using namespace chore::planner;
+using nlohmann::json;
+
+namespace {
+
+struct CmdResult {
+  int code;
+  std::string out, err;
+};
+
+CmdResult sh(const std::string& cmd) {
+  const std::string err = std::string(CHORE_TEST_TMP) + "/planner_stderr.txt";
+  CmdResult r;
+  FILE* p = popen((cmd + " 2>" + err).c_str(), "r");
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  std::ifstream e(err);
+  std::stringstream ss;
+  ss << e.rdbuf();
+  r.err = ss.str();
+  return r;
+}
+
+const Map& home() {
+  static Map m = Map::fromScene(loadSceneDescription(defaultScenePath()));
+  return m;
+}
+
+}  // namespace
+
+TEST(Planner, MapOfTheHome) {
+  const Map& m = home();
+  EXPECT_DOUBLE_EQ(m.resolution(), 0.05);
+  EXPECT_GT(m.occupiedLeaves(), 1000u);
+  // walls are there, the middle of the living room is free
+  EXPECT_TRUE(m.columnOccupied(0.05, 4.0, 0.0, 2.0));
+  EXPECT_FALSE(m.columnOccupied(4.0, 3.0, 0.0, 2.5));
+  const CollisionChecker c(m, Footprint::justinDriving(0.03));
+  EXPECT_TRUE(c.free({3.5, 3.0, 0.0}));
+  EXPECT_FALSE(c.free({0.2, 4.0, 0.0}));   // in the west wall
+  EXPECT_FALSE(c.free({2.0, 6.0, 0.0}));   // on the kitchen table
+  EXPECT_FALSE(c.free({9.0, 3.0, 0.0}));   // outside
+  EXPECT_TRUE(c.free({2.65, 4.5, M_PI / 2}));   // through the doorway, aligned
+  EXPECT_FALSE(c.free({2.65, 4.5, M_PI / 4}));  // diagonal: 1.22 m in a 1.2 m door
+}
+
+// FCL agrees with a brute-force voxel test on the boxes it is asked about.
+TEST(Planner, CheckerAgreesWithVoxelBruteForce) {
+  const Map& m = home();
+  const Footprint fp = Footprint::justinDriving(0.0);
+  const CollisionChecker c(m, fp);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> ux(0.3, 7.7), ut(-M_PI, M_PI);
+  int disagree = 0, n = 0;
+  for (int k = 0; k < 300; ++k) {
+    const Eigen::Vector3d pose(ux(rng), ux(rng), ut(rng));
+    // brute force: any occupied voxel centre strictly inside a footprint box (shrunk by half a
+    // voxel, so boundary voxels do not count) means collision; any voxel touching a grown box
+    // is needed for "free" to be wrong
+    auto hits = [&](double grow) {
+      const double r = m.resolution();
+      for (const auto& b : fp.boxes) {
+        const double cs = std::cos(pose.z()), sn = std::sin(pose.z());
+        const Eigen::Vector2d cw(pose.x() + cs * b.center.x() - sn * b.center.y(), pose.y() + sn * b.center.x() + cs * b.center.y());
+        const double R = 0.5 * b.size.head<2>().norm() + r;
+        for (double x = cw.x() - R; x <= cw.x() + R; x += r / 2)
+          for (double y = cw.y() - R; y <= cw.y() + R; y += r / 2) {
+            const double lx = cs * (x - cw.x()) + sn * (y - cw.y()), ly = -sn * (x - cw.x()) + cs * (y - cw.y());
+            if (std::abs(lx) > b.size.x() / 2 + grow || std::abs(ly) > b.size.y() / 2 + grow) continue;
+            for (double z = b.center.z() - b.size.z() / 2 - grow; z <= b.center.z() + b.size.z() / 2 + grow; z += r / 2) {
+              const auto* node = m.octree().search(x, y, z);
+              if (node && m.octree().isNodeOccupied(node)) return true;
+            }
+          }
+      }
+      return false;
+    };
+    const bool fcl_free = c.free(pose);
+    const bool surely_hit = hits(-m.resolution()), maybe_hit = hits(m.resolution());
+    ++n;
+    if (fcl_free && surely_hit) ++disagree;
+    if (!fcl_free && !maybe_hit) ++disagree;
+  }
+  EXPECT_EQ(disagree, 0) << "of " << n;
+}
+
+TEST(Planner, BasePathsBetweenRandomFreePosesAreCollisionFree) {
+  const Map& m = home();
+  const CollisionChecker planning(m, Footprint::justinDriving(0.03));
+  const Footprint physical = Footprint::justinDriving(0.0);
+  const CollisionChecker recheck(m, physical);
+  std::mt19937 rng(2026);
+  std::uniform_real_distribution<double> ux(0.2, 7.8), ut(-M_PI, M_PI);
+  std::vector<Eigen::Vector3d> poses;
+  while (poses.size() < 20) {
+    const Eigen::Vector3d p(ux(rng), ux(rng), ut(rng));
+    if (planning.free(p)) poses.push_back(p);
+  }
+  int ok = 0, total = 0, collisions = 0;
+  for (size_t i = 0; i < poses.size(); ++i)
+    for (size_t j = i + 1; j < poses.size(); j += 3) {
+      BasePlanRequest req;
+      req.start = poses[i];
+      req.goal = poses[j];
+      const BasePlan plan = planBase(planning, req, 7);
+      ++total;
+      if (!plan.success) continue;
+      ++ok;
+      EXPECT_LT((plan.path.front() - poses[i]).norm(), 1e-9);
+      EXPECT_LT((plan.path.back() - poses[j]).norm(), 1e-6);
+      for (const auto& q : densify(plan.path, 0.01, footprintRadius(physical)))
+        if (!recheck.free(q)) ++collisions;
+      // the trajectory stays within the base limits and ends at the goal at rest
+      ASSERT_FALSE(plan.trajectory.empty());
+      for (const auto& tp : plan.trajectory) {
+        EXPECT_LE(tp.vel.head<2>().norm(), req.v_max * 1.0001 + 1e-9);
+        EXPECT_LE(std::abs(tp.vel.z()), req.w_max * 1.0001 + 1e-9);
+      }
+      EXPECT_LT((plan.trajectory.back().pose.head<2>() - poses[j].head<2>()).norm(), 1e-6);
+      EXPECT_LT(plan.trajectory.back().vel.norm(), 1e-9);
+    }
+  EXPECT_GE(ok, 0.99 * total) << ok << " of " << total;
+  EXPECT_EQ(collisions, 0);
+}
+
+TEST(Planner, CliIsDeterministicAndRejectsBadInput) {
+  const std::string dir = CHORE_TEST_TMP;
+  const std::string bin = CHORE_BIN;
+  const CmdResult a = sh(bin + " plan base --goal 2.0,7.0,1.57 --seed 11 --json -");
+  const CmdResult b = sh(bin + " plan base --goal 2.0,7.0,1.57 --seed 11 --json -");
+  ASSERT_EQ(a.code, 0) << a.err;
+  json ja = json::parse(a.out), jb = json::parse(b.out);
+  EXPECT_TRUE(ja["success"].get<bool>());
+  EXPECT_GT(ja["path"].size(), 1u);
+  for (const char* k : {"success", "path", "length", "time_ms", "trajectory"}) EXPECT_TRUE(ja.contains(k)) << k;
+  ja.erase("time_ms");  // wall clock: the only field that may differ
+  jb.erase("time_ms");
+  EXPECT_EQ(ja.dump(), jb.dump());
+  // maps: build, show, reload
+  ASSERT_EQ(sh(bin + " scene build --out " + dir + "/home.bt").code, 0);
+  ASSERT_EQ(sh(bin + " scene show --map " + dir + "/home.bt --png " + dir + "/home.png --svg " + dir + "/home.svg").code, 0);
+  std::ifstream png(dir + "/home.png", std::ios::binary);
+  char sig[8] = {};
+  png.read(sig, 8);
+  EXPECT_EQ(std::string(sig + 1, 3), "PNG");
+  EXPECT_EQ(sh(bin + " plan base --goal 6.5,6.5,0 --map " + dir + "/home.bt").code, 0);
+  std::ofstream(dir + "/empty.bt").close();
+  std::ofstream(dir + "/corrupt.bt") << "# Octomap OcTree binary file\nid OcTree\nsize 99\nres 0.05\ndata\ngarbage";
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"plan base --goal 6.5,6.5,0 --map " + dir + "/missing.bt", "does not exist"},
+      {"plan base --goal 6.5,6.5,0 --map " + dir + "/empty.bt", "empty"},
+      {"plan base --goal 6.5,6.5,0 --map " + dir + "/corrupt.bt", "not a readable OctoMap"},
+      {"plan base --goal 0.05,4.0,0", "goal is in collision"},
+      {"plan base --from 2.0,6.0,0 --goal 6.5,6.5,0", "start is in collision"},
+      {"plan base --goal 12,3,0", "outside the map"},
+      {"plan base --goal 1,2", "expects x,y,theta"},
+      {"plan base --goal 6.5,6.5,0 --planner astar", "unknown planner"},
+      {"plan base --to nosuch_window", "unknown object"},
+      {"scene build --scene " + dir + "/missing.json", "cannot read"},
+  };
+  for (const auto& [args, expect] : bad) {
+    const CmdResult r = sh(bin + " " + args);
+    EXPECT_EQ(r.code, 2) << args << ": " << r.err;
+    EXPECT_NE(r.err.find(expect), std::string::npos) << args << " said: " << r.err;
+  }
+  // no path within the time limit: exit 1 with the reason, never a hang
+  const CmdResult slow = sh(bin + " plan base --goal 2.0,7.0,1.57 --time-limit 0.001");
+  EXPECT_EQ(slow.code, 1);
+  EXPECT_NE(slow.out.find("time limit"), std::string::npos) << slow.out << slow.err;
+}
