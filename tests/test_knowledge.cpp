@@ -196,19 +196,30 @@ TEST(Knowledge, ConcurrentEditorsAndReader) {
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   auto writer = [&](const std::string& chore, const std::string& user) {
     setenv("CHORE_USER", user.c_str(), 1);
-    KnowledgeBase kb(db);
-    long n = 0;
-    while (std::chrono::steady_clock::now() < until) {
-      ++n;
-      const std::string k = std::to_string(n);
-      kb.set({{chore + ".cartesian.stiffness.translational", k}, {chore + ".cartesian.stiffness.rotational", std::to_string(n / 10.0)}});
+    long n = 0, busy = 0;
+    try {
+      KnowledgeBase kb(db);
+      while (std::chrono::steady_clock::now() < until) {
+        const std::string k = std::to_string(n + 1);
+        try {
+          kb.set({{chore + ".cartesian.stiffness.translational", k}, {chore + ".cartesian.stiffness.rotational", std::to_string((n + 1) / 10.0)}});
+          ++n;  // committed
+        } catch (const KbError& e) {
+          if (e.kind != KbError::Locked) throw;
+          ++busy;  // the edit did not happen and the editor was told so: not a lost update
+        }
+      }
+    } catch (const std::exception& e) {
+      std::ofstream(dir + "/" + user + ".error") << e.what();
+      _exit(3);
     }
-    std::ofstream(dir + "/" + user + ".count") << n;
+    std::ofstream(dir + "/" + user + ".count") << n << " " << busy;
     _exit(0);
   };
   auto reader = [&] {
-    KnowledgeBase kb(db);
     long reads = 0, torn = 0;
+    try {
+    KnowledgeBase kb(db);
     while (std::chrono::steady_clock::now() < until) {
       for (const char* c : {"wipe_window", "sweep_floor"}) {
         const ResolvedChore r = kb.resolve(c);
@@ -218,6 +229,10 @@ TEST(Knowledge, ConcurrentEditorsAndReader) {
         if (!initial && std::abs(kr - kt / 10.0) > 1e-9) ++torn;
         ++reads;
       }
+    }
+    } catch (const std::exception& e) {
+      std::ofstream(dir + "/reader.error") << e.what();
+      _exit(3);
     }
     std::ofstream(dir + "/reader.count") << reads << " " << torn;
     _exit(0);
@@ -238,6 +253,7 @@ TEST(Knowledge, ConcurrentEditorsAndReader) {
     waitpid(p, &st, 0);
     EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0);
   }
+  for (const char* who : {"writer_a", "writer_b", "reader"}) EXPECT_EQ(slurp(dir + "/" + who + ".error"), "") << who;
   long na = 0, nb = 0, reads = 0, torn = 0;
   std::ifstream(dir + "/writer_a.count") >> na;
   std::ifstream(dir + "/writer_b.count") >> nb;
