@@ -204,6 +204,7 @@ TEST(Knowledge, ConcurrentEditorsAndReader) {
         try {
           kb.set({{chore + ".cartesian.stiffness.translational", k}, {chore + ".cartesian.stiffness.rotational", std::to_string((n + 1) / 10.0)}});
           ++n;  // committed
+          usleep(1000);  // an editor, not a tight loop: SQLite's lock is not fair to spinning writers
         } catch (const KbError& e) {
           if (e.kind != KbError::Locked) throw;
           ++busy;  // the edit did not happen and the editor was told so: not a lost update
