@@ -5,4 +5,4 @@ target_include_directories(chore_cli PUBLIC src)
 target_link_libraries(chore_cli PUBLIC chore_control chore_knowledge chore_planner nlohmann_json::nlohmann_json yaml-cpp)
 
 add_executable(chore src/main.cpp src/bench.cpp src/alloc_counter.cpp)
-target_link_libraries(chore PRIVATE chore_cli benchmark::benchmark)
+target_link_libraries(chore PRIVATE chore_cli chore_planner benchmark::benchmark)

@@ -15,6 +15,9 @@
 #include "chore/plant.hpp"
 #include "params.hpp"
 #include "sim.hpp"
+#include "chore/planner.hpp"
+#include <random>
+#include <sys/resource.h>
 
 namespace chore::cli {
 
@@ -24,13 +27,20 @@ namespace {
 
 const char* kBenchHelp =
     "usage: chore bench controller-core [--json FILE|-] [--cycles N] [--gbench]\n"
+    "       chore bench planner [--map FILE] [--seed N] [--log FILE] [--json FILE|-]\n"
     "\n"
     "controller-core: the 1 kHz loop of the full robot (22 coordinates, right-TCP Cartesian\n"
     "impedance with Double Diagonalization, platform admittance with coupling compensation,\n"
     "gravity compensation) and the plant step (RK4 with contacts and a tool), closed loop on\n"
     "the `step` scenario. Prints per-cycle median, p99, p99.9 and max in microseconds, and heap\n"
     "allocations per cycle (malloc calls counted). --gbench also runs the Google Benchmark\n"
-    "micro-benchmarks of the dynamics algorithms.\n";
+    "micro-benchmarks of the dynamics algorithms.\n"
+    "\n"
+    "planner: base paths between 20 seeded random free poses of the map (built-in home by\n"
+    "default), each to the next; success rate, median and p90 planning time including\n"
+    "simplification, robot-vs-octree state-check time; then OMPL's Benchmark of RRTConnect,\n"
+    "PRM*, BIT* and Informed RRT* on one query, saved in OMPL's log format (--log, default\n"
+    "planner_benchmark.log).\n";
 
 // A closed-loop rig without LCM: what the nodes do in their handlers.
 struct Rig {
@@ -148,8 +158,71 @@ void BM_ForwardDynamicsPrescribedBase(benchmark::State& st) {
 
 }  // namespace
 
+int benchPlanner(const std::string& map_path, unsigned seed, const std::string& log_path, const std::string& json_path) {
+  using namespace chore::planner;
+  const Map map = map_path.empty() ? Map::fromScene(loadSceneDescription(defaultScenePath())) : Map::load(map_path);
+  const CollisionChecker checker(map, Footprint::justinDriving(0.03));
+  std::mt19937 rng(seed);
+  const Eigen::Vector3d lo = map.min(), hi = map.max();
+  std::uniform_real_distribution<double> ux(lo.x(), hi.x()), uy(lo.y(), hi.y()), ut(-M_PI, M_PI);
+  std::vector<Eigen::Vector3d> poses;
+  for (int tries = 0; poses.size() < 20 && tries < 100000; ++tries) {
+    const Eigen::Vector3d p(ux(rng), uy(rng), ut(rng));
+    if (checker.free(p)) poses.push_back(p);
+  }
+  if (poses.size() < 20) throw UsageError("bench planner: fewer than 20 free poses in the map");
+  // state checks
+  std::vector<double> tcheck;
+  using clk = std::chrono::steady_clock;
+  for (int k = 0; k < 20000; ++k) {
+    const Eigen::Vector3d p(ux(rng), uy(rng), ut(rng));
+    const auto t0 = clk::now();
+    volatile bool f = checker.free(p);
+    (void)f;
+    tcheck.push_back(std::chrono::duration<double, std::micro>(clk::now() - t0).count());
+  }
+  std::vector<double> tplan;
+  int ok = 0;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    BasePlanRequest req;
+    req.start = poses[i];
+    req.goal = poses[(i + 1) % poses.size()];
+    const BasePlan plan = planBase(checker, req, seed);
+    ok += plan.success;
+    tplan.push_back(plan.time_ms);
+  }
+  const Stats sc = stats(tcheck), sp = stats(tplan);
+  const std::string log = log_path.empty() ? "planner_benchmark.log" : log_path;
+  BasePlanRequest q;
+  q.start = poses[0];
+  q.goal = poses[1];
+  writeOmplBenchmark(checker, q, {"rrtconnect", "prmstar", "bitstar", "informedrrtstar"}, 3, 0.5, seed, log);
+  struct rusage ru;
+  getrusage(RUSAGE_SELF, &ru);
+  json out = {{"benchmark", "planner"}, {"map", map_path.empty() ? "built-in home" : map_path}, {"seed", seed},
+              {"queries", tplan.size()}, {"success_rate", double(ok) / tplan.size()},
+              {"plan_ms", statsJson(sp)}, {"state_check_us", statsJson(sc)}, {"ompl_log", log},
+              {"peak_rss_mb", ru.ru_maxrss / 1024.0},
+              {"targets", {{"success_rate", 0.99}, {"plan_median_ms", 20}, {"state_check_median_us", 20}, {"peak_rss_mb", 300}}}};
+  std::printf("chore bench planner: %zu base paths between seeded random free poses (%s)\n", tplan.size(),
+              map_path.empty() ? "built-in home" : map_path.c_str());
+  std::printf("  success %d / %zu\n", ok, tplan.size());
+  std::printf("  %-30s %9s %9s %9s\n", "", "median", "p99", "max");
+  std::printf("  %-30s %9.2f %9.2f %9.2f\n", "plan incl. simplification [ms]", sp.median, sp.p99, sp.max);
+  std::printf("  %-30s %9.2f %9.2f %9.2f\n", "state check [us]", sc.median, sc.p99, sc.max);
+  std::printf("  peak memory %.1f MB; OMPL benchmark log: %s\n", ru.ru_maxrss / 1024.0, log.c_str());
+  if (!json_path.empty()) {
+    if (json_path == "-")
+      std::cout << out.dump() << "\n";
+    else
+      std::ofstream(json_path) << out.dump() << "\n";
+  }
+  return ok == static_cast<int>(tplan.size()) ? 0 : 1;
+}
+
 int cmdBench(int argc, char** argv) {
-  std::string name, json_path;
+  std::string name, json_path, map_path, log_path;
+  unsigned seed = 1;
   long cycles = 20000;
   bool gbench = false;
   for (int i = 2; i < argc; ++i) {
@@ -168,6 +241,16 @@ int cmdBench(int argc, char** argv) {
       if (v.empty() || *end != '\0' || cycles < 100 || cycles > 10000000) throw UsageError("--cycles: expects 100 .. 1e7");
     } else if (a == "--gbench") {
       gbench = true;
+    } else if (a == "--map" || a == "--log" || a == "--seed") {
+      if (i + 1 >= argc) throw UsageError(a + " needs a value");
+      const std::string v = argv[++i];
+      if (a == "--map") map_path = v;
+      if (a == "--log") log_path = v;
+      if (a == "--seed") {
+        char* end = nullptr;
+        seed = static_cast<unsigned>(std::strtoul(v.c_str(), &end, 10));
+        if (v.empty() || *end != '\0') throw UsageError("--seed: expects a non-negative integer");
+      }
     } else if (!a.empty() && a[0] == '-') {
       throw UsageError("chore bench: unknown option '" + a + "'");
     } else if (name.empty()) {
@@ -180,7 +263,8 @@ int cmdBench(int argc, char** argv) {
     std::cerr << kBenchHelp;
     return 2;
   }
-  if (name != "controller-core") throw UsageError("chore bench: unknown benchmark '" + name + "' (known: controller-core)");
+  if (name == "planner") return benchPlanner(map_path, seed, log_path, json_path);
+  if (name != "controller-core") throw UsageError("chore bench: unknown benchmark '" + name + "' (known: controller-core, planner)");
 
   Rig rig;
   std::vector<double> tc, tp;

@@ -11,6 +11,7 @@
 #include <ompl/geometric/planners/rrt/RRTConnect.h>
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
+#include <ompl/tools/benchmark/Benchmark.h>
 
 #include <chrono>
 #include <cmath>
@@ -160,6 +161,47 @@ bool g_seeded = false;
 
 }  // namespace
 
+namespace {
+
+ob::PlannerPtr makePlanner(const std::string& name, const ob::SpaceInformationPtr& si) {
+  if (name == "rrtconnect") return std::make_shared<og::RRTConnect>(si);
+  if (name == "prmstar") return std::make_shared<og::PRMstar>(si);
+  if (name == "bitstar") return std::make_shared<og::BITstar>(si);
+  if (name == "informedrrtstar") return std::make_shared<og::InformedRRTstar>(si);
+  throw PlannerError(PlannerError::Input, "unknown planner '" + name + "' (rrtconnect, prmstar, bitstar, informedrrtstar)");
+}
+
+// The OMPL problem: SE(2) over the map, the checker as validity checker, start and goal.
+std::shared_ptr<og::SimpleSetup> makeSetup(const CollisionChecker& checker, const BasePlanRequest& req) {
+  auto space = std::make_shared<ob::SE2StateSpace>();
+  ob::RealVectorBounds bounds(2);
+  const Vector3d lo = checker.map().min(), hi = checker.map().max();
+  bounds.setLow(0, lo.x());
+  bounds.setHigh(0, hi.x());
+  bounds.setLow(1, lo.y());
+  bounds.setHigh(1, hi.y());
+  space->setBounds(bounds);
+  // distance = |dp| + r |dtheta|: an upper bound on how far any footprint point moves
+  space->setSubspaceWeight(1, footprintRadius(checker.footprint()));
+  auto ss = std::make_shared<og::SimpleSetup>(space);
+  const ob::SpaceInformationPtr si = ss->getSpaceInformation();
+  ss->setStateValidityChecker([&checker](const ob::State* st) {
+    const auto* s = st->as<ob::SE2StateSpace::StateType>();
+    return checker.free(Vector3d(s->getX(), s->getY(), s->getYaw()));
+  });
+  si->setStateValidityCheckingResolution(req.check_resolution / space->getMaximumExtent());
+  ob::ScopedState<ob::SE2StateSpace> start(space), goal(space);
+  start->setXY(req.start.x(), req.start.y());
+  start->setYaw(req.start.z());
+  goal->setXY(req.goal.x(), req.goal.y());
+  goal->setYaw(req.goal.z());
+  ss->setStartAndGoalStates(start, goal);
+  ss->getProblemDefinition()->setOptimizationObjective(std::make_shared<ob::PathLengthOptimizationObjective>(si));
+  return ss;
+}
+
+}  // namespace
+
 BasePlan planBase(const CollisionChecker& checker, const BasePlanRequest& req, unsigned seed) {
   BasePlan out;
   if (!checker.inBounds(req.start)) throw PlannerError(PlannerError::Input, "start is outside the map");
@@ -174,41 +216,10 @@ BasePlan planBase(const CollisionChecker& checker, const BasePlanRequest& req, u
     g_seeded = true;
   }
   const auto t0 = std::chrono::steady_clock::now();
-  auto space = std::make_shared<ob::SE2StateSpace>();
-  ob::RealVectorBounds bounds(2);
-  const Vector3d lo = checker.map().min(), hi = checker.map().max();
-  bounds.setLow(0, lo.x());
-  bounds.setHigh(0, hi.x());
-  bounds.setLow(1, lo.y());
-  bounds.setHigh(1, hi.y());
-  space->setBounds(bounds);
-  // distance = |dp| + r |dtheta|: an upper bound on how far any footprint point moves
-  const double radius = footprintRadius(checker.footprint());
-  space->setSubspaceWeight(1, radius);
-  og::SimpleSetup ss(space);
+  const std::shared_ptr<og::SimpleSetup> setup = makeSetup(checker, req);
+  og::SimpleSetup& ss = *setup;
   const ob::SpaceInformationPtr si = ss.getSpaceInformation();
-  ss.setStateValidityChecker([&checker](const ob::State* st) {
-    const auto* s = st->as<ob::SE2StateSpace::StateType>();
-    return checker.free(Vector3d(s->getX(), s->getY(), s->getYaw()));
-  });
-  si->setStateValidityCheckingResolution(req.check_resolution / space->getMaximumExtent());
-  ob::ScopedState<ob::SE2StateSpace> start(space), goal(space);
-  start->setXY(req.start.x(), req.start.y());
-  start->setYaw(req.start.z());
-  goal->setXY(req.goal.x(), req.goal.y());
-  goal->setYaw(req.goal.z());
-  ss.setStartAndGoalStates(start, goal);
-  if (req.planner == "rrtconnect")
-    ss.setPlanner(std::make_shared<og::RRTConnect>(si));
-  else if (req.planner == "prmstar")
-    ss.setPlanner(std::make_shared<og::PRMstar>(si));
-  else if (req.planner == "bitstar")
-    ss.setPlanner(std::make_shared<og::BITstar>(si));
-  else if (req.planner == "informedrrtstar")
-    ss.setPlanner(std::make_shared<og::InformedRRTstar>(si));
-  else
-    throw PlannerError(PlannerError::Input, "unknown planner '" + req.planner + "' (rrtconnect, prmstar, bitstar, informedrrtstar)");
-  ss.getProblemDefinition()->setOptimizationObjective(std::make_shared<ob::PathLengthOptimizationObjective>(si));
+  ss.setPlanner(makePlanner(req.planner, si));
   ss.setup();
   // Deterministic termination by iteration count; the wall-clock cap only ends runaway solves.
   long calls = 0;
@@ -254,6 +265,22 @@ BasePlan planBase(const CollisionChecker& checker, const BasePlanRequest& req, u
   }
   out.duration = t;
   return out;
+}
+
+void writeOmplBenchmark(const CollisionChecker& checker, const BasePlanRequest& req,
+                        const std::vector<std::string>& planners, unsigned runs, double max_time, unsigned seed,
+                        const std::string& path) {
+  ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
+  if (!g_seeded) {
+    ompl::RNG::setSeed(seed);
+    g_seeded = true;
+  }
+  const std::shared_ptr<og::SimpleSetup> ss = makeSetup(checker, req);
+  ompl::tools::Benchmark b(*ss, "chore base planning");
+  for (const auto& p : planners) b.addPlanner(makePlanner(p, ss->getSpaceInformation()));
+  ompl::tools::Benchmark::Request r(max_time, 4096.0, runs, 0.05, false, false, false);
+  b.benchmark(r);
+  if (!b.saveResultsToFile(path.c_str())) throw PlannerError(PlannerError::Input, "cannot write benchmark log '" + path + "'");
 }
 
 }  // namespace chore::planner

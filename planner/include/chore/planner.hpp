@@ -123,6 +123,11 @@ struct BasePlan {
 // Plans with OMPL; seed makes the result reproducible (OMPL's RNG is seeded once, before any
 // planner exists, from the first seed a process uses).
 BasePlan planBase(const CollisionChecker& checker, const BasePlanRequest& req, unsigned seed);
+// OMPL's Benchmark over one query and several planners, saved in OMPL's benchmark log format
+// (ompl_benchmark_statistics.py reads it).
+void writeOmplBenchmark(const CollisionChecker& checker, const BasePlanRequest& req,
+                        const std::vector<std::string>& planners, unsigned runs, double max_time, unsigned seed,
+                        const std::string& path);
 // Interpolate a waypoint path so that no footprint point moves more than step between samples.
 std::vector<Eigen::Vector3d> densify(const std::vector<Eigen::Vector3d>& path, double step, double radius);
 // Largest distance of a footprint point from the base origin in the x-y plane.
