@@ -186,3 +186,43 @@ TEST(Planner, CliIsDeterministicAndRejectsBadInput) {
   EXPECT_EQ(slow.code, 1);
   EXPECT_NE(slow.out.find("time limit"), std::string::npos) << slow.out << slow.err;
 }
+
+TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
+  const std::string bin = CHORE_BIN, kb = std::string(CHORE_TEST_TMP) + "/planner_kb.sqlite";
+  std::remove(kb.c_str());
+  struct Case {
+    std::string chore, target;
+    double min_coverage;
+  };
+  for (const Case& c : std::vector<Case>{{"wipe_window", "living_window", 0.95}, {"wipe_window", "kitchen_window", 0.95},
+                                          {"sweep_floor", "living_floor", 0.90}, {"clean_mug", "mug", 0.90}}) {
+    const CmdResult r = sh(bin + " plan tool --kb " + kb + " --chore " + c.chore + " --target " + c.target + " --json -");
+    ASSERT_EQ(r.code, 0) << c.chore << ": " << r.err;
+    json j = json::parse(r.out);
+    EXPECT_TRUE(j["success"].get<bool>()) << c.chore;
+    EXPECT_GE(j["coverage"].get<double>(), c.min_coverage) << c.chore << " on " << c.target;
+    EXPECT_DOUBLE_EQ(j["reachable_fraction"].get<double>(), 1.0) << c.chore;
+    EXPECT_GT(j["length"].get<double>(), 0.1);
+    EXPECT_TRUE(j.contains("overlap"));
+    // the reference lies behind the surface by the knowledge base's offset
+    const auto& p0 = j["path"][1];
+    const double off = (Eigen::Vector3d(p0["reference"][0], p0["reference"][1], p0["reference"][2]) -
+                        Eigen::Vector3d(p0["contact"][0], p0["contact"][1], p0["contact"][2])).norm();
+    EXPECT_GT(off, 0.0);
+    // the same command gives the same plan
+    const CmdResult r2 = sh(bin + " plan tool --kb " + kb + " --chore " + c.chore + " --target " + c.target + " --json -");
+    json j2 = json::parse(r2.out);
+    j.erase("time_ms");
+    j2.erase("time_ms");
+    EXPECT_EQ(j.dump(), j2.dump()) << c.chore;
+  }
+  // the window placement says why
+  const CmdResult pl = sh(bin + " plan place --kb " + kb + " --chore wipe_window --json -");
+  ASSERT_EQ(pl.code, 0) << pl.err;
+  const json jp = json::parse(pl.out);
+  EXPECT_NE(jp["placement"]["reason"].get<std::string>().find("reaches all"), std::string::npos);
+  EXPECT_FALSE(jp.contains("path"));
+  // bad input
+  EXPECT_EQ(sh(bin + " plan tool --kb " + kb + " --chore nosuch").code, 2);
+  EXPECT_EQ(sh(bin + " plan tool --kb " + kb + " --chore wipe_window --target mug").code, 2);
+}

@@ -5,6 +5,8 @@
 
 #include "chore/knowledge.hpp"
 #include "chore/planner.hpp"
+#include "chore/tool_paths.hpp"
+#include <chrono>
 #include "cli_util.hpp"
 
 namespace chore::cli {
@@ -30,7 +32,16 @@ const char* kPlanHelp =
     "home), simplifies it, and time-parameterizes it within the base limits (0.5 m/s, 1 rad/s,\n"
     "0.5 m/s^2, 1 rad/s^2). --to TARGET drives to a stand-off pose 0.9 m in front of a target of\n"
     "the knowledge base. JSON: success, reason, path, length, rotation, time_ms, duration,\n"
-    "trajectory. Exit 0 with a path, 1 when none was found, 2 for bad input.\n";
+    "trajectory. Exit 0 with a path, 1 when none was found, 2 for bad input.\n"
+    "\n"
+    "usage: chore plan tool --chore CHORE [--target T] [--map FILE] [--kb FILE] [--json FILE|-]\n"
+    "       chore plan place --chore CHORE [--target T] [--map FILE] [--kb FILE] [--json FILE|-]\n"
+    "\n"
+    "tool: the chore's tool path over its target (window: meander; floor: pull strokes toward a\n"
+    "collection point around the furniture; mug: circles), with the knowledge base's lane\n"
+    "spacing, overlap, speed, tool footprint and reference offset; coverage and overlap of the\n"
+    "surface, and the base pose from which every tool pose is reachable (window, mug) or the\n"
+    "base poses along the strokes (floor). place: the base placement alone, and why.\n";
 
 Eigen::Vector3d parsePose(const std::string& flag, const std::string& s) {
   std::vector<double> v;
@@ -112,13 +123,115 @@ int cmdScene(int argc, char** argv) {
   throw UsageError("chore scene: unknown subcommand '" + sub + "' (build, show)");
 }
 
+namespace {
+
+int planTool(int argc, char** argv, bool place_only) {
+  std::string chore, target, map_path, json_path, kb_path = kb::KnowledgeBase::defaultPath();
+  for (int i = 3; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--chore") chore = needValue(i, argc, argv);
+    else if (a == "--target") target = needValue(i, argc, argv);
+    else if (a == "--map") map_path = needValue(i, argc, argv);
+    else if (a == "--kb") kb_path = needValue(i, argc, argv);
+    else if (a == "--json") json_path = needValue(i, argc, argv);
+    else if (a == "--help" || a == "-h") {
+      std::cout << kPlanHelp;
+      return 0;
+    } else throw UsageError(std::string("chore plan ") + argv[2] + ": unknown option '" + a + "'");
+  }
+  if (chore.empty()) throw UsageError(std::string("chore plan ") + argv[2] + ": --chore CHORE is required");
+  kb::KnowledgeBase kb(kb_path);
+  const kb::ResolvedChore rc = kb.resolve(chore);
+  if (target.empty()) {
+    if (rc.targets.empty()) throw UsageError("chore '" + chore + "' has no target of class '" + rc.target_class + "'");
+    target = rc.targets.front();
+  } else if (std::find(rc.targets.begin(), rc.targets.end(), target) == rc.targets.end()) {
+    throw UsageError("target '" + target + "' is not a " + rc.target_class + " (candidates for " + chore + ": " +
+                     [&] { std::string s; for (const auto& t : rc.targets) s += (s.empty() ? "" : ", ") + t; return s; }() + ")");
+  }
+  const kb::Entity te = kb.get(target);
+  auto v3 = [](const kb::Value& v) { return Eigen::Vector3d(v.vec[0], v.vec[1], v.vec[2]); };
+  Surface surf{v3(te.at("position")), v3(te.at("surface_normal")), v3(te.at("size")), te.at("yaw").num};
+  PatternParams pp;
+  pp.lane_spacing = rc.params.at("path.lane_spacing").num;
+  pp.overlap = rc.params.at("path.overlap").num;
+  pp.speed = rc.params.at("path.speed").num;
+  pp.reference_offset = rc.params.at("reference_offset").num;
+  pp.footprint = Eigen::Vector2d(rc.params.at("tool.footprint").vec[0], rc.params.at("tool.footprint").vec[1]);
+  pp.tool_reach = rc.params.at("tool.tcp_offset").vec[0];
+  const Eigen::Vector3d tip = v3(rc.params.at("tool.tcp_offset"));
+
+  const auto t0 = std::chrono::steady_clock::now();
+  const Map m = loadMapOrScene(map_path);
+  Footprint platform_only;
+  platform_only.boxes.push_back(Footprint::justinDriving(0.03).boxes.front());
+  const CollisionChecker platform(m, platform_only);
+  ToolPath tp;
+  if (rc.target_class == "window") tp = windowMeander(surf, pp);
+  else if (rc.target_class == "floor") tp = floorStrokes(surf, pp, m, platform);
+  else if (rc.target_class == "mug") tp = mugCircles(surf, pp);
+  else throw UsageError("no tool-path pattern for targets of class '" + rc.target_class + "' (window, floor, mug)");
+  const ArmIk ik(loadUrdf(defaultUrdfPath()), tip);
+  json placement;
+  bool success = false;
+  int reachable = 0, contact = 0;
+  if (rc.target_class == "floor") {
+    // the base moves with the strokes: every pose from its own base pose
+    VectorX seed = ik.home();
+    for (const auto& pz : tp.poses) {
+      if (!pz.in_contact) continue;
+      ++contact;
+      const IkResult r = ik.solve(pz.base, pz.contact, pz.q, seed);
+      if (r.ok) {
+        ++reachable;
+        seed = r.q;
+      }
+    }
+    success = contact > 0 && reachable == contact;
+    placement = {{"mode", "moving base along the strokes"}, {"reachable", reachable}, {"poses", contact}};
+  } else {
+    const Placement pl = placeBase(tp, surf, ik, platform);
+    for (auto& pz : tp.poses) pz.base = pl.base;
+    success = pl.success;
+    reachable = pl.reachable;
+    contact = pl.poses;
+    placement = {{"mode", "fixed base"}, {"success", pl.success}, {"base", poseJson(pl.base)}, {"reason", pl.reason},
+                 {"candidates", pl.candidates}, {"reachable", pl.reachable}, {"poses", pl.poses},
+                 {"min_limit_margin", pl.min_limit_margin}, {"max_ik_error", pl.max_pos_err}};
+  }
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  json j = {{"success", success}, {"chore", chore}, {"target", target}, {"pattern", tp.pattern},
+            {"coverage", tp.coverage}, {"overlap", tp.overlap}, {"area", tp.area}, {"length", tp.length},
+            {"duration", tp.duration}, {"placement", placement}, {"reachable_fraction", contact ? double(reachable) / contact : 0.0},
+            {"time_ms", ms}};
+  if (!place_only) {
+    json path = json::array();
+    for (const auto& pz : tp.poses)
+      path.push_back({{"t", pz.t}, {"contact", poseJson(pz.contact)}, {"reference", poseJson(pz.reference)},
+                      {"quat", {pz.q.w(), pz.q.x(), pz.q.y(), pz.q.z()}}, {"in_contact", pz.in_contact},
+                      {"base", poseJson(pz.base)}, {"lane", pz.lane}});
+    j["path"] = path;
+  }
+  if (!json_path.empty()) writeJson(json_path, j);
+  std::ostream& o = json_path == "-" ? std::cerr : std::cout;
+  char buf[400];
+  std::snprintf(buf, sizeof buf, "%s on %s: %s, %zu poses, %.2f m in contact, coverage %.1f %%, overlap %.1f %%, reachable %d/%d; %s (%.0f ms)\n",
+                chore.c_str(), target.c_str(), tp.pattern.c_str(), tp.poses.size(), tp.length, 100 * tp.coverage,
+                100 * tp.overlap, reachable, contact, placement.value("reason", placement.value("mode", "")).c_str(), ms);
+  o << buf;
+  return success ? 0 : 1;
+}
+
+}  // namespace
+
 int cmdPlan(int argc, char** argv) {
   if (argc < 3 || std::string(argv[2]) == "--help" || std::string(argv[2]) == "-h") {
     std::cout << kPlanHelp;
     return argc < 3 ? 2 : 0;
   }
   const std::string sub = argv[2];
-  if (sub != "base") throw UsageError("chore plan: unknown subcommand '" + sub + "' (base)");
+  if (sub == "tool" || sub == "place") return planTool(argc, argv, sub == "place");
+  if (sub != "base") throw UsageError("chore plan: unknown subcommand '" + sub + "' (base, place, tool)");
   BasePlanRequest req;
   req.start = homeDockPose();
   bool have_goal = false;

@@ -1,0 +1,94 @@
+// Tool paths for the chores (thesis Ch. 7): a meander over a window, pull strokes toward a
+// collection point over the free floor, circles inside a mug; coverage metrics; and the base
+// placement from which a whole tool path is reachable (damped least-squares IK on the robot
+// model from the URDF).
+#pragma once
+
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "chore/model.hpp"
+#include "chore/planner.hpp"
+
+namespace chore::planner {
+
+// A target surface of the knowledge base, in world coordinates.
+struct Surface {
+  Eigen::Vector3d center, normal, size;  // size: width, height (or length), thickness
+  double yaw = 0;
+};
+
+struct PatternParams {
+  double lane_spacing = 0.1, overlap = 0.2, speed = 0.1;
+  double reference_offset = 0.05;          // reference behind the surface [m]
+  Eigen::Vector2d footprint{0.1, 0.02};    // tool contact patch: width (across lanes), length
+  double tool_reach = 1.1;                 // floor: tool working point ahead of the base [m]
+};
+
+struct ToolPose {
+  double t = 0;
+  Eigen::Vector3d contact;     // working point on the surface
+  Eigen::Vector3d reference;   // controller reference: reference_offset behind the surface
+  Eigen::Quaterniond q;        // tool orientation (tool x into the surface)
+  bool in_contact = true;      // false while the tool moves lifted between strokes
+  Eigen::Vector3d base;        // base pose (x, y, theta) while this pose is executed
+  int lane = -1;
+};
+
+struct ToolPath {
+  std::string pattern;
+  std::vector<ToolPose> poses;
+  double length = 0;     // contact path length [m]
+  double duration = 0;   // at the pattern speed [s]
+  double coverage = 0;   // fraction of the surface (floor: free floor) swept by the footprint
+  double overlap = 0;    // fraction of the covered area swept by two or more lanes
+  double area = 0;       // area the coverage refers to [m^2]
+};
+
+// Vertical surface: horizontal lanes, top to bottom, alternating direction.
+ToolPath windowMeander(const Surface& window, const PatternParams& p);
+// Floor: lanes along x, pull strokes toward the collection point (the area's centre), split
+// where furniture or walls are (from the map), executed with the base behind the stroke; base
+// poses must be free for the robot's platform.
+ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& map, const CollisionChecker& platform);
+// Mug: a helix of circles inside the mug, rim to bottom.
+ToolPath mugCircles(const Surface& mug, const PatternParams& p);
+
+// Inverse kinematics of the right arm and torso with the base fixed.
+struct IkResult {
+  bool ok = false;
+  double pos_err = 0, rot_err = 0, limit_margin = 0;  // [m], [rad], smallest distance to a limit [rad]
+  VectorX q;
+};
+class ArmIk {
+ public:
+  // tool_tip: working point in the right TCP frame
+  ArmIk(const Model& model, const Eigen::Vector3d& tool_tip);
+  IkResult solve(const Eigen::Vector3d& base, const Eigen::Vector3d& p, const Eigen::Quaterniond& q,
+                 const VectorX& seed) const;
+  VectorX home() const;
+  const Model& model() const { return model_; }
+
+ private:
+  Model model_;
+  int frame_;
+  std::vector<int> coords_;  // torso + right arm
+  double home_[10];
+};
+
+struct Placement {
+  bool success = false;
+  std::string reason;  // why this pose, or why none
+  Eigen::Vector3d base = Eigen::Vector3d::Zero();
+  int candidates = 0, reachable = 0, poses = 0;
+  double min_limit_margin = 0, max_pos_err = 0;
+};
+
+// Sample base poses in front of the surface (a deterministic grid of stand-off, lateral offset
+// and heading), keep the free ones, score by the fraction of tool poses the IK reaches with
+// joint-limit margin, then verify the best on every pose.
+Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& ik, const CollisionChecker& platform,
+                    double min_margin = 0.05);
+
+}  // namespace chore::planner

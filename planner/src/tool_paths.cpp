@@ -1,0 +1,457 @@
+#include "chore/tool_paths.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+namespace chore::planner {
+
+using Eigen::Matrix3d;
+using Eigen::Quaterniond;
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+
+namespace {
+
+// Coverage raster over a rectangle [u0, u1] x [v0, v1] in metres, 1 cm cells; a cell remembers
+// the lanes that swept it.
+struct Raster {
+  double u0, v0, cell = 0.01;
+  int nu, nv;
+  std::vector<uint8_t> valid;             // cells that count (free floor, the surface itself)
+  std::vector<std::set<int>> lanes;
+  Raster(double u0_, double u1, double v0_, double v1) : u0(u0_), v0(v0_) {
+    nu = std::max(1, static_cast<int>(std::round((u1 - u0) / cell)));
+    nv = std::max(1, static_cast<int>(std::round((v1 - v0) / cell)));
+    valid.assign(static_cast<size_t>(nu) * nv, 1);
+    lanes.resize(valid.size());
+  }
+  void mark(double u, double v, double half_u, double half_v, int lane) {
+    const int i0 = std::max(0, static_cast<int>(std::floor((u - half_u - u0) / cell + 1e-9)));
+    const int i1 = std::min(nu - 1, static_cast<int>(std::ceil((u + half_u - u0) / cell - 1e-9)) - 1);
+    const int j0 = std::max(0, static_cast<int>(std::floor((v - half_v - v0) / cell + 1e-9)));
+    const int j1 = std::min(nv - 1, static_cast<int>(std::ceil((v + half_v - v0) / cell - 1e-9)) - 1);
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i) lanes[static_cast<size_t>(j) * nu + i].insert(lane);
+  }
+  bool anyUncovered(double u, double v, double half_u, double half_v) const {
+    const int i0 = std::max(0, static_cast<int>(std::floor((u - half_u - u0) / cell + 1e-9)));
+    const int i1 = std::min(nu - 1, static_cast<int>(std::ceil((u + half_u - u0) / cell - 1e-9)) - 1);
+    const int j0 = std::max(0, static_cast<int>(std::floor((v - half_v - v0) / cell + 1e-9)));
+    const int j1 = std::min(nv - 1, static_cast<int>(std::ceil((v + half_v - v0) / cell - 1e-9)) - 1);
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i) {
+        const size_t k = static_cast<size_t>(j) * nu + i;
+        if (valid[k] && lanes[k].empty()) return true;
+      }
+    return false;
+  }
+  void result(ToolPath& tp) const {
+    size_t total = 0, covered = 0, multi = 0;
+    for (size_t k = 0; k < valid.size(); ++k) {
+      if (!valid[k]) continue;
+      ++total;
+      if (!lanes[k].empty()) ++covered;
+      if (lanes[k].size() >= 2) ++multi;
+    }
+    tp.area = total * cell * cell;
+    tp.coverage = total ? double(covered) / total : 0;
+    tp.overlap = covered ? double(multi) / covered : 0;
+  }
+};
+
+Quaterniond toolOrientation(const Vector3d& x_axis, const Vector3d& z_hint) {
+  const Vector3d x = x_axis.normalized();
+  Vector3d z = (z_hint - z_hint.dot(x) * x).normalized();
+  const Vector3d y = z.cross(x);
+  Matrix3d R;
+  R.col(0) = x;
+  R.col(1) = y;
+  R.col(2) = z;
+  return Quaterniond(R).normalized();
+}
+
+void finish(ToolPath& tp, double speed) {
+  double s = 0;
+  for (size_t i = 0; i < tp.poses.size(); ++i) {
+    if (i > 0) {
+      const double d = (tp.poses[i].contact - tp.poses[i - 1].contact).norm();
+      s += d;
+      if (tp.poses[i].in_contact && tp.poses[i - 1].in_contact) tp.length += d;
+    }
+    tp.poses[i].t = s / speed;
+  }
+  tp.duration = s / speed;
+}
+
+}  // namespace
+
+ToolPath windowMeander(const Surface& win, const PatternParams& p) {
+  ToolPath tp;
+  tp.pattern = "meander";
+  const Vector3d n = win.normal.normalized(), V = Vector3d::UnitZ(), U = V.cross(n).normalized();
+  const double W = win.size.x(), H = win.size.y(), w = p.footprint.x(), l = p.footprint.y();
+  const Quaterniond q = toolOrientation(-n, V);
+  const int lanes = std::max(1, static_cast<int>(std::ceil((H - w) / p.lane_spacing - 1e-9)) + 1);
+  const double s = lanes > 1 ? (H - w) / (lanes - 1) : 0;
+  Raster r(-W / 2, W / 2, -H / 2, H / 2);
+  const double step = 0.01;
+  auto add = [&](double u, double v, int lane) {
+    ToolPose tpz;
+    tpz.contact = win.center + u * U + v * V;
+    tpz.reference = tpz.contact - p.reference_offset * n;
+    tpz.q = q;
+    tpz.lane = lane;
+    tp.poses.push_back(tpz);
+    r.mark(u, v, l / 2, w / 2, lane);
+  };
+  for (int k = 0; k < lanes; ++k) {
+    const double v = H / 2 - w / 2 - k * s;
+    const double ua = -W / 2 + l / 2, ub = W / 2 - l / 2;
+    const bool fwd = k % 2 == 0;
+    const int n_u = std::max(1, static_cast<int>(std::ceil((ub - ua) / step)));
+    for (int i = 0; i <= n_u; ++i) {
+      const double f = double(i) / n_u;
+      add(fwd ? ua + f * (ub - ua) : ub - f * (ub - ua), v, k);
+    }
+    if (k + 1 < lanes) {  // down to the next lane at the end, still in contact
+      const int n_v = std::max(1, static_cast<int>(std::ceil(s / step)));
+      for (int i = 1; i < n_v; ++i) add(fwd ? ub : ua, v - s * i / n_v, k);
+    }
+  }
+  r.result(tp);
+  finish(tp, p.speed);
+  return tp;
+}
+
+ToolPath mugCircles(const Surface& mug, const PatternParams& p) {
+  ToolPath tp;
+  tp.pattern = "circles";
+  const double R = mug.size.x() / 2 - 0.005;         // inner wall
+  const double rb = p.footprint.x() / 2;             // brush radius
+  const double rc = std::max(0.0, R - rb);           // brush centre circle
+  const double top = mug.center.z() + mug.size.z() / 2 - rb, bottom = mug.center.z() - mug.size.z() / 2 + 0.01 + rb;
+  const Quaterniond q = toolOrientation(-Vector3d::UnitZ(), Vector3d::UnitX());
+  const double circ = 2 * M_PI * R, depth = mug.size.z() - 0.01;
+  Raster r(0, circ, 0, depth);  // the unrolled inner wall
+  const double pitch = p.lane_spacing;               // descent per turn
+  const int turns = std::max(1, static_cast<int>(std::ceil((top - bottom) / pitch))) + 1;
+  const int per_turn = std::max(12, static_cast<int>(std::ceil(2 * M_PI * std::max(rc, 0.01) / 0.005)));
+  for (int k = 0; k <= turns * per_turn; ++k) {
+    const double phi = 2 * M_PI * k / per_turn;
+    const double z = std::max(bottom, top - pitch * k / per_turn);
+    const Vector3d radial(std::cos(phi), std::sin(phi), 0);
+    ToolPose tpz;
+    tpz.contact = Vector3d(mug.center.x(), mug.center.y(), z) + rc * radial;
+    tpz.reference = tpz.contact + p.reference_offset * radial;  // beyond the wall
+    tpz.q = q;
+    tpz.lane = k / per_turn;
+    tp.poses.push_back(tpz);
+    const double u = std::fmod(phi, 2 * M_PI) * R, v = z - (mug.center.z() - mug.size.z() / 2 + 0.01);
+    // the brush touches the wall over its length along the circumference and its width in depth
+    for (double du : {-circ, 0.0, circ}) r.mark(u + du, v, p.footprint.y() / 2, rb, tpz.lane);
+  }
+  r.result(tp);
+  finish(tp, p.speed);
+  return tp;
+}
+
+ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& map, const CollisionChecker& platform) {
+  ToolPath tp;
+  tp.pattern = "strokes";
+  const Vector2d lo = floor.center.head<2>() - floor.size.head<2>() / 2, hi = floor.center.head<2>() + floor.size.head<2>() / 2;
+  const double w = p.footprint.x(), l = p.footprint.y(), step = 0.02;
+  Raster r(lo.x(), hi.x(), lo.y(), hi.y());
+  auto freeCell = [&](const Vector2d& c) { return !map.columnOccupied(c.x(), c.y(), 0.0, 0.4); };
+  for (int j = 0; j < r.nv; ++j)
+    for (int i = 0; i < r.nu; ++i)
+      r.valid[static_cast<size_t>(j) * r.nu + i] = freeCell(Vector2d(lo.x() + (i + 0.5) * r.cell, lo.y() + (j + 0.5) * r.cell));
+  // collection point: the free cell nearest the centre
+  Vector2d c = floor.center.head<2>();
+  double best = INFINITY;
+  for (double x = lo.x(); x <= hi.x(); x += 0.05)
+    for (double y = lo.y(); y <= hi.y(); y += 0.05)
+      if (freeCell({x, y}) && (Vector2d(x, y) - floor.center.head<2>()).norm() < best)
+        best = (Vector2d(x, y) - floor.center.head<2>()).norm(), c = Vector2d(x, y);
+  // the broom leans 45 deg toward the robot: the hand is 0.71 tool_reach behind and above the
+  // head, the base stands 0.55 m behind the hand
+  const double reach = 0.7071 * p.tool_reach + 0.55;
+  int lane = 0;
+  // Lanes along x (axis 0), then along y (axis 1), each at the lane spacing and, kept only where
+  // they sweep floor that earlier passes missed, shifted by half the spacing: strokes along y
+  // reach the floor between furniture and walls that strokes along x cannot, and back.
+  for (int axis = 0; axis < 2; ++axis)
+    for (double shift : {0.0, 0.5}) {
+      const int a = axis, b = 1 - axis;  // along, across
+      const Vector2d ea = Vector2d::Unit(a), eb = Vector2d::Unit(b);
+      const double span = hi[b] - lo[b];
+      const int nlanes = std::max(1, static_cast<int>(std::ceil((span - w) / p.lane_spacing - 1e-9)) + 1);
+      const double s = nlanes > 1 ? (span - w) / (nlanes - 1) : 0;
+      const bool extra = axis > 0 || shift > 0;
+      auto bandFree = [&](double u, double v) {
+        for (double dv = -w / 2; dv <= w / 2 + 1e-9; dv += 0.025) {
+          const double vv = std::clamp(v + dv, lo[b] + 1e-6, hi[b] - 1e-6);
+          if (!freeCell(u * ea + vv * eb)) return false;
+        }
+        return freeCell((u - l / 2) * ea + v * eb) && freeCell((u + l / 2) * ea + v * eb);
+      };
+      for (int k = 0; k < nlanes; ++k) {
+        if (k + shift > nlanes - 1) continue;
+        const double v = lo[b] + w / 2 + (k + shift) * s;
+        std::vector<std::pair<double, double>> runs;  // free stretches of the lane
+        double start = NAN;
+        for (double u = lo[a] + l / 2; u <= hi[a] - l / 2 + 1e-9; u += step) {
+          const bool f = bandFree(u, v), last = u + step > hi[a] - l / 2 + 1e-9;
+          if (f && std::isnan(start)) start = u;
+          if ((!f || last) && !std::isnan(start)) {
+            runs.emplace_back(start, f ? u : u - step);
+            start = NAN;
+          }
+        }
+        for (const auto& [ra, rb] : runs) {
+          std::vector<std::pair<double, double>> strokes;  // from, to: toward the collection point
+          if (rb <= c[a]) strokes.emplace_back(ra, rb);
+          else if (ra >= c[a]) strokes.emplace_back(rb, ra);
+          else strokes = {{ra, c[a]}, {rb, c[a]}};
+          for (const auto& [from, to] : strokes) {
+            const double dir = to >= from ? 1.0 : -1.0;
+            const int n = std::max(1, static_cast<int>(std::ceil(std::abs(to - from) / step)));
+            bool first = true;
+            for (int i = 0; i <= n; ++i) {
+              const double u = from + (to - from) * i / n;
+              const Vector2d head = u * ea + v * eb;
+              // pull (base on the collection side, facing the broom, driving backward), else push
+              // (base behind the broom); near walls and furniture the base may stand beside the
+              // lane, the arm reaching across
+              double side = dir;
+              Vector3d base;
+              bool found = false;
+              for (double lat : {0.0, 0.25, -0.25, 0.45, -0.45}) {
+                for (double sd : {dir, -dir}) {
+                  const Vector2d bxy = head + sd * reach * ea + lat * eb;
+                  const Vector2d face = -sd * ea;
+                  base = Vector3d(bxy.x(), bxy.y(), std::atan2(face.y(), face.x()));
+                  if (platform.free(base)) {
+                    side = sd;
+                    found = true;
+                    break;
+                  }
+                }
+                if (found) break;
+              }
+              if (!found || (extra && !r.anyUncovered(head.x(), head.y(), (a == 0 ? l : w) / 2, (a == 0 ? w : l) / 2))) {
+                first = true;
+                continue;
+              }
+              ToolPose tpz;
+              tpz.contact = Vector3d(head.x(), head.y(), 0.0);
+              tpz.reference = tpz.contact - p.reference_offset * Vector3d::UnitZ();
+              // tool x from the hand to the head: away from the robot and down
+              const Vector2d away = -side * ea;
+              tpz.q = toolOrientation(Vector3d(0.7071 * away.x(), 0.7071 * away.y(), -0.7071),
+                                      Vector3d(0.7071 * away.x(), 0.7071 * away.y(), 0.7071));
+              tpz.base = base;
+              tpz.lane = lane;
+              if (first) {  // lowered onto the floor at the start of a stroke
+                ToolPose lifted = tpz;
+                lifted.in_contact = false;
+                lifted.contact.z() = lifted.reference.z() = 0.1;
+                tp.poses.push_back(lifted);
+                first = false;
+              }
+              tp.poses.push_back(tpz);
+              if (a == 0)
+                r.mark(head.x(), head.y(), l / 2, w / 2, lane);
+              else
+                r.mark(head.x(), head.y(), w / 2, l / 2, lane);
+            }
+            ++lane;
+          }
+        }
+      }
+    }
+  r.result(tp);
+  finish(tp, p.speed);
+  return tp;
+}
+
+// ---------------------------------------------------------------------------------------------
+ArmIk::ArmIk(const Model& model, const Vector3d& tool_tip) : model_(model) {
+  const int tcp = model_.frameId("right_tcp");
+  if (tcp < 0) throw PlannerError(PlannerError::Input, "the robot model has no right_tcp frame");
+  Frame f = model_.frames[tcp];
+  f.name = "right_tool";
+  f.placement.r += f.placement.E.transpose() * tool_tip;
+  model_.frames.push_back(f);
+  frame_ = model_.frameId("right_tool");
+  for (const char* n : {"torso_1", "torso_2", "torso_3"}) coords_.push_back(model_.coordId(n));
+  for (int i = 1; i <= 7; ++i) coords_.push_back(model_.coordId("right_arm_" + std::to_string(i)));
+  for (int c : coords_)
+    if (c < 0) throw PlannerError(PlannerError::Input, "the robot model lacks the torso or right-arm joints");
+  const VectorX h = home();
+  for (int k = 0; k < 10; ++k) home_[k] = h[coords_[k]];
+}
+
+VectorX ArmIk::home() const {
+  VectorX q = VectorX::Zero(model_.nq);
+  const double arm[7] = {-0.5203, 1.4253, -0.8111, 1.2768, -0.2249, -1.5844, -0.2236};
+  q[model_.coordId("torso_2")] = 0.15;
+  q[model_.coordId("torso_3")] = 0.30;
+  for (int i = 0; i < 7; ++i) q[coords_[3 + i]] = arm[i];
+  return q;
+}
+
+IkResult ArmIk::solve(const Vector3d& base, const Vector3d& p, const Quaterniond& qd, const VectorX& seed) const {
+  Data d(model_);
+  VectorX q = seed;
+  q.head<3>() = base;
+  const Matrix3d Rd = qd.toRotationMatrix();
+  MatrixX J(6, model_.nq);
+  Eigen::Matrix<double, 6, 10> Js;
+  IkResult res;
+  auto limits = [&](int c, double& lo, double& hi) {
+    lo = model_.lower[c] + 0.01;
+    hi = model_.upper[c] - 0.01;
+    if (model_.coord_name[c] == "torso_3") {  // Table 3.2: q_t3 in [max(0, -q_t2), min(135 deg, 135 deg - q_t2)]
+      const double t2 = q[model_.coordId("torso_2")];
+      lo = std::max(lo, std::max(0.0, -t2));
+      hi = std::min(hi, std::min(2.356, 2.356 - t2));
+    }
+  };
+  for (int it = 0; it < 150; ++it) {
+    forwardKinematics(model_, d, q);
+    Matrix3d R;
+    Vector3d x;
+    framePose(model_, d, frame_, R, x);
+    Eigen::Matrix<double, 6, 1> e;
+    e.head<3>() = p - x;
+    const Eigen::AngleAxisd aa(Rd * R.transpose());
+    e.tail<3>() = aa.axis() * aa.angle();
+    res.pos_err = e.head<3>().norm();
+    res.rot_err = std::abs(aa.angle());
+    if (res.pos_err < 1e-3 && res.rot_err < 5e-3 && it > 10) break;
+    frameJacobian(model_, d, frame_, J);
+    for (int k = 0; k < 10; ++k) Js.col(k) = J.col(coords_[k]);
+    const double lambda = 0.05;
+    const Eigen::Matrix<double, 6, 6> A = Js * Js.transpose() + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
+    const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(A);
+    Eigen::Matrix<double, 10, 1> dq = Js.transpose() * ldlt.solve(e);
+    // in the null space of the task, drift toward the home posture: it keeps the joints away
+    // from their limits, which is the reachability margin
+    Eigen::Matrix<double, 10, 1> z;
+    for (int k = 0; k < 10; ++k) z[k] = 0.2 * (home_[k] - q[coords_[k]]);
+    dq += z - Js.transpose() * ldlt.solve(Js * z);
+    const double mx = dq.cwiseAbs().maxCoeff();
+    if (mx > 0.3) dq *= 0.3 / mx;
+    for (int k = 0; k < 10; ++k) {
+      const int c = coords_[k];
+      double lo, hi;
+      limits(c, lo, hi);
+      q[c] = std::clamp(q[c] + dq[k], lo, hi);
+    }
+  }
+  res.limit_margin = INFINITY;
+  for (int c : coords_) {
+    double lo, hi;
+    limits(c, lo, hi);
+    res.limit_margin = std::min(res.limit_margin, std::min(q[c] - lo, hi - q[c]) + 0.01);
+  }
+  res.ok = res.pos_err < 5e-3 && res.rot_err < 0.02;
+  res.q = q;
+  return res;
+}
+
+Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& ik, const CollisionChecker& platform,
+                    double min_margin) {
+  Placement pl;
+  std::vector<int> contact;
+  for (int i = 0; i < static_cast<int>(path.poses.size()); ++i)
+    if (path.poses[i].in_contact) contact.push_back(i);
+  pl.poses = static_cast<int>(contact.size());
+  if (contact.empty()) {
+    pl.reason = "the tool path has no contact poses";
+    return pl;
+  }
+  std::vector<Vector2d> dirs;
+  const Vector2d nxy = surface.normal.head<2>();
+  if (nxy.norm() > 0.5) {
+    dirs.push_back(nxy.normalized());
+  } else {
+    for (int k = 0; k < 8; ++k) dirs.emplace_back(std::cos(k * M_PI / 4), std::sin(k * M_PI / 4));
+  }
+  const int stride = std::max(1, static_cast<int>(contact.size()) / 25);
+  struct Cand {
+    Vector3d base;
+    double score, margin;
+  };
+  std::vector<Cand> cands;
+  for (const Vector2d& dir : dirs) {
+    const Vector2d lat(-dir.y(), dir.x());
+    for (double dstand = 0.35; dstand <= 1.05 + 1e-9; dstand += 0.1)
+      for (double e = -0.6; e <= 0.6 + 1e-9; e += 0.1)
+        for (double dh : {-0.4, 0.0, 0.4}) {
+          const Vector2d xy = surface.center.head<2>() + dstand * dir + e * lat;
+          const Vector3d base(xy.x(), xy.y(), std::atan2(-dir.y(), -dir.x()) + dh);
+          ++pl.candidates;
+          if (!platform.free(base)) continue;
+          int ok = 0;
+          double margin = INFINITY;
+          VectorX seed = ik.home();
+          for (size_t k = 0; k < contact.size(); k += stride) {
+            const ToolPose& tpz = path.poses[contact[k]];
+            const IkResult r = ik.solve(base, tpz.contact, tpz.q, seed);
+            if (r.ok && r.limit_margin >= min_margin) {
+              ++ok;
+              seed = r.q;
+              margin = std::min(margin, r.limit_margin);
+            }
+          }
+          const double n_sub = std::ceil(double(contact.size()) / stride);
+          cands.push_back({base, ok / n_sub, std::isfinite(margin) ? margin : 0});
+        }
+  }
+  std::sort(cands.begin(), cands.end(), [](const Cand& a, const Cand& b) {
+    if (a.score != b.score) return a.score > b.score;
+    if (a.margin != b.margin) return a.margin > b.margin;
+    return a.base.x() + 1e-3 * a.base.y() < b.base.x() + 1e-3 * b.base.y();
+  });
+  for (size_t c = 0; c < std::min<size_t>(cands.size(), 5); ++c) {
+    if (cands[c].score < 1.0) break;
+    // verify every contact pose, warm-started along the path
+    VectorX seed = ik.home();
+    int ok = 0;
+    double margin = INFINITY, err = 0;
+    for (int i : contact) {
+      const IkResult r = ik.solve(cands[c].base, path.poses[i].contact, path.poses[i].q, seed);
+      if (r.ok && r.limit_margin >= min_margin) {
+        ++ok;
+        seed = r.q;
+        margin = std::min(margin, r.limit_margin);
+        err = std::max(err, r.pos_err);
+      }
+    }
+    if (ok == pl.poses) {
+      pl.success = true;
+      pl.base = cands[c].base;
+      pl.reachable = ok;
+      pl.min_limit_margin = margin;
+      pl.max_pos_err = err;
+      char buf[256];
+      std::snprintf(buf, sizeof buf,
+                    "reaches all %d tool poses with joint-limit margin %.3f rad (max IK error %.1f mm); best of %d candidates, %zu free",
+                    ok, margin, 1000 * err, pl.candidates, cands.size());
+      pl.reason = buf;
+      return pl;
+    }
+  }
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "no base pose reaches every tool pose: best reaches %.0f %% of the sampled poses (%d candidates, %zu free)",
+                cands.empty() ? 0.0 : 100 * cands.front().score, pl.candidates, cands.size());
+  pl.reason = buf;
+  if (!cands.empty()) pl.base = cands.front().base;
+  return pl;
+}
+
+}  // namespace chore::planner
