@@ -16,5 +16,6 @@ std::string needValue(int& i, int argc, char** argv);
 int cmdKb(int argc, char** argv);
 int cmdScene(int argc, char** argv);
 int cmdPlan(int argc, char** argv);
+int cmdNode(int argc, char** argv);
 
 }  // namespace chore::cli

@@ -34,7 +34,8 @@ const char* kTopHelp =
     "  bench NAME       benchmarks (chore bench --help)\n"
     "  kb COMMAND       the object knowledge base (chore kb --help)\n"
     "  scene build|show the home as an OctoMap (chore scene --help)\n"
-    "  plan base        platform paths with OMPL (chore plan --help)\n"
+    "  plan base|place|tool  platform paths, base placement, tool paths (chore plan --help)\n"
+    "  node planner     the planner as an LCM service (chore node --help)\n"
     "\n"
     "Every command takes --help and --json FILE (- for stdout).\n"
     "Exit codes: 0 ok, 1 run failed, 2 usage or input error.\n";
@@ -232,6 +233,7 @@ int main(int argc, char** argv) {
     if (cmd == "kb") return cmdKb(argc, argv);
     if (cmd == "scene") return cmdScene(argc, argv);
     if (cmd == "plan") return cmdPlan(argc, argv);
+    if (cmd == "node") return cmdNode(argc, argv);
     throw UsageError("unknown command '" + cmd + "' (see chore --help)");
   } catch (const UsageError& e) {
     std::cerr << "chore: " << e.what() << "\n";

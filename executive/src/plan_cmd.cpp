@@ -8,6 +8,7 @@
 #include "chore/tool_paths.hpp"
 #include <chrono>
 #include "cli_util.hpp"
+#include "plan_api.hpp"
 
 namespace chore::cli {
 
@@ -60,6 +61,20 @@ Eigen::Vector3d parsePose(const std::string& flag, const std::string& s) {
 json poseJson(const Eigen::Vector3d& p) { return json::array({p.x(), p.y(), p.z()}); }
 
 }  // namespace
+
+// A base pose 0.9 m in front of a target of the knowledge base, facing it.
+Eigen::Vector3d standoffPose(const std::string& target, const std::string& kb_path) {
+  kb::KnowledgeBase kb(kb_path);
+  const kb::Entity e = kb.get(target);
+  if (e.kind != "target") throw UsageError("'" + target + "' is a " + e.kind + ", not a target");
+  const auto& p = e.at("position").vec;
+  const auto& n = e.at("surface_normal").vec;
+  Eigen::Vector2d dir(n[0], n[1]);
+  if (dir.norm() < 0.5) dir = Eigen::Vector2d(1, 0);  // horizontal surfaces: approach from -x
+  dir.normalize();
+  const double standoff = 0.9;
+  return Eigen::Vector3d(p[0] + standoff * dir.x(), p[1] + standoff * dir.y(), std::atan2(-dir.y(), -dir.x()));
+}
 
 // Where the robot waits in the built-in home.
 Eigen::Vector3d homeDockPose() { return Eigen::Vector3d(3.5, 3.0, 0.0); }
@@ -123,23 +138,22 @@ int cmdScene(int argc, char** argv) {
   throw UsageError("chore scene: unknown subcommand '" + sub + "' (build, show)");
 }
 
-namespace {
+json planBaseJson(const BasePlanRequest& req, const std::string& map_path, unsigned seed, double margin) {
+  const Map m = loadMapOrScene(map_path);
+  const CollisionChecker checker(m, Footprint::justinDriving(margin));
+  const BasePlan plan = planBase(checker, req, seed);
+  json traj = json::array();
+  for (const auto& tp : plan.trajectory) traj.push_back({{"t", tp.t}, {"pose", poseJson(tp.pose)}, {"vel", poseJson(tp.vel)}});
+  json path = json::array();
+  for (const auto& p : plan.path) path.push_back(poseJson(p));
+  return {{"success", plan.success}, {"reason", plan.reason}, {"planner", req.planner}, {"seed", seed},
+          {"start", poseJson(req.start)}, {"goal", poseJson(req.goal)}, {"path", path},
+          {"length", plan.length}, {"rotation", plan.rotation}, {"duration", plan.duration},
+          {"time_ms", plan.time_ms}, {"trajectory", traj}};
+}
 
-int planTool(int argc, char** argv, bool place_only) {
-  std::string chore, target, map_path, json_path, kb_path = kb::KnowledgeBase::defaultPath();
-  for (int i = 3; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--chore") chore = needValue(i, argc, argv);
-    else if (a == "--target") target = needValue(i, argc, argv);
-    else if (a == "--map") map_path = needValue(i, argc, argv);
-    else if (a == "--kb") kb_path = needValue(i, argc, argv);
-    else if (a == "--json") json_path = needValue(i, argc, argv);
-    else if (a == "--help" || a == "-h") {
-      std::cout << kPlanHelp;
-      return 0;
-    } else throw UsageError(std::string("chore plan ") + argv[2] + ": unknown option '" + a + "'");
-  }
-  if (chore.empty()) throw UsageError(std::string("chore plan ") + argv[2] + ": --chore CHORE is required");
+json planToolJson(const std::string& chore, std::string target, const std::string& map_path,
+                  const std::string& kb_path, bool place_only) {
   kb::KnowledgeBase kb(kb_path);
   const kb::ResolvedChore rc = kb.resolve(chore);
   if (target.empty()) {
@@ -172,7 +186,7 @@ int planTool(int argc, char** argv, bool place_only) {
   else if (rc.target_class == "mug") tp = mugCircles(surf, pp);
   else throw UsageError("no tool-path pattern for targets of class '" + rc.target_class + "' (window, floor, mug)");
   const ArmIk ik(loadUrdf(defaultUrdfPath()), tip);
-  json placement;
+  json placement, approach_json = nullptr, retreat_json = nullptr;
   bool success = false;
   int reachable = 0, contact = 0;
   if (rc.target_class == "floor") {
@@ -193,6 +207,40 @@ int planTool(int argc, char** argv, bool place_only) {
     const Placement pl = placeBase(tp, surf, ik, platform);
     for (auto& pz : tp.poses) pz.base = pl.base;
     success = pl.success;
+    if (pl.success) {
+      // approach from the ready posture to just in front of the first contact, retreat from the
+      // last one back: OMPL in the map, every point reachable with the first pose's orientation
+      const Eigen::Vector3d ready = ik.toolPoint(pl.base, ik.home());
+      // IK solutions at the first and last contact poses, following the path as the arm will
+      VectorX first_q, last_q, follow = ik.home();
+      for (const auto& pz : tp.poses) {
+        if (!pz.in_contact) continue;
+        const IkResult r = ik.solve(pl.base, pz.contact, pz.q, follow);
+        if (!r.ok) continue;
+        follow = r.q;
+        if (first_q.size() == 0) first_q = r.q;
+        last_q = r.q;
+      }
+      const Eigen::Vector3d n = surf.normal.norm() > 0 ? Eigen::Vector3d(surf.normal.normalized()) : Eigen::Vector3d::UnitZ();
+      auto motion = [&](const ToolPose& at, bool approach) {
+        // 5 cm off a wall (the arm works near its limits at the window's edges), 15 cm above a mug
+        const Eigen::Vector3d pre = at.contact + (rc.target_class == "mug" ? Eigen::Vector3d(0, 0, 0.15) : Eigen::Vector3d(0.05 * n));
+        // seeded with the arm's configuration at that contact
+        const VectorX seed = approach ? first_q : last_q;
+        auto reach = [&](const Eigen::Vector3d& x) {
+          return ik.solve(pl.base, x, at.q, seed).ok || ik.solve(pl.base, x, at.q, ik.home()).ok;
+        };
+        const ToolMotion tm = approach ? planToolMotion(m, ready, pre, 0.04, reach, 1) : planToolMotion(m, pre, ready, 0.04, reach, 1);
+        json pts = json::array();
+        for (const auto& x : tm.points) pts.push_back(poseJson(x));
+        // the last (first) straight piece to the surface is in contact by design
+        if (approach) pts.push_back(poseJson(at.contact)); else pts.insert(pts.begin(), poseJson(at.contact));
+        return json{{"success", tm.success}, {"reason", tm.reason}, {"points", pts}, {"length", tm.length}};
+      };
+      approach_json = motion(tp.poses[static_cast<size_t>(std::find_if(tp.poses.begin(), tp.poses.end(), [](const ToolPose& x) { return x.in_contact; }) - tp.poses.begin())], true);
+      retreat_json = motion(tp.poses.back(), false);
+      success = approach_json["success"].get<bool>() && retreat_json["success"].get<bool>();
+    }
     reachable = pl.reachable;
     contact = pl.poses;
     placement = {{"mode", "fixed base"}, {"success", pl.success}, {"base", poseJson(pl.base)}, {"reason", pl.reason},
@@ -204,6 +252,10 @@ int planTool(int argc, char** argv, bool place_only) {
             {"coverage", tp.coverage}, {"overlap", tp.overlap}, {"area", tp.area}, {"length", tp.length},
             {"duration", tp.duration}, {"placement", placement}, {"reachable_fraction", contact ? double(reachable) / contact : 0.0},
             {"time_ms", ms}};
+  if (!approach_json.is_null()) {
+    j["approach"] = approach_json;
+    j["retreat"] = retreat_json;
+  }
   if (!place_only) {
     json path = json::array();
     for (const auto& pz : tp.poses)
@@ -212,14 +264,38 @@ int planTool(int argc, char** argv, bool place_only) {
                       {"base", poseJson(pz.base)}, {"lane", pz.lane}});
     j["path"] = path;
   }
+  return j;
+}
+
+namespace {
+
+int planTool(int argc, char** argv, bool place_only) {
+  std::string chore, target, map_path, json_path, kb_path = kb::KnowledgeBase::defaultPath();
+  for (int i = 3; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--chore") chore = needValue(i, argc, argv);
+    else if (a == "--target") target = needValue(i, argc, argv);
+    else if (a == "--map") map_path = needValue(i, argc, argv);
+    else if (a == "--kb") kb_path = needValue(i, argc, argv);
+    else if (a == "--json") json_path = needValue(i, argc, argv);
+    else if (a == "--help" || a == "-h") {
+      std::cout << kPlanHelp;
+      return 0;
+    } else throw UsageError(std::string("chore plan ") + argv[2] + ": unknown option '" + a + "'");
+  }
+  if (chore.empty()) throw UsageError(std::string("chore plan ") + argv[2] + ": --chore CHORE is required");
+  const json j = planToolJson(chore, target, map_path, kb_path, place_only);
   if (!json_path.empty()) writeJson(json_path, j);
   std::ostream& o = json_path == "-" ? std::cerr : std::cout;
   char buf[400];
-  std::snprintf(buf, sizeof buf, "%s on %s: %s, %zu poses, %.2f m in contact, coverage %.1f %%, overlap %.1f %%, reachable %d/%d; %s (%.0f ms)\n",
-                chore.c_str(), target.c_str(), tp.pattern.c_str(), tp.poses.size(), tp.length, 100 * tp.coverage,
-                100 * tp.overlap, reachable, contact, placement.value("reason", placement.value("mode", "")).c_str(), ms);
+  const json& pl = j["placement"];
+  std::snprintf(buf, sizeof buf, "%s on %s: %s, %.2f m in contact, coverage %.1f %%, overlap %.1f %%, reachable %d/%d; %s (%.0f ms)\n",
+                chore.c_str(), j["target"].get<std::string>().c_str(), j["pattern"].get<std::string>().c_str(),
+                j["length"].get<double>(), 100 * j["coverage"].get<double>(), 100 * j["overlap"].get<double>(),
+                pl["reachable"].get<int>(), pl["poses"].get<int>(), pl.value("reason", pl.value("mode", "")).c_str(),
+                j["time_ms"].get<double>());
   o << buf;
-  return success ? 0 : 1;
+  return j["success"].get<bool>() ? 0 : 1;
 }
 
 }  // namespace
@@ -279,38 +355,22 @@ int cmdPlan(int argc, char** argv) {
     }
   }
   if (have_goal == !target.empty()) throw UsageError("chore plan base: give exactly one of --goal x,y,theta and --to TARGET");
-  if (!target.empty()) {
-    kb::KnowledgeBase kb(kb_path);
-    const kb::Entity e = kb.get(target);
-    if (e.kind != "target") throw UsageError("chore plan base: '" + target + "' is a " + e.kind + ", not a target");
-    const auto& p = e.at("position").vec;
-    const auto& n = e.at("surface_normal").vec;
-    Eigen::Vector2d dir(n[0], n[1]);
-    if (dir.norm() < 0.5) dir = Eigen::Vector2d(1, 0);  // horizontal surfaces: approach from -x
-    dir.normalize();
-    const double standoff = 0.9;
-    req.goal = Eigen::Vector3d(p[0] + standoff * dir.x(), p[1] + standoff * dir.y(), std::atan2(-dir.y(), -dir.x()));
-  }
-  const Map m = loadMapOrScene(map);
-  const CollisionChecker checker(m, Footprint::justinDriving(margin));
-  const BasePlan plan = planBase(checker, req, seed);
-  json traj = json::array();
-  for (const auto& tp : plan.trajectory) traj.push_back({{"t", tp.t}, {"pose", poseJson(tp.pose)}, {"vel", poseJson(tp.vel)}});
-  json path = json::array();
-  for (const auto& p : plan.path) path.push_back(poseJson(p));
-  const json j = {{"success", plan.success}, {"reason", plan.reason}, {"planner", req.planner}, {"seed", seed},
-                  {"start", poseJson(req.start)}, {"goal", poseJson(req.goal)}, {"path", path},
-                  {"length", plan.length}, {"rotation", plan.rotation}, {"duration", plan.duration},
-                  {"time_ms", plan.time_ms}, {"trajectory", traj}};
+  if (!target.empty()) req.goal = standoffPose(target, kb_path);
+  const json j = planBaseJson(req, map, seed, margin);
   if (!json_path.empty()) writeJson(json_path, j);
-  if (!svg.empty()) m.writeSvg(svg, plan.path);
+  if (!svg.empty()) {
+    std::vector<Eigen::Vector3d> path;
+    for (const auto& p : j["path"]) path.emplace_back(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+    loadMapOrScene(map).writeSvg(svg, path);
+  }
   std::ostream& o = json_path == "-" ? std::cerr : std::cout;
-  if (plan.success)
-    o << "base path " << req.planner << ": " << plan.path.size() << " waypoints, " << plan.length << " m, "
-      << plan.rotation << " rad, " << plan.duration << " s to drive, planned in " << plan.time_ms << " ms\n";
+  if (j["success"].get<bool>())
+    o << "base path " << req.planner << ": " << j["path"].size() << " waypoints, " << j["length"].get<double>() << " m, "
+      << j["rotation"].get<double>() << " rad, " << j["duration"].get<double>() << " s to drive, planned in "
+      << j["time_ms"].get<double>() << " ms\n";
   else
-    o << "no base path: " << plan.reason << "\n";
-  return plan.success ? 0 : 1;
+    o << "no base path: " << j["reason"].get<std::string>() << "\n";
+  return j["success"].get<bool>() ? 0 : 1;
 }
 
 }  // namespace chore::cli

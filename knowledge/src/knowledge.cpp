@@ -416,10 +416,11 @@ void seed(State& st) {
     st[name] = e;
   };
   // targets of the built-in home (8 m x 8 m; x east, y north, z up)
+  // windows: position on the wall face on the room side
   add("living_window", "target", "window", "window in the east wall of the living room",
-      {{"position", "7.95,2.5,1.4"}, {"yaw", "3.14159265"}, {"size", "1.2,1.0,0.02"}, {"surface_normal", "-1,0,0"}});
+      {{"position", "7.9,2.5,1.4"}, {"yaw", "3.14159265"}, {"size", "1.2,1.0,0.02"}, {"surface_normal", "-1,0,0"}});
   add("kitchen_window", "target", "window", "window in the north wall of the kitchen",
-      {{"position", "2.0,7.95,1.4"}, {"yaw", "-1.57079633"}, {"size", "1.0,0.9,0.02"}, {"surface_normal", "0,-1,0"}});
+      {{"position", "2.0,7.9,1.4"}, {"yaw", "-1.57079633"}, {"size", "1.0,0.9,0.02"}, {"surface_normal", "0,-1,0"}});
   add("living_floor", "target", "floor", "free floor of the living room",
       {{"position", "5.0,2.5,0"}, {"size", "5.5,4.5,0"}, {"surface_normal", "0,0,1"}});
   add("kitchen_table", "target", "table", "kitchen table",

@@ -3,6 +3,8 @@
 #include <fcl/narrowphase/collision.h>
 #include <ompl/base/objectives/PathLengthOptimizationObjective.h>
 #include <ompl/base/spaces/SE2StateSpace.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <fcl/geometry/shape/sphere.h>
 #include <ompl/geometric/PathSimplifier.h>
 #include <ompl/geometric/SimpleSetup.h>
 #include <ompl/geometric/planners/informedtrees/BITstar.h>
@@ -17,6 +19,7 @@
 #include <cmath>
 
 #include "chore/planner.hpp"
+#include "chore/tool_paths.hpp"
 
 namespace chore::planner {
 
@@ -264,6 +267,77 @@ BasePlan planBase(const CollisionChecker& checker, const BasePlanRequest& req, u
     t += T;
   }
   out.duration = t;
+  return out;
+}
+
+ToolMotion planToolMotion(const Map& map, const Vector3d& from, const Vector3d& to, double radius,
+                          const std::function<bool(const Vector3d&)>& reachable, unsigned seed, double time_limit) {
+  ToolMotion out;
+  ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
+  if (!g_seeded) {
+    ompl::RNG::setSeed(seed);
+    g_seeded = true;
+  }
+  auto tree = std::make_shared<fcl::OcTree<double>>(map.sharedOctree());
+  fcl::CollisionObject<double> tree_obj(tree);
+  fcl::CollisionObject<double> ball(std::make_shared<fcl::Sphere<double>>(radius));
+  auto freePoint = [&](const Vector3d& x) {
+    if (map.columnOccupied(x.x(), x.y(), x.z() - radius - map.resolution(), x.z() + radius + map.resolution())) {
+      fcl::Transform3d T = fcl::Transform3d::Identity();
+      T.translation() = x;
+      ball.setTransform(T);
+      ball.computeAABB();
+      fcl::CollisionRequest<double> req;
+      fcl::CollisionResult<double> res;
+      fcl::collide(&ball, &tree_obj, req, res);
+      if (res.isCollision()) return false;
+    }
+    return reachable(x);
+  };
+  if (!freePoint(from)) {
+    out.reason = "the start of the tool motion is blocked or unreachable";
+    return out;
+  }
+  if (!freePoint(to)) {
+    out.reason = "the end of the tool motion is blocked or unreachable";
+    return out;
+  }
+  auto space = std::make_shared<ob::RealVectorStateSpace>(3);
+  ob::RealVectorBounds b(3);
+  for (int i = 0; i < 3; ++i) {
+    b.setLow(i, std::max(map.min()[i], std::min(from[i], to[i]) - 0.6));
+    b.setHigh(i, std::min(map.max()[i], std::max(from[i], to[i]) + 0.6));
+  }
+  space->setBounds(b);
+  og::SimpleSetup ss(space);
+  ss.setStateValidityChecker([&](const ob::State* st) {
+    const auto* v = st->as<ob::RealVectorStateSpace::StateType>();
+    return freePoint(Vector3d(v->values[0], v->values[1], v->values[2]));
+  });
+  ss.getSpaceInformation()->setStateValidityCheckingResolution(0.01 / space->getMaximumExtent());
+  ob::ScopedState<> s0(space), s1(space);
+  for (int i = 0; i < 3; ++i) {
+    s0[i] = from[i];
+    s1[i] = to[i];
+  }
+  ss.setStartAndGoalStates(s0, s1);
+  ss.setPlanner(std::make_shared<og::RRTConnect>(ss.getSpaceInformation()));
+  ss.setup();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(time_limit);
+  long calls = 0;
+  const ob::PlannerTerminationCondition ptc([&] { return ++calls > 100000 || std::chrono::steady_clock::now() > deadline; });
+  if (ss.solve(ptc) != ob::PlannerStatus::EXACT_SOLUTION) {
+    out.reason = std::chrono::steady_clock::now() > deadline ? "no tool motion within the time limit" : "no tool motion found";
+    return out;
+  }
+  og::PathGeometric path = ss.getSolutionPath();
+  og::PathSimplifier(ss.getSpaceInformation()).simplifyMax(path);
+  for (size_t i = 0; i < path.getStateCount(); ++i) {
+    const auto* v = path.getState(i)->as<ob::RealVectorStateSpace::StateType>();
+    out.points.emplace_back(v->values[0], v->values[1], v->values[2]);
+    if (i > 0) out.length += (out.points[i] - out.points[i - 1]).norm();
+  }
+  out.success = true;
   return out;
 }
 

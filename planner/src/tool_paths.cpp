@@ -294,6 +294,17 @@ ArmIk::ArmIk(const Model& model, const Vector3d& tool_tip) : model_(model) {
   for (int k = 0; k < 10; ++k) home_[k] = h[coords_[k]];
 }
 
+Vector3d ArmIk::toolPoint(const Vector3d& base, const VectorX& q0) const {
+  Data d(model_);
+  VectorX q = q0;
+  q.head<3>() = base;
+  forwardKinematics(model_, d, q);
+  Matrix3d R;
+  Vector3d x;
+  framePose(model_, d, frame_, R, x);
+  return x;
+}
+
 VectorX ArmIk::home() const {
   VectorX q = VectorX::Zero(model_.nq);
   const double arm[7] = {-0.5203, 1.4253, -0.8111, 1.2768, -0.2249, -1.5844, -0.2236};

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -68,6 +69,8 @@ class ArmIk {
   IkResult solve(const Eigen::Vector3d& base, const Eigen::Vector3d& p, const Eigen::Quaterniond& q,
                  const VectorX& seed) const;
   VectorX home() const;
+  // world position of the tool's working point for a base pose and configuration
+  Eigen::Vector3d toolPoint(const Eigen::Vector3d& base, const VectorX& q) const;
   const Model& model() const { return model_; }
 
  private:
@@ -90,5 +93,19 @@ struct Placement {
 // joint-limit margin, then verify the best on every pose.
 Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& ik, const CollisionChecker& platform,
                     double min_margin = 0.05);
+
+// A collision-free motion of the tool's working point (approach or retreat), planned with OMPL
+// (RRTConnect in R^3, deterministic simplification) against the map: a sphere of the given
+// radius around the point must stay free (FCL sphere vs octree) and `reachable` must accept
+// every checked point. Every solve has the time limit.
+struct ToolMotion {
+  bool success = false;
+  std::string reason;
+  std::vector<Eigen::Vector3d> points;
+  double length = 0;
+};
+ToolMotion planToolMotion(const Map& map, const Eigen::Vector3d& from, const Eigen::Vector3d& to, double radius,
+                          const std::function<bool(const Eigen::Vector3d&)>& reachable, unsigned seed,
+                          double time_limit = 1.0);
 
 }  // namespace chore::planner

@@ -1,0 +1,18 @@
+// What `chore plan base|place|tool --json` computes, for the CLI and the planner service.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "chore/planner.hpp"
+
+namespace chore::cli {
+
+nlohmann::json planBaseJson(const planner::BasePlanRequest& req, const std::string& map_path, unsigned seed, double margin);
+nlohmann::json planToolJson(const std::string& chore, std::string target, const std::string& map_path,
+                            const std::string& kb_path, bool place_only);
+Eigen::Vector3d homeDockPose();                                                       // the robot's waiting pose
+Eigen::Vector3d standoffPose(const std::string& target, const std::string& kb_path);  // 0.9 m in front of a target
+planner::Map loadMapOrScene(const std::string& map_path);                            // empty: the built-in home
+
+}  // namespace chore::cli

@@ -1,0 +1,101 @@
+#include "planner_service.hpp"
+
+#include <cmath>
+#include <iostream>
+
+#include "chore/knowledge.hpp"
+#include "chore/planner.hpp"
+#include "chore_msgs/plan_response_t.hpp"
+#include "cli_util.hpp"
+#include "plan_api.hpp"
+
+namespace chore::cli {
+
+using nlohmann::json;
+
+
+PlannerService::PlannerService(lcm::LCM& lcm, std::string kb_path) : lcm_(lcm), kb_path_(std::move(kb_path)) {
+  sub_ = lcm_.subscribe(kPlanRequestChannel, &PlannerService::onRequest, this);
+}
+
+PlannerService::~PlannerService() { lcm_.unsubscribe(sub_); }
+
+void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&) {
+  chore_msgs::plan_request_t req;
+  chore_msgs::plan_response_t res{};
+  res.version = chore_msgs::plan_response_t::VERSION;
+  if (req.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size) ||
+      req.version != chore_msgs::plan_request_t::VERSION) {
+    res.request_id = -1;
+    res.status = chore_msgs::plan_response_t::STATUS_BAD_REQUEST;
+    res.reason = "malformed plan request";
+    lcm_.publish(kPlanResponseChannel, &res);
+    return;
+  }
+  res.request_id = req.request_id;
+  res.utime = req.utime;
+  try {
+    json j;
+    if (req.kind == "base") {
+      planner::BasePlanRequest b;
+      b.start = req.has_start ? Eigen::Vector3d(req.start[0], req.start[1], req.start[2]) : homeDockPose();
+      if (req.has_goal)
+        b.goal = Eigen::Vector3d(req.goal[0], req.goal[1], req.goal[2]);
+      else if (!req.target.empty())
+        b.goal = standoffPose(req.target, kb_path_);
+      else
+        throw UsageError("base request needs a goal or a target");
+      if (!b.start.allFinite() || !b.goal.allFinite()) throw UsageError("start and goal must be finite");
+      if (!req.planner.empty()) b.planner = req.planner;
+      j = planBaseJson(b, req.map, static_cast<unsigned>(req.seed), 0.03);
+    } else if (req.kind == "place" || req.kind == "tool") {
+      j = planToolJson(req.chore, req.target, req.map, kb_path_, req.kind == "place");
+    } else {
+      throw UsageError("unknown request kind '" + req.kind + "' (base, place, tool)");
+    }
+    res.status = j["success"].get<bool>() ? chore_msgs::plan_response_t::STATUS_OK : chore_msgs::plan_response_t::STATUS_NO_PLAN;
+    res.reason = j.value("reason", "");
+    res.result_json = j.dump();
+  } catch (const planner::PlannerError& e) {
+    res.status = e.kind == planner::PlannerError::Input ? chore_msgs::plan_response_t::STATUS_BAD_REQUEST
+                                                         : chore_msgs::plan_response_t::STATUS_NO_PLAN;
+    res.reason = e.what();
+  } catch (const std::exception& e) {  // UsageError, KbError, ModelError: the request was bad
+    res.status = chore_msgs::plan_response_t::STATUS_BAD_REQUEST;
+    res.reason = e.what();
+  }
+  ++served_;
+  lcm_.publish(kPlanResponseChannel, &res);
+}
+
+int cmdNode(int argc, char** argv) {
+  std::string url = "memq://", kb_path = kb::KnowledgeBase::defaultPath(), which;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << "usage: chore node planner [--lcm URL] [--kb FILE]\n\n"
+                   "Runs a component as its own LCM node until interrupted. planner: answers plan requests\n"
+                   "(CHORE_PLAN_REQUEST -> CHORE_PLAN_RESPONSE). On a LAN use a udpm:// URL; tests use\n"
+                   "memq:// or a network namespace of their own.\n";
+      return 0;
+    } else if (a == "--lcm") {
+      url = needValue(i, argc, argv);
+    } else if (a == "--kb") {
+      kb_path = needValue(i, argc, argv);
+    } else if (which.empty() && a[0] != '-') {
+      which = a;
+    } else {
+      throw UsageError("chore node: unknown option '" + a + "'");
+    }
+  }
+  if (which != "planner") throw UsageError("chore node: which component? (planner; controller and plant come with the executive)");
+  lcm::LCM lcm(url);
+  if (!lcm.good()) throw UsageError("chore node: cannot open LCM '" + url + "'");
+  PlannerService svc(lcm, kb_path);
+  std::cerr << "chore node planner: serving on " << url << "\n";
+  while (lcm.handle() == 0) {
+  }
+  return 0;
+}
+
+}  // namespace chore::cli

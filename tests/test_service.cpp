@@ -1,0 +1,79 @@
+// The planner as an LCM service, in one process on memq://.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <lcm/lcm-cpp.hpp>
+#include <nlohmann/json.hpp>
+
+#include "chore_msgs/plan_response_t.hpp"
+#include "planner_service.hpp"
+
+using namespace chore::cli;
+using nlohmann::json;
+
+namespace {
+
+struct Client {
+  std::vector<chore_msgs::plan_response_t> got;
+  void on(const lcm::ReceiveBuffer* rb, const std::string&, const chore_msgs::plan_response_t* m) { got.push_back(*m); }
+};
+
+}  // namespace
+
+TEST(PlannerService, AnswersRequestsOverLcm) {
+  const std::string kb = std::string(CHORE_TEST_TMP) + "/service_kb.sqlite";
+  std::remove(kb.c_str());
+  lcm::LCM lcm("memq://");
+  ASSERT_TRUE(lcm.good());
+  PlannerService svc(lcm, kb);
+  Client client;
+  lcm.subscribe(kPlanResponseChannel, &Client::on, &client);
+  auto ask = [&](chore_msgs::plan_request_t r) {
+    r.version = chore_msgs::plan_request_t::VERSION;
+    lcm.publish(kPlanRequestChannel, &r);
+    while (lcm.handleTimeout(0) > 0) {
+    }
+    return client.got.back();
+  };
+  chore_msgs::plan_request_t base{};
+  base.request_id = 1;
+  base.kind = "base";
+  base.has_goal = 1;
+  base.goal[0] = 6.5, base.goal[1] = 6.5, base.goal[2] = 0;
+  base.seed = 3;
+  const auto r1 = ask(base);
+  EXPECT_EQ(r1.request_id, 1);
+  EXPECT_EQ(r1.status, int(chore_msgs::plan_response_t::STATUS_OK)) << r1.reason;
+  const json j1 = json::parse(r1.result_json);
+  EXPECT_TRUE(j1["success"].get<bool>());
+  EXPECT_GT(j1["path"].size(), 1u);
+
+  chore_msgs::plan_request_t place{};
+  place.request_id = 2;
+  place.kind = "place";
+  place.chore = "wipe_window";
+  place.target = "living_window";
+  const auto r2 = ask(place);
+  EXPECT_EQ(r2.status, int(chore_msgs::plan_response_t::STATUS_OK)) << r2.reason;
+  EXPECT_TRUE(json::parse(r2.result_json)["placement"]["success"].get<bool>());
+
+  chore_msgs::plan_request_t bad{};
+  bad.request_id = 3;
+  bad.kind = "teleport";
+  EXPECT_EQ(ask(bad).status, int(chore_msgs::plan_response_t::STATUS_BAD_REQUEST));
+  bad.kind = "tool";
+  bad.chore = "nosuch";
+  EXPECT_EQ(ask(bad).status, int(chore_msgs::plan_response_t::STATUS_BAD_REQUEST));
+  base.goal[0] = 0.05;  // inside a wall
+  base.request_id = 5;
+  const auto r5 = ask(base);
+  EXPECT_EQ(r5.status, int(chore_msgs::plan_response_t::STATUS_BAD_REQUEST));
+  EXPECT_NE(r5.reason.find("collision"), std::string::npos);
+  // garbage on the request channel is answered, not fatal
+  const uint8_t junk[5] = {1, 2, 3, 4, 5};
+  lcm.publish(kPlanRequestChannel, junk, sizeof junk);
+  while (lcm.handleTimeout(0) > 0) {
+  }
+  EXPECT_EQ(client.got.back().status, int(chore_msgs::plan_response_t::STATUS_BAD_REQUEST));
+  EXPECT_EQ(svc.served(), 5);
+}
