@@ -9,6 +9,7 @@
 #include <random>
 #include <sstream>
 
+#include <Eigen/Geometry>
 #include <octomap/OcTree.h>
 
 #include "chore/planner.hpp"
@@ -225,4 +226,50 @@ TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
   // bad input
   EXPECT_EQ(sh(bin + " plan tool --kb " + kb + " --chore nosuch").code, 2);
   EXPECT_EQ(sh(bin + " plan tool --kb " + kb + " --chore wipe_window --target mug").code, 2);
+}
+
+// FCL's box-vs-octree distance is used for clearance: check it against the voxels themselves
+// (FCL 0.7 has known errors there, so this is what we rely on, tested).
+TEST(Planner, ClearanceAgreesWithVoxelDistances) {
+  const Map& m = home();
+  Footprint fp;
+  fp.boxes.push_back({Eigen::Vector3d(0, 0, 0.3), Eigen::Vector3d(0.8, 0.8, 0.6)});
+  const CollisionChecker c(m, fp);
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> ux(0.6, 7.4), ut(-M_PI, M_PI);
+  const double r = m.resolution();
+  int checked = 0, bad = 0, near = 0;
+  for (int k = 0; k < 400 && checked < 80; ++k) {
+    const Eigen::Vector3d pose(ux(rng), ux(rng), ut(rng));
+    if (!c.free(pose)) continue;
+    const double d = c.clearance(pose, 1.0);
+    // exact distance from the box to each occupied voxel cube, by sampling the cube's surface
+    // finely enough (1 cm) for a 1.5 cm tolerance
+    double best = 1.0;
+    const Eigen::Matrix2d Rt = Eigen::Rotation2Dd(-pose.z()).toRotationMatrix();
+    for (auto it = m.octree().begin_leafs(); it != m.octree().end_leafs(); ++it) {
+      if (!m.octree().isNodeOccupied(*it)) continue;
+      const double h = it.getSize() / 2;
+      const Eigen::Vector3d cen(it.getX(), it.getY(), it.getZ());
+      if ((cen.head<2>() - pose.head<2>()).norm() > 0.6 + 1.0 + h * 1.5) continue;
+      for (double ax = -h; ax <= h + 1e-9; ax += std::min(h, 0.01))
+        for (double ay = -h; ay <= h + 1e-9; ay += std::min(h, 0.01))
+          for (double az : {-h, h, 0.0}) {
+            const Eigen::Vector3d pnt = cen + Eigen::Vector3d(ax, ay, az);
+            const Eigen::Vector2d l = Rt * (pnt.head<2>() - pose.head<2>());
+            const double dx = std::max(0.0, std::abs(l.x()) - 0.4), dy = std::max(0.0, std::abs(l.y()) - 0.4);
+            const double dz = std::max(0.0, std::max(0.0 - pnt.z(), pnt.z() - 0.6));
+            best = std::min(best, std::sqrt(dx * dx + dy * dy + dz * dz));
+          }
+    }
+    ++checked;
+    near += best < 0.5;
+    if (std::abs(d - best) > 0.015 + r * 0.1) {
+      ++bad;
+      ADD_FAILURE() << "pose " << pose.transpose() << ": FCL " << d << " voxels " << best;
+    }
+  }
+  EXPECT_GT(checked, 30);
+  EXPECT_GT(near, 10);  // the test is about poses near obstacles, not the cap
+  EXPECT_EQ(bad, 0);
 }

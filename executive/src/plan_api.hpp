@@ -13,6 +13,6 @@ nlohmann::json planToolJson(const std::string& chore, std::string target, const 
                             const std::string& kb_path, bool place_only);
 Eigen::Vector3d homeDockPose();                                                       // the robot's waiting pose
 Eigen::Vector3d standoffPose(const std::string& target, const std::string& kb_path);  // 0.9 m in front of a target
-planner::Map loadMapOrScene(const std::string& map_path);                            // empty: the built-in home
+planner::Map loadMapOrScene(const std::string& map_path, double occupancy_threshold = 0.5);  // empty: the built-in home
 
 }  // namespace chore::cli

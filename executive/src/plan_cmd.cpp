@@ -17,9 +17,26 @@ using namespace chore::planner;
 
 namespace {
 
+double g_occupancy = 0.5;  // --occupancy: OctoMap/FCL occupancy threshold for this command
+unsigned g_seed = 1;       // --seed of place/tool (approach and retreat planning)
+
+// Options every map-using command takes; returns true when argv[i] was one of them.
+bool commonOption(int& i, int argc, char** argv) {
+  const std::string a = argv[i];
+  if (a == "--occupancy") {
+    const std::string v = needValue(i, argc, argv);
+    char* end = nullptr;
+    g_occupancy = std::strtod(v.c_str(), &end);
+    if (v.empty() || *end != '\0' || !(g_occupancy > 0 && g_occupancy < 1))
+      throw UsageError("--occupancy: expects a probability in (0, 1), got '" + v + "'");
+    return true;
+  }
+  return false;
+}
+
 const char* kSceneHelp =
     "usage: chore scene build [--scene FILE.json] [--out FILE.bt] [--json FILE|-]\n"
-    "       chore scene show [--map FILE.bt|.ot] [--svg FILE] [--png FILE] [--json FILE|-]\n"
+    "       chore scene show [--map FILE.bt|.ot] [--svg FILE] [--png FILE] [--occupancy P] [--json FILE|-]\n"
     "\n"
     "build turns a scene description (default: the built-in home, data/scenes/home.json) into an\n"
     "OctoMap at its resolution (5 cm); show draws the map from above.\n";
@@ -27,7 +44,8 @@ const char* kSceneHelp =
 const char* kPlanHelp =
     "usage: chore plan base (--goal x,y,theta | --to TARGET) [--from x,y,theta] [--map FILE]\n"
     "                       [--planner rrtconnect|prmstar|bitstar|informedrrtstar] [--seed N]\n"
-    "                       [--time-limit S] [--margin M] [--svg FILE] [--kb FILE] [--json FILE|-]\n"
+    "                       [--time-limit S] [--margin M] [--occupancy P] [--svg FILE] [--kb FILE]\n"
+    "                       [--json FILE|-]\n"
     "\n"
     "Plans a collision-free platform path in SE(2) with OMPL in the map (default: the built-in\n"
     "home), simplifies it, and time-parameterizes it within the base limits (0.5 m/s, 1 rad/s,\n"
@@ -35,8 +53,9 @@ const char* kPlanHelp =
     "the knowledge base. JSON: success, reason, path, length, rotation, time_ms, duration,\n"
     "trajectory. Exit 0 with a path, 1 when none was found, 2 for bad input.\n"
     "\n"
-    "usage: chore plan tool --chore CHORE [--target T] [--map FILE] [--kb FILE] [--json FILE|-]\n"
-    "       chore plan place --chore CHORE [--target T] [--map FILE] [--kb FILE] [--json FILE|-]\n"
+    "usage: chore plan tool --chore CHORE [--target T] [--map FILE] [--seed N] [--occupancy P] [--kb FILE]\n"
+    "                       [--json FILE|-]\n"
+    "       chore plan place (the same options)\n"
     "\n"
     "tool: the chore's tool path over its target (window: meander; floor: pull strokes toward a\n"
     "collection point around the furniture; mug: circles), with the knowledge base's lane\n"
@@ -79,9 +98,9 @@ Eigen::Vector3d standoffPose(const std::string& target, const std::string& kb_pa
 // Where the robot waits in the built-in home.
 Eigen::Vector3d homeDockPose() { return Eigen::Vector3d(3.5, 3.0, 0.0); }
 
-Map loadMapOrScene(const std::string& map_path) {
-  if (!map_path.empty()) return Map::load(map_path);
-  return Map::fromScene(loadSceneDescription(defaultScenePath()));
+Map loadMapOrScene(const std::string& map_path, double occupancy_threshold) {
+  if (!map_path.empty()) return Map::load(map_path, occupancy_threshold);
+  return Map::fromScene(loadSceneDescription(defaultScenePath()), occupancy_threshold);
 }
 
 int cmdScene(int argc, char** argv) {
@@ -93,7 +112,8 @@ int cmdScene(int argc, char** argv) {
   std::string scene = defaultScenePath(), out, map, svg, png, json_path;
   for (int i = 3; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
+    if (commonOption(i, argc, argv)) {
+    } else if (a == "--help" || a == "-h") {
       std::cout << kSceneHelp;
       return 0;
     } else if (a == "--scene") {
@@ -114,7 +134,7 @@ int cmdScene(int argc, char** argv) {
   }
   if (sub == "build") {
     const SceneDescription d = loadSceneDescription(scene);
-    const Map m = Map::fromScene(d);
+    const Map m = Map::fromScene(d, g_occupancy);
     if (out.empty()) out = d.name + ".bt";
     m.save(out);
     const json j = {{"scene", d.name}, {"out", out}, {"resolution", m.resolution()}, {"boxes", d.boxes.size()},
@@ -126,7 +146,7 @@ int cmdScene(int argc, char** argv) {
     return 0;
   }
   if (sub == "show") {
-    const Map m = loadMapOrScene(map);
+    const Map m = loadMapOrScene(map, g_occupancy);
     if (svg.empty() && png.empty()) throw UsageError("chore scene show: give --svg FILE and/or --png FILE");
     if (!svg.empty()) m.writeSvg(svg);
     if (!png.empty()) m.writePng(png);
@@ -139,7 +159,7 @@ int cmdScene(int argc, char** argv) {
 }
 
 json planBaseJson(const BasePlanRequest& req, const std::string& map_path, unsigned seed, double margin) {
-  const Map m = loadMapOrScene(map_path);
+  const Map m = loadMapOrScene(map_path, g_occupancy);
   const CollisionChecker checker(m, Footprint::justinDriving(margin));
   const BasePlan plan = planBase(checker, req, seed);
   json traj = json::array();
@@ -167,16 +187,17 @@ json planToolJson(const std::string& chore, std::string target, const std::strin
   auto v3 = [](const kb::Value& v) { return Eigen::Vector3d(v.vec[0], v.vec[1], v.vec[2]); };
   Surface surf{v3(te.at("position")), v3(te.at("surface_normal")), v3(te.at("size")), te.at("yaw").num};
   PatternParams pp;
-  pp.lane_spacing = rc.params.at("path.lane_spacing").num;
   pp.overlap = rc.params.at("path.overlap").num;
+  pp.footprint = Eigen::Vector2d(rc.params.at("tool.footprint").vec[0], rc.params.at("tool.footprint").vec[1]);
+  // lanes from the tool width and the overlap; the knowledge base's lane spacing is the upper bound
+  pp.lane_spacing = std::min(rc.params.at("path.lane_spacing").num, pp.footprint.x() * (1.0 - pp.overlap));
   pp.speed = rc.params.at("path.speed").num;
   pp.reference_offset = rc.params.at("reference_offset").num;
-  pp.footprint = Eigen::Vector2d(rc.params.at("tool.footprint").vec[0], rc.params.at("tool.footprint").vec[1]);
   pp.tool_reach = rc.params.at("tool.tcp_offset").vec[0];
   const Eigen::Vector3d tip = v3(rc.params.at("tool.tcp_offset"));
 
   const auto t0 = std::chrono::steady_clock::now();
-  const Map m = loadMapOrScene(map_path);
+  const Map m = loadMapOrScene(map_path, g_occupancy);
   Footprint platform_only;
   platform_only.boxes.push_back(Footprint::justinDriving(0.03).boxes.front());
   const CollisionChecker platform(m, platform_only);
@@ -230,7 +251,7 @@ json planToolJson(const std::string& chore, std::string target, const std::strin
         auto reach = [&](const Eigen::Vector3d& x) {
           return ik.solve(pl.base, x, at.q, seed).ok || ik.solve(pl.base, x, at.q, ik.home()).ok;
         };
-        const ToolMotion tm = approach ? planToolMotion(m, ready, pre, 0.04, reach, 1) : planToolMotion(m, pre, ready, 0.04, reach, 1);
+        const ToolMotion tm = approach ? planToolMotion(m, ready, pre, 0.04, reach, g_seed) : planToolMotion(m, pre, ready, 0.04, reach, g_seed);
         json pts = json::array();
         for (const auto& x : tm.points) pts.push_back(poseJson(x));
         // the last (first) straight piece to the surface is in contact by design
@@ -273,7 +294,14 @@ int planTool(int argc, char** argv, bool place_only) {
   std::string chore, target, map_path, json_path, kb_path = kb::KnowledgeBase::defaultPath();
   for (int i = 3; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--chore") chore = needValue(i, argc, argv);
+    if (commonOption(i, argc, argv)) continue;
+    if (a == "--seed") {
+      const std::string v = needValue(i, argc, argv);
+      char* end = nullptr;
+      const unsigned long sd = std::strtoul(v.c_str(), &end, 10);
+      if (v.empty() || *end != '\0') throw UsageError("--seed: expects a non-negative integer");
+      g_seed = static_cast<unsigned>(sd);
+    } else if (a == "--chore") chore = needValue(i, argc, argv);
     else if (a == "--target") target = needValue(i, argc, argv);
     else if (a == "--map") map_path = needValue(i, argc, argv);
     else if (a == "--kb") kb_path = needValue(i, argc, argv);
@@ -324,7 +352,8 @@ int cmdPlan(int argc, char** argv) {
         throw UsageError(a + ": expects a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + v + "'");
       return x;
     };
-    if (a == "--help" || a == "-h") {
+    if (commonOption(i, argc, argv)) {
+    } else if (a == "--help" || a == "-h") {
       std::cout << kPlanHelp;
       return 0;
     } else if (a == "--goal") {
@@ -361,7 +390,7 @@ int cmdPlan(int argc, char** argv) {
   if (!svg.empty()) {
     std::vector<Eigen::Vector3d> path;
     for (const auto& p : j["path"]) path.emplace_back(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
-    loadMapOrScene(map).writeSvg(svg, path);
+    loadMapOrScene(map, g_occupancy).writeSvg(svg, path);
   }
   std::ostream& o = json_path == "-" ? std::cerr : std::cout;
   if (j["success"].get<bool>())

@@ -1,6 +1,7 @@
 #include <fcl/geometry/octree/octree.h>
 #include <fcl/geometry/shape/box.h>
 #include <fcl/narrowphase/collision.h>
+#include <fcl/narrowphase/distance.h>
 #include <ompl/base/objectives/PathLengthOptimizationObjective.h>
 #include <ompl/base/spaces/SE2StateSpace.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
@@ -54,6 +55,7 @@ struct CollisionChecker::Impl {
   mutable long fcl_calls = 0;
   Impl(const Map& m, const Footprint& f) : map(m), fp(f) {
     tree = std::make_shared<fcl::OcTree<double>>(m.sharedOctree());
+    tree->setOccupancyThres(m.octree().getOccupancyThres());  // one threshold for both
     tree_obj = std::make_unique<fcl::CollisionObject<double>>(tree);
     for (const auto& b : fp.boxes) boxes.push_back(std::make_unique<fcl::CollisionObject<double>>(
                                         std::make_shared<fcl::Box<double>>(b.size.x(), b.size.y(), b.size.z())));
@@ -101,6 +103,27 @@ bool CollisionChecker::free(const Vector3d& pose) const {
     if (result.isCollision()) return false;
   }
   return true;
+}
+
+double CollisionChecker::clearance(const Vector3d& pose, double max_distance) const {
+  const Impl& I = *impl_;
+  double best = max_distance;
+  for (size_t k = 0; k < I.fp.boxes.size(); ++k) {
+    const auto& b = I.fp.boxes[k];
+    const double c = std::cos(pose.z()), s = std::sin(pose.z());
+    fcl::Transform3d T = fcl::Transform3d::Identity();
+    T.translation() = Vector3d(pose.x() + c * b.center.x() - s * b.center.y(), pose.y() + s * b.center.x() + c * b.center.y(), b.center.z());
+    T.linear() = Eigen::AngleAxisd(pose.z(), Vector3d::UnitZ()).toRotationMatrix();
+    I.boxes[k]->setTransform(T);
+    I.boxes[k]->computeAABB();
+    fcl::DistanceRequest<double> req;
+    req.enable_signed_distance = false;
+    fcl::DistanceResult<double> res;
+    res.min_distance = max_distance;
+    fcl::distance(I.boxes[k].get(), I.tree_obj.get(), req, res);
+    best = std::min(best, std::max(0.0, res.min_distance));
+  }
+  return best;
 }
 
 std::vector<Vector3d> densify(const std::vector<Vector3d>& path, double step, double radius) {

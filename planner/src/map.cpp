@@ -95,13 +95,21 @@ Map::~Map() = default;
 Map::Map(Map&&) noexcept = default;
 Map& Map::operator=(Map&&) noexcept = default;
 
-Map Map::fromScene(const SceneDescription& scene) {
+namespace {
+void checkThreshold(double t) {
+  if (!(t > 0.0 && t < 1.0)) throw PlannerError(PlannerError::Input, "occupancy threshold must be in (0, 1)");
+}
+}  // namespace
+
+Map Map::fromScene(const SceneDescription& scene, double occupancy_threshold) {
+  checkThreshold(occupancy_threshold);
   Map m;
   Impl& I = *m.impl_;
   I.res = scene.resolution;
   I.lo = scene.min;
   I.hi = scene.max;
   I.tree = std::make_shared<octomap::OcTree>(I.res);
+  I.tree->setOccupancyThres(occupancy_threshold);
   for (const auto& b : scene.boxes) {
     const double c = std::cos(b.yaw), s = std::sin(b.yaw);
     const double ex = 0.5 * (std::abs(c) * b.size.x() + std::abs(s) * b.size.y());
@@ -124,7 +132,8 @@ Map Map::fromScene(const SceneDescription& scene) {
   return m;
 }
 
-Map Map::load(const std::string& path) {
+Map Map::load(const std::string& path, double occupancy_threshold) {
+  checkThreshold(occupancy_threshold);
   if (!std::filesystem::exists(path)) throw PlannerError(PlannerError::Input, "map file '" + path + "' does not exist");
   if (std::filesystem::file_size(path) == 0) throw PlannerError(PlannerError::Input, "map file '" + path + "' is empty");
   Map m;
@@ -153,6 +162,7 @@ Map Map::load(const std::string& path) {
     throw PlannerError(PlannerError::Input, "map file '" + path + "': expected .bt or .ot");
   }
   if (I.tree->size() == 0) throw PlannerError(PlannerError::Input, "map file '" + path + "' holds an empty octree");
+  I.tree->setOccupancyThres(occupancy_threshold);
   I.res = I.tree->getResolution();
   double x0, y0, z0, x1, y1, z1;
   I.tree->getMetricMin(x0, y0, z0);

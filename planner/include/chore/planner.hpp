@@ -40,9 +40,10 @@ std::string defaultScenePath();                                    // data/scene
 // x-y cell the lowest and highest occupied z), which is the broadphase of the checker.
 class Map {
  public:
-  static Map fromScene(const SceneDescription& scene);
+  // occupancy_threshold: probability above which a voxel counts as occupied (OctoMap's and FCL's)
+  static Map fromScene(const SceneDescription& scene, double occupancy_threshold = 0.5);
   // .bt (binary) or .ot; PlannerError(Input) for a missing, corrupt or empty file
-  static Map load(const std::string& path);
+  static Map load(const std::string& path, double occupancy_threshold = 0.5);
   void save(const std::string& path) const;  // .bt
   ~Map();
   Map(Map&&) noexcept;
@@ -84,6 +85,9 @@ class CollisionChecker {
   ~CollisionChecker();
   bool inBounds(const Eigen::Vector3d& pose) const;
   bool free(const Eigen::Vector3d& pose) const;
+  // distance from the footprint to the nearest occupied voxel (FCL distance, box vs octree),
+  // capped at max_distance: voxels farther than that from the footprint are not considered
+  double clearance(const Eigen::Vector3d& pose, double max_distance = 1.0) const;
   long fclCalls() const;
   const Map& map() const;
   const Footprint& footprint() const;
