@@ -2,6 +2,8 @@
 // one-line reason, runs are deterministic, logs are LCM logs.
 #include <gtest/gtest.h>
 
+#include "test_util.hpp"
+
 #include <cstdio>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
@@ -15,29 +17,9 @@ using nlohmann::json;
 
 namespace {
 
-struct CmdResult {
-  int code;
-  std::string out, err;
-};
-
 std::string tmpPath(const std::string& name) { return std::string(CHORE_TEST_TMP) + "/" + name; }
 
-CmdResult run(const std::string& args) {
-  const std::string err_file = tmpPath("stderr.txt");
-  const std::string cmd = std::string(CHORE_BIN) + " " + args + " 2>" + err_file;
-  CmdResult r;
-  FILE* p = popen(cmd.c_str(), "r");
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int st = pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  std::ifstream e(err_file);
-  std::stringstream ss;
-  ss << e.rdbuf();
-  r.err = ss.str();
-  return r;
-}
+CmdResult run(const std::string& args) { return sh(std::string(CHORE_BIN) + " " + args); }
 
 json sim(const std::string& args) {
   const std::string f = tmpPath("sim.json");

@@ -1,6 +1,8 @@
 // The knowledge base: Table 7.1 exactly, edits that persist, invalid edits that change nothing,
 // concurrent editors and readers, round trips, undo, migrations from every earlier version.
 #include <gtest/gtest.h>
+
+#include "test_util.hpp"
 #include <sqlite3.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -22,11 +24,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct CmdResult {
-  int code;
-  std::string out, err;
-};
-
 std::string tmpDir(const std::string& name) {
   const std::string d = std::string(CHORE_TEST_TMP) + "/kb_" + name;
   fs::remove_all(d);
@@ -39,19 +36,6 @@ std::string slurp(const std::string& path) {
   std::stringstream ss;
   ss << f.rdbuf();
   return ss.str();
-}
-
-CmdResult sh(const std::string& cmd) {
-  const std::string err = std::string(CHORE_TEST_TMP) + "/kb_stderr.txt";
-  CmdResult r;
-  FILE* p = popen((cmd + " 2>" + err).c_str(), "r");
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int st = pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  r.err = slurp(err);
-  return r;
 }
 
 CmdResult kbCmd(const std::string& db, const std::string& args) {

@@ -1,6 +1,8 @@
 // Base planning in the built-in home: paths between seeded random free poses succeed and are
 // collision-free when re-checked at 1 cm with the robot's physical footprint.
 #include <gtest/gtest.h>
+
+#include "test_util.hpp"
 #include <sys/wait.h>
 
 #include <cstdio>
@@ -18,27 +20,6 @@ using namespace chore::planner;
 using nlohmann::json;
 
 namespace {
-
-struct CmdResult {
-  int code;
-  std::string out, err;
-};
-
-CmdResult sh(const std::string& cmd) {
-  const std::string err = std::string(CHORE_TEST_TMP) + "/planner_stderr.txt";
-  CmdResult r;
-  FILE* p = popen((cmd + " 2>" + err).c_str(), "r");
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int st = pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  std::ifstream e(err);
-  std::stringstream ss;
-  ss << e.rdbuf();
-  r.err = ss.str();
-  return r;
-}
 
 const Map& home() {
   static Map m = Map::fromScene(loadSceneDescription(defaultScenePath()));

@@ -361,8 +361,9 @@ Vector6d frameJdotQdot(const Model& model, Data& data, int frame, const VectorX&
   return out;
 }
 
-const VectorX& forwardDynamics(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
-                               const VectorX& tau, bool kinematics_current) {
+namespace {
+// data.h = C(q, qd) qd + g(q) and data.M = M(q), from one set of world-frame quantities.
+void biasAndInertia(const Model& model, Data& data, const VectorX& q, const VectorX& qd, bool kinematics_current) {
   if (!kinematics_current) {
     toUrdf(model, q, data.qu);
     jointTransforms(model, data);
@@ -374,6 +375,12 @@ const VectorX& forwardDynamics(const Model& model, Data& data, const VectorX& q,
   rneaWorld(model, data, data.tmp3, true);
   data.h = data.tau;
   crbaWorld(model, data);
+}
+}  // namespace
+
+const VectorX& forwardDynamics(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
+                               const VectorX& tau, bool kinematics_current) {
+  biasAndInertia(model, data, q, qd, kinematics_current);
   data.llt.compute(data.M);
   data.qdd = tau - data.h;
   data.llt.solveInPlace(data.qdd);
@@ -384,17 +391,7 @@ const VectorX& forwardDynamicsPrescribed(const Model& model, Data& data, const V
                                          const VectorX& qd, const VectorX& tau, int np,
                                          const Eigen::Ref<const VectorX>& qdd_p, bool kinematics_current) {
   const int n = model.nq, nf = n - np;
-  if (!kinematics_current) {
-    toUrdf(model, q, data.qu);
-    jointTransforms(model, data);
-  }
-  data.tmp3.setZero();
-  toUrdf(model, qd, data.vu);
-  data.au.setZero();
-  worldQuantities(model, data);
-  rneaWorld(model, data, data.tmp3, true);
-  data.h = data.tau;
-  crbaWorld(model, data);
+  biasAndInertia(model, data, q, qd, kinematics_current);
   // Fixed-size views into preallocated storage: no allocation.
   auto Mff = data.M_sub.topLeftCorner(nf, nf);
   Mff = data.M.bottomRightCorner(nf, nf);

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "cli_util.hpp"
 #include "chore/controller.hpp"
 #include "chore/plant.hpp"
 #include "params.hpp"
@@ -211,12 +212,7 @@ int benchPlanner(const std::string& map_path, unsigned seed, const std::string& 
   std::printf("  %-30s %9.2f %9.2f %9.2f\n", "plan incl. simplification [ms]", sp.median, sp.p99, sp.max);
   std::printf("  %-30s %9.2f %9.2f %9.2f\n", "state check [us]", sc.median, sc.p99, sc.max);
   std::printf("  peak memory %.1f MB; OMPL benchmark log: %s\n", ru.ru_maxrss / 1024.0, log.c_str());
-  if (!json_path.empty()) {
-    if (json_path == "-")
-      std::cout << out.dump() << "\n";
-    else
-      std::ofstream(json_path) << out.dump() << "\n";
-  }
+  if (!json_path.empty()) writeJson(json_path, out);
   return ok == static_cast<int>(tplan.size()) ? 0 : 1;
 }
 
@@ -231,19 +227,16 @@ int cmdBench(int argc, char** argv) {
       std::cout << kBenchHelp;
       return 0;
     } else if (a == "--json") {
-      if (i + 1 >= argc) throw UsageError("--json needs a value");
-      json_path = argv[++i];
+      json_path = needValue(i, argc, argv);
     } else if (a == "--cycles") {
-      if (i + 1 >= argc) throw UsageError("--cycles needs a value");
-      const std::string v = argv[++i];
+      const std::string v = needValue(i, argc, argv);
       char* end = nullptr;
       cycles = std::strtol(v.c_str(), &end, 10);
       if (v.empty() || *end != '\0' || cycles < 100 || cycles > 10000000) throw UsageError("--cycles: expects 100 .. 1e7");
     } else if (a == "--gbench") {
       gbench = true;
     } else if (a == "--map" || a == "--log" || a == "--seed") {
-      if (i + 1 >= argc) throw UsageError(a + " needs a value");
-      const std::string v = argv[++i];
+      const std::string v = needValue(i, argc, argv);
       if (a == "--map") map_path = v;
       if (a == "--log") log_path = v;
       if (a == "--seed") {
@@ -318,15 +311,7 @@ int cmdBench(int argc, char** argv) {
     benchmark::RunSpecifiedBenchmarks();
     benchmark::Shutdown();
   }
-  if (!json_path.empty()) {
-    if (json_path == "-")
-      std::cout << out.dump() << "\n";
-    else {
-      std::ofstream f(json_path);
-      if (!f) throw UsageError("cannot write '" + json_path + "'");
-      f << out.dump() << "\n";
-    }
-  }
+  if (!json_path.empty()) writeJson(json_path, out);
   return 0;
 }
 

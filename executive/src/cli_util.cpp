@@ -1,6 +1,8 @@
 #include "cli_util.hpp"
 
+#include <cmath>
 #include <fstream>
+#include <sstream>
 #include <iostream>
 
 namespace chore::cli {
@@ -23,6 +25,19 @@ void writeJson(const std::string& path, const nlohmann::json& j) {
 std::string needValue(int& i, int argc, char** argv) {
   if (i + 1 >= argc) throw UsageError(std::string(argv[i]) + " needs a value");
   return argv[++i];
+}
+
+std::vector<double> parseNumberList(const std::string& flag, const std::string& text) {
+  std::vector<double> v;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    char* end = nullptr;
+    const double x = std::strtod(item.c_str(), &end);
+    if (item.empty() || *end != '\0' || !std::isfinite(x)) throw UsageError(flag + ": '" + item + "' is not a finite number");
+    v.push_back(x);
+  }
+  return v;
 }
 
 }  // namespace chore::cli

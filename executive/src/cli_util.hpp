@@ -3,6 +3,7 @@
 
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "params.hpp"
 
@@ -12,6 +13,8 @@ namespace chore::cli {
 void writeJson(const std::string& path, const nlohmann::json& j);
 // The value after option argv[i] (advancing i); UsageError when there is none.
 std::string needValue(int& i, int argc, char** argv);
+// "1,2.5,-3" as finite numbers; UsageError naming the flag for anything else.
+std::vector<double> parseNumberList(const std::string& flag, const std::string& text);
 
 int cmdKb(int argc, char** argv);
 int cmdScene(int argc, char** argv);

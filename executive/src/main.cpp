@@ -57,19 +57,6 @@ const char* kModelHelp =
     "J.right, J.left (6 x n, world frame at the TCP, linear rows first), urdf, urdf_joints,\n"
     "coupling (A with q_urdf = A q). Without --json the JSON goes to stdout.\n";
 
-std::vector<double> parseList(const std::string& flag, const std::string& s) {
-  std::vector<double> v;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    char* end = nullptr;
-    const double x = std::strtod(item.c_str(), &end);
-    if (item.empty() || *end != '\0' || !std::isfinite(x)) throw UsageError(flag + ": '" + item + "' is not a finite number");
-    v.push_back(x);
-  }
-  return v;
-}
-
 json matrixJson(const MatrixX& M) {
   json a = json::array();
   for (int i = 0; i < M.rows(); ++i) {
@@ -148,9 +135,9 @@ int cmdModel(int argc, char** argv) {
       std::cout << kModelHelp;
       return 0;
     } else if (a == "--q") {
-      qv = parseList("--q", needValue(i, argc, argv));
+      qv = parseNumberList("--q", needValue(i, argc, argv));
     } else if (a == "--qd") {
-      qdv = parseList("--qd", needValue(i, argc, argv));
+      qdv = parseNumberList("--qd", needValue(i, argc, argv));
     } else if (a == "--random") {
       const std::string v = needValue(i, argc, argv);
       char* end = nullptr;

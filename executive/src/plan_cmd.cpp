@@ -64,15 +64,7 @@ const char* kPlanHelp =
     "base poses along the strokes (floor). place: the base placement alone, and why.\n";
 
 Eigen::Vector3d parsePose(const std::string& flag, const std::string& s) {
-  std::vector<double> v;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    char* end = nullptr;
-    const double x = std::strtod(item.c_str(), &end);
-    if (item.empty() || *end != '\0' || !std::isfinite(x)) throw UsageError(flag + ": '" + item + "' is not a finite number");
-    v.push_back(x);
-  }
+  const std::vector<double> v = parseNumberList(flag, s);
   if (v.size() != 3) throw UsageError(flag + ": expects x,y,theta");
   return Eigen::Vector3d(v[0], v[1], v[2]);
 }
