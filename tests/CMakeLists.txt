@@ -36,3 +36,7 @@ add_executable(test_service test_service.cpp)
 target_compile_definitions(test_service PRIVATE CHORE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
 target_link_libraries(test_service chore_cli GTest::gtest_main)
 add_test(NAME service COMMAND test_service)
+
+add_executable(test_projectors test_projectors.cpp)
+target_link_libraries(test_projectors chore_control GTest::gtest_main)
+add_test(NAME projectors COMMAND test_projectors)
