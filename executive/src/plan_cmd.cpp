@@ -193,12 +193,24 @@ json planToolJson(const std::string& chore, std::string target, const std::strin
   Footprint platform_only;
   platform_only.boxes.push_back(Footprint::justinDriving(0.03).boxes.front());
   const CollisionChecker platform(m, platform_only);
+  const ArmIk ik(loadUrdf(defaultUrdfPath()), tip);
+  const VolumeChecker volumes(ik.model(), m);  // arm and torso against the map
   ToolPath tp;
   if (rc.target_class == "window") tp = windowMeander(surf, pp);
-  else if (rc.target_class == "floor") tp = floorStrokes(surf, pp, m, platform);
+  else if (rc.target_class == "floor") {
+    // a stroke pose counts only where the arm reaches it from its base pose with the arm and
+    // torso clear of the furniture
+    VectorX seed = ik.home();
+    tp = floorStrokes(surf, pp, m, platform, [&](const Eigen::Vector3d& base, const ToolPose& pz) {
+      IkResult r = ik.solve(base, pz.contact, pz.q, seed);
+      if (!r.ok) r = ik.solve(base, pz.contact, pz.q, ik.home());
+      if (!r.ok || !volumes.free(r.q)) return false;
+      seed = r.q;
+      return true;
+    });
+  }
   else if (rc.target_class == "mug") tp = mugCircles(surf, pp);
   else throw UsageError("no tool-path pattern for targets of class '" + rc.target_class + "' (window, floor, mug)");
-  const ArmIk ik(loadUrdf(defaultUrdfPath()), tip);
   json placement, approach_json = nullptr, retreat_json = nullptr;
   bool success = false;
   int reachable = 0, contact = 0;
@@ -209,21 +221,18 @@ json planToolJson(const std::string& chore, std::string target, const std::strin
       if (!pz.in_contact) continue;
       ++contact;
       const IkResult r = ik.solve(pz.base, pz.contact, pz.q, seed);
-      if (r.ok) {
-        ++reachable;
-        seed = r.q;
-      }
+      if (r.ok) seed = r.q;
+      if (r.ok && volumes.free(r.q)) ++reachable;
     }
     success = contact > 0 && reachable == contact;
     placement = {{"mode", "moving base along the strokes"}, {"reachable", reachable}, {"poses", contact}};
   } else {
-    const Placement pl = placeBase(tp, surf, ik, platform);
+    const Placement pl = placeBase(tp, surf, ik, platform, 0.05, &volumes);
     for (auto& pz : tp.poses) pz.base = pl.base;
     success = pl.success;
     if (pl.success) {
-      // approach from the ready posture to just in front of the first contact, retreat from the
+      // approach from a ready point to just in front of the first contact, retreat from the
       // last one back: OMPL in the map, every point reachable with the first pose's orientation
-      const Eigen::Vector3d ready = ik.toolPoint(pl.base, ik.home());
       // IK solutions at the first and last contact poses, following the path as the arm will
       VectorX first_q, last_q, follow = ik.home();
       for (const auto& pz : tp.poses) {
@@ -236,13 +245,27 @@ json planToolJson(const std::string& chore, std::string target, const std::strin
       }
       const Eigen::Vector3d n = surf.normal.norm() > 0 ? Eigen::Vector3d(surf.normal.normalized()) : Eigen::Vector3d::UnitZ();
       auto motion = [&](const ToolPose& at, bool approach) {
-        // 5 cm off a wall (the arm works near its limits at the window's edges), 15 cm above a mug
-        const Eigen::Vector3d pre = at.contact + (rc.target_class == "mug" ? Eigen::Vector3d(0, 0, 0.15) : Eigen::Vector3d(0.05 * n));
+        // pre-contact 5 cm off a wall (the arm works near its limits at the window's edges) or
+        // 15 cm above a mug
+        const Eigen::Vector3d out = rc.target_class == "mug" ? Eigen::Vector3d::UnitZ() : n;
+        const Eigen::Vector3d pre = at.contact + (rc.target_class == "mug" ? 0.15 : 0.05) * out;
+        Eigen::Vector3d ready = pre;
         // seeded with the arm's configuration at that contact
         const VectorX seed = approach ? first_q : last_q;
+        // reachable, and the arm and torso clear of the map there
         auto reach = [&](const Eigen::Vector3d& x) {
-          return ik.solve(pl.base, x, at.q, seed).ok || ik.solve(pl.base, x, at.q, ik.home()).ok;
+          for (const VectorX& s0 : {seed, ik.home()}) {
+            const IkResult r = ik.solve(pl.base, x, at.q, s0);
+            if (r.ok && volumes.free(r.q)) return true;
+          }
+          return false;
         };
+        // the ready point: as far out (up to 10 cm beyond pre) as the arm reaches there
+        for (double d : {0.10, 0.07, 0.04, 0.02})
+          if (reach(pre + d * out)) {
+            ready = pre + d * out;
+            break;
+          }
         const ToolMotion tm = approach ? planToolMotion(m, ready, pre, 0.04, reach, g_seed) : planToolMotion(m, pre, ready, 0.04, reach, g_seed);
         json pts = json::array();
         for (const auto& x : tm.points) pts.push_back(poseJson(x));

@@ -1,5 +1,11 @@
 #include "chore/tool_paths.hpp"
 
+#include <fcl/geometry/octree/octree.h>
+#include <fcl/geometry/shape/capsule.h>
+#include <fcl/geometry/shape/sphere.h>
+#include <fcl/narrowphase/collision.h>
+#include <octomap/OcTree.h>
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -158,7 +164,8 @@ ToolPath mugCircles(const Surface& mug, const PatternParams& p) {
   return tp;
 }
 
-ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& map, const CollisionChecker& platform) {
+ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& map, const CollisionChecker& platform,
+                      const std::function<bool(const Vector3d&, const ToolPose&)>& accept) {
   ToolPath tp;
   tp.pattern = "strokes";
   const Vector2d lo = floor.center.head<2>() - floor.size.head<2>() / 2, hi = floor.center.head<2>() + floor.size.head<2>() / 2;
@@ -225,35 +232,36 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
               // pull (base on the collection side, facing the broom, driving backward), else push
               // (base behind the broom); near walls and furniture the base may stand beside the
               // lane, the arm reaching across
-              double side = dir;
-              Vector3d base;
-              bool found = false;
-              for (double lat : {0.0, 0.25, -0.25, 0.45, -0.45}) {
-                for (double sd : {dir, -dir}) {
-                  const Vector2d bxy = head + sd * reach * ea + lat * eb;
-                  const Vector2d face = -sd * ea;
-                  base = Vector3d(bxy.x(), bxy.y(), std::atan2(face.y(), face.x()));
-                  if (platform.free(base)) {
-                    side = sd;
-                    found = true;
-                    break;
-                  }
-                }
-                if (found) break;
-              }
-              if (!found || (extra && !r.anyUncovered(head.x(), head.y(), (a == 0 ? l : w) / 2, (a == 0 ? w : l) / 2))) {
+              if (extra && !r.anyUncovered(head.x(), head.y(), (a == 0 ? l : w) / 2, (a == 0 ? w : l) / 2)) {
                 first = true;
                 continue;
               }
               ToolPose tpz;
               tpz.contact = Vector3d(head.x(), head.y(), 0.0);
               tpz.reference = tpz.contact - p.reference_offset * Vector3d::UnitZ();
-              // tool x from the hand to the head: away from the robot and down
-              const Vector2d away = -side * ea;
-              tpz.q = toolOrientation(Vector3d(0.7071 * away.x(), 0.7071 * away.y(), -0.7071),
-                                      Vector3d(0.7071 * away.x(), 0.7071 * away.y(), 0.7071));
-              tpz.base = base;
               tpz.lane = lane;
+              bool found = false;
+              for (double lat : {0.0, 0.25, -0.25, 0.45, -0.45}) {
+                for (double sd : {dir, -dir}) {
+                  const Vector2d bxy = head + sd * reach * ea + lat * eb;
+                  const Vector2d face = -sd * ea;
+                  const Vector3d base(bxy.x(), bxy.y(), std::atan2(face.y(), face.x()));
+                  if (!platform.free(base)) continue;
+                  // tool x from the hand to the head: away from the robot and down
+                  const Vector2d away = -sd * ea;
+                  tpz.q = toolOrientation(Vector3d(0.7071 * away.x(), 0.7071 * away.y(), -0.7071),
+                                          Vector3d(0.7071 * away.x(), 0.7071 * away.y(), 0.7071));
+                  tpz.base = base;
+                  if (accept && !accept(base, tpz)) continue;
+                  found = true;
+                  break;
+                }
+                if (found) break;
+              }
+              if (!found) {
+                first = true;
+                continue;
+              }
               if (first) {  // lowered onto the floor at the start of a stroke
                 ToolPose lifted = tpz;
                 lifted.in_contact = false;
@@ -374,8 +382,68 @@ IkResult ArmIk::solve(const Vector3d& base, const Vector3d& p, const Quaterniond
   return res;
 }
 
+struct VolumeChecker::Impl {
+  const Model& model;
+  const Map& map;
+  std::shared_ptr<fcl::OcTree<double>> tree;
+  std::unique_ptr<fcl::CollisionObject<double>> tree_obj;
+  struct Vol {
+    const Volume* v;
+    std::unique_ptr<fcl::CollisionObject<double>> obj;
+  };
+  std::vector<Vol> vols;
+  mutable std::string last;
+  Impl(const Model& m, const Map& mp) : model(m), map(mp) {
+    tree = std::make_shared<fcl::OcTree<double>>(mp.sharedOctree());
+    tree->setOccupancyThres(mp.octree().getOccupancyThres());
+    tree_obj = std::make_unique<fcl::CollisionObject<double>>(tree);
+    for (const auto& v : m.volumes) {
+      if (v.body < 0 || m.body_name[v.body] == "base_link") continue;
+      std::shared_ptr<fcl::CollisionGeometry<double>> g;
+      if (v.type == VolumeType::Sphere)
+        g = std::make_shared<fcl::Sphere<double>>(v.radius);
+      else
+        g = std::make_shared<fcl::Capsule<double>>(v.radius, (v.b - v.a).norm());
+      vols.push_back({&v, std::make_unique<fcl::CollisionObject<double>>(g)});
+    }
+  }
+};
+
+VolumeChecker::VolumeChecker(const Model& model, const Map& map) : impl_(std::make_unique<Impl>(model, map)) {}
+VolumeChecker::~VolumeChecker() = default;
+std::string VolumeChecker::lastHit() const { return impl_->last; }
+
+bool VolumeChecker::free(const VectorX& q) const {
+  const Impl& I = *impl_;
+  Data d(I.model);
+  forwardKinematics(I.model, d, q);
+  for (const auto& vol : I.vols) {
+    const Volume& v = *vol.v;
+    const Vector3d a = d.op[v.body] + d.oR[v.body] * v.a, b = d.op[v.body] + d.oR[v.body] * v.b;
+    const Vector3d c = 0.5 * (a + b);
+    const double reach = v.radius + 0.5 * (b - a).norm() + I.map.resolution();
+    if (!I.map.columnOccupied(c.x(), c.y(), c.z() - reach, c.z() + reach) &&
+        !I.map.columnOccupied(a.x(), a.y(), a.z() - reach, a.z() + reach) &&
+        !I.map.columnOccupied(b.x(), b.y(), b.z() - reach, b.z() + reach))
+      continue;  // nothing in these columns at this height (broadphase)
+    fcl::Transform3d T = fcl::Transform3d::Identity();
+    T.translation() = c;
+    if ((b - a).norm() > 1e-9) T.linear() = Eigen::Quaterniond::FromTwoVectors(Vector3d::UnitZ(), (b - a).normalized()).toRotationMatrix();
+    vol.obj->setTransform(T);
+    vol.obj->computeAABB();
+    fcl::CollisionRequest<double> req;
+    fcl::CollisionResult<double> res;
+    fcl::collide(vol.obj.get(), I.tree_obj.get(), req, res);
+    if (res.isCollision()) {
+      I.last = v.name;
+      return false;
+    }
+  }
+  return true;
+}
+
 Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& ik, const CollisionChecker& platform,
-                    double min_margin) {
+                    double min_margin, const VolumeChecker* volumes) {
   Placement pl;
   std::vector<int> contact;
   for (int i = 0; i < static_cast<int>(path.poses.size()); ++i)
@@ -436,7 +504,7 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
     double margin = INFINITY, err = 0;
     for (int i : contact) {
       const IkResult r = ik.solve(cands[c].base, path.poses[i].contact, path.poses[i].q, seed);
-      if (r.ok && r.limit_margin >= min_margin) {
+      if (r.ok && r.limit_margin >= min_margin && (!volumes || volumes->free(r.q))) {
         ++ok;
         seed = r.q;
         margin = std::min(margin, r.limit_margin);
@@ -444,6 +512,7 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
       }
     }
     if (ok == pl.poses) {
+      if (volumes) pl.reason_prefix = "arm and torso volumes free; ";
       pl.success = true;
       pl.base = cands[c].base;
       pl.reachable = ok;
@@ -453,7 +522,7 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
       std::snprintf(buf, sizeof buf,
                     "reaches all %d tool poses with joint-limit margin %.3f rad (max IK error %.1f mm); best of %d candidates, %zu free",
                     ok, margin, 1000 * err, pl.candidates, cands.size());
-      pl.reason = buf;
+      pl.reason = pl.reason_prefix + buf;
       return pl;
     }
   }

@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -52,7 +53,10 @@ ToolPath windowMeander(const Surface& window, const PatternParams& p);
 // Floor: lanes along x, pull strokes toward the collection point (the area's centre), split
 // where furniture or walls are (from the map), executed with the base behind the stroke; base
 // poses must be free for the robot's platform.
-ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& map, const CollisionChecker& platform);
+// accept(base, pose) may veto a base pose for a tool pose (reachability, arm collisions); the
+// next candidate base pose is tried then.
+ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& map, const CollisionChecker& platform,
+                      const std::function<bool(const Eigen::Vector3d& base, const ToolPose& pose)>& accept = {});
 // Mug: a helix of circles inside the mug, rim to bottom.
 ToolPath mugCircles(const Surface& mug, const PatternParams& p);
 
@@ -80,9 +84,24 @@ class ArmIk {
   double home_[10];
 };
 
+// The robot's own swept-sphere volumes (arms, torso, head; not the platform) at a configuration
+// against the map: FCL spheres and capsules vs the octree, behind the column broadphase.
+class VolumeChecker {
+ public:
+  VolumeChecker(const Model& model, const Map& map);
+  ~VolumeChecker();
+  bool free(const VectorX& q) const;
+  std::string lastHit() const;  // the volume that collided in the last failed check
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
 struct Placement {
   bool success = false;
   std::string reason;  // why this pose, or why none
+  std::string reason_prefix;
   Eigen::Vector3d base = Eigen::Vector3d::Zero();
   int candidates = 0, reachable = 0, poses = 0;
   double min_limit_margin = 0, max_pos_err = 0;
@@ -91,8 +110,9 @@ struct Placement {
 // Sample base poses in front of the surface (a deterministic grid of stand-off, lateral offset
 // and heading), keep the free ones, score by the fraction of tool poses the IK reaches with
 // joint-limit margin, then verify the best on every pose.
+// With volumes, every verified pose must also leave the arm and torso volumes free.
 Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& ik, const CollisionChecker& platform,
-                    double min_margin = 0.05);
+                    double min_margin = 0.05, const VolumeChecker* volumes = nullptr);
 
 // A collision-free motion of the tool's working point (approach or retreat), planned with OMPL
 // (RRTConnect in R^3, deterministic simplification) against the map: a sphere of the given
