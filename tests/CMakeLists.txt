@@ -40,3 +40,7 @@ add_test(NAME service COMMAND test_service)
 add_executable(test_projectors test_projectors.cpp)
 target_link_libraries(test_projectors chore_control GTest::gtest_main)
 add_test(NAME projectors COMMAND test_projectors)
+
+add_executable(test_hierarchy_planar test_hierarchy_planar.cpp)
+target_link_libraries(test_hierarchy_planar chore_control GTest::gtest_main)
+add_test(NAME hierarchy_planar COMMAND test_hierarchy_planar)
