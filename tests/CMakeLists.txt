@@ -44,3 +44,7 @@ add_test(NAME projectors COMMAND test_projectors)
 add_executable(test_hierarchy_planar test_hierarchy_planar.cpp)
 target_link_libraries(test_hierarchy_planar chore_control GTest::gtest_main)
 add_test(NAME hierarchy_planar COMMAND test_hierarchy_planar)
+
+add_executable(test_multilevel_planar test_multilevel_planar.cpp)
+target_link_libraries(test_multilevel_planar chore_control GTest::gtest_main)
+add_test(NAME multilevel_planar COMMAND test_multilevel_planar)

@@ -10,31 +10,11 @@
 
 #include "chore/plant.hpp"
 #include "chore/projectors.hpp"
+#include "planar4.hpp"
 
 using namespace chore;
 
 namespace {
-
-// Four links of 0.5 m in the x-y plane, revolute about z, 1 kg point masses at mid-link (a tiny
-// rotational inertia keeps URDF tools happy), gravity along -y.
-Model planar4() {
-  std::ostringstream u;
-  u << "<robot name='planar4'><link name='world'/>";
-  std::string parent = "world";
-  for (int i = 1; i <= 4; ++i) {
-    u << "<link name='l" << i << "'><inertial><origin xyz='0.25 0 0'/><mass value='1'/>"
-      << "<inertia ixx='1e-6' iyy='1e-6' izz='1e-6' ixy='0' ixz='0' iyz='0'/></inertial></link>";
-    u << "<joint name='j" << i << "' type='revolute'><parent link='" << parent << "'/><child link='l" << i << "'/>"
-      << "<origin xyz='" << (i == 1 ? 0.0 : 0.5) << " 0 0'/><axis xyz='0 0 1'/>"
-      << "<limit lower='-10' upper='10' effort='1000' velocity='10'/></joint>";
-    parent = "l" + std::to_string(i);
-  }
-  u << "<link name='tcp'/><joint name='tcp_joint' type='fixed'><parent link='l4'/><child link='tcp'/>"
-    << "<origin xyz='0.5 0 0'/></joint></robot>";
-  Model m = loadUrdfString(u.str(), "planar4");
-  m.gravity = Eigen::Vector3d(0, -9.81, 0);
-  return m;
-}
 
 struct Result {
   double err[4];  // steady-state error per level (levels 1-3: task error, 4: |q - q_d|)
@@ -60,7 +40,7 @@ Result simulate(ProjectorKind kind) {
   framePose(m, d, tcp, R, p0);
   // Table 4.1 levels and Table 4.2 (sim. #1) gains; the goals of levels 1-3 are compatible, the
   // joint impedance on level 4 keeps the start configuration and so conflicts
-  const double xd = p0.x() - 0.3, yd = p0.y() - 0.2, phid = q0.sum() + 0.4;  // well inside the reach
+  const double xd = p0.x() + 0.3, yd = p0.y() - 0.2, phid = q0.sum() + 0.4;  // well inside the reach
   const double K[4] = {800, 800, 150, 100}, D[4] = {60, 60, 4, 4};
   const VectorX tau0 = VectorX::Zero(4);
   plant.setCommand(tau0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
