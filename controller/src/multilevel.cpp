@@ -1,22 +1,11 @@
 #include "chore/multilevel.hpp"
+#include "chore/projectors.hpp"
 
 #include <Eigen/Dense>
 
 namespace chore {
 
 namespace {
-
-MatrixX stackRows(const std::vector<MatrixX>& J, size_t upto) {
-  Eigen::Index rows = 0;
-  for (size_t i = 0; i < upto; ++i) rows += J[i].rows();
-  MatrixX S(rows, J[0].cols());
-  Eigen::Index r = 0;
-  for (size_t i = 0; i < upto; ++i) {
-    S.middleRows(r, J[i].rows()) = J[i];
-    r += J[i].rows();
-  }
-  return S;
-}
 
 // Z_i (5.51) and Jbar_i (5.44) for all levels at (J, M).
 void hierarchyBases(const std::vector<MatrixX>& J, const MatrixX& M, std::vector<MatrixX>& Z, std::vector<MatrixX>& Jbar) {
@@ -30,12 +19,9 @@ void hierarchyBases(const std::vector<MatrixX>& J, const MatrixX& M, std::vector
       const MatrixX L1 = (J[0] * Minv * J[0].transpose()).inverse();
       Z[0] = L1 * J[0] * Minv;  // (J_1^{M+})^T
     } else {
-      const MatrixX Ja = stackRows(J, i);
+      const MatrixX Ja = stackJacobians(J, i);
       if (i + 1 < r) {
-        // N_i = I - Ja^T (Ja^{M+})^T, Z_i = J_i M^-1 N_i
-        const MatrixX La = (Ja * Minv * Ja.transpose()).inverse();
-        const MatrixX N = MatrixX::Identity(n, n) - Ja.transpose() * La * Ja * Minv;
-        Z[i] = J[i] * Minv * N;
+        Z[i] = J[i] * Minv * taskProjector(Ja, M);  // J_i M^-1 N_i, N_i of (4.9) with W = M
       } else {
         // the last level: an orthonormal basis Y of the remaining null space of Ja
         Eigen::FullPivLU<MatrixX> lu(Ja);
@@ -50,7 +36,7 @@ void hierarchyBases(const std::vector<MatrixX>& J, const MatrixX& M, std::vector
 }
 
 MatrixX stackAll(const std::vector<MatrixX>& B) {
-  return stackRows(B, B.size());
+  return stackJacobians(B, B.size());
 }
 
 }  // namespace

@@ -20,7 +20,9 @@ const std::vector<std::pair<ProjectorKind, const char*>>& names() {
   return n;
 }
 
-MatrixX stack(const std::vector<MatrixX>& J, size_t upto) {
+}  // namespace
+
+MatrixX stackJacobians(const std::vector<MatrixX>& J, size_t upto) {
   Eigen::Index rows = 0;
   for (size_t i = 0; i < upto; ++i) rows += J[i].rows();
   MatrixX S(rows, J[0].cols());
@@ -31,6 +33,8 @@ MatrixX stack(const std::vector<MatrixX>& J, size_t upto) {
   }
   return S;
 }
+
+namespace {
 
 // Moore-Penrose pseudoinverse of a full-row-rank matrix (4.22).
 MatrixX pinv(const MatrixX& A) { return A.transpose() * (A * A.transpose()).ldlt().solve(MatrixX::Identity(A.rows(), A.rows())); }
@@ -100,7 +104,7 @@ std::vector<MatrixX> nullSpaceProjectors(ProjectorKind kind, const std::vector<M
     case ProjectorKind::AugmentedGeneral:
     case ProjectorKind::AugmentedStiffness:
       for (size_t i = 1; i < r; ++i) {
-        const MatrixX Ja = stack(J, i);  // (4.10)
+        const MatrixX Ja = stackJacobians(J, i);  // (4.10)
         MatrixX W;
         if (kind == ProjectorKind::AugmentedStatic) W = I;
         else if (kind == ProjectorKind::AugmentedDynamic) W = M;

@@ -34,6 +34,9 @@ const char* projectorName(ProjectorKind k);
 bool projectorFromName(const std::string& name, ProjectorKind* k);
 const std::vector<ProjectorKind>& allProjectorKinds();
 
+// The first `upto` Jacobians stacked (4.10).
+MatrixX stackJacobians(const std::vector<MatrixX>& J, size_t upto);
+
 // Torque projector of one task for weighting W (n x n, invertible): I - J^T (J^{W+})^T.
 MatrixX taskProjector(const MatrixX& J, const MatrixX& W);
 
