@@ -363,4 +363,10 @@ TEST(Knowledge, ResolvesAChoreIntoAValidControllerConfiguration) {
   EXPECT_EQ(kb.resolve("clean_mug").controllerConfig().cartesian.size(), 2u);  // both arms
   EXPECT_FALSE(kb.resolve("clean_mug").controllerConfig().base_active);
   EXPECT_THROW(kb.resolve("mug"), KbError);  // not a chore
+  // by tool and target
+  EXPECT_EQ(kb.resolveFor("window_wiper", "kitchen_window").chore, "wipe_window");
+  EXPECT_EQ(kb.resolveFor("window_wiper", "kitchen_window").targets, std::vector<std::string>{"kitchen_window"});
+  EXPECT_EQ(kb.resolveFor("", "floor").chore, "sweep_floor");
+  EXPECT_THROW(kb.resolveFor("broom", "mug"), KbError);
+  EXPECT_THROW(kb.resolveFor("", "window_wiper"), KbError);  // a tool, not a target
 }

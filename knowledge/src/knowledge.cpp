@@ -801,6 +801,34 @@ ResolvedChore KnowledgeBase::resolve(const std::string& chore) const {
   return r;
 }
 
+ResolvedChore KnowledgeBase::resolveFor(const std::string& tool, const std::string& target) const {
+  const State st = impl_->snapshot();
+  std::string cls = target;
+  const auto t = st.find(target);
+  if (t != st.end()) {
+    if (t->second.kind != "target") throw KbError(KbError::Input, "'" + target + "' is a " + t->second.kind + ", not a target");
+    cls = t->second.cls;
+  }
+  std::vector<std::string> hits;
+  std::string all;
+  for (const auto& [n, e] : st) {
+    if (e.kind != "chore") continue;
+    all += (all.empty() ? "" : ", ") + n;
+    if (e.at("target_class").str == cls && (tool.empty() || e.at("tool").str == tool)) hits.push_back(n);
+  }
+  if (hits.empty())
+    throw KbError(KbError::Input, "no chore uses " + (tool.empty() ? std::string("any tool") : "tool '" + tool + "'") +
+                                      " on '" + target + "' (chores: " + all + ")");
+  if (hits.size() > 1) {
+    std::string c;
+    for (const auto& h : hits) c += (c.empty() ? "" : ", ") + h;
+    throw KbError(KbError::Input, "'" + target + "' is ambiguous: " + c);
+  }
+  ResolvedChore r = resolve(hits.front());
+  if (t != st.end()) r.targets = {target};  // the named target first and only
+  return r;
+}
+
 ControllerConfig ResolvedChore::controllerConfig() const {
   auto v3 = [&](const std::string& k) {
     const auto& v = params.at(k).vec;

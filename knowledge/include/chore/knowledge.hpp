@@ -112,6 +112,9 @@ class KnowledgeBase {
   std::vector<AuditRow> history(const std::string& name = "") const;
   std::string undo();  // reverts the latest edit that is not undone; returns what it did
   ResolvedChore resolve(const std::string& chore) const;
+  // The chore that uses `tool` (empty: any) on `target` (a target's name or a target class);
+  // KbError(Input) naming the candidates when none or several match.
+  ResolvedChore resolveFor(const std::string& tool, const std::string& target) const;
 
  private:
   struct Impl;
