@@ -83,7 +83,9 @@ TEST(HierarchyPlanar4, ProjectorsInClosedLoop) {
     for (int l = 0; l < 3; ++l) EXPECT_LT(r[k].err[l], 1e-3) << projectorName(k) << " level " << l + 1;
   // without projection the tasks compete: level 1 is worst there
   for (K k : allProjectorKinds())
-    if (k != K::None) EXPECT_GT(r[K::None].err[0], r[k].err[0]) << projectorName(k);
+    if (k != K::None) {
+      EXPECT_GT(r[K::None].err[0], r[k].err[0]) << projectorName(k);
+    }
   // successive projections do not keep level 3 strictly
   for (K k : {K::SuccessiveStatic, K::SuccessiveDynamic}) EXPECT_GT(r[k].err[2], 1e-3) << projectorName(k);
 }

@@ -108,7 +108,9 @@ TEST(Impedance, DoubleDiagonalizationGivesModalDampingRatio) {
     for (int i = 0; i < 6; ++i) {
       EXPECT_NEAR(Dm(i, i), 2 * xi * std::sqrt(ges.eigenvalues()[i]), 1e-6 * (1 + Dm(i, i)));
       for (int j = 0; j < 6; ++j)
-        if (i != j) EXPECT_NEAR(Dm(i, j), 0.0, 1e-6 * (1 + Dm.norm()));
+        if (i != j) {
+          EXPECT_NEAR(Dm(i, j), 0.0, 1e-6 * (1 + Dm.norm()));
+        }
     }
   }
 }

@@ -315,10 +315,11 @@ TEST(Knowledge, MigratesFromEveryEarlierVersion) {
                            "INSERT INTO params VALUES('old_wiper', 'mass', '0.5', 'kg');",
                            nullptr, nullptr, nullptr),
               SQLITE_OK);
-    if (v >= 2)
+    if (v >= 2) {
       ASSERT_EQ(sqlite3_exec(h, "INSERT INTO audit(txn, time, user, key, old_value, new_value, unit) VALUES(1, 't', 'u', 'old_wiper.mass', NULL, '0.5', 'kg')",
                              nullptr, nullptr, nullptr),
                 SQLITE_OK);
+    }
     sqlite3_close(h);
     KnowledgeBase kb(db);
     EXPECT_EQ(kb.schemaVersion(), latest) << "from " << v;

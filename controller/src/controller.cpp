@@ -199,7 +199,7 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   const Model& m = I.model;
   Data& d = I.data;
   ControllerOutput& o = I.out;
-  const int nb = I.nb, nu = I.nu, n = m.nq;
+  const int nb = I.nb, nu = I.nu;
   const ControllerConfig& c = I.cfg;
   const bool base = I.configured && c.base_active && nb == 3;
 

@@ -155,7 +155,7 @@ Model loadUrdfString(const std::string& xml, const std::string& label) {
   urdf::ModelInterfaceSharedPtr u = urdf::parseURDF(xml);
   if (!u) throw ModelError("invalid URDF '" + label + "': urdfdom could not parse it");
   if (!u->getRoot()) throw ModelError("invalid URDF '" + label + "': no root link");
-  Builder b{*u, {}, {}, {}};
+  Builder b{*u, {}, {}, {}, {}, {}};
   {
     std::regex jr("<joint\\s+name\\s*=\\s*\"([^\"]+)\"");
     int k = 0;
