@@ -48,3 +48,7 @@ add_test(NAME hierarchy_planar COMMAND test_hierarchy_planar)
 add_executable(test_multilevel_planar test_multilevel_planar.cpp)
 target_link_libraries(test_multilevel_planar chore_control GTest::gtest_main)
 add_test(NAME multilevel_planar COMMAND test_multilevel_planar)
+
+add_executable(test_tasks test_tasks.cpp)
+target_link_libraries(test_tasks chore_control GTest::gtest_main)
+add_test(NAME tasks COMMAND test_tasks)

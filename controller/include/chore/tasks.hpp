@@ -1,0 +1,38 @@
+// Pieces of the task library (thesis Ch. 3, Sec. 4.4), each a potential with its exact gradient
+// so that it can enter a storage function: mechanical end stops (3.58), manipulator singularity
+// avoidance by manipulability (3.55)-(3.56), and the smooth activation of unilateral
+// constraints (4.68) with the (1 x n) projector (4.72). Reference implementations, allocating;
+// the hierarchy controller will wrap them as tasks.
+#pragma once
+
+#include "chore/model.hpp"
+
+namespace chore {
+
+// (3.58): per joint k (q - q_lower)^2 below the lower activation limit, k (q - q_upper)^2 above
+// the upper one, zero between. Returns V and writes dV/dq.
+double endStopPotential(const VectorX& q, const VectorX& lower, const VectorX& upper, double k, VectorX& grad);
+
+// (3.55): m = sqrt(det(J J^T)) of a task Jacobian (m x n, m <= n).
+double manipulability(const MatrixX& J);
+// (3.56): k (m - m0)^2 below m0, else 0, for the frame's Jacobian; the gradient by central
+// differences of the kinematics (h = 1e-6).
+// coords: the Jacobian columns that count (an arm's joints); empty: all.
+double singularityPotential(const Model& model, Data& data, int frame, const VectorX& q, double m0, double k,
+                            VectorX& grad, const std::vector<int>& coords = {});
+
+// (4.68) with Table 4.4: N_des = 0 below theta1 (constraint fully active), 1 above theta2, and
+// the cubic 3 s^2 - 2 s^3, s = (theta - theta1) / (theta2 - theta1), between: C^1, its largest
+// slope 1.5 / (theta2 - theta1) in the middle of the interval.
+struct SmoothActivation {
+  double theta1, theta2;
+  // the interval from a slope bound (4.69): N'_max = tau_rate_max / |theta_dot tau_2|
+  static SmoothActivation fromSlope(double theta1, double n_prime_max);
+  double N(double theta) const;
+  double dN(double theta) const;
+};
+
+// (4.72): N = I - J1^T a J1 with J1 = J / |J| for a (1 x n) constraint J and activation a in [0, 1].
+MatrixX rowProjector(const Eigen::Ref<const Eigen::RowVectorXd>& J, double a);
+
+}  // namespace chore

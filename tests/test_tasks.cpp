@@ -1,0 +1,106 @@
+// Task-library pieces: potentials with exact gradients, the C^1 activation with its slope bound,
+// the (1 x n) projector.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <random>
+
+#include "chore/projectors.hpp"
+#include "chore/tasks.hpp"
+
+using namespace chore;
+
+TEST(Tasks, EndStopGradientAndShape) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-2, 2);
+  const VectorX lo = VectorX::Constant(5, -1.0), hi = VectorX::Constant(5, 1.0);
+  for (int k = 0; k < 50; ++k) {
+    VectorX q(5);
+    for (int i = 0; i < 5; ++i) q[i] = u(rng);
+    VectorX g;
+    const double V = endStopPotential(q, lo, hi, 200, g);
+    EXPECT_GE(V, 0);
+    for (int i = 0; i < 5; ++i) {
+      VectorX a = q, b = q, ga, gb;
+      a[i] += 1e-6;
+      b[i] -= 1e-6;
+      const double fd = (endStopPotential(a, lo, hi, 200, ga) - endStopPotential(b, lo, hi, 200, gb)) / 2e-6;
+      EXPECT_NEAR(g[i], fd, 1e-4 * (1 + std::abs(fd)));
+      if (std::abs(q[i]) < 1) {
+        EXPECT_EQ(g[i], 0.0);
+      }
+    }
+  }
+}
+
+TEST(Tasks, SingularityPotentialActsOnlyNearSingularities) {
+  const Model m = loadUrdf(defaultUrdfPath());
+  Data d(m);
+  const int tcp = m.frameId("right_tcp");
+  std::vector<int> arm;
+  for (int i = 1; i <= 7; ++i) arm.push_back(m.coordId("right_arm_" + std::to_string(i)));
+  // the home posture with the elbow almost straight: close to the arm's elbow singularity
+  VectorX q = VectorX::Zero(m.nq);
+  const double home[7] = {-0.5203, 1.4253, -0.8111, 0.15, -0.2249, -1.5844, -0.2236};
+  for (int i = 0; i < 7; ++i) q[arm[i]] = home[i];
+  auto manip = [&](const VectorX& x) {
+    forwardKinematics(m, d, x);
+    MatrixX J(6, m.nq);
+    frameJacobian(m, d, tcp, J);
+    MatrixX Js(6, 7);
+    for (int c = 0; c < 7; ++c) Js.col(c) = J.col(arm[c]);
+    return manipulability(Js);
+  };
+  const double m_here = manip(q);
+  VectorX g;
+  const double V = singularityPotential(m, d, tcp, q, m_here + 0.01, 10, g, arm);
+  EXPECT_GT(V, 0);
+  ASSERT_GT(g.norm(), 0);
+  // descending the potential's gradient raises the manipulability, mostly by bending the elbow
+  EXPECT_GT(manip(q - 1e-3 * g / g.norm()), m_here);
+  EXPECT_GT(std::abs(g[arm[3]]), 0.0);
+  // above the threshold nothing acts
+  EXPECT_EQ(singularityPotential(m, d, tcp, q, 0.5 * m_here, 10, g, arm), 0.0);
+  EXPECT_EQ(g.norm(), 0.0);
+}
+
+TEST(Tasks, SmoothActivationIsC1WithTheSlopeBound) {
+  const double npmax = 30;  // Sec. 4.4.3
+  const SmoothActivation s = SmoothActivation::fromSlope(0.2, npmax);
+  EXPECT_DOUBLE_EQ(s.N(s.theta1), 0);
+  EXPECT_DOUBLE_EQ(s.N(s.theta2), 1);
+  EXPECT_DOUBLE_EQ(s.dN(s.theta1), 0);
+  EXPECT_DOUBLE_EQ(s.dN(s.theta2), 0);
+  EXPECT_NEAR(s.dN(0.5 * (s.theta1 + s.theta2)), npmax, 1e-9);
+  double prev = -1, maxslope = 0;
+  for (double th = 0.1; th < s.theta2 + 0.1; th += 1e-4) {
+    const double n = s.N(th);
+    EXPECT_GE(n, prev);
+    prev = n;
+    maxslope = std::max(maxslope, s.dN(th));
+    const double fd = (s.N(th + 1e-7) - s.N(th - 1e-7)) / 2e-7;
+    EXPECT_NEAR(s.dN(th), fd, 1e-4 * (1 + fd));
+  }
+  EXPECT_LE(maxslope, npmax * (1 + 1e-9));
+}
+
+TEST(Tasks, RowProjectorInterpolatesBetweenFreeAndLocked) {
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(-1, 1);
+  Eigen::RowVectorXd J(7);
+  for (int i = 0; i < 7; ++i) J[i] = u(rng);
+  const MatrixX I = MatrixX::Identity(7, 7);
+  EXPECT_LT((rowProjector(J, 0) - I).norm(), 1e-15);
+  // fully active: the statically consistent projector of the constraint, I - J^+ J
+  const MatrixX N1 = rowProjector(J, 1);
+  EXPECT_LT((N1 - taskProjector(MatrixX(J), I)).norm(), 1e-12);
+  EXPECT_LT((N1 * J.transpose()).norm(), 1e-12);
+  for (double a : {0.25, 0.5, 0.9}) {
+    const MatrixX N = rowProjector(J, a);
+    EXPECT_LT((N - N.transpose()).norm(), 1e-15);
+    EXPECT_LT((N * J.transpose() - (1 - a) * J.transpose()).norm(), 1e-12);  // the critical direction, scaled
+    Eigen::SelfAdjointEigenSolver<MatrixX> es(N);
+    EXPECT_GE(es.eigenvalues().minCoeff(), 1 - a - 1e-12);
+    EXPECT_LE(es.eigenvalues().maxCoeff(), 1 + 1e-12);
+  }
+}
