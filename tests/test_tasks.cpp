@@ -104,3 +104,57 @@ TEST(Tasks, RowProjectorInterpolatesBetweenFreeAndLocked) {
     EXPECT_LE(es.eigenvalues().maxCoeff(), 1 + 1e-12);
   }
 }
+
+#include "chore/self_collision.hpp"
+
+// Self-collision avoidance: enough pairs (Fig. 3.2 has 302), distances that agree with the
+// swept-sphere geometry, and a torque that is the negative gradient of the potential (3.8).
+TEST(SelfCollision, PairsDistancesAndGradient) {
+  const Model m = loadUrdf(defaultUrdfPath());
+  Data d(m);
+  SelfCollision sc(m);
+  EXPECT_GE(sc.pairCount(), 250u);
+  // the home posture with the left forearm brought close to the right one
+  VectorX q = VectorX::Zero(m.nq);
+  const double arm[7] = {-0.5203, 1.4253, -0.8111, 1.2768, -0.2249, -1.5844, -0.2236};
+  const double mirror[7] = {-1, 1, -1, 1, -1, 1, -1};
+  for (int i = 0; i < 7; ++i) {
+    q[m.coordId("right_arm_" + std::to_string(i + 1))] = arm[i];
+    q[m.coordId("left_arm_" + std::to_string(i + 1))] = arm[i] * mirror[i];
+  }
+  q[m.coordId("torso_2")] = 0.15;
+  q[m.coordId("torso_3")] = 0.3;
+  q[m.coordId("left_arm_1")] += 0.45;  // swing the left arm inward
+  forwardKinematics(m, d, q);
+  // sphere-sphere distances match the geometry exactly
+  for (const auto& p : sc.distances(d)) {
+    const Volume& a = m.volumes[p.a];
+    const Volume& b = m.volumes[p.b];
+    if (a.type == VolumeType::Sphere && b.type == VolumeType::Sphere) {
+      const Eigen::Vector3d ca = d.op[a.body] + d.oR[a.body] * a.a, cb = d.op[b.body] + d.oR[b.body] * b.a;
+      EXPECT_NEAR(p.d, (ca - cb).norm() - a.radius - b.radius, 1e-6) << a.name << " " << b.name;
+    }
+  }
+  SelfCollisionParams par;
+  const double V = sc.potential(m, d, par);
+  ASSERT_GT(V, 0) << "no pair within d0: move the arms closer in the test";
+  const MatrixX M = crba(m, d, q);
+  forwardKinematics(m, d, q);
+  const VectorX tau = sc.torque(m, d, VectorX::Zero(m.nq), M, par);
+  for (int j = 0; j < m.nq; ++j) {
+    VectorX a = q, b = q;
+    a[j] += 1e-6;
+    b[j] -= 1e-6;
+    forwardKinematics(m, d, a);
+    const double Va = sc.potential(m, d, par);
+    forwardKinematics(m, d, b);
+    const double Vb = sc.potential(m, d, par);
+    EXPECT_NEAR(tau[j], -(Va - Vb) / 2e-6, 1e-3 * (1 + std::abs(tau[j]))) << m.coord_name[j];
+  }
+  // damping opposes the approach velocity
+  VectorX qd = VectorX::Zero(m.nq);
+  qd[m.coordId("left_arm_1")] = 0.5;  // further inward
+  forwardKinematics(m, d, q);
+  const VectorX tau_d = sc.torque(m, d, qd, M, par) - tau;
+  EXPECT_LT(tau_d.dot(qd), 0.0);
+}

@@ -1,0 +1,49 @@
+// Self-collision avoidance on the robot's swept-sphere volumes (thesis Sec. 3.1): exact distances
+// between volume pairs (segment to segment minus the radii; FCL's GJK only approximates them,
+// to micrometres, which spoils the gradient), the potential (3.8) with its force (3.10) along the shortest distance,
+// and damping set by a damping ratio on each pair's reflected inertia (the one-dimensional
+// reduction of (3.11)-(3.23)). Reference implementation; allocates.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "chore/model.hpp"
+
+namespace chore {
+
+struct SelfCollisionParams {
+  double f_max = 25;     // [N] at contact (Table 3.1)
+  double d0 = 0.15;      // [m] activation distance (Table 3.1)
+  double damping_ratio = 0.7;
+};
+
+struct PairDistance {
+  int a, b;                  // indices into model.volumes
+  double d;                  // surface distance [m] (negative: penetration depth)
+  Eigen::Vector3d pa, pb;    // closest points on the surfaces, world
+  Eigen::Vector3d e;         // unit normal from a's core toward b's (also when they overlap)
+};
+
+class SelfCollision {
+ public:
+  // Pairs: all volume pairs except those on the same body or on bodies at most two joints apart
+  // along a chain (they touch or overlap by construction: forearm and hand, neighbours).
+  explicit SelfCollision(const Model& model);
+  ~SelfCollision();
+  size_t pairCount() const;
+  // distances of every pair (forwardKinematics must have run on data)
+  const std::vector<PairDistance>& distances(const Data& data);
+  // potential (3.8) summed over the pairs; torque = -dV/dq + damping (needs M for the damping)
+  double potential(const Model& model, const Data& data, const SelfCollisionParams& p);
+  VectorX torque(const Model& model, Data& data, const VectorX& qd, const MatrixX& M, const SelfCollisionParams& p,
+                 bool with_damping = true);
+  double minDistance(const Data& data);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace chore

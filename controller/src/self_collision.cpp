@@ -1,0 +1,130 @@
+#include "chore/self_collision.hpp"
+
+#include <Eigen/Dense>
+#include <cmath>
+
+namespace chore {
+
+using Eigen::Vector3d;
+
+namespace {
+
+// Closest points of segments [p1, q1] and [p2, q2] (Ericson, Real-Time Collision Detection, 5.1.9).
+void closestSegments(const Vector3d& p1, const Vector3d& q1, const Vector3d& p2, const Vector3d& q2, Vector3d& c1,
+                     Vector3d& c2) {
+  const Vector3d d1 = q1 - p1, d2 = q2 - p2, r = p1 - p2;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r), eps = 1e-15;
+  double s, t;
+  if (a <= eps && e <= eps) {
+    s = t = 0;
+  } else if (a <= eps) {
+    s = 0;
+    t = std::clamp(f / e, 0.0, 1.0);
+  } else {
+    const double c = d1.dot(r);
+    if (e <= eps) {
+      t = 0;
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else {
+      const double b = d1.dot(d2), denom = a * e - b * b;
+      s = denom > eps ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0) {
+        t = 0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+      } else if (t > 1) {
+        t = 1;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  c1 = p1 + s * d1;
+  c2 = p2 + t * d2;
+}
+
+}  // namespace
+
+struct SelfCollision::Impl {
+  const Model& model;
+  std::vector<std::pair<int, int>> pairs;
+  std::vector<PairDistance> dist;
+  explicit Impl(const Model& m) : model(m) {
+    const int nv = static_cast<int>(m.volumes.size());
+    for (int i = 0; i < nv; ++i)
+      for (int j = i + 1; j < nv; ++j) {
+        const int bi = m.volumes[i].body, bj = m.volumes[j].body;
+        if (bi == bj) continue;
+        auto near = [&](int x, int y) {  // y is x's parent or grandparent
+          const int p1 = x >= 0 ? m.parent[x] : -1;
+          return p1 == y || (p1 >= 0 && m.parent[p1] == y);
+        };
+        if (near(bi, bj) || near(bj, bi)) continue;
+        pairs.emplace_back(i, j);
+      }
+  }
+};
+
+SelfCollision::SelfCollision(const Model& model) : impl_(std::make_unique<Impl>(model)) {}
+SelfCollision::~SelfCollision() = default;
+size_t SelfCollision::pairCount() const { return impl_->pairs.size(); }
+
+const std::vector<PairDistance>& SelfCollision::distances(const Data& data) {
+  Impl& I = *impl_;
+  I.dist.clear();
+  for (const auto& [i, j] : I.pairs) {
+    // swept-sphere volumes: the distance of the core segments minus the radii, exact
+    const Volume& va = I.model.volumes[i];
+    const Volume& vb = I.model.volumes[j];
+    const Vector3d a0 = data.op[va.body] + data.oR[va.body] * va.a, a1 = data.op[va.body] + data.oR[va.body] * va.b;
+    const Vector3d b0 = data.op[vb.body] + data.oR[vb.body] * vb.a, b1 = data.op[vb.body] + data.oR[vb.body] * vb.b;
+    Vector3d ca, cb;
+    closestSegments(a0, a1, b0, b1, ca, cb);
+    const double dc = (cb - ca).norm();
+    const Vector3d e = dc > 1e-12 ? Vector3d((cb - ca) / dc) : Vector3d::UnitZ();
+    I.dist.push_back({i, j, dc - va.radius - vb.radius, ca + va.radius * e, cb - vb.radius * e, e});
+  }
+  return I.dist;
+}
+
+double SelfCollision::minDistance(const Data& data) {
+  double m = INFINITY;
+  for (const auto& p : distances(data)) m = std::min(m, p.d);
+  return m;
+}
+
+double SelfCollision::potential(const Model& model, const Data& data, const SelfCollisionParams& p) {
+  double V = 0;
+  for (const auto& pd : distances(data))
+    if (pd.d < p.d0) V += -p.f_max / (3 * p.d0 * p.d0) * std::pow(pd.d - p.d0, 3);  // (3.8)
+  return V;
+}
+
+VectorX SelfCollision::torque(const Model& model, Data& data, const VectorX& qd, const MatrixX& M,
+                              const SelfCollisionParams& p, bool with_damping) {
+  VectorX tau = VectorX::Zero(model.nq);
+  MatrixX Ja(3, model.nq), Jb(3, model.nq);
+  for (const auto& pd : distances(data)) {
+    if (pd.d >= p.d0) continue;
+    const Volume& va = model.volumes[pd.a];
+    const Volume& vb = model.volumes[pd.b];
+    const Vector3d e = pd.e;
+    // Jacobians of the body points at the closest points
+    pointJacobian(model, data, va.body, data.oR[va.body].transpose() * (pd.pa - data.op[va.body]), Ja);
+    pointJacobian(model, data, vb.body, data.oR[vb.body].transpose() * (pd.pb - data.op[vb.body]), Jb);
+    const Eigen::RowVectorXd Jd = e.transpose() * (Jb - Ja);  // d(distance)/dq
+    const double F = p.f_max / (p.d0 * p.d0) * (pd.d - p.d0) * (pd.d - p.d0);  // (3.10)
+    tau += F * Jd.transpose();                                                 // pushes the pair apart
+    if (with_damping) {
+      // the pair's reflected inertia along e and the local stiffness of (3.10)
+      const double minv = Jd * M.ldlt().solve(Jd.transpose());
+      if (minv > 1e-12) {
+        const double k = 2 * p.f_max / (p.d0 * p.d0) * (p.d0 - pd.d);
+        const double c = 2 * p.damping_ratio * std::sqrt(k / minv);
+        tau -= c * Jd.transpose() * (Jd * qd);
+      }
+    }
+  }
+  return tau;
+}
+
+}  // namespace chore
