@@ -155,7 +155,7 @@ TEST(Planner, CliIsDeterministicAndRejectsBadInput) {
       {"plan base --goal 12,3,0", "outside the map"},
       {"plan base --goal 1,2", "expects x,y,theta"},
       {"plan base --goal 6.5,6.5,0 --planner astar", "unknown planner"},
-      {"plan base --to nosuch_window", "unknown object"},
+      {"plan base --to nosuch_window --kb " + dir + "/planner_bad_kb.sqlite", "unknown object"},
       {"scene build --scene " + dir + "/missing.json", "cannot read"},
   };
   for (const auto& [args, expect] : bad) {
