@@ -2,9 +2,13 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 
+#include "chore/projectors.hpp"
+#include "chore/tasks.hpp"
 #include "impedance.hpp"
+#include "wb_tasks.hpp"
 
 namespace chore {
 
@@ -19,6 +23,7 @@ bool finiteVec(const Eigen::Ref<const Eigen::VectorXd>& v) { return v.allFinite(
 std::string validateConfig(const ControllerConfig& c, const Model& model) {
   std::vector<std::string> names;
   int per_side[2] = {0, 0};
+  std::vector<int> used_levels;
   for (size_t i = 0; i < c.cartesian.size(); ++i) {
     const auto& t = c.cartesian[i];
     const std::string tag = "cartesian[" + std::to_string(i) + "] '" + t.name + "': ";
@@ -29,7 +34,8 @@ std::string validateConfig(const ControllerConfig& c, const Model& model) {
     if (t.side != kRight && t.side != kLeft) return tag + "frame must be right or left";
     if (model.frameId(std::string(sideName(t.side)) + "_tcp") < 0) return tag + "the model has no TCP frame for this side";
     if (++per_side[t.side] > 1) return tag + "only one Cartesian impedance per TCP";
-    if (t.level != 1) return tag + "level must be 1 (one priority level in the controller core)";
+    if (t.level < 1 || t.level > kMaxLevels) return tag + "level must be in 1.." + std::to_string(kMaxLevels);
+    used_levels.push_back(t.level);
     if (!finiteVec(t.k_tra) || (t.k_tra.array() < 0).any()) return tag + "k_tra must be finite and >= 0 [N/m]";
     if (!finiteVec(t.k_rot) || (t.k_rot.array() < 0).any()) return tag + "k_rot must be finite and >= 0 [Nm/rad]";
     if (!std::isfinite(t.damping_ratio) || t.damping_ratio < 0 || t.damping_ratio > 2)
@@ -43,6 +49,108 @@ std::string validateConfig(const ControllerConfig& c, const Model& model) {
     if (!t.ref_quat.coeffs().allFinite() || std::abs(t.ref_quat.norm() - 1.0) > 1e-3)
       return tag + "ref_quat must be a unit quaternion";
     if (!std::isfinite(t.traj_duration) || t.traj_duration < 0) return tag + "traj_duration must be finite and >= 0 [s]";
+  }
+  bool have_sap = false;
+  for (size_t i = 0; i < c.tasks.size(); ++i) {
+    const TaskSpec& t = c.tasks[i];
+    const std::string tag = "tasks[" + std::to_string(i) + "] '" + t.name + "': ";
+    if (t.name.empty()) return tag + "name must not be empty";
+    for (const auto& n : names)
+      if (n == t.name) return tag + "duplicate task name";
+    names.push_back(t.name);
+    const auto& known = knownTaskTypes();
+    if (t.type == "cartesian") return tag + "Cartesian impedances go in the cartesian list";
+    if (std::find(known.begin(), known.end(), t.type) == known.end()) {
+      std::string k;
+      for (size_t j = 1; j < known.size(); ++j) k += (j > 1 ? ", " : "") + known[j];
+      return tag + "unknown task type '" + t.type + "' (known: " + k + ")";
+    }
+    if (t.level < 1 || t.level > kMaxLevels) return tag + "level must be in 1.." + std::to_string(kMaxLevels);
+    if (t.type != "platform_singularity") used_levels.push_back(t.level);
+    const auto defaults = taskParamDefaults(t.type);
+    for (const auto& [key, v] : t.params) {
+      if (!defaults.count(key)) {
+        std::string k;
+        for (const auto& [dk, dv] : defaults) k += (k.empty() ? "" : ", ") + dk;
+        return tag + "unknown parameter '" + key + "' for " + t.type + " (known: " + k + ")";
+      }
+      if (!std::isfinite(v)) return tag + key + " must be finite";
+      if (v < 0) return tag + key + " must be >= 0";
+    }
+    auto P = [&](const std::string& k) { return t.params.count(k) ? t.params.at(k) : defaults.at(k); };
+    if (defaults.count("damping_ratio") && P("damping_ratio") > 2) return tag + "damping_ratio must be in [0, 2]";
+    if (defaults.count("discontinuous") && P("discontinuous") != 0 && P("discontinuous") != 1)
+      return tag + "discontinuous must be 0 or 1";
+    if (defaults.count("d0") && !(P("d0") > 0)) return tag + "d0 must be > 0 [m]";
+    if (defaults.count("d1") && !(P("d1") < P("d0"))) return tag + "d1 must be < d0 [m]";
+    if (defaults.count("max_rows") && (P("max_rows") < 1 || P("max_rows") > 32 || P("max_rows") != std::floor(P("max_rows"))))
+      return tag + "max_rows must be an integer in 1..32";
+    if (defaults.count("m0") && !(P("m0") > 0)) return tag + "m0 must be > 0";
+    if (defaults.count("n_prime_max") && !(P("n_prime_max") > 0)) return tag + "n_prime_max must be > 0";
+    if (defaults.count("f_load") && !(P("f_load") > 0)) return tag + "f_load must be > 0 [N]";
+    if (defaults.count("margin") && !(P("margin") > 0)) return tag + "margin must be > 0 [rad]";
+    const bool joint_task = t.type == "joint_impedance" || t.type == "torso_impedance" || t.type == "joint_damping" ||
+                            t.type == "end_stops";
+    if (joint_task) {
+      const std::string g =
+          t.group.empty() ? (t.type == "torso_impedance" ? "torso" : "upper") : t.group;
+      const auto coords = groupCoords(model, g);
+      if (coords.empty())
+        return tag + "unknown or empty joint group '" + g + "' (known: base, torso, right_arm, left_arm, arms, neck, upper, all)";
+      if (!t.target.empty()) {
+        if (t.type == "joint_damping" || t.type == "end_stops") return tag + "target is only for joint impedances";
+        if (t.target.size() != coords.size())
+          return tag + "target has " + std::to_string(t.target.size()) + " values, group '" + g + "' has " +
+                 std::to_string(coords.size()) + " joints";
+        for (double v : t.target)
+          if (!std::isfinite(v)) return tag + "target must be finite";
+      }
+      if (g == "base" || g == "all") {
+        if (t.type == "end_stops") return tag + "the base has no end stops";
+      }
+    } else if (!t.group.empty()) {
+      return tag + "group applies to joint tasks only";
+    }
+    if (!t.target.empty() && !joint_task) return tag + "target applies to joint impedances only";
+    if (t.type == "singularity") {
+      if (t.side != kRight && t.side != kLeft) return tag + "side must be right or left";
+      if (groupCoords(model, std::string(sideName(t.side)) + "_arm").size() != 7 ||
+          model.frameId(std::string(sideName(t.side)) + "_tcp") < 0)
+        return tag + "singularity avoidance needs a 7-joint arm with a TCP frame";
+    }
+    if (t.type == "self_collision" && model.volumes.empty()) return tag + "the model has no collision volumes";
+    if (t.type == "torso_workspace" && (model.coordId("torso_2") < 0 || model.coordId("torso_3") < 0))
+      return tag + "the model has no torso_2/torso_3";
+    if (t.type == "platform_singularity") {
+      if (have_sap) return tag + "only one platform_singularity task";
+      have_sap = true;
+      if (model.n_base != 3 || wheelPositions(model).empty()) return tag + "needs a planar base with wheel frames";
+    }
+  }
+  // levels: 1..r without gaps
+  if (!used_levels.empty()) {
+    const int r = *std::max_element(used_levels.begin(), used_levels.end());
+    for (int l = 1; l <= r; ++l)
+      if (std::find(used_levels.begin(), used_levels.end(), l) == used_levels.end())
+        return "level " + std::to_string(l) + " is empty: levels must be 1.." + std::to_string(r) + " without gaps";
+  }
+  ProjectorKind pk;
+  if (!projectorFromName(c.projector, &pk)) {
+    std::string k;
+    for (ProjectorKind x : allProjectorKinds()) k += (k.empty() ? "" : ", ") + std::string(projectorName(x));
+    return "unknown projector '" + c.projector + "' (known: " + k + ")";
+  }
+  if (pk != ProjectorKind::None && pk != ProjectorKind::SuccessiveStatic && pk != ProjectorKind::SuccessiveDynamic &&
+      pk != ProjectorKind::AugmentedStatic && pk != ProjectorKind::AugmentedDynamic)
+    return "projector '" + c.projector +
+           "' is analysed in the planar scenarios only; the whole-body cycle runs none, successive-static, "
+           "successive-dynamic, augmented-static, augmented-dynamic";
+  if (!std::isfinite(c.transition_time) || c.transition_time < 0 || c.transition_time > 10)
+    return "transition_time must be in [0, 10] s";
+  for (size_t i = 0; i < c.obstacles.size(); ++i) {
+    const auto& o = c.obstacles[i];
+    if (!finiteVec(o.center) || !finiteVec(o.half) || (o.half.array() <= 0).any() || !std::isfinite(o.yaw))
+      return "obstacles[" + std::to_string(i) + "] '" + o.name + "': centre, yaw must be finite and half extents > 0";
   }
   if (!std::isfinite(c.joint_damping) || c.joint_damping < 0) return "joint_damping must be finite and >= 0 [Nm s/rad]";
   if (!std::isfinite(c.damping_floor) || c.damping_floor < 0) return "damping_floor must be finite and >= 0 [1/s^2]";
@@ -59,40 +167,108 @@ std::string validateConfig(const ControllerConfig& c, const Model& model) {
   return "";
 }
 
-struct TaskState {
-  CartesianTaskConfig cfg;
-  int frame = -1;
-  Eigen::Vector3d p0, p1;
-  Eigen::Quaterniond q0, q1;
-  double t0 = 0, T = 0;
-  MatrixX J, X;  // 6 x n Jacobian, n x 6 M^-1 J^T
+ControllerConfig defaultHierarchy(const Model& model, std::vector<CartesianTaskConfig> cartesian) {
+  ControllerConfig c;
+  for (auto& t : cartesian) t.level = 1;
+  c.cartesian = std::move(cartesian);
+  auto add = [&](const std::string& name, const std::string& type, int level, std::map<std::string, double> p = {},
+                 const std::string& group = "", int side = kRight) {
+    TaskSpec s;
+    s.name = name, s.type = type, s.level = level, s.params = std::move(p), s.group = group, s.side = side;
+    c.tasks.push_back(s);
+  };
+  // Fig. 6.3: strong, tight fields with the task; weak, wide fields and the optimization below
+  add("sca_strong", "self_collision", 1, {{"f_max", 60}, {"d0", 0.05}, {"d1", 0.025}, {"max_rows", 4}});
+  add("eca_strong", "env_collision", 1, {{"f_max", 60}, {"d0", 0.05}, {"d1", 0.025}, {"max_rows", 4}});
+  add("sca_weak", "self_collision", 2, {{"f_max", 25}, {"d0", 0.15}, {"d1", 0.075}, {"max_rows", 6}});
+  add("eca_weak", "env_collision", 2, {{"f_max", 25}, {"d0", 0.15}, {"d1", 0.075}, {"max_rows", 4}});
+  add("torso_workspace", "torso_workspace", 3);
+  add("singularity_right", "singularity", 4, {}, "", kRight);
+  add("singularity_left", "singularity", 4, {}, "", kLeft);
+  add("end_stops", "end_stops", 5);
+  add("torso_impedance", "torso_impedance", 6);
+  add("joint_damping", "joint_damping", 7, {{"damping", 2.0}});
+  c.joint_damping = 0.0;  // the joint damping is a task on the lowest level
+  return c;
+}
 
-  void reference(double t, Eigen::Vector3d& p, Eigen::Quaterniond& q) const {
-    if (T <= 0 || t >= t0 + T) {
-      p = p1;
-      q = q1;
-      return;
+namespace {
+
+// Orthonormal rows of the stacked task Jacobians in the W^-1 metric (modified Gram-Schmidt in
+// priority order): U W^-1 U^T = I, Y = U W^-1. With activations a_k in {0, 1} the projector
+// N = I - U^T diag(a) Y is exactly (4.9) (augmented) of the active rows; in between, rows are
+// orthogonalized only by the activated fraction of the rows before them, so that N is
+// continuous in every activation (4.71)/(4.72). A row (nearly) dependent on the rows before it
+// fades out with its residual (an algorithmic singularity is not passed on).
+struct RowBasis {
+  MatrixX U, Y;  // rows
+  VectorX act;
+  int count = 0;
+  VectorX u, y;
+  void resize(int rows, int n) {
+    U = MatrixX::Zero(std::max(rows, 1), n);
+    Y = MatrixX::Zero(std::max(rows, 1), n);
+    act = VectorX::Zero(std::max(rows, 1));
+    u = VectorX::Zero(n);
+    y = VectorX::Zero(n);
+    count = 0;
+  }
+  void append(const Eigen::Ref<const Eigen::RowVectorXd, 0, Eigen::InnerStride<>>& row, double a, int from, bool dynamic, const wb::Ctx& c) {
+    if (a <= 0 || count >= U.rows()) return;
+    u = row.transpose();
+    if (dynamic) c.minv(u, y);
+    else y = u;
+    const double orig = u.dot(y);
+    if (!(orig > 1e-18)) return;
+    for (int k = from; k < count; ++k) {
+      const double ck = act[k] * u.dot(Y.row(k));
+      u.noalias() -= ck * U.row(k).transpose();
+      y.noalias() -= ck * Y.row(k).transpose();
     }
-    const double s = quinticProgress(std::max(0.0, (t - t0) / T));
-    p = p0 + s * (p1 - p0);
-    q = q0.slerp(s, q1);
+    const double n2 = u.dot(y);
+    const double rho = std::sqrt(std::max(0.0, n2 / orig));
+    const double rho0 = 1e-2;
+    if (rho <= rho0) return;
+    const double s = rho >= 2 * rho0 ? 1.0 : [&] { const double x = (rho - rho0) / rho0; return x * x * (3 - 2 * x); }();
+    const double inv = 1.0 / std::sqrt(n2);
+    U.row(count) = inv * u.transpose();
+    Y.row(count) = inv * y.transpose();
+    act[count] = a * s;
+    ++count;
+  }
+  // tau -= sum_{k in [b, e)} act_k U_k (Y_k . tau)
+  void project(Eigen::Ref<VectorX> tau, int b, int e) const {
+    for (int k = b; k < e; ++k) tau.noalias() -= (act[k] * Y.row(k).dot(tau)) * U.row(k).transpose();
   }
 };
+
+}  // namespace
 
 struct WholeBodyController::Impl {
   Model base_model, model;
   Data data;
   ControllerConfig cfg;
   bool configured = false;
-  std::vector<TaskState> tasks;
-  int nb = 0, nu = 0;  // base coordinates, upper-body coordinates
+  std::vector<std::unique_ptr<wb::Task>> tasks;  // sorted by level, bilateral before unilateral
+  std::vector<wb::CartesianTask*> cart;
+  std::unique_ptr<SelfCollision> sca;
+  ProjectorKind proj = ProjectorKind::AugmentedDynamic;
+  int n_levels = 0;
+  std::vector<int> level_first;  // first task index of each level, size n_levels + 1
+  int sap_task = -1;
+  std::map<std::string, double> sap_params;
+  std::vector<Eigen::Vector2d> wheels;
+  RowBasis basis, ebasis;  // projector basis; energy basis (W = Mbar) when the projector is another
+  std::vector<int> row_end, erow_end;  // basis rows after each level
+  int nb = 0, nu = 0;
   MatrixX Mqq;
   Eigen::LLT<MatrixX> llt_qq;
-  VectorX tau, yb, cvec, tmp_u;
+  VectorX tau, yb, cvec, tmp_u, yd, tau_lvl, tmp_n;
   int tcp_frame[2] = {-1, -1};
   Eigen::Vector3d rdot_des = Eigen::Vector3d::Zero(), rddot_prev = Eigen::Vector3d::Zero();
   double t_prev = 0, V_prev = 0;
-  bool have_prev = false;
+  std::array<double, kMaxLevels> S_prev{};
+  bool have_prev = false, have_S_prev = false;
   ControllerOutput out;
 
   explicit Impl(const Model& m) : base_model(m), model(m), data(m) { resize(); }
@@ -107,6 +283,9 @@ struct WholeBodyController::Impl {
     yb = VectorX::Zero(model.nq);
     cvec = VectorX::Zero(model.nq);
     tmp_u = VectorX::Zero(nu);
+    yd = VectorX::Zero(model.nq);
+    tau_lvl = VectorX::Zero(model.nq);
+    tmp_n = VectorX::Zero(model.nq);
     for (int s = 0; s < 2; ++s) {
       tcp_frame[s] = model.frameId(std::string(sideName(s)) + "_tool");
       if (tcp_frame[s] < 0) tcp_frame[s] = model.frameId(std::string(sideName(s)) + "_tcp");
@@ -115,6 +294,19 @@ struct WholeBodyController::Impl {
     for (auto& p : out.tcp_pose) p.setZero();
     for (auto& p : out.tcp_ref) p.setZero();
     for (auto& w : out.wrench_spring) w.setZero();
+    sca = model.volumes.empty() ? nullptr : std::make_unique<SelfCollision>(model);
+    wheels = wheelPositions(model);
+  }
+
+  wb::Ctx ctx(double t, const VectorX& q) {
+    wb::Ctx c;
+    c.m = &model, c.d = &data, c.t = t, c.q = &q, c.yd = &yd, c.nb = nb, c.nu = nu;
+    c.base = configured && cfg.base_active && nb == 3;
+    c.llt_qq = &llt_qq;
+    c.adm_mass = cfg.adm_mass;
+    c.damping_floor = cfg.damping_floor;
+    c.obstacles = &cfg.obstacles;
+    return c;
   }
 };
 
@@ -136,20 +328,25 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
     if (why) *why = "configure: state has the wrong size or is not finite";
     return false;
   }
-  // Current references of the tasks that run now, to start trajectories from.
+  const bool first = !I.configured;
+  // current references of the Cartesian tasks that run now, to start trajectories from
   std::vector<std::pair<int, std::pair<Eigen::Vector3d, Eigen::Quaterniond>>> current;
-  for (const auto& ts : I.tasks) {
+  for (const auto* ct : I.cart) {
     Eigen::Vector3d p;
     Eigen::Quaterniond qq;
-    ts.reference(t, p, qq);
-    current.push_back({ts.cfg.side, {p, qq}});
+    ct->reference(t, p, qq);
+    current.push_back({ct->cfg.side, {p, qq}});
   }
-  const bool tools_changed = !I.configured || cfg.tool_mass != I.cfg.tool_mass || cfg.tool_com != I.cfg.tool_com ||
+  std::vector<std::unique_ptr<wb::Task>> old = std::move(I.tasks);
+  I.tasks.clear();
+  I.cart.clear();
+  const bool tools_changed = first || cfg.tool_mass != I.cfg.tool_mass || cfg.tool_com != I.cfg.tool_com ||
                              cfg.tool_tip != I.cfg.tool_tip;
   if (tools_changed) {
     I.model = I.base_model;
     for (int s = 0; s < 2; ++s) {
       const int tcp = I.model.frameId(std::string(sideName(s)) + "_tcp");
+      if (tcp < 0) continue;
       if (cfg.tool_mass[s] > 0) attachPayload(I.model, tcp, cfg.tool_mass[s], cfg.tool_com[s]);
       Frame tool = I.model.frames[tcp];
       tool.name = std::string(sideName(s)) + "_tool";
@@ -160,35 +357,108 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
     I.resize();
   }
   forwardKinematics(I.model, I.data, q);
-  std::vector<TaskState> tasks;
+  const double T = cfg.transition_time;
+  auto find_old = [&](const std::string& name) -> wb::Task* {
+    for (auto& o : old)
+      if (o && o->name == name && !o->fading_out) return o.get();
+    return nullptr;
+  };
+  std::vector<std::unique_ptr<wb::Task>> fresh;
   for (const auto& tc : cfg.cartesian) {
-    if (!tc.active) continue;
-    TaskState ts;
-    ts.cfg = tc;
-    ts.frame = I.model.frameId(std::string(sideName(tc.side)) + "_tool");
-    ts.p1 = tc.ref_pos;
-    ts.q1 = tc.ref_quat.normalized();
-    ts.T = tc.traj_duration;
-    ts.t0 = t;
+    auto ct = std::make_unique<wb::CartesianTask>(tc, I.model.frameId(std::string(sideName(tc.side)) + "_tool"), I.model.nq);
     bool found = false;
     for (const auto& c : current)
-      if (c.first == tc.side) {
-        ts.p0 = c.second.first;
-        ts.q0 = c.second.second;
-        found = true;
-      }
+      if (c.first == tc.side) ct->start(t, c.second.first, c.second.second), found = true;
     if (!found) {
       Eigen::Matrix3d R;
-      framePose(I.model, I.data, ts.frame, R, ts.p0);
-      ts.q0 = Eigen::Quaterniond(R);
+      Eigen::Vector3d p;
+      framePose(I.model, I.data, ct->frame, R, p);
+      ct->start(t, p, Eigen::Quaterniond(R));
     }
-    if (ts.q0.dot(ts.q1) < 0) ts.q1.coeffs() *= -1.0;  // shortest way
-    ts.J = MatrixX::Zero(6, I.model.nq);
-    ts.X = MatrixX::Zero(I.model.nq, 6);
-    tasks.push_back(std::move(ts));
+    fresh.push_back(std::move(ct));
   }
+  for (const auto& ts : cfg.tasks) fresh.push_back(wb::makeTask(ts, I.model, q, I.sca.get()));
+  // activation continuity: same name and level carries the state, a new level or a new task
+  // fades in, removed tasks fade out
+  for (size_t k = 0; k < fresh.size(); ++k) {
+    wb::Task& nt = *fresh[k];
+    const bool want = k < cfg.cartesian.size() ? cfg.cartesian[k].active : cfg.tasks[k - cfg.cartesian.size()].active;
+    wb::Task* o = find_old(nt.name);
+    if (o && o->level == nt.level && o->type == nt.type) {
+      nt.inherit(*o);
+      if (want != (o->a1 > 0.5)) nt.rampTo(want ? 1.0 : 0.0, t, T);
+      o->name.clear();  // consumed
+    } else {
+      if (o) {  // moved to another level (or changed type): the old one fades out
+        o->rampTo(0.0, t, T);
+        o->fading_out = true;
+        nt.inherit(*o);
+      }
+      nt.a = first || T <= 0 ? (want ? 1.0 : 0.0) : 0.0;
+      nt.a0 = nt.a;
+      nt.a1 = nt.a;
+      nt.T = 0;
+      if (!first) nt.rampTo(want ? 1.0 : 0.0, t, T);
+    }
+  }
+  for (auto& o : old) {
+    if (!o || o->name.empty()) continue;
+    if (o->fading_out && o->a <= 0) continue;
+    // after a tool change the old tasks refer to the previous model: they end with it
+    if (T <= 0 || first || tools_changed) continue;
+    if (o->type == "cartesian") {  // a side's new Cartesian task takes over from its reference
+      bool replaced = false;
+      for (const auto& tc : cfg.cartesian) replaced |= tc.side == static_cast<wb::CartesianTask&>(*o).cfg.side;
+      if (replaced) continue;
+    }
+    if (!o->fading_out) o->rampTo(0.0, t, T), o->fading_out = true;
+    fresh.push_back(std::move(o));
+  }
+  std::stable_sort(fresh.begin(), fresh.end(), [](const auto& a, const auto& b) {
+    if (a->level != b->level) return a->level < b->level;
+    return !a->unilateral() && b->unilateral();
+  });
+  I.tasks = std::move(fresh);
+  int r = 0;
+  I.sap_task = -1;
+  int total_rows = 0;
+  for (size_t k = 0; k < I.tasks.size(); ++k) {
+    auto& tk = I.tasks[k];
+    if (tk->type == "platform_singularity") {
+      I.sap_task = static_cast<int>(k);
+      for (const auto& ts : cfg.tasks)
+        if (ts.name == tk->name) {
+          I.sap_params = taskParamDefaults(ts.type);
+          for (const auto& [kk, v] : ts.params) I.sap_params[kk] = v;
+        }
+      continue;
+    }
+    r = std::max(r, tk->level);
+    total_rows += tk->max_rows;
+    if (tk->type == "cartesian") I.cart.push_back(static_cast<wb::CartesianTask*>(tk.get()));
+  }
+  I.n_levels = r;
+  I.level_first.assign(r + 2, static_cast<int>(I.tasks.size()));
+  for (int l = r; l >= 1; --l)
+    for (size_t k = 0; k < I.tasks.size(); ++k)
+      if (I.tasks[k]->level == l && I.tasks[k]->type != "platform_singularity") {
+        I.level_first[l] = static_cast<int>(k);
+        break;
+      }
+  for (int l = r; l >= 1; --l) I.level_first[l] = std::min(I.level_first[l], I.level_first[l + 1]);
+  projectorFromName(cfg.projector, &I.proj);
+  I.basis.resize(total_rows, I.model.nq);
+  I.ebasis.resize(I.proj == ProjectorKind::AugmentedDynamic ? 0 : total_rows, I.model.nq);
+  I.row_end.assign(r + 1, 0);
+  I.erow_end.assign(r + 1, 0);
+  I.out.tasks.assign(I.tasks.size(), TaskStatus{});
+  for (size_t k = 0; k < I.tasks.size(); ++k) {
+    I.out.tasks[k].name = &I.tasks[k]->name;
+    I.out.tasks[k].level = I.tasks[k]->level;
+  }
+  I.out.n_levels = r;
+  I.have_S_prev = false;
   if (!cfg.base_active) I.rdot_des.setZero(), I.rddot_prev.setZero();
-  I.tasks = std::move(tasks);
   I.cfg = cfg;
   I.configured = true;
   return true;
@@ -214,63 +484,54 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   I.Mqq = d.M.bottomRightCorner(nu, nu);
   I.llt_qq.compute(I.Mqq);
   I.tau.setZero();
-  double V_imp = 0, P_diss = 0;
+  // closed-loop velocity: the admittance state for the base, the measured joint velocities
+  I.yd.head(nb) = I.rdot_des.head(nb);
+  I.yd.tail(nu) = qd.tail(nu);
+  const wb::Ctx cx = I.ctx(t, q);
+  double P_diss = 0, V_pot = 0;
 
   for (int s = 0; s < 2; ++s) {
     o.pos_err[s] = o.rot_err[s] = 0;
     o.wrench_spring[s].setZero();
   }
-  const auto qd_u = qd.tail(nu);
-  for (auto& ts : I.tasks) {
-    const int s = ts.cfg.side;
-    Eigen::Matrix3d R;
-    Eigen::Vector3d p;
-    framePose(m, d, ts.frame, R, p);
-    frameJacobian(m, d, ts.frame, ts.J);
-    if (!base && nb > 0) ts.J.leftCols(nb).setZero();
-    Eigen::Vector3d pd;
-    Eigen::Quaterniond qdes;
-    ts.reference(t, pd, qdes);
-    const Eigen::Matrix3d Rd = qdes.toRotationMatrix();
-
-    SpringWrench sw = cartesianSpring(Rd, pd, R, p, ts.cfg);
-    V_imp += sw.potential;
-    Vector6d W;
-    W.head<3>() = Rd * sw.force_ref;
-    W.tail<3>() = R * sw.torque_tool;
-    I.tau.noalias() += ts.J.transpose() * W;
-
-    // reflected inertia of the closed loop, Mbar = blkdiag(M_adm, M_qq) (5.17)
-    ts.X.topRows(nb).setZero();
-    if (base)
-      for (int k = 0; k < nb; ++k) ts.X.row(k) = ts.J.col(k).transpose() / c.adm_mass[k];
-    auto Xq = ts.X.bottomRows(nu);
-    Xq = ts.J.rightCols(nu).transpose();
-    I.llt_qq.solveInPlace(Xq);
-    Matrix6d Linv = ts.J * ts.X;
-    Matrix6d Kw = Matrix6d::Zero();
-    Kw.topLeftCorner<3, 3>() = Rd * ts.cfg.k_tra.asDiagonal() * Rd.transpose();
-    Kw.bottomRightCorner<3, 3>() = Rd * ts.cfg.k_rot.asDiagonal() * Rd.transpose();
-    const Matrix6d D = doubleDiagonalizationDamping(Linv, Kw, ts.cfg.damping_ratio, c.damping_floor);
-    // (5.11): the damping acts on the upper body only, tau_damp = -(0; D_qq qd) with
-    // D_qq = J_q^T D J_q; the platform is damped by its admittance D_adm alone.
-    const Vector6d xd = ts.J.rightCols(nu) * qd_u;
-    const Vector6d Fd = -D * xd;
-    I.tau.tail(nu).noalias() += ts.J.rightCols(nu).transpose() * Fd;
-    P_diss += xd.dot(D * xd);
-
-    o.tcp_pose[s] << p, Eigen::Quaterniond(R).w(), Eigen::Quaterniond(R).vec();
-    o.tcp_ref[s] << pd, qdes.w(), qdes.vec();
-    o.pos_err[s] = (p - pd).norm();
-    o.rot_err[s] = sw.angle;
-    o.wrench_spring[s] << sw.force_ref, sw.torque_tool;
+  o.d_min_self = o.d_min_env = INFINITY;
+  o.manipulability = {0, 0};
+  // ---- tasks
+  for (size_t k = 0; k < I.tasks.size(); ++k) {
+    wb::Task& tk = *I.tasks[k];
+    tk.stepActivation(t);
+    tk.update(cx);
+    V_pot += tk.a * tk.V;
+    TaskStatus& ts = o.tasks[k];
+    ts.activation = tk.a;
+    ts.err = tk.err;
+    ts.V = tk.a * tk.V;
+    ts.tau_norm = tk.a * tk.tau.norm();
+    ts.rows = tk.rows;
+    if (tk.type == "self_collision") o.d_min_self = std::min(o.d_min_self, tk.d_min);
+    if (tk.type == "env_collision") o.d_min_env = std::min(o.d_min_env, tk.d_min);
+    if (tk.type == "singularity") {
+      const double mm = wb::taskManipulability(tk);
+      for (const auto& spec : c.tasks)
+        if (spec.name == tk.name) o.manipulability[spec.side] = mm;
+    }
+  }
+  bool has_task[2] = {false, false};
+  for (const auto* ct : I.cart) {
+    const int s = ct->cfg.side;
+    P_diss += ct->a * ct->P_diss;
+    if (ct->fading_out && has_task[s]) continue;
+    has_task[s] = true;
+    o.tcp_pose[s] << ct->p, Eigen::Quaterniond(ct->R).w(), Eigen::Quaterniond(ct->R).vec();
+    o.tcp_ref[s] << ct->pd, ct->qdes.w(), ct->qdes.vec();
+    o.pos_err[s] = (ct->p - ct->pd).norm();
+    o.rot_err[s] = ct->sw.angle;
+    o.wrench_spring[s] << ct->sw.force_ref, ct->sw.torque_tool;
   }
   // TCP poses of sides without a task, for the status
   for (int s = 0; s < 2; ++s) {
-    bool has = false;
-    for (const auto& ts : I.tasks) has |= ts.cfg.side == s;
     const int f = I.tcp_frame[s];
-    if (has || f < 0) continue;
+    if (has_task[s] || f < 0) continue;
     Eigen::Matrix3d R;
     Eigen::Vector3d p;
     framePose(m, d, f, R, p);
@@ -278,6 +539,84 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
     o.tcp_pose[s] << p, qq.w(), qq.vec();
     o.tcp_ref[s] = o.tcp_pose[s];
   }
+  // ---- hierarchy: bases of the levels' rows, projection (4.7) with (4.6) or (4.9)
+  const int r = I.n_levels;
+  const bool dyn = I.proj == ProjectorKind::SuccessiveDynamic || I.proj == ProjectorKind::AugmentedDynamic;
+  const bool successive = I.proj == ProjectorKind::SuccessiveStatic || I.proj == ProjectorKind::SuccessiveDynamic;
+  const bool none = I.proj == ProjectorKind::None;
+  const bool sep_energy = I.proj != ProjectorKind::AugmentedDynamic;
+  I.basis.count = 0;
+  I.ebasis.count = 0;
+  for (int l = 1; l <= r; ++l) {
+    const int lb = successive ? I.basis.count : 0;
+    if (l < r && !none)
+      for (int k = I.level_first[l]; k < I.level_first[l + 1]; ++k) {
+        const wb::Task& tk = *I.tasks[k];
+        for (int row = 0; row < tk.rows; ++row) I.basis.append(tk.J.row(row), tk.a * tk.row_act[row], lb, dyn, cx);
+      }
+    I.row_end[l] = I.basis.count;
+    if (sep_energy && l < r)
+      for (int k = I.level_first[l]; k < I.level_first[l + 1]; ++k) {
+        const wb::Task& tk = *I.tasks[k];
+        for (int row = 0; row < tk.rows; ++row) I.ebasis.append(tk.J.row(row), tk.a * tk.row_act[row], 0, true, cx);
+      }
+    I.erow_end[l] = I.ebasis.count;
+  }
+  const RowBasis& EB = sep_energy ? I.ebasis : I.basis;
+  const std::vector<int>& EE = sep_energy ? I.erow_end : I.row_end;
+  // kinetic energy of the closed loop: 1/2 ydot^T Mbar ydot
+  const auto qd_u = qd.tail(nu);
+  I.tmp_u.noalias() = I.Mqq * qd_u;
+  const double E_kin = 0.5 * I.rdot_des.dot(c.adm_mass.cwiseProduct(I.rdot_des)) + 0.5 * qd_u.dot(I.tmp_u);
+  double T_sum = 0;
+  for (int l = 1; l <= r; ++l) {
+    I.tau_lvl.setZero();
+    double Vl = 0, errl = 0, actl = 0;
+    for (int k = I.level_first[l]; k < I.level_first[l + 1]; ++k) {
+      const wb::Task& tk = *I.tasks[k];
+      if (tk.a <= 0) continue;
+      I.tau_lvl.noalias() += tk.a * tk.tau;
+      Vl += tk.a * tk.V;
+      errl = std::max(errl, tk.err);
+      actl = std::max(actl, tk.a);
+    }
+    const double n_raw = I.tau_lvl.norm();
+    if (!none && l > 1) {
+      if (successive) {
+        for (int j = l - 1; j >= 1; --j) I.basis.project(I.tau_lvl, j >= 2 ? I.row_end[j - 1] : 0, I.row_end[j]);
+      } else {
+        I.basis.project(I.tau_lvl, 0, I.row_end[l - 1]);
+      }
+    }
+    I.tau.noalias() += I.tau_lvl;
+    LevelStatus& ls = o.levels[l - 1];
+    ls.tau_norm = I.tau_lvl.norm();
+    ls.r = n_raw > 1e-9 ? ls.tau_norm / n_raw : 1.0;
+    ls.V = Vl;
+    ls.err = errl;
+    ls.activation = actl;
+    // kinetic part (5.64): energy of the level's rows in the hierarchy coordinates; the last
+    // level takes the rest (the remaining null space)
+    double Tl = 0;
+    if (l < r) {
+      for (int k = (l >= 2 ? EE[l - 1] : 0); k < EE[l]; ++k) {
+        const double v = EB.U.row(k).dot(I.yd);
+        Tl += 0.5 * EB.act[k] * v * v;
+      }
+      T_sum += Tl;
+    } else {
+      Tl = E_kin - T_sum;
+    }
+    ls.T = Tl;
+    ls.S = Tl + Vl;
+    ls.Sdot = I.have_S_prev ? (ls.S - I.S_prev[l - 1]) / dt : 0.0;
+    I.S_prev[l - 1] = ls.S;
+  }
+  if (r == 0) {
+    T_sum = 0;
+  }
+  I.have_S_prev = r > 0;
+  o.n_levels = r;
 
   // upper-body joint damping (5.11)
   I.tau.tail(nu).noalias() -= c.joint_damping * qd_u;
@@ -285,10 +624,21 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
 
   // platform admittance (5.1): tau_r,vir drives the simulated base, tau_r,ext = 0 (no sensors)
   Eigen::Vector3d rddot = Eigen::Vector3d::Zero();
+  o.d_icr = INFINITY;
+  o.icr.setZero();
   if (base) {
     const Eigen::Vector3d tau_r = I.tau.head(3);
     rddot = (tau_r - c.adm_damping.cwiseProduct(I.rdot_des)).cwiseQuotient(c.adm_mass);
     P_diss += I.rdot_des.dot(c.adm_damping.cwiseProduct(I.rdot_des));
+    if (I.sap_task >= 0 && !I.wheels.empty()) {
+      const wb::Task& st = *I.tasks[I.sap_task];
+      const SapResult sr = platformSingularityAvoidance(I.rdot_des, q[2], I.wheels, I.sap_params["f_max"],
+                                                        I.sap_params["d0"], I.sap_params["gain"]);
+      rddot += st.a * sr.rddot;
+      o.d_icr = sr.d;
+      o.icr = sr.icr;
+      o.tasks[I.sap_task].err = std::isfinite(sr.d) ? std::max(0.0, I.sap_params["d0"] - sr.d) : 0.0;
+    }
     // coupling compensation (5.14) with the admittance acceleration (5.15)
     if (c.coupling_compensation) {
       I.tau.tail(nu).noalias() += d.M.bottomLeftCorner(nu, nb) * rddot;
@@ -305,11 +655,9 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   I.tau.head(nb).setZero();
 
   // storage function (5.21) with the admittance inertia for the base
-  I.tmp_u.noalias() = I.Mqq * qd_u;
-  const double E_kin = 0.5 * I.rdot_des.dot(c.adm_mass.cwiseProduct(I.rdot_des)) + 0.5 * qd_u.dot(I.tmp_u);
   o.E_kin = E_kin;
-  o.V_imp = V_imp;
-  o.V = E_kin + V_imp;
+  o.V_imp = V_pot;
+  o.V = E_kin + V_pot;
   o.Vdot = I.have_prev ? (o.V - I.V_prev) / dt : 0.0;
   o.P_diss = P_diss;
   o.base_vel = I.rdot_des;

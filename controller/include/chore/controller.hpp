@@ -8,6 +8,7 @@
 #pragma once
 
 #include <array>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -34,9 +35,57 @@ struct CartesianTaskConfig {
   double traj_duration = 0.0;  // 0: step; > 0: quintic from the current reference
 };
 
+// One task of the hierarchy other than a Cartesian impedance (those are CartesianTaskConfig).
+// Types and their parameters (defaults in taskParamDefaults()):
+//   joint_impedance, torso_impedance  group; stiffness [Nm/rad], damping_ratio; target (rad, one
+//                                     per joint of the group; empty: the posture at configuration)
+//   joint_damping                     group; damping [Nm s/rad]
+//   end_stops                         group; stiffness, margin [rad], damping_ratio   (3.58)-(3.59)
+//   singularity                       side; m0, stiffness                             (3.55)-(3.57)
+//   self_collision                    f_max [N], d0, d1 [m], damping_ratio, max_rows  (3.8)-(3.24)
+//   env_collision                     the same, against ControllerConfig::obstacles
+//   torso_workspace                   stiffness [N/m], d0 [m], damping_ratio, f_load [N], alpha [rad],
+//                                     tau_limit [Nm]                                   (3.42)-(3.53)
+//   platform_singularity              f_max, d0 [m], gain [m/(N s)]: repels the ICR from the wheels
+//                                     in the admittance (3.25)-(3.36); no rows in the hierarchy
+// Unilateral tasks (end_stops, singularity, *_collision, torso_workspace) take `discontinuous`
+// (0/1): 1 switches their projector rows on and off at the activation border (4.62) instead of
+// the C1 transition (4.68).
+struct TaskSpec {
+  std::string name, type;
+  int level = 1;
+  bool active = true;
+  std::string group;  // joint tasks: base, torso, right_arm, left_arm, arms, neck, upper, all
+  int side = kRight;  // singularity
+  std::map<std::string, double> params;
+  std::vector<double> target;
+};
+
+// An oriented box obstacle for env_collision: centre, half extents, rotation about z [rad].
+struct BoxObstacle {
+  std::string name;
+  Eigen::Vector3d center = Eigen::Vector3d::Zero(), half = Eigen::Vector3d::Constant(0.1);
+  double yaw = 0;
+};
+
+const std::vector<std::string>& knownTaskTypes();
+// default parameters of a task type (empty map for an unknown type)
+std::map<std::string, double> taskParamDefaults(const std::string& type);
+// coordinates of a joint group, empty for an unknown group
+std::vector<int> groupCoords(const Model& model, const std::string& group);
+
+constexpr int kMaxLevels = 16;
+
 struct ControllerConfig {
   long config_id = 0;
   std::vector<CartesianTaskConfig> cartesian;
+  std::vector<TaskSpec> tasks;
+  std::vector<BoxObstacle> obstacles;
+  // null-space projector of the hierarchy: none, successive-static, successive-dynamic,
+  // augmented-static, augmented-dynamic (W = Mbar, the closed-loop inertia (5.17))
+  std::string projector = "augmented-dynamic";
+  // online changes: tasks added, removed or moved to another level fade over this time [s]
+  double transition_time = 0.5;
   double joint_damping = 2.0;     // [Nm s/rad]
   double damping_floor = 1.0;     // minimum modal stiffness in the damping design [1/s^2]
   bool base_active = true;
@@ -54,6 +103,27 @@ struct ControllerConfig {
 // Empty when valid, else a one-line reason naming the field and the rule.
 std::string validateConfig(const ControllerConfig& cfg, const Model& model);
 
+// Fig. 6.3's default whole-body hierarchy around the given Cartesian tasks (which go to level 1):
+// 1 strong, tight collision fields with the tasks; 2 weak, wide collision fields; 3 torso
+// workspace; 4 singularity avoidance; 5 end stops; 6 torso impedance; 7 joint damping.
+ControllerConfig defaultHierarchy(const Model& model, std::vector<CartesianTaskConfig> cartesian);
+
+struct LevelStatus {
+  double S = 0, Sdot = 0;     // storage function of the level (5.64) and its rate
+  double V = 0, T = 0;        // its potential and kinetic part
+  double err = 0;             // largest task error on the level (units of its tasks)
+  double r = 1;               // |tau_i^p| / |tau_i| (Fig. 4.17): how much of the level gets through
+  double activation = 0;      // largest task activation on the level
+  double tau_norm = 0;        // |tau_i^p|
+};
+
+struct TaskStatus {
+  const std::string* name = nullptr;
+  int level = 0;
+  double activation = 0, err = 0, V = 0, tau_norm = 0;  // tau_norm: |activation * tau_t| before projection
+  int rows = 0;
+};
+
 // What one cycle produced; read after update().
 struct ControllerOutput {
   VectorX tau;                  // nq; base rows are zero (the base is velocity-controlled)
@@ -65,6 +135,13 @@ struct ControllerOutput {
   std::array<Vector6d, 2> wrench_spring;
   Eigen::Vector3d base_vel_des = Eigen::Vector3d::Zero();
   bool finite = true;
+  int n_levels = 0;
+  std::array<LevelStatus, kMaxLevels> levels;
+  std::vector<TaskStatus> tasks;      // sized at configuration
+  double d_min_self = INFINITY, d_min_env = INFINITY;  // [m], of the pairs the tasks looked at
+  std::array<double, 2> manipulability{0, 0};
+  Eigen::Vector2d icr = Eigen::Vector2d::Zero();       // ICR in the base frame [m] (0 when not rotating)
+  double d_icr = INFINITY;                             // ICR to the nearest wheel [m]
 };
 
 class WholeBodyController {

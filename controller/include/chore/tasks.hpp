@@ -5,6 +5,8 @@
 // the hierarchy controller will wrap them as tasks.
 #pragma once
 
+#include <vector>
+
 #include "chore/model.hpp"
 
 namespace chore {
@@ -34,5 +36,22 @@ struct SmoothActivation {
 
 // (4.72): N = I - J1^T a J1 with J1 = J / |J| for a (1 x n) constraint J and activation a in [0, 1].
 MatrixX rowProjector(const Eigen::Ref<const Eigen::RowVectorXd>& J, double a);
+
+// Platform singularity avoidance (3.25)-(3.36): the ICR of the base motion rdot (world x, y,
+// theta) in the base frame (3.25)-(3.27), its distance to the nearest wheel (3.30), and the
+// base acceleration (world) that repels the ICR from it with a force of type (3.8),
+// F = f_max / d0^2 (d - d0)^2, mapped by gain [m/(N s)] (3.31)-(3.36). The translational speed
+// is kept (vdot = 0). wheels: wheel contact points in the base frame.
+struct SapResult {
+  Eigen::Vector3d rddot = Eigen::Vector3d::Zero();
+  Eigen::Vector2d icr = Eigen::Vector2d::Zero();
+  double d = INFINITY;  // ICR to the nearest wheel [m]; inf without rotation
+  int wheel = -1;
+};
+SapResult platformSingularityAvoidance(const Eigen::Vector3d& rdot, double theta,
+                                       const std::vector<Eigen::Vector2d>& wheels, double f_max, double d0,
+                                       double gain);
+// The wheel contact points of the model's frames wheel_* in the base frame (x, y).
+std::vector<Eigen::Vector2d> wheelPositions(const Model& model);
 
 }  // namespace chore

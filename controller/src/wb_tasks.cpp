@@ -1,0 +1,765 @@
+#include "wb_tasks.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+#include "chore/tasks.hpp"
+
+namespace chore {
+
+using Eigen::Vector3d;
+
+const std::vector<std::string>& knownTaskTypes() {
+  static const std::vector<std::string> t = {"cartesian",       "joint_impedance", "torso_impedance",
+                                             "joint_damping",   "end_stops",       "singularity",
+                                             "self_collision",  "env_collision",   "torso_workspace",
+                                             "platform_singularity"};
+  return t;
+}
+
+std::map<std::string, double> taskParamDefaults(const std::string& type) {
+  if (type == "joint_impedance") return {{"stiffness", 50}, {"damping_ratio", 0.7}};
+  if (type == "torso_impedance") return {{"stiffness", 300}, {"damping_ratio", 0.7}};
+  if (type == "joint_damping") return {{"damping", 2.0}};
+  if (type == "end_stops") return {{"stiffness", 400}, {"margin", 0.15}, {"damping_ratio", 0.7}, {"discontinuous", 0}};
+  if (type == "singularity")
+    return {{"m0", 0.02}, {"stiffness", 2e5}, {"n_prime_max", 300}, {"damping_ratio", 0.7}, {"discontinuous", 0}};
+  if (type == "self_collision" || type == "env_collision")
+    return {{"f_max", 25}, {"d0", 0.15}, {"d1", 0.075}, {"damping_ratio", 0.7}, {"max_rows", 6}, {"discontinuous", 0}};
+  if (type == "torso_workspace")
+    return {{"stiffness", 1000}, {"d0", 0.1}, {"damping_ratio", 0.3}, {"f_load", 470}, {"alpha", M_PI / 2},
+            {"tau_limit", 140}, {"discontinuous", 0}};
+  if (type == "platform_singularity") return {{"f_max", 40}, {"d0", 0.3}, {"gain", 0.25}};
+  return {};
+}
+
+std::vector<int> groupCoords(const Model& m, const std::string& g) {
+  std::vector<int> c;
+  auto prefix = [&](const std::string& p) {
+    for (int k = 0; k < m.nq; ++k)
+      if (m.coord_name[k].rfind(p, 0) == 0) c.push_back(k);
+  };
+  if (g == "base") {
+    for (int k = 0; k < m.n_base; ++k) c.push_back(k);
+  } else if (g == "torso") {
+    prefix("torso_");
+  } else if (g == "right_arm" || g == "left_arm" || g == "neck") {
+    prefix(g + "_");
+  } else if (g == "arms") {
+    prefix("right_arm_");
+    prefix("left_arm_");
+  } else if (g == "upper") {
+    for (int k = m.n_base; k < m.nq; ++k) c.push_back(k);
+  } else if (g == "all") {
+    for (int k = 0; k < m.nq; ++k) c.push_back(k);
+  }
+  return c;
+}
+
+std::vector<Eigen::Vector2d> wheelPositions(const Model& m) {
+  std::vector<Eigen::Vector2d> w;
+  // wheel frames hang off the base body, whose origin moves with (x, y, theta): their
+  // placement in the base body frame is the wheel position in the base frame
+  for (const auto& f : m.frames)
+    if (f.name.rfind("wheel_", 0) == 0) {
+      // frame placement: body frame -> frame; origin in body coordinates
+      w.emplace_back(f.placement.r.x(), f.placement.r.y());
+    }
+  return w;
+}
+
+SapResult platformSingularityAvoidance(const Vector3d& rdot, double theta, const std::vector<Eigen::Vector2d>& wheels,
+                                       double f_max, double d0, double gain) {
+  SapResult r;
+  const double c = std::cos(theta), s = std::sin(theta);
+  const double xb = c * rdot.x() + s * rdot.y(), yb = -s * rdot.x() + c * rdot.y(), w = rdot.z();
+  if (std::abs(w) < 0.05) return r;  // (3.25) is only used near the steering axes
+  r.icr = Eigen::Vector2d(-yb / w, xb / w);  // (3.25), (3.27)
+  for (size_t k = 0; k < wheels.size(); ++k) {
+    const double d = (r.icr - wheels[k]).norm();  // (3.30)
+    if (d < r.d) r.d = d, r.wheel = static_cast<int>(k);
+  }
+  const double v = std::hypot(xb, yb);
+  if (r.wheel < 0 || r.d >= d0 || v < 1e-3 || r.d < 1e-9) return r;
+  const double F = f_max / (d0 * d0) * (r.d - d0) * (r.d - d0);
+  const Eigen::Vector2d eta = (r.icr - wheels[r.wheel]) / r.d;
+  const Eigen::Vector2d picr_dot = eta * F * gain;  // (3.31)
+  const double sg = w > 0 ? 1.0 : -1.0;
+  const double gamma = std::atan2(sg * xb, -sg * yb);
+  const double rad = v / std::abs(w);
+  Eigen::Matrix2d Jsap;  // (3.28)
+  Jsap << -rad * std::sin(gamma), -sg * v / (w * w) * std::cos(gamma), rad * std::cos(gamma),
+      -sg * v / (w * w) * std::sin(gamma);
+  if (std::abs(Jsap.determinant()) < 1e-9) return r;
+  // fade in over |omega| in [0.05, 0.2] rad/s and v in [0.01, 0.05] m/s: (3.25) and (3.29) are
+  // singular at rest, and the avoidance must not switch on as a step
+  auto ramp = [](double x, double a, double b) {
+    const double s = std::clamp((x - a) / (b - a), 0.0, 1.0);
+    return s * s * (3 - 2 * s);
+  };
+  const double fade = ramp(std::abs(w), 0.05, 0.2) * ramp(v, 0.01, 0.05);
+  const Eigen::Vector2d u = fade * (Jsap.inverse() * picr_dot);  // (3.32): gamma_dot, theta_ddot
+  Eigen::Vector2d ab(-yb * u.x(), xb * u.x());                   // (3.36)
+  double thdd = u.y();
+  // bounded: the admittance and the wheels cannot follow more
+  const double amax = 20.0, thmax = 40.0;
+  if (ab.norm() > amax) ab *= amax / ab.norm();
+  thdd = std::clamp(thdd, -thmax, thmax);
+  r.rddot = Vector3d(c * ab.x() - s * ab.y(), s * ab.x() + c * ab.y(), thdd);
+  return r;
+}
+
+namespace wb {
+
+void Ctx::minv(const Eigen::Ref<const VectorX, 0, Eigen::InnerStride<>>& x, Eigen::Ref<VectorX> out) const {
+  for (int k = 0; k < nb; ++k) out[k] = x[k] / adm_mass[k];
+  out.tail(nu) = llt_qq->solve(x.tail(nu));
+}
+
+double Ctx::mbarDiag(int k) const {
+  if (k < nb) return adm_mass[k];
+  return llt_qq->matrixLLT().row(k - nb).head(k - nb + 1).squaredNorm();  // (L L^T)_kk
+}
+
+double unilateralActivation(double theta, double theta1, double theta2, bool discontinuous) {
+  if (discontinuous) return theta < theta2 ? 1.0 : 0.0;
+  if (theta <= theta1) return 1;
+  if (theta >= theta2) return 0;
+  const double s = (theta - theta1) / (theta2 - theta1);
+  return 1.0 - s * s * (3 - 2 * s);  // a = 1 - N_des (4.65), (4.68)
+}
+
+Task::Task(std::string n, std::string ty, int lvl, int mr, int nq)
+    : name(std::move(n)), type(std::move(ty)), level(lvl), max_rows(mr), J(MatrixX::Zero(std::max(mr, 1), nq)),
+      row_act(VectorX::Ones(std::max(mr, 1))), tau(VectorX::Zero(nq)) {}
+
+void Task::rampTo(double target, double t, double dur) {
+  a0 = a;
+  a1 = target;
+  t0 = t;
+  T = dur;
+  if (dur <= 0) a = a1;
+}
+
+void Task::inherit(const Task& o) {
+  a = o.a, a0 = o.a0, a1 = o.a1, t0 = o.t0, T = o.T;
+}
+
+void Task::stepActivation(double t) {
+  if (T <= 0 || t >= t0 + T) {
+    a = a1;
+    return;
+  }
+  const double s = std::max(0.0, (t - t0) / T);
+  a = a0 + (a1 - a0) * s * s * (3 - 2 * s);
+}
+
+// ---- Cartesian impedance (3.54), (5.9), damping by Double Diagonalization, (5.11) ----------
+CartesianTask::CartesianTask(const CartesianTaskConfig& c, int f, int n)
+    : Task(c.name, "cartesian", c.level, 6, n), cfg(c), frame(f), J6_(6, n), X_(n, 6) {
+  p1 = c.ref_pos;
+  q1 = c.ref_quat.normalized();
+  traj_T = c.traj_duration;
+}
+
+void CartesianTask::start(double t, const Vector3d& p_start, const Eigen::Quaterniond& q_start) {
+  t_start = t;
+  p0 = p_start;
+  q0 = q_start;
+  if (q0.dot(q1) < 0) q1.coeffs() *= -1.0;
+}
+
+void CartesianTask::reference(double t, Vector3d& p_out, Eigen::Quaterniond& q_out) const {
+  if (traj_T <= 0 || t >= t_start + traj_T) {
+    p_out = p1;
+    q_out = q1;
+    return;
+  }
+  const double s = quinticProgress(std::max(0.0, (t - t_start) / traj_T));
+  p_out = p0 + s * (p1 - p0);
+  q_out = q0.slerp(s, q1);
+}
+
+void CartesianTask::update(const Ctx& c) {
+  const Model& m = *c.m;
+  framePose(m, *c.d, frame, R, p);
+  frameJacobian(m, *c.d, frame, J6_);
+  if (!c.base && c.nb > 0) J6_.leftCols(c.nb).setZero();
+  rows = 6;
+  J.topRows(6) = J6_;
+  row_act.setOnes();
+  reference(c.t, pd, qdes);
+  const Eigen::Matrix3d Rd = qdes.toRotationMatrix();
+  sw = cartesianSpring(Rd, pd, R, p, cfg);
+  V = sw.potential;
+  Vector6d W;
+  W.head<3>() = Rd * sw.force_ref;
+  W.tail<3>() = R * sw.torque_tool;
+  tau.noalias() = J6_.transpose() * W;
+  // reflected inertia of the closed loop, Mbar = blkdiag(M_adm, M_qq) (5.17)
+  for (int k = 0; k < c.nb; ++k) X_.row(k) = J6_.col(k).transpose() / c.adm_mass[k];
+  X_.bottomRows(c.nu) = J6_.rightCols(c.nu).transpose();
+  c.llt_qq->solveInPlace(X_.bottomRows(c.nu));
+  const Matrix6d Linv = J6_ * X_;
+  Matrix6d Kw = Matrix6d::Zero();
+  Kw.topLeftCorner<3, 3>() = Rd * cfg.k_tra.asDiagonal() * Rd.transpose();
+  Kw.bottomRightCorner<3, 3>() = Rd * cfg.k_rot.asDiagonal() * Rd.transpose();
+  const Matrix6d D = doubleDiagonalizationDamping(Linv, Kw, cfg.damping_ratio, c.damping_floor);
+  // (5.11): damping on the upper body only; the platform is damped by its admittance
+  const Vector6d xd = J6_.rightCols(c.nu) * c.yd->tail(c.nu);
+  const Vector6d Fd = -D * xd;
+  tau.tail(c.nu).noalias() += J6_.rightCols(c.nu).transpose() * Fd;
+  P_diss = xd.dot(D * xd);
+  err = (p - pd).norm();
+}
+
+namespace {
+
+double param(const TaskSpec& s, const std::string& k) {
+  auto it = s.params.find(k);
+  if (it != s.params.end()) return it->second;
+  return taskParamDefaults(s.type).at(k);
+}
+
+// ---- joint impedance / torso impedance / joint damping -------------------------------------
+class JointTask : public Task {
+ public:
+  JointTask(const TaskSpec& s, const Model& m, const VectorX& q, std::vector<int> coords, bool spring)
+      : Task(s.name, s.type, s.level, static_cast<int>(coords.size()), m.nq), coords_(std::move(coords)),
+        spring_(spring) {
+    rows = max_rows;
+    for (int r = 0; r < rows; ++r) J(r, coords_[r]) = 1.0;
+    target_.resize(rows);
+    for (int r = 0; r < rows; ++r) target_[r] = s.target.empty() ? q[coords_[r]] : s.target[r];
+    keep_target = s.target.empty();
+    if (spring) {
+      k_ = param(s, "stiffness");
+      xi_ = param(s, "damping_ratio");
+    } else {
+      d_ = param(s, "damping");
+    }
+  }
+  void inherit(const Task& o) override {
+    Task::inherit(o);
+    auto* j = dynamic_cast<const JointTask*>(&o);
+    if (keep_target && j && j->coords_ == coords_) target_ = j->target_;
+  }
+  void update(const Ctx& c) override {
+    tau.setZero();
+    V = 0;
+    double e2 = 0, v2 = 0;
+    for (int r = 0; r < rows; ++r) {
+      const int k = coords_[r];
+      if (k < c.nb && !c.base) continue;
+      const double qd = (*c.yd)[k];
+      if (spring_) {
+        const double e = (*c.q)[k] - target_[r];
+        const double d = 2 * xi_ * std::sqrt(k_ * c.mbarDiag(k));
+        tau[k] = -k_ * e - d * qd;
+        V += 0.5 * k_ * e * e;
+        e2 += e * e;
+      } else {
+        tau[k] = -d_ * qd;
+        v2 += qd * qd;
+      }
+    }
+    err = spring_ ? std::sqrt(e2) : std::sqrt(v2);
+  }
+
+ private:
+  std::vector<int> coords_;
+  bool spring_;
+  VectorX target_;
+  double k_ = 0, xi_ = 0, d_ = 0;
+};
+
+// ---- mechanical end stops (3.58), (3.59) ----------------------------------------------------
+class EndStopTask : public Task {
+ public:
+  EndStopTask(const TaskSpec& s, const Model& m, std::vector<int> coords)
+      : Task(s.name, s.type, s.level, static_cast<int>(coords.size()), m.nq), coords_(std::move(coords)) {
+    k_ = param(s, "stiffness");
+    margin_ = param(s, "margin");
+    xi_ = param(s, "damping_ratio");
+    disc_ = param(s, "discontinuous") != 0;
+    lo_.resize(max_rows);
+    hi_.resize(max_rows);
+    for (int r = 0; r < max_rows; ++r) {
+      lo_[r] = m.lower[coords_[r]] + margin_;
+      hi_[r] = m.upper[coords_[r]] - margin_;
+    }
+  }
+  bool unilateral() const override { return true; }
+  void update(const Ctx& c) override {
+    tau.setZero();
+    V = 0;
+    err = 0;
+    rows = 0;
+    for (int r = 0; r < max_rows; ++r) {
+      const int k = coords_[r];
+      const double qk = (*c.q)[k], qd = (*c.yd)[k];
+      double e = 0;  // signed excursion beyond the activation limit
+      if (qk < lo_[r]) e = qk - lo_[r];
+      else if (qk > hi_[r]) e = qk - hi_[r];
+      if (e == 0) continue;
+      const double depth = std::abs(e);
+      V += k_ * e * e;  // (3.58)
+      const double kk = 2 * k_;
+      // the damping fades in with the field (the quadratic potential has a constant stiffness,
+      // so a plain damping ratio would switch on as a step at the activation limit)
+      const double fade = unilateralActivation(margin_ - depth, 0.5 * margin_, margin_, false);
+      const double d = fade * 2 * xi_ * std::sqrt(kk * c.mbarDiag(k));
+      tau[k] = -2 * k_ * e - d * qd;  // (3.59) with damping
+      err = std::max(err, depth);
+      J.row(rows).setZero();
+      J(rows, k) = 1.0;
+      // activation variable: the distance to the hard limit, fully active in the outer half
+      row_act[rows] = unilateralActivation(margin_ - depth, 0.5 * margin_, margin_, disc_);
+      ++rows;
+    }
+  }
+
+ private:
+  std::vector<int> coords_;
+  VectorX lo_, hi_;
+  double k_, margin_, xi_;
+  bool disc_;
+};
+
+// ---- manipulator singularity avoidance (3.55)-(3.57) ----------------------------------------
+// m = sqrt(det(J J^T)) of the arm's 6 x 7 Jacobian and its exact gradient from the derivatives
+// of the geometric Jacobian's columns; V = k (m - m0)^2 below m0.
+}  // namespace
+
+class SingularityTask : public Task {
+ public:
+  SingularityTask(const TaskSpec& s, const Model& m) : Task(s.name, s.type, s.level, 1, m.nq) {
+    m0_ = param(s, "m0");
+    k_ = param(s, "stiffness");
+    xi_ = param(s, "damping_ratio");
+    disc_ = param(s, "discontinuous") != 0;
+    n_prime_ = param(s, "n_prime_max");
+    const std::string side = sideName(s.side);
+    frame_ = m.frameId(side + "_tcp");
+    coords_ = groupCoords(m, side + "_arm");
+    // the bodies the arm coordinates move (one URDF joint per arm coordinate)
+    for (int k : coords_) body_.push_back(m.urdf_of_coord[k].front().coord);
+    J6_ = MatrixX::Zero(6, m.nq);
+    grad_ = VectorX::Zero(m.nq);
+    y_ = VectorX::Zero(m.nq);
+  }
+  bool unilateral() const override { return true; }
+  double manip = 0;
+  void update(const Ctx& c) override {
+    const Model& m = *c.m;
+    const Data& d = *c.d;
+    frameJacobian(m, d, frame_, J6_);
+    const int na = static_cast<int>(coords_.size());
+    Eigen::Matrix<double, 6, 7> Ja;
+    for (int j = 0; j < na && j < 7; ++j) Ja.col(j) = J6_.col(coords_[j]);
+    const Eigen::Matrix<double, 6, 6> G = Ja * Ja.transpose();
+    Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(G);
+    const double det = G.determinant();
+    manip = std::sqrt(std::max(0.0, det));
+    tau.setZero();
+    V = 0;
+    rows = 0;
+    err = std::max(0.0, m0_ - manip);
+    if (manip >= m0_ || manip <= 1e-12) return;
+    // dm/dq_k = m tr(G^-1 Ja dJa/dq_k^T) for the arm joints
+    Eigen::Matrix<double, 7, 6> B = ldlt.solve(Ja).transpose();  // Ja^T G^-1 (7 x 6)
+    Vector3d pe;
+    Eigen::Matrix3d Re;
+    framePose(m, d, frame_, Re, pe);
+    Vector3d z[7], pj[7];
+    for (int j = 0; j < 7; ++j) {
+      z[j] = d.oR[body_[j]] * m.axis[body_[j]];
+      pj[j] = d.op[body_[j]];
+    }
+    grad_.setZero();
+    for (int k = 0; k < 7; ++k) {
+      double tr = 0;
+      for (int j = 0; j < 7; ++j) {
+        Vector3d dl, da;
+        if (k <= j) {
+          // z_j and p_e - p_j rotate about z_k
+          da = z[k].cross(z[j]);
+          dl = da.cross(pe - pj[j]) + z[j].cross(z[k].cross(pe - pj[j]));
+        } else {
+          da.setZero();
+          dl = z[j].cross(z[k].cross(pe - pj[k]));
+        }
+        // tr(G^-1 Ja dJa^T) = sum_j B_j . dJa_j
+        tr += B.row(j).head<3>().dot(dl) + B.row(j).tail<3>().dot(da);
+      }
+      grad_[coords_[k]] = manip * tr;  // dm/dq
+    }
+    const double e = manip - m0_;
+    V = k_ * e * e;                  // (3.56)
+    const double gn = grad_.norm();
+    if (gn < 1e-12) return;
+    // force -dV/dq = -2 k (m - m0) dm/dq, along the unit gradient direction
+    tau = -2 * k_ * e * grad_;
+    J.row(0) = grad_.transpose() / gn;
+    c.minv(J.row(0).transpose(), y_);
+    const double minv = J.row(0).dot(y_);
+    const double kk = 2 * k_ * gn * gn;  // local stiffness along the direction
+    const double fade = unilateralActivation(manip, m0_ - 1.5 / n_prime_, m0_, false);  // see EndStopTask
+    const double dmp = fade * 2 * xi_ * std::sqrt(kk / std::max(minv, 1e-9));
+    tau -= dmp * J.row(0).transpose() * J.row(0).dot(*c.yd);
+    rows = 1;
+    // activation from the manipulability: full below m0 - 1.5 / N'_max (4.69)
+    row_act[0] = unilateralActivation(manip, m0_ - 1.5 / n_prime_, m0_, disc_);
+  }
+
+ private:
+  double m0_, k_, xi_, n_prime_;
+  bool disc_;
+  int frame_;
+  std::vector<int> coords_, body_;
+  MatrixX J6_;
+  VectorX grad_, y_;
+};
+
+namespace {
+
+// Shared by self and environment collision: a pair's distance, closest points and normal.
+struct Contact {
+  double d;
+  int body_a, body_b;  // body_b = -2: environment
+  Vector3d pa, pb, e;  // e: unit normal from a toward b (b is pushed along +e, a along -e)
+  int id = 0;          // pair identity: rows are ordered by it, not by distance
+};
+
+// Potential field (3.8)/(3.10) with damping by ratio on the pair's reflected inertia along the
+// distance direction, rows for the K most critical pairs.
+class CollisionTaskBase : public Task {
+ public:
+  CollisionTaskBase(const TaskSpec& s, const Model& m, int max_rows)
+      : Task(s.name, s.type, s.level, max_rows, m.nq), Ja_(3, m.nq), Jb_(3, m.nq), row_(m.nq), y_(m.nq) {
+    f_ = param(s, "f_max");
+    d0_ = param(s, "d0");
+    d1_ = param(s, "d1");
+    xi_ = param(s, "damping_ratio");
+    disc_ = param(s, "discontinuous") != 0;
+    best_.assign(max_rows, {});
+  }
+  bool unilateral() const override { return true; }
+
+ protected:
+  // one pair: add its force and damping to tau, keep it if it is among the K closest
+  void addPair(const Ctx& c, const Contact& p) {
+    const Model& m = *c.m;
+    const Data& d = *c.d;
+    d_min = std::min(d_min, p.d);
+    if (p.d >= d0_) return;
+    if (p.body_a >= 0)
+      pointJacobian(m, d, p.body_a, d.oR[p.body_a].transpose() * (p.pa - d.op[p.body_a]), Ja_);
+    else
+      Ja_.setZero();
+    if (p.body_b >= 0)
+      pointJacobian(m, d, p.body_b, d.oR[p.body_b].transpose() * (p.pb - d.op[p.body_b]), Jb_);
+    else
+      Jb_.setZero();
+    if (!c.base && c.nb > 0) Ja_.leftCols(c.nb).setZero(), Jb_.leftCols(c.nb).setZero();
+    Jb_ -= Ja_;
+    row_.noalias() = Jb_.transpose() * p.e;  // d(distance)/dq
+    const double F = f_ / (d0_ * d0_) * (p.d - d0_) * (p.d - d0_);  // (3.10)
+    V += f_ / (3 * d0_ * d0_) * std::pow(d0_ - p.d, 3);             // (3.8)
+    tau.noalias() += F * row_;
+    c.minv(row_, y_);
+    const double minv = row_.dot(y_);
+    if (minv > 1e-12) {
+      const double k = 2 * f_ / (d0_ * d0_) * (d0_ - p.d);
+      const double dmp = 2 * xi_ * std::sqrt(k / minv);
+      tau.noalias() -= dmp * row_.dot(*c.yd) * row_;
+    }
+    err = std::max(err, d0_ - p.d);
+    // keep the K closest pairs as rows (insertion into a sorted fixed array)
+    const double nrm = row_.norm();
+    if (nrm < 1e-9) return;
+    int pos = nbest_;
+    while (pos > 0 && best_[pos - 1].d > p.d) --pos;
+    if (pos >= max_rows) return;
+    const int last = std::min(nbest_, max_rows - 1);
+    for (int k = last; k > pos; --k) {
+      best_[k] = best_[k - 1];
+      J.row(k) = J.row(k - 1);
+    }
+    best_[pos] = p;
+    J.row(pos) = row_.transpose() / nrm;
+    nbest_ = std::min(nbest_ + 1, max_rows);
+  }
+  void begin() {
+    tau.setZero();
+    V = 0;
+    err = 0;
+    d_min = INFINITY;
+    nbest_ = 0;
+  }
+  // The K closest pairs become rows, ordered by pair identity: two partially active rows that
+  // swapped places whenever their distances cross would change the projector by a step.
+  void finish() {
+    rows = nbest_;
+    for (int i = 1; i < rows; ++i)
+      for (int k = i; k > 0 && best_[k - 1].id > best_[k].id; --k) {
+        std::swap(best_[k - 1], best_[k]);
+        row_.noalias() = J.row(k - 1).transpose();
+        J.row(k - 1) = J.row(k);
+        J.row(k) = row_.transpose();
+      }
+    for (int k = 0; k < rows; ++k) row_act[k] = unilateralActivation(best_[k].d, d1_, d0_, disc_);
+  }
+  double f_, d0_, d1_, xi_;
+  bool disc_;
+  MatrixX Ja_, Jb_;
+  VectorX row_, y_;
+  std::vector<Contact> best_;
+  int nbest_ = 0;
+};
+
+class SelfCollisionTask : public CollisionTaskBase {
+ public:
+  SelfCollisionTask(const TaskSpec& s, const Model& m, SelfCollision* sca)
+      : CollisionTaskBase(s, m, static_cast<int>(param(s, "max_rows"))), sca_(sca) {}
+  void update(const Ctx& c) override {
+    begin();
+    const auto& dist = sca_->distances(*c.d);
+    int id = 0;
+    for (const auto& pd : dist) {
+      ++id;
+      if (pd.d >= d0_) {
+        d_min = std::min(d_min, pd.d);
+        continue;
+      }
+      addPair(c, {pd.d, c.m->volumes[pd.a].body, c.m->volumes[pd.b].body, pd.pa, pd.pb, pd.e, id});
+    }
+    finish();
+  }
+
+ private:
+  SelfCollision* sca_;
+};
+
+// Signed distance of a point to a box in the box frame (negative inside) and the closest
+// surface point / outward normal.
+double boxSdf(const Vector3d& p, const Vector3d& h) {
+  const Vector3d q = p.cwiseAbs() - h;
+  return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
+}
+
+void boxClosest(const Vector3d& p, const Vector3d& h, Vector3d& s, Vector3d& n) {
+  const Vector3d q = p.cwiseAbs() - h;
+  if (q.maxCoeff() > 0) {
+    s = p.cwiseMax(-h).cwiseMin(h);
+    n = (p - s);
+    const double l = n.norm();
+    n = l > 1e-12 ? Vector3d(n / l) : Vector3d::UnitZ();
+  } else {  // inside: the nearest face
+    int k;
+    q.maxCoeff(&k);
+    s = p;
+    s[k] = p[k] >= 0 ? h[k] : -h[k];
+    n.setZero();
+    n[k] = p[k] >= 0 ? 1 : -1;
+  }
+}
+
+class EnvCollisionTask : public CollisionTaskBase {
+ public:
+  EnvCollisionTask(const TaskSpec& s, const Model& m) : CollisionTaskBase(s, m, static_cast<int>(param(s, "max_rows"))) {
+    // the platform's own volumes take part, except those touching the floor (wheels)
+    for (size_t v = 0; v < m.volumes.size(); ++v)
+      if (m.volumes[v].body >= 0 && m.volumes[v].name.find("wheel") == std::string::npos) vols_.push_back(static_cast<int>(v));
+  }
+  void update(const Ctx& c) override {
+    begin();
+    const Model& m = *c.m;
+    const Data& d = *c.d;
+    if (c.obstacles)
+      for (size_t oi = 0; oi < c.obstacles->size(); ++oi) {
+        const BoxObstacle& ob = (*c.obstacles)[oi];
+        const double cy = std::cos(ob.yaw), sy = std::sin(ob.yaw);
+        Eigen::Matrix3d R;
+        R << cy, -sy, 0, sy, cy, 0, 0, 0, 1;
+        const double rb = ob.half.norm();
+        for (int vi : vols_) {
+          const Volume& v = m.volumes[vi];
+          const Vector3d a = d.op[v.body] + d.oR[v.body] * v.a, b = d.op[v.body] + d.oR[v.body] * v.b;
+          // broadphase: bounding spheres
+          const Vector3d mid = 0.5 * (a + b);
+          if ((mid - ob.center).norm() - 0.5 * (b - a).norm() - v.radius - rb > d0_) continue;
+          const Vector3d al = R.transpose() * (a - ob.center), bl = R.transpose() * (b - ob.center);
+          // the signed distance of a convex set is convex along the segment: golden section
+          double lo = 0, hi = 1;
+          const double g = 0.6180339887498949;
+          double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
+          double f1 = boxSdf(al + x1 * (bl - al), ob.half), f2 = boxSdf(al + x2 * (bl - al), ob.half);
+          for (int it = 0; it < 28; ++it) {
+            if (f1 < f2) {
+              hi = x2, x2 = x1, f2 = f1, x1 = hi - g * (hi - lo), f1 = boxSdf(al + x1 * (bl - al), ob.half);
+            } else {
+              lo = x1, x1 = x2, f1 = f2, x2 = lo + g * (hi - lo), f2 = boxSdf(al + x2 * (bl - al), ob.half);
+            }
+          }
+          double t = 0.5 * (lo + hi);
+          double ft = boxSdf(al + t * (bl - al), ob.half);
+          const double f0 = boxSdf(al, ob.half), fe = boxSdf(bl, ob.half);
+          if (f0 < ft) t = 0, ft = f0;
+          if (fe < ft) t = 1, ft = fe;
+          const double dist = ft - v.radius;
+          if (dist >= d0_) {
+            d_min = std::min(d_min, dist);
+            continue;
+          }
+          Vector3d s, n;
+          boxClosest(al + t * (bl - al), ob.half, s, n);
+          const Vector3d nw = R * n, sw = R * s + ob.center;
+          const Vector3d core = a + t * (b - a);
+          // a: the obstacle (fixed), b: the robot volume, pushed along +e = outward normal
+          addPair(c, {dist, -2, v.body, sw, core - v.radius * nw, nw, oi * 1000 + vi});
+        }
+      }
+    finish();
+  }
+
+ private:
+  std::vector<int> vols_;
+};
+
+// ---- torso workspace (3.42)-(3.53) ----------------------------------------------------------
+// The torso centre point p_t in the sagittal plane of torso_1 (3.42); constraints as signed
+// distances (positive inside): the joint ranges of Table 3.2 as arcs (angle x lever), the
+// torque-limit lines of joint 2 (3.48) and the angle bounds of joint 3 (3.49) under the load
+// F_load at angle alpha (3.44). The repulsion (3.53) is a linear spring k (d0 - d) below d0.
+class TorsoWorkspaceTask : public Task {
+ public:
+  TorsoWorkspaceTask(const TaskSpec& s, const Model& m) : Task(s.name, s.type, s.level, 2, m.nq), y_(m.nq), row_(m.nq) {
+    k_ = param(s, "stiffness");
+    d0_ = param(s, "d0");
+    xi_ = param(s, "damping_ratio");
+    F_ = param(s, "f_load");
+    alpha_ = param(s, "alpha");
+    tl_ = param(s, "tau_limit");
+    disc_ = param(s, "discontinuous") != 0;
+    c2_ = m.coordId("torso_2");
+    c3_ = m.coordId("torso_3");
+    const int b3 = m.urdf_of_coord[c3_].front().coord;
+    l2_ = m.X_tree[b3].r.norm();  // torso_2 axis to torso_3 axis
+    for (int b = 0; b < m.nu; ++b)
+      if (m.joint_name[b] == "torso_4") l3_ = m.X_tree[b].r.norm();
+    lo2_ = m.lower[c2_];
+    hi2_ = m.upper[c2_];
+    hi3_ = m.upper[c3_];
+  }
+  bool unilateral() const override { return true; }
+  Eigen::Vector2d pt = Eigen::Vector2d::Zero();
+  void update(const Ctx& c) override {
+    const double q2 = (*c.q)[c2_], q3 = (*c.q)[c3_], phi = q2 + q3;
+    pt = Eigen::Vector2d(l2_ * std::sin(q2) + l3_ * std::sin(phi), l2_ * std::cos(q2) + l3_ * std::cos(phi));
+    Eigen::Matrix2d Jt;  // (3.43), columns q2, q3
+    Jt << l2_ * std::cos(q2) + l3_ * std::cos(phi), l3_ * std::cos(phi), -l2_ * std::sin(q2) - l3_ * std::sin(phi),
+        -l3_ * std::sin(phi);
+    // candidate constraints: value d and its gradient (d/dq2, d/dq3)
+    struct Cn {
+      double d;
+      Eigen::Vector2d g;
+    } cn[8];
+    int nc = 0;
+    const double L = l3_;  // lever for the joint-range arcs [m/rad]
+    cn[nc++] = {(q2 - lo2_) * L, {L, 0}};
+    cn[nc++] = {(hi2_ - q2) * L, {-L, 0}};
+    cn[nc++] = {q3 * L, {0, L}};                 // q3 >= 0
+    cn[nc++] = {phi * L, {L, L}};                // q3 >= -q2
+    cn[nc++] = {(hi3_ - q3) * L, {0, -L}};       // q3 <= 135 deg
+    cn[nc++] = {(hi3_ - phi) * L, {-L, -L}};     // q3 <= 135 deg - q2
+    // torque of joint 2 (3.48): tau2 / F = -x sin(alpha) - z cos(alpha), |tau2| <= tau_limit
+    const Eigen::Vector2d nrm(-std::sin(alpha_), -std::cos(alpha_));
+    const double t2 = nrm.dot(pt), b = tl_ / F_;
+    cn[nc++] = {b - t2, -(Jt.transpose() * nrm)};
+    cn[nc++] = {b + t2, Jt.transpose() * nrm};
+    // joint 3 (3.49): |cos(phi - alpha)| <= tau_limit / (F l3), as an angle margin x l3
+    double d3 = INFINITY;
+    Eigen::Vector2d g3(0, 0);
+    const double ratio = tl_ / (F_ * l3_);
+    if (ratio < 1) {
+      const double ac = std::acos(ratio);  // feasible: |phi - alpha| in [ac, pi - ac] (mod the branch)
+      const double x = std::remainder(phi - alpha_, 2 * M_PI);
+      const double ax = std::abs(x), sg = x >= 0 ? 1 : -1;
+      const double m1 = ax - ac, m2 = (M_PI - ac) - ax;
+      if (m1 < m2) d3 = m1 * l3_, g3 = Eigen::Vector2d(sg * l3_, sg * l3_);
+      else d3 = m2 * l3_, g3 = Eigen::Vector2d(-sg * l3_, -sg * l3_);
+    }
+    tau.setZero();
+    V = 0;
+    err = 0;
+    rows = 0;
+    d_min = INFINITY;
+    auto add = [&](double d, const Eigen::Vector2d& g) {
+      d_min = std::min(d_min, d);
+      if (d >= d0_) return;
+      row_.setZero();
+      row_[c2_] = g.x();
+      row_[c3_] = g.y();
+      const double F = k_ * (d0_ - d);  // (3.53)
+      V += 0.5 * k_ * (d0_ - d) * (d0_ - d);
+      tau.noalias() += F * row_;
+      c.minv(row_, y_);
+      const double minv = row_.dot(y_);
+      const double fade = unilateralActivation(d, 0.5 * d0_, d0_, false);  // see EndStopTask
+      if (minv > 1e-12) tau.noalias() -= fade * 2 * xi_ * std::sqrt(k_ / minv) * row_.dot(*c.yd) * row_;
+      err = std::max(err, d0_ - d);
+      if (rows < max_rows && row_.norm() > 1e-9) {
+        J.row(rows) = row_.transpose() / row_.norm();
+        row_act[rows] = unilateralActivation(d, 0.5 * d0_, d0_, disc_);
+        ++rows;
+      }
+    };
+    for (int i = 0; i < nc; ++i) add(cn[i].d, cn[i].g);
+    if (std::isfinite(d3)) add(d3, g3);
+  }
+
+ private:
+  double k_, d0_, xi_, F_, alpha_, tl_, l2_ = 0.4, l3_ = 0.4, lo2_, hi2_, hi3_;
+  bool disc_;
+  int c2_, c3_;
+  VectorX y_, row_;
+};
+
+// The platform singularity avoidance has no rows: it shapes the admittance (see controller.cpp).
+class PlatformSingularityTask : public Task {
+ public:
+  PlatformSingularityTask(const TaskSpec& s, const Model& m) : Task(s.name, s.type, s.level, 0, m.nq) {
+    rows = 0;
+  }
+  void update(const Ctx&) override {
+    tau.setZero();
+    V = 0;
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<Task> makeTask(const TaskSpec& s, const Model& m, const VectorX& q, SelfCollision* sca) {
+  if (s.type == "joint_impedance" || s.type == "torso_impedance") {
+    const std::string g = s.group.empty() ? (s.type == "torso_impedance" ? "torso" : "upper") : s.group;
+    return std::make_unique<JointTask>(s, m, q, groupCoords(m, g), true);
+  }
+  if (s.type == "joint_damping") return std::make_unique<JointTask>(s, m, q, groupCoords(m, s.group.empty() ? "upper" : s.group), false);
+  if (s.type == "end_stops") return std::make_unique<EndStopTask>(s, m, groupCoords(m, s.group.empty() ? "upper" : s.group));
+  if (s.type == "singularity") return std::make_unique<SingularityTask>(s, m);
+  if (s.type == "self_collision") return std::make_unique<SelfCollisionTask>(s, m, sca);
+  if (s.type == "env_collision") return std::make_unique<EnvCollisionTask>(s, m);
+  if (s.type == "torso_workspace") return std::make_unique<TorsoWorkspaceTask>(s, m);
+  if (s.type == "platform_singularity") return std::make_unique<PlatformSingularityTask>(s, m);
+  return nullptr;
+}
+
+double taskManipulability(const Task& t) {
+  auto* s = dynamic_cast<const SingularityTask*>(&t);
+  return s ? s->manip : -1;
+}
+
+}  // namespace wb
+}  // namespace chore

@@ -1,0 +1,94 @@
+// The whole-body task library (thesis Ch. 3) as small objects for the hierarchy: each task has a
+// name, a level, a Jacobian (its rows enter the null-space projectors of the levels below), a
+// generalized force with its damping, a potential (for the storage functions) and an activation.
+// Internal to the controller library. Construction allocates; update() does not.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "chore/controller.hpp"
+#include "chore/self_collision.hpp"
+#include "impedance.hpp"
+
+namespace chore::wb {
+
+// What a task sees of the current cycle. yd is the closed-loop velocity (base rows: the
+// admittance velocity, upper body: the measured joint velocities).
+struct Ctx {
+  const Model* m = nullptr;
+  Data* d = nullptr;
+  double t = 0;
+  const VectorX* q = nullptr;
+  const VectorX* yd = nullptr;
+  int nb = 0, nu = 0;
+  bool base = false;
+  const Eigen::LLT<MatrixX>* llt_qq = nullptr;
+  Eigen::Vector3d adm_mass = Eigen::Vector3d::Ones();
+  double damping_floor = 1.0;
+  const std::vector<BoxObstacle>* obstacles = nullptr;
+  // out = Mbar^-1 x with Mbar = blkdiag(M_adm, M_qq) (5.17); no allocation
+  void minv(const Eigen::Ref<const VectorX, 0, Eigen::InnerStride<>>& x, Eigen::Ref<VectorX> out) const;
+  double mbarDiag(int k) const;  // diagonal element of Mbar
+};
+
+// C1 activation of a unilateral constraint from its activation variable theta (a distance, a
+// manipulability): 1 (fully active) below theta1, 0 above theta2, the cubic (4.68) between;
+// discontinuous: 1 below theta2, else 0 (4.62).
+double unilateralActivation(double theta, double theta1, double theta2, bool discontinuous);
+
+class Task {
+ public:
+  Task(std::string name, std::string type, int level, int max_rows, int n);
+  virtual ~Task() = default;
+  // compute J, row_act, tau, V, err for the current cycle
+  virtual void update(const Ctx& c) = 0;
+  virtual bool unilateral() const { return false; }
+
+  // online activation: C1 ramp from the current value to target over T seconds
+  void rampTo(double target, double t, double T);
+  void stepActivation(double t);
+
+  std::string name, type;
+  int level;
+  int max_rows;
+  int rows = 0;
+  MatrixX J;       // max_rows x n; the first `rows` are valid
+  VectorX row_act; // per row activation in [0, 1] (unilateral constraints), before `a`
+  VectorX tau;     // generalized force of the task (n), before activation and projection
+  double V = 0, err = 0;
+  double a = 1, a0 = 1, a1 = 1, t0 = 0, T = 0;  // task activation and its ramp
+  bool fading_out = false;  // removed or moved: delete when a reaches 0
+  double d_min = INFINITY;  // collision and workspace tasks: the smallest distance seen [m]
+  bool keep_target = false; // joint tasks configured without a target keep the previous one
+  // carry state over from the task of the same name in the previous configuration
+  virtual void inherit(const Task& old);
+};
+
+class CartesianTask : public Task {
+ public:
+  CartesianTask(const CartesianTaskConfig& cfg, int frame, int n);
+  void start(double t, const Eigen::Vector3d& p0, const Eigen::Quaterniond& q0);
+  void reference(double t, Eigen::Vector3d& p, Eigen::Quaterniond& q) const;
+  void update(const Ctx& c) override;
+
+  CartesianTaskConfig cfg;
+  int frame;
+  Eigen::Vector3d p0, p1, p, pd;
+  Eigen::Quaterniond q0, q1, qdes;
+  Eigen::Matrix3d R;
+  double t_start = 0, traj_T = 0;
+  SpringWrench sw;
+  double P_diss = 0;
+
+ private:
+  MatrixX J6_, X_;
+};
+
+std::unique_ptr<Task> makeTask(const TaskSpec& spec, const Model& model, const VectorX& q, SelfCollision* sca);
+// manipulability of a singularity task (-1 for other tasks)
+double taskManipulability(const Task& t);
+
+}  // namespace chore::wb

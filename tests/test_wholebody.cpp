@@ -1,0 +1,256 @@
+// The whole-body hierarchy on the full robot: the default hierarchy of Fig. 6.3 in closed loop,
+// strictness of the runtime projectors against the reference implementation, per-level storage
+// functions that add up to V (5.21), online (de)activation without torque steps, rejection of
+// bad configurations as a whole, and no heap allocation in the cycle.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "alloc_counter.hpp"
+#include "chore/controller.hpp"
+#include "chore/plant.hpp"
+#include "chore/projectors.hpp"
+
+using namespace chore;
+
+namespace {
+
+const Model& robot() {
+  static Model m = loadUrdf(defaultUrdfPath());
+  return m;
+}
+
+VectorX home(const Model& m) {
+  VectorX q = VectorX::Zero(m.nq);
+  q[m.coordId("torso_2")] = 0.15;
+  q[m.coordId("torso_3")] = 0.3;
+  const double arm[7] = {-0.5203, 1.4253, -0.8111, 1.2768, -0.2249, -1.5844, -0.2236};
+  for (int i = 0; i < 7; ++i) {
+    q[m.coordId("right_arm_" + std::to_string(i + 1))] = arm[i];
+    q[m.coordId("left_arm_" + std::to_string(i + 1))] = (i % 2 ? 1 : -1) * arm[i];
+  }
+  return q;
+}
+
+CartesianTaskConfig reach(const Model& m, const VectorX& q, const Eigen::Vector3d& dp, double T = 0.0) {
+  Data d(m);
+  forwardKinematics(m, d, q);
+  Eigen::Matrix3d R;
+  Eigen::Vector3d p;
+  framePose(m, d, m.frameId("right_tcp"), R, p);
+  CartesianTaskConfig t;
+  t.ref_pos = p + dp;
+  t.ref_quat = Eigen::Quaterniond(R);
+  t.traj_duration = T;
+  return t;
+}
+
+struct Loop {
+  const Model& m;
+  WholeBodyController ctrl;
+  Plant plant;
+  explicit Loop(const Model& model, PlantParams pp = {}) : m(model), ctrl(model), plant(model, pp) {}
+  void step() {
+    const auto& o = ctrl.update(plant.time(), plant.q(), plant.qd());
+    plant.setCommand(o.tau, o.base_vel, o.base_acc);
+    plant.step();
+  }
+};
+
+}  // namespace
+
+TEST(WholeBody, DefaultHierarchyConvergesAndLevelStorageAddsUpToV) {
+  const Model& m = robot();
+  const VectorX q0 = home(m);
+  Loop L(m);
+  L.plant.setState(q0, VectorX::Zero(m.nq));
+  ControllerConfig c = defaultHierarchy(m, {reach(m, q0, {0.15, -0.05, 0.1}, 1.0)});
+  std::string why;
+  ASSERT_TRUE(L.ctrl.configure(c, 0, q0, &why)) << why;
+  EXPECT_GE(L.ctrl.output().n_levels, 6);
+  double max_sum_err = 0;
+  for (int k = 0; k < 4000; ++k) {
+    L.step();
+    const auto& o = L.ctrl.output();
+    ASSERT_TRUE(o.finite) << "cycle " << k;
+    double sum = 0;
+    for (int l = 0; l < o.n_levels; ++l) sum += o.levels[l].S;
+    max_sum_err = std::max(max_sum_err, std::abs(sum - o.V));
+  }
+  const auto& o = L.ctrl.output();
+  std::printf("pos err %.4f m, levels %d, d_min_self %.3f, V %.4f\n", o.pos_err[0], o.n_levels, o.d_min_self, o.V);
+  for (int l = 0; l < o.n_levels; ++l)
+    std::printf("  level %d: S %.5f T %.5f V %.5f r %.3f err %.4f act %.2f\n", l + 1, o.levels[l].S, o.levels[l].T,
+                o.levels[l].V, o.levels[l].r, o.levels[l].err, o.levels[l].activation);
+  EXPECT_LT(o.pos_err[0], 0.01);
+  EXPECT_LT(max_sum_err, 1e-9);  // sum of S_i is the storage function (5.21)
+  EXPECT_GT(o.d_min_self, 0.0);
+}
+
+// The runtime projectors (Gram-Schmidt rows in the Mbar^-1 or identity metric) against the
+// reference implementation of Ch. 4 on the full robot: three levels, the torque of level 3
+// through N_3 of every variant, and strictness J_i Mbar^-1 N_3 tau = 0 where claimed.
+TEST(WholeBody, RuntimeProjectorsMatchTheReference) {
+  const Model& m = robot();
+  VectorX q = home(m);
+  q[m.coordId("left_arm_2")] += 0.3;
+  const std::vector<std::string> kinds = {"none", "successive-static", "successive-dynamic", "augmented-static",
+                                          "augmented-dynamic"};
+  for (const auto& kind : kinds) {
+    ControllerConfig c;
+    c.base_active = false;
+    c.gravity_compensation = false;
+    c.joint_damping = 0;
+    c.projector = kind;
+    CartesianTaskConfig r = reach(m, q, {0, 0, 0});
+    r.k_tra.setZero(), r.k_rot.setZero(), r.damping_ratio = 0;
+    CartesianTaskConfig l = r;
+    l.name = "cartesian_left", l.side = kLeft, l.level = 2;
+    c.cartesian = {r, l};
+    TaskSpec ji;
+    ji.name = "posture", ji.type = "joint_impedance", ji.level = 3, ji.group = "upper";
+    ji.params = {{"stiffness", 30}, {"damping_ratio", 0}};
+    for (int k = m.n_base; k < m.nq; ++k) ji.target.push_back(q[k] + 0.1 * std::sin(k));
+    c.tasks = {ji};
+    WholeBodyController ctrl(m);
+    std::string why;
+    ASSERT_TRUE(ctrl.configure(c, 0, q, &why)) << why;
+    const VectorX tau = ctrl.update(0, q, VectorX::Zero(m.nq)).tau;
+    // reference
+    Data d(m);
+    const MatrixX M = crba(m, d, q);
+    MatrixX Mbar = MatrixX::Zero(m.nq, m.nq);
+    Mbar.diagonal().head(3) = c.adm_mass;
+    Mbar.bottomRightCorner(m.nq - 3, m.nq - 3) = M.bottomRightCorner(m.nq - 3, m.nq - 3);
+    MatrixX J1(6, m.nq), J2(6, m.nq);
+    frameJacobian(m, d, m.frameId("right_tcp"), J1);
+    frameJacobian(m, d, m.frameId("left_tcp"), J2);
+    J1.leftCols(3).setZero(), J2.leftCols(3).setZero();
+    VectorX tau3 = VectorX::Zero(m.nq);
+    for (int k = m.n_base; k < m.nq; ++k) tau3[k] = -30 * (q[k] - ji.target[k - m.n_base]);
+    ProjectorKind pk;
+    ASSERT_TRUE(projectorFromName(kind, &pk));
+    const auto N = nullSpaceProjectors(pk, {J1, J2, MatrixX::Identity(m.nq, m.nq)}, Mbar);
+    VectorX expect = N[2] * tau3;
+    expect.head(3).setZero();  // the base rows carry no torque (the base is held)
+    const double rel = (tau - expect).norm() / expect.norm();
+    std::printf("%-20s |tau| %.3f  rel. difference to the reference %.2e  |J1 Mbar^-1 tau| %.2e\n", kind.c_str(),
+                tau.norm(), rel, (J1 * Mbar.ldlt().solve(tau)).norm());
+    EXPECT_LT(rel, 1e-9) << kind;
+    if (kind == "augmented-dynamic") {
+      EXPECT_LT((J1 * Mbar.ldlt().solve(tau)).norm(), 1e-9 * tau.norm());
+      EXPECT_LT((J2 * Mbar.ldlt().solve(tau)).norm(), 1e-9 * tau.norm());
+    }
+    if (kind == "none") EXPECT_GT((J1 * Mbar.ldlt().solve(tau)).norm(), 1e-3 * tau.norm());
+  }
+}
+
+TEST(WholeBody, BadConfigurationsAreRejectedWholeAndTheLastGoodOneKeepsRunning) {
+  const Model& m = robot();
+  const VectorX q0 = home(m);
+  const ControllerConfig good = defaultHierarchy(m, {reach(m, q0, {0.1, 0, 0})});
+  ASSERT_EQ(validateConfig(good, m), "");
+  struct Case {
+    std::function<void(ControllerConfig&)> edit;
+    std::string expect;
+  };
+  const std::vector<Case> cases = {
+      {[](ControllerConfig& c) { c.tasks[0].type = "levitation"; }, "unknown task type"},
+      {[](ControllerConfig& c) { c.tasks[1].name = c.tasks[0].name; }, "duplicate"},
+      {[](ControllerConfig& c) { c.tasks[1].name = "cartesian_right"; }, "duplicate"},
+      {[](ControllerConfig& c) {
+         for (auto& t : c.tasks)
+           if (t.level == 3) t.level = 2;
+       },
+       "level 3 is empty"},
+      {[](ControllerConfig& c) { c.tasks[8].target = {0.1, 0.2}; }, "target has 2 values"},
+      {[](ControllerConfig& c) { c.tasks[0].params["f_max"] = NAN; }, "f_max must be finite"},
+      {[](ControllerConfig& c) { c.tasks[8].params["stiffness"] = -5; }, "stiffness must be >= 0"},
+      {[](ControllerConfig& c) { c.tasks[2].params["gain"] = 1; }, "unknown parameter 'gain'"},
+      {[](ControllerConfig& c) { c.tasks[2].params["d1"] = 0.5; }, "d1 must be < d0"},
+      {[](ControllerConfig& c) { c.tasks[7].group = "tail"; }, "unknown or empty joint group"},
+      {[](ControllerConfig& c) { c.projector = "magic"; }, "unknown projector"},
+      {[](ControllerConfig& c) { c.projector = "augmented-acceleration"; }, "planar scenarios only"},
+      {[](ControllerConfig& c) { c.tasks[0].level = 0; }, "level must be in"},
+      {[](ControllerConfig& c) { c.transition_time = -1; }, "transition_time"},
+      {[](ControllerConfig& c) { c.obstacles.push_back({"box", {1, 0, 0}, {0, 1, 1}, 0}); }, "half extents"},
+  };
+  Loop L(m);
+  L.plant.setState(q0, VectorX::Zero(m.nq));
+  std::string why;
+  ControllerConfig first = good;
+  first.config_id = 7;
+  ASSERT_TRUE(L.ctrl.configure(first, 0, q0, &why)) << why;
+  for (int k = 0; k < 50; ++k) L.step();
+  for (const auto& cs : cases) {
+    ControllerConfig c = good;
+    c.config_id = 8;
+    cs.edit(c);
+    EXPECT_FALSE(L.ctrl.configure(c, L.plant.time(), L.plant.q(), &why));
+    EXPECT_NE(why.find(cs.expect), std::string::npos) << "got '" << why << "' expected to mention " << cs.expect;
+    EXPECT_EQ(L.ctrl.config().config_id, 7);
+    L.step();
+    EXPECT_TRUE(L.ctrl.output().finite);
+  }
+  EXPECT_EQ(L.ctrl.output().n_levels, 7);
+}
+
+// Deactivating a task, or moving it to another level, fades it over transition_time: the
+// largest one-cycle torque change stays far below the step that an instant switch makes.
+TEST(WholeBody, OnlineActivationAndLevelMovesWithoutTorqueSteps) {
+  const Model& m = robot();
+  const VectorX q0 = home(m);
+  auto run = [&](double transition, bool move) {
+    Loop L(m);
+    VectorX q = q0;
+    q[m.coordId("torso_2")] += 0.1;  // the torso impedance pulls back: its torque is large
+    L.plant.setState(q, VectorX::Zero(m.nq));
+    ControllerConfig c = defaultHierarchy(m, {reach(m, q, {0.0, 0, 0})});
+    for (auto& t : c.tasks)
+      if (t.type == "torso_impedance") t.target = {q0[m.coordId("torso_1")], q0[m.coordId("torso_2")], q0[m.coordId("torso_3")]};
+    c.transition_time = transition;
+    std::string why;
+    EXPECT_TRUE(L.ctrl.configure(c, 0, q, &why)) << why;
+    for (int k = 0; k < 300; ++k) L.step();
+    ControllerConfig c2 = c;
+    for (auto& t : c2.tasks)
+      if (t.type == "torso_impedance") {
+        if (move) t.level = 3;
+        else t.active = false;
+      } else if (move && t.type == "joint_damping") {
+        t.level = 6;
+      }
+    VectorX prev = L.ctrl.output().tau;
+    double max_step = 0;
+    EXPECT_TRUE(L.ctrl.configure(c2, L.plant.time(), L.plant.q(), &why)) << why;
+    for (int k = 0; k < 1000; ++k) {
+      L.step();
+      const double st = (L.ctrl.output().tau - prev).cwiseAbs().maxCoeff();
+      max_step = std::max(max_step, st);
+      prev = L.ctrl.output().tau;
+    }
+    return max_step;
+  };
+  for (bool move : {false, true}) {
+    const double smooth = run(0.5, move), instant = run(0.0, move);
+    std::printf("%s: largest one-cycle torque change %.3f Nm with a 0.5 s transition, %.3f Nm instantly\n",
+                move ? "move torso impedance to level 3" : "deactivate torso impedance", smooth, instant);
+    EXPECT_LT(smooth * 5, instant);
+  }
+}
+
+TEST(WholeBody, NoHeapAllocationInTheFullCycle) {
+  const Model& m = robot();
+  const VectorX q0 = home(m);
+  Loop L(m);
+  L.plant.setState(q0, VectorX::Zero(m.nq));
+  ControllerConfig c = defaultHierarchy(m, {reach(m, q0, {0.2, -0.1, 0.1}, 0.5)});
+  c.obstacles.push_back({"table", {0.9, -0.3, 0.4}, {0.3, 0.4, 0.02}, 0.2});
+  std::string why;
+  ASSERT_TRUE(L.ctrl.configure(c, 0, q0, &why)) << why;
+  for (int k = 0; k < 100; ++k) L.step();
+  const VectorX q = L.plant.q(), qd = L.plant.qd();
+  const auto a0 = heapAllocations();
+  for (int k = 0; k < 1000; ++k) L.ctrl.update(L.plant.time() + 1e-3 * k, q, qd);
+  EXPECT_EQ(heapAllocations() - a0, 0u);
+}
