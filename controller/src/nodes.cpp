@@ -54,6 +54,34 @@ chore_msgs::controller_config_t configToMsg(const ControllerConfig& c) {
       m.tool_tip[s][i] = c.tool_tip[s][i];
     }
   }
+  m.projector = c.projector;
+  m.transition_time = c.transition_time;
+  for (const auto& t : c.tasks) {
+    chore_msgs::task_spec_t ts{};
+    ts.name = t.name;
+    ts.type = t.type;
+    ts.level = t.level;
+    ts.active = t.active;
+    ts.group = t.group;
+    ts.side = sideName(t.side);
+    for (const auto& [k, v] : t.params) {
+      ts.keys.push_back(k);
+      ts.values.push_back(v);
+    }
+    ts.n_params = static_cast<int32_t>(ts.keys.size());
+    ts.target = t.target;
+    ts.n_target = static_cast<int32_t>(t.target.size());
+    m.tasks.push_back(ts);
+  }
+  m.n_tasks = static_cast<int32_t>(m.tasks.size());
+  for (const auto& b : c.obstacles) {
+    chore_msgs::box_obstacle_t bo{};
+    bo.name = b.name;
+    for (int i = 0; i < 3; ++i) bo.center[i] = b.center[i], bo.half[i] = b.half[i];
+    bo.yaw = b.yaw;
+    m.obstacles.push_back(bo);
+  }
+  m.n_obstacles = static_cast<int32_t>(m.obstacles.size());
   return m;
 }
 
@@ -107,6 +135,41 @@ bool configFromMsg(const chore_msgs::controller_config_t& m, ControllerConfig* c
     o.tool_com[s] = Eigen::Vector3d(m.tool_com[s][0], m.tool_com[s][1], m.tool_com[s][2]);
     o.tool_tip[s] = Eigen::Vector3d(m.tool_tip[s][0], m.tool_tip[s][1], m.tool_tip[s][2]);
   }
+  o.projector = m.projector;
+  o.transition_time = m.transition_time;
+  for (const auto& ts : m.tasks) {
+    TaskSpec t;
+    t.name = ts.name;
+    t.type = ts.type;
+    t.level = ts.level;
+    t.active = ts.active != 0;
+    t.group = ts.group;
+    if (ts.side == "right" || ts.side.empty())
+      t.side = kRight;
+    else if (ts.side == "left")
+      t.side = kLeft;
+    else {
+      *why = "task '" + ts.name + "': unknown side '" + ts.side + "' (right or left)";
+      return false;
+    }
+    for (int i = 0; i < ts.n_params; ++i) {
+      if (t.params.count(ts.keys[i])) {
+        *why = "task '" + ts.name + "': parameter '" + ts.keys[i] + "' given twice";
+        return false;
+      }
+      t.params[ts.keys[i]] = ts.values[i];
+    }
+    t.target = ts.target;
+    o.tasks.push_back(t);
+  }
+  for (const auto& b : m.obstacles) {
+    BoxObstacle bo;
+    bo.name = b.name;
+    bo.center = Eigen::Vector3d(b.center[0], b.center[1], b.center[2]);
+    bo.half = Eigen::Vector3d(b.half[0], b.half[1], b.half[2]);
+    bo.yaw = b.yaw;
+    o.obstacles.push_back(bo);
+  }
   *c = o;
   return true;
 }
@@ -140,12 +203,9 @@ struct ControllerNode::Impl {
     cmd.n = n;
     cmd.tau.assign(n, 0.0);
     status.version = chore_msgs::controller_status_t::VERSION;
-    status.n_levels = 1;
-    status.S.assign(1, 0.0);
-    status.Sdot.assign(1, 0.0);
-    status.level_err.assign(1, 0.0);
-    status.activation.assign(1, 1.0);
     status.message.reserve(256);
+    status.d_min_self = status.d_min_env = status.d_icr = INFINITY;
+    resizeStatus(0, 0);
     buf.resize(64 * 1024);
     q = qd = VectorX::Zero(n);
     for (auto& w : ft) w.setZero();
@@ -153,11 +213,30 @@ struct ControllerNode::Impl {
     subs.push_back(lcm.subscribe(channels::kConfig, &Impl::onConfig, this));
   }
 
+  // per-level and per-task arrays: sized when a configuration is applied, not in the cycle
+  void resizeStatus(int levels, size_t tasks) {
+    status.n_levels = levels;
+    for (auto* v : {&status.S, &status.Sdot, &status.level_V, &status.level_err, &status.activation, &status.level_r,
+                    &status.level_tau})
+      v->assign(levels, 0.0);
+    status.n_tasks = static_cast<int32_t>(tasks);
+    status.task_name.assign(tasks, std::string());
+    status.task_level.assign(tasks, 0);
+    status.task_rows.assign(tasks, 0);
+    for (auto* v : {&status.task_activation, &status.task_err, &status.task_tau}) v->assign(tasks, 0.0);
+    const auto& o = ctrl.output();
+    for (size_t k = 0; k < tasks && k < o.tasks.size(); ++k) {
+      status.task_name[k] = o.tasks[k].name ? *o.tasks[k].name : "";
+      status.task_level[k] = o.tasks[k].level;
+    }
+  }
+
   void applyConfig(const ControllerConfig& cfg) {
     std::string why;
     if (ctrl.configure(cfg, state.utime * 1e-6, q, &why)) {
       health = chore_msgs::controller_status_t::HEALTH_OK;
       health_msg.clear();
+      resizeStatus(ctrl.output().n_levels, ctrl.output().tasks.size());
     } else {
       // keep running the last good configuration and say why
       health = ctrl.configured() ? chore_msgs::controller_status_t::HEALTH_CONFIG_REJECTED
@@ -250,10 +329,31 @@ struct ControllerNode::Impl {
         status.wrench_estimate[s][i] = state.ft_wrench[s][i];  // wrist F/T sensor
       }
     }
-    status.S[0] = o.V;
-    status.Sdot[0] = o.Vdot;
-    status.level_err[0] = std::max(o.pos_err[0], o.pos_err[1]);
-    status.activation[0] = 1.0;
+    const int nl = std::min<int>(status.n_levels, o.n_levels);
+    for (int l = 0; l < nl; ++l) {
+      const LevelStatus& ls = o.levels[l];
+      status.S[l] = ls.S;
+      status.Sdot[l] = ls.Sdot;
+      status.level_V[l] = ls.V;
+      status.level_err[l] = ls.err;
+      status.activation[l] = ls.activation;
+      status.level_r[l] = ls.r;
+      status.level_tau[l] = ls.tau_norm;
+    }
+    const int nt = std::min<int>(status.n_tasks, static_cast<int>(o.tasks.size()));
+    for (int k = 0; k < nt; ++k) {
+      status.task_activation[k] = o.tasks[k].activation;
+      status.task_err[k] = o.tasks[k].err;
+      status.task_tau[k] = o.tasks[k].tau_norm;
+      status.task_rows[k] = o.tasks[k].rows;
+    }
+    status.d_min_self = o.d_min_self;
+    status.d_min_env = o.d_min_env;
+    for (int s = 0; s < 2; ++s) status.manipulability[s] = o.manipulability[s];
+    status.icr[0] = o.icr.x();
+    status.icr[1] = o.icr.y();
+    status.d_icr = o.d_icr;
+    for (int w = 0; w < 4; ++w) status.steer_rate[w] = state.steer_rate[w];
     status.V = o.V;
     status.Vdot = o.Vdot;
     status.V_inc_max = std::isfinite(V_inc_max) ? V_inc_max : 0.0;
@@ -345,6 +445,10 @@ struct PlantNode::Impl {
     for (int s = 0; s < 2; ++s) {
       const Vector6d w = plant.tcpWrench(s);
       for (int i = 0; i < 6; ++i) state.ft_wrench[s][i] = w[i];
+    }
+    for (int w = 0; w < 4; ++w) {
+      state.steer[w] = plant.steerAngle(w);
+      state.steer_rate[w] = plant.steerRate(w);
     }
     const int len = state.encode(buf.data(), 0, static_cast<int>(buf.size()));
     if (len > 0) lcm.publish(channels::kState, buf.data(), len);

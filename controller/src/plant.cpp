@@ -1,4 +1,5 @@
 #include "chore/plant.hpp"
+#include "chore/tasks.hpp"
 
 #include <cmath>
 
@@ -21,6 +22,11 @@ Plant::Plant(const Model& model, const PlantParams& params) : model_(model), par
   volumes_.reserve(model_.volumes.size() + 2);
   contacts_.reserve(64);
   pushes_.reserve(16);
+  wheels_ = wheelPositions(model_);
+  if (wheels_.size() > 4) wheels_.resize(4);
+  steer_.assign(wheels_.size(), 0.0);
+  steer_rate_.assign(wheels_.size(), 0.0);
+  steer_limited_ = std::isfinite(params_.steer_rate_max) && wheels_.size() == 4 && model_.n_base == 3;
 }
 
 void Plant::setContactBodies(const std::vector<std::string>& names) {
@@ -173,7 +179,7 @@ void Plant::derivative(double t, const VectorX& q, const VectorX& qd, VectorX& q
   }
   Vector3d a;
   if (params_.base_lag > 0) {
-    const Vector3d vcmd = base_vel_ + base_acc_ * (t - t_cmd_);
+    const Vector3d vcmd = steer_limited_ ? base_vel_eff_ : Vector3d(base_vel_ + base_acc_ * (t - t_cmd_));
     a = (vcmd - qd.head<3>()) / params_.base_lag;
   } else {
     a = base_acc_;
@@ -181,13 +187,54 @@ void Plant::derivative(double t, const VectorX& q, const VectorX& qd, VectorX& q
   qdd = forwardDynamicsPrescribed(model_, data_, q, qd, tau_total_, nb, a, true);
 }
 
+// Steering of the four wheels toward the velocity of their contact points (base frame): a wheel
+// may also roll backwards, so it turns to the nearer of the two directions.
+void Plant::updateSteering() {
+  if (wheels_.empty() || model_.n_base != 3) return;
+  const double h = params_.dt;
+  const Vector3d v = base_vel_ + base_acc_ * (t_ - t_cmd_);
+  const double c = std::cos(q_[2]), s = std::sin(q_[2]);
+  const double vx = c * v.x() + s * v.y(), vy = -s * v.x() + c * v.y(), w = v.z();
+  Eigen::Matrix<double, 8, 3> A;
+  Eigen::Matrix<double, 8, 1> b;
+  for (size_t k = 0; k < wheels_.size() && k < 4; ++k) {
+    const Eigen::Vector2d wv(vx - w * wheels_[k].y(), vy + w * wheels_[k].x());
+    double rate = 0;
+    if (wv.norm() > 1e-4) {
+      double target = std::atan2(wv.y(), wv.x());
+      double diff = std::remainder(target - steer_[k], 2 * M_PI);
+      if (diff > M_PI / 2) diff -= M_PI;
+      if (diff < -M_PI / 2) diff += M_PI;
+      rate = diff / h;
+      if (std::isfinite(params_.steer_rate_max)) rate = std::clamp(rate, -params_.steer_rate_max, params_.steer_rate_max);
+    }
+    steer_[k] += rate * h;
+    steer_rate_[k] = rate;
+    const Eigen::Vector2d u(std::cos(steer_[k]), std::sin(steer_[k]));
+    // the wheel rolls along u only: the contact point's velocity along u is what it delivers
+    A.row(2 * k) << u.x() * u.x(), u.x() * u.y(), u.x() * (-wheels_[k].y() * u.x() + wheels_[k].x() * u.y());
+    A.row(2 * k + 1) << u.y() * u.x(), u.y() * u.y(), u.y() * (-wheels_[k].y() * u.x() + wheels_[k].x() * u.y());
+    const double along = u.dot(wv);
+    b.segment<2>(2 * k) = along * u;
+  }
+  if (steer_limited_) {
+    // twist whose wheel velocities best match what the wheels deliver, A0 x ~ delivered
+    Eigen::Matrix<double, 8, 3> A0;
+    for (size_t k = 0; k < 4; ++k) A0.row(2 * k) << 1, 0, -wheels_[k].y(), A0.row(2 * k + 1) << 0, 1, wheels_[k].x();
+    const Vector3d tb = (A0.transpose() * A0).ldlt().solve(A0.transpose() * b);
+    base_vel_eff_ = Vector3d(c * tb.x() - s * tb.y(), s * tb.x() + c * tb.y(), tb.z());
+  }
+  (void)A;
+}
+
 void Plant::step() {
   const double h = params_.dt;
   const int nb = params_.base_free ? 0 : model_.n_base;
+  updateSteering();
   if (nb == 3 && params_.base_lag <= 0) {
     // ideal velocity loop: the base velocity jumps to the command; the upper body feels the
     // impulse M_ub dv (momentum of the upper body is continuous in its own coordinates)
-    const Vector3d dv = base_vel_ + base_acc_ * (t_ - t_cmd_) - qd_.head<3>();
+    const Vector3d dv = (steer_limited_ ? base_vel_eff_ : Vector3d(base_vel_ + base_acc_ * (t_ - t_cmd_))) - qd_.head<3>();
     if (dv.squaredNorm() > 0) {
       crba(model_, data_, q_);
       const int nf = model_.nq - nb;

@@ -6,6 +6,8 @@
 // RK4 at a fixed step; deterministic: the same inputs give the same bits.
 #pragma once
 
+#include <cmath>
+
 #include <array>
 #include <string>
 #include <vector>
@@ -26,6 +28,10 @@ struct PlantParams {
   double contact_damping = 150;      // [N s/m]
   double friction = 0.3;             // Coulomb coefficient
   double friction_vreg = 0.01;       // regularization velocity [m/s]
+  // 4-wheel steering: each wheel turns toward the direction its contact point moves; with a
+  // finite rate limit the base follows only the motion its wheels' actual directions allow
+  // (least squares), else the steering is ideal and only reported
+  double steer_rate_max = INFINITY;  // [rad/s]
 };
 
 struct Surface {
@@ -78,6 +84,9 @@ class Plant {
   Vector6d tcpWrench(int side) const { return ft_[side]; }
   const std::vector<ContactInfo>& contacts() const { return contacts_; }
   double energy();  // kinetic + gravitational [J]
+  // steering angle (base frame) and rate of wheel k (0..3; 0 without wheels) [rad, rad/s]
+  double steerAngle(int k) const { return k < static_cast<int>(steer_.size()) ? steer_[k] : 0.0; }
+  double steerRate(int k) const { return k < static_cast<int>(steer_rate_.size()) ? steer_rate_[k] : 0.0; }
 
  private:
   struct ContactVolume {
@@ -103,6 +112,11 @@ class Plant {
   VectorX q_, qd_, tau_cmd_, tau_applied_, tau_total_;
   Eigen::Vector3d base_vel_ = Eigen::Vector3d::Zero(), base_acc_ = Eigen::Vector3d::Zero();
   double t_cmd_ = 0;
+  std::vector<Eigen::Vector2d> wheels_;
+  std::vector<double> steer_, steer_rate_;
+  Eigen::Vector3d base_vel_eff_ = Eigen::Vector3d::Zero();
+  bool steer_limited_ = false;
+  void updateSteering();
   std::vector<Surface> surfaces_;
   std::vector<ContactVolume> volumes_;
   std::vector<Push> pushes_;
