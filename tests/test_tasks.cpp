@@ -113,7 +113,7 @@ TEST(SelfCollision, PairsDistancesAndGradient) {
   const Model m = loadUrdf(defaultUrdfPath());
   Data d(m);
   SelfCollision sc(m);
-  EXPECT_GE(sc.pairCount(), 250u);
+  EXPECT_GE(sc.pairCount(), 300u);  // Fig. 3.2: 302 pairs of 28 volumes (with the floor)
   // the home posture with the left forearm brought close to the right one
   VectorX q = VectorX::Zero(m.nq);
   const double arm[7] = {-0.5203, 1.4253, -0.8111, 1.2768, -0.2249, -1.5844, -0.2236};
@@ -128,6 +128,10 @@ TEST(SelfCollision, PairsDistancesAndGradient) {
   forwardKinematics(m, d, q);
   // sphere-sphere distances match the geometry exactly
   for (const auto& p : sc.distances(d)) {
+    if (p.a < 0) {  // the floor
+      EXPECT_GT(p.d, 0.0);
+      continue;
+    }
     const Volume& a = m.volumes[p.a];
     const Volume& b = m.volumes[p.b];
     if (a.type == VolumeType::Sphere && b.type == VolumeType::Sphere) {

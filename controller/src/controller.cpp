@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "chore/projectors.hpp"
@@ -269,6 +270,7 @@ struct WholeBodyController::Impl {
   double t_prev = 0, V_prev = 0;
   std::array<double, kMaxLevels> S_prev{};
   bool have_prev = false, have_S_prev = false;
+  bool profiling = false;
   ControllerOutput out;
 
   explicit Impl(const Model& m) : base_model(m), model(m), data(m) { resize(); }
@@ -310,7 +312,15 @@ struct WholeBodyController::Impl {
   }
 };
 
+const std::array<const char*, 7>& controllerStageNames() {
+  static const std::array<const char*, 7> n = {"dynamics (CRBA, Mbar)", "Cartesian impedance", "self-collision",
+                                               "environment collision", "other tasks", "hierarchy (projectors, S_i)",
+                                               "admittance, compensation, gravity"};
+  return n;
+}
+
 WholeBodyController::WholeBodyController(const Model& model) : impl_(std::make_unique<Impl>(model)) {}
+void WholeBodyController::setProfiling(bool on) { impl_->profiling = on; }
 WholeBodyController::~WholeBodyController() = default;
 bool WholeBodyController::configured() const { return impl_->configured; }
 const ControllerConfig& WholeBodyController::config() const { return impl_->cfg; }
@@ -424,6 +434,7 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
   int total_rows = 0;
   for (size_t k = 0; k < I.tasks.size(); ++k) {
     auto& tk = I.tasks[k];
+    tk->stage = tk->type == "cartesian" ? 1 : tk->type == "self_collision" ? 2 : tk->type == "env_collision" ? 3 : 4;
     if (tk->type == "platform_singularity") {
       I.sap_task = static_cast<int>(k);
       for (const auto& ts : cfg.tasks)
@@ -480,10 +491,20 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   if (base && I.have_prev) I.rdot_des += dt * I.rddot_prev;
   if (!base) I.rdot_des.setZero();
 
+  using clk = std::chrono::steady_clock;
+  auto tp = I.profiling ? clk::now() : clk::time_point();
+  auto lap = [&](int stage) {
+    if (!I.profiling) return;
+    const auto now = clk::now();
+    o.stage_us[stage] += std::chrono::duration<double, std::micro>(now - tp).count();
+    tp = now;
+  };
+  o.stage_us.fill(0.0);
   crba(m, d, q);  // also forward kinematics
   I.Mqq = d.M.bottomRightCorner(nu, nu);
   I.llt_qq.compute(I.Mqq);
   I.tau.setZero();
+  lap(0);
   // closed-loop velocity: the admittance state for the base, the measured joint velocities
   I.yd.head(nb) = I.rdot_des.head(nb);
   I.yd.tail(nu) = qd.tail(nu);
@@ -501,6 +522,7 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
     wb::Task& tk = *I.tasks[k];
     tk.stepActivation(t);
     tk.update(cx);
+    lap(tk.stage);
     V_pot += tk.a * tk.V;
     TaskStatus& ts = o.tasks[k];
     ts.activation = tk.a;
@@ -508,9 +530,9 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
     ts.V = tk.a * tk.V;
     ts.tau_norm = tk.a * tk.tau.norm();
     ts.rows = tk.rows;
-    if (tk.type == "self_collision") o.d_min_self = std::min(o.d_min_self, tk.d_min);
-    if (tk.type == "env_collision") o.d_min_env = std::min(o.d_min_env, tk.d_min);
-    if (tk.type == "singularity") {
+    if (tk.stage == 2) o.d_min_self = std::min(o.d_min_self, tk.d_min);
+    if (tk.stage == 3) o.d_min_env = std::min(o.d_min_env, tk.d_min);
+    if (tk.max_rows == 1 && tk.type == "singularity") {
       const double mm = wb::taskManipulability(tk);
       for (const auto& spec : c.tasks)
         if (spec.name == tk.name) o.manipulability[spec.side] = mm;
@@ -617,6 +639,7 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   }
   I.have_S_prev = r > 0;
   o.n_levels = r;
+  lap(5);
 
   // upper-body joint damping (5.11)
   I.tau.tail(nu).noalias() -= c.joint_damping * qd_u;
@@ -653,6 +676,7 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
     I.tau.tail(nu) += d.g.tail(nu);
   }
   I.tau.head(nb).setZero();
+  lap(6);
 
   // storage function (5.21) with the admittance inertia for the base
   o.E_kin = E_kin;

@@ -47,8 +47,13 @@ void closestSegments(const Vector3d& p1, const Vector3d& q1, const Vector3d& p2,
 struct SelfCollision::Impl {
   const Model& model;
   std::vector<std::pair<int, int>> pairs;
+  std::vector<int> floor_pairs;  // volumes that can reach the floor (all but the platform's)
   std::vector<PairDistance> dist;
   explicit Impl(const Model& m) : model(m) {
+    for (size_t v = 0; v < m.volumes.size(); ++v) {
+      const int b = m.volumes[v].body;
+      if (b >= 0 && m.body_name[b] != "base_link") floor_pairs.push_back(static_cast<int>(v));
+    }
     const int nv = static_cast<int>(m.volumes.size());
     for (int i = 0; i < nv; ++i)
       for (int j = i + 1; j < nv; ++j) {
@@ -66,7 +71,7 @@ struct SelfCollision::Impl {
 
 SelfCollision::SelfCollision(const Model& model) : impl_(std::make_unique<Impl>(model)) {}
 SelfCollision::~SelfCollision() = default;
-size_t SelfCollision::pairCount() const { return impl_->pairs.size(); }
+size_t SelfCollision::pairCount() const { return impl_->pairs.size() + impl_->floor_pairs.size(); }
 
 const std::vector<PairDistance>& SelfCollision::distances(const Data& data) {
   Impl& I = *impl_;
@@ -82,6 +87,14 @@ const std::vector<PairDistance>& SelfCollision::distances(const Data& data) {
     const double dc = (cb - ca).norm();
     const Vector3d e = dc > 1e-12 ? Vector3d((cb - ca) / dc) : Vector3d::UnitZ();
     I.dist.push_back({i, j, dc - va.radius - vb.radius, ca + va.radius * e, cb - vb.radius * e, e});
+  }
+  // the floor (z = 0), the 28th volume of Fig. 3.2: a = -1
+  for (int j : I.floor_pairs) {
+    const Volume& vb = I.model.volumes[j];
+    const Vector3d b0 = data.op[vb.body] + data.oR[vb.body] * vb.a, b1 = data.op[vb.body] + data.oR[vb.body] * vb.b;
+    const Vector3d c = b0.z() <= b1.z() ? b0 : b1;
+    I.dist.push_back({-1, j, c.z() - vb.radius, Vector3d(c.x(), c.y(), 0.0), c - vb.radius * Vector3d::UnitZ(),
+                      Vector3d::UnitZ()});
   }
   return I.dist;
 }
@@ -105,11 +118,15 @@ VectorX SelfCollision::torque(const Model& model, Data& data, const VectorX& qd,
   MatrixX Ja(3, model.nq), Jb(3, model.nq);
   for (const auto& pd : distances(data)) {
     if (pd.d >= p.d0) continue;
-    const Volume& va = model.volumes[pd.a];
     const Volume& vb = model.volumes[pd.b];
     const Vector3d e = pd.e;
-    // Jacobians of the body points at the closest points
-    pointJacobian(model, data, va.body, data.oR[va.body].transpose() * (pd.pa - data.op[va.body]), Ja);
+    // Jacobians of the body points at the closest points (the floor does not move)
+    if (pd.a >= 0) {
+      const Volume& va = model.volumes[pd.a];
+      pointJacobian(model, data, va.body, data.oR[va.body].transpose() * (pd.pa - data.op[va.body]), Ja);
+    } else {
+      Ja.setZero();
+    }
     pointJacobian(model, data, vb.body, data.oR[vb.body].transpose() * (pd.pb - data.op[vb.body]), Jb);
     const Eigen::RowVectorXd Jd = e.transpose() * (Jb - Ja);  // d(distance)/dq
     const double F = p.f_max / (p.d0 * p.d0) * (pd.d - p.d0) * (pd.d - p.d0);  // (3.10)

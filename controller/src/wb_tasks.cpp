@@ -533,7 +533,7 @@ class SelfCollisionTask : public CollisionTaskBase {
         d_min = std::min(d_min, pd.d);
         continue;
       }
-      addPair(c, {pd.d, c.m->volumes[pd.a].body, c.m->volumes[pd.b].body, pd.pa, pd.pb, pd.e, id});
+      addPair(c, {pd.d, pd.a >= 0 ? c.m->volumes[pd.a].body : -1, c.m->volumes[pd.b].body, pd.pa, pd.pb, pd.e, id});
     }
     finish();
   }

@@ -14,23 +14,28 @@ void* __libc_memalign(size_t, size_t);
 
 namespace {
 std::atomic<uint64_t> g_allocs{0};
+std::atomic<uint64_t> g_bytes{0};
 }
 
 namespace chore {
 uint64_t heapAllocations() { return g_allocs.load(std::memory_order_relaxed); }
+uint64_t heapBytesAllocated() { return g_bytes.load(std::memory_order_relaxed); }
 }  // namespace chore
 
 extern "C" {
 void* malloc(size_t n) {
   g_allocs.fetch_add(1, std::memory_order_relaxed);
+  g_bytes.fetch_add(n, std::memory_order_relaxed);
   return __libc_malloc(n);
 }
 void* calloc(size_t a, size_t b) {
   g_allocs.fetch_add(1, std::memory_order_relaxed);
+  g_bytes.fetch_add(a * b, std::memory_order_relaxed);
   return __libc_calloc(a, b);
 }
 void* realloc(void* p, size_t n) {
   g_allocs.fetch_add(1, std::memory_order_relaxed);
+  g_bytes.fetch_add(n, std::memory_order_relaxed);
   return __libc_realloc(p, n);
 }
 void* memalign(size_t a, size_t n) {
@@ -39,6 +44,7 @@ void* memalign(size_t a, size_t n) {
 }
 int posix_memalign(void** out, size_t a, size_t n) {
   g_allocs.fetch_add(1, std::memory_order_relaxed);
+  g_bytes.fetch_add(n, std::memory_order_relaxed);
   void* p = __libc_memalign(a, n);
   if (!p) return 12;  // ENOMEM
   *out = p;

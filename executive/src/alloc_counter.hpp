@@ -4,4 +4,6 @@
 #include <cstdint>
 namespace chore {
 uint64_t heapAllocations();
+// bytes requested from malloc since start (gross: frees are not subtracted)
+uint64_t heapBytesAllocated();
 }

@@ -13,6 +13,7 @@
 #include "alloc_counter.hpp"
 #include "cli_util.hpp"
 #include "chore/controller.hpp"
+#include "chore/self_collision.hpp"
 #include "chore/plant.hpp"
 #include "params.hpp"
 #include "sim.hpp"
@@ -27,8 +28,16 @@ using nlohmann::json;
 namespace {
 
 const char* kBenchHelp =
-    "usage: chore bench controller-core [--json FILE|-] [--cycles N] [--gbench]\n"
+    "usage: chore bench controller [--json FILE|-] [--cycles N]\n"
+    "       chore bench controller-core [--json FILE|-] [--cycles N] [--gbench]\n"
     "       chore bench planner [--map FILE] [--seed N] [--log FILE] [--json FILE|-]\n"
+    "\n"
+    "controller: the full whole-body cycle with the default hierarchy of Fig. 6.3 (7 levels:\n"
+    "strong and weak self- and environment-collision fields, torso workspace, singularity\n"
+    "avoidance, end stops, torso impedance, joint damping) around a right-TCP Cartesian\n"
+    "impedance with a tool, a table and a wall next to the robot, closed loop through a 0.2 m\n"
+    "reference step. Per-cycle median, p99, p99.9, max; the median of every stage; heap\n"
+    "allocations per cycle; bytes allocated to build and configure the controller.\n"
     "\n"
     "controller-core: the 1 kHz loop of the full robot (22 coordinates, right-TCP Cartesian\n"
     "impedance with Double Diagonalization, platform admittance with coupling compensation,\n"
@@ -159,6 +168,86 @@ void BM_ForwardDynamicsPrescribedBase(benchmark::State& st) {
 
 }  // namespace
 
+int benchController(long cycles, const std::string& json_path) {
+  const uint64_t b0 = heapBytesAllocated();
+  Rig rig;
+  std::vector<CartesianTaskConfig> cart = rig.cfg.cartesian;
+  ControllerConfig c = defaultHierarchy(rig.model, cart);
+  c.tool_mass = rig.cfg.tool_mass;
+  c.tool_com = rig.cfg.tool_com;
+  c.tool_tip = rig.cfg.tool_tip;
+  // a table in front of the right hand and a wall behind the robot's left
+  c.obstacles.push_back({"table", rig.p0 + Eigen::Vector3d(0.15, 0, -0.25), {0.4, 0.6, 0.02}, 0.0});
+  c.obstacles.push_back({"wall", Eigen::Vector3d(-0.6, 0.9, 1.0), {1.5, 0.05, 1.0}, 0.0});
+  rig.cfg = c;
+  std::string why;
+  if (!rig.ctrl.configure(c, 0.0, rig.plant.q(), &why)) throw std::runtime_error(why);
+  const uint64_t workspace_bytes = heapBytesAllocated() - b0;
+  rig.ctrl.setProfiling(true);
+  const size_t pairs = SelfCollision(rig.ctrl.model()).pairCount();
+  std::vector<double> tc;
+  std::array<std::vector<double>, 7> ts;
+  tc.reserve(cycles);
+  for (auto& v : ts) v.reserve(cycles);
+  for (int k = 0; k < 500; ++k) rig.cycle();
+  rig.stepReference(rig.plant.time());
+  uint64_t allocs = 0;
+  using clk = std::chrono::steady_clock;
+  double dmin_self = INFINITY, dmin_env = INFINITY;
+  for (long k = 0; k < cycles; ++k) {
+    const uint64_t a0 = heapAllocations();
+    const auto t0 = clk::now();
+    const ControllerOutput& o = rig.ctrl.update(rig.plant.time(), rig.plant.q(), rig.plant.qd());
+    const auto t1 = clk::now();
+    allocs += heapAllocations() - a0;
+    tc.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    for (int s = 0; s < 7; ++s) ts[s].push_back(o.stage_us[s]);
+    dmin_self = std::min(dmin_self, o.d_min_self);
+    dmin_env = std::min(dmin_env, o.d_min_env);
+    rig.plant.setCommand(o.tau, o.base_vel, o.base_acc);
+    rig.plant.step();
+    // restart the transient every 2 s so that the timed cycles keep moving
+    if ((k + 1) % 2000 == 0) {
+      rig.plant.setState(rig.q0, VectorX::Zero(rig.model.nq));
+      rig.ctrl.configure(c, rig.plant.time(), rig.q0, &why);
+      rig.stepReference(rig.plant.time());
+    }
+  }
+  const Stats st = stats(tc);
+  const auto& out_levels = rig.ctrl.output();
+  json out;
+  out["benchmark"] = "controller";
+  out["cycles"] = cycles;
+  out["levels"] = out_levels.n_levels;
+  out["tasks"] = out_levels.tasks.size();
+  out["self_collision_pairs"] = pairs;
+  out["obstacles"] = c.obstacles.size();
+  out["cycle_us"] = statsJson(st);
+  json stages = json::object();
+  std::printf("chore bench controller: %ld closed-loop cycles, default hierarchy (%d levels, %zu tasks),\n", cycles,
+              out_levels.n_levels, out_levels.tasks.size());
+  std::printf("  %zu self-collision pairs, %zu box obstacles, %d coordinates\n", pairs, c.obstacles.size(), rig.model.nq);
+  std::printf("  %-36s %9s %9s %9s %9s\n", "[us]", "median", "p99", "p99.9", "max");
+  std::printf("  %-36s %9.2f %9.2f %9.2f %9.2f\n", "full cycle", st.median, st.p99, st.p999, st.max);
+  for (int s = 0; s < 7; ++s) {
+    const Stats x = stats(ts[s]);
+    stages[controllerStageNames()[s]] = statsJson(x);
+    std::printf("  %-36s %9.2f %9.2f %9.2f %9.2f\n", controllerStageNames()[s], x.median, x.p99, x.p999, x.max);
+  }
+  out["stage_us"] = stages;
+  out["allocations_per_cycle"] = double(allocs) / cycles;
+  out["workspace_mb"] = workspace_bytes / 1e6;
+  out["d_min_self"] = dmin_self;
+  out["d_min_env"] = dmin_env;
+  out["targets"] = {{"cycle_median_us", 100}, {"cycle_median_goal_us", 50}, {"cycle_p99_9_us", 300},
+                    {"self_collision_median_us", 30}, {"allocations_per_cycle", 0}, {"workspace_mb", 20}};
+  std::printf("  heap allocations per cycle %.3f; bytes allocated to build and configure %.2f MB (gross)\n",
+              double(allocs) / cycles, workspace_bytes / 1e6);
+  std::printf("  closest self-collision pair %.3f m, closest obstacle %.3f m\n", dmin_self, dmin_env);
+  if (!json_path.empty()) writeJson(json_path, out);
+  return 0;
+}
+
 int benchPlanner(const std::string& map_path, unsigned seed, const std::string& log_path, const std::string& json_path) {
   using namespace chore::planner;
   const Map map = map_path.empty() ? Map::fromScene(loadSceneDescription(defaultScenePath())) : Map::load(map_path);
@@ -257,7 +346,9 @@ int cmdBench(int argc, char** argv) {
     return 2;
   }
   if (name == "planner") return benchPlanner(map_path, seed, log_path, json_path);
-  if (name != "controller-core") throw UsageError("chore bench: unknown benchmark '" + name + "' (known: controller-core, planner)");
+  if (name == "controller") return benchController(cycles, json_path);
+  if (name != "controller-core")
+    throw UsageError("chore bench: unknown benchmark '" + name + "' (known: controller, controller-core, planner)");
 
   Rig rig;
   std::vector<double> tc, tp;

@@ -142,7 +142,12 @@ struct ControllerOutput {
   std::array<double, 2> manipulability{0, 0};
   Eigen::Vector2d icr = Eigen::Vector2d::Zero();       // ICR in the base frame [m] (0 when not rotating)
   double d_icr = INFINITY;                             // ICR to the nearest wheel [m]
+  // with setProfiling(true): wall time of each stage of the last cycle [us]
+  std::array<double, 7> stage_us{};
 };
+
+// names of ControllerOutput::stage_us
+const std::array<const char*, 7>& controllerStageNames();
 
 class WholeBodyController {
  public:
@@ -161,6 +166,8 @@ class WholeBodyController {
   const ControllerOutput& update(double t, const VectorX& q, const VectorX& qd);
   const ControllerOutput& output() const;
   const Model& model() const;
+  // time the stages of each cycle (steady_clock reads; no allocation)
+  void setProfiling(bool on);
 
  private:
   struct Impl;

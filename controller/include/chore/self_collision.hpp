@@ -20,7 +20,7 @@ struct SelfCollisionParams {
 };
 
 struct PairDistance {
-  int a, b;                  // indices into model.volumes
+  int a, b;                  // indices into model.volumes; a = -1: the floor (z = 0)
   double d;                  // surface distance [m] (negative: penetration depth)
   Eigen::Vector3d pa, pb;    // closest points on the surfaces, world
   Eigen::Vector3d e;         // unit normal from a's core toward b's (also when they overlap)
