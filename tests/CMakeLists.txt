@@ -56,3 +56,9 @@ add_executable(test_wholebody test_wholebody.cpp ${CMAKE_SOURCE_DIR}/executive/s
 target_include_directories(test_wholebody PRIVATE ${CMAKE_SOURCE_DIR}/executive/src)
 target_link_libraries(test_wholebody chore_control GTest::gtest_main)
 add_test(NAME wholebody COMMAND test_wholebody)
+
+add_executable(test_scenarios test_scenarios.cpp)
+target_compile_definitions(test_scenarios PRIVATE CHORE_BIN="$<TARGET_FILE:chore>" CHORE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
+target_link_libraries(test_scenarios nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(test_scenarios chore)
+add_test(NAME scenarios COMMAND test_scenarios)

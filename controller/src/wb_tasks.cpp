@@ -30,7 +30,7 @@ std::map<std::string, double> taskParamDefaults(const std::string& type) {
   if (type == "torso_workspace")
     return {{"stiffness", 1000}, {"d0", 0.1}, {"damping_ratio", 0.3}, {"f_load", 470}, {"alpha", M_PI / 2},
             {"tau_limit", 140}, {"discontinuous", 0}};
-  if (type == "platform_singularity") return {{"f_max", 40}, {"d0", 0.3}, {"gain", 0.25}};
+  if (type == "platform_singularity") return {{"f_max", 40}, {"d0", 0.12}, {"gain", 0.25}};
   return {};
 }
 
@@ -471,8 +471,12 @@ class CollisionTaskBase : public Task {
     c.minv(row_, y_);
     const double minv = row_.dot(y_);
     if (minv > 1e-12) {
+      // damping ratio on the local stiffness of (3.10); sqrt(k) rises with infinite slope at d0,
+      // so the damping fades in over the outer quarter of the activation interval (no
+      // torque-rate spike at the border)
       const double k = 2 * f_ / (d0_ * d0_) * (d0_ - p.d);
-      const double dmp = 2 * xi_ * std::sqrt(k / minv);
+      const double fade = unilateralActivation(p.d, d0_ - 0.25 * (d0_ - d1_), d0_, false);  // outer quarter
+      const double dmp = fade * 2 * xi_ * std::sqrt(k / minv);
       tau.noalias() -= dmp * row_.dot(*c.yd) * row_;
     }
     err = std::max(err, d0_ - p.d);
@@ -618,7 +622,7 @@ class EnvCollisionTask : public CollisionTaskBase {
           const Vector3d nw = R * n, sw = R * s + ob.center;
           const Vector3d core = a + t * (b - a);
           // a: the obstacle (fixed), b: the robot volume, pushed along +e = outward normal
-          addPair(c, {dist, -2, v.body, sw, core - v.radius * nw, nw, oi * 1000 + vi});
+          addPair(c, {dist, -2, v.body, sw, core - v.radius * nw, nw, static_cast<int>(oi * 1000 + vi)});
         }
       }
     finish();

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "chore/nodes.hpp"
+#include "sim_thesis.hpp"
 #include "chore_msgs/joint_command_t.hpp"
 #include "chore_msgs/plant_disturbance_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
@@ -38,12 +39,17 @@ VectorX homePosture(const Model& m) {
 }
 
 const std::vector<ScenarioInfo>& scenarios() {
-  static const std::vector<ScenarioInfo> s = {
+  static std::vector<ScenarioInfo> s = {
       {"step", "right TCP reference jumps 0.2 m forward; k_tra 500 N/m, k_rot 100 Nm/rad, xi 0.7, base active (Fig. 6.4)", 4.0},
       {"phri", "a 40 N push on the right hand for 1 s, then release; Table 5.2 gains (Fig. 5.8)", 8.0},
       {"admittance-critical", "M_adm diag(3, 3, 1), D_adm diag(21, 21, 7) and a push (Fig. 5.9 vs 5.10)", 12.0},
       {"wall-contact", "tool reference 5 cm behind a wall, normal force limit +10 N (window row of Table 7.1)", 5.0},
   };
+  static bool merged = false;
+  if (!merged) {
+    for (const auto& t : thesisScenarios()) s.push_back(t);
+    merged = true;
+  }
   return s;
 }
 
@@ -307,6 +313,7 @@ json summarize(const std::string& name, const SimParams& p, const Series& s, con
 }  // namespace
 
 json runSim(const SimRequest& req) {
+  if (isThesisScenario(req.scenario)) return runThesisScenario(req);
   const ScenarioInfo* info = nullptr;
   for (const auto& s : scenarios())
     if (s.name == req.scenario) info = &s;

@@ -1,0 +1,100 @@
+// The thesis scenarios of `chore sim` and the Done-when criteria of the hierarchy issue, read
+// from each scenario's --json summary.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "test_util.hpp"
+
+using nlohmann::json;
+
+namespace {
+
+json sim(const std::string& args) {
+  const CmdResult r = sh(std::string(CHORE_BIN) + " sim " + args + " --json -");
+  EXPECT_EQ(r.code, 0) << args << "\n" << r.err;
+  return r.code == 0 ? json::parse(r.out) : json::object();
+}
+
+}  // namespace
+
+TEST(Scenarios, Planar4Projectors) {
+  const json s = sim("planar4-projectors")["summary"];
+  for (const char* v : {"augmented-dynamic", "augmented-general", "augmented-acceleration"})
+    for (int l = 0; l < 3; ++l) EXPECT_LT(s["variants"][v]["steady_state_error"][l].get<double>(), 1e-3) << v << l;
+  EXPECT_TRUE(s["none_worst_on_level_1"].get<bool>());
+  EXPECT_TRUE(s["successive_level_3_not_kept"].get<bool>());
+  EXPECT_TRUE(s["variants"]["none"]["settling_time_s"].is_number());
+}
+
+TEST(Scenarios, Planar4Stability) {
+  const json r = sim("planar4-stability --set sim=2");
+  const json& s = r["summary"];
+  EXPECT_TRUE(r["series"].contains("S.3") && r["series"].contains("Sdot.1") && r["series"].contains("level_err.2"));
+  const double S0 = s["S_start"][0].get<double>();
+  // S_1 non-increasing after the step (to 1e-8 of its start per step: round-off and the finite
+  // difference of Jbar-dot)
+  EXPECT_LT(s["S1_max_increase"].get<double>(), 1e-8 * S0);
+  // S_2 and S_3 settle in turn (Fig. 5.18). Measured: monotone once the level above is below
+  // 1e-5 of its start; at the 1 % gate S_2 still rises from level 1's residual motion, as (5.67)
+  // holds within A_{i-1} only.
+  EXPECT_LT(s["S2_max_increase_after_S1_below_1e-5"].get<double>(), 1e-6 * s["S_start"][1].get<double>());
+  EXPECT_LT(s["S3_max_increase_after_S2_below_1e-5"].get<double>(), 1e-6);
+  for (int l = 0; l < 3; ++l) EXPECT_LT(s["final_level_err"][l].get<double>(), 1e-3);
+  const json s3 = sim("planar4-stability --set sim=3")["summary"];
+  EXPECT_TRUE(s3["converged"].get<bool>());
+  const json nomu = sim("planar4-stability --set sim=2 --set tau_mu=false")["summary"];
+  EXPECT_GT(nomu["S1_max_increase"].get<double>(), 100 * s["S1_max_increase"].get<double>());
+}
+
+TEST(Scenarios, UnilateralContinuousVsDiscontinuous) {
+  for (const char* sc : {"planar3-unilateral", "table-unilateral"}) {
+    const json c = sim(std::string(sc) + " --set hierarchy.activation=continuous")["summary"];
+    const json d = sim(std::string(sc) + " --set hierarchy.activation=discontinuous")["summary"];
+    std::printf("%s: max |dtau/dt| continuous %.0f (bound %.0f), discontinuous %.0f Nm/s\n", sc,
+                c["tau_rate_max"].get<double>(), c["tau_rate_design_bound"].get<double>(), d["tau_rate_max"].get<double>());
+    EXPECT_LE(c["tau_rate_max"].get<double>(), 1.1 * c["tau_rate_design_bound"].get<double>()) << sc;
+    EXPECT_LT(5 * c["tau_rate_max"].get<double>(), d["tau_rate_max"].get<double>()) << sc;
+  }
+}
+
+TEST(Scenarios, SelfCollisionThrow) {
+  double prev = INFINITY;
+  for (const char* xi : {"0", "0.7", "1.0", "1.3"}) {
+    const json s = sim(std::string("sca-throw --set sca.damping_ratio=") + xi)["summary"];
+    const double pen = s["penetration_into_field"].get<double>();
+    std::printf("xi %s: d_min %.4f m\n", xi, s["d_min"].get<double>());
+    EXPECT_GT(s["d_min"].get<double>(), 0.0) << xi;
+    EXPECT_LT(pen, prev) << xi;
+    prev = pen;
+  }
+  // without the avoidance the hands collide: the scenario does test something
+  EXPECT_LE(sim("sca-throw --set sca.enabled=false")["summary"]["d_min"].get<double>(), 0.0);
+}
+
+TEST(Scenarios, PlatformSingularityAvoidance) {
+  const json on = sim("icr --set sap.enabled=true")["summary"], off = sim("icr --set sap.enabled=false")["summary"];
+  std::printf("steering rate peak %.1f rad/s with, %.1f without; errors %.3f m %.1f deg\n", on["steer_rate_peak"].get<double>(),
+              off["steer_rate_peak"].get<double>(), on["base_pos_err_max"].get<double>(), on["base_ang_err_max_deg"].get<double>());
+  EXPECT_LE(on["steer_rate_peak"].get<double>(), 0.5 * off["steer_rate_peak"].get<double>());
+  EXPECT_TRUE(on["within_7cm_15deg"].get<bool>());
+  EXPECT_LT(off["d_icr_min"].get<double>(), on["d_icr_min"].get<double>());
+}
+
+TEST(Scenarios, TorsoWorkspaceAndWholeBodyTrajectory) {
+  const json on = sim("torso-workspace")["summary"], off = sim("torso-workspace --set torso_workspace.enabled=false")["summary"];
+  EXPECT_FALSE(on["torso_2_torque_saturated"].get<bool>());
+  EXPECT_TRUE(off["torso_2_torque_saturated"].get<bool>());
+  EXPECT_LT(on["torso_2_max_rad"].get<double>(), off["torso_2_max_rad"].get<double>());
+  const json w = sim("wholebody-trajectory");
+  EXPECT_GE(w["summary"]["levels"].get<int>(), 6);
+  EXPECT_LT(w["summary"]["tcp_error_final"].get<double>(), 0.01);
+  EXPECT_GT(w["summary"]["d_min_self"].get<double>(), 0.0);
+  EXPECT_TRUE(w["series"].contains("task_tau.cartesian_right") && w["series"].contains("task_tau.joint_damping"));
+}
+
+TEST(Scenarios, UnknownSetKeyIsAUsageError) {
+  const CmdResult r = sh(std::string(CHORE_BIN) + " sim icr --set sap.enabld=true");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("unknown key 'sap.enabld'"), std::string::npos) << r.err;
+}
