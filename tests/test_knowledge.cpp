@@ -352,6 +352,16 @@ TEST(Knowledge, ResolvesAChoreIntoAValidControllerConfiguration) {
   EXPECT_TRUE(std::isinf(c.cartesian[0].wrench_upper[1]));
   EXPECT_TRUE(c.base_active);
   EXPECT_DOUBLE_EQ(c.tool_mass[kRight], 0.4);
+  // Table 7.1's hierarchy for the window: Cartesian impedance, self-collision, singularity
+  // avoidance, joint impedance, end stops, one level each, top first
+  EXPECT_EQ(c.cartesian[0].level, 1);
+  ASSERT_EQ(c.tasks.size(), 4u);
+  EXPECT_EQ(c.tasks[0].type, "self_collision");
+  EXPECT_EQ(c.tasks[0].level, 2);
+  EXPECT_EQ(c.tasks[1].type, "singularity");
+  EXPECT_EQ(c.tasks[2].type, "joint_impedance");
+  EXPECT_EQ(c.tasks[3].type, "end_stops");
+  EXPECT_EQ(c.tasks[3].level, 5);
   const Model model = loadUrdf(defaultUrdfPath());
   ControllerConfig withRef = c;
   for (auto& t : withRef.cartesian) t.ref_quat = Eigen::Quaterniond::Identity();

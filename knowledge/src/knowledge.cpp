@@ -858,6 +858,42 @@ ControllerConfig ResolvedChore::controllerConfig() const {
   }
   c.base_active = has("base");
   c.joint_damping = params.at("joint_damping").num;
+  // the chore's hierarchy, top first, one level per entry (Table 7.1), as controller tasks
+  auto task = [&](const std::string& name, const std::string& type, int level, const std::string& group = "",
+                  int side = kRight) {
+    TaskSpec t;
+    t.name = name, t.type = type, t.level = level, t.group = group, t.side = side;
+    c.tasks.push_back(t);
+  };
+  int level = 0;
+  for (const auto& h : hierarchy) {
+    ++level;
+    if (h == "cartesian_impedance") {
+      for (auto& t : c.cartesian) t.level = level;
+      if (c.cartesian.empty()) --level;
+    } else if (h == "joint_impedance") {
+      task("joint_impedance", "joint_impedance", level, "upper");
+    } else if (h == "joint_damping") {
+      task("joint_damping", "joint_damping", level, "upper");
+    } else if (h == "end_stops") {
+      task("end_stops", "end_stops", level, "upper");
+    } else if (h == "singularity_avoidance") {
+      int n = 0;
+      for (int side : {kRight, kLeft})
+        if (has(side == kRight ? "right_arm" : "left_arm"))
+          task(std::string("singularity_") + sideName(side), "singularity", level, "", side), ++n;
+      if (n == 0) --level;
+    } else if (h == "self_collision_avoidance") {
+      task("self_collision", "self_collision", level);
+    } else if (h == "environment_collision_avoidance") {
+      task("env_collision", "env_collision", level);
+    } else if (h == "torso_workspace") {
+      task("torso_workspace", "torso_workspace", level);
+    } else if (h == "platform_singularity_avoidance") {
+      if (has("base")) task("platform_singularity", "platform_singularity", 1);
+      --level;
+    }
+  }
   return c;
 }
 
