@@ -141,7 +141,9 @@ TEST(WholeBody, RuntimeProjectorsMatchTheReference) {
       EXPECT_LT((J1 * Mbar.ldlt().solve(tau)).norm(), 1e-9 * tau.norm());
       EXPECT_LT((J2 * Mbar.ldlt().solve(tau)).norm(), 1e-9 * tau.norm());
     }
-    if (kind == "none") EXPECT_GT((J1 * Mbar.ldlt().solve(tau)).norm(), 1e-3 * tau.norm());
+    if (kind == "none") {
+      EXPECT_GT((J1 * Mbar.ldlt().solve(tau)).norm(), 1e-3 * tau.norm());
+    }
   }
 }
 

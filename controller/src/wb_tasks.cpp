@@ -19,8 +19,8 @@ const std::vector<std::string>& knownTaskTypes() {
 }
 
 std::map<std::string, double> taskParamDefaults(const std::string& type) {
-  if (type == "joint_impedance") return {{"stiffness", 50}, {"damping_ratio", 0.7}};
-  if (type == "torso_impedance") return {{"stiffness", 300}, {"damping_ratio", 0.7}};
+  if (type == "joint_impedance") return {{"stiffness", 50}, {"damping_ratio", 0.7}, {"traj_duration", 0}};
+  if (type == "torso_impedance") return {{"stiffness", 300}, {"damping_ratio", 0.7}, {"traj_duration", 0}};
   if (type == "joint_damping") return {{"damping", 2.0}};
   if (type == "end_stops") return {{"stiffness", 400}, {"margin", 0.15}, {"damping_ratio", 0.7}, {"discontinuous", 0}};
   if (type == "singularity")
@@ -230,33 +230,45 @@ class JointTask : public Task {
         spring_(spring) {
     rows = max_rows;
     for (int r = 0; r < rows; ++r) J(r, coords_[r]) = 1.0;
-    target_.resize(rows);
-    for (int r = 0; r < rows; ++r) target_[r] = s.target.empty() ? q[coords_[r]] : s.target[r];
+    target1_.resize(rows);
+    for (int r = 0; r < rows; ++r) target1_[r] = s.target.empty() ? q[coords_[r]] : s.target[r];
+    target0_ = cur_ = target1_;
+    vel_ = VectorX::Zero(rows);
     keep_target = s.target.empty();
     if (spring) {
       k_ = param(s, "stiffness");
       xi_ = param(s, "damping_ratio");
+      T_ = param(s, "traj_duration");
     } else {
       d_ = param(s, "damping");
     }
   }
+  // a new target moves there from the previous task's current target in traj_duration, at
+  // constant velocity (a segment of a path; the damping acts on the velocity error)
   void inherit(const Task& o) override {
     Task::inherit(o);
     auto* j = dynamic_cast<const JointTask*>(&o);
-    if (keep_target && j && j->coords_ == coords_) target_ = j->target_;
+    if (!j || j->coords_ != coords_) return;
+    if (keep_target) target1_ = j->cur_;
+    target0_ = cur_ = j->cur_;
   }
   void update(const Ctx& c) override {
+    if (t_start_ < 0) t_start_ = c.t;
+    const double s = T_ > 0 ? std::clamp((c.t - t_start_) / T_, 0.0, 1.0) : 1.0;
+    const bool moving = T_ > 0 && s < 1.0;
     tau.setZero();
     V = 0;
     double e2 = 0, v2 = 0;
     for (int r = 0; r < rows; ++r) {
       const int k = coords_[r];
+      cur_[r] = target0_[r] + s * (target1_[r] - target0_[r]);
+      vel_[r] = moving ? (target1_[r] - target0_[r]) / T_ : 0.0;
       if (k < c.nb && !c.base) continue;
       const double qd = (*c.yd)[k];
       if (spring_) {
-        const double e = (*c.q)[k] - target_[r];
+        const double e = (*c.q)[k] - cur_[r];
         const double d = 2 * xi_ * std::sqrt(k_ * c.mbarDiag(k));
-        tau[k] = -k_ * e - d * qd;
+        tau[k] = -k_ * e - d * (qd - vel_[r]);
         V += 0.5 * k_ * e * e;
         e2 += e * e;
       } else {
@@ -270,8 +282,8 @@ class JointTask : public Task {
  private:
   std::vector<int> coords_;
   bool spring_;
-  VectorX target_;
-  double k_ = 0, xi_ = 0, d_ = 0;
+  VectorX target0_, target1_, cur_, vel_;
+  double k_ = 0, xi_ = 0, d_ = 0, T_ = 0, t_start_ = -1;
 };
 
 // ---- mechanical end stops (3.58), (3.59) ----------------------------------------------------

@@ -38,7 +38,9 @@ struct CartesianTaskConfig {
 // One task of the hierarchy other than a Cartesian impedance (those are CartesianTaskConfig).
 // Types and their parameters (defaults in taskParamDefaults()):
 //   joint_impedance, torso_impedance  group; stiffness [Nm/rad], damping_ratio; target (rad, one
-//                                     per joint of the group; empty: the posture at configuration)
+//                                     per joint of the group; empty: the posture at configuration
+//                                     or the previous task's target); traj_duration [s]: reach a
+//                                     new target from the previous one at constant velocity
 //   joint_damping                     group; damping [Nm s/rad]
 //   end_stops                         group; stiffness, margin [rad], damping_ratio   (3.58)-(3.59)
 //   singularity                       side; m0, stiffness                             (3.55)-(3.57)
