@@ -5,6 +5,7 @@
 
 #include "chore_msgs/joint_command_t.hpp"
 #include "chore_msgs/plant_disturbance_t.hpp"
+#include "chore_msgs/plant_tool_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
 
 namespace chore {
@@ -397,6 +398,30 @@ struct PlantNode::Impl {
     tau = VectorX::Zero(n);
     subs.push_back(lcm.subscribe(channels::kCommand, &Impl::onCommand, this));
     subs.push_back(lcm.subscribe(channels::kDisturbance, &Impl::onDisturbance, this));
+    subs.push_back(lcm.subscribe(channels::kTool, &Impl::onTool, this));
+  }
+
+  void onTool(const lcm::ReceiveBuffer* rb, const std::string&) {
+    chore_msgs::plant_tool_t m;
+    if (m.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size) || (m.side != 0 && m.side != 1)) {
+      ++dropped;
+      return;
+    }
+    if (!m.attach) {
+      plant.detachTool(m.side);
+      return;
+    }
+    Tool t;
+    t.mass = m.mass;
+    t.com = Eigen::Vector3d(m.com[0], m.com[1], m.com[2]);
+    t.tip = Eigen::Vector3d(m.tip[0], m.tip[1], m.tip[2]);
+    t.tip_radius = m.tip_radius;
+    if (!std::isfinite(t.mass) || t.mass < 0 || !t.com.allFinite() || !t.tip.allFinite() || !std::isfinite(t.tip_radius) ||
+        t.tip_radius < 0) {
+      ++dropped;
+      return;
+    }
+    plant.attachTool(m.side, t);
   }
 
   void onCommand(const lcm::ReceiveBuffer* rb, const std::string&) {

@@ -8,7 +8,8 @@ namespace chore {
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
 
-Plant::Plant(const Model& model, const PlantParams& params) : model_(model), params_(params), data_(model) {
+Plant::Plant(const Model& model, const PlantParams& params)
+    : model_(model), base_model_(model), params_(params), data_(model) {
   const int n = model_.nq;
   q_ = qd_ = tau_cmd_ = tau_applied_ = tau_total_ = VectorX::Zero(n);
   for (VectorX* v : {&k1q_, &k1v_, &k2q_, &k2v_, &k3q_, &k3v_, &k4q_, &k4v_, &qs_, &vs_, &Jrow_}) *v = VectorX::Zero(n);
@@ -46,14 +47,31 @@ void Plant::setContactBodies(const std::vector<std::string>& names) {
 }
 
 void Plant::attachTool(int side, const Tool& tool) {
-  const int f = tcp_frame_[side];
-  if (f < 0) throw ModelError("attachTool: the model has no TCP frame for this side");
-  if (tool.mass > 0) attachPayload(model_, f, tool.mass, tool.com);
+  if (tcp_frame_[side] < 0) throw ModelError("attachTool: the model has no TCP frame for this side");
+  tools_[side] = tool;
+  has_tool_[side] = true;
+  rebuildTools();
+}
+
+void Plant::detachTool(int side) {
+  has_tool_[side] = false;
+  rebuildTools();
+}
+
+void Plant::rebuildTools() {
+  model_ = base_model_;
+  for (int s = 0; s < 2; ++s)
+    if (has_tool_[s] && tools_[s].mass > 0) attachPayload(model_, tcp_frame_[s], tools_[s].mass, tools_[s].com);
   data_ = Data(model_);
-  if (tool.tip_radius > 0) {
-    const Frame& fr = model_.frames[f];
-    const Vector3d c = fr.placement.r + fr.placement.E.transpose() * tool.tip;
-    volumes_.push_back({std::string("tool_") + (side == 0 ? "right" : "left"), fr.body, false, tool.tip_radius, c, c, side});
+  std::vector<ContactVolume> keep;
+  for (const auto& cv : volumes_)
+    if (cv.name.rfind("tool_", 0) != 0) keep.push_back(cv);
+  volumes_ = keep;
+  for (int s = 0; s < 2; ++s) {
+    if (!has_tool_[s] || tools_[s].tip_radius <= 0) continue;
+    const Frame& fr = model_.frames[tcp_frame_[s]];
+    const Vector3d c = fr.placement.r + fr.placement.E.transpose() * tools_[s].tip;
+    volumes_.push_back({std::string("tool_") + (s == 0 ? "right" : "left"), fr.body, false, tools_[s].tip_radius, c, c, s});
   }
 }
 
@@ -132,7 +150,10 @@ void Plant::addContactForces(const VectorX& qd, bool record) {
       const Vector3d p = c - cv.radius * n;  // deepest point of the robot volume
       const Vector3d v = pointVelocity(model_, data_, cv.body, p, qd);
       const double vn = n.dot(v);
-      const double fn = std::max(0.0, params_.contact_stiffness * depth - params_.contact_damping * vn);
+      const bool soft = params_.tool_contact_stiffness > 0 && cv.name.rfind("tool_", 0) == 0;
+      const double k = soft ? params_.tool_contact_stiffness : params_.contact_stiffness;
+      const double dmp = soft ? params_.tool_contact_damping : params_.contact_damping;
+      const double fn = std::max(0.0, k * depth - dmp * vn);
       const Vector3d vt = v - vn * n;
       const Vector3d ft = -params_.friction * fn * vt / std::sqrt(vt.squaredNorm() + params_.friction_vreg * params_.friction_vreg);
       const Vector3d F = fn * n + ft;

@@ -15,6 +15,7 @@
 #include "cli_util.hpp"
 #include "chore/model.hpp"
 #include "params.hpp"
+#include "mission.hpp"
 #include "sim.hpp"
 
 using namespace chore;
@@ -29,6 +30,7 @@ const char* kTopHelp =
     "usage: chore COMMAND [options]\n"
     "\n"
     "commands:\n"
+    "  run \"COMMAND\"    a whole mission: \"wipe the window\", \"sweep the floor\", ... (chore run --help)\n"
     "  sim SCENARIO     simulate plant + controller on simulated time (chore sim --help)\n"
     "  model dump       dynamics of the robot model at a configuration, as JSON\n"
     "  bench NAME       benchmarks (chore bench --help)\n"
@@ -214,6 +216,7 @@ int main(int argc, char** argv) {
       std::cout << "chore 0.1.0\n";
       return 0;
     }
+    if (cmd == "run") return cmdRun(argc, argv);
     if (cmd == "sim") return cmdSim(argc, argv);
     if (cmd == "model") return cmdModel(argc, argv);
     if (cmd == "bench") return cmdBench(argc, argv);

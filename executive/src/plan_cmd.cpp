@@ -165,7 +165,7 @@ json planBaseJson(const BasePlanRequest& req, const std::string& map_path, unsig
 }
 
 json planToolJson(const std::string& chore, std::string target, const std::string& map_path,
-                  const std::string& kb_path, bool place_only) {
+                  const std::string& kb_path, bool place_only, const std::vector<Eigen::Vector3d>& avoid) {
   kb::KnowledgeBase kb(kb_path);
   const kb::ResolvedChore rc = kb.resolve(chore);
   if (target.empty()) {
@@ -227,7 +227,7 @@ json planToolJson(const std::string& chore, std::string target, const std::strin
     success = contact > 0 && reachable == contact;
     placement = {{"mode", "moving base along the strokes"}, {"reachable", reachable}, {"poses", contact}};
   } else {
-    const Placement pl = placeBase(tp, surf, ik, platform, 0.05, &volumes);
+    const Placement pl = placeBase(tp, surf, ik, platform, 0.05, &volumes, avoid);
     for (auto& pz : tp.poses) pz.base = pl.base;
     success = pl.success;
     if (pl.success) {

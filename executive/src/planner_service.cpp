@@ -49,7 +49,9 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
       if (!req.planner.empty()) b.planner = req.planner;
       j = planBaseJson(b, req.map, static_cast<unsigned>(req.seed), 0.03);
     } else if (req.kind == "place" || req.kind == "tool") {
-      j = planToolJson(req.chore, req.target, req.map, kb_path_, req.kind == "place");
+      std::vector<Eigen::Vector3d> avoid;
+      for (int k = 0; k < req.n_avoid; ++k) avoid.emplace_back(req.avoid[k][0], req.avoid[k][1], req.avoid[k][2]);
+      j = planToolJson(req.chore, req.target, req.map, kb_path_, req.kind == "place", avoid);
     } else {
       throw UsageError("unknown request kind '" + req.kind + "' (base, place, tool)");
     }

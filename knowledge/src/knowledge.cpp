@@ -859,10 +859,23 @@ ControllerConfig ResolvedChore::controllerConfig() const {
   c.base_active = has("base");
   c.joint_damping = params.at("joint_damping").num;
   // the chore's hierarchy, top first, one level per entry (Table 7.1), as controller tasks
+  auto num = [&](const char* k) { return params.at(k).num; };
   auto task = [&](const std::string& name, const std::string& type, int level, const std::string& group = "",
                   int side = kRight) {
     TaskSpec t;
     t.name = name, t.type = type, t.level = level, t.group = group, t.side = side;
+    if (type == "joint_impedance")
+      t.params = {{"stiffness", num("joint_impedance.stiffness")}, {"damping_ratio", num("joint_impedance.damping_ratio")}};
+    else if (type == "end_stops")
+      t.params = {{"stiffness", num("end_stops.stiffness")}, {"margin", std::max(1e-3, num("end_stops.margin"))}};
+    else if (type == "singularity")
+      t.params = {{"m0", std::max(1e-4, num("singularity_avoidance.threshold"))}};
+    else if (type == "self_collision")
+      t.params = {{"f_max", num("self_collision.force_max")}, {"d0", num("self_collision.d0")},
+                  {"d1", 0.5 * num("self_collision.d0")}, {"damping_ratio", num("self_collision.damping_ratio")}};
+    else if (type == "env_collision")
+      t.params = {{"f_max", num("environment_collision.force_max")}, {"d0", num("environment_collision.d0")},
+                  {"d1", 0.5 * num("environment_collision.d0")}};
     c.tasks.push_back(t);
   };
   int level = 0;

@@ -205,6 +205,12 @@ const std::vector<ParamSpec>& schema() {
       {"chore", "monitor.force_saturation_time", V::Number, 0, "s", mkNum(3), 0.01, 600, false, "",
        "force limit saturated longer than this is a detection"},
       {"chore", "monitor.max_retries", V::Number, 0, "-", mkNum(2), 0, 20, false, "integer", "replans before giving up"},
+      {"chore", "monitor.contact_loss_time", V::Number, 0, "s", mkNum(0.5), 0.01, 600, false, "",
+       "no contact force while the path is in contact for this long is a contact loss"},
+      {"chore", "monitor.contact_force_min", V::Number, 0, "N", mkNum(1), 0, 100, false, "",
+       "contact counts (and covers the surface) above this normal force"},
+      {"chore", "monitor.watchdog", V::Number, 0, "s", mkNum(0.1), 0.002, 10, false, "",
+       "controller silent when no status arrives for this long (sim time)"},
   };
   return s;
 }

@@ -443,7 +443,7 @@ bool VolumeChecker::free(const VectorX& q) const {
 }
 
 Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& ik, const CollisionChecker& platform,
-                    double min_margin, const VolumeChecker* volumes) {
+                    double min_margin, const VolumeChecker* volumes, const std::vector<Eigen::Vector3d>& avoid) {
   Placement pl;
   std::vector<int> contact;
   for (int i = 0; i < static_cast<int>(path.poses.size()); ++i)
@@ -475,6 +475,9 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
           const Vector3d base(xy.x(), xy.y(), std::atan2(-dir.y(), -dir.x()) + dh);
           ++pl.candidates;
           if (!platform.free(base)) continue;
+          bool avoided = false;
+          for (const auto& a : avoid) avoided |= (a.head<2>() - base.head<2>()).norm() < 0.25;
+          if (avoided) continue;
           int ok = 0;
           double margin = INFINITY;
           VectorX seed = ik.home();

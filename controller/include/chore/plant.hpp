@@ -26,6 +26,9 @@ struct PlantParams {
   double end_stop_damping = 30;      // [Nm s/rad]
   double contact_stiffness = 2e4;    // [N/m]
   double contact_damping = 150;      // [N s/m]
+  // a tool tip's own compliance (a wiper's rubber lip, bristles); 0: as the robot's volumes
+  double tool_contact_stiffness = 0; // [N/m]
+  double tool_contact_damping = 0;   // [N s/m]
   double friction = 0.3;             // Coulomb coefficient
   double friction_vreg = 0.01;       // regularization velocity [m/s]
   // 4-wheel steering: each wheel turns toward the direction its contact point moves; with a
@@ -61,7 +64,8 @@ struct ContactInfo {
 class Plant {
  public:
   Plant(const Model& model, const PlantParams& params);
-  void attachTool(int side, const Tool& tool);  // configuration time
+  void attachTool(int side, const Tool& tool);  // between steps (rebuilds the model)
+  void detachTool(int side);
   void addSurface(const Surface& s);
   // Which robot volumes touch the scene: by default all but the base's.
   void setContactBodies(const std::vector<std::string>& volume_names);
@@ -83,6 +87,7 @@ class Plant {
   // Force and torque the environment exerts on the tool/hand, in the TCP frame (wrist F/T).
   Vector6d tcpWrench(int side) const { return ft_[side]; }
   const std::vector<ContactInfo>& contacts() const { return contacts_; }
+  bool hasTool(int side) const { return has_tool_[side]; }
   double energy();  // kinetic + gravitational [J]
   // steering angle (base frame) and rate of wheel k (0..3; 0 without wheels) [rad, rad/s]
   double steerAngle(int k) const { return k < static_cast<int>(steer_.size()) ? steer_[k] : 0.0; }
@@ -105,7 +110,10 @@ class Plant {
   void derivative(double t, const VectorX& q, const VectorX& qd, VectorX& qdd, bool record);
   void addContactForces(const VectorX& qd, bool record);
 
-  Model model_;
+  Model model_, base_model_;
+  std::array<Tool, 2> tools_;
+  std::array<bool, 2> has_tool_{false, false};
+  void rebuildTools();
   PlantParams params_;
   Data data_;
   double t_ = 0;

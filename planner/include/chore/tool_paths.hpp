@@ -111,8 +111,11 @@ struct Placement {
 // and heading), keep the free ones, score by the fraction of tool poses the IK reaches with
 // joint-limit margin, then verify the best on every pose.
 // With volumes, every verified pose must also leave the arm and torso volumes free.
+// avoid: base poses that failed before (a stalled mission re-places the base): candidates
+// within 0.25 m of one are skipped.
 Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& ik, const CollisionChecker& platform,
-                    double min_margin = 0.05, const VolumeChecker* volumes = nullptr);
+                    double min_margin = 0.05, const VolumeChecker* volumes = nullptr,
+                    const std::vector<Eigen::Vector3d>& avoid = {});
 
 // A collision-free motion of the tool's working point (approach or retreat), planned with OMPL
 // (RRTConnect in R^3, deterministic simplification) against the map: a sphere of the given

@@ -1,0 +1,1036 @@
+#include "mission.hpp"
+
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <lcm/lcm-cpp.hpp>
+#include <set>
+#include <sstream>
+#include <unordered_set>
+
+#include "chore/controller.hpp"
+#include "chore/knowledge.hpp"
+#include "chore/nodes.hpp"
+#include "chore/planner.hpp"
+#include "chore/plant.hpp"
+#include "chore_msgs/controller_status_t.hpp"
+#include "chore_msgs/plan_request_t.hpp"
+#include "chore_msgs/plan_response_t.hpp"
+#include "chore_msgs/plant_tool_t.hpp"
+#include "chore_msgs/robot_state_t.hpp"
+#include "cli_util.hpp"
+#include "plan_api.hpp"
+#include "planner_service.hpp"
+#include "sim.hpp"
+
+namespace chore::cli {
+
+using nlohmann::json;
+using Eigen::Vector3d;
+
+inline constexpr const char* kEventChannel = "CHORE_MISSION_EVENT";
+
+// ---- commands -----------------------------------------------------------------------------
+namespace {
+
+std::vector<std::string> words(const std::string& text) {
+  std::vector<std::string> w;
+  std::string cur;
+  for (char ch : text) {
+    const char c = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    if (std::isalnum(static_cast<unsigned char>(c)) || c == '_') {
+      cur += c;
+    } else if (!cur.empty()) {
+      w.push_back(cur);
+      cur.clear();
+    }
+  }
+  if (!cur.empty()) w.push_back(cur);
+  return w;
+}
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string x;
+  while (std::getline(ss, x, sep))
+    if (!x.empty()) out.push_back(x);
+  return out;
+}
+
+std::string joinList(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+
+}  // namespace
+
+ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb) {
+  const auto w = words(text);
+  if (w.empty()) throw UsageError("empty command (try \"wipe the window\")");
+  if (w.size() == 1 && (w[0] == "stop" || w[0] == "status")) return {w[0], "", ""};
+  static const std::set<std::string> stop = {"the", "a", "an", "please", "in", "on", "of", "my", "room", "now", "up", "and"};
+  // verbs -> the chores' activity classes
+  static const std::map<std::string, std::string> verbs = {{"wipe", "wiping"},   {"wash", "wiping"},   {"sweep", "sweeping"},
+                                                          {"clean", ""},         {"scrub", "cleaning"}, {"brush", "cleaning"}};
+  std::vector<kb::Entity> chores, targets, tools;
+  for (const auto& e : kb.list()) {
+    if (e.kind == "chore") chores.push_back(e);
+    if (e.kind == "target") targets.push_back(e);
+    if (e.kind == "tool") tools.push_back(e);
+  }
+  std::set<std::string> target_words, classes;
+  for (const auto& t : targets) {
+    classes.insert(t.cls);
+    for (const auto& x : split(t.name, '_')) target_words.insert(x);
+  }
+  std::string verb_class;
+  bool have_verb = false;
+  std::vector<std::string> objs;
+  std::string cls;
+  for (const auto& x : w) {
+    if (stop.count(x)) continue;
+    if (verbs.count(x)) {
+      have_verb = true;
+      verb_class = verbs.at(x);
+      continue;
+    }
+    if (x == "living") {  // "living room window"
+      objs.push_back(x);
+      continue;
+    }
+    std::string s = x;
+    if (s.size() > 3 && s.back() == 's' && !classes.count(s) && classes.count(s.substr(0, s.size() - 1))) s.pop_back();
+    if (classes.count(s)) {
+      cls = s;
+      objs.push_back(s);
+      continue;
+    }
+    if (target_words.count(s)) {
+      objs.push_back(s);
+      continue;
+    }
+    std::vector<std::string> kc, ko;
+    for (const auto& c : chores) kc.push_back(c.name);
+    for (const auto& t : targets) ko.push_back(t.name);
+    throw UsageError("unknown word '" + x + "' in \"" + text + "\"; known chores: " + joinList(kc) +
+                     "; known objects: " + joinList(ko) + " (e.g. \"wipe the window\", \"sweep the floor\", \"clean the mug\")");
+  }
+  // candidate chores: by the object's class, then by the verb's activity
+  std::vector<const kb::Entity*> cand;
+  for (const auto& c : chores) {
+    const std::string tc = c.at("target_class").str;
+    if (!cls.empty() && tc != cls) continue;
+    if (have_verb && !verb_class.empty() && c.cls != verb_class) continue;
+    cand.push_back(&c);
+  }
+  if (cand.empty()) {
+    std::vector<std::string> kc;
+    for (const auto& c : chores) kc.push_back(c.name + " (" + c.at("target_class").str + ")");
+    throw UsageError("no chore does \"" + text + "\"; known chores: " + joinList(kc));
+  }
+  if (cand.size() > 1) {
+    std::vector<std::string> kc;
+    for (const auto* c : cand) kc.push_back(c->name);
+    throw UsageError("\"" + text + "\" is ambiguous: " + joinList(kc) + " (name the object)");
+  }
+  const kb::Entity& chore = *cand.front();
+  const kb::ResolvedChore rc = kb.resolve(chore.name);
+  if (rc.targets.empty()) throw UsageError("chore " + chore.name + " has no target of class " + rc.target_class);
+  // a target whose name words (other than the class) are all in the command; else the first
+  std::string target = rc.targets.front();
+  int best = 0;
+  for (const auto& t : rc.targets) {
+    int score = 0;
+    bool all = true;
+    for (const auto& part : split(t, '_')) {
+      if (part == rc.target_class) continue;
+      const bool in = std::find(objs.begin(), objs.end(), part) != objs.end();
+      all &= in;
+      score += in;
+    }
+    if (score > best && all) best = score, target = t;
+  }
+  // qualifiers that match no target of this chore
+  for (const auto& o : objs) {
+    if (o == rc.target_class) continue;
+    bool used = false;
+    for (const auto& part : split(target, '_')) used |= part == o;
+    if (!used) {
+      throw UsageError("\"" + o + "\" names no " + rc.target_class + " for " + chore.name + " (candidates: " + joinList(rc.targets) + ")");
+    }
+  }
+  return {"chore", chore.name, target};
+}
+
+// ---- the mission ------------------------------------------------------------------------
+namespace {
+
+// The mission's plant: the tool tip is compliant like a wiper's rubber lip or bristles (3 kN/m);
+// the robot's own volumes meet the scene stiffly
+PlantParams missionPlant() {
+  PlantParams pp;
+  pp.tool_contact_stiffness = 3000;
+  pp.tool_contact_damping = 60;
+  return pp;
+}
+
+Vector3d v3(const kb::Value& v) { return Vector3d(v.vec[0], v.vec[1], v.vec[2]); }
+Vector3d jv3(const json& a) { return Vector3d(a[0].get<double>(), a[1].get<double>(), a[2].get<double>()); }
+
+double peakRssMb() {
+  struct rusage ru;
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_maxrss / 1024.0;
+}
+
+// Coverage on a surface raster (1 cm): the cells the planned contact path sweeps with the
+// tool's footprint (a disk of the footprint's width), and those swept while the wrist sensor
+// measured contact.
+struct Coverage {
+  Vector3d c = Vector3d::Zero(), u = Vector3d::UnitX(), v = Vector3d::UnitY(), n = Vector3d::UnitZ();
+  double cell = 0.01, radius = 0.05;
+  std::unordered_set<long> planned, done;
+  static long key(int i, int j) { return (static_cast<long>(i) << 32) ^ static_cast<unsigned>(j); }
+  void stamp(std::unordered_set<long>& s, const Vector3d& p) {
+    const Vector3d d = p - c;
+    const double a = d.dot(u), b = d.dot(v);
+    const int r = static_cast<int>(std::ceil(radius / cell));
+    const int i0 = static_cast<int>(std::floor(a / cell)), j0 = static_cast<int>(std::floor(b / cell));
+    for (int i = -r; i <= r; ++i)
+      for (int j = -r; j <= r; ++j)
+        if ((i * i + j * j) * cell * cell <= radius * radius) s.insert(key(i0 + i, j0 + j));
+  }
+  void plannedSegment(const Vector3d& a, const Vector3d& b) {
+    const int n = std::max(1, static_cast<int>((b - a).norm() / cell));
+    for (int k = 0; k <= n; ++k) stamp(planned, a + (b - a) * (double(k) / n));
+  }
+  double fraction() const {
+    if (planned.empty()) return 0;
+    size_t hit = 0;
+    for (long k : done) hit += planned.count(k);
+    return double(hit) / planned.size();
+  }
+};
+
+struct Waypoint {
+  double t;
+  Vector3d ref, contact, base;
+  Eigen::Quaterniond q;
+  bool in_contact;
+};
+
+class Mission {
+ public:
+  Mission(const MissionRequest& req, const ParsedCommand& pc)
+      : req_(req),
+        kbp_(req.kb_path.empty() ? kb::KnowledgeBase::defaultPath() : req.kb_path),
+        model_(loadUrdf(defaultUrdfPath())),
+        plant_(model_, missionPlant()),
+        lcm_("memq://") {
+    if (!lcm_.good()) throw std::runtime_error("cannot create the in-process LCM (memq://)");
+    kb::KnowledgeBase kb(kbp_);
+    rc_ = kb.resolve(pc.chore);
+    target_name_ = pc.target;
+    target_ = kb.get(pc.target);
+    tool_ = kb.get(rc_.tool);
+    chore_ = pc.chore;
+    auto P = [&](const char* k) { return rc_.params.at(k).num; };
+    tol_ = P("monitor.position_tolerance");
+    stall_T_ = P("monitor.stall_time");
+    conflict_ratio_ = P("monitor.conflict_ratio");
+    force_sat_T_ = P("monitor.force_saturation_time");
+    max_retries_ = static_cast<int>(P("monitor.max_retries"));
+    contact_loss_T_ = P("monitor.contact_loss_time");
+    contact_min_ = P("monitor.contact_force_min");
+    watchdog_ = P("monitor.watchdog");
+    force_limit_ = rc_.params.at("cartesian.force_limit.upper").vec[0];
+    if (rc_.target_class == "floor") force_limit_ = -rc_.params.at("cartesian.force_limit.lower").vec[2];
+    buildPlant();
+    if (!req.log_path.empty()) {
+      log_ = std::make_unique<lcm::LogFile>(req.log_path, "w");
+      if (!log_->good()) throw UsageError("cannot write log file '" + req.log_path + "'");
+    }
+    lcm_.subscribe(".*", &Mission::onAny, this);
+    ctrl_ = std::make_unique<ControllerNode>(lcm_, model_);
+    pnode_ = std::make_unique<PlantNode>(lcm_, plant_);
+    planner_ = std::make_unique<PlannerService>(lcm_, kbp_);
+    lcm_.subscribe(channels::kStatus, &Mission::onStatus, this);
+    lcm_.subscribe(channels::kState, &Mission::onState, this);
+    lcm_.subscribe(kPlanResponseChannel, &Mission::onPlan, this);
+  }
+
+  json run();
+
+ private:
+  // ---- plant and scene
+  void buildPlant() {
+    const auto scene = planner::loadSceneDescription(planner::defaultScenePath());
+    Surface floor;
+    floor.name = "floor";
+    plant_.addSurface(floor);
+    const Vector3d mid = 0.5 * (scene.min + scene.max);
+    for (const auto& b : scene.boxes) {
+      if (b.name == "mug") continue;  // the brush works inside it: no solid box there
+      Surface s;
+      s.type = Surface::Box;
+      s.name = b.name;
+      s.point = b.center;
+      s.R = Eigen::AngleAxisd(b.yaw, Vector3d::UnitZ()).toRotationMatrix();
+      s.half = 0.5 * b.size;
+      // outer walls thickened outward (the inner faces stay): the penalty contact of a thin box
+      // pushes a volume that got past its middle out through the far side
+      for (int ax = 0; ax < 2; ++ax)
+        if (s.half[ax] < 0.1 && std::abs(b.center[ax] - mid[ax]) > 0.45 * (scene.max[ax] - scene.min[ax])) {
+          const double sgn = b.center[ax] > mid[ax] ? 1 : -1;
+          s.point[ax] += sgn * 0.25;
+          s.half[ax] += 0.25;
+        }
+      plant_.addSurface(s);
+    }
+    if (req_.variant == "blocked") {
+      // a chair with a high back next to the window, not in the map: the first placement's
+      // arm runs into it on the window's right part
+      Surface chair;
+      chair.type = Surface::Box;
+      chair.name = "chair";
+      chair.point = chairCenter();
+      chair.half = Vector3d(0.2, 0.2, 0.7);
+      plant_.addSurface(chair);
+    }
+    q_ = homePosture(model_);
+    const Vector3d dock = homeDockPose();
+    q_.head<3>() = dock;
+    plant_.setState(q_, VectorX::Zero(model_.nq));
+  }
+  // where the robot stands to take the tool from its storage: 0.9 m from it toward the middle
+  // of the home, facing it
+  Vector3d pickupPose() const {
+    kb::KnowledgeBase kb(kbp_);
+    const std::string storage = tool_.at("storage").str.empty() ? "tool_corner" : tool_.at("storage").str;
+    const Vector3d p = v3(kb.get(storage).at("position"));
+    const auto scene = planner::loadSceneDescription(planner::defaultScenePath());
+    Eigen::Vector2d dir = (0.5 * (scene.min + scene.max)).head<2>() - p.head<2>();
+    dir.normalize();
+    const Eigen::Vector2d xy = p.head<2>() + 0.9 * dir;
+    return Vector3d(xy.x(), xy.y(), std::atan2(-dir.y(), -dir.x()));
+  }
+  Vector3d chairCenter() const {
+    const Vector3d p = v3(target_.at("position")), n = v3(target_.at("surface_normal"));
+    const Vector3d u = Vector3d::UnitZ().cross(n).normalized();
+    return p + 0.3 * n - 0.35 * u + Vector3d(0, 0, 0.7 - p.z());
+  }
+
+  // ---- LCM
+  void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) {
+    if (!log_) return;
+    lcm::LogEvent ev;
+    ev.eventnum = 0;
+    ev.timestamp = now_us_;
+    ev.channel = ch;
+    ev.datalen = rb->data_size;
+    ev.data = rb->data;
+    log_->writeEvent(&ev);
+  }
+  void onStatus(const lcm::ReceiveBuffer* rb, const std::string&) {
+    if (status_.decode(rb->data, 0, rb->data_size) < 0) return;
+    last_status_t_ = status_.utime * 1e-6;
+    have_status_ = true;
+    monitor();
+  }
+  void onState(const lcm::ReceiveBuffer* rb, const std::string&) { state_.decode(rb->data, 0, rb->data_size); }
+  void onPlan(const lcm::ReceiveBuffer* rb, const std::string&) {
+    chore_msgs::plan_response_t r;
+    if (r.decode(rb->data, 0, rb->data_size) < 0) return;
+    if (r.request_id == pending_id_) plan_resp_ = r, have_plan_ = true;
+  }
+  void event(const std::string& type, const json& detail) {
+    json e = {{"t", t_}, {"type", type}, {"phase", phase_name_}, {"detail", detail}};
+    events_.push_back(e);
+    chore_msgs::plan_response_t m{};  // mission events travel as JSON text on their own channel
+    m.version = chore_msgs::plan_response_t::VERSION;
+    m.utime = now_us_;
+    m.request_id = static_cast<int64_t>(events_.size());
+    m.status = 0;
+    m.reason = type;
+    m.result_json = e.dump();
+    lcm_.publish(kEventChannel, &m);
+    if (type != "phase") {
+      if (type == "decision") decisions_.push_back(e); else detections_.push_back(e);
+    }
+    if (req_.progress) {
+      std::fprintf(stderr, "%s[%7.2f s] %-10s %s %s\n", tty_ ? "\r" : "", t_, phase_name_.c_str(), type.c_str(), detail.dump().c_str());
+    }
+  }
+  // planner request through LCM; the service answers within the same dispatch
+  json plan(chore_msgs::plan_request_t r, std::string* why) {
+    r.version = chore_msgs::plan_request_t::VERSION;
+    r.utime = now_us_;
+    r.request_id = ++request_id_;
+    r.seed = req_.seed;
+    r.map = req_.map_path;
+    r.n_avoid = static_cast<int32_t>(r.avoid.size());
+    pending_id_ = r.request_id;
+    have_plan_ = false;
+    lcm_.publish(kPlanRequestChannel, &r);
+    for (int k = 0; k < 1000 && !have_plan_; ++k) lcm_.handleTimeout(0);
+    if (!have_plan_) {
+      *why = "no answer from the planner";
+      return nullptr;
+    }
+    if (plan_resp_.status != chore_msgs::plan_response_t::STATUS_OK) {
+      *why = plan_resp_.reason.empty() ? "planner status " + std::to_string(plan_resp_.status) : plan_resp_.reason;
+      return nullptr;
+    }
+    return json::parse(plan_resp_.result_json);
+  }
+
+  // ---- controller configurations
+  ControllerConfig baseConfig() {
+    ControllerConfig c = rc_.controllerConfig();
+    if (!holding_) c.tool_mass = {0, 0}, c.tool_com = {Vector3d::Zero(), Vector3d::Zero()}, c.tool_tip = {Vector3d::Zero(), Vector3d::Zero()};
+    c.config_id = ++config_id_;
+    c.status_rate_hz = 100;
+    c.base_active = true;
+    return c;
+  }
+  // drive: the base follows the path, the upper body holds its posture
+  void sendDrive(const Vector3d& base_target, double T) {
+    ControllerConfig c = baseConfig();
+    c.cartesian.clear();
+    c.tasks.clear();
+    TaskSpec b;
+    b.name = "base", b.type = "joint_impedance", b.level = 1, b.group = "base";
+    b.params = {{"stiffness", 1500}, {"damping_ratio", 1.0}, {"traj_duration", T}};
+    b.target = {base_target.x(), base_target.y(), base_target.z()};
+    TaskSpec post;
+    post.name = "posture", post.type = "joint_impedance", post.level = 2, post.group = "upper";
+    post.params = {{"stiffness", 150}, {"damping_ratio", 0.7}};
+    for (int k = 3; k < model_.nq; ++k) post.target.push_back(q_home_[k]);
+    TaskSpec d;
+    d.name = "joint_damping", d.type = "joint_damping", d.level = 3, d.group = "upper";
+    c.tasks = {b, post, d};
+    publish(c);
+  }
+  // work: the chore's hierarchy with the Cartesian reference, the base kept near its pose
+  void sendWork(const Vector3d& ref, const Eigen::Quaterniond& q, double T, const Vector3d& base, double base_T) {
+    ControllerConfig c = baseConfig();
+    std::vector<CartesianTaskConfig> keep;
+    for (auto& ct : c.cartesian) {
+      if (ct.side == kRight) {
+        ct.ref_pos = ref;
+        ct.ref_quat = q;
+        ct.traj_duration = T;
+        keep.push_back(ct);
+      } else if (rc_.target_class == "mug") {  // the left hand holds still
+        ct.ref_pos = left_hold_p_;
+        ct.ref_quat = left_hold_q_;
+        keep.push_back(ct);
+      }
+    }
+    c.cartesian = keep;
+    int lowest = 0;
+    for (const auto& t : c.tasks) lowest = std::max(lowest, t.level);
+    for (const auto& t : c.cartesian) lowest = std::max(lowest, t.level);
+    // The base on the top level with the Cartesian task: with no force sensing on the base
+    // (tau_r,ext = 0) the contact force would otherwise drive the admittance into the surface.
+    // On the floor it follows the strokes' base poses.
+    const bool base_moves = rc_.target_class == "floor";
+    (void)lowest;
+    TaskSpec b;
+    b.name = "base", b.type = "joint_impedance", b.group = "base";
+    b.level = 1;
+    b.params = {{"stiffness", 2000.0}, {"damping_ratio", 1.0}, {"traj_duration", base_moves ? base_T : 0.0}};
+    b.target = {base.x(), base.y(), base.z()};
+    c.tasks.push_back(b);
+    if (!has(rc_.actuators, "base")) c.base_active = true;  // drives there; holds it stiffly
+    publish(c);
+  }
+  static bool has(const std::vector<std::string>& v, const char* x) { return std::find(v.begin(), v.end(), x) != v.end(); }
+  void publish(const ControllerConfig& c) {
+    chore_msgs::controller_config_t m = configToMsg(c);
+    m.utime = now_us_;
+    lcm_.publish(channels::kConfig, &m);
+    last_config_ = c;
+  }
+  void toolMessage(bool attach) {
+    const std::string grasp = tool_.at("grasp").str;
+    for (int side : {kRight, kLeft}) {
+      if (!(grasp == "both" || grasp == sideName(side))) continue;
+      chore_msgs::plant_tool_t m{};
+      m.utime = now_us_;
+      m.side = side;
+      m.attach = attach;
+      m.mass = (grasp == "both" ? 0.5 : 1.0) * tool_.at("mass").num;
+      const Vector3d com = v3(tool_.at("com")), tip = v3(tool_.at("tcp_offset"));
+      for (int i = 0; i < 3; ++i) m.com[i] = com[i], m.tip[i] = tip[i];
+      m.tip_radius = side == kRight ? 0.02 : 0.0;
+      lcm_.publish(channels::kTool, &m);
+    }
+  }
+
+  // ---- monitoring: typed detections from the controller's status
+  void monitor();
+
+  // ---- phases
+  bool drivePhase(const std::string& name, const Vector3d& goal);
+  bool cartesianPhase(const std::string& name, const std::vector<Waypoint>& wps, size_t start, size_t* stalled_at);
+  bool settle(double T);
+  void step();  // one 1 kHz cycle of the whole system
+  bool failed(const std::string& why) {
+    if (failure_.empty()) failure_ = why;
+    return false;
+  }
+  void phaseBegin(const std::string& n) {
+    phase_name_ = n;
+    phase_t0_ = t_;
+    event("phase", {{"name", n}, {"status", "start"}});
+  }
+  void phaseEnd(bool ok, const json& detail = json::object()) {
+    json d = detail;
+    d["name"] = phase_name_;
+    d["status"] = ok ? "done" : "failed";
+    d["duration_s"] = t_ - phase_t0_;
+    event("phase", d);
+    phases_.push_back({{"name", phase_name_}, {"status", ok ? "done" : "failed"}, {"start_s", phase_t0_}, {"end_s", t_}});
+  }
+
+  const MissionRequest& req_;
+  std::string kbp_;
+  Model model_;
+  Plant plant_;
+  lcm::LCM lcm_;
+  std::unique_ptr<lcm::LogFile> log_;
+  std::unique_ptr<ControllerNode> ctrl_;
+  std::unique_ptr<PlantNode> pnode_;
+  std::unique_ptr<PlannerService> planner_;
+  kb::ResolvedChore rc_;
+  kb::Entity target_, tool_;
+  std::string chore_, target_name_;
+  VectorX q_, q_home_;
+  double t_ = 0;
+  int64_t now_us_ = 0;
+  long steps_ = 0;
+  chore_msgs::controller_status_t status_;
+  chore_msgs::robot_state_t state_;
+  bool have_status_ = false;
+  double last_status_t_ = 0;
+  chore_msgs::plan_response_t plan_resp_;
+  bool have_plan_ = false;
+  int64_t pending_id_ = -1, request_id_ = 0;
+  long config_id_ = 0;
+  ControllerConfig last_config_;
+  bool holding_ = false;
+  Vector3d left_hold_p_ = Vector3d::Zero();
+  Eigen::Quaterniond left_hold_q_ = Eigen::Quaterniond::Identity();
+  // monitor state
+  double tol_, stall_T_, conflict_ratio_, force_sat_T_, contact_loss_T_, contact_min_, watchdog_, force_limit_;
+  int max_retries_;
+  bool monitoring_ = false, in_contact_expected_ = false;
+  double stall_since_ = -1, conflict_since_ = -1, no_contact_since_ = -1, over_force_since_ = -1;
+  double S_at_stall_start_ = 0, stall_S_min_ = INFINITY;
+  bool stalled_ = false, silent_ = false, contact_lost_flag_ = false;
+  double max_force_ = 0, max_force_t_ = 0;
+  std::string max_force_phase_;
+  Coverage cov_;
+  bool coverage_on_ = false;
+  Vector3d surface_n_ = Vector3d::UnitZ();
+  // results
+  std::string phase_name_ = "init", failure_;
+  double phase_t0_ = 0;
+  json events_ = json::array(), detections_ = json::array(), decisions_ = json::array(), phases_ = json::array();
+  int replans_ = 0;
+  json replan_list_ = json::array();
+  bool tty_ = isatty(STDERR_FILENO);
+  double next_progress_ = 0;
+  std::string progress_line_;
+};
+
+void Mission::step() {
+  now_us_ = std::llround(t_ * 1e6);
+  pnode_->publishState();
+  while (lcm_.handleTimeout(0) > 0) {
+  }
+  plant_.step();
+  ++steps_;
+  t_ = steps_ * plant_.params().dt;
+  if (have_status_ && t_ - last_status_t_ > watchdog_ + 1e-9 && !silent_) {
+    silent_ = true;
+    event("controller_silent", {{"since_s", last_status_t_}, {"watchdog_s", watchdog_}});
+  }
+  if (req_.progress && t_ >= next_progress_) {
+    next_progress_ = t_ + (tty_ ? 0.25 : 5.0);
+    std::fprintf(stderr, "%s[%7.2f s] %-10s %s%s", tty_ ? "\r" : "", t_, phase_name_.c_str(), progress_line_.c_str(),
+                 tty_ ? "      " : "\n");
+  }
+}
+
+void Mission::monitor() {
+  if (!monitoring_) return;
+  const chore_msgs::controller_status_t& s = status_;
+  const double t = s.utime * 1e-6;
+  // tangential error (the reference sits behind the surface on purpose) and contact force
+  Vector3d e(s.tcp_pose[0][0] - s.tcp_ref[0][0], s.tcp_pose[0][1] - s.tcp_ref[0][1], s.tcp_pose[0][2] - s.tcp_ref[0][2]);
+  if (in_contact_expected_) e -= e.dot(surface_n_) * surface_n_;
+  const double err = e.norm();
+  const double fn = -s.wrench_estimate[0][0];  // the tool pushes along its x axis
+  if (fn > max_force_) max_force_ = fn, max_force_t_ = t, max_force_phase_ = phase_name_;
+  // the Cartesian task's level
+  int lvl = 0;
+  for (int k = 0; k < s.n_tasks; ++k)
+    if (s.task_name[k].rfind(chore_, 0) == 0) lvl = s.task_level[k];
+  const double S = lvl > 0 && lvl <= s.n_levels ? s.S[lvl - 1] : s.V;
+  // local minimum: error above tolerance, S of the task's level not falling, no motion
+  if (err > tol_ && s.E_kin < 0.05) {
+    if (stall_since_ < 0) stall_since_ = t, S_at_stall_start_ = S;
+    if (!stalled_ && t - stall_since_ >= stall_T_ && S >= 0.98 * S_at_stall_start_) {
+      stalled_ = true;
+      event("local_minimum", {{"error_m", err}, {"level", lvl}, {"S", S}, {"S_at_start", S_at_stall_start_}, {"E_kin", s.E_kin},
+                              {"for_s", t - stall_since_}});
+    }
+  } else {
+    stall_since_ = -1;
+  }
+  // conflict: the task's level starved by the levels above
+  if (lvl > 1 && s.level_r[lvl - 1] < conflict_ratio_ && err > tol_) {
+    if (conflict_since_ < 0) conflict_since_ = t;
+    if (!stalled_ && t - conflict_since_ >= stall_T_) {
+      stalled_ = true;
+      event("conflict", {{"level", lvl}, {"r", s.level_r[lvl - 1]}, {"error_m", err}});
+    }
+  } else {
+    conflict_since_ = -1;
+  }
+  if (in_contact_expected_) {
+    if (fn < contact_min_) {
+      if (no_contact_since_ < 0) no_contact_since_ = t;
+      if (!contact_lost_flag_ && t - no_contact_since_ >= contact_loss_T_) {
+        contact_lost_flag_ = true;
+        event("contact_lost", {{"force_N", fn}, {"for_s", t - no_contact_since_}});
+      }
+    } else {
+      no_contact_since_ = -1;
+      contact_lost_flag_ = false;
+    }
+    if (std::isfinite(force_limit_) && fn > 1.05 * force_limit_) {
+      if (over_force_since_ < 0) over_force_since_ = t;
+      if (t - over_force_since_ >= force_sat_T_) {
+        event("force_limit_exceeded", {{"force_N", fn}, {"limit_N", force_limit_}});
+        over_force_since_ = t;
+      }
+    } else {
+      over_force_since_ = -1;
+    }
+  }
+  if (coverage_on_ && fn >= contact_min_) cov_.stamp(cov_.done, Vector3d(s.tcp_pose[0][0], s.tcp_pose[0][1], s.tcp_pose[0][2]));
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "err %5.1f cm  F %5.1f N  S1 %7.3f J  coverage %5.1f %%", 100 * err, fn, S,
+                coverage_on_ ? 100 * cov_.fraction() : 0.0);
+  progress_line_ = buf;
+}
+
+bool Mission::settle(double T) {
+  const double t_end = t_ + T;
+  while (t_ < t_end) {
+    step();
+    if (silent_) return failed("controller silent");
+  }
+  return true;
+}
+
+bool Mission::drivePhase(const std::string& name, const Vector3d& goal) {
+  phaseBegin(name);
+  chore_msgs::plan_request_t r{};
+  r.kind = "base";
+  r.has_start = 1;
+  for (int i = 0; i < 3; ++i) r.start[i] = plant_.q()[i], r.goal[i] = goal[i];
+  r.has_goal = 1;
+  std::string why;
+  json p = plan(r, &why);
+  for (int retry = 0; p.is_null() && retry < max_retries_; ++retry) {
+    event("planner_failed", {{"request", "base"}, {"reason", why}});
+    event("decision", {{"action", "retry the base plan"}, {"attempt", retry + 2}});
+    r.seed = req_.seed + retry + 1;
+    p = plan(r, &why);
+  }
+  if (p.is_null()) {
+    event("planner_failed", {{"request", "base"}, {"reason", why}});
+    phaseEnd(false);
+    return failed("planner failed: " + why);
+  }
+  const auto& traj = p["trajectory"];
+  const double dt_seg = traj.size() > 1 ? traj[1]["t"].get<double>() - traj[0]["t"].get<double>() : 0.1;
+  for (size_t k = 1; k < traj.size(); ++k) {
+    const Vector3d target = jv3(traj[k]["pose"]);
+    sendDrive(target, dt_seg);
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "driving %3.0f %%", 100.0 * k / traj.size());
+    progress_line_ = buf;
+    if (!settle(dt_seg)) return false;
+  }
+  sendDrive(goal, 0.0);
+  // settle at the goal
+  for (int k = 0; k < 40; ++k) {
+    if (!settle(0.1)) return false;
+    Vector3d e = plant_.q().head<3>() - goal;
+    e.z() = std::remainder(e.z(), 2 * M_PI);
+    if (e.head<2>().norm() < 0.02 && std::abs(e.z()) < 0.03) break;
+  }
+  Vector3d e = plant_.q().head<3>() - goal;
+  e.z() = std::remainder(e.z(), 2 * M_PI);
+  phaseEnd(true, {{"path_length_m", p["length"]}, {"final_error_m", e.head<2>().norm()}, {"final_heading_error_rad", std::abs(e.z())}});
+  return true;
+}
+
+// follows the waypoints with the Cartesian reference; stops early on a local minimum or
+// conflict and reports where
+bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint>& wps, size_t start, size_t* stalled_at) {
+  if (start == 0) phaseBegin(name);
+  monitoring_ = true;
+  stalled_ = false;
+  stall_since_ = -1;
+  for (size_t k = start; k < wps.size(); ++k) {
+    const double T = k + 1 < wps.size() ? wps[k + 1].t - wps[k].t : 0.5;
+    double seg = std::max(T, 1e-3);
+    if (k == start) {
+      // from wherever the tool is now: at most 0.1 m/s and 0.4 rad/s
+      const Vector3d p(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]);
+      const Eigen::Quaterniond q(status_.tcp_pose[0][3], status_.tcp_pose[0][4], status_.tcp_pose[0][5], status_.tcp_pose[0][6]);
+      seg = std::max({seg, 1.0, (p - wps[k].ref).norm() / 0.1, q.angularDistance(wps[k].q) / 0.4});
+    }
+    in_contact_expected_ = wps[k].in_contact && name == "execute";
+    sendWork(wps[k].ref, wps[k].q, seg, wps[k].base, seg);
+    if (!settle(seg)) return false;
+    if (name == "execute") {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, " | path %3.0f %%", 100.0 * (k + 1) / wps.size());
+      progress_line_ += buf;
+    }
+    if (stalled_) {
+      *stalled_at = k;
+      return false;
+    }
+  }
+  // converge at the last waypoint
+  for (int i = 0; i < 20 && !stalled_; ++i) {
+    if (!settle(0.1)) return false;
+    Vector3d e(status_.tcp_pose[0][0] - status_.tcp_ref[0][0], status_.tcp_pose[0][1] - status_.tcp_ref[0][1],
+               status_.tcp_pose[0][2] - status_.tcp_ref[0][2]);
+    if (in_contact_expected_) e -= e.dot(surface_n_) * surface_n_;
+    if (e.norm() < tol_) break;
+  }
+  if (stalled_) {
+    *stalled_at = wps.size() - 1;
+    return false;
+  }
+  in_contact_expected_ = false;
+  *stalled_at = wps.size();
+  return true;
+}
+
+json Mission::run() {
+  const auto wall0 = std::chrono::steady_clock::now();
+  q_home_ = homePosture(model_);
+  // hold where it stands until the first status arrives
+  sendDrive(plant_.q().head<3>(), 0.0);
+  settle(0.2);
+  bool ok = true;
+  json plan_tool;
+  std::vector<Waypoint> approach, path, retreat;
+  Vector3d place = Vector3d::Zero();
+  std::vector<Vector3d> failed_bases;
+  const Vector3d n = v3(target_.at("surface_normal"));
+  surface_n_ = n.norm() > 0 ? Vector3d(n.normalized()) : Vector3d::UnitZ();
+  auto planTool = [&](bool replan) {
+    phaseBegin(replan ? "replan" : "plan");
+    chore_msgs::plan_request_t r{};
+    r.kind = "tool";
+    r.chore = chore_;
+    r.target = target_name_;
+    for (const auto& b : failed_bases) r.avoid.push_back({b.x(), b.y(), b.z()});
+    std::string why;
+    plan_tool = plan(r, &why);
+    if (plan_tool.is_null()) {
+      event("planner_failed", {{"request", "tool"}, {"reason", why}});
+      phaseEnd(false);
+      return failed("planner failed: " + why);
+    }
+    approach.clear(), path.clear(), retreat.clear();
+    const auto& P = plan_tool["path"];
+    auto quat = [](const json& a) { return Eigen::Quaterniond(a[0].get<double>(), a[1].get<double>(), a[2].get<double>(), a[3].get<double>()); };
+    for (const auto& pz : P)
+      path.push_back({pz["t"].get<double>(), jv3(pz["reference"]), jv3(pz["contact"]), jv3(pz["base"]), quat(pz["quat"]), pz["in_contact"].get<bool>()});
+    if (plan_tool["placement"].contains("base")) place = jv3(plan_tool["placement"]["base"]);
+    else if (!path.empty()) place = path.front().base;
+    const double speed = rc_.params.at("path.speed").num;
+    auto motion = [&](const json& m, std::vector<Waypoint>& out, bool approaching) {
+      if (m.is_null()) return;
+      double t = 0;
+      Vector3d prev = jv3(m["points"][0]);
+      const size_t npts = m["points"].size();
+      for (size_t i = 0; i < npts; ++i) {
+        const Vector3d p = jv3(m["points"][i]);
+        // the last piece onto the surface slowly (2 cm/s): no impact
+        t += (p - prev).norm() / (approaching && i + 1 == npts ? std::min(speed, 0.02) : speed);
+        prev = p;
+        const Waypoint& ref = approaching ? path.front() : path.back();
+        out.push_back({t, p, p, ref.base, ref.q, false});
+      }
+    };
+    if (plan_tool.contains("approach")) motion(plan_tool["approach"], approach, true);
+    if (plan_tool.contains("retreat")) motion(plan_tool["retreat"], retreat, false);
+    // coverage raster on the surface (kept across replans: what was wiped stays wiped)
+    if (replan) {
+      phaseEnd(true, {{"placement", plan_tool["placement"]}, {"poses", path.size()}});
+      return true;
+    }
+    cov_ = Coverage();
+    cov_.n = surface_n_;
+    cov_.c = v3(target_.at("position"));
+    cov_.u = std::abs(surface_n_.z()) > 0.9 ? Vector3d::UnitX() : Vector3d(Vector3d::UnitZ().cross(surface_n_).normalized());
+    cov_.v = surface_n_.cross(cov_.u);
+    cov_.radius = 0.5 * tool_.at("footprint").vec[0];
+    for (size_t k = 1; k < path.size(); ++k)
+      if (path[k].in_contact && path[k - 1].in_contact) cov_.plannedSegment(path[k - 1].contact, path[k].contact);
+    phaseEnd(true, {{"placement", plan_tool["placement"]}, {"poses", path.size()}, {"planned_coverage", plan_tool["coverage"]}});
+    return true;
+  };
+
+  for (const auto& step_name : rc_.steps) {
+    if (!ok) break;
+    if (step_name == "fetch_tool") {
+      const Vector3d at = pickupPose();
+      ok = drivePhase("fetch_tool", at);
+      if (ok) {
+        toolMessage(true);
+        holding_ = true;
+        sendDrive(at, 0.0);
+        ok = settle(1.0);
+        event("decision", {{"action", "grasped the tool"}, {"tool", rc_.tool}});
+      }
+    } else if (step_name == "drive") {
+      ok = planTool(false);
+      if (ok) ok = drivePhase("drive", place);
+    } else if (step_name == "place_base") {
+      // the drive ends on the placement; check it
+      phaseBegin("place_base");
+      Vector3d e = plant_.q().head<3>() - place;
+      e.z() = std::remainder(e.z(), 2 * M_PI);
+      phaseEnd(true, {{"base", {plant_.q()[0], plant_.q()[1], plant_.q()[2]}}, {"error_m", e.head<2>().norm()}});
+    } else if (step_name == "approach") {
+      if (rc_.target_class == "mug") {
+        Eigen::Matrix3d R;
+        Data d(model_);
+        forwardKinematics(model_, d, plant_.q());
+        framePose(model_, d, model_.frameId("left_tcp"), R, left_hold_p_);
+        left_hold_q_ = Eigen::Quaterniond(R);
+      }
+      size_t at = 0;
+      ok = cartesianPhase("approach", approach, 0, &at);
+      phaseEnd(ok);
+    } else if (step_name == "execute") {
+      coverage_on_ = true;
+      size_t at = 0;
+      size_t start = 0;
+      int retries = 0;
+      phaseBegin("execute");
+      while (true) {
+        const bool done = cartesianPhase("execute", path, start, &at);
+        if (done) break;
+        if (!failure_.empty()) {
+          ok = false;
+          break;
+        }
+        // a local minimum or conflict at the TCP: re-place the base and replan
+        if (retries >= max_retries_) {
+          event("decision", {{"action", "hold and stop"}, {"reason", "still stuck after " + std::to_string(retries) + " replans"}});
+          ok = failed("stuck at path pose " + std::to_string(at) + " after " + std::to_string(retries) + " replans");
+          break;
+        }
+        ++retries;
+        const std::string cause = detections_.empty() ? "local_minimum" : detections_.back()["type"].get<std::string>();
+        failed_bases.push_back(place);
+        event("decision", {{"action", "re-place the base and replan"}, {"cause", cause}, {"failed_base", {place.x(), place.y(), place.z()}},
+                           {"resume_at_pose", at}});
+        // back off the surface, re-plan the placement avoiding this one, drive, approach, resume
+        const std::string exec_phase = phase_name_;
+        Data d(model_);
+        forwardKinematics(model_, d, plant_.q());
+        Eigen::Matrix3d R;
+        Vector3d p;
+        framePose(model_, d, model_.frameId("right_tcp"), R, p);
+        size_t dummy = 0;
+        monitoring_ = false;
+        in_contact_expected_ = false;
+        sendWork(p + 0.15 * surface_n_, path[at].q, 1.0, place, 1.0);
+        if (!settle(1.5)) { ok = false; break; }
+        if (!planTool(true)) { ok = false; break; }
+        ++replans_;
+        replan_list_.push_back({{"t", t_}, {"cause", cause}, {"new_base", {place.x(), place.y(), place.z()}}});
+        if (!drivePhase("drive", place)) { ok = false; break; }
+        // approach the pose to resume at (a little before the one where it got stuck): 10 cm
+        // off the surface, then slowly onto it
+        start = at > 2 ? at - 2 : 0;
+        const Waypoint& w = path[start];
+        const Vector3d off = w.contact + 0.10 * surface_n_;
+        std::vector<Waypoint> to = {{0.0, off, off, place, w.q, false}, {5.0, w.contact, w.contact, place, w.q, false}};
+        if (!cartesianPhase("approach", to, 0, &dummy)) { ok = false; break; }
+        phaseEnd(true);
+        phaseBegin(exec_phase);
+      }
+      coverage_on_ = false;
+      if (ok) phaseEnd(true, {{"coverage", cov_.fraction() * plan_tool.value("coverage", 1.0)}});
+      else phaseEnd(false);
+    } else if (step_name == "retreat") {
+      size_t at = 0;
+      ok = cartesianPhase("retreat", retreat, 0, &at);
+      monitoring_ = false;
+      phaseEnd(ok);
+    } else if (step_name == "stow_tool") {
+      const Vector3d at = pickupPose();
+      ok = drivePhase("stow_tool", at);
+      if (ok) {
+        toolMessage(false);
+        holding_ = false;
+        sendDrive(at, 0.0);
+        ok = settle(1.0);
+        event("decision", {{"action", "stowed the tool"}, {"tool", rc_.tool}});
+      }
+    }
+    if (t_ > req_.time_limit) ok = failed("mission time limit " + std::to_string(req_.time_limit) + " s exceeded");
+  }
+  if (!ok && failure_.empty()) failure_ = "a phase failed";
+  if (!ok) {
+    // hold safely: stop the base where it is, upper body in its posture
+    monitoring_ = false;
+    sendDrive(plant_.q().head<3>(), 0.0);
+    settle(0.5);
+    event("decision", {{"action", "hold safely"}, {"reason", failure_}});
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (req_.progress && tty_) std::fprintf(stderr, "\n");
+  json out;
+  out["success"] = ok;
+  out["command"] = req_.command;
+  out["chore"] = chore_;
+  out["target"] = target_name_;
+  out["variant"] = req_.variant;
+  out["seed"] = req_.seed;
+  out["reason"] = ok ? "" : failure_;
+  out["phases"] = phases_;
+  out["detections"] = detections_;
+  out["decisions"] = decisions_;
+  out["replans"] = replans_;
+  out["replan_list"] = replan_list_;
+  out["coverage"] = cov_.fraction() * (plan_tool.is_null() ? 1.0 : plan_tool.value("coverage", 1.0));
+  out["coverage_of_planned"] = cov_.fraction();
+  out["max_contact_force"] = max_force_;
+  out["max_contact_force_at"] = {{"t", max_force_t_}, {"phase", max_force_phase_}};
+  out["force_limit"] = std::isfinite(force_limit_) ? json(force_limit_) : json(nullptr);
+  out["d_min_self"] = std::isfinite(status_.d_min_self) ? json(status_.d_min_self) : json(nullptr);
+  out["sim_time_s"] = t_;
+  out["wall_time_s"] = wall;
+  out["real_time_factor"] = t_ / std::max(wall, 1e-9);
+  out["peak_rss_mb"] = peakRssMb();
+  out["exit_code"] = ok ? 0 : 1;
+  out["log"] = req_.log_path;
+  return out;
+}
+
+}  // namespace
+
+json runMission(const MissionRequest& req) {
+  if (!req.variant.empty() && req.variant != "blocked")
+    throw UsageError("unknown scene variant '" + req.variant + "' (known: blocked)");
+  kb::KnowledgeBase kb(req.kb_path.empty() ? kb::KnowledgeBase::defaultPath() : req.kb_path);
+  const ParsedCommand pc = parseCommand(req.command, kb);
+  if (pc.kind != "chore") throw UsageError("\"" + req.command + "\" needs a running mission: use chore send with chore serve");
+  Mission m(req, pc);
+  return m.run();
+}
+
+}  // namespace chore::cli
+
+namespace chore::cli {
+
+namespace {
+const char* kRunHelp =
+    "usage: chore run \"COMMAND\" [--seed N] [--log FILE] [--json FILE|-] [--kb FILE] [--map FILE]\n"
+    "                 [--scene-variant blocked] [--quiet]\n"
+    "\n"
+    "Runs a whole mission in one process on the embedded defaults: in-process LCM (memq://), the\n"
+    "SQLite knowledge base, the built-in home, the simulated robot. COMMAND is a household phrase:\n"
+    "\"wipe the window\", \"wipe the kitchen window\", \"sweep the floor\", \"clean the mug\".\n"
+    "The chore's plan template (fetch tool, drive, place base, approach, execute, retreat, stow\n"
+    "tool) runs on simulated time; progress goes to stderr, a summary to stdout, --json writes\n"
+    "success, phases, detections, replans, coverage, max_contact_force, sim_time_s, wall_time_s.\n"
+    "--log records every LCM message, stamped with sim time. --scene-variant blocked puts a chair\n"
+    "by the window that the map does not know.\n"
+    "Exit: 0 done, 1 mission failed (with the reason), 2 bad command or input.\n";
+}  // namespace
+
+int cmdRun(int argc, char** argv) {
+  MissionRequest req;
+  std::string json_path;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << kRunHelp;
+      return 0;
+    } else if (a == "--seed") {
+      const std::string v = needValue(i, argc, argv);
+      char* end = nullptr;
+      const unsigned long x = std::strtoul(v.c_str(), &end, 10);
+      if (v.empty() || *end != '\0' || v[0] == '-') throw UsageError("--seed: expects a non-negative integer");
+      req.seed = static_cast<unsigned>(x);
+    } else if (a == "--log") {
+      req.log_path = needValue(i, argc, argv);
+    } else if (a == "--json") {
+      json_path = needValue(i, argc, argv);
+    } else if (a == "--kb") {
+      req.kb_path = needValue(i, argc, argv);
+    } else if (a == "--map") {
+      req.map_path = needValue(i, argc, argv);
+    } else if (a == "--scene-variant") {
+      req.variant = needValue(i, argc, argv);
+    } else if (a == "--quiet") {
+      req.progress = false;
+    } else if (!a.empty() && a[0] == '-') {
+      throw UsageError("chore run: unknown option '" + a + "' (see chore run --help)");
+    } else if (req.command.empty()) {
+      req.command = a;
+    } else {
+      throw UsageError("chore run: one command at a time (quote it: chore run \"wipe the window\")");
+    }
+  }
+  if (req.command.empty()) {
+    std::cerr << kRunHelp;
+    return 2;
+  }
+  if (!req.map_path.empty() && access(req.map_path.c_str(), R_OK) != 0) throw UsageError("--map: cannot read '" + req.map_path + "'");
+  const json r = runMission(req);
+  FILE* out = json_path == "-" ? stderr : stdout;  // stdout carries the JSON then
+  std::fprintf(out, "mission \"%s\": %s%s\n", req.command.c_str(), r["success"].get<bool>() ? "done" : "FAILED: ",
+              r["success"].get<bool>() ? "" : r["reason"].get<std::string>().c_str());
+  std::fprintf(out, "  chore %s on %s, %zu phases, %zu detections, %d replans\n", r["chore"].get<std::string>().c_str(),
+              r["target"].get<std::string>().c_str(), r["phases"].size(), r["detections"].size(), r["replans"].get<int>());
+  for (const auto& p : r["phases"])
+    std::fprintf(out, "    %-10s %-6s %7.2f .. %7.2f s\n", p["name"].get<std::string>().c_str(), p["status"].get<std::string>().c_str(),
+                p["start_s"].get<double>(), p["end_s"].get<double>());
+  for (const auto& d : r["detections"])
+    std::fprintf(out, "    detection at %7.2f s: %s %s\n", d["t"].get<double>(), d["type"].get<std::string>().c_str(), d["detail"].dump().c_str());
+  std::fprintf(out, "  coverage %.1f %%, max contact force %.2f N, sim time %.1f s, wall time %.1f s (%.0fx real time)\n",
+              100 * r["coverage"].get<double>(), r["max_contact_force"].get<double>(), r["sim_time_s"].get<double>(),
+              r["wall_time_s"].get<double>(), r["real_time_factor"].get<double>());
+  if (!req.log_path.empty()) std::fprintf(out, "  LCM log: %s\n", req.log_path.c_str());
+  if (!json_path.empty()) writeJson(json_path, r);
+  return r["exit_code"].get<int>();
+}
+
+}  // namespace chore::cli

@@ -1,0 +1,85 @@
+// `chore run`: household commands against the knowledge base, a whole window mission on the
+// embedded defaults, its JSON contract and its LCM log.
+#include <gtest/gtest.h>
+
+#include <lcm/lcm-cpp.hpp>
+#include <nlohmann/json.hpp>
+
+#include "chore_msgs/controller_status_t.hpp"
+#include "chore_msgs/robot_state_t.hpp"
+#include "test_util.hpp"
+
+using nlohmann::json;
+
+namespace {
+
+std::string kbArg() { return std::string(" --kb ") + CHORE_TEST_TMP + "/mission_kb.sqlite"; }
+CmdResult chore(const std::string& args) { return sh(std::string(CHORE_BIN) + " " + args); }
+
+}  // namespace
+
+TEST(Mission, CommandsAreResolvedAgainstTheKnowledgeBase) {
+  // an unknown object: exit 2, the known chores and objects listed
+  CmdResult r = chore("run \"wipe the ceiling\" --quiet" + kbArg());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("unknown word 'ceiling'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("wipe_window"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("kitchen_window"), std::string::npos) << r.err;
+  // an ambiguous phrase names the candidates
+  r = chore("run \"clean\" --quiet" + kbArg());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("ambiguous"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("clean_mug"), std::string::npos) << r.err;
+  // a qualifier that names no such target
+  r = chore("run \"wipe the bathroom window\" --quiet" + kbArg());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("bathroom"), std::string::npos) << r.err;
+  r = chore("run \"wipe the window\" --scene-variant flooded --quiet" + kbArg());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("blocked"), std::string::npos) << r.err;
+  EXPECT_EQ(chore("run --help").code, 0);
+}
+
+TEST(Mission, WipeTheWindowEndToEnd) {
+  const std::string log = std::string(CHORE_TEST_TMP) + "/mission_window.lcmlog";
+  const CmdResult r = chore("run \"wipe the kitchen window\" --quiet --json - --log " + log + kbArg());
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = json::parse(r.out);
+  for (const char* k : {"success", "phases", "detections", "replans", "coverage", "max_contact_force", "sim_time_s", "wall_time_s"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_GE(j["coverage"].get<double>(), 0.95);
+  std::vector<std::string> names;
+  for (const auto& p : j["phases"]) names.push_back(p["name"].get<std::string>());
+  for (const char* step : {"fetch_tool", "drive", "place_base", "approach", "execute", "retreat", "stow_tool"})
+    EXPECT_NE(std::find(names.begin(), names.end(), step), names.end()) << step;
+  std::printf("coverage %.3f, max contact force %.2f N, sim %.1f s, wall %.1f s\n", j["coverage"].get<double>(),
+              j["max_contact_force"].get<double>(), j["sim_time_s"].get<double>(), j["wall_time_s"].get<double>());
+  // the log: every message decodes with the generated types, stamped in sim time
+  lcm::LogFile f(log, "r");
+  ASSERT_TRUE(f.good());
+  long states = 0, statuses = 0, events = 0, bad = 0;
+  int64_t last = -1;
+  bool monotone = true;
+  for (const lcm::LogEvent* e = f.readNextEvent(); e; e = f.readNextEvent()) {
+    monotone &= e->timestamp >= last;
+    last = e->timestamp;
+    if (e->channel == "CHORE_ROBOT_STATE") {
+      chore_msgs::robot_state_t m;
+      bad += m.decode(e->data, 0, e->datalen) != e->datalen;
+      ++states;
+    } else if (e->channel == "CHORE_CONTROLLER_STATUS") {
+      chore_msgs::controller_status_t m;
+      bad += m.decode(e->data, 0, e->datalen) != e->datalen;
+      ++statuses;
+    } else if (e->channel == "CHORE_MISSION_EVENT") {
+      ++events;
+    }
+  }
+  EXPECT_EQ(bad, 0);
+  EXPECT_TRUE(monotone);
+  EXPECT_GT(states, 50000);  // 1 kHz over the mission
+  EXPECT_GT(statuses, 5000);
+  EXPECT_GE(events, 14);  // start and end of every phase at least
+  EXPECT_NEAR(last * 1e-6, j["sim_time_s"].get<double>(), 0.01);
+}
