@@ -254,3 +254,42 @@ TEST(Planner, ClearanceAgreesWithVoxelDistances) {
   EXPECT_GT(near, 10);  // the test is about poses near obstacles, not the cap
   EXPECT_EQ(bad, 0);
 }
+
+// The octree near the robot as boxes for the controller's environment-collision task: exactly
+// the occupied voxels (every one covered, no free space included), far fewer boxes than voxels.
+TEST(Map, ObstacleBoxesAreExactlyTheOccupiedVoxels) {
+  using namespace chore::planner;
+  const Map map = Map::fromScene(loadSceneDescription(defaultScenePath()));
+  const Eigen::Vector2d c(1.6, 6.85);
+  const double radius = 1.5;
+  const auto boxes = map.obstacleBoxes(c, radius);
+  const double r = map.resolution();
+  double box_volume = 0;
+  for (const auto& b : boxes) box_volume += b.size.prod();
+  // the occupied voxels whose centres lie in the region, counted at the map's resolution
+  size_t voxels = 0, covered = 0;
+  const auto& tree = map.octree();
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    if (!tree.isNodeOccupied(*it)) continue;
+    const int n = static_cast<int>(std::lround(it.getSize() / r));
+    for (int a = 0; a < n; ++a)
+      for (int b2 = 0; b2 < n; ++b2)
+        for (int d = 0; d < n; ++d) {
+          const Eigen::Vector3d p(it.getX() - it.getSize() / 2 + (a + 0.5) * r, it.getY() - it.getSize() / 2 + (b2 + 0.5) * r,
+                                  it.getZ() - it.getSize() / 2 + (d + 0.5) * r);
+          if (std::abs(p.x() - c.x()) > radius - r || std::abs(p.y() - c.y()) > radius - r) continue;
+          ++voxels;
+          for (const auto& bx : boxes)
+            if (((p - bx.center).cwiseAbs() - 0.5 * bx.size).maxCoeff() < 0) {
+              ++covered;
+              break;
+            }
+        }
+  }
+  std::printf("%zu occupied voxels near the window placement -> %zu boxes\n", voxels, boxes.size());
+  ASSERT_GT(voxels, 1000u);
+  EXPECT_EQ(covered, voxels);
+  EXPECT_LT(boxes.size() * 20, voxels);
+  // no free space inside the boxes: their volume is the voxels' (the region's edge cells aside)
+  EXPECT_LE(box_volume, 1.25 * voxels * r * r * r);
+}

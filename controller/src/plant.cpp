@@ -135,7 +135,10 @@ void boxClosest(const Surface& s, const Vector3d& x, Vector3d& closest, Vector3d
 void Plant::addContactForces(const VectorX& qd, bool record) {
   if (record) contacts_.clear();
   auto sphereContact = [&](int vi, const ContactVolume& cv, const Vector3d& c) {
-    for (const auto& s : surfaces_) {
+    const uint64_t mask = vi < static_cast<int>(near_.size()) ? near_[vi] : ~uint64_t(0);
+    for (size_t si = 0; si < surfaces_.size(); ++si) {
+      if (si < 64 && !(mask >> si & 1)) continue;
+      const Surface& s = surfaces_[si];
       Vector3d n, closest;
       double dist;
       if (s.type == Surface::Plane) {
@@ -143,6 +146,9 @@ void Plant::addContactForces(const VectorX& qd, bool record) {
         dist = n.dot(c - s.point);
         closest = c - dist * n;
       } else {
+        // broadphase: the box's bounding sphere
+        const double reach = cv.radius + s.half.norm();
+        if ((c - s.point).squaredNorm() > reach * reach) continue;
         boxClosest(s, c, closest, n, dist);
       }
       const double depth = cv.radius - dist;
@@ -248,10 +254,39 @@ void Plant::updateSteering() {
   (void)A;
 }
 
+// Broadphase once per step: for every contact volume the surfaces within 5 cm of its bounding
+// sphere (a volume moves millimetres within a step).
+void Plant::updateNear() {
+  near_.assign(volumes_.size(), ~uint64_t(0));
+  if (surfaces_.empty() || volumes_.empty()) return;
+  forwardKinematics(model_, data_, q_);
+  for (size_t vi = 0; vi < volumes_.size(); ++vi) {
+    const auto& cv = volumes_[vi];
+    const Vector3d a = data_.op[cv.body] + data_.oR[cv.body] * cv.a, b = data_.op[cv.body] + data_.oR[cv.body] * cv.b;
+    const Vector3d c = 0.5 * (a + b);
+    const double rad = 0.5 * (b - a).norm() + cv.radius + 0.05;
+    uint64_t m = 0;
+    for (size_t si = 0; si < surfaces_.size() && si < 64; ++si) {
+      const Surface& s = surfaces_[si];
+      double dist;
+      if (s.type == Surface::Plane) {
+        dist = s.normal.dot(c - s.point);
+      } else {
+        Vector3d n, closest;
+        boxClosest(s, c, closest, n, dist);
+      }
+      if (dist < rad) m |= uint64_t(1) << si;
+    }
+    if (surfaces_.size() > 64) m |= ~((uint64_t(1) << 63) - 1);  // beyond 64: always checked
+    near_[vi] = m;
+  }
+}
+
 void Plant::step() {
   const double h = params_.dt;
   const int nb = params_.base_free ? 0 : model_.n_base;
   updateSteering();
+  updateNear();
   if (nb == 3 && params_.base_lag <= 0) {
     // ideal velocity loop: the base velocity jumps to the command; the upper body feels the
     // impulse M_ub dv (momentum of the upper body is continuous in its own coordinates)

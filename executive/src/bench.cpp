@@ -16,6 +16,7 @@
 #include "chore/self_collision.hpp"
 #include "chore/plant.hpp"
 #include "params.hpp"
+#include "mission.hpp"
 #include "sim.hpp"
 #include "chore/planner.hpp"
 #include <random>
@@ -31,6 +32,7 @@ const char* kBenchHelp =
     "usage: chore bench controller [--json FILE|-] [--cycles N]\n"
     "       chore bench controller-core [--json FILE|-] [--cycles N] [--gbench]\n"
     "       chore bench planner [--map FILE] [--seed N] [--log FILE] [--json FILE|-]\n"
+    "       chore bench mission [--json FILE|-]\n"
     "\n"
     "controller: the full whole-body cycle with the default hierarchy of Fig. 6.3 (7 levels:\n"
     "strong and weak self- and environment-collision fields, torso workspace, singularity\n"
@@ -347,8 +349,9 @@ int cmdBench(int argc, char** argv) {
   }
   if (name == "planner") return benchPlanner(map_path, seed, log_path, json_path);
   if (name == "controller") return benchController(cycles, json_path);
+  if (name == "mission") return benchMission(json_path);
   if (name != "controller-core")
-    throw UsageError("chore bench: unknown benchmark '" + name + "' (known: controller, controller-core, planner)");
+    throw UsageError("chore bench: unknown benchmark '" + name + "' (known: controller, controller-core, mission, planner)");
 
   Rig rig;
   std::vector<double> tc, tp;

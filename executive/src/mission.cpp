@@ -378,8 +378,10 @@ class Mission {
     r.n_avoid = static_cast<int32_t>(r.avoid.size());
     pending_id_ = r.request_id;
     have_plan_ = false;
+    const auto w0 = std::chrono::steady_clock::now();
     lcm_.publish(kPlanRequestChannel, &r);
     for (int k = 0; k < 1000 && !have_plan_; ++k) lcm_.handleTimeout(0);
+    planning_wall_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
     if (!have_plan_) {
       *why = "no answer from the planner";
       return nullptr;
@@ -435,6 +437,7 @@ class Mission {
       }
     }
     c.cartesian = keep;
+    for (const auto& b : obstacles_) c.obstacles.push_back({b.name, b.center, 0.5 * b.size, b.yaw});
     int lowest = 0;
     for (const auto& t : c.tasks) lowest = std::max(lowest, t.level);
     for (const auto& t : c.cartesian) lowest = std::max(lowest, t.level);
@@ -527,6 +530,7 @@ class Mission {
   long config_id_ = 0;
   ControllerConfig last_config_;
   bool holding_ = false;
+  std::vector<planner::SceneBox> obstacles_;  // the map near the base, for environment collision
   Vector3d left_hold_p_ = Vector3d::Zero();
   Eigen::Quaterniond left_hold_q_ = Eigen::Quaterniond::Identity();
   // monitor state
@@ -546,6 +550,7 @@ class Mission {
   double phase_t0_ = 0;
   json events_ = json::array(), detections_ = json::array(), decisions_ = json::array(), phases_ = json::array();
   int replans_ = 0;
+  double planning_wall_ = 0;
   json replan_list_ = json::array();
   bool tty_ = isatty(STDERR_FILENO);
   double next_progress_ = 0;
@@ -768,6 +773,8 @@ json Mission::run() {
       path.push_back({pz["t"].get<double>(), jv3(pz["reference"]), jv3(pz["contact"]), jv3(pz["base"]), quat(pz["quat"]), pz["in_contact"].get<bool>()});
     if (plan_tool["placement"].contains("base")) place = jv3(plan_tool["placement"]["base"]);
     else if (!path.empty()) place = path.front().base;
+    // the octree around the working place as boxes for the controller (environment collision)
+    obstacles_ = loadMapOrScene(req_.map_path).obstacleBoxes(place.head<2>(), 1.5);
     const double speed = rc_.params.at("path.speed").num;
     auto motion = [&](const json& m, std::vector<Waypoint>& out, bool approaching) {
       if (m.is_null()) return;
@@ -937,6 +944,8 @@ json Mission::run() {
   out["sim_time_s"] = t_;
   out["wall_time_s"] = wall;
   out["real_time_factor"] = t_ / std::max(wall, 1e-9);
+  out["planning_wall_time_s"] = planning_wall_;
+  out["simulation_real_time_factor"] = t_ / std::max(wall - planning_wall_, 1e-9);
   out["peak_rss_mb"] = peakRssMb();
   out["exit_code"] = ok ? 0 : 1;
   out["log"] = req_.log_path;
@@ -974,6 +983,31 @@ const char* kRunHelp =
     "by the window that the map does not know.\n"
     "Exit: 0 done, 1 mission failed (with the reason), 2 bad command or input.\n";
 }  // namespace
+
+int benchMission(const std::string& json_path) {
+  json runs = json::array();
+  double worst_rtf = INFINITY, rss = 0;
+  for (const char* cmd : {"wipe the kitchen window"}) {
+    MissionRequest req;
+    req.command = cmd;
+    req.progress = false;
+    const json r = runMission(req);
+    runs.push_back({{"command", cmd}, {"success", r["success"]}, {"sim_time_s", r["sim_time_s"]}, {"wall_time_s", r["wall_time_s"]},
+                    {"real_time_factor", r["real_time_factor"]}, {"planning_wall_time_s", r["planning_wall_time_s"]},
+                    {"simulation_real_time_factor", r["simulation_real_time_factor"]}, {"peak_rss_mb", r["peak_rss_mb"]}});
+    worst_rtf = std::min(worst_rtf, r["real_time_factor"].get<double>());
+    rss = std::max(rss, r["peak_rss_mb"].get<double>());
+    std::printf("chore bench mission: \"%s\" %s, %.1f s simulated in %.1f s wall: %.1fx real time (%.1f s of it planning;\n"
+                "  the simulation alone %.1fx), peak %.0f MB\n", cmd,
+                r["success"].get<bool>() ? "done" : "FAILED", r["sim_time_s"].get<double>(), r["wall_time_s"].get<double>(),
+                r["real_time_factor"].get<double>(), r["planning_wall_time_s"].get<double>(),
+                r["simulation_real_time_factor"].get<double>(), r["peak_rss_mb"].get<double>());
+  }
+  const json out = {{"benchmark", "mission"}, {"runs", runs}, {"real_time_factor_min", worst_rtf}, {"peak_rss_mb", rss},
+                    {"targets", {{"real_time_factor_min", 20}, {"peak_rss_mb", 500}}}};
+  if (!json_path.empty()) writeJson(json_path, out);
+  return 0;
+}
 
 int cmdRun(int argc, char** argv) {
   MissionRequest req;

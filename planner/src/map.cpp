@@ -1,3 +1,4 @@
+#include <tuple>
 #include <octomap/AbstractOcTree.h>
 #include <octomap/OcTree.h>
 
@@ -89,6 +90,103 @@ struct Map::Impl {
     }
   }
 };
+
+std::vector<SceneBox> Map::obstacleBoxes(const Eigen::Vector2d& center, double radius) const {
+  const Impl& I = *impl_;
+  const double r = I.res;
+  // voxel grid of the region at the map's resolution
+  // on the map's voxel grid
+  auto snap = [&](double v, double o) { return o + std::floor((v - o) / r + 1e-9) * r; };
+  const double x0 = std::max(I.lo.x(), snap(center.x() - radius, I.lo.x())), x1 = std::min(I.hi.x(), center.x() + radius);
+  const double y0 = std::max(I.lo.y(), snap(center.y() - radius, I.lo.y())), y1 = std::min(I.hi.y(), center.y() + radius);
+  const int nx = std::max(0, static_cast<int>(std::ceil((x1 - x0) / r))), ny = std::max(0, static_cast<int>(std::ceil((y1 - y0) / r)));
+  const int nz = std::max(1, static_cast<int>(std::ceil((I.hi.z() - I.lo.z()) / r)));
+  std::vector<char> occ(static_cast<size_t>(nx) * ny * nz, 0);
+  auto idx = [&](int i, int j, int k) { return (static_cast<size_t>(k) * ny + j) * nx + i; };
+  const octomap::point3d bmin(static_cast<float>(x0), static_cast<float>(y0), static_cast<float>(I.lo.z()));
+  const octomap::point3d bmax(static_cast<float>(x1), static_cast<float>(y1), static_cast<float>(I.hi.z()));
+  for (auto it = I.tree->begin_leafs_bbx(bmin, bmax), end = I.tree->end_leafs_bbx(); it != end; ++it) {
+    if (!I.tree->isNodeOccupied(*it)) continue;
+    const double h = it.getSize() / 2;
+    const int i0 = std::max(0, static_cast<int>(std::floor((it.getX() - h - x0) / r + 1e-6)));
+    const int i1 = std::min(nx, static_cast<int>(std::ceil((it.getX() + h - x0) / r - 1e-6)));
+    const int j0 = std::max(0, static_cast<int>(std::floor((it.getY() - h - y0) / r + 1e-6)));
+    const int j1 = std::min(ny, static_cast<int>(std::ceil((it.getY() + h - y0) / r - 1e-6)));
+    const int k0 = std::max(0, static_cast<int>(std::floor((it.getZ() - h - I.lo.z()) / r + 1e-6)));
+    const int k1 = std::min(nz, static_cast<int>(std::ceil((it.getZ() + h - I.lo.z()) / r - 1e-6)));
+    for (int k = k0; k < k1; ++k)
+      for (int j = j0; j < j1; ++j)
+        for (int i = i0; i < i1; ++i) occ[idx(i, j, k)] = 1;
+  }
+  // z runs per column
+  struct Run {
+    int i0, i1, j0, j1, k0, k1;
+  };
+  std::vector<Run> runs;
+  std::vector<std::vector<std::pair<int, int>>> col(static_cast<size_t>(nx) * ny);
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i)
+      for (int k = 0; k < nz;) {
+        if (!occ[idx(i, j, k)]) {
+          ++k;
+          continue;
+        }
+        int e = k;
+        while (e < nz && occ[idx(i, j, e)]) ++e;
+        col[static_cast<size_t>(j) * nx + i].push_back({k, e});
+        k = e;
+      }
+  // merge along x, then along y, runs with the same z extent
+  std::vector<Run> rows;
+  for (int j = 0; j < ny; ++j) {
+    std::vector<Run> open;
+    for (int i = 0; i <= nx; ++i) {
+      std::vector<Run> next;
+      const auto* c = i < nx ? &col[static_cast<size_t>(j) * nx + i] : nullptr;
+      std::vector<char> used(c ? c->size() : 0, 0);
+      for (auto& o : open) {
+        bool cont = false;
+        if (c)
+          for (size_t q = 0; q < c->size(); ++q)
+            if (!used[q] && (*c)[q].first == o.k0 && (*c)[q].second == o.k1) {
+              used[q] = 1;
+              o.i1 = i + 1;
+              next.push_back(o);
+              cont = true;
+              break;
+            }
+        if (!cont) rows.push_back(o);
+      }
+      if (c)
+        for (size_t q = 0; q < c->size(); ++q)
+          if (!used[q]) next.push_back({i, i + 1, j, j + 1, (*c)[q].first, (*c)[q].second});
+      open = next;
+    }
+  }
+  std::sort(rows.begin(), rows.end(), [](const Run& a, const Run& b) {
+    return std::tie(a.i0, a.i1, a.k0, a.k1, a.j0) < std::tie(b.i0, b.i1, b.k0, b.k1, b.j0);
+  });
+  for (const auto& rw : rows) {
+    if (!runs.empty()) {
+      Run& l = runs.back();
+      if (l.i0 == rw.i0 && l.i1 == rw.i1 && l.k0 == rw.k0 && l.k1 == rw.k1 && l.j1 == rw.j0) {
+        l.j1 = rw.j1;
+        continue;
+      }
+    }
+    runs.push_back(rw);
+  }
+  std::vector<SceneBox> out;
+  for (const auto& b : runs) {
+    SceneBox sb;
+    sb.name = "voxels";
+    const Vector3d lo(x0 + b.i0 * r, y0 + b.j0 * r, I.lo.z() + b.k0 * r), hi(x0 + b.i1 * r, y0 + b.j1 * r, I.lo.z() + b.k1 * r);
+    sb.center = 0.5 * (lo + hi);
+    sb.size = hi - lo;
+    out.push_back(sb);
+  }
+  return out;
+}
 
 Map::Map() : impl_(std::make_unique<Impl>()) {}
 Map::~Map() = default;

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstdint>
 
 #include <array>
 #include <string>
@@ -125,6 +126,8 @@ class Plant {
   Eigen::Vector3d base_vel_eff_ = Eigen::Vector3d::Zero();
   bool steer_limited_ = false;
   void updateSteering();
+  std::vector<uint64_t> near_;  // per contact volume: surfaces near it this step (bit mask)
+  void updateNear();
   std::vector<Surface> surfaces_;
   std::vector<ContactVolume> volumes_;
   std::vector<Push> pushes_;

@@ -57,6 +57,10 @@ class Map {
   size_t occupiedLeaves() const;
   // broadphase: is any occupied voxel in the column of (x, y) between z0 and z1?
   bool columnOccupied(double x, double y, double z0, double z1) const;
+  // The occupied voxels within `radius` (square, x-y) of `center` merged into few axis-aligned
+  // boxes (z runs per column, then greedily along x and y): exactly the occupied space there,
+  // for the controller's environment-collision task.
+  std::vector<SceneBox> obstacleBoxes(const Eigen::Vector2d& center, double radius) const;
   // top view as SVG or PNG (occupied cells, darker when taller; optional path overlay)
   void writeSvg(const std::string& path, const std::vector<Eigen::Vector3d>& base_path = {}) const;
   void writePng(const std::string& path, const std::vector<Eigen::Vector3d>& base_path = {}) const;
