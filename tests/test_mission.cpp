@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "chore_msgs/controller_status_t.hpp"
+#include "chore_msgs/mission_event_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
 #include "test_util.hpp"
 
@@ -73,6 +74,10 @@ TEST(Mission, WipeTheWindowEndToEnd) {
       bad += m.decode(e->data, 0, e->datalen) != e->datalen;
       ++statuses;
     } else if (e->channel == "CHORE_MISSION_EVENT") {
+      chore_msgs::mission_event_t m;
+      bad += m.decode(e->data, 0, e->datalen) != e->datalen;
+      EXPECT_FALSE(m.type.empty());
+      EXPECT_TRUE(json::accept(m.detail_json)) << m.detail_json;
       ++events;
     }
   }

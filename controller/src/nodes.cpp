@@ -402,7 +402,7 @@ struct PlantNode::Impl {
   }
 
   void onTool(const lcm::ReceiveBuffer* rb, const std::string&) {
-    chore_msgs::plant_tool_t m;
+    chore_msgs::plant_tool_t m{};
     if (m.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size) || (m.side != 0 && m.side != 1)) {
       ++dropped;
       return;

@@ -19,6 +19,7 @@
 #include "chore/planner.hpp"
 #include "chore/plant.hpp"
 #include "chore_msgs/controller_status_t.hpp"
+#include "chore_msgs/mission_event_t.hpp"
 #include "chore_msgs/plan_request_t.hpp"
 #include "chore_msgs/plan_response_t.hpp"
 #include "chore_msgs/plant_tool_t.hpp"
@@ -353,13 +354,13 @@ class Mission {
   void event(const std::string& type, const json& detail) {
     json e = {{"t", t_}, {"type", type}, {"phase", phase_name_}, {"detail", detail}};
     events_.push_back(e);
-    chore_msgs::plan_response_t m{};  // mission events travel as JSON text on their own channel
-    m.version = chore_msgs::plan_response_t::VERSION;
+    chore_msgs::mission_event_t m{};
+    m.version = chore_msgs::mission_event_t::VERSION;
     m.utime = now_us_;
-    m.request_id = static_cast<int64_t>(events_.size());
-    m.status = 0;
-    m.reason = type;
-    m.result_json = e.dump();
+    m.seq = static_cast<int64_t>(events_.size());
+    m.type = type;
+    m.phase = phase_name_;
+    m.detail_json = detail.dump();
     lcm_.publish(kEventChannel, &m);
     if (type != "phase") {
       if (type == "decision") decisions_.push_back(e); else detections_.push_back(e);
@@ -441,9 +442,10 @@ class Mission {
     int lowest = 0;
     for (const auto& t : c.tasks) lowest = std::max(lowest, t.level);
     for (const auto& t : c.cartesian) lowest = std::max(lowest, t.level);
-    // The base on the top level with the Cartesian task: with no force sensing on the base
-    // (tau_r,ext = 0) the contact force would otherwise drive the admittance into the surface.
-    // On the floor it follows the strokes' base poses.
+    // On the floor the base follows the strokes' base poses (a joint impedance on the top
+    // level with the Cartesian task). At a window or a mug it holds still: with no force sensing
+    // on the base (tau_r,ext = 0) the contact force would drive the admittance into the surface,
+    // and a stiff base spring on the top level still let 18 N reach the window (14 N held).
     const bool base_moves = rc_.target_class == "floor";
     (void)lowest;
     TaskSpec b;
@@ -452,7 +454,10 @@ class Mission {
     b.params = {{"stiffness", 2000.0}, {"damping_ratio", 1.0}, {"traj_duration", base_moves ? base_T : 0.0}};
     b.target = {base.x(), base.y(), base.z()};
     c.tasks.push_back(b);
-    if (!has(rc_.actuators, "base")) c.base_active = true;  // drives there; holds it stiffly
+    if (!base_moves) {
+      c.base_active = false;
+      c.tasks.pop_back();
+    }
     publish(c);
   }
   static bool has(const std::vector<std::string>& v, const char* x) { return std::find(v.begin(), v.end(), x) != v.end(); }
