@@ -6,6 +6,7 @@
 #include "chore_msgs/joint_command_t.hpp"
 #include "chore_msgs/plant_disturbance_t.hpp"
 #include "chore_msgs/plant_tool_t.hpp"
+#include "chore_msgs/contact_sensor_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
 
 namespace chore {
@@ -477,6 +478,18 @@ struct PlantNode::Impl {
     }
     const int len = state.encode(buf.data(), 0, static_cast<int>(buf.size()));
     if (len > 0) lcm.publish(channels::kState, buf.data(), len);
+    // contact sensing at 100 Hz while there is contact
+    if (seq % 10 == 0 && !plant.contacts().empty()) {
+      chore_msgs::contact_sensor_t c{};
+      c.utime = state.utime;
+      for (const auto& ci : plant.contacts()) {
+        c.volume.push_back(plant.contactVolumeName(ci.volume));
+        c.point.push_back({ci.point_w.x(), ci.point_w.y(), ci.point_w.z()});
+        c.force.push_back({ci.force_w.x(), ci.force_w.y(), ci.force_w.z()});
+      }
+      c.n = static_cast<int32_t>(c.volume.size());
+      lcm.publish(channels::kContacts, &c);
+    }
   }
 };
 

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <iostream>
 #include <lcm/lcm-cpp.hpp>
+#include <deque>
 #include <set>
 #include <sstream>
 #include <unordered_set>
@@ -18,6 +19,7 @@
 #include "chore/nodes.hpp"
 #include "chore/planner.hpp"
 #include "chore/plant.hpp"
+#include "chore_msgs/contact_sensor_t.hpp"
 #include "chore_msgs/controller_status_t.hpp"
 #include "chore_msgs/mission_event_t.hpp"
 #include "chore_msgs/plan_request_t.hpp"
@@ -265,6 +267,8 @@ class Mission {
     lcm_.subscribe(channels::kStatus, &Mission::onStatus, this);
     lcm_.subscribe(channels::kState, &Mission::onState, this);
     lcm_.subscribe(kPlanResponseChannel, &Mission::onPlan, this);
+    lcm_.subscribe(channels::kContacts, &Mission::onContacts, this);
+    map_path_ = req.map_path;
   }
 
   json run();
@@ -296,13 +300,13 @@ class Mission {
       plant_.addSurface(s);
     }
     if (req_.variant == "blocked") {
-      // a chair with a high back next to the window, not in the map: the first placement's
-      // arm runs into it on the window's right part
+      // a chair (1 m tall) 0.55 m in front of the window, 0.5 m right of its centre, not in
+      // the map: from the first placement the arm runs into it
       Surface chair;
       chair.type = Surface::Box;
       chair.name = "chair";
       chair.point = chairCenter();
-      chair.half = Vector3d(0.2, 0.2, 0.7);
+      chair.half = Vector3d(0.2, 0.15, 0.5);
       plant_.addSurface(chair);
     }
     q_ = homePosture(model_);
@@ -325,7 +329,7 @@ class Mission {
   Vector3d chairCenter() const {
     const Vector3d p = v3(target_.at("position")), n = v3(target_.at("surface_normal"));
     const Vector3d u = Vector3d::UnitZ().cross(n).normalized();
-    return p + 0.3 * n - 0.35 * u + Vector3d(0, 0, 0.7 - p.z());
+    return p + 0.55 * n + 0.5 * u + Vector3d(0, 0, 0.5 - p.z());
   }
 
   // ---- LCM
@@ -346,6 +350,45 @@ class Mission {
     monitor();
   }
   void onState(const lcm::ReceiveBuffer* rb, const std::string&) { state_.decode(rb->data, 0, rb->data_size); }
+  // contacts of the arm and body (not the tool tip) that the map does not explain
+  void onContacts(const lcm::ReceiveBuffer* rb, const std::string&) {
+    chore_msgs::contact_sensor_t c;
+    if (c.decode(rb->data, 0, rb->data_size) < 0) return;
+    for (int k = 0; k < c.n; ++k) {
+      if (c.volume[k].rfind("tool_", 0) == 0) continue;
+      const Vector3d p(c.point[k][0], c.point[k][1], c.point[k][2]);
+      const Vector3d f(c.force[k][0], c.force[k][1], c.force[k][2]);
+      if (p.z() < 0.02 || f.norm() < 1e-6) continue;  // the floor
+      // the object lies behind the contact point, against the force it exerts on the robot
+      recent_contacts_.push_back({c.utime * 1e-6, p - 0.1 * f.normalized()});
+    }
+    while (!recent_contacts_.empty() && recent_contacts_.front().first < c.utime * 1e-6 - 1.0) recent_contacts_.pop_front();
+  }
+  // unexplained contacts near the stall become obstacles in the executive's map (written as an
+  // OctoMap file the planner reads): the next placement keeps the arm clear of them
+  int learnObstacles() {
+    const planner::Map current = loadMapOrScene(map_path_);
+    int added = 0;
+    for (const auto& [t, p] : recent_contacts_) {
+      if (current.columnOccupied(p.x(), p.y(), p.z() - 0.05, p.z() + 0.05)) continue;  // a known object
+      bool dup = false;
+      for (const auto& b : learned_) dup |= (b.center - p).cwiseAbs().maxCoeff() < 0.1;
+      if (dup) continue;
+      planner::SceneBox b;
+      b.name = "learned_" + std::to_string(learned_.size());
+      b.center = p;
+      b.size = Vector3d::Constant(0.2);
+      learned_.push_back(b);
+      ++added;
+    }
+    if (added == 0) return 0;
+    planner::SceneDescription scene = planner::loadSceneDescription(planner::defaultScenePath());
+    if (!req_.map_path.empty()) return 0;  // a user's map: nothing to merge into (kept as is)
+    for (const auto& b : learned_) scene.boxes.push_back(b);
+    map_path_ = "/tmp/chore_mission_map_" + std::to_string(getpid()) + ".bt";
+    planner::Map::fromScene(scene).save(map_path_);
+    return added;
+  }
   void onPlan(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::plan_response_t r;
     if (r.decode(rb->data, 0, rb->data_size) < 0) return;
@@ -375,7 +418,7 @@ class Mission {
     r.utime = now_us_;
     r.request_id = ++request_id_;
     r.seed = req_.seed;
-    r.map = req_.map_path;
+    r.map = map_path_;
     r.n_avoid = static_cast<int32_t>(r.avoid.size());
     pending_id_ = r.request_id;
     have_plan_ = false;
@@ -536,6 +579,9 @@ class Mission {
   ControllerConfig last_config_;
   bool holding_ = false;
   std::vector<planner::SceneBox> obstacles_;  // the map near the base, for environment collision
+  std::string map_path_;                      // the planner's map (learned obstacles added)
+  std::deque<std::pair<double, Vector3d>> recent_contacts_;
+  std::vector<planner::SceneBox> learned_;
   Vector3d left_hold_p_ = Vector3d::Zero();
   Eigen::Quaterniond left_hold_q_ = Eigen::Quaterniond::Identity();
   // monitor state
@@ -755,6 +801,7 @@ json Mission::run() {
   std::vector<Waypoint> approach, path, retreat;
   Vector3d place = Vector3d::Zero();
   std::vector<Vector3d> failed_bases;
+  bool approach_stalled = false;
   const Vector3d n = v3(target_.at("surface_normal"));
   surface_n_ = n.norm() > 0 ? Vector3d(n.normalized()) : Vector3d::UnitZ();
   auto planTool = [&](bool replan) {
@@ -779,7 +826,7 @@ json Mission::run() {
     if (plan_tool["placement"].contains("base")) place = jv3(plan_tool["placement"]["base"]);
     else if (!path.empty()) place = path.front().base;
     // the octree around the working place as boxes for the controller (environment collision)
-    obstacles_ = loadMapOrScene(req_.map_path).obstacleBoxes(place.head<2>(), 1.5);
+    obstacles_ = loadMapOrScene(map_path_).obstacleBoxes(place.head<2>(), 1.5);
     const double speed = rc_.params.at("path.speed").num;
     auto motion = [&](const json& m, std::vector<Waypoint>& out, bool approaching) {
       if (m.is_null()) return;
@@ -846,15 +893,21 @@ json Mission::run() {
       size_t at = 0;
       ok = cartesianPhase("approach", approach, 0, &at);
       phaseEnd(ok);
+      // stuck on the way to the surface: the execute step re-places the base first
+      if (!ok && failure_.empty()) approach_stalled = true, ok = true;
     } else if (step_name == "execute") {
       coverage_on_ = true;
       size_t at = 0;
       size_t start = 0;
       int retries = 0;
       phaseBegin("execute");
+      bool need_replan = approach_stalled;
       while (true) {
-        const bool done = cartesianPhase("execute", path, start, &at);
-        if (done) break;
+        if (!need_replan) {
+          const bool done = cartesianPhase("execute", path, start, &at);
+          if (done) break;
+        }
+        need_replan = false;
         if (!failure_.empty()) {
           ok = false;
           break;
@@ -868,8 +921,11 @@ json Mission::run() {
         ++retries;
         const std::string cause = detections_.empty() ? "local_minimum" : detections_.back()["type"].get<std::string>();
         failed_bases.push_back(place);
+        const int learned = learnObstacles();
+        json boxes = json::array();
+        for (const auto& b : learned_) boxes.push_back({b.center.x(), b.center.y(), b.center.z()});
         event("decision", {{"action", "re-place the base and replan"}, {"cause", cause}, {"failed_base", {place.x(), place.y(), place.z()}},
-                           {"resume_at_pose", at}});
+                           {"resume_at_pose", at}, {"obstacles_learned", learned}, {"learned_at", boxes}});
         // back off the surface, re-plan the placement avoiding this one, drive, approach, resume
         const std::string exec_phase = phase_name_;
         Data d(model_);
@@ -885,7 +941,17 @@ json Mission::run() {
         if (!planTool(true)) { ok = false; break; }
         ++replans_;
         replan_list_.push_back({{"t", t_}, {"cause", cause}, {"new_base", {place.x(), place.y(), place.z()}}});
-        if (!drivePhase("drive", place)) { ok = false; break; }
+        // a placement the base cannot drive to (the driving footprint is larger than the
+        // platform the placement checks): try the next one
+        bool drove = drivePhase("drive", place);
+        for (int k = 0; !drove && k < max_retries_ && failure_.rfind("planner failed", 0) == 0; ++k) {
+          failure_.clear();
+          failed_bases.push_back(place);
+          event("decision", {{"action", "try the next placement"}, {"reason", "no base path to it"}});
+          if (!planTool(true)) break;
+          drove = drivePhase("drive", place);
+        }
+        if (!drove) { ok = false; break; }
         // approach the pose to resume at (a little before the one where it got stuck): 10 cm
         // off the surface, then slowly onto it
         start = at > 2 ? at - 2 : 0;

@@ -20,6 +20,7 @@ inline constexpr const char* kConfig = "CHORE_CONTROLLER_CONFIG";
 inline constexpr const char* kStatus = "CHORE_CONTROLLER_STATUS";
 inline constexpr const char* kDisturbance = "CHORE_PLANT_DISTURBANCE";
 inline constexpr const char* kTool = "CHORE_PLANT_TOOL";
+inline constexpr const char* kContacts = "CHORE_PLANT_CONTACTS";
 }  // namespace channels
 
 chore_msgs::controller_config_t configToMsg(const ControllerConfig& cfg);

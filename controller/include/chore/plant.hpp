@@ -89,6 +89,7 @@ class Plant {
   Vector6d tcpWrench(int side) const { return ft_[side]; }
   const std::vector<ContactInfo>& contacts() const { return contacts_; }
   bool hasTool(int side) const { return has_tool_[side]; }
+  const std::string& contactVolumeName(int volume) const { return volumes_[volume].name; }
   double energy();  // kinetic + gravitational [J]
   // steering angle (base frame) and rate of wheel k (0..3; 0 without wheels) [rad, rad/s]
   double steerAngle(int k) const { return k < static_cast<int>(steer_.size()) ? steer_[k] : 0.0; }
