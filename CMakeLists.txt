@@ -8,6 +8,9 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# LCM's generated decoders read doubles through int64_t pointers (lcm_coretypes.h): with strict
+# aliasing GCC 12 at -O2 keeps a value-initialized message's zeros (a ctest decodes one)
+add_compile_options(-fno-strict-aliasing)
 
 find_package(PkgConfig REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

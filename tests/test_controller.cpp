@@ -9,6 +9,7 @@
 #include "chore/controller.hpp"
 #include "chore/nodes.hpp"
 #include "chore/plant.hpp"
+#include "chore_msgs/plant_tool_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
 
 using namespace chore;
@@ -294,4 +295,23 @@ TEST(Plant, PerturbedModelDiffersAndStaysControllable) {
   const auto& o = ctrl.update(plant.time(), plant.q(), plant.qd());
   EXPECT_TRUE(o.finite);
   EXPECT_LT(o.pos_err[0], 0.05);
+}
+
+// lcm_coretypes.h decodes doubles through int64_t pointers; built with strict aliasing, GCC 12
+// -O2 returned the zeros of a value-initialized message (the project builds with
+// -fno-strict-aliasing)
+TEST(Messages, DoublesSurviveAnEncodeDecodeRoundTrip) {
+  chore_msgs::plant_tool_t t{};
+  t.side = 0;
+  t.attach = 1;
+  t.mass = 0.4;
+  t.tip[0] = 0.2;
+  t.tip_radius = 0.02;
+  std::vector<uint8_t> buf(t.getEncodedSize());
+  ASSERT_EQ(t.encode(buf.data(), 0, static_cast<int>(buf.size())), static_cast<int>(buf.size()));
+  chore_msgs::plant_tool_t m{};
+  ASSERT_EQ(m.decode(buf.data(), 0, static_cast<int>(buf.size())), static_cast<int>(buf.size()));
+  EXPECT_EQ(m.mass, 0.4);
+  EXPECT_EQ(m.tip[0], 0.2);
+  EXPECT_EQ(m.tip_radius, 0.02);
 }

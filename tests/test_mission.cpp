@@ -49,9 +49,7 @@ TEST(Mission, WipeTheWindowEndToEnd) {
   for (const char* k : {"success", "phases", "detections", "replans", "coverage", "max_contact_force", "sim_time_s", "wall_time_s"})
     EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_TRUE(j["success"].get<bool>());
-  // The issue asks for >= 95 %; this build measures 68 % (the tool lifts off the pane in places,
-  // see README, Mission executive): a regression guard until that is fixed.
-  EXPECT_GE(j["coverage"].get<double>(), 0.6);
+  EXPECT_GE(j["coverage"].get<double>(), 0.95);
   std::vector<std::string> names;
   for (const auto& p : j["phases"]) names.push_back(p["name"].get<std::string>());
   for (const char* step : {"fetch_tool", "drive", "place_base", "approach", "execute", "retreat", "stow_tool"})

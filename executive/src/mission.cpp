@@ -300,13 +300,13 @@ class Mission {
       plant_.addSurface(s);
     }
     if (req_.variant == "blocked") {
-      // a chair (1 m tall) 0.55 m in front of the window, 0.5 m right of its centre, not in
+      // a chair (1.1 m tall) 0.5 m in front of the window, 0.45 m right of its centre, not in
       // the map: from the first placement the arm runs into it
       Surface chair;
       chair.type = Surface::Box;
       chair.name = "chair";
       chair.point = chairCenter();
-      chair.half = Vector3d(0.2, 0.15, 0.5);
+      chair.half = Vector3d(0.2, 0.15, 0.55);
       plant_.addSurface(chair);
     }
     q_ = homePosture(model_);
@@ -329,7 +329,7 @@ class Mission {
   Vector3d chairCenter() const {
     const Vector3d p = v3(target_.at("position")), n = v3(target_.at("surface_normal"));
     const Vector3d u = Vector3d::UnitZ().cross(n).normalized();
-    return p + 0.55 * n + 0.5 * u + Vector3d(0, 0, 0.5 - p.z());
+    return p + 0.5 * n + 0.45 * u + Vector3d(0, 0, 0.55 - p.z());
   }
 
   // ---- LCM

@@ -90,6 +90,8 @@ class Plant {
   const std::vector<ContactInfo>& contacts() const { return contacts_; }
   bool hasTool(int side) const { return has_tool_[side]; }
   const std::string& contactVolumeName(int volume) const { return volumes_[volume].name; }
+  const std::vector<Surface>& surfaces() const { return surfaces_; }
+  size_t contactVolumeCount() const { return volumes_.size(); }
   double energy();  // kinetic + gravitational [J]
   // steering angle (base frame) and rate of wheel k (0..3; 0 without wheels) [rad, rad/s]
   double steerAngle(int k) const { return k < static_cast<int>(steer_.size()) ? steer_[k] : 0.0; }
