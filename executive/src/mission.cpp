@@ -27,6 +27,7 @@
 #include "chore_msgs/plant_tool_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
 #include "cli_util.hpp"
+#include "lcm_log.hpp"
 #include "plan_api.hpp"
 #include "planner_service.hpp"
 #include "sim.hpp"
@@ -333,16 +334,7 @@ class Mission {
   }
 
   // ---- LCM
-  void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) {
-    if (!log_) return;
-    lcm::LogEvent ev;
-    ev.eventnum = 0;
-    ev.timestamp = now_us_;
-    ev.channel = ch;
-    ev.datalen = rb->data_size;
-    ev.data = rb->data;
-    log_->writeEvent(&ev);
-  }
+  void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) { logMessage(log_.get(), now_us_, rb, ch); }
   void onStatus(const lcm::ReceiveBuffer* rb, const std::string&) {
     if (status_.decode(rb->data, 0, rb->data_size) < 0) return;
     last_status_t_ = status_.utime * 1e-6;

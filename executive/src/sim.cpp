@@ -1,4 +1,5 @@
 #include "sim.hpp"
+#include "lcm_log.hpp"
 
 #include <sys/resource.h>
 #include <unistd.h>
@@ -122,16 +123,7 @@ struct Recorder {
     lcm.subscribe(channels::kStatus, &Recorder::onStatus, this);
     lcm.subscribe(".*", &Recorder::onAny, this);
   }
-  void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) {
-    if (!log) return;
-    lcm::LogEvent ev;
-    ev.eventnum = 0;
-    ev.timestamp = now_us;
-    ev.channel = ch;
-    ev.datalen = rb->data_size;
-    ev.data = rb->data;
-    log->writeEvent(&ev);
-  }
+  void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) { logMessage(log, now_us, rb, ch); }
   long saturated_cycles = 0;
   void onState(const lcm::ReceiveBuffer* rb, const std::string&) {
     if (state.decode(rb->data, 0, rb->data_size) < 0) return;

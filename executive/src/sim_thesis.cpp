@@ -24,6 +24,7 @@
 #include "chore_msgs/plant_disturbance_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
 #include "cli_util.hpp"
+#include "lcm_log.hpp"
 #include "sim.hpp"
 
 namespace chore::cli {
@@ -215,16 +216,7 @@ struct WbRig {
     lcm.subscribe(channels::kStatus, &WbRig::onStatus, this);
     lcm.subscribe(".*", &WbRig::onAny, this);
   }
-  void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) {
-    if (!log) return;
-    lcm::LogEvent ev;
-    ev.eventnum = 0;
-    ev.timestamp = now_us;
-    ev.channel = ch;
-    ev.datalen = rb->data_size;
-    ev.data = rb->data;
-    log->writeEvent(&ev);
-  }
+  void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) { logMessage(log.get(), now_us, rb, ch); }
   void onCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::joint_command_t c;
     if (c.decode(rb->data, 0, rb->data_size) < 0) return;
