@@ -2,6 +2,8 @@
 // embedded defaults, its JSON contract and its LCM log.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include <lcm/lcm-cpp.hpp>
 #include <nlohmann/json.hpp>
 
@@ -87,6 +89,7 @@ TEST(Mission, WipeTheWindowEndToEnd) {
   EXPECT_GT(statuses, 5000);
   EXPECT_GE(events, 14);  // start and end of every phase at least
   EXPECT_NEAR(last * 1e-6, j["sim_time_s"].get<double>(), 0.01);
+  std::remove(log.c_str());  // about 120 MB
 }
 
 // A chair the map does not know stops the arm: the executive detects the local minimum from
