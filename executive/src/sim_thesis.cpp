@@ -408,7 +408,7 @@ json scaThrow(const SimRequest& req) {
   s["collision"] = dmin <= 0;
   s["health"] = rig.health();
   return {{"scenario", "sca-throw"},
-          {"description", "Table 3.1: the left forearm thrown onto the right arm, self-collision avoidance on top"},
+          {"description", "Table 3.1: the left hand thrown onto the right one, self-collision avoidance on top"},
           {"params", sets.params()},
           {"series", series},
           {"summary", s}};
@@ -707,7 +707,7 @@ const std::vector<ScenarioInfo>& thesisScenarios() {
       {"planar4-projectors", "planar 4-DOF (Fig. 4.1), Table 4.1 hierarchy, Table 4.2 gains: every projector variant", 4.0},
       {"planar4-stability", "multi-level compliance, Tables 5.4/5.5, --set sim=1|2|3 tau_mu=true|false", 5.0},
       {"planar3-unilateral", "Sec. 4.4.3 singularity avoidance as unilateral constraint, --set hierarchy.activation=continuous|discontinuous", 6.0},
-      {"sca-throw", "Table 3.1: left forearm thrown onto the right arm, --set sca.damping_ratio=0|0.7|1.0|1.3", 2.0},
+      {"sca-throw", "Table 3.1: the left hand thrown onto the right one, --set sca.damping_ratio=0|0.7|1.0|1.3", 2.0},
       {"table-unilateral", "Fig. 4.20/4.21: TCP 0.3 m down toward a table, --set hierarchy.activation=...", 5.0},
       {"icr", "Sec. 3.2.6: 2.1 rad/s base rotation passing the ICR near a wheel, --set sap.enabled=true|false", 4.0},
       {"torso-workspace", "Sec. 3.3.5: a push moving the torso toward its workspace boundaries", 5.0},
