@@ -336,23 +336,33 @@ TaskSpec task(const std::string& name, const std::string& type, int level, std::
   return s;
 }
 
-json scaThrow(const SimRequest& req) {
-  Sets sets("sca-throw", req.sets, {{"sca.damping_ratio", "0.7"}, {"sca.enabled", "true"}, {"throw_stiffness", "800"}});
-  const double xi = sets.num("sca.damping_ratio", 0, 2), kthrow = sets.num("throw_stiffness", 1, 2000);
-  const bool on = sets.flag("sca.enabled");
-  PlantParams pp;
-  WbRig rig(pp, req.log_path);
-  const Model& m = rig.model;
-  const VectorX q0 = homePosture(m);
-  rig.plant.setState(q0, VectorX::Zero(m.nq));
-  // The left hand thrown onto the right one (Table 3.1: F_max 25 N, d0 0.15 m): the left TCP's
-  // Cartesian impedance steps to the right TCP's position, stiff and lightly damped; the right
-  // hand holds its pose.
+// the whole robot at home, standing still, and a configuration with the base held
+VectorX startAtHome(WbRig& rig) {
+  const VectorX q0 = homePosture(rig.model);
+  rig.plant.setState(q0, VectorX::Zero(rig.model.nq));
+  return q0;
+}
+
+ControllerConfig fixedBaseConfig(double status_rate_hz = 100) {
   ControllerConfig c;
   c.config_id = 1;
   c.base_active = false;
   c.joint_damping = 0;
-  c.status_rate_hz = 1000;
+  c.status_rate_hz = status_rate_hz;
+  return c;
+}
+
+json scaThrow(const SimRequest& req) {
+  Sets sets("sca-throw", req.sets, {{"sca.damping_ratio", "0.7"}, {"sca.enabled", "true"}, {"throw_stiffness", "800"}});
+  const double xi = sets.num("sca.damping_ratio", 0, 2), kthrow = sets.num("throw_stiffness", 1, 2000);
+  const bool on = sets.flag("sca.enabled");
+  WbRig rig(PlantParams{}, req.log_path);
+  const Model& m = rig.model;
+  const VectorX q0 = startAtHome(rig);
+  // The left hand thrown onto the right one (Table 3.1: F_max 25 N, d0 0.15 m): the left TCP's
+  // Cartesian impedance steps to the right TCP's position, stiff and lightly damped; the right
+  // hand holds its pose.
+  ControllerConfig c = fixedBaseConfig(1000);
   if (on) c.tasks.push_back(task("sca", "self_collision", 1, {{"f_max", 25}, {"d0", 0.15}, {"d1", 0.075}, {"damping_ratio", xi}}));
   const int l2 = on ? 2 : 1;
   {
@@ -418,11 +428,9 @@ json tableUnilateral(const SimRequest& req) {
   Sets sets("table-unilateral", req.sets, {{"hierarchy.activation", "continuous"}, {"n_prime_max", "30"}});
   const bool cont = sets.choice("hierarchy.activation", {"continuous", "discontinuous"}) == "continuous";
   const double np = sets.num("n_prime_max", 1, 1000);
-  PlantParams pp;
-  WbRig rig(pp, req.log_path);
+  WbRig rig(PlantParams{}, req.log_path);
   const Model& m = rig.model;
-  const VectorX q0 = homePosture(m);
-  rig.plant.setState(q0, VectorX::Zero(m.nq));
+  const VectorX q0 = startAtHome(rig);
   // the table top below the right hand: the avoidance field (d0 = 0.1 m) is reached after 0.25 m
   Data d(m);
   forwardKinematics(m, d, q0);
@@ -437,11 +445,7 @@ json tableUnilateral(const SimRequest& req) {
   Eigen::Vector3d p;
   framePose(m, d, m.frameId("right_tcp"), R, p);
   const double ztop = zlow - 0.25 - d0;
-  ControllerConfig c;
-  c.config_id = 1;
-  c.base_active = false;
-  c.joint_damping = 0;
-  c.status_rate_hz = 1000;
+  ControllerConfig c = fixedBaseConfig(1000);
   c.obstacles.push_back({"table", Eigen::Vector3d(p.x() + 0.15, p.y(), ztop - 0.02), Eigen::Vector3d(0.25, 0.3, 0.02), 0});
   c.tasks.push_back(task("table", "env_collision", 1,
                          {{"f_max", 40}, {"d0", d0}, {"d1", d1}, {"damping_ratio", 0.7}, {"discontinuous", cont ? 0.0 : 1.0}}));
@@ -507,15 +511,10 @@ json torsoWorkspace(const SimRequest& req) {
   Sets sets("torso-workspace", req.sets, {{"torso_workspace.enabled", "true"}, {"push_force", "40"}, {"torso_stiffness", "30"}});
   const bool on = sets.flag("torso_workspace.enabled");
   const double F = sets.num("push_force", 0, 1000), kt = sets.num("torso_stiffness", 0, 5000);
-  PlantParams pp;
-  WbRig rig(pp, req.log_path);
+  WbRig rig(PlantParams{}, req.log_path);
   const Model& m = rig.model;
-  const VectorX q0 = homePosture(m);
-  rig.plant.setState(q0, VectorX::Zero(m.nq));
-  ControllerConfig c;
-  c.config_id = 1;
-  c.base_active = false;
-  c.joint_damping = 0;
+  const VectorX q0 = startAtHome(rig);
+  ControllerConfig c = fixedBaseConfig();
   int lvl = 1;
   if (on) c.tasks.push_back(task("torso_workspace", "torso_workspace", lvl++));
   c.tasks.push_back(task("arms", "joint_impedance", lvl, {{"stiffness", 80}}, "arms"));
@@ -556,11 +555,9 @@ json torsoWorkspace(const SimRequest& req) {
 json wholebodyTrajectory(const SimRequest& req) {
   Sets sets("wholebody-trajectory", req.sets, {{"distance", "1.0"}, {"duration_out", "4.0"}});
   const double dist = sets.num("distance", 0, 3), Tout = sets.num("duration_out", 0.5, 30);
-  PlantParams pp;
-  WbRig rig(pp, req.log_path);
+  WbRig rig(PlantParams{}, req.log_path);
   const Model& m = rig.model;
-  const VectorX q0 = homePosture(m);
-  rig.plant.setState(q0, VectorX::Zero(m.nq));
+  const VectorX q0 = startAtHome(rig);
   ControllerConfig c = defaultHierarchy(m, {holdRight(m, q0, Eigen::Vector3d::Zero(), 0, 500)});
   c.config_id = 1;
   c.adm_mass = Eigen::Vector3d(15, 15, 2.5);
