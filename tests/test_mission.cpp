@@ -110,3 +110,19 @@ TEST(Mission, BlockedWindowReplansFromTheStorageFunctions) {
   EXPECT_TRUE(reported);
   std::printf("blocked: %d replan(s), coverage %.3f\n", j["replans"].get<int>(), j["coverage"].get<double>());
 }
+
+// The controller node dies mid-mission: the executive reports "controller silent" within the
+// watchdog (100 ms of sim time, one status period of slack), holds and fails with exit 1.
+TEST(Mission, ControllerSilentIsDetectedWithinTheWatchdog) {
+  const CmdResult r = chore("run \"wipe the kitchen window\" --quiet --kill-controller-at 20 --json -" + kbArg());
+  EXPECT_EQ(r.code, 1) << r.err;
+  const json j = json::parse(r.out);
+  EXPECT_FALSE(j["success"].get<bool>());
+  EXPECT_NE(j["reason"].get<std::string>().find("controller silent"), std::string::npos) << j["reason"];
+  double t_silent = -1;
+  for (const auto& d : j["detections"])
+    if (d["type"] == "controller_silent" && t_silent < 0) t_silent = d["t"].get<double>();
+  ASSERT_GT(t_silent, 0);
+  std::printf("controller stopped at 20 s, silent detected at %.3f s\n", t_silent);
+  EXPECT_LE(t_silent - 20.0, 0.1 + 0.011);
+}

@@ -397,7 +397,7 @@ class Mission {
     m.phase = phase_name_;
     m.detail_json = detail.dump();
     lcm_.publish(kEventChannel, &m);
-    if (type != "phase") {
+    if (type != "phase" && type != "fault_injected") {
       if (type == "decision") decisions_.push_back(e); else detections_.push_back(e);
     }
     if (req_.progress) {
@@ -601,6 +601,10 @@ class Mission {
 };
 
 void Mission::step() {
+  if (req_.kill_controller_at > 0 && ctrl_ && t_ >= req_.kill_controller_at) {
+    ctrl_.reset();  // fault injection: the controller node dies
+    event("fault_injected", {{"what", "controller node stopped"}});
+  }
   now_us_ = std::llround(t_ * 1e6);
   pnode_->publishState();
   while (lcm_.handleTimeout(0) > 0) {
@@ -1043,7 +1047,8 @@ const char* kRunHelp =
     "tool) runs on simulated time; progress goes to stderr, a summary to stdout, --json writes\n"
     "success, phases, detections, replans, coverage, max_contact_force, sim_time_s, wall_time_s.\n"
     "--log records every LCM message, stamped with sim time. --scene-variant blocked puts a chair\n"
-    "by the window that the map does not know.\n"
+    "by the window that the map does not know. --kill-controller-at S stops the controller node\n"
+    "at sim time S (fault injection: the executive must report \"controller silent\").\n"
     "Exit: 0 done, 1 mission failed (with the reason), 2 bad command or input.\n";
 }  // namespace
 
@@ -1098,6 +1103,11 @@ int cmdRun(int argc, char** argv) {
       req.variant = needValue(i, argc, argv);
     } else if (a == "--quiet") {
       req.progress = false;
+    } else if (a == "--kill-controller-at") {
+      const std::string v = needValue(i, argc, argv);
+      char* end = nullptr;
+      req.kill_controller_at = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0' || !(req.kill_controller_at > 0)) throw UsageError("--kill-controller-at: expects a time > 0 [s]");
     } else if (!a.empty() && a[0] == '-') {
       throw UsageError("chore run: unknown option '" + a + "' (see chore run --help)");
     } else if (req.command.empty()) {

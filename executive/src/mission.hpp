@@ -27,6 +27,7 @@ struct MissionRequest {
   std::string log_path, kb_path, map_path, variant;  // variant: "" or "blocked"
   bool progress = true;
   double time_limit = 900;  // sim seconds
+  double kill_controller_at = 0;  // > 0: fault injection, the controller node stops then [s]
 };
 
 // Runs a whole mission in one process on memq:// with the simulated robot. The result has the
