@@ -68,3 +68,7 @@ target_compile_definitions(test_mission PRIVATE CHORE_BIN="$<TARGET_FILE:chore>"
 target_link_libraries(test_mission chore_msgs nlohmann_json::nlohmann_json PkgConfig::LCM GTest::gtest_main)
 add_dependencies(test_mission chore)
 add_test(NAME mission COMMAND test_mission)
+
+# controller, plant, planner and executive as separate processes in a network namespace
+add_test(NAME multiprocess COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/multiprocess.sh $<TARGET_FILE:chore> ${CMAKE_CURRENT_BINARY_DIR}/multiprocess)
+set_tests_properties(multiprocess PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -385,6 +385,7 @@ struct PlantNode::Impl {
   std::vector<uint8_t> buf;
   VectorX tau;
   long dropped = 0, seq = 0;
+  int64_t cmd_seq = -1;
   bool have_cmd = false;
   std::vector<lcm::Subscription*> subs;
 
@@ -440,6 +441,7 @@ struct PlantNode::Impl {
     }
     plant.setCommand(tau, v, a);
     have_cmd = true;
+    cmd_seq = cmd.state_seq;
   }
 
   void onDisturbance(const lcm::ReceiveBuffer* rb, const std::string&) {
@@ -500,5 +502,7 @@ PlantNode::~PlantNode() {
 void PlantNode::publishState() { impl_->publish(); }
 long PlantNode::droppedMessages() const { return impl_->dropped; }
 bool PlantNode::haveCommand() const { return impl_->have_cmd; }
+int64_t PlantNode::lastStateSeq() const { return impl_->seq - 1; }
+int64_t PlantNode::lastCommandSeq() const { return impl_->cmd_seq; }
 
 }  // namespace chore

@@ -37,7 +37,9 @@ const char* kTopHelp =
     "  kb COMMAND       the object knowledge base (chore kb --help)\n"
     "  scene build|show the home as an OctoMap (chore scene --help)\n"
     "  plan base|place|tool  platform paths, base placement, tool paths (chore plan --help)\n"
-    "  node planner     the planner as an LCM service (chore node --help)\n"
+    "  serve            the executive as a long-lived LCM service (chore serve --help)\n"
+    "  send \"COMMAND\"   submit a command to chore serve and follow it (chore send --help)\n"
+    "  node controller|plant|planner  one component as its own process (chore node --help)\n"
     "\n"
     "Every command takes --help and --json FILE (- for stdout).\n"
     "Exit codes: 0 ok, 1 run failed, 2 usage or input error.\n";
@@ -224,6 +226,8 @@ int main(int argc, char** argv) {
     if (cmd == "scene") return cmdScene(argc, argv);
     if (cmd == "plan") return cmdPlan(argc, argv);
     if (cmd == "node") return cmdNode(argc, argv);
+    if (cmd == "serve") return cmdServe(argc, argv);
+    if (cmd == "send") return cmdSend(argc, argv);
     throw UsageError("unknown command '" + cmd + "' (see chore --help)");
   } catch (const UsageError& e) {
     std::cerr << "chore: " << e.what() << "\n";

@@ -20,6 +20,8 @@
 #include "chore/planner.hpp"
 #include "chore/plant.hpp"
 #include "chore_msgs/contact_sensor_t.hpp"
+#include "chore_msgs/joint_command_t.hpp"
+#include "chore_msgs/mission_command_t.hpp"
 #include "chore_msgs/controller_status_t.hpp"
 #include "chore_msgs/mission_event_t.hpp"
 #include "chore_msgs/plan_request_t.hpp"
@@ -27,6 +29,7 @@
 #include "chore_msgs/plant_tool_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
 #include "cli_util.hpp"
+#include "home_world.hpp"
 #include "lcm_log.hpp"
 #include "plan_api.hpp"
 #include "planner_service.hpp"
@@ -37,7 +40,6 @@ namespace chore::cli {
 using nlohmann::json;
 using Eigen::Vector3d;
 
-inline constexpr const char* kEventChannel = "CHORE_MISSION_EVENT";
 
 // ---- commands -----------------------------------------------------------------------------
 namespace {
@@ -176,15 +178,6 @@ ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb)
 // ---- the mission ------------------------------------------------------------------------
 namespace {
 
-// The mission's plant: the tool tip is compliant like a wiper's rubber lip or bristles (3 kN/m);
-// the robot's own volumes meet the scene stiffly
-PlantParams missionPlant() {
-  PlantParams pp;
-  pp.tool_contact_stiffness = 3000;
-  pp.tool_contact_damping = 60;
-  return pp;
-}
-
 Vector3d v3(const kb::Value& v) { return Vector3d(v.vec[0], v.vec[1], v.vec[2]); }
 Vector3d jv3(const json& a) { return Vector3d(a[0].get<double>(), a[1].get<double>(), a[2].get<double>()); }
 
@@ -236,8 +229,8 @@ class Mission {
       : req_(req),
         kbp_(req.kb_path.empty() ? kb::KnowledgeBase::defaultPath() : req.kb_path),
         model_(loadUrdf(defaultUrdfPath())),
-        plant_(model_, missionPlant()),
-        lcm_("memq://") {
+        own_lcm_(req.lcm ? nullptr : std::make_unique<lcm::LCM>("memq://")),
+        lcm_(req.lcm ? *req.lcm : *own_lcm_) {
     if (!lcm_.good()) throw std::runtime_error("cannot create the in-process LCM (memq://)");
     kb::KnowledgeBase kb(kbp_);
     rc_ = kb.resolve(pc.chore);
@@ -256,65 +249,36 @@ class Mission {
     watchdog_ = P("monitor.watchdog");
     force_limit_ = rc_.params.at("cartesian.force_limit.upper").vec[0];
     if (rc_.target_class == "floor") force_limit_ = -rc_.params.at("cartesian.force_limit.lower").vec[2];
-    buildPlant();
+    if (!req.lcm) {
+      plant_ = std::make_unique<Plant>(model_, missionPlantParams());
+      buildHome(*plant_, model_, kbp_, req_.variant);
+    }
     if (!req.log_path.empty()) {
       log_ = std::make_unique<lcm::LogFile>(req.log_path, "w");
       if (!log_->good()) throw UsageError("cannot write log file '" + req.log_path + "'");
     }
-    lcm_.subscribe(".*", &Mission::onAny, this);
-    ctrl_ = std::make_unique<ControllerNode>(lcm_, model_);
-    pnode_ = std::make_unique<PlantNode>(lcm_, plant_);
-    planner_ = std::make_unique<PlannerService>(lcm_, kbp_);
-    lcm_.subscribe(channels::kStatus, &Mission::onStatus, this);
-    lcm_.subscribe(channels::kState, &Mission::onState, this);
-    lcm_.subscribe(kPlanResponseChannel, &Mission::onPlan, this);
-    lcm_.subscribe(channels::kContacts, &Mission::onContacts, this);
+    subs_.push_back(lcm_.subscribe(".*", &Mission::onAny, this));
+    if (plant_) {  // in process: the controller, plant and planner nodes live here too
+      ctrl_ = std::make_unique<ControllerNode>(lcm_, model_);
+      pnode_ = std::make_unique<PlantNode>(lcm_, *plant_);
+      planner_ = std::make_unique<PlannerService>(lcm_, kbp_);
+    } else {
+      subs_.push_back(lcm_.subscribe(kMissionCommandChannel, &Mission::onCommand, this));
+    }
+    subs_.push_back(lcm_.subscribe(channels::kStatus, &Mission::onStatus, this));
+    subs_.push_back(lcm_.subscribe(channels::kState, &Mission::onState, this));
+    subs_.push_back(lcm_.subscribe(channels::kCommand, &Mission::onJointCommand, this));
+    subs_.push_back(lcm_.subscribe(kPlanResponseChannel, &Mission::onPlan, this));
+    subs_.push_back(lcm_.subscribe(channels::kContacts, &Mission::onContacts, this));
     map_path_ = req.map_path;
+  }
+  ~Mission() {
+    for (auto* sub : subs_) lcm_.unsubscribe(sub);
   }
 
   json run();
 
  private:
-  // ---- plant and scene
-  void buildPlant() {
-    const auto scene = planner::loadSceneDescription(planner::defaultScenePath());
-    Surface floor;
-    floor.name = "floor";
-    plant_.addSurface(floor);
-    const Vector3d mid = 0.5 * (scene.min + scene.max);
-    for (const auto& b : scene.boxes) {
-      if (b.name == "mug") continue;  // the brush works inside it: no solid box there
-      Surface s;
-      s.type = Surface::Box;
-      s.name = b.name;
-      s.point = b.center;
-      s.R = Eigen::AngleAxisd(b.yaw, Vector3d::UnitZ()).toRotationMatrix();
-      s.half = 0.5 * b.size;
-      // outer walls thickened outward (the inner faces stay): the penalty contact of a thin box
-      // pushes a volume that got past its middle out through the far side
-      for (int ax = 0; ax < 2; ++ax)
-        if (s.half[ax] < 0.1 && std::abs(b.center[ax] - mid[ax]) > 0.45 * (scene.max[ax] - scene.min[ax])) {
-          const double sgn = b.center[ax] > mid[ax] ? 1 : -1;
-          s.point[ax] += sgn * 0.25;
-          s.half[ax] += 0.25;
-        }
-      plant_.addSurface(s);
-    }
-    if (req_.variant == "blocked") {
-      // a chair (1.1 m tall) 0.5 m in front of the window, 0.45 m right of its centre, not in
-      // the map: from the first placement the arm runs into it
-      Surface chair;
-      chair.type = Surface::Box;
-      chair.name = "chair";
-      chair.point = chairCenter();
-      chair.half = Vector3d(0.2, 0.15, 0.55);
-      plant_.addSurface(chair);
-    }
-    q_ = homePosture(model_);
-    const Vector3d dock = homeDockPose();
-    q_.head<3>() = dock;
-    plant_.setState(q_, VectorX::Zero(model_.nq));
-  }
   // where the robot stands to take the tool from its storage: 0.9 m from it toward the middle
   // of the home, facing it
   Vector3d pickupPose() const {
@@ -327,21 +291,64 @@ class Mission {
     const Eigen::Vector2d xy = p.head<2>() + 0.9 * dir;
     return Vector3d(xy.x(), xy.y(), std::atan2(-dir.y(), -dir.x()));
   }
-  Vector3d chairCenter() const {
-    const Vector3d p = v3(target_.at("position")), n = v3(target_.at("surface_normal"));
-    const Vector3d u = Vector3d::UnitZ().cross(n).normalized();
-    return p + 0.5 * n + 0.45 * u + Vector3d(0, 0, 0.55 - p.z());
-  }
-
   // ---- LCM
   void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) { logMessage(log_.get(), now_us_, rb, ch); }
   void onStatus(const lcm::ReceiveBuffer* rb, const std::string&) {
     if (status_.decode(rb->data, 0, rb->data_size) < 0) return;
     last_status_t_ = status_.utime * 1e-6;
+    last_heard_t_ = std::max(last_heard_t_, last_status_t_);
     have_status_ = true;
     monitor();
   }
-  void onState(const lcm::ReceiveBuffer* rb, const std::string&) { state_.decode(rb->data, 0, rb->data_size); }
+  void onState(const lcm::ReceiveBuffer* rb, const std::string&) {
+    chore_msgs::robot_state_t m;
+    if (m.decode(rb->data, 0, rb->data_size) < 0 || m.n != model_.nq || static_cast<int>(m.q.size()) != model_.nq) return;
+    state_ = std::move(m);
+    ++states_;
+    if (!plant_) {  // another process's plant sets the clock
+      now_us_ = state_.utime;
+      t_ = state_.utime * 1e-6;
+    }
+  }
+  void onJointCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
+    // the stamp is the utime of the state the controller answered
+    if (cmd_.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) return;
+    const int64_t utime = cmd_.utime;
+    last_heard_t_ = std::max(last_heard_t_, utime * 1e-6);
+  }
+  // the robot's configuration as the plant last reported it
+  VectorX qMeas() const {
+    VectorX q = VectorX::Zero(model_.nq);
+    for (int i = 0; i < model_.nq && i < static_cast<int>(state_.q.size()); ++i) q[i] = state_.q[i];
+    return q;
+  }
+  // chore send while the mission runs: stop or status
+  void onCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
+    chore_msgs::mission_command_t c;
+    if (c.decode(rb->data, 0, rb->data_size) < 0) return;
+    std::string t = c.text;
+    std::transform(t.begin(), t.end(), t.begin(), [](unsigned char x) { return std::tolower(x); });
+    t.erase(0, t.find_first_not_of(" \t"));
+    t.erase(t.find_last_not_of(" \t") + 1);
+    if (t == "stop") {
+      stop_requested_ = true;
+      event("stop_requested", {{"for", c.mission_id}});
+    } else if (t == "status") {
+      publishOnly("status", {{"state", "running"}, {"command", req_.command}, {"mission_id", req_.mission_id}, {"t", t_ - t_start_},
+                             {"phase", phase_name_}, {"progress", progress_line_}, {"for", c.mission_id}});
+    }
+  }
+  void publishOnly(const std::string& type, const json& detail) {
+    chore_msgs::mission_event_t m{};
+    m.version = chore_msgs::mission_event_t::VERSION;
+    m.utime = now_us_;
+    m.seq = static_cast<int64_t>(events_.size());
+    m.mission_id = req_.mission_id;
+    m.type = type;
+    m.phase = phase_name_;
+    m.detail_json = detail.dump();
+    lcm_.publish(kEventChannel, &m);
+  }
   // contacts of the arm and body (not the tool tip) that the map does not explain
   void onContacts(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::contact_sensor_t c;
@@ -387,21 +394,22 @@ class Mission {
     if (r.request_id == pending_id_) plan_resp_ = r, have_plan_ = true;
   }
   void event(const std::string& type, const json& detail) {
-    json e = {{"t", t_}, {"type", type}, {"phase", phase_name_}, {"detail", detail}};
+    json e = {{"t", t_ - t_start_}, {"type", type}, {"phase", phase_name_}, {"detail", detail}};
     events_.push_back(e);
     chore_msgs::mission_event_t m{};
     m.version = chore_msgs::mission_event_t::VERSION;
     m.utime = now_us_;
     m.seq = static_cast<int64_t>(events_.size());
+    m.mission_id = req_.mission_id;
     m.type = type;
     m.phase = phase_name_;
     m.detail_json = detail.dump();
     lcm_.publish(kEventChannel, &m);
-    if (type != "phase" && type != "fault_injected") {
+    if (type != "phase" && type != "fault_injected" && type != "stop_requested") {
       if (type == "decision") decisions_.push_back(e); else detections_.push_back(e);
     }
     if (req_.progress) {
-      std::fprintf(stderr, "%s[%7.2f s] %-10s %s %s\n", tty_ ? "\r" : "", t_, phase_name_.c_str(), type.c_str(), detail.dump().c_str());
+      std::fprintf(stderr, "%s[%7.2f s] %-10s %s %s\n", tty_ ? "\r" : "", t_ - t_start_, phase_name_.c_str(), type.c_str(), detail.dump().c_str());
     }
   }
   // planner request through LCM; the service answers within the same dispatch
@@ -416,7 +424,11 @@ class Mission {
     have_plan_ = false;
     const auto w0 = std::chrono::steady_clock::now();
     lcm_.publish(kPlanRequestChannel, &r);
-    for (int k = 0; k < 1000 && !have_plan_; ++k) lcm_.handleTimeout(0);
+    if (planner_) {  // in process: the service answers within the same dispatch
+      for (int k = 0; k < 1000 && !have_plan_; ++k) lcm_.handleTimeout(0);
+    } else {  // another process: wait up to a minute of wall time
+      while (!have_plan_ && std::chrono::steady_clock::now() - w0 < std::chrono::seconds(60)) lcm_.handleTimeout(100);
+    }
     planning_wall_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
     if (!have_plan_) {
       *why = "no answer from the planner";
@@ -526,6 +538,7 @@ class Mission {
   bool cartesianPhase(const std::string& name, const std::vector<Waypoint>& wps, size_t start, size_t* stalled_at);
   bool settle(double T);
   void step();  // one 1 kHz cycle of the whole system
+  bool waitForState();
   bool failed(const std::string& why) {
     if (failure_.empty()) failure_ = why;
     return false;
@@ -541,14 +554,16 @@ class Mission {
     d["status"] = ok ? "done" : "failed";
     d["duration_s"] = t_ - phase_t0_;
     event("phase", d);
-    phases_.push_back({{"name", phase_name_}, {"status", ok ? "done" : "failed"}, {"start_s", phase_t0_}, {"end_s", t_}});
+    phases_.push_back({{"name", phase_name_}, {"status", ok ? "done" : "failed"}, {"start_s", phase_t0_ - t_start_}, {"end_s", t_ - t_start_}});
   }
 
   const MissionRequest& req_;
   std::string kbp_;
   Model model_;
-  Plant plant_;
-  lcm::LCM lcm_;
+  std::unique_ptr<lcm::LCM> own_lcm_;
+  lcm::LCM& lcm_;
+  std::vector<lcm::Subscription*> subs_;
+  std::unique_ptr<Plant> plant_;  // in process only
   std::unique_ptr<lcm::LogFile> log_;
   std::unique_ptr<ControllerNode> ctrl_;
   std::unique_ptr<PlantNode> pnode_;
@@ -559,11 +574,13 @@ class Mission {
   VectorX q_, q_home_;
   double t_ = 0;
   int64_t now_us_ = 0;
-  long steps_ = 0;
+  long steps_ = 0, states_ = 0;
+  bool stop_requested_ = false, plant_silent_ = false;
   chore_msgs::controller_status_t status_;
   chore_msgs::robot_state_t state_;
+  chore_msgs::joint_command_t cmd_;
   bool have_status_ = false;
-  double last_status_t_ = 0;
+  double last_status_t_ = 0, last_heard_t_ = 0;  // last status; last status or joint command
   chore_msgs::plan_response_t plan_resp_;
   bool have_plan_ = false;
   int64_t pending_id_ = -1, request_id_ = 0;
@@ -596,29 +613,41 @@ class Mission {
   double planning_wall_ = 0;
   json replan_list_ = json::array();
   bool tty_ = isatty(STDERR_FILENO);
-  double next_progress_ = 0;
+  double next_progress_ = 0, next_progress_event_ = 0, t_start_ = 0;
   std::string progress_line_;
 };
 
 void Mission::step() {
-  if (req_.kill_controller_at > 0 && ctrl_ && t_ >= req_.kill_controller_at) {
-    ctrl_.reset();  // fault injection: the controller node dies
-    event("fault_injected", {{"what", "controller node stopped"}});
+  if (plant_) {
+    if (req_.kill_controller_at > 0 && ctrl_ && t_ >= req_.kill_controller_at) {
+      ctrl_.reset();  // fault injection: the controller node dies
+      event("fault_injected", {{"what", "controller node stopped"}});
+    }
+    now_us_ = std::llround(t_ * 1e6);
+    pnode_->publishState();
+    while (lcm_.handleTimeout(0) > 0) {
+    }
+    plant_->step();
+    ++steps_;
+    t_ = steps_ * plant_->params().dt;
+  } else if (!waitForState()) {
+    if (!plant_silent_) {
+      plant_silent_ = true;
+      event("plant_silent", {{"since_s", t_ - t_start_}, {"wall_timeout_s", 5}});
+    }
   }
-  now_us_ = std::llround(t_ * 1e6);
-  pnode_->publishState();
-  while (lcm_.handleTimeout(0) > 0) {
-  }
-  plant_.step();
-  ++steps_;
-  t_ = steps_ * plant_.params().dt;
-  if (have_status_ && t_ - last_status_t_ > watchdog_ + 1e-9 && !silent_) {
+  // the watchdog: nothing from the controller (1 kHz commands, status) for its time
+  if (have_status_ && t_ - last_heard_t_ >= watchdog_ - 1e-9 && !silent_) {
     silent_ = true;
-    event("controller_silent", {{"since_s", last_status_t_}, {"watchdog_s", watchdog_}});
+    event("controller_silent", {{"since_s", last_heard_t_ - t_start_}, {"last_status_s", last_status_t_ - t_start_}, {"watchdog_s", watchdog_}});
+  }
+  if (!plant_ && t_ >= next_progress_event_) {  // for chore send
+    next_progress_event_ = t_ + 0.5;
+    publishOnly("progress", {{"t", t_ - t_start_}, {"phase", phase_name_}, {"line", progress_line_}});
   }
   if (req_.progress && t_ >= next_progress_) {
     next_progress_ = t_ + (tty_ ? 0.25 : 5.0);
-    std::fprintf(stderr, "%s[%7.2f s] %-10s %s%s", tty_ ? "\r" : "", t_, phase_name_.c_str(), progress_line_.c_str(),
+    std::fprintf(stderr, "%s[%7.2f s] %-10s %s%s", tty_ ? "\r" : "", t_ - t_start_, phase_name_.c_str(), progress_line_.c_str(),
                  tty_ ? "      " : "\n");
   }
 }
@@ -632,7 +661,7 @@ void Mission::monitor() {
   if (in_contact_expected_) e -= e.dot(surface_n_) * surface_n_;
   const double err = e.norm();
   const double fn = -s.wrench_estimate[0][0];  // the tool pushes along its x axis
-  if (fn > max_force_) max_force_ = fn, max_force_t_ = t, max_force_phase_ = phase_name_;
+  if (fn > max_force_) max_force_ = fn, max_force_t_ = t - t_start_, max_force_phase_ = phase_name_;
   // the Cartesian task's level
   int lvl = 0;
   for (int k = 0; k < s.n_tasks; ++k)
@@ -687,11 +716,24 @@ void Mission::monitor() {
   progress_line_ = buf;
 }
 
+// the next robot state from another process's plant (which runs on its own clock)
+bool Mission::waitForState() {
+  const long n0 = states_;
+  const auto w0 = std::chrono::steady_clock::now();
+  while (states_ == n0) {
+    if (lcm_.handleTimeout(100) < 0) return false;
+    if (std::chrono::steady_clock::now() - w0 > std::chrono::seconds(5)) return false;
+  }
+  return true;
+}
+
 bool Mission::settle(double T) {
   const double t_end = t_ + T;
   while (t_ < t_end) {
     step();
     if (silent_) return failed("controller silent");
+    if (plant_silent_) return failed("plant silent (no robot state for 5 s of wall time)");
+    if (stop_requested_) return failed("stopped by the user");
   }
   return true;
 }
@@ -701,7 +743,8 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal) {
   chore_msgs::plan_request_t r{};
   r.kind = "base";
   r.has_start = 1;
-  for (int i = 0; i < 3; ++i) r.start[i] = plant_.q()[i], r.goal[i] = goal[i];
+  const VectorX q0 = qMeas();
+  for (int i = 0; i < 3; ++i) r.start[i] = q0[i], r.goal[i] = goal[i];
   r.has_goal = 1;
   std::string why;
   json p = plan(r, &why);
@@ -730,11 +773,11 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal) {
   // settle at the goal
   for (int k = 0; k < 40; ++k) {
     if (!settle(0.1)) return false;
-    Vector3d e = plant_.q().head<3>() - goal;
+    Vector3d e = qMeas().head<3>() - goal;
     e.z() = std::remainder(e.z(), 2 * M_PI);
     if (e.head<2>().norm() < 0.02 && std::abs(e.z()) < 0.03) break;
   }
-  Vector3d e = plant_.q().head<3>() - goal;
+  Vector3d e = qMeas().head<3>() - goal;
   e.z() = std::remainder(e.z(), 2 * M_PI);
   phaseEnd(true, {{"path_length_m", p["length"]}, {"final_error_m", e.head<2>().norm()}, {"final_heading_error_rad", std::abs(e.z())}});
   return true;
@@ -789,10 +832,17 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
 json Mission::run() {
   const auto wall0 = std::chrono::steady_clock::now();
   q_home_ = homePosture(model_);
+  if (plant_) {
+    step();
+  } else if (!waitForState()) {
+    failure_ = "no robot state on the LCM network within 5 s (is chore node plant running?)";
+    plant_silent_ = true;
+  }
+  t_start_ = plant_ ? 0.0 : t_;
+  next_progress_ = t_;
   // hold where it stands until the first status arrives
-  sendDrive(plant_.q().head<3>(), 0.0);
-  settle(0.2);
-  bool ok = true;
+  sendDrive(qMeas().head<3>(), 0.0);
+  bool ok = failure_.empty() && settle(0.2);
   json plan_tool;
   std::vector<Waypoint> approach, path, retreat;
   Vector3d place = Vector3d::Zero();
@@ -875,14 +925,14 @@ json Mission::run() {
     } else if (step_name == "place_base") {
       // the drive ends on the placement; check it
       phaseBegin("place_base");
-      Vector3d e = plant_.q().head<3>() - place;
+      Vector3d e = qMeas().head<3>() - place;
       e.z() = std::remainder(e.z(), 2 * M_PI);
-      phaseEnd(true, {{"base", {plant_.q()[0], plant_.q()[1], plant_.q()[2]}}, {"error_m", e.head<2>().norm()}});
+      phaseEnd(true, {{"base", {qMeas()[0], qMeas()[1], qMeas()[2]}}, {"error_m", e.head<2>().norm()}});
     } else if (step_name == "approach") {
       if (rc_.target_class == "mug") {
         Eigen::Matrix3d R;
         Data d(model_);
-        forwardKinematics(model_, d, plant_.q());
+        forwardKinematics(model_, d, qMeas());
         framePose(model_, d, model_.frameId("left_tcp"), R, left_hold_p_);
         left_hold_q_ = Eigen::Quaterniond(R);
       }
@@ -925,7 +975,7 @@ json Mission::run() {
         // back off the surface, re-plan the placement avoiding this one, drive, approach, resume
         const std::string exec_phase = phase_name_;
         Data d(model_);
-        forwardKinematics(model_, d, plant_.q());
+        forwardKinematics(model_, d, qMeas());
         Eigen::Matrix3d R;
         Vector3d p;
         framePose(model_, d, model_.frameId("right_tcp"), R, p);
@@ -936,7 +986,7 @@ json Mission::run() {
         if (!settle(1.5)) { ok = false; break; }
         if (!planTool(true)) { ok = false; break; }
         ++replans_;
-        replan_list_.push_back({{"t", t_}, {"cause", cause}, {"new_base", {place.x(), place.y(), place.z()}}});
+        replan_list_.push_back({{"t", t_ - t_start_}, {"cause", cause}, {"new_base", {place.x(), place.y(), place.z()}}});
         // a placement the base cannot drive to (the driving footprint is larger than the
         // platform the placement checks): try the next one
         bool drove = drivePhase("drive", place);
@@ -977,13 +1027,13 @@ json Mission::run() {
         event("decision", {{"action", "stowed the tool"}, {"tool", rc_.tool}});
       }
     }
-    if (t_ > req_.time_limit) ok = failed("mission time limit " + std::to_string(req_.time_limit) + " s exceeded");
+    if (t_ - t_start_ > req_.time_limit) ok = failed("mission time limit " + std::to_string(req_.time_limit) + " s exceeded");
   }
   if (!ok && failure_.empty()) failure_ = "a phase failed";
   if (!ok) {
     // hold safely: stop the base where it is, upper body in its posture
     monitoring_ = false;
-    sendDrive(plant_.q().head<3>(), 0.0);
+    sendDrive(qMeas().head<3>(), 0.0);
     settle(0.5);
     event("decision", {{"action", "hold safely"}, {"reason", failure_}});
   }
@@ -1008,11 +1058,15 @@ json Mission::run() {
   out["max_contact_force_at"] = {{"t", max_force_t_}, {"phase", max_force_phase_}};
   out["force_limit"] = std::isfinite(force_limit_) ? json(force_limit_) : json(nullptr);
   out["d_min_self"] = std::isfinite(status_.d_min_self) ? json(status_.d_min_self) : json(nullptr);
-  out["sim_time_s"] = t_;
+  const double sim = t_ - t_start_;
+  out["sim_time_s"] = sim;
+  out["sim_start_s"] = t_start_;
   out["wall_time_s"] = wall;
-  out["real_time_factor"] = t_ / std::max(wall, 1e-9);
+  out["real_time_factor"] = sim / std::max(wall, 1e-9);
   out["planning_wall_time_s"] = planning_wall_;
-  out["simulation_real_time_factor"] = t_ / std::max(wall - planning_wall_, 1e-9);
+  out["simulation_real_time_factor"] = sim / std::max(wall - planning_wall_, 1e-9);
+  out["mission_id"] = req_.mission_id;
+  out["processes"] = plant_ ? "one (memq://)" : "executive alone; plant, controller, planner elsewhere";
   out["peak_rss_mb"] = peakRssMb();
   out["exit_code"] = ok ? 0 : 1;
   out["log"] = req_.log_path;
@@ -1022,8 +1076,7 @@ json Mission::run() {
 }  // namespace
 
 json runMission(const MissionRequest& req) {
-  if (!req.variant.empty() && req.variant != "blocked")
-    throw UsageError("unknown scene variant '" + req.variant + "' (known: blocked)");
+  checkSceneVariant(req.variant);
   kb::KnowledgeBase kb(req.kb_path.empty() ? kb::KnowledgeBase::defaultPath() : req.kb_path);
   const ParsedCommand pc = parseCommand(req.command, kb);
   if (pc.kind != "chore") throw UsageError("\"" + req.command + "\" needs a running mission: use chore send with chore serve");
@@ -1051,6 +1104,21 @@ const char* kRunHelp =
     "at sim time S (fault injection: the executive must report \"controller silent\").\n"
     "Exit: 0 done, 1 mission failed (with the reason), 2 bad command or input.\n";
 }  // namespace
+
+void printMissionSummary(FILE* out, const json& r) {
+  std::fprintf(out, "mission \"%s\": %s%s\n", r["command"].get<std::string>().c_str(), r["success"].get<bool>() ? "done" : "FAILED: ",
+              r["success"].get<bool>() ? "" : r["reason"].get<std::string>().c_str());
+  std::fprintf(out, "  chore %s on %s, %zu phases, %zu detections, %d replans\n", r["chore"].get<std::string>().c_str(),
+              r["target"].get<std::string>().c_str(), r["phases"].size(), r["detections"].size(), r["replans"].get<int>());
+  for (const auto& p : r["phases"])
+    std::fprintf(out, "    %-10s %-6s %7.2f .. %7.2f s\n", p["name"].get<std::string>().c_str(), p["status"].get<std::string>().c_str(),
+                p["start_s"].get<double>(), p["end_s"].get<double>());
+  for (const auto& d : r["detections"])
+    std::fprintf(out, "    detection at %7.2f s: %s %s\n", d["t"].get<double>(), d["type"].get<std::string>().c_str(), d["detail"].dump().c_str());
+  std::fprintf(out, "  coverage %.1f %%, max contact force %.2f N, sim time %.1f s, wall time %.1f s (%.0fx real time)\n",
+              100 * r["coverage"].get<double>(), r["max_contact_force"].get<double>(), r["sim_time_s"].get<double>(),
+              r["wall_time_s"].get<double>(), r["real_time_factor"].get<double>());
+}
 
 int benchMission(const std::string& json_path) {
   json runs = json::array();
@@ -1123,18 +1191,7 @@ int cmdRun(int argc, char** argv) {
   if (!req.map_path.empty() && access(req.map_path.c_str(), R_OK) != 0) throw UsageError("--map: cannot read '" + req.map_path + "'");
   const json r = runMission(req);
   FILE* out = json_path == "-" ? stderr : stdout;  // stdout carries the JSON then
-  std::fprintf(out, "mission \"%s\": %s%s\n", req.command.c_str(), r["success"].get<bool>() ? "done" : "FAILED: ",
-              r["success"].get<bool>() ? "" : r["reason"].get<std::string>().c_str());
-  std::fprintf(out, "  chore %s on %s, %zu phases, %zu detections, %d replans\n", r["chore"].get<std::string>().c_str(),
-              r["target"].get<std::string>().c_str(), r["phases"].size(), r["detections"].size(), r["replans"].get<int>());
-  for (const auto& p : r["phases"])
-    std::fprintf(out, "    %-10s %-6s %7.2f .. %7.2f s\n", p["name"].get<std::string>().c_str(), p["status"].get<std::string>().c_str(),
-                p["start_s"].get<double>(), p["end_s"].get<double>());
-  for (const auto& d : r["detections"])
-    std::fprintf(out, "    detection at %7.2f s: %s %s\n", d["t"].get<double>(), d["type"].get<std::string>().c_str(), d["detail"].dump().c_str());
-  std::fprintf(out, "  coverage %.1f %%, max contact force %.2f N, sim time %.1f s, wall time %.1f s (%.0fx real time)\n",
-              100 * r["coverage"].get<double>(), r["max_contact_force"].get<double>(), r["sim_time_s"].get<double>(),
-              r["wall_time_s"].get<double>(), r["real_time_factor"].get<double>());
+  printMissionSummary(out, r);
   if (!req.log_path.empty()) std::fprintf(out, "  LCM log: %s\n", req.log_path.c_str());
   if (!json_path.empty()) writeJson(json_path, r);
   return r["exit_code"].get<int>();

@@ -4,13 +4,21 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <cstdio>
 #include <string>
+
+namespace lcm {
+class LCM;
+}
 
 namespace chore::kb {
 class KnowledgeBase;
 }
 
 namespace chore::cli {
+
+inline constexpr const char* kEventChannel = "CHORE_MISSION_EVENT";
+inline constexpr const char* kMissionCommandChannel = "CHORE_MISSION_COMMAND";
 
 struct ParsedCommand {
   std::string kind;  // "chore", "stop", "status"
@@ -28,15 +36,23 @@ struct MissionRequest {
   bool progress = true;
   double time_limit = 900;  // sim seconds
   double kill_controller_at = 0;  // > 0: fault injection, the controller node stops then [s]
+  // null: everything in this process on memq://. Else the executive alone on this LCM; the
+  // plant, controller and planner are other processes (chore node ...), the plant sets the clock.
+  lcm::LCM* lcm = nullptr;
+  long mission_id = 0;  // stamped on every mission_event_t
 };
 
 // Runs a whole mission in one process on memq:// with the simulated robot. The result has the
 // contract fields success, phases, detections, replans, coverage, max_contact_force,
 // sim_time_s, wall_time_s, and exit_code (0 done, 1 failed). UsageError for bad input.
 nlohmann::json runMission(const MissionRequest& req);
+// The readable end of a mission: phases, detections, key figures.
+void printMissionSummary(FILE* out, const nlohmann::json& result);
 
-// `chore run` and `chore bench mission`
+// `chore run`, `chore serve`, `chore send` and `chore bench mission`
 int cmdRun(int argc, char** argv);
+int cmdServe(int argc, char** argv);
+int cmdSend(int argc, char** argv);
 int benchMission(const std::string& json_path);
 
 }  // namespace chore::cli

@@ -70,34 +70,4 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
   lcm_.publish(kPlanResponseChannel, &res);
 }
 
-int cmdNode(int argc, char** argv) {
-  std::string url = "memq://", kb_path = kb::KnowledgeBase::defaultPath(), which;
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
-      std::cout << "usage: chore node planner [--lcm URL] [--kb FILE]\n\n"
-                   "Runs a component as its own LCM node until interrupted. planner: answers plan requests\n"
-                   "(CHORE_PLAN_REQUEST -> CHORE_PLAN_RESPONSE). On a LAN use a udpm:// URL; tests use\n"
-                   "memq:// or a network namespace of their own.\n";
-      return 0;
-    } else if (a == "--lcm") {
-      url = needValue(i, argc, argv);
-    } else if (a == "--kb") {
-      kb_path = needValue(i, argc, argv);
-    } else if (which.empty() && a[0] != '-') {
-      which = a;
-    } else {
-      throw UsageError("chore node: unknown option '" + a + "'");
-    }
-  }
-  if (which != "planner") throw UsageError("chore node: which component? (planner; controller and plant come with the executive)");
-  lcm::LCM lcm(url);
-  if (!lcm.good()) throw UsageError("chore node: cannot open LCM '" + url + "'");
-  PlannerService svc(lcm, kb_path);
-  std::cerr << "chore node planner: serving on " << url << "\n";
-  while (lcm.handle() == 0) {
-  }
-  return 0;
-}
-
 }  // namespace chore::cli

@@ -47,6 +47,10 @@ class PlantNode {
   void publishState();
   long droppedMessages() const;
   bool haveCommand() const;
+  // lockstep: the seq of the last published state and the state seq the last accepted command
+  // answered (-1: none yet)
+  int64_t lastStateSeq() const;
+  int64_t lastCommandSeq() const;
 
  private:
   struct Impl;

@@ -1,0 +1,445 @@
+// `chore node controller|plant|planner`, `chore serve` and `chore send`: the components as their
+// own processes on one LCM network (a LAN in a deployment; a test's network namespace here).
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <deque>
+#include <iostream>
+#include <lcm/lcm-cpp.hpp>
+#include <thread>
+
+#include "chore/knowledge.hpp"
+#include "chore/model.hpp"
+#include "chore/nodes.hpp"
+#include "chore/plant.hpp"
+#include "chore_msgs/mission_command_t.hpp"
+#include "chore_msgs/mission_event_t.hpp"
+#include "cli_util.hpp"
+#include "home_world.hpp"
+#include "mission.hpp"
+#include "planner_service.hpp"
+
+namespace chore::cli {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+// LCM's own default: UDP multicast with ttl=0, so nothing leaves this machine
+constexpr const char* kDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";
+
+volatile std::sig_atomic_t g_stop = 0;
+void onSignal(int) { g_stop = 1; }
+void installSignals() {
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
+}
+
+std::unique_ptr<lcm::LCM> openLcm(const std::string& url, const char* who) {
+  auto lcm = std::make_unique<lcm::LCM>(url);
+  if (!lcm->good()) throw UsageError(std::string(who) + ": cannot open LCM '" + url + "'");
+  return lcm;
+}
+
+double number(int& i, int argc, char** argv, double lo, double hi) {
+  const std::string flag = argv[i];
+  const std::string v = needValue(i, argc, argv);
+  char* end = nullptr;
+  const double x = std::strtod(v.c_str(), &end);
+  if (v.empty() || *end != '\0' || !(x >= lo && x <= hi))
+    throw UsageError(flag + ": expects a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + v + "'");
+  return x;
+}
+
+const char* kNodeHelp =
+    "usage: chore node controller [--lcm URL]\n"
+    "       chore node plant [--lcm URL] [--kb FILE] [--scene-variant blocked] [--speed X]\n"
+    "                        [--step-timeout-ms MS] [--duration S]\n"
+    "       chore node planner [--lcm URL] [--kb FILE]\n"
+    "\n"
+    "Runs one component as its own process until SIGINT/SIGTERM (a deployment spreads them over\n"
+    "machines on one LAN; chore serve is the executive). Default URL: " "udpm://239.255.76.67:7667?ttl=0\n"
+    "(ttl=0: multicast stays on this machine).\n"
+    "  controller  the whole-body controller: CHORE_ROBOT_STATE -> CHORE_JOINT_COMMAND, status at\n"
+    "              the configured rate on CHORE_CONTROLLER_STATUS, configurations on\n"
+    "              CHORE_CONTROLLER_CONFIG.\n"
+    "  plant       the simulated robot in the built-in home; it sets the clock: each 1 ms step\n"
+    "              publishes the state and waits for the controller's command to it (lockstep) for\n"
+    "              at most --step-timeout-ms (20) of wall time, then steps anyway; 10 steps without a\n"
+    "              command and it brakes (gravity compensation and joint damping, base stopped).\n"
+    "              --speed X paces simulated time at X times wall time (0: as fast as lockstep goes;\n"
+    "              default 1). --duration S stops after S simulated seconds.\n"
+    "  planner     answers plan requests (CHORE_PLAN_REQUEST -> CHORE_PLAN_RESPONSE).\n";
+
+int runControllerNode(const std::string& url) {
+  auto lcm = openLcm(url, "chore node controller");
+  const Model model = loadUrdf(defaultUrdfPath());
+  ControllerNode node(*lcm, model);
+  std::fprintf(stderr, "chore node controller: running on %s\n", url.c_str());
+  while (!g_stop) lcm->handleTimeout(100);
+  std::fprintf(stderr, "chore node controller: stopped after %ld cycles\n", node.cycles());
+  return 0;
+}
+
+int runPlantNode(const std::string& url, const std::string& kb_path, const std::string& variant, double speed,
+                 double step_timeout_ms, double duration) {
+  checkSceneVariant(variant);
+  auto lcm = openLcm(url, "chore node plant");
+  const Model model = loadUrdf(defaultUrdfPath());
+  Plant plant(model, missionPlantParams());
+  buildHome(plant, model, kb_path, variant);
+  PlantNode node(*lcm, plant);
+  Data data(model);
+  VectorX brake = VectorX::Zero(model.nq);
+  std::fprintf(stderr, "chore node plant: the home%s on %s, lockstep timeout %.0f ms, speed %s\n",
+               variant.empty() ? "" : (" (" + variant + ")").c_str(), url.c_str(), step_timeout_ms,
+               speed > 0 ? (std::to_string(speed) + "x").c_str() : "unpaced");
+  const auto wall0 = Clock::now();
+  const double t0 = plant.time();
+  int missed = 0;
+  bool braking = false;
+  long steps = 0, late = 0;
+  while (!g_stop && (duration <= 0 || plant.time() - t0 < duration)) {
+    node.publishState();
+    const int64_t seq = node.lastStateSeq();
+    const auto w = Clock::now();
+    while (node.lastCommandSeq() != seq && !g_stop) {
+      const double left = step_timeout_ms - std::chrono::duration<double, std::milli>(Clock::now() - w).count();
+      if (left <= 0) break;
+      lcm->handleTimeout(std::max(1, static_cast<int>(left)));
+    }
+    while (lcm->handleTimeout(0) > 0) {
+    }
+    if (node.lastCommandSeq() != seq) {
+      ++late;
+      if (++missed >= 10) {
+        // no controller: hold with gravity compensation and joint damping, the base stopped
+        const VectorX& g = computeGravity(model, data, plant.q());
+        brake = g - 20.0 * plant.qd();
+        brake.head<3>().setZero();
+        plant.setCommand(brake, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+        if (!braking) std::fprintf(stderr, "chore node plant: no controller command for 10 steps at t = %.3f s: braking\n", plant.time());
+        braking = true;
+      }
+    } else {
+      if (braking) std::fprintf(stderr, "chore node plant: controller back at t = %.3f s\n", plant.time());
+      missed = 0;
+      braking = false;
+    }
+    plant.step();
+    ++steps;
+    if (speed > 0) {
+      const auto due = wall0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>((plant.time() - t0) / speed));
+      std::this_thread::sleep_until(due);
+    }
+  }
+  std::fprintf(stderr, "chore node plant: stopped at t = %.3f s after %ld steps (%ld without a fresh command)\n", plant.time(), steps,
+               late);
+  return 0;
+}
+
+int runPlannerNode(const std::string& url, const std::string& kb_path) {
+  auto lcm = openLcm(url, "chore node planner");
+  PlannerService svc(*lcm, kb_path);
+  std::fprintf(stderr, "chore node planner: serving on %s\n", url.c_str());
+  while (!g_stop) lcm->handleTimeout(100);
+  std::fprintf(stderr, "chore node planner: stopped after %ld requests\n", svc.served());
+  return 0;
+}
+
+void publishEvent(lcm::LCM& lcm, long mission_id, const std::string& type, const json& detail) {
+  chore_msgs::mission_event_t m{};
+  m.version = chore_msgs::mission_event_t::VERSION;
+  m.utime = 0;
+  m.seq = 0;
+  m.mission_id = mission_id;
+  m.type = type;
+  m.phase = "";
+  m.detail_json = detail.dump();
+  lcm.publish(kEventChannel, &m);
+}
+
+std::string normalized(std::string t) {
+  for (auto& c : t) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const auto a = t.find_first_not_of(" \t\n"), b = t.find_last_not_of(" \t\n");
+  return a == std::string::npos ? "" : t.substr(a, b - a + 1);
+}
+
+}  // namespace
+
+int cmdNode(int argc, char** argv) {
+  std::string url = kDefaultUrl, kb_path = kb::KnowledgeBase::defaultPath(), which, variant;
+  double speed = 1, step_timeout_ms = 20, duration = 0;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << kNodeHelp;
+      return 0;
+    } else if (a == "--lcm") {
+      url = needValue(i, argc, argv);
+    } else if (a == "--kb") {
+      kb_path = needValue(i, argc, argv);
+    } else if (a == "--scene-variant") {
+      variant = needValue(i, argc, argv);
+    } else if (a == "--speed") {
+      speed = number(i, argc, argv, 0, 1e6);
+    } else if (a == "--step-timeout-ms") {
+      step_timeout_ms = number(i, argc, argv, 1, 60000);
+    } else if (a == "--duration") {
+      duration = number(i, argc, argv, 0, 1e9);
+    } else if (which.empty() && !a.empty() && a[0] != '-') {
+      which = a;
+    } else {
+      throw UsageError("chore node: unknown option '" + a + "' (see chore node --help)");
+    }
+  }
+  installSignals();
+  if (which == "controller") return runControllerNode(url);
+  if (which == "plant") return runPlantNode(url, kb_path, variant, speed, step_timeout_ms, duration);
+  if (which == "planner") return runPlannerNode(url, kb_path);
+  throw UsageError("chore node: which component? controller, plant or planner (see chore node --help)");
+}
+
+// ---- chore serve ----------------------------------------------------------------------------
+namespace {
+
+const char* kServeHelp =
+    "usage: chore serve [--lcm URL] [--kb FILE] [--quiet]\n"
+    "\n"
+    "The mission executive as a long-lived LCM service: takes household commands from chore send\n"
+    "(CHORE_MISSION_COMMAND), runs each mission against the plant, controller and planner nodes\n"
+    "(chore node ...) on the same LCM network, publishes every phase, detection, decision and a\n"
+    "progress line on CHORE_MISSION_EVENT, and at the end a \"summary\" event with the mission's\n"
+    "result (the fields of chore run --json). \"stop\" ends the running mission (the robot holds);\n"
+    "\"status\" says what runs. A bad command gets a \"rejected\" event with the reason. Runs until\n"
+    "SIGINT/SIGTERM. Default URL: udpm://239.255.76.67:7667?ttl=0.\n";
+
+struct Server {
+  explicit Server(lcm::LCM& l) : lcm(l) {}
+  lcm::LCM& lcm;
+  std::deque<chore_msgs::mission_command_t> queue;
+  bool busy = false;
+  long running_id = 0;
+  void onCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
+    chore_msgs::mission_command_t c;
+    if (c.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) {
+      std::fprintf(stderr, "chore serve: dropped a malformed mission command (%u bytes)\n", rb->data_size);
+      return;
+    }
+    const std::string t = normalized(c.text);
+    if (busy) {  // the running mission answers stop and status itself
+      if (t != "stop" && t != "status")
+        publishEvent(lcm, c.mission_id, "rejected",
+                     {{"error", "busy with mission " + std::to_string(running_id) + " (send \"stop\" first)"}, {"exit_code", 1}});
+      return;
+    }
+    queue.push_back(c);
+  }
+};
+
+}  // namespace
+
+int cmdServe(int argc, char** argv) {
+  std::string url = kDefaultUrl, kb_path;
+  bool quiet = false;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << kServeHelp;
+      return 0;
+    } else if (a == "--lcm") {
+      url = needValue(i, argc, argv);
+    } else if (a == "--kb") {
+      kb_path = needValue(i, argc, argv);
+    } else if (a == "--quiet") {
+      quiet = true;
+    } else {
+      throw UsageError("chore serve: unknown option '" + a + "' (see chore serve --help)");
+    }
+  }
+  installSignals();
+  auto lcm = openLcm(url, "chore serve");
+  { kb::KnowledgeBase check(kb_path.empty() ? kb::KnowledgeBase::defaultPath() : kb_path); }  // fail now, not per mission
+  Server srv(*lcm);
+  lcm->subscribe(kMissionCommandChannel, &Server::onCommand, &srv);
+  std::fprintf(stderr, "chore serve: the executive on %s, waiting for commands (chore send \"wipe the window\")\n", url.c_str());
+  long done = 0;
+  while (!g_stop) {
+    lcm->handleTimeout(100);
+    while (!srv.queue.empty() && !g_stop) {
+      const chore_msgs::mission_command_t c = srv.queue.front();
+      srv.queue.pop_front();
+      const std::string t = normalized(c.text);
+      if (t == "status" || t == "stop") {
+        publishEvent(*lcm, c.mission_id, "status",
+                     {{"state", "idle"}, {"missions_run", done}, {"for", c.mission_id}, {"note", t == "stop" ? "nothing to stop" : ""}});
+        continue;
+      }
+      MissionRequest req;
+      req.command = c.text;
+      req.seed = static_cast<unsigned>(c.seed);
+      req.log_path = c.log_path;
+      req.kb_path = kb_path;
+      req.lcm = lcm.get();
+      req.mission_id = c.mission_id;
+      req.progress = !quiet;
+      srv.busy = true;
+      srv.running_id = c.mission_id;
+      try {
+        std::fprintf(stderr, "chore serve: mission %ld \"%s\"\n", c.mission_id, c.text.c_str());
+        const json r = runMission(req);
+        publishEvent(*lcm, c.mission_id, "summary", r);
+        if (!quiet) printMissionSummary(stderr, r);
+        ++done;
+      } catch (const UsageError& e) {
+        std::fprintf(stderr, "chore serve: rejected \"%s\": %s\n", c.text.c_str(), e.what());
+        publishEvent(*lcm, c.mission_id, "rejected", {{"error", e.what()}, {"exit_code", 2}});
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "chore serve: mission \"%s\" failed: %s\n", c.text.c_str(), e.what());
+        publishEvent(*lcm, c.mission_id, "rejected", {{"error", e.what()}, {"exit_code", 1}});
+      }
+      srv.busy = false;
+    }
+  }
+  std::fprintf(stderr, "chore serve: stopped after %ld missions\n", done);
+  return 0;
+}
+
+// ---- chore send -----------------------------------------------------------------------------
+namespace {
+
+const char* kSendHelp =
+    "usage: chore send \"COMMAND\" [--lcm URL] [--seed N] [--log FILE] [--json FILE|-] [--quiet]\n"
+    "                  [--connect-timeout S] [--timeout S]\n"
+    "\n"
+    "Submits a household command to a running executive (chore serve) and follows it: phases,\n"
+    "detections and decisions as they happen, a progress line, the summary at the end; --json\n"
+    "writes the mission's result (the fields of chore run --json). \"stop\" ends the running\n"
+    "mission, \"status\" asks what runs. --log FILE: where the executive records the mission.\n"
+    "No answer within --connect-timeout (5 s of wall time): exit 1. Exit codes are the mission's:\n"
+    "0 done, 1 failed, 2 bad command. Default URL: udpm://239.255.76.67:7667?ttl=0.\n";
+
+struct Follower {
+  Follower(long i, bool q, bool t) : id(i), quiet(q), tty(t) {}
+  long id;
+  bool quiet, tty;
+  bool answered = false, finished = false;
+  int exit_code = 1;
+  json result;
+  void onEvent(const lcm::ReceiveBuffer* rb, const std::string&) {
+    chore_msgs::mission_event_t e;
+    if (e.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) return;
+    json d = json::parse(e.detail_json, nullptr, false);
+    if (d.is_discarded()) d = json::object();
+    const bool mine = e.mission_id == id || (d.is_object() && d.value("for", 0L) == id);
+    if (!mine) return;
+    answered = true;
+    if (e.type == "progress") {
+      if (!quiet)
+        std::fprintf(stderr, "%s[%7.2f s] %-10s %s%s", tty ? "\r" : "", d.value("t", 0.0), d.value("phase", "").c_str(),
+                     d.value("line", "").c_str(), tty ? "      " : "\n");
+      return;
+    }
+    if (e.type == "summary") {
+      result = d;
+      exit_code = d.value("exit_code", 1);
+      finished = true;
+      return;
+    }
+    if (e.type == "rejected") {
+      result = d;
+      exit_code = d.value("exit_code", 1);
+      std::fprintf(stderr, "%schore send: %s\n", tty ? "\n" : "", d.value("error", "rejected").c_str());
+      finished = true;
+      return;
+    }
+    if (e.type == "status" || e.type == "stop_requested") {
+      result = d;
+      exit_code = 0;
+      if (d.value("for", 0L) == id) {
+        std::printf("%s %s\n", e.type.c_str(), d.dump().c_str());
+        finished = true;
+      }
+      return;
+    }
+    if (!quiet) {
+      std::fprintf(stderr, "%s%-10s %s %s\n", tty ? "\r" : "", e.phase.c_str(), e.type.c_str(), e.detail_json.c_str());
+    }
+  }
+};
+
+}  // namespace
+
+int cmdSend(int argc, char** argv) {
+  std::string url = kDefaultUrl, text, log_path, json_path;
+  double connect_timeout = 5, timeout = 3600;
+  unsigned seed = 1;
+  bool quiet = false;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << kSendHelp;
+      return 0;
+    } else if (a == "--lcm") {
+      url = needValue(i, argc, argv);
+    } else if (a == "--seed") {
+      seed = static_cast<unsigned>(number(i, argc, argv, 0, 2147483647));
+    } else if (a == "--log") {
+      log_path = needValue(i, argc, argv);
+    } else if (a == "--json") {
+      json_path = needValue(i, argc, argv);
+    } else if (a == "--quiet") {
+      quiet = true;
+    } else if (a == "--connect-timeout") {
+      connect_timeout = number(i, argc, argv, 0.1, 3600);
+    } else if (a == "--timeout") {
+      timeout = number(i, argc, argv, 1, 1e6);
+    } else if (!a.empty() && a[0] == '-') {
+      throw UsageError("chore send: unknown option '" + a + "' (see chore send --help)");
+    } else if (text.empty()) {
+      text = a;
+    } else {
+      throw UsageError("chore send: one command at a time (quote it: chore send \"wipe the window\")");
+    }
+  }
+  if (text.empty()) {
+    std::cerr << kSendHelp;
+    return 2;
+  }
+  auto lcm = openLcm(url, "chore send");
+  const long id = (static_cast<long>(getpid()) << 24) ^
+                  std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  Follower f(id & 0x7fffffffffffL, quiet, isatty(STDERR_FILENO) != 0);
+  lcm->subscribe(kEventChannel, &Follower::onEvent, &f);
+  chore_msgs::mission_command_t c{};
+  c.version = chore_msgs::mission_command_t::VERSION;
+  c.utime = std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  c.mission_id = f.id;
+  c.text = text;
+  c.seed = static_cast<int32_t>(seed);
+  c.log_path = log_path;
+  installSignals();
+  lcm->publish(kMissionCommandChannel, &c);
+  const auto w0 = Clock::now();
+  while (!f.finished && !g_stop) {
+    lcm->handleTimeout(100);
+    const double el = std::chrono::duration<double>(Clock::now() - w0).count();
+    if (!f.answered && el > connect_timeout) {
+      std::fprintf(stderr, "chore send: no executive answered on %s within %.1f s (is chore serve running?)\n", url.c_str(), connect_timeout);
+      return 1;
+    }
+    if (el > timeout) {
+      std::fprintf(stderr, "chore send: no end of the mission within %.0f s\n", timeout);
+      return 1;
+    }
+  }
+  if (!f.finished) return 1;
+  if (f.result.is_object() && f.result.contains("phases")) printMissionSummary(json_path == "-" ? stderr : stdout, f.result);
+  if (!json_path.empty()) writeJson(json_path, f.result);
+  return f.exit_code;
+}
+
+}  // namespace chore::cli

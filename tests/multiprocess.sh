@@ -1,0 +1,85 @@
+#!/usr/bin/env bash
+# The components as separate processes on UDP multicast inside a network namespace of this
+# test's own (only lo up, 224.0.0.0/4 routed to lo, ttl=0): nothing leaves the namespace.
+#   1. a command naming an unknown object: chore send exits 2 and lists the known ones
+#   2. "wipe the window": the controller process is killed mid-mission; the executive reports
+#      "controller silent" within 100 ms of sim time after the last controller message, the
+#      mission ends with exit 1 and that reason, the executive keeps serving ("status")
+#   3. lcm-logger recorded the run
+# Usage: multiprocess.sh CHORE_BINARY WORKDIR. Exit 77 (skipped) without network namespaces.
+set -uo pipefail
+CHORE=$(readlink -f "$1")
+WORK=$2
+mkdir -p "$WORK"
+NS="chore_test_$$"
+URL="udpm://239.255.76.67:7667?ttl=0"
+if ! ip netns add "$NS" 2>/dev/null; then
+  echo "SKIP: cannot create a network namespace (needs root and iproute2)"
+  exit 77
+fi
+PIDS=()
+cleanup() {
+  for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null; done
+  sleep 0.5
+  for p in "${PIDS[@]}"; do kill -9 "$p" 2>/dev/null; done
+  ip netns del "$NS" 2>/dev/null
+}
+trap cleanup EXIT
+fail() {
+  echo "FAIL: $*"
+  for f in "$WORK"/*.err; do echo "--- $f"; tail -5 "$f"; done
+  exit 1
+}
+ip -n "$NS" link set lo up
+ip -n "$NS" link set lo multicast on
+ip -n "$NS" route add 224.0.0.0/4 dev lo
+[ "$(ip -n "$NS" -o link show | wc -l)" = 1 ] || fail "the namespace has more than lo"
+E=(ip netns exec "$NS")
+
+"${E[@]}" lcm-logger --quiet --lcm-url="$URL" --force "$WORK/multiprocess.lcm" >"$WORK/logger.err" 2>&1 & PIDS+=($!)
+"${E[@]}" "$CHORE" node plant --lcm "$URL" --speed 0 2>"$WORK/plant.err" & PIDS+=($!)
+"${E[@]}" "$CHORE" node controller --lcm "$URL" 2>"$WORK/controller.err" & CTRL=$!; PIDS+=($CTRL)
+"${E[@]}" "$CHORE" node planner --lcm "$URL" 2>"$WORK/planner.err" & PIDS+=($!)
+"${E[@]}" "$CHORE" serve --lcm "$URL" 2>"$WORK/serve.err" & PIDS+=($!)
+sleep 1
+
+# 1. unknown object
+"${E[@]}" "$CHORE" send "wipe the sofa" --lcm "$URL" --connect-timeout 20 >"$WORK/unknown.out" 2>"$WORK/unknown.err"
+rc=$?
+[ $rc = 2 ] || fail "unknown object: exit $rc, expected 2"
+grep -q "known objects: .*kitchen_window" "$WORK/unknown.err" || fail "unknown object: the known objects are not listed"
+echo "ok: \"wipe the sofa\" -> exit 2: $(cat "$WORK/unknown.err")"
+
+# 2. kill the controller once the robot drives
+"${E[@]}" "$CHORE" send "wipe the window" --lcm "$URL" --json "$WORK/mission.json" >"$WORK/send.out" 2>"$WORK/send.err" &
+SEND=$!
+for _ in $(seq 600); do
+  grep -q "drive " "$WORK/send.err" 2>/dev/null && break
+  sleep 0.1
+done
+grep -q "drive " "$WORK/send.err" || fail "the mission did not reach the drive phase in 60 s"
+sleep 1
+kill -9 "$CTRL"
+echo "ok: killed the controller process during: $(grep -a 'drive ' "$WORK/send.err" | tail -1 | tr -d '\r')"
+wait "$SEND"
+rc=$?
+[ $rc = 1 ] || fail "after the kill: chore send exit $rc, expected 1"
+python3 - "$WORK/mission.json" <<'EOF' || fail "the mission summary"
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["success"] is False, r["success"]
+assert r["reason"] == "controller silent", r["reason"]
+sil = [d for d in r["detections"] if d["type"] == "controller_silent"]
+assert len(sil) == 1, r["detections"]
+lag = sil[0]["t"] - sil[0]["detail"]["since_s"]
+assert 0 < lag <= 0.1 + 1e-6, lag
+holds = [d for d in r["decisions"] if d["detail"]["action"] == "hold safely"]
+assert holds, r["decisions"]
+print(f"ok: controller silent reported {1000 * lag:.0f} ms (sim) after the controller's last message, then: hold safely; exit 1")
+EOF
+"${E[@]}" "$CHORE" send status --lcm "$URL" --connect-timeout 10 >"$WORK/status.out" 2>&1 || fail "chore serve did not answer status after the failed mission"
+grep -q '"idle"' "$WORK/status.out" || fail "status: $(cat "$WORK/status.out")"
+echo "ok: the executive still serves: $(cat "$WORK/status.out")"
+[ -s "$WORK/multiprocess.lcm" ] || fail "lcm-logger recorded nothing"
+echo "ok: lcm-logger recorded $(stat -c %s "$WORK/multiprocess.lcm") bytes"
+exit 0
