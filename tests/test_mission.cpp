@@ -52,6 +52,12 @@ TEST(Mission, WipeTheWindowEndToEnd) {
     EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_TRUE(j["success"].get<bool>());
   EXPECT_GE(j["coverage"].get<double>(), 0.95);
+  // the normal contact force within 10 N + 5 % (the wrist sensor's force along the window's
+  // normal, sampled at the status rate), no self-collision
+  EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
+  EXPECT_GT(j["max_contact_force"].get<double>(), 9.0);  // it did press
+  ASSERT_TRUE(j["d_min_self"].is_number());
+  EXPECT_GT(j["d_min_self"].get<double>(), 0.0);
   std::vector<std::string> names;
   for (const auto& p : j["phases"]) names.push_back(p["name"].get<std::string>());
   for (const char* step : {"fetch_tool", "drive", "place_base", "approach", "execute", "retreat", "stow_tool"})

@@ -15,6 +15,7 @@
 #include <octomap/OcTree.h>
 
 #include "chore/planner.hpp"
+#include "chore/tool_paths.hpp"
 
 using namespace chore::planner;
 using nlohmann::json;
@@ -292,4 +293,53 @@ TEST(Map, ObstacleBoxesAreExactlyTheOccupiedVoxels) {
   EXPECT_LT(boxes.size() * 20, voxels);
   // no free space inside the boxes: their volume is the voxels' (the region's edge cells aside)
   EXPECT_LE(box_volume, 1.25 * voxels * r * r * r);
+}
+
+// Tool paths are timed at the pattern speed with the acceleration limit: at rest in the
+// meander's 90-degree corners, nowhere faster than the speed, no speed change steeper than
+// the limit between poses.
+TEST(ToolPaths, MeanderSlowsIntoItsCornersWithinTheAccelerationLimit) {
+  Surface win;
+  win.center = Eigen::Vector3d(1.5, 8.0, 1.5);
+  win.normal = Eigen::Vector3d(0, -1, 0);
+  win.size = Eigen::Vector3d(0.8, 0.6, 0.01);
+  PatternParams p;
+  p.speed = 0.15;
+  p.acceleration = 0.15;
+  p.lane_spacing = 0.2;
+  p.footprint = Eigen::Vector2d(0.3, 0.02);
+  const ToolPath tp = windowMeander(win, p);
+  ASSERT_GT(tp.poses.size(), 20u);
+  // speed of each piece, and the corners (direction change above 45 degrees)
+  const size_t n = tp.poses.size();
+  std::vector<double> v(n, 0.0);
+  double vmax = 0, dv_max = 0;
+  int corners = 0;
+  for (size_t i = 1; i < n; ++i) {
+    const double d = (tp.poses[i].contact - tp.poses[i - 1].contact).norm(), dt = tp.poses[i].t - tp.poses[i - 1].t;
+    ASSERT_GT(dt, 0.0) << i;
+    v[i] = d / dt;
+    vmax = std::max(vmax, v[i]);
+  }
+  for (size_t i = 1; i + 1 < n; ++i) {
+    const Eigen::Vector3d a = tp.poses[i].contact - tp.poses[i - 1].contact, b = tp.poses[i + 1].contact - tp.poses[i].contact;
+    if (a.norm() < 1e-9 || b.norm() < 1e-9) continue;
+    if (a.normalized().dot(b.normalized()) < std::cos(M_PI / 4)) {
+      ++corners;
+      // the pieces on both sides of a sharp corner are slow: the speed ramps from 0 over them
+      const double lim = std::sqrt(2 * p.acceleration * std::max(a.norm(), b.norm())) + 1e-9;
+      EXPECT_LE(v[i], lim) << "into the corner at pose " << i;
+      EXPECT_LE(v[i + 1], lim) << "out of the corner at pose " << i;
+    }
+    const double dt = 0.5 * (tp.poses[i + 1].t - tp.poses[i - 1].t);
+    dv_max = std::max(dv_max, std::abs(v[i + 1] - v[i]) / dt);
+  }
+  EXPECT_GE(corners, 2);
+  EXPECT_LE(vmax, p.speed + 1e-9);
+  EXPECT_GT(vmax, 0.9 * p.speed);  // and it does reach the speed on the lanes
+  EXPECT_LE(dv_max, 2.0 * p.acceleration);  // piecewise-constant speeds: within a factor of 2
+  // a high limit: the same path at the speed nearly everywhere, so shorter
+  PatternParams fast = p;
+  fast.acceleration = 10;
+  EXPECT_LT(windowMeander(win, fast).duration, tp.duration);
 }

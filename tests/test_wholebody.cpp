@@ -256,3 +256,57 @@ TEST(WholeBody, NoHeapAllocationInTheFullCycle) {
   for (int k = 0; k < 1000; ++k) L.ctrl.update(L.plant.time() + 1e-3 * k, q, qd);
   EXPECT_EQ(heapAllocations() - a0, 0u);
 }
+
+// The force-limit feedback: with the wrist sensor reading more than the limit along the
+// limited axis, the spring force drops by gain * excess (plus the integral, which winds down
+// again below the limit); without it, or below the limit, the saturated spring alone.
+TEST(WholeBody, ForceLimitFeedbackHoldsTheMeasuredForceAtTheLimit) {
+  const Model& m = robot();
+  const VectorX q = home(m), qd = VectorX::Zero(m.nq);
+  Data d(m);
+  forwardKinematics(m, d, q);
+  Eigen::Matrix3d R;
+  Eigen::Vector3d p;
+  framePose(m, d, m.frameId("right_tcp"), R, p);
+  ControllerConfig c;
+  c.base_active = false;
+  CartesianTaskConfig t = reach(m, q, 0.1 * R.col(0));  // 10 cm behind a surface along tool x
+  t.name = "press";
+  t.k_tra = Eigen::Vector3d(500, 500, 500);
+  t.wrench_upper[0] = 10.0;
+  t.force_feedback = 2.0;
+  t.force_feedback_i = 60.0;
+  c.cartesian = {t};
+  WholeBodyController ctrl(m);
+  std::string why;
+  ASSERT_TRUE(ctrl.configure(c, 0.0, q, &why)) << why;
+  double tt = 0;
+  auto fx = [&](double measured) {  // the tool applies `measured` N along tool x
+    Vector6d w = Vector6d::Zero();
+    w[0] = -measured;  // the contact force on the robot, TCP frame
+    ctrl.setMeasuredWrench(kRight, w);
+    tt += 1e-3;
+    return ctrl.update(tt, q, qd).wrench_spring[kRight][0];
+  };
+  EXPECT_NEAR(ctrl.update(tt, q, qd).wrench_spring[kRight][0], 10.0, 1e-9);  // no sensor yet
+  EXPECT_NEAR(fx(8.0), 10.0, 1e-9);                                         // below the limit
+  const double f1 = fx(14.0);                                               // 4 N over it
+  EXPECT_NEAR(f1, 10.0 - 2.0 * 4.0 - 60.0 * 4.0 * 1e-3, 1e-9);
+  for (int k = 0; k < 19; ++k) fx(14.0);
+  const double f21 = fx(14.0);  // the integral keeps pulling it down
+  EXPECT_NEAR(f21, 10.0 - 8.0 - 60.0 * 4.0 * 0.021, 1e-6);
+  for (int k = 0; k < 100; ++k) fx(14.0);
+  EXPECT_NEAR(fx(14.0), 10.0 - 8.0 - 10.0, 1e-9);  // the integral at most cancels the limit
+  double f = 0;
+  for (int k = 0; k < 2000; ++k) f = fx(8.0);  // below again: winds down to the spring alone
+  EXPECT_NEAR(f, 10.0, 1e-9);
+  // off (the thesis's saturated spring alone): the sensor changes nothing
+  c.cartesian[0].force_feedback = c.cartesian[0].force_feedback_i = 0;
+  c.config_id = 2;
+  ASSERT_TRUE(ctrl.configure(c, tt, q, &why)) << why;
+  EXPECT_NEAR(fx(14.0), 10.0, 1e-9);
+  // bad gains are rejected
+  c.cartesian[0].force_feedback = -1;
+  EXPECT_FALSE(ctrl.configure(c, tt, q, &why));
+  EXPECT_NE(why.find("force_feedback"), std::string::npos) << why;
+}

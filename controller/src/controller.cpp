@@ -50,6 +50,10 @@ std::string validateConfig(const ControllerConfig& c, const Model& model) {
     if (!t.ref_quat.coeffs().allFinite() || std::abs(t.ref_quat.norm() - 1.0) > 1e-3)
       return tag + "ref_quat must be a unit quaternion";
     if (!std::isfinite(t.traj_duration) || t.traj_duration < 0) return tag + "traj_duration must be finite and >= 0 [s]";
+    if (!std::isfinite(t.force_feedback) || t.force_feedback < 0 || t.force_feedback > 20)
+      return tag + "force_feedback must be in [0, 20]";
+    if (!std::isfinite(t.force_feedback_i) || t.force_feedback_i < 0 || t.force_feedback_i > 1000)
+      return tag + "force_feedback_i must be in [0, 1000] [1/s]";
   }
   bool have_sap = false;
   for (size_t i = 0; i < c.tasks.size(); ++i) {
@@ -270,6 +274,8 @@ struct WholeBodyController::Impl {
   double t_prev = 0, V_prev = 0;
   std::array<double, kMaxLevels> S_prev{};
   bool have_prev = false, have_S_prev = false;
+  std::array<Vector6d, 2> wrench = {Vector6d::Zero(), Vector6d::Zero()};  // wrist F/T sensors
+  bool have_wrench = false;
   bool profiling = false;
   ControllerOutput out;
 
@@ -308,6 +314,8 @@ struct WholeBodyController::Impl {
     c.adm_mass = cfg.adm_mass;
     c.damping_floor = cfg.damping_floor;
     c.obstacles = &cfg.obstacles;
+    c.wrench = have_wrench ? &wrench : nullptr;
+    c.dt = have_prev && t > t_prev ? std::min(t - t_prev, 0.1) : 1e-3;
     return c;
   }
 };
@@ -326,6 +334,11 @@ bool WholeBodyController::configured() const { return impl_->configured; }
 const ControllerConfig& WholeBodyController::config() const { return impl_->cfg; }
 const ControllerOutput& WholeBodyController::output() const { return impl_->out; }
 const Model& WholeBodyController::model() const { return impl_->model; }
+void WholeBodyController::setMeasuredWrench(int side, const Vector6d& w) {
+  if (side < 0 || side > 1 || !w.allFinite()) return;
+  impl_->wrench[side] = w;
+  impl_->have_wrench = true;
+}
 
 bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const VectorX& q, std::string* why) {
   Impl& I = *impl_;
@@ -341,11 +354,13 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
   const bool first = !I.configured;
   // current references of the Cartesian tasks that run now, to start trajectories from
   std::vector<std::pair<int, std::pair<Eigen::Vector3d, Eigen::Quaterniond>>> current;
+  std::array<Eigen::Vector3d, 2> f_int_prev = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   for (const auto* ct : I.cart) {
     Eigen::Vector3d p;
     Eigen::Quaterniond qq;
     ct->reference(t, p, qq);
     current.push_back({ct->cfg.side, {p, qq}});
+    f_int_prev[ct->cfg.side] = ct->f_int;  // the force-limit feedback goes on where it was
   }
   std::vector<std::unique_ptr<wb::Task>> old = std::move(I.tasks);
   I.tasks.clear();
@@ -385,6 +400,7 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
       framePose(I.model, I.data, ct->frame, R, p);
       ct->start(t, p, Eigen::Quaterniond(R));
     }
+    if (tc.force_feedback_i > 0) ct->f_int = f_int_prev[tc.side];
     fresh.push_back(std::move(ct));
   }
   for (const auto& ts : cfg.tasks) fresh.push_back(wb::makeTask(ts, I.model, q, I.sca.get()));

@@ -37,6 +37,9 @@ chore_msgs::controller_config_t configToMsg(const ControllerConfig& c) {
     ct.ref_quat[3] = t.ref_quat.z();
     ct.damping_ratio = t.damping_ratio;
     ct.traj_duration = t.traj_duration;
+    ct.traj_linear = t.traj_linear ? 1 : 0;
+    ct.force_feedback = t.force_feedback;
+    ct.force_feedback_i = t.force_feedback_i;
     m.cartesian.push_back(ct);
   }
   m.joint_damping = c.joint_damping;
@@ -120,6 +123,9 @@ bool configFromMsg(const chore_msgs::controller_config_t& m, ControllerConfig* c
     t.ref_quat = Eigen::Quaterniond(ct.ref_quat[0], ct.ref_quat[1], ct.ref_quat[2], ct.ref_quat[3]);
     t.damping_ratio = ct.damping_ratio;
     t.traj_duration = ct.traj_duration;
+    t.traj_linear = ct.traj_linear != 0;
+    t.force_feedback = ct.force_feedback;
+    t.force_feedback_i = ct.force_feedback_i;
     o.cartesian.push_back(t);
   }
   o.joint_damping = m.joint_damping;
@@ -290,6 +296,10 @@ struct ControllerNode::Impl {
       applyConfig(pending);
     }
     const double t = state.utime * 1e-6;
+    for (int s = 0; s < 2; ++s) {
+      for (int i = 0; i < 6; ++i) ft[s][i] = state.ft_wrench[s][i];
+      ctrl.setMeasuredWrench(s, ft[s]);
+    }
     const ControllerOutput& o = ctrl.update(t, q, qd);
     ++cycles;
     cmd.utime = state.utime;

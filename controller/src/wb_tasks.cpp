@@ -176,9 +176,21 @@ void CartesianTask::reference(double t, Vector3d& p_out, Eigen::Quaterniond& q_o
     q_out = q1;
     return;
   }
-  const double s = quinticProgress(std::max(0.0, (t - t_start) / traj_T));
+  const double tau = std::max(0.0, (t - t_start) / traj_T);
+  const double s = cfg.traj_linear ? tau : quinticProgress(tau);
   p_out = p0 + s * (p1 - p0);
   q_out = q0.slerp(s, q1);
+}
+
+Vector6d CartesianTask::referenceTwist(double t) const {
+  Vector6d v = Vector6d::Zero();
+  if (traj_T <= 0 || t < t_start || t >= t_start + traj_T) return v;
+  const double tau = (t - t_start) / traj_T;
+  const double sdot = (cfg.traj_linear ? 1.0 : 30 * tau * tau * (1 - tau) * (1 - tau)) / traj_T;
+  v.head<3>() = sdot * (p1 - p0);
+  const Eigen::AngleAxisd aa(q0.conjugate() * q1);  // slerp turns about this body axis
+  v.tail<3>() = sdot * aa.angle() * (q0 * aa.axis());
+  return v;
 }
 
 void CartesianTask::update(const Ctx& c) {
@@ -193,6 +205,26 @@ void CartesianTask::update(const Ctx& c) {
   const Eigen::Matrix3d Rd = qdes.toRotationMatrix();
   sw = cartesianSpring(Rd, pd, R, p, cfg);
   V = sw.potential;
+  f_fb.setZero();
+  if ((cfg.force_feedback > 0 || cfg.force_feedback_i > 0) && c.wrench) {
+    // the force the tool applies (minus the contact force on the robot), in the reference frame
+    const Vector3d a = -(Rd.transpose() * (R * (*c.wrench)[cfg.side].head<3>()));
+    for (int i = 0; i < 3; ++i) {
+      const double hi = cfg.wrench_upper[i], lo = cfg.wrench_lower[i];
+      const double excess = a[i] > hi ? a[i] - hi : (a[i] < lo ? a[i] - lo : 0.0);  // > 0 above, < 0 below
+      if (excess != 0.0) {
+        f_int[i] += cfg.force_feedback_i * excess * c.dt;
+      } else if (f_int[i] != 0.0) {  // inside the limits: wind down by the margin, toward 0
+        const double margin = f_int[i] > 0 ? std::min(hi - a[i], 1e3) : std::min(a[i] - lo, 1e3);
+        const double dec = std::max(1e-3, cfg.force_feedback_i * margin * c.dt);
+        f_int[i] = f_int[i] > 0 ? std::max(0.0, f_int[i] - dec) : std::min(0.0, f_int[i] + dec);
+      }
+      // at most cancelling the limit it holds (100 N where only one side is limited)
+      f_int[i] = std::clamp(f_int[i], std::isfinite(lo) ? lo : -100.0, std::isfinite(hi) ? hi : 100.0);
+      f_fb[i] = cfg.force_feedback * excess + f_int[i];
+      sw.force_ref[i] -= f_fb[i];
+    }
+  }
   Vector6d W;
   W.head<3>() = Rd * sw.force_ref;
   W.tail<3>() = R * sw.torque_tool;
@@ -206,8 +238,18 @@ void CartesianTask::update(const Ctx& c) {
   Kw.topLeftCorner<3, 3>() = Rd * cfg.k_tra.asDiagonal() * Rd.transpose();
   Kw.bottomRightCorner<3, 3>() = Rd * cfg.k_rot.asDiagonal() * Rd.transpose();
   const Matrix6d D = doubleDiagonalizationDamping(Linv, Kw, cfg.damping_ratio, c.damping_floor);
-  // (5.11): damping on the upper body only; the platform is damped by its admittance
-  const Vector6d xd = J6_.rightCols(c.nu) * c.yd->tail(c.nu);
+  // (5.11): damping on the upper body only; the platform is damped by its admittance. While a
+  // streamed (constant-velocity) reference moves, on the velocity error (the base's share of
+  // the TCP velocity included): a path at 0.15 m/s otherwise drags the tool with D v, and the
+  // coupled D of the Double Diagonalization turns part of that drag into force along the
+  // force-limited axis. A quintic move keeps damping the velocity: pressing the reference into
+  // a surface at speed must not add D v to the contact force.
+  Vector6d xd = J6_.rightCols(c.nu) * c.yd->tail(c.nu);
+  const Vector6d vref = cfg.traj_linear ? referenceTwist(c.t) : Vector6d::Zero();
+  if (!vref.isZero(0.0)) {
+    if (c.nb > 0) xd.noalias() += J6_.leftCols(c.nb) * c.yd->head(c.nb);
+    xd -= vref;
+  }
   const Vector6d Fd = -D * xd;
   tau.tail(c.nu).noalias() += J6_.rightCols(c.nu).transpose() * Fd;
   P_diss = xd.dot(D * xd);

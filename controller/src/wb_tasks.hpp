@@ -29,6 +29,8 @@ struct Ctx {
   Eigen::Vector3d adm_mass = Eigen::Vector3d::Ones();
   double damping_floor = 1.0;
   const std::vector<BoxObstacle>* obstacles = nullptr;
+  const std::array<Vector6d, 2>* wrench = nullptr;  // measured at the wrists (TCP frame), or null
+  double dt = 1e-3;                                 // since the previous cycle
   // out = Mbar^-1 x with Mbar = blkdiag(M_adm, M_qq) (5.17); no allocation
   void minv(const Eigen::Ref<const VectorX, 0, Eigen::InnerStride<>>& x, Eigen::Ref<VectorX> out) const;
   double mbarDiag(int k) const;  // diagonal element of Mbar
@@ -73,6 +75,8 @@ class CartesianTask : public Task {
   CartesianTask(const CartesianTaskConfig& cfg, int frame, int n);
   void start(double t, const Eigen::Vector3d& p0, const Eigen::Quaterniond& q0);
   void reference(double t, Eigen::Vector3d& p, Eigen::Quaterniond& q) const;
+  // the reference's twist (linear, angular; world) at t: zero at rest
+  Vector6d referenceTwist(double t) const;
   void update(const Ctx& c) override;
 
   CartesianTaskConfig cfg;
@@ -83,6 +87,8 @@ class CartesianTask : public Task {
   double t_start = 0, traj_T = 0;
   SpringWrench sw;
   double P_diss = 0;
+  Eigen::Vector3d f_int = Eigen::Vector3d::Zero();  // force-limit feedback, integral part [N]
+  Eigen::Vector3d f_fb = Eigen::Vector3d::Zero();   // the reduction applied this cycle [N]
 
  private:
   MatrixX J6_, X_;

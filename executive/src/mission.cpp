@@ -10,6 +10,7 @@
 #include <iostream>
 #include <lcm/lcm-cpp.hpp>
 #include <deque>
+#include <map>
 #include <set>
 #include <sstream>
 #include <unordered_set>
@@ -298,6 +299,7 @@ class Mission {
     last_status_t_ = status_.utime * 1e-6;
     last_heard_t_ = std::max(last_heard_t_, last_status_t_);
     have_status_ = true;
+    if (std::isfinite(status_.d_min_self)) d_min_self_ = std::min(d_min_self_, status_.d_min_self);
     monitor();
   }
   void onState(const lcm::ReceiveBuffer* rb, const std::string&) {
@@ -315,6 +317,13 @@ class Mission {
     if (cmd_.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) return;
     const int64_t utime = cmd_.utime;
     last_heard_t_ = std::max(last_heard_t_, utime * 1e-6);
+  }
+  // the robot's volumes that touched something the map does not explain in the last second
+  json touching(double t) const {
+    json a = json::array();
+    for (const auto& [v, tv] : contact_volumes_)
+      if (tv > t - 1.0) a.push_back(v);
+    return a;
   }
   // the robot's configuration as the plant last reported it
   VectorX qMeas() const {
@@ -359,15 +368,44 @@ class Mission {
       const Vector3d f(c.force[k][0], c.force[k][1], c.force[k][2]);
       if (p.z() < 0.02 || f.norm() < 1e-6) continue;  // the floor
       // the object lies behind the contact point, against the force it exerts on the robot
-      recent_contacts_.push_back({c.utime * 1e-6, p - 0.1 * f.normalized()});
+      const Vector3d obj = p - 0.1 * f.normalized();
+      recent_contacts_.push_back({c.utime * 1e-6, obj});
+      contact_volumes_[c.volume[k]] = c.utime * 1e-6;
+      // sensed at once: the controller's environment collision avoidance keeps the body off it
+      // (while working; a contact at a mapped object, whose surface lies between the contact
+      // point and 10 cm behind it, is explained)
+      bool mapped = false;
+      for (double back : {0.0, 0.05, 0.1}) {
+        const Vector3d x = p - back * f.normalized();
+        mapped |= currentMap().columnOccupied(x.x(), x.y(), x.z() - 0.05, x.z() + 0.05);
+      }
+      if (monitoring_ && sensed_.size() < 30 && !mapped) {
+        bool dup = false;
+        for (const auto* list : {&learned_, &sensed_})
+          for (const auto& b : *list) dup |= (b.center - obj).cwiseAbs().maxCoeff() < 0.1;
+        if (!dup) {
+          planner::SceneBox b;
+          b.name = "sensed_" + std::to_string(sensed_.size());
+          b.center = obj;
+          b.size = Vector3d::Constant(0.2);
+          sensed_.push_back(b);
+          event("obstacle_sensed", {{"volume", c.volume[k]}, {"at", {obj.x(), obj.y(), obj.z()}}});
+        }
+      }
     }
     while (!recent_contacts_.empty() && recent_contacts_.front().first < c.utime * 1e-6 - 1.0) recent_contacts_.pop_front();
   }
   // unexplained contacts near the stall become obstacles in the executive's map (written as an
   // OctoMap file the planner reads): the next placement keeps the arm clear of them
   int learnObstacles() {
-    const planner::Map current = loadMapOrScene(map_path_);
+    const planner::Map& current = currentMap();
     int added = 0;
+    for (const auto& b : sensed_) {
+      bool dup = false;
+      for (const auto& l : learned_) dup |= (l.center - b.center).cwiseAbs().maxCoeff() < 0.1;
+      if (!dup) learned_.push_back(b), learned_.back().name = "learned_" + std::to_string(learned_.size() - 1), ++added;
+    }
+    sensed_.clear();
     for (const auto& [t, p] : recent_contacts_) {
       if (current.columnOccupied(p.x(), p.y(), p.z() - 0.05, p.z() + 0.05)) continue;  // a known object
       bool dup = false;
@@ -386,7 +424,16 @@ class Mission {
     for (const auto& b : learned_) scene.boxes.push_back(b);
     map_path_ = "/tmp/chore_mission_map_" + std::to_string(getpid()) + ".bt";
     planner::Map::fromScene(scene).save(map_path_);
+    map_cache_.reset();
     return added;
+  }
+  // the planner's map as the executive knows it (the scene, or the user's, plus what it learned)
+  const planner::Map& currentMap() {
+    if (!map_cache_ || map_cache_path_ != map_path_) {
+      map_cache_ = std::make_unique<planner::Map>(loadMapOrScene(map_path_));
+      map_cache_path_ = map_path_;
+    }
+    return *map_cache_;
   }
   void onPlan(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::plan_response_t r;
@@ -469,7 +516,7 @@ class Mission {
     publish(c);
   }
   // work: the chore's hierarchy with the Cartesian reference, the base kept near its pose
-  void sendWork(const Vector3d& ref, const Eigen::Quaterniond& q, double T, const Vector3d& base, double base_T) {
+  void sendWork(const Vector3d& ref, const Eigen::Quaterniond& q, double T, const Vector3d& base, double base_T, bool linear = false) {
     ControllerConfig c = baseConfig();
     std::vector<CartesianTaskConfig> keep;
     for (auto& ct : c.cartesian) {
@@ -477,6 +524,7 @@ class Mission {
         ct.ref_pos = ref;
         ct.ref_quat = q;
         ct.traj_duration = T;
+        ct.traj_linear = linear;
         keep.push_back(ct);
       } else if (rc_.target_class == "mug") {  // the left hand holds still
         ct.ref_pos = left_hold_p_;
@@ -486,15 +534,24 @@ class Mission {
     }
     c.cartesian = keep;
     for (const auto& b : obstacles_) c.obstacles.push_back({b.name, b.center, 0.5 * b.size, b.yaw});
-    int lowest = 0;
-    for (const auto& t : c.tasks) lowest = std::max(lowest, t.level);
-    for (const auto& t : c.cartesian) lowest = std::max(lowest, t.level);
+    // objects the map did not have and the robot touched: environment collision avoidance right
+    // below the task keeps the body off them (in the task's null space)
+    if (!learned_.empty() || !sensed_.empty()) {
+      for (const auto* list : {&learned_, &sensed_})
+        for (const auto& b : *list) c.obstacles.push_back({b.name, b.center, 0.5 * b.size, b.yaw});
+      for (auto& t : c.tasks) t.level += t.level >= 2;
+      for (auto& t : c.cartesian) t.level += t.level >= 2;
+      TaskSpec e;
+      e.name = "env_collision_learned", e.type = "env_collision", e.level = 2;
+      const double d0 = rc_.params.at("environment_collision.d0").num;
+      e.params = {{"f_max", rc_.params.at("environment_collision.force_max").num}, {"d0", d0}, {"d1", 0.5 * d0}};
+      c.tasks.push_back(e);
+    }
     // On the floor the base follows the strokes' base poses (a joint impedance on the top
     // level with the Cartesian task). At a window or a mug it holds still: with no force sensing
     // on the base (tau_r,ext = 0) the contact force would drive the admittance into the surface,
     // and a stiff base spring on the top level still let 18 N reach the window (14 N held).
     const bool base_moves = rc_.target_class == "floor";
-    (void)lowest;
     TaskSpec b;
     b.name = "base", b.type = "joint_impedance", b.group = "base";
     b.level = 1;
@@ -580,7 +637,7 @@ class Mission {
   chore_msgs::robot_state_t state_;
   chore_msgs::joint_command_t cmd_;
   bool have_status_ = false;
-  double last_status_t_ = 0, last_heard_t_ = 0;  // last status; last status or joint command
+  double last_status_t_ = 0, last_heard_t_ = 0, d_min_self_ = INFINITY;  // last status; last status or joint command
   chore_msgs::plan_response_t plan_resp_;
   bool have_plan_ = false;
   int64_t pending_id_ = -1, request_id_ = 0;
@@ -590,7 +647,11 @@ class Mission {
   std::vector<planner::SceneBox> obstacles_;  // the map near the base, for environment collision
   std::string map_path_;                      // the planner's map (learned obstacles added)
   std::deque<std::pair<double, Vector3d>> recent_contacts_;
+  std::map<std::string, double> contact_volumes_;  // robot volume -> last time it touched something unmapped
   std::vector<planner::SceneBox> learned_;
+  std::vector<planner::SceneBox> sensed_;  // touched since the last replan, not yet in the map
+  std::unique_ptr<planner::Map> map_cache_;
+  std::string map_cache_path_;
   Vector3d left_hold_p_ = Vector3d::Zero();
   Eigen::Quaterniond left_hold_q_ = Eigen::Quaterniond::Identity();
   // monitor state
@@ -599,6 +660,7 @@ class Mission {
   bool monitoring_ = false, in_contact_expected_ = false;
   double stall_since_ = -1, conflict_since_ = -1, no_contact_since_ = -1, over_force_since_ = -1;
   double S_at_stall_start_ = 0, stall_S_min_ = INFINITY;
+  std::string stall_cause_;  // the detection that stopped the last Cartesian phase
   bool stalled_ = false, silent_ = false, contact_lost_flag_ = false;
   double max_force_ = 0, max_force_t_ = 0;
   std::string max_force_phase_;
@@ -660,7 +722,10 @@ void Mission::monitor() {
   Vector3d e(s.tcp_pose[0][0] - s.tcp_ref[0][0], s.tcp_pose[0][1] - s.tcp_ref[0][1], s.tcp_pose[0][2] - s.tcp_ref[0][2]);
   if (in_contact_expected_) e -= e.dot(surface_n_) * surface_n_;
   const double err = e.norm();
-  const double fn = -s.wrench_estimate[0][0];  // the tool pushes along its x axis
+  // the normal contact force: the wrist sensor's force (TCP frame) along the surface normal
+  const Eigen::Quaterniond q_tcp(s.tcp_pose[0][3], s.tcp_pose[0][4], s.tcp_pose[0][5], s.tcp_pose[0][6]);
+  const Vector3d f_w = q_tcp.normalized() * Vector3d(s.wrench_estimate[0][0], s.wrench_estimate[0][1], s.wrench_estimate[0][2]);
+  const double fn = f_w.dot(surface_n_);
   if (fn > max_force_) max_force_ = fn, max_force_t_ = t - t_start_, max_force_phase_ = phase_name_;
   // the Cartesian task's level
   int lvl = 0;
@@ -672,8 +737,16 @@ void Mission::monitor() {
     if (stall_since_ < 0) stall_since_ = t, S_at_stall_start_ = S;
     if (!stalled_ && t - stall_since_ >= stall_T_ && S >= 0.98 * S_at_stall_start_) {
       stalled_ = true;
+      stall_cause_ = "local_minimum";
+      // what holds it: the tasks' torques, the closest distances, contacts the map does not explain
+      json tasks = json::object();
+      for (int k = 0; k < s.n_tasks; ++k)
+        if (s.task_tau[k] > 0.5) tasks[s.task_name[k]] = std::round(s.task_tau[k] * 10) / 10;
       event("local_minimum", {{"error_m", err}, {"level", lvl}, {"S", S}, {"S_at_start", S_at_stall_start_}, {"E_kin", s.E_kin},
-                              {"for_s", t - stall_since_}});
+                              {"for_s", t - stall_since_}, {"task_torque_Nm", tasks},
+                              {"d_min_self", std::isfinite(s.d_min_self) ? json(s.d_min_self) : json(nullptr)},
+                              {"d_min_env", std::isfinite(s.d_min_env) ? json(s.d_min_env) : json(nullptr)},
+                              {"unexplained_contacts", recent_contacts_.size()}, {"touching", touching(t)}, {"contact_force_N", fn}});
     }
   } else {
     stall_since_ = -1;
@@ -683,6 +756,7 @@ void Mission::monitor() {
     if (conflict_since_ < 0) conflict_since_ = t;
     if (!stalled_ && t - conflict_since_ >= stall_T_) {
       stalled_ = true;
+      stall_cause_ = "conflict";
       event("conflict", {{"level", lvl}, {"r", s.level_r[lvl - 1]}, {"error_m", err}});
     }
   } else {
@@ -791,7 +865,8 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
   stalled_ = false;
   stall_since_ = -1;
   for (size_t k = start; k < wps.size(); ++k) {
-    const double T = k + 1 < wps.size() ? wps[k + 1].t - wps[k].t : 0.5;
+    // the time from the previous waypoint to this one
+    const double T = k > 0 ? wps[k].t - wps[k - 1].t : 0.5;
     double seg = std::max(T, 1e-3);
     if (k == start) {
       // from wherever the tool is now: at most 0.1 m/s and 0.4 rad/s
@@ -800,7 +875,8 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
       seg = std::max({seg, 1.0, (p - wps[k].ref).norm() / 0.1, q.angularDistance(wps[k].q) / 0.4});
     }
     in_contact_expected_ = wps[k].in_contact && name == "execute";
-    sendWork(wps[k].ref, wps[k].q, seg, wps[k].base, seg);
+    // the first segment from rest (quintic), then a streamed path at constant velocity
+    sendWork(wps[k].ref, wps[k].q, seg, wps[k].base, seg, k > start);
     if (!settle(seg)) return false;
     if (name == "execute") {
       char buf[64];
@@ -881,10 +957,17 @@ json Mission::run() {
       const size_t npts = m["points"].size();
       for (size_t i = 0; i < npts; ++i) {
         const Vector3d p = jv3(m["points"][i]);
-        // the last piece onto the surface slowly (2 cm/s): no impact
-        t += (p - prev).norm() / (approaching && i + 1 == npts ? std::min(speed, 0.02) : speed);
-        prev = p;
         const Waypoint& ref = approaching ? path.front() : path.back();
+        const bool last = approaching && i + 1 == npts;
+        // before the last piece onto the surface the tool stops and settles for 1 s (the soft
+        // normal stiffness lets it lag centimetres behind a moving reference, then hit at
+        // speed), then goes on slowly (2 cm/s)
+        if (last) {
+          t += 1.0;
+          out.push_back({t, prev, prev, ref.base, ref.q, false});
+        }
+        t += (p - prev).norm() / (last ? std::min(speed, 0.02) : speed);
+        prev = p;
         out.push_back({t, p, p, ref.base, ref.q, false});
       }
     };
@@ -965,7 +1048,7 @@ json Mission::run() {
           break;
         }
         ++retries;
-        const std::string cause = detections_.empty() ? "local_minimum" : detections_.back()["type"].get<std::string>();
+        const std::string cause = stall_cause_.empty() ? "approach stalled" : stall_cause_;
         failed_bases.push_back(place);
         const int learned = learnObstacles();
         json boxes = json::array();
@@ -1016,6 +1099,11 @@ json Mission::run() {
       ok = cartesianPhase("retreat", retreat, 0, &at);
       monitoring_ = false;
       phaseEnd(ok);
+      // stuck while backing off: the chore is done; the drive to the storage takes the arm along
+      if (!ok && failure_.empty()) {
+        event("decision", {{"action", "leave the retreat unfinished and drive on"}, {"reason", stall_cause_}});
+        ok = true;
+      }
     } else if (step_name == "stow_tool") {
       const Vector3d at = pickupPose();
       ok = drivePhase("stow_tool", at);
@@ -1057,7 +1145,7 @@ json Mission::run() {
   out["max_contact_force"] = max_force_;
   out["max_contact_force_at"] = {{"t", max_force_t_}, {"phase", max_force_phase_}};
   out["force_limit"] = std::isfinite(force_limit_) ? json(force_limit_) : json(nullptr);
-  out["d_min_self"] = std::isfinite(status_.d_min_self) ? json(status_.d_min_self) : json(nullptr);
+  out["d_min_self"] = std::isfinite(d_min_self_) ? json(d_min_self_) : json(nullptr);  // over the mission [m]
   const double sim = t_ - t_start_;
   out["sim_time_s"] = sim;
   out["sim_start_s"] = t_start_;

@@ -184,6 +184,7 @@ json planToolJson(const std::string& chore, std::string target, const std::strin
   // lanes from the tool width and the overlap; the knowledge base's lane spacing is the upper bound
   pp.lane_spacing = std::min(rc.params.at("path.lane_spacing").num, pp.footprint.x() * (1.0 - pp.overlap));
   pp.speed = rc.params.at("path.speed").num;
+  if (rc.params.count("path.acceleration")) pp.acceleration = rc.params.at("path.acceleration").num;
   pp.reference_offset = rc.params.at("reference_offset").num;
   pp.tool_reach = rc.params.at("tool.tcp_offset").vec[0];
   const Eigen::Vector3d tip = v3(rc.params.at("tool.tcp_offset"));

@@ -450,7 +450,8 @@ void seed(State& st) {
        {"hierarchy", "cartesian_impedance,self_collision_avoidance,singularity_avoidance,joint_impedance,end_stops"},
        {"cartesian.stiffness.translational", "100,500,1000"}, {"cartesian.stiffness.rotational", "500,10,10"},
        {"cartesian.force_limit.lower", "-inf,-inf,-inf"}, {"cartesian.force_limit.upper", "10,inf,inf"},
-       {"reference_offset", "0.15"}, {"path.lane_spacing", "0.24"}, {"path.overlap", "0.2"}, {"path.speed", "0.15"}});
+       {"reference_offset", "0.15"}, {"path.lane_spacing", "0.24"}, {"path.overlap", "0.2"}, {"path.speed", "0.15"},
+       {"path.acceleration", "0.15"}});
   add("sweep_floor", "chore", "sweeping", "sweep the floor (Table 7.1)",
       {{"tool", "broom"}, {"target_class", "floor"},
        {"actuators", "right_arm,left_arm,torso,base"},
@@ -847,6 +848,8 @@ ControllerConfig ResolvedChore::controllerConfig() const {
     t.damping_ratio = params.at("cartesian.damping_ratio").num;
     t.wrench_lower << v3("cartesian.force_limit.lower"), v3("cartesian.torque_limit.lower");
     t.wrench_upper << v3("cartesian.force_limit.upper"), v3("cartesian.torque_limit.upper");
+    if (params.count("cartesian.force_feedback")) t.force_feedback = params.at("cartesian.force_feedback").num;
+    if (params.count("cartesian.force_feedback_i")) t.force_feedback_i = params.at("cartesian.force_feedback_i").num;
     c.cartesian.push_back(t);
     const bool holds = grasp == "both" || grasp == sideName(side);
     if (holds) {

@@ -79,17 +79,39 @@ Quaterniond toolOrientation(const Vector3d& x_axis, const Vector3d& z_hint) {
   return Quaterniond(R).normalized();
 }
 
-void finish(ToolPath& tp, double speed) {
-  double s = 0;
-  for (size_t i = 0; i < tp.poses.size(); ++i) {
-    if (i > 0) {
-      const double d = (tp.poses[i].contact - tp.poses[i - 1].contact).norm();
-      s += d;
-      if (tp.poses[i].in_contact && tp.poses[i - 1].in_contact) tp.length += d;
-    }
-    tp.poses[i].t = s / speed;
+// Time along the path: the pattern speed, slowed into and out of corners with the
+// acceleration limit (at a corner of angle theta the speed is at most speed * cos(theta), at
+// rest for 90 degrees and more): a sharp corner taken at speed shakes the arm, and the
+// coupling of its inertia pushes the tool into the surface beyond the force limit.
+void finish(ToolPath& tp, double speed, double accel) {
+  const size_t n = tp.poses.size();
+  if (n == 0) return;
+  std::vector<double> d(n, 0.0), v(n, speed);
+  for (size_t i = 1; i < n; ++i) {
+    d[i] = (tp.poses[i].contact - tp.poses[i - 1].contact).norm();
+    if (tp.poses[i].in_contact && tp.poses[i - 1].in_contact) tp.length += d[i];
   }
-  tp.duration = s / speed;
+  v[0] = v[n - 1] = 0;
+  for (size_t i = 1; i + 1 < n; ++i) {
+    const Vector3d a = tp.poses[i].contact - tp.poses[i - 1].contact, b = tp.poses[i + 1].contact - tp.poses[i].contact;
+    if (a.norm() < 1e-9 || b.norm() < 1e-9) continue;
+    const double c = a.normalized().dot(b.normalized());
+    if (c < 0.999) v[i] = speed * std::max(0.0, c);
+  }
+  if (accel > 0 && std::isfinite(accel)) {
+    for (size_t i = 1; i < n; ++i) v[i] = std::min(v[i], std::sqrt(v[i - 1] * v[i - 1] + 2 * accel * d[i]));
+    for (size_t i = n - 1; i-- > 0;) v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + 2 * accel * d[i + 1]));
+  } else {
+    std::fill(v.begin(), v.end(), speed);
+  }
+  double t = 0;
+  tp.poses[0].t = 0;
+  for (size_t i = 1; i < n; ++i) {
+    const double vm = 0.5 * (v[i - 1] + v[i]);
+    t += vm > 1e-9 ? d[i] / vm : (accel > 0 ? 2 * std::sqrt(d[i] / accel) : d[i] / speed);
+    tp.poses[i].t = t;
+  }
+  tp.duration = t;
 }
 
 }  // namespace
@@ -128,7 +150,7 @@ ToolPath windowMeander(const Surface& win, const PatternParams& p) {
     }
   }
   r.result(tp);
-  finish(tp, p.speed);
+  finish(tp, p.speed, p.acceleration);
   return tp;
 }
 
@@ -160,7 +182,7 @@ ToolPath mugCircles(const Surface& mug, const PatternParams& p) {
     for (double du : {-circ, 0.0, circ}) r.mark(u + du, v, p.footprint.y() / 2, rb, tpz.lane);
   }
   r.result(tp);
-  finish(tp, p.speed);
+  finish(tp, p.speed, p.acceleration);
   return tp;
 }
 
@@ -281,7 +303,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
       }
     }
   r.result(tp);
-  finish(tp, p.speed);
+  finish(tp, p.speed, p.acceleration);
   return tp;
 }
 

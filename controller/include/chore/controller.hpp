@@ -32,7 +32,17 @@ struct CartesianTaskConfig {
   Vector6d wrench_upper = Vector6d::Constant(INFINITY);
   Eigen::Vector3d ref_pos = Eigen::Vector3d::Zero();
   Eigen::Quaterniond ref_quat = Eigen::Quaterniond::Identity();
-  double traj_duration = 0.0;  // 0: step; > 0: quintic from the current reference
+  double traj_duration = 0.0;  // 0: step; > 0: a trajectory from the current reference
+  // false: quintic (at rest at both ends), damping on the velocity; true: constant velocity, for
+  // streamed paths, and while it moves the damping acts on the velocity error (tracking).
+  bool traj_linear = false;
+  // Holding the measured contact force at the force limits (wrist F/T sensor,
+  // setMeasuredWrench): where the force the tool applies along a translational axis of the
+  // reference frame exceeds its limit, the spring force is reduced by gain * excess plus the
+  // integral of gain_i * excess (reset toward 0 below the limit). 0, 0: the spring's saturation
+  // alone, which bounds the force only quasi-statically (inertia and damping add to it).
+  double force_feedback = 0.0;    // proportional gain [-]
+  double force_feedback_i = 0.0;  // integral gain [1/s]
 };
 
 // One task of the hierarchy other than a Cartesian impedance (those are CartesianTaskConfig).
@@ -166,6 +176,9 @@ class WholeBodyController {
 
   // One control cycle at time t [s] for the measured state.
   const ControllerOutput& update(double t, const VectorX& q, const VectorX& qd);
+  // The wrist F/T sensor of a side (the contact wrench on the robot in the TCP frame), for the
+  // force-limit feedback of that side's Cartesian task; used by the next update().
+  void setMeasuredWrench(int side, const Vector6d& w);
   const ControllerOutput& output() const;
   const Model& model() const;
   // time the stages of each cycle (steady_clock reads; no allocation)

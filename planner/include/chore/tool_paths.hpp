@@ -23,6 +23,7 @@ struct Surface {
 
 struct PatternParams {
   double lane_spacing = 0.1, overlap = 0.2, speed = 0.1;
+  double acceleration = 0.2;               // along the path, into and out of corners [m/s^2]
   double reference_offset = 0.05;          // reference behind the surface [m]
   Eigen::Vector2d footprint{0.1, 0.02};    // tool contact patch: width (across lanes), length
   double tool_reach = 1.1;                 // floor: tool working point ahead of the base [m]
