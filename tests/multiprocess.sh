@@ -36,7 +36,7 @@ ip -n "$NS" route add 224.0.0.0/4 dev lo
 [ "$(ip -n "$NS" -o link show | wc -l)" = 1 ] || fail "the namespace has more than lo"
 E=(ip netns exec "$NS")
 
-"${E[@]}" lcm-logger --quiet --lcm-url="$URL" --force "$WORK/multiprocess.lcm" >"$WORK/logger.err" 2>&1 & PIDS+=($!)
+"${E[@]}" lcm-logger --quiet --lcm-url="$URL" --force "$WORK/multiprocess.lcm" >"$WORK/logger.err" 2>&1 & LOGGER=$!; PIDS+=($LOGGER)
 "${E[@]}" "$CHORE" node plant --lcm "$URL" --speed 0 2>"$WORK/plant.err" & PIDS+=($!)
 "${E[@]}" "$CHORE" node controller --lcm "$URL" 2>"$WORK/controller.err" & CTRL=$!; PIDS+=($CTRL)
 "${E[@]}" "$CHORE" node planner --lcm "$URL" 2>"$WORK/planner.err" & PIDS+=($!)
@@ -80,6 +80,22 @@ EOF
 "${E[@]}" "$CHORE" send status --lcm "$URL" --connect-timeout 10 >"$WORK/status.out" 2>&1 || fail "chore serve did not answer status after the failed mission"
 grep -q '"idle"' "$WORK/status.out" || fail "status: $(cat "$WORK/status.out")"
 echo "ok: the executive still serves: $(cat "$WORK/status.out")"
+kill -INT "$LOGGER"; wait "$LOGGER" 2>/dev/null
 [ -s "$WORK/multiprocess.lcm" ] || fail "lcm-logger recorded nothing"
 echo "ok: lcm-logger recorded $(stat -c %s "$WORK/multiprocess.lcm") bytes"
+# chore inspect reads lcm-logger's log of the multi-process run (its stamps are wall clock; the
+# messages carry sim time)
+"$CHORE" inspect "$WORK/multiprocess.lcm" --html "$WORK/multiprocess.html" --json "$WORK/inspect.json" >"$WORK/inspect.out" 2>&1
+rc=$?
+[ $rc = 0 ] || fail "inspect of lcm-logger's log: exit $rc: $(tail -3 "$WORK/inspect.out")"
+python3 - "$WORK/inspect.json" <<'EOF2' || fail "inspect of lcm-logger's log"
+import json, sys
+r = json.load(open(sys.argv[1]))
+types = [e["type"] for e in r["timeline"]]
+assert "controller_silent" in types, types
+assert r["mission"]["reason"] == "controller silent", r["mission"]
+assert r["key_figures"]["status_messages"] > 100
+print(f"ok: chore inspect of lcm-logger's log: {r['records']} records, timeline {len(types)} entries incl. controller_silent")
+EOF2
+rm -f "$WORK/multiprocess.lcm"
 exit 0

@@ -15,6 +15,7 @@
 #include "cli_util.hpp"
 #include "chore/model.hpp"
 #include "params.hpp"
+#include "inspect.hpp"
 #include "mission.hpp"
 #include "sim.hpp"
 
@@ -37,6 +38,7 @@ const char* kTopHelp =
     "  kb COMMAND       the object knowledge base (chore kb --help)\n"
     "  scene build|show the home as an OctoMap (chore scene --help)\n"
     "  plan base|place|tool  platform paths, base placement, tool paths (chore plan --help)\n"
+    "  inspect LOG      a mission's timeline, key figures, HTML report (chore inspect --help)\n"
     "  serve            the executive as a long-lived LCM service (chore serve --help)\n"
     "  send \"COMMAND\"   submit a command to chore serve and follow it (chore send --help)\n"
     "  node controller|plant|planner  one component as its own process (chore node --help)\n"
@@ -227,6 +229,7 @@ int main(int argc, char** argv) {
     if (cmd == "plan") return cmdPlan(argc, argv);
     if (cmd == "node") return cmdNode(argc, argv);
     if (cmd == "serve") return cmdServe(argc, argv);
+    if (cmd == "inspect") return cmdInspect(argc, argv);
     if (cmd == "send") return cmdSend(argc, argv);
     throw UsageError("unknown command '" + cmd + "' (see chore --help)");
   } catch (const UsageError& e) {

@@ -986,7 +986,17 @@ json Mission::run() {
     cov_.radius = 0.5 * tool_.at("footprint").vec[0];
     for (size_t k = 1; k < path.size(); ++k)
       if (path[k].in_contact && path[k - 1].in_contact) cov_.plannedSegment(path[k - 1].contact, path[k].contact);
-    phaseEnd(true, {{"placement", plan_tool["placement"]}, {"poses", path.size()}, {"planned_coverage", plan_tool["coverage"]}});
+    const auto& sz = target_.at("size").vec;
+    phaseEnd(true, {{"placement", plan_tool["placement"]},
+                    {"poses", path.size()},
+                    {"planned_coverage", plan_tool["coverage"]},
+                    {"surface",
+                     {{"center", {cov_.c.x(), cov_.c.y(), cov_.c.z()}},
+                      {"normal", {cov_.n.x(), cov_.n.y(), cov_.n.z()}},
+                      {"u", {cov_.u.x(), cov_.u.y(), cov_.u.z()}},
+                      {"v", {cov_.v.x(), cov_.v.y(), cov_.v.z()}},
+                      {"size", sz.size() >= 2 ? json({sz[0], sz[1]}) : json(nullptr)},
+                      {"footprint_m", 2 * cov_.radius}}}});
     return true;
   };
 
@@ -1158,6 +1168,11 @@ json Mission::run() {
   out["peak_rss_mb"] = peakRssMb();
   out["exit_code"] = ok ? 0 : 1;
   out["log"] = req_.log_path;
+  out["contact_force_min"] = contact_min_;
+  // the end of the mission on the bus and in the log: chore send, chore inspect and replay read it
+  publishOnly("summary", out);
+  for (int k = 0; k < 1000 && lcm_.handleTimeout(0) > 0; ++k) {  // delivered (and logged) now
+  }
   return out;
 }
 

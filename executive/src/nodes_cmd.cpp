@@ -290,8 +290,7 @@ int cmdServe(int argc, char** argv) {
       srv.running_id = c.mission_id;
       try {
         std::fprintf(stderr, "chore serve: mission %ld \"%s\"\n", c.mission_id, c.text.c_str());
-        const json r = runMission(req);
-        publishEvent(*lcm, c.mission_id, "summary", r);
+        const json r = runMission(req);  // it publishes its "summary" event itself
         if (!quiet) printMissionSummary(stderr, r);
         ++done;
       } catch (const UsageError& e) {
