@@ -76,3 +76,7 @@ set_tests_properties(multiprocess PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 # chore inspect on a mission log, damaged logs, the HTML report rendered in headless Chromium
 add_test(NAME report COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/report.sh $<TARGET_FILE:chore> ${CMAKE_CURRENT_BINARY_DIR}/report)
 set_tests_properties(report PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# chore replay --check and chore diff on mission logs
+add_test(NAME replay COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/replay.sh $<TARGET_FILE:chore> ${CMAKE_CURRENT_BINARY_DIR}/replay)
+set_tests_properties(replay PROPERTIES TIMEOUT 400)

@@ -17,6 +17,7 @@
 #include "params.hpp"
 #include "inspect.hpp"
 #include "mission.hpp"
+#include "replay.hpp"
 #include "sim.hpp"
 
 using namespace chore;
@@ -39,6 +40,8 @@ const char* kTopHelp =
     "  scene build|show the home as an OctoMap (chore scene --help)\n"
     "  plan base|place|tool  platform paths, base placement, tool paths (chore plan --help)\n"
     "  inspect LOG      a mission's timeline, key figures, HTML report (chore inspect --help)\n"
+    "  replay LOG       re-drive the executive from a mission log and check it (chore replay --help)\n"
+    "  diff LOG_A LOG_B compare two missions, most important difference first (chore diff --help)\n"
     "  serve            the executive as a long-lived LCM service (chore serve --help)\n"
     "  send \"COMMAND\"   submit a command to chore serve and follow it (chore send --help)\n"
     "  node controller|plant|planner  one component as its own process (chore node --help)\n"
@@ -230,6 +233,8 @@ int main(int argc, char** argv) {
     if (cmd == "node") return cmdNode(argc, argv);
     if (cmd == "serve") return cmdServe(argc, argv);
     if (cmd == "inspect") return cmdInspect(argc, argv);
+    if (cmd == "replay") return cmdReplay(argc, argv);
+    if (cmd == "diff") return cmdDiff(argc, argv);
     if (cmd == "send") return cmdSend(argc, argv);
     throw UsageError("unknown command '" + cmd + "' (see chore --help)");
   } catch (const UsageError& e) {

@@ -250,6 +250,7 @@ class Mission {
     watchdog_ = P("monitor.watchdog");
     force_limit_ = rc_.params.at("cartesian.force_limit.upper").vec[0];
     if (rc_.target_class == "floor") force_limit_ = -rc_.params.at("cartesian.force_limit.lower").vec[2];
+    if (req.replay && !req.lcm) throw std::logic_error("a replay needs its LCM");
     if (!req.lcm) {
       plant_ = std::make_unique<Plant>(model_, missionPlantParams());
       buildHome(*plant_, model_, kbp_, req_.variant);
@@ -258,19 +259,24 @@ class Mission {
       log_ = std::make_unique<lcm::LogFile>(req.log_path, "w");
       if (!log_->good()) throw UsageError("cannot write log file '" + req.log_path + "'");
     }
-    subs_.push_back(lcm_.subscribe(".*", &Mission::onAny, this));
+    if (log_) subs_.push_back(lcm_.subscribe(".*", &Mission::onAny, this));
     if (plant_) {  // in process: the controller, plant and planner nodes live here too
       ctrl_ = std::make_unique<ControllerNode>(lcm_, model_);
       pnode_ = std::make_unique<PlantNode>(lcm_, *plant_);
       planner_ = std::make_unique<PlannerService>(lcm_, kbp_);
-    } else {
+    } else if (!req.replay) {
       subs_.push_back(lcm_.subscribe(kMissionCommandChannel, &Mission::onCommand, this));
     }
-    subs_.push_back(lcm_.subscribe(channels::kStatus, &Mission::onStatus, this));
-    subs_.push_back(lcm_.subscribe(channels::kState, &Mission::onState, this));
-    subs_.push_back(lcm_.subscribe(channels::kCommand, &Mission::onJointCommand, this));
-    subs_.push_back(lcm_.subscribe(kPlanResponseChannel, &Mission::onPlan, this));
-    subs_.push_back(lcm_.subscribe(channels::kContacts, &Mission::onContacts, this));
+    if (req.replay) {
+      // the recorded inputs arrive through the executive's input port, in the log's order
+      req.replay->attach([this](const std::string& ch, const uint8_t* d, int n) { deliver(ch, d, n); });
+    } else {
+      subs_.push_back(lcm_.subscribe(channels::kStatus, &Mission::onStatus, this));
+      subs_.push_back(lcm_.subscribe(channels::kState, &Mission::onState, this));
+      subs_.push_back(lcm_.subscribe(channels::kCommand, &Mission::onJointCommand, this));
+      subs_.push_back(lcm_.subscribe(kPlanResponseChannel, &Mission::onPlan, this));
+      subs_.push_back(lcm_.subscribe(channels::kContacts, &Mission::onContacts, this));
+    }
     map_path_ = req.map_path;
   }
   ~Mission() {
@@ -293,6 +299,21 @@ class Mission {
     return Vector3d(xy.x(), xy.y(), std::atan2(-dir.y(), -dir.x()));
   }
   // ---- LCM
+  // one received message, as LCM would hand it to the subscription of its channel
+  void deliver(const std::string& ch, const uint8_t* data, int n) {
+    lcm::ReceiveBuffer rb;
+    rb.data = const_cast<uint8_t*>(data);
+    rb.data_size = static_cast<uint32_t>(n);
+    rb.recv_utime = now_us_;
+    if (ch == channels::kState) onState(&rb, ch);
+    else if (ch == channels::kStatus) onStatus(&rb, ch);
+    else if (ch == channels::kCommand) onJointCommand(&rb, ch);
+    else if (ch == channels::kContacts) onContacts(&rb, ch);
+    else if (ch == kPlanResponseChannel) onPlan(&rb, ch);
+  }
+  void sent() {
+    if (req_.replay) req_.replay->notePublished();
+  }
   void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) { logMessage(log_.get(), now_us_, rb, ch); }
   void onStatus(const lcm::ReceiveBuffer* rb, const std::string&) {
     if (status_.decode(rb->data, 0, rb->data_size) < 0) return;
@@ -307,7 +328,7 @@ class Mission {
     if (m.decode(rb->data, 0, rb->data_size) < 0 || m.n != model_.nq || static_cast<int>(m.q.size()) != model_.nq) return;
     state_ = std::move(m);
     ++states_;
-    if (!plant_) {  // another process's plant sets the clock
+    if (!plant_ && !req_.replay) {  // another process's plant sets the clock
       now_us_ = state_.utime;
       t_ = state_.utime * 1e-6;
     }
@@ -357,6 +378,7 @@ class Mission {
     m.phase = phase_name_;
     m.detail_json = detail.dump();
     lcm_.publish(kEventChannel, &m);
+    sent();
   }
   // contacts of the arm and body (not the tool tip) that the map does not explain
   void onContacts(const lcm::ReceiveBuffer* rb, const std::string&) {
@@ -452,6 +474,7 @@ class Mission {
     m.phase = phase_name_;
     m.detail_json = detail.dump();
     lcm_.publish(kEventChannel, &m);
+    sent();
     if (type != "phase" && type != "fault_injected" && type != "stop_requested") {
       if (type == "decision") decisions_.push_back(e); else detections_.push_back(e);
     }
@@ -471,8 +494,11 @@ class Mission {
     have_plan_ = false;
     const auto w0 = std::chrono::steady_clock::now();
     lcm_.publish(kPlanRequestChannel, &r);
+    sent();
     if (planner_) {  // in process: the service answers within the same dispatch
       for (int k = 0; k < 1000 && !have_plan_; ++k) lcm_.handleTimeout(0);
+    } else if (req_.replay) {  // the recorded answer
+      req_.replay->untilPlanResponse(lcm_);
     } else {  // another process: wait up to a minute of wall time
       while (!have_plan_ && std::chrono::steady_clock::now() - w0 < std::chrono::seconds(60)) lcm_.handleTimeout(100);
     }
@@ -569,6 +595,7 @@ class Mission {
     chore_msgs::controller_config_t m = configToMsg(c);
     m.utime = now_us_;
     lcm_.publish(channels::kConfig, &m);
+    sent();
     last_config_ = c;
   }
   void toolMessage(bool attach) {
@@ -584,6 +611,7 @@ class Mission {
       for (int i = 0; i < 3; ++i) m.com[i] = com[i], m.tip[i] = tip[i];
       m.tip_radius = side == kRight ? 0.02 : 0.0;
       lcm_.publish(channels::kTool, &m);
+    sent();
     }
   }
 
@@ -632,7 +660,7 @@ class Mission {
   double t_ = 0;
   int64_t now_us_ = 0;
   long steps_ = 0, states_ = 0;
-  bool stop_requested_ = false, plant_silent_ = false;
+  bool stop_requested_ = false, plant_silent_ = false, killed_ = false;
   chore_msgs::controller_status_t status_;
   chore_msgs::robot_state_t state_;
   chore_msgs::joint_command_t cmd_;
@@ -680,11 +708,17 @@ class Mission {
 };
 
 void Mission::step() {
-  if (plant_) {
-    if (req_.kill_controller_at > 0 && ctrl_ && t_ >= req_.kill_controller_at) {
-      ctrl_.reset();  // fault injection: the controller node dies
-      event("fault_injected", {{"what", "controller node stopped"}});
-    }
+  if (req_.kill_controller_at > 0 && !killed_ && t_ >= req_.kill_controller_at && (plant_ || req_.replay)) {
+    ctrl_.reset();  // fault injection: the controller node dies
+    killed_ = true;
+    event("fault_injected", {{"what", "controller node stopped"}});
+  }
+  if (req_.replay) {  // the recorded messages of this cycle, on the in-process clock
+    now_us_ = std::llround(t_ * 1e6);
+    req_.replay->step(lcm_);
+    ++steps_;
+    t_ = steps_ * missionPlantParams().dt;
+  } else if (plant_) {
     now_us_ = std::llround(t_ * 1e6);
     pnode_->publishState();
     while (lcm_.handleTimeout(0) > 0) {
@@ -703,7 +737,7 @@ void Mission::step() {
     silent_ = true;
     event("controller_silent", {{"since_s", last_heard_t_ - t_start_}, {"last_status_s", last_status_t_ - t_start_}, {"watchdog_s", watchdog_}});
   }
-  if (!plant_ && t_ >= next_progress_event_) {  // for chore send
+  if (!plant_ && !req_.replay && t_ >= next_progress_event_) {  // for chore send
     next_progress_event_ = t_ + 0.5;
     publishOnly("progress", {{"t", t_ - t_start_}, {"phase", phase_name_}, {"line", progress_line_}});
   }
@@ -808,6 +842,7 @@ bool Mission::settle(double T) {
     if (silent_) return failed("controller silent");
     if (plant_silent_) return failed("plant silent (no robot state for 5 s of wall time)");
     if (stop_requested_) return failed("stopped by the user");
+    if (req_.replay && req_.replay->aborted()) return failed("replay: diverged from the log");
   }
   return true;
 }
@@ -908,13 +943,13 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
 json Mission::run() {
   const auto wall0 = std::chrono::steady_clock::now();
   q_home_ = homePosture(model_);
-  if (plant_) {
+  if (plant_ || req_.replay) {
     step();
   } else if (!waitForState()) {
     failure_ = "no robot state on the LCM network within 5 s (is chore node plant running?)";
     plant_silent_ = true;
   }
-  t_start_ = plant_ ? 0.0 : t_;
+  t_start_ = plant_ || req_.replay ? 0.0 : t_;
   next_progress_ = t_;
   // hold where it stands until the first status arrives
   sendDrive(qMeas().head<3>(), 0.0);
@@ -1169,6 +1204,9 @@ json Mission::run() {
   out["exit_code"] = ok ? 0 : 1;
   out["log"] = req_.log_path;
   out["contact_force_min"] = contact_min_;
+  out["kill_controller_at"] = req_.kill_controller_at;
+  out["kb"] = kbp_;
+  out["map"] = req_.map_path;
   // the end of the mission on the bus and in the log: chore send, chore inspect and replay read it
   publishOnly("summary", out);
   for (int k = 0; k < 1000 && lcm_.handleTimeout(0) > 0; ++k) {  // delivered (and logged) now

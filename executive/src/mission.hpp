@@ -4,7 +4,9 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <string>
 
 namespace lcm {
@@ -29,6 +31,20 @@ struct ParsedCommand {
 // ambiguous phrase (naming the candidates).
 ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb);
 
+// Replay: recorded controller, plant and planner messages fed to the executive in their logged
+// order (chore replay). The mission calls step() once per 1 kHz cycle and untilPlanResponse()
+// after a plan request; aborted() ends the mission (the replay diverged).
+class ReplaySource {
+ public:
+  virtual ~ReplaySource() = default;
+  // the executive's input port: (channel, encoded message) as its LCM subscriptions take them
+  virtual void attach(std::function<void(const std::string&, const uint8_t*, int)> deliver) = 0;
+  virtual void notePublished() = 0;  // the executive published an output on the LCM
+  virtual void step(lcm::LCM& lcm) = 0;
+  virtual void untilPlanResponse(lcm::LCM& lcm) = 0;
+  virtual bool aborted() const = 0;
+};
+
 struct MissionRequest {
   std::string command;
   unsigned seed = 1;
@@ -40,6 +56,9 @@ struct MissionRequest {
   // plant, controller and planner are other processes (chore node ...), the plant sets the clock.
   lcm::LCM* lcm = nullptr;
   long mission_id = 0;  // stamped on every mission_event_t
+  // with lcm (memq://): the executive alone, its inputs from a recorded log, on the in-process
+  // mission's clock
+  ReplaySource* replay = nullptr;
 };
 
 // Runs a whole mission in one process on memq:// with the simulated robot. The result has the

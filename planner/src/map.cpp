@@ -243,8 +243,10 @@ Map Map::load(const std::string& path, double occupancy_threshold) {
     // octomap reports on std::cout; keep stdout for our output (JSON may go there)
     std::ostringstream sink;
     std::streambuf* old = std::cout.rdbuf(sink.rdbuf());
+    std::streambuf* old_err = std::cerr.rdbuf(sink.rdbuf());
     const bool ok = t->readBinary(f);
     std::cout.rdbuf(old);
+    std::cerr.rdbuf(old_err);
     if (!ok) throw PlannerError(PlannerError::Input, "map file '" + path + "' is not a readable OctoMap (.bt)");
     I.tree = t;
   } else if (ext == ".ot") {
@@ -273,7 +275,13 @@ Map Map::load(const std::string& path, double occupancy_threshold) {
 }
 
 void Map::save(const std::string& path) const {
-  if (!impl_->tree->writeBinary(path)) throw PlannerError(PlannerError::Input, "cannot write map '" + path + "'");
+  std::ostringstream sink;  // octomap reports on std::cout and std::cerr
+  std::streambuf* old = std::cout.rdbuf(sink.rdbuf());
+  std::streambuf* old_err = std::cerr.rdbuf(sink.rdbuf());
+  const bool ok = impl_->tree->writeBinary(path);
+  std::cout.rdbuf(old);
+  std::cerr.rdbuf(old_err);
+  if (!ok) throw PlannerError(PlannerError::Input, "cannot write map '" + path + "'");
 }
 
 const octomap::OcTree& Map::octree() const { return *impl_->tree; }

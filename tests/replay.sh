@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# chore replay and chore diff on real mission logs:
+#   - replaying a chore run log (normal, blocked, controller killed) reports identical
+#   - a knowledge-base value that matters makes --check report the first divergence (exit 1)
+#   - --resimulate gives the same outcome (same command and seed)
+#   - chore diff of the blocked vs the normal window mission names the replan first
+# Usage: replay.sh CHORE_BINARY WORKDIR
+set -uo pipefail
+CHORE=$(readlink -f "$1")
+WORK=$2
+mkdir -p "$WORK"
+cd "$WORK" || exit 1
+fail() { echo "FAIL: $*"; exit 1; }
+
+"$CHORE" run "wipe the window" --quiet --log normal.lcm --json normal.json >/dev/null 2>normal.err || fail "normal mission: $(tail -3 normal.err)"
+"$CHORE" run "wipe the window" --scene-variant blocked --quiet --log blocked.lcm >/dev/null 2>blocked.err || fail "blocked mission"
+"$CHORE" run "wipe the window" --kill-controller-at 15 --quiet --log killed.lcm >/dev/null 2>&1
+[ $? = 1 ] || fail "the killed mission should fail"
+
+for log in normal blocked killed; do
+  "$CHORE" replay $log.lcm --check --json replay_$log.json >replay_$log.out 2>&1 || fail "replay of $log: $(cat replay_$log.out)"
+  echo "ok: $(head -2 replay_$log.out | tr '\n' ' ')"
+done
+python3 - <<'PY' || fail "replay JSON"
+import json
+for log in ("normal", "blocked", "killed"):
+    r = json.load(open(f"replay_{log}.json"))
+    assert r["identical"] is True and r["first_divergence"] is None, r["first_divergence"]
+    c = r["compared"]
+    assert c["outputs"] == c["recorded_outputs"] > 10, c
+    assert c["by_channel"]["CHORE_MISSION_EVENT"] >= 10 and c["by_channel"]["CHORE_CONTROLLER_CONFIG"] > 10, c
+PY
+
+# a changed value that matters: the window's normal stiffness
+"$CHORE" replay normal.lcm --check --set wipe_window.cartesian.stiffness.translational=200,500,1000 --json changed.json >changed.out 2>&1
+rc=$?
+[ $rc = 1 ] || fail "replay with a changed stiffness: exit $rc, expected 1: $(cat changed.out)"
+python3 - <<'PY' || fail "the first divergence"
+import json
+d = json.load(open("changed.json"))["first_divergence"]
+assert d["channel"] == "CHORE_CONTROLLER_CONFIG" and d["field"] == "/cartesian/0/k_tra/0", d
+assert d["recorded"] == 100.0 and d["replayed"] == 200.0, d
+assert d["t"] > 30, d  # at the first work configuration, after the drive
+print(f"ok: changed stiffness: first divergence at {d['t']:.3f} s on {d['channel']} {d['field']}: {d['recorded']} -> {d['replayed']}")
+PY
+# a bad --set: exit 2
+"$CHORE" replay normal.lcm --set wipe_window.no_such_param=1 >/dev/null 2>&1; rc=$?
+[ $rc = 2 ] || fail "replay with an unknown parameter: exit $rc, expected 2"
+
+# the same command and seed against the simulator: the same outcome
+"$CHORE" replay normal.lcm --resimulate --check --quiet --json resim.json >resim.out 2>&1 || fail "resimulation: $(cat resim.out)"
+echo "ok: $(grep resimulation resim.out)"
+
+# blocked vs normal: the replan first
+"$CHORE" diff normal.lcm blocked.lcm --json diff.json >diff.out 2>&1 || fail "diff: $(cat diff.out)"
+python3 - <<'PY' || fail "diff"
+import json
+r = json.load(open("diff.json"))
+f = r["first_difference"]
+assert f["what"] == "replans", f
+assert "local_minimum" in f["note"], f
+print(f"ok: chore diff normal vs blocked: first difference: {f['what']}: {f['note']}")
+PY
+"$CHORE" diff normal.lcm normal.lcm --json same.json >/dev/null 2>&1 || fail "diff of a log with itself"
+python3 -c "import json,sys; r=json.load(open('same.json')); sys.exit(0 if r['identical_outcome'] and not r['differences'] else 1)" ||
+  fail "a log differs from itself"
+echo "ok: a log does not differ from itself"
+rm -f normal.lcm blocked.lcm killed.lcm
+exit 0
