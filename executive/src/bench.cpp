@@ -17,6 +17,7 @@
 #include "chore/plant.hpp"
 #include "params.hpp"
 #include "mission.hpp"
+#include "replay.hpp"
 #include "sim.hpp"
 #include "chore/planner.hpp"
 #include <random>
@@ -33,6 +34,10 @@ const char* kBenchHelp =
     "       chore bench controller-core [--json FILE|-] [--cycles N] [--gbench]\n"
     "       chore bench planner [--map FILE] [--seed N] [--log FILE] [--json FILE|-]\n"
     "       chore bench mission [--json FILE|-]\n"
+    "       chore bench logs [--json FILE|-]\n"
+    "\n"
+    "logs: a ~10 minute window mission recorded, then inspected and replayed three times each:\n"
+    "median wall time of chore inspect, median speed of chore replay (and whether identical).\n"
     "\n"
     "controller: the full whole-body cycle with the default hierarchy of Fig. 6.3 (7 levels:\n"
     "strong and weak self- and environment-collision fields, torso workspace, singularity\n"
@@ -350,8 +355,9 @@ int cmdBench(int argc, char** argv) {
   if (name == "planner") return benchPlanner(map_path, seed, log_path, json_path);
   if (name == "controller") return benchController(cycles, json_path);
   if (name == "mission") return benchMission(json_path);
+  if (name == "logs") return benchLogs(json_path);
   if (name != "controller-core")
-    throw UsageError("chore bench: unknown benchmark '" + name + "' (known: controller, controller-core, mission, planner)");
+    throw UsageError("chore bench: unknown benchmark '" + name + "' (known: controller, controller-core, mission, logs, planner)");
 
   Rig rig;
   std::vector<double> tc, tp;

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -642,6 +643,69 @@ int cmdDiff(int argc, char** argv) {
                  d["note"].get<std::string>().empty() ? "" : "  -- ", d["note"].get<std::string>().c_str());
   }
   if (!json_path.empty()) writeJson(json_path, r);
+  return 0;
+}
+
+}  // namespace chore::cli
+
+namespace chore::cli {
+
+// A mission of about 10 minutes (the window wiped at 9 mm/s), its log inspected and replayed
+// three times each: medians against the targets (inspect <= 2 s, replay >= 100x real time).
+int benchLogs(const std::string& json_path) {
+  const std::string kb = "/tmp/chore_bench_logs_kb_" + std::to_string(getpid()) + ".sqlite";
+  const std::string log = "/tmp/chore_bench_logs_" + std::to_string(getpid()) + ".lcm";
+  {
+    std::ifstream in(kb::KnowledgeBase::defaultPath(), std::ios::binary);
+    std::ofstream out(kb, std::ios::binary | std::ios::trunc);
+    out << in.rdbuf();
+  }
+  kb::KnowledgeBase(kb).set({{"wipe_window.path.speed", "0.009"}});
+  MissionRequest mr;
+  mr.command = "wipe the window";
+  mr.kb_path = kb;
+  mr.log_path = log;
+  mr.progress = false;
+  std::fprintf(stderr, "chore bench logs: running a ~10 minute mission (the window at 9 mm/s) ...\n");
+  const json m = runMission(mr);
+  const double sim = m["sim_time_s"].get<double>();
+  std::ifstream f(log, std::ios::binary | std::ios::ate);
+  const double mb = f.tellg() / 1e6;
+  std::vector<double> insp, rep, speed;
+  bool identical = true;
+  for (int k = 0; k < 3; ++k) {
+    InspectRequest ir;
+    ir.log_path = log;
+    const auto w0 = std::chrono::steady_clock::now();
+    inspectLog(ir);
+    insp.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count());
+    ReplayRequest rr;
+    rr.log_path = log;
+    rr.kb_path = kb;
+    rr.progress = false;
+    const json r = replayLog(rr);
+    identical &= r["identical"].get<bool>();
+    rep.push_back(r["replay_wall_time_s"].get<double>());
+    speed.push_back(r["speed_x"].get<double>());
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  const json out = {{"benchmark", "logs"},
+                    {"mission", {{"success", m["success"]}, {"sim_time_s", sim}, {"wall_time_s", m["wall_time_s"]}, {"log_mb", mb}}},
+                    {"inspect_wall_s", {{"median", median(insp)}, {"runs", insp}}},
+                    {"replay_wall_s", {{"median", median(rep)}, {"runs", rep}}},
+                    {"replay_speed_x", {{"median", median(speed)}, {"runs", speed}}},
+                    {"replay_identical", identical},
+                    {"targets", {{"inspect_wall_s_for_10_min", 2.0}, {"replay_speed_x", 100}}}};
+  std::printf("chore bench logs: a %.0f s mission (%s), log %.0f MB\n", sim, m["success"].get<bool>() ? "done" : "FAILED", mb);
+  std::printf("  inspect: median %.2f s (target <= 2 s for 10 minutes)\n", median(insp));
+  std::printf("  replay:  median %.2f s, %.0fx real time (target >= 100x), %s\n", median(rep), median(speed),
+              identical ? "identical" : "DIVERGED");
+  if (!json_path.empty()) writeJson(json_path, out);
+  std::remove(log.c_str());
+  std::remove(kb.c_str());
   return 0;
 }
 

@@ -25,6 +25,7 @@ nlohmann::json replayLog(const ReplayRequest& req);
 nlohmann::json diffLogs(const std::string& a, const std::string& b);
 
 int cmdReplay(int argc, char** argv);
+int benchLogs(const std::string& json_path);  // chore bench logs
 int cmdDiff(int argc, char** argv);
 
 }  // namespace chore::cli
