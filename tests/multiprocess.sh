@@ -2,10 +2,11 @@
 # The components as separate processes on UDP multicast inside a network namespace of this
 # test's own (only lo up, 224.0.0.0/4 routed to lo, ttl=0): nothing leaves the namespace.
 #   1. a command naming an unknown object: chore send exits 2 and lists the known ones
-#   2. "wipe the window": the controller process is killed mid-mission; the executive reports
+#   2. "stop" ends a running mission
+#   3. "wipe the window": the controller process is killed mid-mission; the executive reports
 #      "controller silent" within 100 ms of sim time after the last controller message, the
 #      mission ends with exit 1 and that reason, the executive keeps serving ("status")
-#   3. lcm-logger recorded the run
+#   4. lcm-logger recorded the run; chore inspect reads its log
 # Usage: multiprocess.sh CHORE_BINARY WORKDIR. Exit 77 (skipped) without network namespaces.
 set -uo pipefail
 CHORE=$(readlink -f "$1")
@@ -50,7 +51,22 @@ rc=$?
 grep -q "known objects: .*kitchen_window" "$WORK/unknown.err" || fail "unknown object: the known objects are not listed"
 echo "ok: \"wipe the sofa\" -> exit 2: $(cat "$WORK/unknown.err")"
 
-# 2. kill the controller once the robot drives
+# 2. "stop" while a mission runs: it ends with that reason (exit 1), the robot holds
+"${E[@]}" "$CHORE" send "wipe the window" --lcm "$URL" --json "$WORK/stopped.json" >"$WORK/stopped.out" 2>"$WORK/stopped.err" &
+SEND=$!
+for _ in $(seq 300); do
+  grep -q "fetch_tool" "$WORK/stopped.err" 2>/dev/null && break
+  sleep 0.1
+done
+"${E[@]}" "$CHORE" send stop --lcm "$URL" --connect-timeout 10 >"$WORK/stop.out" 2>&1 || fail "send stop: $(cat "$WORK/stop.out")"
+wait "$SEND"
+rc=$?
+[ $rc = 1 ] || fail "a stopped mission: exit $rc, expected 1"
+python3 -c "import json,sys; r=json.load(open(sys.argv[1])); assert r['reason'] == 'stopped by the user', r['reason']" "$WORK/stopped.json" ||
+  fail "the stopped mission's reason"
+echo "ok: \"stop\" during a mission: $(cat "$WORK/stop.out"); the mission ends \"stopped by the user\", exit 1"
+
+# 3. kill the controller once the robot drives
 "${E[@]}" "$CHORE" send "wipe the window" --lcm "$URL" --json "$WORK/mission.json" >"$WORK/send.out" 2>"$WORK/send.err" &
 SEND=$!
 for _ in $(seq 600); do
@@ -85,7 +101,8 @@ kill -INT "$LOGGER"; wait "$LOGGER" 2>/dev/null
 echo "ok: lcm-logger recorded $(stat -c %s "$WORK/multiprocess.lcm") bytes"
 # chore inspect reads lcm-logger's log of the multi-process run (its stamps are wall clock; the
 # messages carry sim time)
-"$CHORE" inspect "$WORK/multiprocess.lcm" --html "$WORK/multiprocess.html" --json "$WORK/inspect.json" >"$WORK/inspect.out" 2>&1
+MID=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['mission_id'])" "$WORK/mission.json")
+"$CHORE" inspect "$WORK/multiprocess.lcm" --mission "$MID" --html "$WORK/multiprocess.html" --json "$WORK/inspect.json" >"$WORK/inspect.out" 2>&1
 rc=$?
 [ $rc = 0 ] || fail "inspect of lcm-logger's log: exit $rc: $(tail -3 "$WORK/inspect.out")"
 python3 - "$WORK/inspect.json" <<'EOF2' || fail "inspect of lcm-logger's log"
@@ -95,7 +112,8 @@ types = [e["type"] for e in r["timeline"]]
 assert "controller_silent" in types, types
 assert r["mission"]["reason"] == "controller silent", r["mission"]
 assert r["key_figures"]["status_messages"] > 100
-print(f"ok: chore inspect of lcm-logger's log: {r['records']} records, timeline {len(types)} entries incl. controller_silent")
+assert len(r["missions"]) == 2, r["missions"]  # the stopped one and this one
+print(f"ok: chore inspect of lcm-logger's log: {r['records']} records, {len(r['missions'])} missions, the killed one's timeline has {len(types)} entries incl. controller_silent")
 EOF2
 rm -f "$WORK/multiprocess.lcm"
 exit 0
