@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "chore/model.hpp"
+#include "chore/plant.hpp"
 
 using namespace chore;
 
@@ -228,4 +229,34 @@ TEST(Dynamics, ForwardDynamicsInvertsRnea) {
     const VectorX res = rnea(m, d, q, qd, qdd2) - tau;
     EXPECT_LT(res.tail(m.nq - 3).norm(), 1e-8 * (1.0 + tau.norm()));
   }
+}
+
+// The plant itself (not a hand-written integrator) on the unactuated, undamped robot (base
+// free, no end stops, no contacts, gravity on), 10 s at 1 kHz: its RK4 conserves the energy to
+// 1e-6 of the scale, and the error does not grow. (A semi-implicit Euler, tried for speed, drifts
+// from 2e-3 in the first second to 5e-2 in the last: the mission plant stays on RK4.)
+TEST(Dynamics, PlantConservesTheEnergyOfTheUnactuatedRobot) {
+  const Model& m = robot();
+  Data d(m);
+  std::mt19937 rng(8);
+  const VectorX q0 = randomQ(m, rng), v0 = randomV(m.nq, rng, 0.5);
+  PlantParams pp;
+  pp.base_free = true;
+  pp.end_stops = false;
+  pp.torque_limits = false;
+  Plant plant(m, pp);
+  plant.setState(q0, v0);
+  plant.setCommand(VectorX::Zero(m.nq), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+  auto energy = [&] { return kineticEnergy(m, d, plant.q(), plant.qd()) + potentialEnergy(m, d, plant.q()); };
+  const double E0 = energy(), scale = kineticEnergy(m, d, q0, v0) + m.totalMass() * 9.81 * 1.0;
+  double first = 0, last = 0;
+  for (int k = 0; k < 10000; ++k) {
+    plant.step();
+    const double e = std::abs(energy() - E0) / scale;
+    if (k < 1000) first = std::max(first, e);
+    if (k >= 9000) last = std::max(last, e);
+  }
+  EXPECT_LT(std::max(first, last), 1e-6);
+  EXPECT_GT(plant.qd().norm(), 0.1);  // it moved
+  std::printf("plant RK4: energy error %.2e in the first second, %.2e in the last\n", first, last);
 }
