@@ -703,7 +703,7 @@ class Mission {
   double planning_wall_ = 0;
   json replan_list_ = json::array();
   bool tty_ = isatty(STDERR_FILENO);
-  double next_progress_ = 0, next_progress_event_ = 0, t_start_ = 0;
+  double next_progress_ = 0, next_progress_event_ = 0, t_start_ = 0, next_line_t_ = 0;
   std::string progress_line_;
 };
 
@@ -818,6 +818,9 @@ void Mission::monitor() {
     }
   }
   if (coverage_on_ && fn >= contact_min_) cov_.stamp(cov_.done, Vector3d(s.tcp_pose[0][0], s.tcp_pose[0][1], s.tcp_pose[0][2]));
+  // the progress line at 4 Hz (the coverage fraction walks the raster)
+  if (t < next_line_t_) return;
+  next_line_t_ = t + 0.25;
   char buf[160];
   std::snprintf(buf, sizeof buf, "err %5.1f cm  F %5.1f N  S1 %7.3f J  coverage %5.1f %%", 100 * err, fn, S,
                 coverage_on_ ? 100 * cov_.fraction() : 0.0);
