@@ -31,6 +31,14 @@ fail() {
   for f in "$WORK"/*.err; do echo "--- $f"; tail -5 "$f"; done
   exit 1
 }
+# waitFor TEXT FILE SECONDS: until FILE holds TEXT
+waitFor() {
+  for _ in $(seq $(($3 * 10))); do
+    grep -q "$1" "$2" 2>/dev/null && return 0
+    sleep 0.1
+  done
+  return 1
+}
 ip -n "$NS" link set lo up
 ip -n "$NS" link set lo multicast on
 ip -n "$NS" route add 224.0.0.0/4 dev lo
@@ -54,10 +62,7 @@ echo "ok: \"wipe the sofa\" -> exit 2: $(cat "$WORK/unknown.err")"
 # 2. "stop" while a mission runs: it ends with that reason (exit 1), the robot holds
 "${E[@]}" "$CHORE" send "wipe the window" --lcm "$URL" --json "$WORK/stopped.json" >"$WORK/stopped.out" 2>"$WORK/stopped.err" &
 SEND=$!
-for _ in $(seq 300); do
-  grep -q "fetch_tool" "$WORK/stopped.err" 2>/dev/null && break
-  sleep 0.1
-done
+waitFor "fetch_tool" "$WORK/stopped.err" 30
 "${E[@]}" "$CHORE" send stop --lcm "$URL" --connect-timeout 10 >"$WORK/stop.out" 2>&1 || fail "send stop: $(cat "$WORK/stop.out")"
 wait "$SEND"
 rc=$?
@@ -69,11 +74,7 @@ echo "ok: \"stop\" during a mission: $(cat "$WORK/stop.out"); the mission ends \
 # 3. kill the controller once the robot drives
 "${E[@]}" "$CHORE" send "wipe the window" --lcm "$URL" --json "$WORK/mission.json" >"$WORK/send.out" 2>"$WORK/send.err" &
 SEND=$!
-for _ in $(seq 600); do
-  grep -q "drive " "$WORK/send.err" 2>/dev/null && break
-  sleep 0.1
-done
-grep -q "drive " "$WORK/send.err" || fail "the mission did not reach the drive phase in 60 s"
+waitFor "drive " "$WORK/send.err" 60 || fail "the mission did not reach the drive phase in 60 s"
 sleep 1
 kill -9 "$CTRL"
 echo "ok: killed the controller process during: $(grep -a 'drive ' "$WORK/send.err" | tail -1 | tr -d '\r')"

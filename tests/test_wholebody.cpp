@@ -263,11 +263,7 @@ TEST(WholeBody, NoHeapAllocationInTheFullCycle) {
 TEST(WholeBody, ForceLimitFeedbackHoldsTheMeasuredForceAtTheLimit) {
   const Model& m = robot();
   const VectorX q = home(m), qd = VectorX::Zero(m.nq);
-  Data d(m);
-  forwardKinematics(m, d, q);
-  Eigen::Matrix3d R;
-  Eigen::Vector3d p;
-  framePose(m, d, m.frameId("right_tcp"), R, p);
+  const Eigen::Matrix3d R = reach(m, q, Eigen::Vector3d::Zero()).ref_quat.toRotationMatrix();  // the TCP's
   ControllerConfig c;
   c.base_active = false;
   CartesianTaskConfig t = reach(m, q, 0.1 * R.col(0));  // 10 cm behind a surface along tool x

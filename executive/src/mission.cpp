@@ -368,6 +368,7 @@ class Mission {
                              {"phase", phase_name_}, {"progress", progress_line_}, {"for", c.mission_id}});
     }
   }
+  // on CHORE_MISSION_EVENT, not kept in the mission's lists (event() keeps them)
   void publishOnly(const std::string& type, const json& detail) {
     chore_msgs::mission_event_t m{};
     m.version = chore_msgs::mission_event_t::VERSION;
@@ -465,16 +466,7 @@ class Mission {
   void event(const std::string& type, const json& detail) {
     json e = {{"t", t_ - t_start_}, {"type", type}, {"phase", phase_name_}, {"detail", detail}};
     events_.push_back(e);
-    chore_msgs::mission_event_t m{};
-    m.version = chore_msgs::mission_event_t::VERSION;
-    m.utime = now_us_;
-    m.seq = static_cast<int64_t>(events_.size());
-    m.mission_id = req_.mission_id;
-    m.type = type;
-    m.phase = phase_name_;
-    m.detail_json = detail.dump();
-    lcm_.publish(kEventChannel, &m);
-    sent();
+    publishOnly(type, detail);
     if (type != "phase" && type != "fault_injected" && type != "stop_requested") {
       if (type == "decision") decisions_.push_back(e); else detections_.push_back(e);
     }
