@@ -7,6 +7,7 @@
 #include <lcm/lcm-cpp.hpp>
 #include <nlohmann/json.hpp>
 
+#include "chore_msgs/controller_config_t.hpp"
 #include "chore_msgs/controller_status_t.hpp"
 #include "chore_msgs/mission_event_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
@@ -131,4 +132,51 @@ TEST(Mission, ControllerSilentIsDetectedWithinTheWatchdog) {
   ASSERT_GT(t_silent, 0);
   std::printf("controller stopped at 20 s, silent detected at %.3f s\n", t_silent);
   EXPECT_LE(t_silent - 20.0, 0.1 + 0.011);
+}
+
+// Contact lost while wiping (the reference only 1 mm behind the glass): the executive doubles the
+// stiffness along the force-limited axis, within the knowledge base's bound (here 2x), and the
+// controller configurations that follow carry it; the mission still finishes.
+TEST(Mission, ContactLostRaisesTheStiffnessWithinItsBound) {
+  const std::string kb = std::string(CHORE_TEST_TMP) + "/mission_press_kb.sqlite";
+  std::remove(kb.c_str());
+  ASSERT_EQ(chore("kb --kb " + kb + " set wipe_window.reference_offset 0.001 wipe_window.monitor.stiffness_scale_max 2").code, 0);
+  const std::string log = std::string(CHORE_TEST_TMP) + "/mission_press.lcmlog";
+  const CmdResult r = chore("run \"wipe the window\" --quiet --json - --log " + log + " --kb " + kb);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = json::parse(r.out);
+  double t_raise = -1;
+  for (const auto& d : j["decisions"])
+    if (d["detail"]["action"] == "raise the stiffness along the force-limited axis" && t_raise < 0) {
+      t_raise = d["t"].get<double>();
+      EXPECT_EQ(d["detail"]["cause"], "contact_lost");
+      EXPECT_EQ(d["detail"]["axis"], "x");
+      EXPECT_DOUBLE_EQ(d["detail"]["from_N_per_m"].get<double>(), 100.0);
+      EXPECT_DOUBLE_EQ(d["detail"]["to_N_per_m"].get<double>(), 200.0);
+    }
+  ASSERT_GT(t_raise, 0) << j["decisions"].dump();
+  bool lost = false;
+  for (const auto& d : j["detections"]) lost |= d["type"] == "contact_lost";
+  EXPECT_TRUE(lost);
+  // the configurations: 100 N/m along x before, 200 after, never above the bound
+  lcm::LogFile f(log, "r");
+  ASSERT_TRUE(f.good());
+  double k_before = 0, k_after = 0, k_max = 0;
+  for (const lcm::LogEvent* e = f.readNextEvent(); e; e = f.readNextEvent()) {
+    if (e->channel != "CHORE_CONTROLLER_CONFIG") continue;
+    chore_msgs::controller_config_t m;
+    ASSERT_EQ(m.decode(e->data, 0, e->datalen), e->datalen);
+    for (const auto& ct : m.cartesian) {
+      if (ct.frame != "right") continue;
+      k_max = std::max(k_max, ct.k_tra[0]);
+      if (m.utime * 1e-6 < t_raise - 0.01) k_before = ct.k_tra[0];
+      else k_after = ct.k_tra[0];
+    }
+  }
+  EXPECT_DOUBLE_EQ(k_before, 100.0);
+  EXPECT_DOUBLE_EQ(k_after, 200.0);
+  EXPECT_LE(k_max, 200.0);
+  EXPECT_TRUE(j["success"].get<bool>());
+  std::printf("contact lost at %.2f s: stiffness 100 -> 200 N/m (bound 2x), coverage %.3f\n", t_raise, j["coverage"].get<double>());
+  std::remove(log.c_str());
 }

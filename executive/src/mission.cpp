@@ -247,6 +247,11 @@ class Mission {
     max_retries_ = static_cast<int>(P("monitor.max_retries"));
     contact_loss_T_ = P("monitor.contact_loss_time");
     contact_min_ = P("monitor.contact_force_min");
+    press_scale_max_ = rc_.params.count("monitor.stiffness_scale_max") ? P("monitor.stiffness_scale_max") : 4.0;
+    // the force-limited translational axis of the tool frame (Table 7.1: window x, floor z)
+    for (int i = 0; i < 3 && press_axis_ < 0; ++i)
+      if (std::isfinite(rc_.params.at("cartesian.force_limit.upper").vec[i]) || std::isfinite(rc_.params.at("cartesian.force_limit.lower").vec[i]))
+        press_axis_ = i;
     watchdog_ = P("monitor.watchdog");
     force_limit_ = rc_.params.at("cartesian.force_limit.upper").vec[0];
     if (rc_.target_class == "floor") force_limit_ = -rc_.params.at("cartesian.force_limit.lower").vec[2];
@@ -543,6 +548,7 @@ class Mission {
         ct.ref_quat = q;
         ct.traj_duration = T;
         ct.traj_linear = linear;
+        if (press_axis_ >= 0) ct.k_tra[press_axis_] *= press_scale_;
         keep.push_back(ct);
       } else if (rc_.target_class == "mug") {  // the left hand holds still
         ct.ref_pos = left_hold_p_;
@@ -581,6 +587,23 @@ class Mission {
       c.tasks.pop_back();
     }
     publish(c);
+  }
+  // contact lost while the path is in contact: double the stiffness along the force-limited axis
+  // (the reference lies behind the surface: the spring then pushes harder), within the bound
+  void pressHarder() {
+    press_pending_ = false;
+    if (press_axis_ < 0) return;
+    const double k = rc_.params.at("cartesian.stiffness.translational").vec[press_axis_];
+    if (press_scale_ >= press_scale_max_) {
+      event("decision", {{"action", "keep the stiffness"}, {"cause", "contact_lost"}, {"reason", "at its bound"},
+                         {"stiffness_N_per_m", k * press_scale_}, {"bound_factor", press_scale_max_}});
+      return;
+    }
+    const double from = press_scale_;
+    press_scale_ = std::min(press_scale_max_, 2 * press_scale_);
+    event("decision", {{"action", "raise the stiffness along the force-limited axis"}, {"cause", "contact_lost"},
+                       {"axis", std::string(1, "xyz"[press_axis_])}, {"from_N_per_m", k * from}, {"to_N_per_m", k * press_scale_},
+                       {"bound_factor", press_scale_max_}});
   }
   static bool has(const std::vector<std::string>& v, const char* x) { return std::find(v.begin(), v.end(), x) != v.end(); }
   void publish(const ControllerConfig& c) {
@@ -652,7 +675,9 @@ class Mission {
   double t_ = 0;
   int64_t now_us_ = 0;
   long steps_ = 0, states_ = 0;
-  bool stop_requested_ = false, plant_silent_ = false, killed_ = false;
+  bool stop_requested_ = false, plant_silent_ = false, killed_ = false, press_pending_ = false;
+  double press_scale_ = 1, press_scale_max_ = 4;
+  int press_axis_ = -1;
   chore_msgs::controller_status_t status_;
   chore_msgs::robot_state_t state_;
   chore_msgs::joint_command_t cmd_;
@@ -794,6 +819,7 @@ void Mission::monitor() {
       if (!contact_lost_flag_ && t - no_contact_since_ >= contact_loss_T_) {
         contact_lost_flag_ = true;
         event("contact_lost", {{"force_N", fn}, {"for_s", t - no_contact_since_}});
+        press_pending_ = true;
       }
     } else {
       no_contact_since_ = -1;
@@ -917,6 +943,7 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
       *stalled_at = k;
       return false;
     }
+    if (press_pending_) pressHarder();
   }
   // converge at the last waypoint
   for (int i = 0; i < 20 && !stalled_; ++i) {
