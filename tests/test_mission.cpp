@@ -180,3 +180,32 @@ TEST(Mission, ContactLostRaisesTheStiffnessWithinItsBound) {
   std::printf("contact lost at %.2f s: stiffness 100 -> 200 N/m (bound 2x), coverage %.3f\n", t_raise, j["coverage"].get<double>());
   std::remove(log.c_str());
 }
+
+// A coverage gap (contact counted only above 9.8 N, so a fifth of the window is missed on the
+// first pass): the executive wipes the missed poses again, pass by pass, and the coverage rises
+// (the contact-loss reaction raises the stiffness on the way); the force limit holds.
+TEST(Mission, CoverageGapIsWipedAgain) {
+  const std::string kb = std::string(CHORE_TEST_TMP) + "/mission_gap_kb.sqlite";
+  std::remove(kb.c_str());
+  ASSERT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.contact_force_min 9.8").code, 0);
+  const CmdResult r = chore("run \"wipe the window\" --quiet --json - --kb " + kb);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = json::parse(r.out);
+  std::vector<double> before;
+  for (const auto& d : j["decisions"])
+    if (d["detail"]["action"] == "wipe the missed areas again") {
+      EXPECT_EQ(d["detail"]["cause"], "coverage_gap");
+      before.push_back(d["detail"]["coverage_of_planned"].get<double>());
+    }
+  ASSERT_GE(before.size(), 1u) << j["decisions"].dump();
+  EXPECT_LT(before.front(), 0.95);
+  for (size_t i = 1; i < before.size(); ++i) EXPECT_GT(before[i], before[i - 1]);  // every pass adds
+  const double after = j["coverage_of_planned"].get<double>();
+  EXPECT_GT(after, before.back() + 0.01);
+  EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
+  int rewipes = 0;
+  for (const auto& p : j["phases"]) rewipes += p["name"] == "rewipe";
+  EXPECT_GE(rewipes, 1);
+  std::printf("coverage gap: %.3f after the path, %.3f after %zu pass(es) of %d rewipe runs, max force %.2f N\n", before.front(), after,
+              before.size(), rewipes, j["max_contact_force"].get<double>());
+}

@@ -222,6 +222,7 @@ struct Waypoint {
   Vector3d ref, contact, base;
   Eigen::Quaterniond q;
   bool in_contact;
+  bool rest = false;  // reached at rest (quintic), not streamed at constant velocity
 };
 
 class Mission {
@@ -637,6 +638,7 @@ class Mission {
   bool drivePhase(const std::string& name, const Vector3d& goal);
   bool cartesianPhase(const std::string& name, const std::vector<Waypoint>& wps, size_t start, size_t* stalled_at);
   bool settle(double T);
+  bool rewipe(const std::vector<Waypoint>& path);
   void step();  // one 1 kHz cycle of the whole system
   bool waitForState();
   bool failed(const std::string& why) {
@@ -930,11 +932,11 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
       const Eigen::Quaterniond q(status_.tcp_pose[0][3], status_.tcp_pose[0][4], status_.tcp_pose[0][5], status_.tcp_pose[0][6]);
       seg = std::max({seg, 1.0, (p - wps[k].ref).norm() / 0.1, q.angularDistance(wps[k].q) / 0.4});
     }
-    in_contact_expected_ = wps[k].in_contact && name == "execute";
+    in_contact_expected_ = wps[k].in_contact && (name == "execute" || name == "rewipe");
     // the first segment from rest (quintic), then a streamed path at constant velocity
-    sendWork(wps[k].ref, wps[k].q, seg, wps[k].base, seg, k > start);
+    sendWork(wps[k].ref, wps[k].q, seg, wps[k].base, seg, k > start && !wps[k].rest);
     if (!settle(seg)) return false;
-    if (name == "execute") {
+    if (name == "execute" || name == "rewipe") {
       char buf[64];
       std::snprintf(buf, sizeof buf, " | path %3.0f %%", 100.0 * (k + 1) / wps.size());
       progress_line_ += buf;
@@ -959,6 +961,66 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
   }
   in_contact_expected_ = false;
   *stalled_at = wps.size();
+  return true;
+}
+
+// A coverage gap after the path: the path's poses whose footprint fell mostly on cells without
+// measured contact are wiped again, run by run (lift 5 cm, over, down at 2 cm/s, the poses,
+// lift), up to monitor.max_retries passes while the coverage of the planned footprint stays below
+// monitor.coverage_min. (The poses of the plan, not a new pattern from the planner.)
+bool Mission::rewipe(const std::vector<Waypoint>& path) {
+  const double need = rc_.params.count("monitor.coverage_min") ? rc_.params.at("monitor.coverage_min").num : 0.95;
+  for (int pass = 0; pass < max_retries_; ++pass) {
+    const double cov = cov_.fraction();
+    if (cov >= need) return true;
+    std::vector<char> miss(path.size(), 0);
+    size_t n_miss = 0;
+    for (size_t k = 0; k < path.size(); ++k) {
+      if (!path[k].in_contact) continue;
+      std::unordered_set<long> cells;
+      cov_.stamp(cells, path[k].contact);
+      size_t missing = 0;
+      for (long c : cells) missing += !cov_.done.count(c);
+      if (missing >= 0.3 * cells.size()) miss[k] = 1, ++n_miss;
+    }
+    // runs of missed poses (gaps of up to 3 poses bridged)
+    std::vector<std::pair<size_t, size_t>> runs;
+    for (size_t k = 0; k < path.size(); ++k) {
+      if (!miss[k]) continue;
+      if (!runs.empty() && k <= runs.back().second + 4 && path[k].in_contact) runs.back().second = k;
+      else runs.push_back({k, k});
+    }
+    if (runs.empty()) return true;
+    json jr = json::array();
+    for (const auto& [a, b] : runs) jr.push_back({a, b});
+    event("decision", {{"action", "wipe the missed areas again"}, {"cause", "coverage_gap"}, {"coverage_of_planned", cov},
+                       {"needed", need}, {"pass", pass + 1}, {"poses", n_miss}, {"runs", jr}});
+    for (const auto& [a, b] : runs) {
+      std::vector<Waypoint> wps;
+      const Vector3d here(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]);
+      const Vector3d lift = here + 0.05 * surface_n_, over = path[a].contact + 0.05 * surface_n_;
+      double t = 0;
+      wps.push_back({t, lift, lift, path[a].base, path[a].q, false});
+      t += 1.0 + (over - lift).norm() / 0.1;
+      wps.push_back({t, over, over, path[a].base, path[a].q, false});
+      t += 0.05 / 0.02;
+      wps.push_back({t, path[a].contact, path[a].contact, path[a].base, path[a].q, false});
+      for (size_t k = a; k <= b; ++k) {
+        t += k == a ? 1.5 : path[k].t - path[k - 1].t;
+        wps.push_back(path[k]);
+        wps.back().t = t;
+      }
+      const Vector3d up = path[b].contact + 0.05 * surface_n_;
+      wps.push_back({t + 1.0, up, up, path[b].base, path[b].q, false});
+      // lift, over, down and the press behind the surface at rest; the run itself streamed
+      for (size_t i = 0; i < 4; ++i) wps[i].rest = true;
+      wps.back().rest = true;
+      size_t at = 0;
+      const bool done = cartesianPhase("rewipe", wps, 0, &at);
+      phaseEnd(done, {{"poses", b - a + 1}, {"coverage_of_planned", cov_.fraction()}});
+      if (!done) return failure_.empty();  // stuck: keep what is wiped (a failure stays one)
+    }
+  }
   return true;
 }
 
@@ -1158,9 +1220,10 @@ json Mission::run() {
         phaseEnd(true);
         phaseBegin(exec_phase);
       }
-      coverage_on_ = false;
       if (ok) phaseEnd(true, {{"coverage", cov_.fraction() * plan_tool.value("coverage", 1.0)}});
       else phaseEnd(false);
+      if (ok) ok = rewipe(path);
+      coverage_on_ = false;
     } else if (step_name == "retreat") {
       size_t at = 0;
       ok = cartesianPhase("retreat", retreat, 0, &at);

@@ -215,6 +215,8 @@ const std::vector<ParamSpec>& schema() {
        "no contact force while the path is in contact for this long is a contact loss"},
       {"chore", "monitor.contact_force_min", V::Number, 0, "N", mkNum(1), 0, 100, false, "",
        "contact counts (and covers the surface) above this normal force"},
+      {"chore", "monitor.coverage_min", V::Number, 0, "-", mkNum(0.95), 0, 1, false, "",
+       "after the path: below this fraction of the planned footprint the missed areas are wiped again"},
       {"chore", "monitor.stiffness_scale_max", V::Number, 0, "-", mkNum(4), 1, 100, false, "",
        "contact lost: the executive doubles the stiffness along the force-limited axis, up to this factor"},
       {"chore", "monitor.watchdog", V::Number, 0, "s", mkNum(0.1), 0.002, 10, false, "",
