@@ -246,14 +246,25 @@ TEST(WholeBody, NoHeapAllocationInTheFullCycle) {
   const VectorX q0 = home(m);
   Loop L(m);
   L.plant.setState(q0, VectorX::Zero(m.nq));
-  ControllerConfig c = defaultHierarchy(m, {reach(m, q0, {0.2, -0.1, 0.1}, 0.5)});
+  // with a streamed reference and the force-limit feedback on a wrist wrench above the limit
+  CartesianTaskConfig t = reach(m, q0, {0.2, -0.1, 0.1}, 5.0);
+  t.traj_linear = true;
+  t.wrench_upper[0] = 10;
+  t.force_feedback = 2;
+  t.force_feedback_i = 60;
+  ControllerConfig c = defaultHierarchy(m, {t});
   c.obstacles.push_back({"table", {0.9, -0.3, 0.4}, {0.3, 0.4, 0.02}, 0.2});
   std::string why;
   ASSERT_TRUE(L.ctrl.configure(c, 0, q0, &why)) << why;
   for (int k = 0; k < 100; ++k) L.step();
   const VectorX q = L.plant.q(), qd = L.plant.qd();
+  Vector6d w = Vector6d::Zero();
+  w[0] = -14;  // 4 N over the limit
   const auto a0 = heapAllocations();
-  for (int k = 0; k < 1000; ++k) L.ctrl.update(L.plant.time() + 1e-3 * k, q, qd);
+  for (int k = 0; k < 1000; ++k) {
+    L.ctrl.setMeasuredWrench(kRight, w);
+    L.ctrl.update(L.plant.time() + 1e-3 * k, q, qd);
+  }
   EXPECT_EQ(heapAllocations() - a0, 0u);
 }
 

@@ -54,7 +54,6 @@ struct MissionData {
   double force_limit = NAN, contact_min = 1.0;
 };
 
-json vec3(const Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 Vector3d jv(const json& a) { return Vector3d(a[0].get<double>(), a[1].get<double>(), a[2].get<double>()); }
 
 std::string esc(const std::string& s) {
