@@ -55,10 +55,10 @@ double number(int& i, int argc, char** argv, double lo, double hi) {
 }
 
 const char* kNodeHelp =
-    "usage: chore node controller [--lcm URL]\n"
+    "usage: chore node controller [--lcm URL] [--json FILE|-]\n"
     "       chore node plant [--lcm URL] [--kb FILE] [--scene-variant blocked] [--speed X]\n"
-    "                        [--step-timeout-ms MS] [--duration S]\n"
-    "       chore node planner [--lcm URL] [--kb FILE]\n"
+    "                        [--step-timeout-ms MS] [--duration S] [--json FILE|-]\n"
+    "       chore node planner [--lcm URL] [--kb FILE] [--json FILE|-]\n"
     "\n"
     "Runs one component as its own process until SIGINT/SIGTERM (a deployment spreads them over\n"
     "machines on one LAN; chore serve is the executive). Default URL: " "udpm://239.255.76.67:7667?ttl=0\n"
@@ -72,7 +72,11 @@ const char* kNodeHelp =
     "              command and it brakes (gravity compensation and joint damping, base stopped).\n"
     "              --speed X paces simulated time at X times wall time (0: as fast as lockstep goes;\n"
     "              default 1). --duration S stops after S simulated seconds.\n"
-    "  planner     answers plan requests (CHORE_PLAN_REQUEST -> CHORE_PLAN_RESPONSE).\n";
+    "  planner     answers plan requests (CHORE_PLAN_REQUEST -> CHORE_PLAN_RESPONSE).\n"
+    "--json writes what the node did (cycles, steps, requests) when it stops.\n";
+
+// what a node did, written at its end (--json)
+json g_summary = json::object();
 
 int runControllerNode(const std::string& url) {
   auto lcm = openLcm(url, "chore node controller");
@@ -81,6 +85,7 @@ int runControllerNode(const std::string& url) {
   std::fprintf(stderr, "chore node controller: running on %s\n", url.c_str());
   while (!g_stop) lcm->handleTimeout(100);
   std::fprintf(stderr, "chore node controller: stopped after %ld cycles\n", node.cycles());
+  g_summary = {{"component", "controller"}, {"lcm", url}, {"cycles", node.cycles()}, {"dropped_messages", node.droppedMessages()}};
   return 0;
 }
 
@@ -138,6 +143,8 @@ int runPlantNode(const std::string& url, const std::string& kb_path, const std::
   }
   std::fprintf(stderr, "chore node plant: stopped at t = %.3f s after %ld steps (%ld without a fresh command)\n", plant.time(), steps,
                late);
+  g_summary = {{"component", "plant"}, {"lcm", url}, {"sim_time_s", plant.time()}, {"steps", steps}, {"steps_without_command", late},
+               {"dropped_messages", node.droppedMessages()}};
   return 0;
 }
 
@@ -147,6 +154,7 @@ int runPlannerNode(const std::string& url, const std::string& kb_path) {
   std::fprintf(stderr, "chore node planner: serving on %s\n", url.c_str());
   while (!g_stop) lcm->handleTimeout(100);
   std::fprintf(stderr, "chore node planner: stopped after %ld requests\n", svc.served());
+  g_summary = {{"component", "planner"}, {"lcm", url}, {"requests", svc.served()}};
   return 0;
 }
 
@@ -171,7 +179,7 @@ std::string normalized(std::string t) {
 }  // namespace
 
 int cmdNode(int argc, char** argv) {
-  std::string url = kDefaultUrl, kb_path = kb::KnowledgeBase::defaultPath(), which, variant;
+  std::string url = kDefaultUrl, kb_path = kb::KnowledgeBase::defaultPath(), which, variant, json_path;
   double speed = 1, step_timeout_ms = 20, duration = 0;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
@@ -190,24 +198,30 @@ int cmdNode(int argc, char** argv) {
       step_timeout_ms = number(i, argc, argv, 1, 60000);
     } else if (a == "--duration") {
       duration = number(i, argc, argv, 0, 1e9);
+    } else if (a == "--json") {
+      json_path = needValue(i, argc, argv);
     } else if (which.empty() && !a.empty() && a[0] != '-') {
       which = a;
     } else {
       throw UsageError("chore node: unknown option '" + a + "' (see chore node --help)");
     }
   }
+  if (which != "controller" && which != "plant" && which != "planner")
+    throw UsageError("chore node: which component? controller, plant or planner (see chore node --help)");
   installSignals();
-  if (which == "controller") return runControllerNode(url);
-  if (which == "plant") return runPlantNode(url, kb_path, variant, speed, step_timeout_ms, duration);
-  if (which == "planner") return runPlannerNode(url, kb_path);
-  throw UsageError("chore node: which component? controller, plant or planner (see chore node --help)");
+  int rc = 0;
+  if (which == "controller") rc = runControllerNode(url);
+  if (which == "plant") rc = runPlantNode(url, kb_path, variant, speed, step_timeout_ms, duration);
+  if (which == "planner") rc = runPlannerNode(url, kb_path);
+  if (!json_path.empty()) writeJson(json_path, g_summary);
+  return rc;
 }
 
 // ---- chore serve ----------------------------------------------------------------------------
 namespace {
 
 const char* kServeHelp =
-    "usage: chore serve [--lcm URL] [--kb FILE] [--quiet]\n"
+    "usage: chore serve [--lcm URL] [--kb FILE] [--quiet] [--json FILE|-]\n"
     "\n"
     "The mission executive as a long-lived LCM service: takes household commands from chore send\n"
     "(CHORE_MISSION_COMMAND), runs each mission against the plant, controller and planner nodes\n"
@@ -215,7 +229,7 @@ const char* kServeHelp =
     "progress line on CHORE_MISSION_EVENT, and at the end a \"summary\" event with the mission's\n"
     "result (the fields of chore run --json). \"stop\" ends the running mission (the robot holds);\n"
     "\"status\" says what runs. A bad command gets a \"rejected\" event with the reason. Runs until\n"
-    "SIGINT/SIGTERM. Default URL: udpm://239.255.76.67:7667?ttl=0.\n";
+    "SIGINT/SIGTERM; --json then writes the missions it ran. Default URL: udpm://239.255.76.67:7667?ttl=0.\n";
 
 struct Server {
   explicit Server(lcm::LCM& l) : lcm(l) {}
@@ -243,7 +257,7 @@ struct Server {
 }  // namespace
 
 int cmdServe(int argc, char** argv) {
-  std::string url = kDefaultUrl, kb_path;
+  std::string url = kDefaultUrl, kb_path, json_path;
   bool quiet = false;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
@@ -256,6 +270,8 @@ int cmdServe(int argc, char** argv) {
       kb_path = needValue(i, argc, argv);
     } else if (a == "--quiet") {
       quiet = true;
+    } else if (a == "--json") {
+      json_path = needValue(i, argc, argv);
     } else {
       throw UsageError("chore serve: unknown option '" + a + "' (see chore serve --help)");
     }
@@ -267,6 +283,7 @@ int cmdServe(int argc, char** argv) {
   lcm->subscribe(kMissionCommandChannel, &Server::onCommand, &srv);
   std::fprintf(stderr, "chore serve: the executive on %s, waiting for commands (chore send \"wipe the window\")\n", url.c_str());
   long done = 0;
+  json results = json::array();
   while (!g_stop) {
     lcm->handleTimeout(100);
     while (!srv.queue.empty() && !g_stop) {
@@ -291,6 +308,7 @@ int cmdServe(int argc, char** argv) {
       try {
         std::fprintf(stderr, "chore serve: mission %ld \"%s\"\n", c.mission_id, c.text.c_str());
         const json r = runMission(req);  // it publishes its "summary" event itself
+        results.push_back({{"mission_id", c.mission_id}, {"command", c.text}, {"success", r["success"]}, {"reason", r["reason"]}});
         if (!quiet) printMissionSummary(stderr, r);
         ++done;
       } catch (const UsageError& e) {
@@ -304,6 +322,7 @@ int cmdServe(int argc, char** argv) {
     }
   }
   std::fprintf(stderr, "chore serve: stopped after %ld missions\n", done);
+  if (!json_path.empty()) writeJson(json_path, {{"component", "executive"}, {"lcm", url}, {"missions_run", done}, {"results", results}});
   return 0;
 }
 
