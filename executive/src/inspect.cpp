@@ -368,7 +368,7 @@ json inspectLog(const InspectRequest& req) {
   auto executing = [&](double t) {
     for (const auto& [a, b] : execute)
       if (t >= a && t <= b) return true;
-    return execute.empty() && false;
+    return false;
   };
   // pass 2: status at its rate, the state every 100 ms
   lr.rewind();
@@ -376,7 +376,7 @@ json inspectLog(const InspectRequest& req) {
   chore_msgs::robot_state_t rs;
   int64_t next_state_us = 0;
   Vector3d n = md.have_surface ? md.sn : Vector3d::UnitZ();
-  double max_fn = 0, max_fn_t = 0, d_min_self = INFINITY, max_err = 0, max_V = 0;
+  double max_fn = 0, max_fn_t = 0, d_min_self = INFINITY;
   long statuses = 0;
   while (lr.next(&r)) {
     if (r.is(channels::kStatus)) {
@@ -406,13 +406,11 @@ json inspectLog(const InspectRequest& req) {
       md.tcp_err.push_back(e);
       if (fn > max_fn) max_fn = fn, max_fn_t = t;
       if (std::isfinite(st.d_min_self)) d_min_self = std::min(d_min_self, st.d_min_self);
-      max_V = std::max(max_V, st.V);
       if (md.have_surface && fn >= md.contact_min && executing(t)) {
         const Vector3d p(st.tcp_pose[0][0], st.tcp_pose[0][1], st.tcp_pose[0][2]);
         const Vector3d d = p - md.sc;
         ++md.heat[{static_cast<int>(std::floor(d.dot(md.su) / 0.02)), static_cast<int>(std::floor(d.dot(md.sv) / 0.02))}];
       }
-      (void)max_err;
     } else if (r.is(channels::kState)) {
       // the utime is the 13th byte on: hash (8), version (4), utime (8)
       if (r.data_len < 20) continue;
@@ -447,7 +445,6 @@ json inspectLog(const InspectRequest& req) {
   kf["detections"] = n_det;
   kf["decisions"] = n_dec;
   kf["status_messages"] = statuses;
-  kf["base_path_m"] = 0.0;
   double len = 0;
   for (size_t i = 1; i < md.base.size(); ++i) len += (md.base[i] - md.base[i - 1]).head<2>().norm();
   kf["base_path_m"] = len;
