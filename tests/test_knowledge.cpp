@@ -327,7 +327,7 @@ TEST(Knowledge, MigratesFromEveryEarlierVersion) {
     // the audit row of the old version survives; the keys it lacked got their defaults
     const auto hist = kb.history("old_wiper");
     ASSERT_FALSE(hist.empty());
-    EXPECT_EQ(hist.front().key, v >= 2 ? "old_wiper.mass" : "old_wiper.com");
+    EXPECT_EQ(hist.front().key, v >= 2 ? "old_wiper.mass" : "old_wiper.carry_direction");  // the first key filled in
     EXPECT_EQ(kb.get("old_wiper").at("tcp_offset").vec.size(), 3u);
     EXPECT_TRUE(kb.validate().empty()) << kb.validate().front();
     // and the migrated database takes edits (the old entity gets its missing keys)

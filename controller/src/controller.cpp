@@ -167,6 +167,7 @@ std::string validateConfig(const ControllerConfig& c, const Model& model) {
     if (!std::isfinite(c.tool_mass[s]) || c.tool_mass[s] < 0) return "tool_mass must be finite and >= 0 [kg]";
     if (!finiteVec(c.tool_com[s])) return "tool_com must be finite [m]";
     if (!finiteVec(c.tool_tip[s]) || c.tool_tip[s].norm() > 2.0) return "tool_tip must be finite and within 2 m of the TCP";
+    if (!c.tool_rot[s].coeffs().allFinite() || std::abs(c.tool_rot[s].norm() - 1) > 1e-3) return "tool_rot must be a unit quaternion";
   }
   if (model.n_base != 3 && c.base_active) return "base_active needs a model with a planar base";
   return "";
@@ -366,7 +367,8 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
   I.tasks.clear();
   I.cart.clear();
   const bool tools_changed = first || cfg.tool_mass != I.cfg.tool_mass || cfg.tool_com != I.cfg.tool_com ||
-                             cfg.tool_tip != I.cfg.tool_tip;
+                             cfg.tool_tip != I.cfg.tool_tip || cfg.tool_rot[0].coeffs() != I.cfg.tool_rot[0].coeffs() ||
+                             cfg.tool_rot[1].coeffs() != I.cfg.tool_rot[1].coeffs();
   if (tools_changed) {
     I.model = I.base_model;
     for (int s = 0; s < 2; ++s) {
@@ -376,6 +378,8 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
       Frame tool = I.model.frames[tcp];
       tool.name = std::string(sideName(s)) + "_tool";
       tool.placement.r += tool.placement.E.transpose() * cfg.tool_tip[s];
+      // R_tcp_tool = tool_rot: world R = oR E^T tool_rot
+      tool.placement.E = cfg.tool_rot[s].normalized().toRotationMatrix().transpose() * tool.placement.E;
       I.model.frames.push_back(tool);
     }
     I.data = Data(I.model);

@@ -58,6 +58,8 @@ chore_msgs::controller_config_t configToMsg(const ControllerConfig& c) {
       m.tool_com[s][i] = c.tool_com[s][i];
       m.tool_tip[s][i] = c.tool_tip[s][i];
     }
+    m.tool_rot[s][0] = c.tool_rot[s].w();
+    for (int i = 0; i < 3; ++i) m.tool_rot[s][1 + i] = c.tool_rot[s].vec()[i];
   }
   m.projector = c.projector;
   m.transition_time = c.transition_time;
@@ -142,6 +144,8 @@ bool configFromMsg(const chore_msgs::controller_config_t& m, ControllerConfig* c
     o.tool_mass[s] = m.tool_mass[s];
     o.tool_com[s] = Eigen::Vector3d(m.tool_com[s][0], m.tool_com[s][1], m.tool_com[s][2]);
     o.tool_tip[s] = Eigen::Vector3d(m.tool_tip[s][0], m.tool_tip[s][1], m.tool_tip[s][2]);
+    const Eigen::Quaterniond r(m.tool_rot[s][0], m.tool_rot[s][1], m.tool_rot[s][2], m.tool_rot[s][3]);
+    o.tool_rot[s] = r.coeffs().isZero(0.0) ? Eigen::Quaterniond::Identity() : r;  // all zero: TCP axes
   }
   o.projector = m.projector;
   o.transition_time = m.transition_time;

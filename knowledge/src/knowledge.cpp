@@ -422,7 +422,7 @@ void seed(State& st) {
   add("kitchen_window", "target", "window", "window in the north wall of the kitchen",
       {{"position", "2.0,7.9,1.4"}, {"yaw", "-1.57079633"}, {"size", "1.0,0.9,0.02"}, {"surface_normal", "0,-1,0"}});
   add("living_floor", "target", "floor", "free floor of the living room",
-      {{"position", "5.0,2.5,0"}, {"size", "5.5,4.5,0"}, {"surface_normal", "0,0,1"}});
+      {{"position", "5.0,2.3,0"}, {"size", "5.5,4.1,0"}, {"surface_normal", "0,0,1"}});
   add("kitchen_table", "target", "table", "kitchen table",
       {{"position", "2.0,6.0,0.75"}, {"size", "1.2,0.8,0.75"}, {"surface_normal", "0,0,1"}});
   add("mug", "target", "mug", "a mug on the kitchen table",
@@ -432,8 +432,12 @@ void seed(State& st) {
   // tools
   add("window_wiper", "tool", "wiper", "squeegee with a 30 cm blade",
       {{"mass", "0.4"}, {"com", "0.10,0,0"}, {"tcp_offset", "0.20,0,0"}, {"footprint", "0.30,0.02"}, {"grasp", "right"}, {"storage", "tool_corner"}});
-  add("broom", "tool", "broom", "broom with a 40 cm head",
-      {{"mass", "1.2"}, {"com", "0.6,0,0"}, {"tcp_offset", "1.10,0,0"}, {"footprint", "0.40,0.06"}, {"grasp", "both"}, {"storage", "tool_corner"}});
+  // the broom's handle runs along the hand's x axis; the controlled frame is pitched 45 deg up
+  // from it: with the handle 45 deg down, Table 7.1's frame (x along the stroke, z up: the force
+  // limit on z bounds the downward force)
+  add("broom", "tool", "broom", "broom with a 40 cm head, 1.1 m from the hand",
+      {{"mass", "1.2"}, {"com", "0.6,0,0"}, {"tcp_offset", "1.10,0,0"}, {"tcp_rpy", "0,-0.785398,0"}, {"footprint", "0.40,0.06"}, {"grasp", "both"}, {"storage", "tool_corner"},
+       {"carry_direction", "0,0,-1"}});
   add("mug_brush", "tool", "brush", "bottle brush for mugs",
       {{"mass", "0.15"}, {"com", "0.08,0,0"}, {"tcp_offset", "0.18,0,0"}, {"footprint", "0.04,0.04"}, {"grasp", "right"}, {"storage", "tool_corner"}});
   // chores, Table 7.1 (tool coordinates x, y, z)
@@ -571,7 +575,7 @@ KnowledgeBase::KnowledgeBase(const std::string& path) : impl_(std::make_unique<I
   }
   sqlite3_exec(I.db, "PRAGMA journal_mode=WAL", nullptr, nullptr, nullptr);  // fails harmlessly read-only
   // Keys this version of chore knows but the file lacks (an older database) get their
-  // documented defaults, in one audited transaction.
+  // documented defaults (the seeded objects: their seeded values), in one audited transaction.
   auto missing = [](const State& st) {
     for (const auto& [n, e] : st)
       for (const auto& sp : schema())
@@ -584,9 +588,15 @@ KnowledgeBase::KnowledgeBase(const std::string& path) : impl_(std::make_unique<I
     try {
       const State before = I.load();
       State after = before;
+      State seeded;  // the objects chore seeds get their seeded value, the others the default
+      seed(seeded);
       for (auto& [n, e] : after)
-        for (const auto& sp : schema())
-          if (sp.kind == e.kind && !e.params.count(sp.key)) e.params[sp.key] = sp.def;
+        for (const auto& sp : schema()) {
+          if (sp.kind != e.kind || e.params.count(sp.key)) continue;
+          const auto si = seeded.find(n);
+          const bool own = si != seeded.end() && si->second.kind == e.kind && si->second.cls == e.cls;
+          e.params[sp.key] = own ? si->second.params.at(sp.key) : sp.def;
+        }
       I.writeDiff(before, after, 0);
       exec(I.db, "COMMIT", "fill defaults");
     } catch (...) {
@@ -775,6 +785,13 @@ std::string KnowledgeBase::undo() {
   return summary;
 }
 
+Eigen::Quaterniond tcpRotation(const std::vector<double>& rpy) {
+  if (rpy.size() != 3) return Eigen::Quaterniond::Identity();
+  return Eigen::Quaterniond(Eigen::AngleAxisd(rpy[2], Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(rpy[1], Eigen::Vector3d::UnitY()) *
+                            Eigen::AngleAxisd(rpy[0], Eigen::Vector3d::UnitX()))
+      .normalized();
+}
+
 ResolvedChore KnowledgeBase::resolve(const std::string& chore) const {
   const State st = impl_->snapshot();
   const auto it = st.find(chore);
@@ -857,6 +874,7 @@ ControllerConfig ResolvedChore::controllerConfig() const {
       c.tool_mass[side] = share * params.at("tool.mass").num;
       c.tool_com[side] = v3("tool.com");
       c.tool_tip[side] = v3("tool.tcp_offset");
+      if (params.count("tool.tcp_rpy")) c.tool_rot[side] = tcpRotation(params.at("tool.tcp_rpy").vec);
     }
   }
   c.base_active = has("base");

@@ -150,9 +150,15 @@ const std::vector<ParamSpec>& schema() {
       {"tool", "com", V::Vector, 3, "m", mkVec({0.1, 0, 0}), -2, 2, false, "", "centre of mass in the TCP frame"},
       {"tool", "tcp_offset", V::Vector, 3, "m", mkVec({0.2, 0, 0}), -2, 2, false, "",
        "working point of the tool in the hand's TCP frame (the controlled frame)"},
+      {"tool", "tcp_rpy", V::Vector, 3, "rad", mkVec({0, 0, 0}), -3.15, 3.15, false, "",
+       "axes of the controlled frame in the hand's TCP frame: roll, pitch, yaw about the TCP's x, y, z (Table 7.1's "
+       "stiffnesses and force limits act along them)"},
       {"tool", "footprint", V::Vector, 2, "m", mkVec({0.1, 0.02}), 0.001, 2, false, "", "contact footprint: width, length"},
       {"tool", "grasp", V::String, 0, "-", mkStr("right"), 0, 0, false, "hand", "hand that holds it: right, left or both"},
       {"tool", "storage", V::String, 0, "-", mkStr(""), 0, 0, false, "target_or_empty", "target where the tool is stowed"},
+      {"tool", "carry_direction", V::Vector, 3, "-", mkVec({1, 0, 0}), -1, 1, false, "",
+       "where the tool points (from the hand toward its working point) in the base frame when it is grasped "
+       "and carried: 1,0,0 forward; a broom stands head down, 0,0,-1"},
       // ---- targets
       {"target", "position", V::Vector, 3, "m", mkVec({0, 0, 0}), -100, 100, false, "", "position in the home (world)"},
       {"target", "yaw", V::Number, 0, "rad", mkNum(0), -7, 7, false, "", "heading about world z"},

@@ -108,8 +108,10 @@ struct ControllerConfig {
   double status_rate_hz = 100.0;
   std::array<double, 2> tool_mass{0.0, 0.0};
   std::array<Eigen::Vector3d, 2> tool_com{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
-  // working point of the tool in the TCP frame: the controlled frame ("<side>_tool", TCP axes)
+  // working point of the tool in the TCP frame: the controlled frame ("<side>_tool")
   std::array<Eigen::Vector3d, 2> tool_tip{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  // orientation of the controlled frame in the TCP frame (the tool's axes, Table 7.1)
+  std::array<Eigen::Quaterniond, 2> tool_rot{Eigen::Quaterniond::Identity(), Eigen::Quaterniond::Identity()};
 };
 
 // Empty when valid, else a one-line reason naming the field and the rule.

@@ -17,6 +17,10 @@
 
 namespace chore::kb {
 
+// A tool's tcp_rpy (roll, pitch, yaw about the TCP's x, y, z [rad]) as the rotation from the
+// TCP frame to the controlled frame: Rz(yaw) Ry(pitch) Rx(roll).
+Eigen::Quaterniond tcpRotation(const std::vector<double>& rpy);
+
 class KbError : public std::runtime_error {
  public:
   enum Kind { Input, Locked, ReadOnly, Io };
