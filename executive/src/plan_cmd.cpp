@@ -5,6 +5,7 @@
 
 #include "chore/knowledge.hpp"
 #include "chore/planner.hpp"
+#include "chore/self_collision.hpp"
 #include "chore/tool_paths.hpp"
 #include <chrono>
 #include "cli_util.hpp"
@@ -186,26 +187,37 @@ json planToolJson(const std::string& chore, std::string target, const std::strin
   pp.speed = rc.params.at("path.speed").num;
   if (rc.params.count("path.acceleration")) pp.acceleration = rc.params.at("path.acceleration").num;
   pp.reference_offset = rc.params.at("reference_offset").num;
-  pp.tool_reach = rc.params.at("tool.tcp_offset").vec[0];
   const Eigen::Vector3d tip = v3(rc.params.at("tool.tcp_offset"));
+  const Eigen::Quaterniond tool_rot =
+      rc.params.count("tool.tcp_rpy") ? kb::tcpRotation(rc.params.at("tool.tcp_rpy").vec) : Eigen::Quaterniond::Identity();
+  pp.tool_reach = (tool_rot.conjugate() * tip).x();  // the working point ahead of the hand, in the tool's axes
 
   const auto t0 = std::chrono::steady_clock::now();
   const Map m = loadMapOrScene(map_path, g_occupancy);
   Footprint platform_only;
   platform_only.boxes.push_back(Footprint::justinDriving(0.03).boxes.front());
   const CollisionChecker platform(m, platform_only);
-  const ArmIk ik(loadUrdf(defaultUrdfPath()), tip);
+  ArmIk ik(loadUrdf(defaultUrdfPath()), tip, tool_rot);
+  // on the floor the base runs along walls and furniture: the checks see the left arm where it is
+  ik.setLeftArmHome(rc.target_class == "floor");
   const VolumeChecker volumes(ik.model(), m);  // arm and torso against the map
   ToolPath tp;
   if (rc.target_class == "window") tp = windowMeander(surf, pp);
   else if (rc.target_class == "floor") {
     // a stroke pose counts only where the arm reaches it from its base pose with the arm and
     // torso clear of the furniture
+    // and with a margin to the joint limits and between the robot's own volumes: a pose the arm
+    // holds at its end stops or with its elbow at the torso is one the controller's lower levels
+    // fight over (whipping the broom into the furniture)
     VectorX seed = ik.home();
+    SelfCollision self(ik.model());
+    Data dd(ik.model());
     tp = floorStrokes(surf, pp, m, platform, [&](const Eigen::Vector3d& base, const ToolPose& pz) {
       IkResult r = ik.solve(base, pz.contact, pz.q, seed);
       if (!r.ok) r = ik.solve(base, pz.contact, pz.q, ik.home());
-      if (!r.ok || !volumes.free(r.q)) return false;
+      if (!r.ok || r.limit_margin < 0.1 || !volumes.free(r.q)) return false;
+      forwardKinematics(ik.model(), dd, r.q);
+      if (self.minDistance(dd) < 0.05) return false;
       seed = r.q;
       return true;
     });

@@ -108,7 +108,20 @@ void finish(ToolPath& tp, double speed, double accel) {
   tp.poses[0].t = 0;
   for (size_t i = 1; i < n; ++i) {
     const double vm = 0.5 * (v[i - 1] + v[i]);
-    t += vm > 1e-9 ? d[i] / vm : (accel > 0 ? 2 * std::sqrt(d[i] / accel) : d[i] / speed);
+    double dt = vm > 1e-9 ? d[i] / vm : INFINITY;
+    if (accel > 0 && std::isfinite(accel)) {
+      // at most the fastest profile from v[i-1] to v[i] within the acceleration and the speed
+      // (two slow poses around a shallow corner would otherwise crawl at their speed between them)
+      const double v0 = v[i - 1], v1 = v[i], vp = std::sqrt(accel * d[i] + 0.5 * (v0 * v0 + v1 * v1));
+      const double tp = vp <= speed ? (2 * vp - v0 - v1) / accel
+                                    : (2 * speed - v0 - v1) / accel + (d[i] - (2 * speed * speed - v0 * v0 - v1 * v1) / (2 * accel)) / speed;
+      dt = std::min(dt, tp);
+    }
+    if (!std::isfinite(dt)) dt = d[i] / speed;
+    // a moving base (floor strokes): at most 0.3 m/s and 0.4 rad/s between poses
+    const Vector3d db = tp.poses[i].base - tp.poses[i - 1].base;
+    if (db.allFinite()) dt = std::max({dt, db.head<2>().norm() / 0.3, std::abs(std::remainder(db.z(), 2 * M_PI)) / 0.4});
+    t += dt;
     tp.poses[i].t = t;
   }
   tp.duration = t;
@@ -197,63 +210,121 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
   for (int j = 0; j < r.nv; ++j)
     for (int i = 0; i < r.nu; ++i)
       r.valid[static_cast<size_t>(j) * r.nu + i] = freeCell(Vector2d(lo.x() + (i + 0.5) * r.cell, lo.y() + (j + 0.5) * r.cell));
-  // collection point: the free cell nearest the centre
-  Vector2d c = floor.center.head<2>();
-  double best = INFINITY;
-  for (double x = lo.x(); x <= hi.x(); x += 0.05)
-    for (double y = lo.y(); y <= hi.y(); y += 0.05)
-      if (freeCell({x, y}) && (Vector2d(x, y) - floor.center.head<2>()).norm() < best)
-        best = (Vector2d(x, y) - floor.center.head<2>()).norm(), c = Vector2d(x, y);
-  // the broom leans 45 deg toward the robot: the hand is 0.71 tool_reach behind and above the
-  // head, the base stands 0.55 m behind the hand
-  const double reach = 0.7071 * p.tool_reach + 0.55;
+  // the broom leans toward the robot: the head is tool_reach ahead of the hand, the base stands
+  // 0.55 m behind the hand
+  const double reach = p.tool_reach + 0.55;
   int lane = 0;
-  // Lanes along x (axis 0), then along y (axis 1), each at the lane spacing and, kept only where
-  // they sweep floor that earlier passes missed, shifted by half the spacing: strokes along y
-  // reach the floor between furniture and walls that strokes along x cannot, and back.
+  // A lifted move between two poses: the base pose and the tool pose relative to the base are
+  // interpolated (the tool turns with the base; a world-linear tool path while the base turns
+  // half round would leave the arm's workspace), one pose per 0.25 rad or 0.1 m of the base.
+  // Where the straight move is blocked (a base pose on it collides, or the arm cannot hold the
+  // tool there clear of the furniture: accept), the base goes round by an OMPL path (seeded);
+  // false when that is blocked too.
+  int relocations = 0;
+  auto transfer = [&](const ToolPose& from, const ToolPose& to, std::vector<ToolPose>& out) {
+    auto rel = [](const ToolPose& x, Vector3d& pr, Quaterniond& qr) {
+      const Quaterniond Rz(Eigen::AngleAxisd(x.base.z(), Vector3d::UnitZ()));
+      pr = Rz.conjugate() * (x.contact - Vector3d(x.base.x(), x.base.y(), 0));
+      qr = Rz.conjugate() * x.q;
+    };
+    Vector3d p0, p1;
+    Quaterniond q0, q1;
+    rel(from, p0, q0);
+    rel(to, p1, q1);
+    p0.z() = std::max(p0.z(), 0.1), p1.z() = std::max(p1.z(), 0.1);
+    // along base waypoints: the tool's relative pose by the fraction of the way
+    auto along = [&](const std::vector<Vector3d>& bases) {
+      out.clear();
+      std::vector<double> len(bases.size(), 0.0);
+      for (size_t k = 1; k < bases.size(); ++k)
+        len[k] = len[k - 1] + (bases[k] - bases[k - 1]).head<2>().norm() + 0.3 * std::abs(std::remainder(bases[k].z() - bases[k - 1].z(), 2 * M_PI));
+      for (size_t k = 0; k + 1 < bases.size(); ++k) {
+        const Vector3d &b0 = bases[k], &b1 = bases[k + 1];
+        const double dth = std::remainder(b1.z() - b0.z(), 2 * M_PI);
+        const int n = std::max(1, static_cast<int>(std::ceil(std::max(std::abs(dth) / 0.25, (b1 - b0).head<2>().norm() / 0.1))));
+        for (int i = k == 0 ? 1 : 0; i < n; ++i) {
+          const double u = double(i) / n;
+          ToolPose m = to;
+          m.in_contact = false;
+          m.base.head<2>() = b0.head<2>() + u * (b1 - b0).head<2>();
+          m.base.z() = b0.z() + u * dth;
+          const double s = len.back() > 0 ? (len[k] + u * (len[k + 1] - len[k])) / len.back() : 1.0;
+          const Quaterniond Rz(Eigen::AngleAxisd(m.base.z(), Vector3d::UnitZ()));
+          m.contact = m.reference = Vector3d(m.base.x(), m.base.y(), 0) + Rz * (p0 + s * (p1 - p0));
+          m.q = Rz * q0.slerp(s, q1);
+          if (!platform.free(m.base) || (accept && !accept(m.base, m))) return false;
+          out.push_back(m);
+        }
+      }
+      return true;
+    };
+    if (along({from.base, to.base})) return true;
+    BasePlanRequest req;
+    req.start = from.base, req.goal = to.base;
+    req.time_limit = 1.0;
+    req.max_iterations = 20000;
+    const BasePlan bp = planBase(platform, req, 1000 + static_cast<unsigned>(relocations));
+    if (!bp.success) return out.clear(), false;
+    ++relocations;
+    std::vector<Vector3d> bases = bp.path;
+    bases.front() = from.base, bases.back() = to.base;
+    if (along(bases)) return true;
+    out.clear();
+    return false;
+  };
+  std::vector<ToolPose> via;
+  // Passes of parallel lanes, back and forth (boustrophedon) with the base always on the same
+  // side of the broom and facing the same way, so between lanes it only steps sideways: along x
+  // with the base west of the broom (it cannot reach the floor within a base length of the west
+  // wall), then with the base east of it, then lanes along y the same way, and lanes shifted by
+  // half the spacing; every pass after the first keeps only the poses over floor that the earlier
+  // ones missed (strokes along y reach between furniture and walls where strokes along x cannot).
   for (int axis = 0; axis < 2; ++axis)
-    for (double shift : {0.0, 0.5}) {
-      const int a = axis, b = 1 - axis;  // along, across
-      const Vector2d ea = Vector2d::Unit(a), eb = Vector2d::Unit(b);
-      const double span = hi[b] - lo[b];
-      const int nlanes = std::max(1, static_cast<int>(std::ceil((span - w) / p.lane_spacing - 1e-9)) + 1);
-      const double s = nlanes > 1 ? (span - w) / (nlanes - 1) : 0;
-      const bool extra = axis > 0 || shift > 0;
-      auto bandFree = [&](double u, double v) {
-        for (double dv = -w / 2; dv <= w / 2 + 1e-9; dv += 0.025) {
-          const double vv = std::clamp(v + dv, lo[b] + 1e-6, hi[b] - 1e-6);
-          if (!freeCell(u * ea + vv * eb)) return false;
-        }
-        return freeCell((u - l / 2) * ea + v * eb) && freeCell((u + l / 2) * ea + v * eb);
-      };
-      for (int k = 0; k < nlanes; ++k) {
-        if (k + shift > nlanes - 1) continue;
-        const double v = lo[b] + w / 2 + (k + shift) * s;
-        std::vector<std::pair<double, double>> runs;  // free stretches of the lane
-        double start = NAN;
-        for (double u = lo[a] + l / 2; u <= hi[a] - l / 2 + 1e-9; u += step) {
-          const bool f = bandFree(u, v), last = u + step > hi[a] - l / 2 + 1e-9;
-          if (f && std::isnan(start)) start = u;
-          if ((!f || last) && !std::isnan(start)) {
-            runs.emplace_back(start, f ? u : u - step);
-            start = NAN;
+    for (double shift : {0.0, 0.5})
+      for (double sd : {-1.0, 1.0}) {  // the base's side of the broom along the lanes
+        const int a = axis, b = 1 - axis;  // along, across
+        const Vector2d ea = Vector2d::Unit(a), eb = Vector2d::Unit(b);
+        const double span = hi[b] - lo[b];
+        const int nlanes = std::max(1, static_cast<int>(std::ceil((span - w) / p.lane_spacing - 1e-9)) + 1);
+        const double s = nlanes > 1 ? (span - w) / (nlanes - 1) : 0;
+        const bool extra = axis > 0 || shift > 0 || sd > 0;
+        auto bandFree = [&](double u, double v) {
+          for (double dv = -w / 2; dv <= w / 2 + 1e-9; dv += 0.025) {
+            const double vv = std::clamp(v + dv, lo[b] + 1e-6, hi[b] - 1e-6);
+            if (!freeCell(u * ea + vv * eb)) return false;
           }
-        }
-        for (const auto& [ra, rb] : runs) {
-          std::vector<std::pair<double, double>> strokes;  // from, to: toward the collection point
-          if (rb <= c[a]) strokes.emplace_back(ra, rb);
-          else if (ra >= c[a]) strokes.emplace_back(rb, ra);
-          else strokes = {{ra, c[a]}, {rb, c[a]}};
-          for (const auto& [from, to] : strokes) {
-            const double dir = to >= from ? 1.0 : -1.0;
+          return freeCell((u - l / 2) * ea + v * eb) && freeCell((u + l / 2) * ea + v * eb);
+        };
+        const Vector2d face = -sd * ea;  // the base faces the broom, the tool points that way
+        const double heading = std::atan2(face.y(), face.x());
+        // Table 7.1's frame: x along the stroke direction the base faces, z up (the tool's
+        // tcp_offset takes the handle from the hand down to the head)
+        const Quaterniond q = toolOrientation(Vector3d(face.x(), face.y(), 0.0), Vector3d::UnitZ());
+        int stroke_dir = 1;
+        for (int k = 0; k < nlanes; ++k) {
+          if (k + shift > nlanes - 1) continue;
+          const double v = lo[b] + w / 2 + (k + shift) * s;
+          std::vector<std::pair<double, double>> runs;  // free stretches of the lane
+          double start = NAN;
+          for (double u = lo[a] + l / 2; u <= hi[a] - l / 2 + 1e-9; u += step) {
+            const bool f = bandFree(u, v), last = u + step > hi[a] - l / 2 + 1e-9;
+            if (f && std::isnan(start)) start = u;
+            if ((!f || last) && !std::isnan(start)) {
+              runs.emplace_back(start, f ? u : u - step);
+              start = NAN;
+            }
+          }
+          if (stroke_dir < 0) {
+            std::reverse(runs.begin(), runs.end());
+            for (auto& [ra, rb] : runs) std::swap(ra, rb);
+          }
+          const size_t before = tp.poses.size();
+          for (const auto& [from, to] : runs) {
             const int n = std::max(1, static_cast<int>(std::ceil(std::abs(to - from) / step)));
             bool first = true;
             for (int i = 0; i <= n; ++i) {
               const double u = from + (to - from) * i / n;
               const Vector2d head = u * ea + v * eb;
-              // pull (base on the collection side, facing the broom, driving backward), else push
-              // (base behind the broom); near walls and furniture the base may stand beside the
-              // lane, the arm reaching across
               if (extra && !r.anyUncovered(head.x(), head.y(), (a == 0 ? l : w) / 2, (a == 0 ? w : l) / 2)) {
                 first = true;
                 continue;
@@ -262,23 +333,17 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
               tpz.contact = Vector3d(head.x(), head.y(), 0.0);
               tpz.reference = tpz.contact - p.reference_offset * Vector3d::UnitZ();
               tpz.lane = lane;
+              tpz.q = q;
+              // near walls and furniture the base may stand beside the lane, the arm reaching across
               bool found = false;
               for (double lat : {0.0, 0.25, -0.25, 0.45, -0.45}) {
-                for (double sd : {dir, -dir}) {
-                  const Vector2d bxy = head + sd * reach * ea + lat * eb;
-                  const Vector2d face = -sd * ea;
-                  const Vector3d base(bxy.x(), bxy.y(), std::atan2(face.y(), face.x()));
-                  if (!platform.free(base)) continue;
-                  // tool x from the hand to the head: away from the robot and down
-                  const Vector2d away = -sd * ea;
-                  tpz.q = toolOrientation(Vector3d(0.7071 * away.x(), 0.7071 * away.y(), -0.7071),
-                                          Vector3d(0.7071 * away.x(), 0.7071 * away.y(), 0.7071));
-                  tpz.base = base;
-                  if (accept && !accept(base, tpz)) continue;
-                  found = true;
-                  break;
-                }
-                if (found) break;
+                const Vector2d bxy = head + sd * reach * ea + lat * eb;
+                const Vector3d base(bxy.x(), bxy.y(), heading);
+                if (!platform.free(base)) continue;
+                tpz.base = base;
+                if (accept && !accept(base, tpz)) continue;
+                found = true;
+                break;
               }
               if (!found) {
                 first = true;
@@ -288,6 +353,10 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
                 ToolPose lifted = tpz;
                 lifted.in_contact = false;
                 lifted.contact.z() = lifted.reference.z() = 0.1;
+                // no way there from the last pose: the rest of this stroke is left out (later
+                // passes come from other sides)
+                if (!tp.poses.empty() && !transfer(tp.poses.back(), lifted, via)) break;
+                tp.poses.insert(tp.poses.end(), via.begin(), via.end());
                 tp.poses.push_back(lifted);
                 first = false;
               }
@@ -299,21 +368,22 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
             }
             ++lane;
           }
+          if (tp.poses.size() > before) stroke_dir = -stroke_dir;
         }
       }
-    }
   r.result(tp);
   finish(tp, p.speed, p.acceleration);
   return tp;
 }
 
 // ---------------------------------------------------------------------------------------------
-ArmIk::ArmIk(const Model& model, const Vector3d& tool_tip) : model_(model) {
+ArmIk::ArmIk(const Model& model, const Vector3d& tool_tip, const Quaterniond& tool_rot) : model_(model) {
   const int tcp = model_.frameId("right_tcp");
   if (tcp < 0) throw PlannerError(PlannerError::Input, "the robot model has no right_tcp frame");
   Frame f = model_.frames[tcp];
   f.name = "right_tool";
   f.placement.r += f.placement.E.transpose() * tool_tip;
+  f.placement.E = tool_rot.normalized().toRotationMatrix().transpose() * f.placement.E;  // as the controller's tool frame
   model_.frames.push_back(f);
   frame_ = model_.frameId("right_tool");
   for (const char* n : {"torso_1", "torso_2", "torso_3"}) coords_.push_back(model_.coordId(n));
@@ -340,7 +410,13 @@ VectorX ArmIk::home() const {
   const double arm[7] = {-0.5203, 1.4253, -0.8111, 1.2768, -0.2249, -1.5844, -0.2236};
   q[model_.coordId("torso_2")] = 0.15;
   q[model_.coordId("torso_3")] = 0.30;
-  for (int i = 0; i < 7; ++i) q[coords_[3 + i]] = arm[i];
+  const double mirror[7] = {-1, 1, -1, 1, -1, 1, -1};
+  for (int i = 0; i < 7; ++i) {
+    q[coords_[3 + i]] = arm[i];
+    // the left arm in its home posture (mirrored), as the executive holds it: the volume checks see it
+    const int c = model_.coordId("left_arm_" + std::to_string(i + 1));
+    if (c >= 0 && left_home_) q[c] = mirror[i] * arm[i];
+  }
   return q;
 }
 

@@ -26,7 +26,7 @@ struct PatternParams {
   double acceleration = 0.2;               // along the path, into and out of corners [m/s^2]
   double reference_offset = 0.05;          // reference behind the surface [m]
   Eigen::Vector2d footprint{0.1, 0.02};    // tool contact patch: width (across lanes), length
-  double tool_reach = 1.1;                 // floor: tool working point ahead of the base [m]
+  double tool_reach = 0.78;                // floor: working point ahead of the hand along the stroke [m]
 };
 
 struct ToolPose {
@@ -35,7 +35,7 @@ struct ToolPose {
   Eigen::Vector3d reference;   // controller reference: reference_offset behind the surface
   Eigen::Quaterniond q;        // tool orientation (tool x into the surface)
   bool in_contact = true;      // false while the tool moves lifted between strokes
-  Eigen::Vector3d base;        // base pose (x, y, theta) while this pose is executed
+  Eigen::Vector3d base = Eigen::Vector3d::Zero();  // base pose (x, y, theta) while this pose is executed
   int lane = -1;
 };
 
@@ -69,11 +69,15 @@ struct IkResult {
 };
 class ArmIk {
  public:
-  // tool_tip: working point in the right TCP frame
-  ArmIk(const Model& model, const Eigen::Vector3d& tool_tip);
+  // tool_tip: working point in the right TCP frame; tool_rot: the controlled frame's axes in it
+  ArmIk(const Model& model, const Eigen::Vector3d& tool_tip,
+        const Eigen::Quaterniond& tool_rot = Eigen::Quaterniond::Identity());
   IkResult solve(const Eigen::Vector3d& base, const Eigen::Vector3d& p, const Eigen::Quaterniond& q,
                  const VectorX& seed) const;
   VectorX home() const;
+  // the left arm in its home posture in home() (the volume checks see it where the executive
+  // holds it); off: at zero, inside the body's volumes (what the window placements were tuned on)
+  void setLeftArmHome(bool on) { left_home_ = on; }
   // world position of the tool's working point for a base pose and configuration
   Eigen::Vector3d toolPoint(const Eigen::Vector3d& base, const VectorX& q) const;
   const Model& model() const { return model_; }
@@ -83,6 +87,7 @@ class ArmIk {
   int frame_;
   std::vector<int> coords_;  // torso + right arm
   double home_[10];
+  bool left_home_ = false;
 };
 
 // The robot's own swept-sphere volumes (arms, torso, head; not the platform) at a configuration
