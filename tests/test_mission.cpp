@@ -99,6 +99,33 @@ TEST(Mission, WipeTheWindowEndToEnd) {
   std::remove(log.c_str());  // about 120 MB
 }
 
+// The floor: the base follows the strokes (the broom held in Table 7.1's frame, z up: the force
+// limit bounds the downward force), planned collision-free for the platform, arms and torso.
+TEST(Mission, SweepTheFloorEndToEnd) {
+  const std::string kb = std::string(CHORE_TEST_TMP) + "/mission_sweep_kb.sqlite";
+  std::remove(kb.c_str());  // the seeded broom and floor of this version
+  const CmdResult r = chore("run \"sweep the floor\" --quiet --json - --kb " + kb);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_GE(j["coverage"].get<double>(), 0.90);
+  EXPECT_DOUBLE_EQ(j["force_limit"].get<double>(), 10.0);
+  int sensed = 0, over = 0;
+  for (const auto& d : j["detections"]) {
+    sensed += d["type"] == "obstacle_sensed";  // the body touched something (walls, furniture)
+    over += d["type"] == "force_limit_exceeded";
+  }
+  EXPECT_EQ(sensed, 0);
+  EXPECT_EQ(over, 0);  // the downward force not held above its limit
+  std::vector<std::string> names;
+  for (const auto& p : j["phases"]) names.push_back(p["name"].get<std::string>());
+  for (const char* step : {"fetch_tool", "drive", "execute", "retreat", "stow_tool"})
+    EXPECT_NE(std::find(names.begin(), names.end(), step), names.end()) << step;
+  std::printf("coverage %.3f, max contact force %.2f N (peak), %zu replans, sim %.1f s, wall %.1f s\n",
+              j["coverage"].get<double>(), j["max_contact_force"].get<double>(), j["replan_list"].size(),
+              j["sim_time_s"].get<double>(), j["wall_time_s"].get<double>());
+}
+
 // A chair the map does not know stops the arm: the executive detects the local minimum from
 // the storage function and kinetic energy, learns the obstacle from the contact sensing,
 // re-places the base and finishes.
