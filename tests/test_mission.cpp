@@ -117,6 +117,8 @@ TEST(Mission, SweepTheFloorEndToEnd) {
   }
   EXPECT_EQ(sensed, 0);
   EXPECT_EQ(over, 0);  // the downward force not held above its limit
+  ASSERT_TRUE(j["d_min_self"].is_number());
+  EXPECT_GT(j["d_min_self"].get<double>(), 0.0);  // no self-collision over the mission
   std::vector<std::string> names;
   for (const auto& p : j["phases"]) names.push_back(p["name"].get<std::string>());
   for (const char* step : {"fetch_tool", "drive", "execute", "retreat", "stow_tool"})

@@ -220,6 +220,11 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
   // Where the straight move is blocked (a base pose on it collides, or the arm cannot hold the
   // tool there clear of the furniture: accept), the base goes round by an OMPL path (seeded);
   // false when that is blocked too.
+  // The broom's head clear of the furniture while it moves lifted between strokes (the IK checks
+  // the arm, not the tool: a straight move at 10 cm went through the coffee table)
+  auto toolFree = [&](const ToolPose& m) {
+    return !map.columnOccupied(m.contact.x(), m.contact.y(), std::max(0.0, m.contact.z() - 0.05), m.contact.z() + 0.05);
+  };
   int relocations = 0;
   auto transfer = [&](const ToolPose& from, const ToolPose& to, std::vector<ToolPose>& out) {
     auto rel = [](const ToolPose& x, Vector3d& pr, Quaterniond& qr) {
@@ -252,7 +257,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
           const Quaterniond Rz(Eigen::AngleAxisd(m.base.z(), Vector3d::UnitZ()));
           m.contact = m.reference = Vector3d(m.base.x(), m.base.y(), 0) + Rz * (p0 + s * (p1 - p0));
           m.q = Rz * q0.slerp(s, q1);
-          if (!platform.free(m.base) || (accept && !accept(m.base, m))) return false;
+          if (!platform.free(m.base) || !toolFree(m) || (accept && !accept(m.base, m))) return false;
           out.push_back(m);
         }
       }
@@ -334,9 +339,14 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
               tpz.reference = tpz.contact - p.reference_offset * Vector3d::UnitZ();
               tpz.lane = lane;
               tpz.q = q;
-              // near walls and furniture the base may stand beside the lane, the arm reaching across
+              // near walls and furniture the base may stand beside the lane: the head then lies to
+              // the robot's right (the right hand holds the broom) up to 0.45 m, to its left at
+              // most 0.25 m (further, the right arm reaches across the body, the torso twists and
+              // the end-stop and self-collision levels take over)
               bool found = false;
-              for (double lat : {0.0, 0.25, -0.25, 0.45, -0.45}) {
+              const Vector2d left(-face.y(), face.x());
+              for (double side : {0.0, -0.25, 0.25, -0.45}) {
+                const double lat = -side / eb.dot(left);
                 const Vector2d bxy = head + sd * reach * ea + lat * eb;
                 const Vector3d base(bxy.x(), bxy.y(), heading);
                 if (!platform.free(base)) continue;
