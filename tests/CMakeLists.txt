@@ -71,7 +71,9 @@ add_test(NAME mission COMMAND test_mission)
 
 # controller, plant, planner and executive as separate processes in a network namespace
 add_test(NAME multiprocess COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/multiprocess.sh $<TARGET_FILE:chore> ${CMAKE_CURRENT_BINARY_DIR}/multiprocess)
-set_tests_properties(multiprocess PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+# alone: its processes talk UDP and race the wall clock (lcm-logger dropped early events, a
+# "stop" was answered idle) when the long mission test loaded the second core
+set_tests_properties(multiprocess PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
 
 # chore inspect on a mission log, damaged logs, the HTML report rendered in headless Chromium
 add_test(NAME report COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/report.sh $<TARGET_FILE:chore> ${CMAKE_CURRENT_BINARY_DIR}/report)

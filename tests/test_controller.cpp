@@ -269,6 +269,49 @@ TEST(Plant, SphereOnBoxTopGivesSpringForce) {
   EXPECT_NEAR((R * w.head<3>() - c.force_w).norm(), 0.0, 0.05 * c.force_w.norm() + 1e-9);
 }
 
+// A cup (the mug's inside): the tool tip 1 mm into its wall is pushed toward the axis, 1 mm
+// into its bottom upward; outside the cup nothing touches.
+TEST(Plant, CupPushesInwardFromItsWallAndUpFromItsBottom) {
+  const Model& m = robot();
+  const VectorX q = home(m);
+  Data d(m);
+  forwardKinematics(m, d, q);
+  Eigen::Matrix3d R;
+  Eigen::Vector3d p;
+  framePose(m, d, m.frameId("right_tcp"), R, p);
+  Tool tool;
+  tool.tip = Eigen::Vector3d(0.1, 0, 0);
+  tool.tip_radius = 0.02;
+  const Eigen::Vector3d tip = p + R * tool.tip;
+  PlantParams pp;
+  auto contactWith = [&](const Eigen::Vector3d& cup_centre) {
+    Plant plant(m, pp);
+    plant.attachTool(kRight, tool);
+    Surface cup;
+    cup.type = Surface::Cup;
+    cup.name = "mug";
+    cup.half = Eigen::Vector3d(0.04, 0.04, 0.05);
+    cup.point = cup_centre;
+    plant.addSurface(cup);
+    plant.setState(q, VectorX::Zero(m.nq));
+    plant.setCommand(computeGravity(m, d, q), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+    plant.step();
+    return plant.contacts();
+  };
+  // wall: the tip 1 mm into the wall on the cup's -y side, halfway up
+  auto c = contactWith(tip + Eigen::Vector3d(0, 0.04 - 0.02 + 0.001, 0));
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c.front().surface, "mug");
+  EXPECT_GT(c.front().force_w.y(), 0.5 * pp.contact_stiffness * 0.001);  // toward the axis (+y)
+  EXPECT_LT(std::abs(c.front().force_w.z()), 0.5 * c.front().force_w.y());
+  // bottom: the tip on the axis, 1 mm into the bottom
+  c = contactWith(tip + Eigen::Vector3d(0, 0, 0.05 - 0.02 + 0.001));
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_GT(c.front().force_w.z(), 0.5 * pp.contact_stiffness * 0.001);
+  // outside the cup (beside it, 2 cm from its wall): no contact
+  EXPECT_TRUE(contactWith(tip + Eigen::Vector3d(0, 0.08, 0)).empty());
+}
+
 // A perturbed plant (the controller's model is off by +-10 % masses, 5 cm centres of mass)
 // keeps the hand near its reference under the impedance: the gravity mismatch leaves an error
 // of a few centimetres at 500 N/m, and the task-free null space sags slowly.

@@ -17,7 +17,15 @@ using nlohmann::json;
 
 namespace {
 
-std::string kbArg() { return std::string(" --kb ") + CHORE_TEST_TMP + "/mission_kb.sqlite"; }
+// a knowledge base seeded by this build (one left by an older build keeps its older seed)
+std::string kbArg() {
+  static const std::string path = [] {
+    const std::string p = std::string(CHORE_TEST_TMP) + "/mission_kb.sqlite";
+    for (const char* suffix : {"", "-wal", "-shm"}) std::remove((p + suffix).c_str());
+    return p;
+  }();
+  return " --kb " + path;
+}
 CmdResult chore(const std::string& args) { return sh(std::string(CHORE_BIN) + " " + args); }
 
 }  // namespace
@@ -126,6 +134,25 @@ TEST(Mission, SweepTheFloorEndToEnd) {
   std::printf("coverage %.3f, max contact force %.2f N (peak), %zu replans, sim %.1f s, wall %.1f s\n",
               j["coverage"].get<double>(), j["max_contact_force"].get<double>(), j["replan_list"].size(),
               j["sim_time_s"].get<double>(), j["wall_time_s"].get<double>());
+}
+
+// The mug: the brush circles inside it (the plant models its inner wall and bottom), the left
+// hand holds still, the contact force along the wall's normal within Table 7.1's 20 N.
+TEST(Mission, CleanTheMugEndToEnd) {
+  const CmdResult r = chore("run \"clean the mug\" --quiet --json -" + kbArg());
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_GE(j["coverage_of_planned"].get<double>(), 0.95);
+  EXPECT_GT(j["max_contact_force"].get<double>(), 1.0);  // it did touch the wall
+  EXPECT_LE(j["max_contact_force"].get<double>(), 21.0);
+  std::vector<std::string> names;
+  for (const auto& p : j["phases"]) names.push_back(p["name"].get<std::string>());
+  for (const char* step : {"fetch_tool", "drive", "approach", "execute", "retreat", "stow_tool"})
+    EXPECT_NE(std::find(names.begin(), names.end(), step), names.end()) << step;
+  std::printf("mug: coverage %.3f of the inner wall (%.3f of the planned), max force %.2f N, sim %.1f s\n",
+              j["coverage"].get<double>(), j["coverage_of_planned"].get<double>(), j["max_contact_force"].get<double>(),
+              j["sim_time_s"].get<double>());
 }
 
 // A chair the map does not know stops the arm: the executive detects the local minimum from

@@ -145,6 +145,20 @@ void Plant::addContactForces(const VectorX& qd, bool record) {
         n = s.normal;
         dist = n.dot(c - s.point);
         closest = c - dist * n;
+      } else if (s.type == Surface::Cup) {
+        // inside the cup only: the wall (toward the axis) or the bottom (up), the nearer
+        const Vector3d d = c - s.point;
+        const double r = std::hypot(d.x(), d.y()), R = s.half.x(), zb = -s.half.z();
+        if (r >= R || d.z() > s.half.z() || d.z() < zb) continue;
+        const double dw = R - r, db = d.z() - zb;
+        if (dw <= db) {
+          n = r > 1e-9 ? Vector3d(-d.x() / r, -d.y() / r, 0) : Vector3d::UnitX();
+          dist = dw;
+        } else {
+          n = Vector3d::UnitZ();
+          dist = db;
+        }
+        closest = c - dist * n;
       } else {
         // broadphase: the box's bounding sphere
         const double reach = cv.radius + s.half.norm();
@@ -271,6 +285,8 @@ void Plant::updateNear() {
       double dist;
       if (s.type == Surface::Plane) {
         dist = s.normal.dot(c - s.point);
+      } else if (s.type == Surface::Cup) {
+        dist = (c - s.point).norm() - s.half.norm();
       } else {
         Vector3d n, closest;
         boxClosest(s, c, closest, n, dist);

@@ -32,7 +32,7 @@ Eigen::Vector3d chairCenter(const std::string& kb_path) {
   const auto& nv = w.at("surface_normal").vec;
   const Vector3d p(pv[0], pv[1], pv[2]), n = Vector3d(nv[0], nv[1], nv[2]).normalized();
   const Vector3d u = Vector3d::UnitZ().cross(n).normalized();
-  return p + 0.5 * n + 0.45 * u + Vector3d(0, 0, 0.55 - p.z());
+  return p + 0.5 * n + 0.45 * u + Vector3d(0, 0, 0.65 - p.z());
 }
 
 void buildHome(Plant& plant, const Model& model, const std::string& kb_path, const std::string& variant) {
@@ -43,8 +43,15 @@ void buildHome(Plant& plant, const Model& model, const std::string& kb_path, con
   plant.addSurface(floor);
   const Vector3d mid = 0.5 * (scene.min + scene.max);
   for (const auto& b : scene.boxes) {
-    if (b.name == "mug") continue;  // the brush works inside it: no solid box there
     Surface s;
+    if (b.name == "mug") {  // the brush works inside it: its inner wall and bottom
+      s.type = Surface::Cup;
+      s.name = b.name;
+      s.point = b.center;
+      s.half = 0.5 * b.size;
+      plant.addSurface(s);
+      continue;
+    }
     s.type = Surface::Box;
     s.name = b.name;
     s.point = b.center;
@@ -61,12 +68,13 @@ void buildHome(Plant& plant, const Model& model, const std::string& kb_path, con
     plant.addSurface(s);
   }
   if (variant == "blocked") {
-    // a chair (1.1 m tall), not in the map: from the first placement the arm runs into it
+    // a high-backed chair (1.3 m), not in the map: from the first placement the arm runs into it
+    // (a 1.1 m one the arm, sensing it, slid over)
     Surface chair;
     chair.type = Surface::Box;
     chair.name = "chair";
     chair.point = chairCenter(kb_path);
-    chair.half = Vector3d(0.2, 0.15, 0.55);
+    chair.half = Vector3d(0.2, 0.15, 0.65);
     plant.addSurface(chair);
   }
   VectorX q = homePosture(model);

@@ -194,11 +194,13 @@ double peakRssMb() {
 struct Coverage {
   Vector3d c = Vector3d::Zero(), u = Vector3d::UnitX(), v = Vector3d::UnitY(), n = Vector3d::UnitZ();
   double cell = 0.01, radius = 0.05;
+  double cyl_radius = 0;  // > 0: the inner wall of a cup about n through c, unrolled (arc length, height)
   std::unordered_set<long> planned, done;
   static long key(int i, int j) { return (static_cast<long>(i) << 32) ^ static_cast<unsigned>(j); }
   void stamp(std::unordered_set<long>& s, const Vector3d& p) {
     const Vector3d d = p - c;
-    const double a = d.dot(u), b = d.dot(v);
+    const double a = cyl_radius > 0 ? cyl_radius * std::atan2(d.dot(v), d.dot(u)) : d.dot(u);
+    const double b = cyl_radius > 0 ? d.dot(n) : d.dot(v);
     const int r = static_cast<int>(std::ceil(radius / cell));
     const int i0 = static_cast<int>(std::floor(a / cell)), j0 = static_cast<int>(std::floor(b / cell));
     for (int i = -r; i <= r; ++i)
@@ -675,6 +677,15 @@ class Mission {
     return true;
   }
 
+  // the surface's normal where the tool is (the force the surface exerts on the tool points
+  // along it): the target's, or for a mug the inner wall's, toward its axis
+  Vector3d contactNormal(const Vector3d& p) const {
+    if (rc_.target_class != "mug") return surface_n_;
+    const Vector3d d = v3(target_.at("position")) - p;
+    const Vector3d h(d.x(), d.y(), 0);
+    return h.norm() > 1e-6 ? Vector3d(h.normalized()) : surface_n_;
+  }
+
   // ---- monitoring: typed detections from the controller's status
   void monitor();
 
@@ -817,12 +828,13 @@ void Mission::monitor() {
   const double t = s.utime * 1e-6;
   // tangential error (the reference sits behind the surface on purpose) and contact force
   Vector3d e(s.tcp_pose[0][0] - s.tcp_ref[0][0], s.tcp_pose[0][1] - s.tcp_ref[0][1], s.tcp_pose[0][2] - s.tcp_ref[0][2]);
-  if (in_contact_expected_) e -= e.dot(surface_n_) * surface_n_;
+  const Vector3d n_here = contactNormal(Vector3d(s.tcp_pose[0][0], s.tcp_pose[0][1], s.tcp_pose[0][2]));
+  if (in_contact_expected_) e -= e.dot(n_here) * n_here;
   const double err = e.norm();
   // the normal contact force: the wrist sensor's force (TCP frame) along the surface normal
   const Eigen::Quaterniond q_tcp(s.tcp_pose[0][3], s.tcp_pose[0][4], s.tcp_pose[0][5], s.tcp_pose[0][6]);
   const Vector3d f_w = q_tcp.normalized() * Vector3d(s.wrench_estimate[0][0], s.wrench_estimate[0][1], s.wrench_estimate[0][2]);
-  const double fn = f_w.dot(surface_n_);
+  const double fn = f_w.dot(n_here);
   if (fn > max_force_) max_force_ = fn, max_force_t_ = t - t_start_, max_force_phase_ = phase_name_;
   // the Cartesian task's level
   int lvl = 0;
@@ -1142,6 +1154,16 @@ json Mission::run() {
     else if (!path.empty()) place = path.front().base;
     // the octree around the working place as boxes for the controller (environment collision)
     obstacles_ = loadMapOrScene(map_path_).obstacleBoxes(place.head<2>(), 1.5);
+    // not the chore's own object: the brush works inside the mug, collision avoidance would keep
+    // it out (the octree's boxes lying within the target's extent are dropped)
+    if (rc_.target_class == "mug") {
+      const Vector3d tc = v3(target_.at("position")), ts = v3(target_.at("size"));
+      obstacles_.erase(std::remove_if(obstacles_.begin(), obstacles_.end(),
+                                      [&](const planner::SceneBox& b) {
+                                        return ((b.center - tc).cwiseAbs().array() <= (0.5 * ts.array() + 0.03)).all();
+                                      }),
+                       obstacles_.end());
+    }
     const double speed = rc_.params.at("path.speed").num;
     auto motion = [&](const json& m, std::vector<Waypoint>& out, bool approaching) {
       if (m.is_null()) return;
@@ -1177,6 +1199,7 @@ json Mission::run() {
     cov_.u = std::abs(surface_n_.z()) > 0.9 ? Vector3d::UnitX() : Vector3d(Vector3d::UnitZ().cross(surface_n_).normalized());
     cov_.v = surface_n_.cross(cov_.u);
     cov_.radius = 0.5 * tool_.at("footprint").vec[0];
+    if (rc_.target_class == "mug") cov_.cyl_radius = 0.5 * target_.at("size").vec[0];
     for (size_t k = 1; k < path.size(); ++k)
       if (path[k].in_contact && path[k - 1].in_contact) cov_.plannedSegment(path[k - 1].contact, path[k].contact);
     const auto& sz = target_.at("size").vec;
@@ -1312,6 +1335,18 @@ json Mission::run() {
       if (ok) phaseEnd(true, {{"coverage", cov_.fraction() * plan_tool.value("coverage", 1.0)}});
       else phaseEnd(false);
       if (ok) ok = rewipe(path);
+      // a chore whose tool did not reach its surface is not done: below the minimum coverage of
+      // the planned footprint after the passes, the mission fails with the figure
+      if (ok) {
+        const double need = rc_.params.count("monitor.coverage_min") ? rc_.params.at("monitor.coverage_min").num : 0.95;
+        if (cov_.fraction() < need) {
+          char buf[160];
+          std::snprintf(buf, sizeof buf, "coverage %.1f %% of the planned path, below the chore's minimum %.0f %% (monitor.coverage_min)",
+                        100 * cov_.fraction(), 100 * need);
+          event("decision", {{"action", "hold and stop"}, {"reason", buf}});
+          ok = failed(buf);
+        }
+      }
       coverage_on_ = false;
     } else if (step_name == "retreat") {
       size_t at = 0;

@@ -39,9 +39,11 @@ struct PlantParams {
 };
 
 struct Surface {
-  enum Type { Plane, Box } type = Plane;
+  // Cup: the inside of an open vertical cylinder (a mug): radius half.x, height 2 half.z, its
+  // wall and bottom push inward; the outside is not modelled
+  enum Type { Plane, Box, Cup } type = Plane;
   std::string name;
-  Eigen::Vector3d point = Eigen::Vector3d::Zero();   // plane: a point; box: centre
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();   // plane: a point; box, cup: centre
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ(); // plane: outward unit normal
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();   // box orientation
   Eigen::Vector3d half = Eigen::Vector3d::Zero();    // box half extents
