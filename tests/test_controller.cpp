@@ -234,21 +234,34 @@ TEST(Controller, BothHandsConvergeToTheirReferences) {
 
 // Contact with a box: a sphere pressed 1 mm into its top feels k * depth upwards, and the
 // wrist sensor sees it.
-TEST(Plant, SphereOnBoxTopGivesSpringForce) {
+// The robot at home with a 2 cm tool tip sphere 10 cm ahead of the right TCP.
+struct TipAtHome {
   const Model& m = robot();
-  const VectorX q = home(m);
-  Data d(m);
-  forwardKinematics(m, d, q);
+  VectorX q = home(m);
+  Data d{m};
   Eigen::Matrix3d R;
-  Eigen::Vector3d p;
-  framePose(m, d, m.frameId("right_tcp"), R, p);
+  Eigen::Vector3d p, tip;
+  Tool tool;
+  TipAtHome() {
+    forwardKinematics(m, d, q);
+    framePose(m, d, m.frameId("right_tcp"), R, p);
+    tool.tip = Eigen::Vector3d(0.1, 0, 0);
+    tool.tip_radius = 0.02;
+    tip = p + R * tool.tip;
+  }
+};
+
+TEST(Plant, SphereOnBoxTopGivesSpringForce) {
+  TipAtHome h;
+  const Model& m = h.m;
+  const VectorX& q = h.q;
+  Data& d = h.d;
+  const Eigen::Matrix3d& R = h.R;
+  const Tool& tool = h.tool;
+  const Eigen::Vector3d tip = h.tip;
   PlantParams pp;
   Plant plant(m, pp);
-  Tool tool;
-  tool.tip = Eigen::Vector3d(0.1, 0, 0);
-  tool.tip_radius = 0.02;
   plant.attachTool(kRight, tool);
-  const Eigen::Vector3d tip = p + R * tool.tip;
   Surface box;
   box.type = Surface::Box;
   box.name = "table";
@@ -272,29 +285,20 @@ TEST(Plant, SphereOnBoxTopGivesSpringForce) {
 // A cup (the mug's inside): the tool tip 1 mm into its wall is pushed toward the axis, 1 mm
 // into its bottom upward; outside the cup nothing touches.
 TEST(Plant, CupPushesInwardFromItsWallAndUpFromItsBottom) {
-  const Model& m = robot();
-  const VectorX q = home(m);
-  Data d(m);
-  forwardKinematics(m, d, q);
-  Eigen::Matrix3d R;
-  Eigen::Vector3d p;
-  framePose(m, d, m.frameId("right_tcp"), R, p);
-  Tool tool;
-  tool.tip = Eigen::Vector3d(0.1, 0, 0);
-  tool.tip_radius = 0.02;
-  const Eigen::Vector3d tip = p + R * tool.tip;
+  TipAtHome h;
+  const Eigen::Vector3d tip = h.tip;
   PlantParams pp;
   auto contactWith = [&](const Eigen::Vector3d& cup_centre) {
-    Plant plant(m, pp);
-    plant.attachTool(kRight, tool);
+    Plant plant(h.m, pp);
+    plant.attachTool(kRight, h.tool);
     Surface cup;
     cup.type = Surface::Cup;
     cup.name = "mug";
     cup.half = Eigen::Vector3d(0.04, 0.04, 0.05);
     cup.point = cup_centre;
     plant.addSurface(cup);
-    plant.setState(q, VectorX::Zero(m.nq));
-    plant.setCommand(computeGravity(m, d, q), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+    plant.setState(h.q, VectorX::Zero(h.m.nq));
+    plant.setCommand(computeGravity(h.m, h.d, h.q), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
     plant.step();
     return plant.contacts();
   };
