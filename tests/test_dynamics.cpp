@@ -101,6 +101,26 @@ TEST(Dynamics, RneaEqualsMqddPlusCPlusG) {
   }
 }
 
+// The controller's shortcuts after crba(): gravity from the composite inertias, C(q, a) b in
+// world-frame passes, both equal to the body-frame RNEA's.
+TEST(Dynamics, GravityAndCoriolisAfterCrbaEqualTheRnea) {
+  const Model& m = robot();
+  Data d(m);
+  std::mt19937 rng(13);
+  for (int k = 0; k < 20; ++k) {
+    const VectorX q = randomQ(m, rng), qd = randomV(m.nq, rng, 2.0), b = randomV(m.nq, rng, 1.0);
+    const VectorX g = computeGravity(m, d, q);
+    VectorX cb(m.nq), cb2(m.nq);
+    coriolisTimes(m, d, q, qd, b, cb);
+    crba(m, d, q);
+    const VectorX g2 = computeGravityAfterCrba(m, d);
+    coriolisTimesAfterCrba(m, d, qd, b, cb2);
+    EXPECT_LT((g2 - g).norm(), 1e-10 * (1.0 + g.norm())) << "sample " << k;
+    EXPECT_LT((cb2 - cb).norm(), 1e-10 * (1.0 + cb.norm())) << "sample " << k;
+    EXPECT_GT(g.norm(), 1.0);  // not trivially zero
+  }
+}
+
 TEST(Dynamics, MdotEqualsCPlusCTransposed) {
   const Model& m = robot();
   Data d(m);

@@ -207,13 +207,14 @@ namespace {
 // continuous in every activation (4.71)/(4.72). A row (nearly) dependent on the rows before it
 // fades out with its residual (an algorithmic singularity is not passed on).
 struct RowBasis {
-  MatrixX U, Y;  // rows
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  RowMajor U, Y;  // rows, stored contiguously: the projections run along them
   VectorX act;
   int count = 0;
   VectorX u, y;
   void resize(int rows, int n) {
-    U = MatrixX::Zero(std::max(rows, 1), n);
-    Y = MatrixX::Zero(std::max(rows, 1), n);
+    U = RowMajor::Zero(std::max(rows, 1), n);
+    Y = RowMajor::Zero(std::max(rows, 1), n);
     act = VectorX::Zero(std::max(rows, 1));
     u = VectorX::Zero(n);
     y = VectorX::Zero(n);
@@ -267,9 +268,9 @@ struct WholeBodyController::Impl {
   RowBasis basis, ebasis;  // projector basis; energy basis (W = Mbar) when the projector is another
   std::vector<int> row_end, erow_end;  // basis rows after each level
   int nb = 0, nu = 0;
-  MatrixX Mqq;
+  MatrixX Mqq, Minv_qq;  // M_qq and its inverse, once per cycle (every Mbar^-1 x is then a product)
   Eigen::LLT<MatrixX> llt_qq;
-  VectorX tau, yb, cvec, tmp_u, yd, tau_lvl, tmp_n;
+  VectorX tau, yb, cvec, g_cur, tmp_u, yd, tau_lvl, tmp_n;
   int tcp_frame[2] = {-1, -1};
   Eigen::Vector3d rdot_des = Eigen::Vector3d::Zero(), rddot_prev = Eigen::Vector3d::Zero();
   double t_prev = 0, V_prev = 0;
@@ -288,9 +289,11 @@ struct WholeBodyController::Impl {
     Mqq.resize(nu, nu);
     Mqq.setIdentity();
     llt_qq.compute(Mqq);
+    Minv_qq = MatrixX::Identity(nu, nu);
     tau = VectorX::Zero(model.nq);
     yb = VectorX::Zero(model.nq);
     cvec = VectorX::Zero(model.nq);
+    g_cur = VectorX::Zero(model.nq);
     tmp_u = VectorX::Zero(nu);
     yd = VectorX::Zero(model.nq);
     tau_lvl = VectorX::Zero(model.nq);
@@ -312,6 +315,7 @@ struct WholeBodyController::Impl {
     c.m = &model, c.d = &data, c.t = t, c.q = &q, c.yd = &yd, c.nb = nb, c.nu = nu;
     c.base = configured && cfg.base_active && nb == 3;
     c.llt_qq = &llt_qq;
+    c.minv_qq = &Minv_qq;
     c.adm_mass = cfg.adm_mass;
     c.damping_floor = cfg.damping_floor;
     c.obstacles = &cfg.obstacles;
@@ -521,8 +525,18 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   };
   o.stage_us.fill(0.0);
   crba(m, d, q);  // also forward kinematics
+  // gravity and the coupling's Coriolis term C(y, ydot) [rdot; 0] (5.14) from the CRBA's
+  // world-frame quantities, before anything else uses data
+  if (c.gravity_compensation) I.g_cur = computeGravityAfterCrba(m, d);
+  if (base && c.coupling_compensation) {
+    I.yb.setZero();
+    I.yb.head(nb) = qd.head(nb);
+    coriolisTimesAfterCrba(m, d, qd, I.yb, I.cvec);
+  }
   I.Mqq = d.M.bottomRightCorner(nu, nu);
   I.llt_qq.compute(I.Mqq);
+  I.Minv_qq.setIdentity();
+  I.llt_qq.solveInPlace(I.Minv_qq);
   I.tau.setZero();
   lap(0);
   // closed-loop velocity: the admittance state for the base, the measured joint velocities
@@ -685,16 +699,10 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
     // coupling compensation (5.14) with the admittance acceleration (5.15)
     if (c.coupling_compensation) {
       I.tau.tail(nu).noalias() += d.M.bottomLeftCorner(nu, nb) * rddot;
-      I.yb.setZero();
-      I.yb.head(nb) = qd.head(nb);
-      coriolisTimes(m, d, q, qd, I.yb, I.cvec);  // C(y, ydot) [rdot; 0]
-      I.tau.tail(nu) += I.cvec.tail(nu);
+      I.tau.tail(nu) += I.cvec.tail(nu);  // C(y, ydot) [rdot; 0]
     }
   }
-  if (c.gravity_compensation) {
-    computeGravity(m, d, q);
-    I.tau.tail(nu) += d.g.tail(nu);
-  }
+  if (c.gravity_compensation) I.tau.tail(nu) += I.g_cur.tail(nu);
   I.tau.head(nb).setZero();
   lap(6);
 

@@ -1,4 +1,5 @@
 // Featherstone's recursive algorithms in body coordinates, spatial vectors [angular; linear].
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -33,8 +34,14 @@ inline void fromUrdfForces(const Model& model, const VectorX& tu, VectorX& t) {
     for (const auto& tm : model.terms[i]) t[tm.coord] += tm.coeff * tu[i];
 }
 
+void jointTransform(const Model& model, Data& data, int i);
+
 void jointTransforms(const Model& model, Data& data) {
-  for (int i = 0; i < model.nu; ++i) {
+  for (int i = 0; i < model.nu; ++i) jointTransform(model, data, i);
+}
+
+void jointTransform(const Model& model, Data& data, int i) {
+  {
     const Transform& T = model.X_tree[i];
     Transform& X = data.X_up[i];
     const double qi = data.qu[i];
@@ -104,6 +111,19 @@ Data::Data(const Model& model)
       tmp3(model.nq), llt(model.nq), llt_sub(model.nq), M_sub(model.nq, model.nq),
       rhs_sub(model.nq) {
   qu.setZero();
+  std::vector<char> anc(static_cast<size_t>(model.nu) * model.nu, 0);  // anc[i * nu + j]: j is i or an ancestor of i
+  for (int i = 0; i < model.nu; ++i)
+    for (int k = i; k >= 0; k = model.parent[k]) anc[static_cast<size_t>(i) * model.nu + k] = 1;
+  auto related = [&](int i, int j) { return anc[static_cast<size_t>(i) * model.nu + j] || anc[static_cast<size_t>(j) * model.nu + i]; };
+  m_first.reserve(static_cast<size_t>(model.nq) * (model.nq + 1) / 2 + 1);
+  m_first.push_back(0);
+  for (int b = 0; b < model.nq; ++b)
+    for (int a = b; a < model.nq; ++a) {
+      for (const auto& ta : model.urdf_of_coord[a])
+        for (const auto& tb : model.urdf_of_coord[b])
+          if (related(ta.coord, tb.coord)) m_terms.push_back({ta.coord, tb.coord, ta.coeff * tb.coeff});
+      m_first.push_back(static_cast<int>(m_terms.size()));
+    }
   // factor once so the LLT objects own storage of the right size
   M.setIdentity();
   llt.compute(M);
@@ -112,6 +132,18 @@ Data::Data(const Model& model)
 void forwardKinematics(const Model& model, Data& data, const VectorX& q) {
   toUrdf(model, q, data.qu);
   jointTransforms(model, data);
+}
+
+std::vector<int> kinematicPath(const Model& model, int body) {
+  std::vector<int> path;
+  for (int b = body; b >= 0; b = model.parent[b]) path.push_back(b);
+  std::reverse(path.begin(), path.end());
+  return path;
+}
+
+void forwardKinematicsPath(const Model& model, Data& data, const VectorX& q, const std::vector<int>& path) {
+  toUrdf(model, q, data.qu);
+  for (int b : path) jointTransform(model, data, b);
 }
 
 namespace {
@@ -232,11 +264,13 @@ void crbaWorld(const Model& model, Data& data) {
     }
   }
   // M = A^T Mu A with A sparse: M(a, b) = sum over the URDF joints of a and b
+  const Data::MTerm* tm = data.m_terms.data();
+  const int* first = data.m_first.data();
+  int k = 0;
   for (int b = 0; b < model.nq; ++b)
-    for (int a = b; a < model.nq; ++a) {
+    for (int a = b; a < model.nq; ++a, ++k) {
       double v = 0.0;
-      for (const auto& ta : model.urdf_of_coord[a])
-        for (const auto& tb : model.urdf_of_coord[b]) v += ta.coeff * tb.coeff * data.Mu(ta.coord, tb.coord);
+      for (int t = first[k]; t < first[k + 1]; ++t) v += tm[t].c * data.Mu(tm[t].i, tm[t].j);
       data.M(a, b) = data.M(b, a) = v;
     }
   data.M.diagonal() += model.armature;
@@ -262,6 +296,30 @@ void coriolisTimes(const Model& model, Data& data, const VectorX& q, const Vecto
   out = rnea(model, data, q, data.tmp2, data.tmp1, false);
   data.tmp2 = qd - b;
   out -= rnea(model, data, q, data.tmp2, data.tmp1, false);
+  out *= 0.25;
+}
+
+const VectorX& computeGravityAfterCrba(const Model& model, Data& data) {
+  // RNEA with qd = qdd = 0 in world coordinates: every body accelerates by a0, the backward sum
+  // of I_k a0 over a subtree is its composite inertia times a0
+  Vector6d a0 = Vector6d::Zero();
+  a0.tail<3>() = -model.gravity;
+  for (int i = 0; i < model.nu; ++i) data.tau_u[i] = data.Sw[i].dot(inertiaTimes(data.Ic[i], a0));
+  fromUrdfForces(model, data.tau_u, data.g);
+  return data.g;
+}
+
+void coriolisTimesAfterCrba(const Model& model, Data& data, const VectorX& qd, const VectorX& b, Eigen::Ref<VectorX> out) {
+  data.tmp1.setZero();
+  data.au.setZero();
+  data.tmp2 = qd + b;
+  toUrdf(model, data.tmp2, data.vu);
+  rneaWorld(model, data, data.tmp1, false);
+  out = data.tau;
+  data.tmp2 = qd - b;
+  toUrdf(model, data.tmp2, data.vu);
+  rneaWorld(model, data, data.tmp1, false);
+  out -= data.tau;
   out *= 0.25;
 }
 

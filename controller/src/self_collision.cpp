@@ -49,7 +49,10 @@ struct SelfCollision::Impl {
   std::vector<std::pair<int, int>> pairs;
   std::vector<int> floor_pairs;  // volumes that can reach the floor (all but the platform's)
   std::vector<PairDistance> dist;
-  explicit Impl(const Model& m) : model(m) {
+  std::vector<Vector3d> w0, w1, mid;  // per volume: core segment ends, centre (world)
+  std::vector<double> reach;         // half length + radius: the bounding sphere
+  explicit Impl(const Model& m)
+      : model(m), w0(m.volumes.size(), Vector3d::Zero()), w1(w0), mid(w0), reach(m.volumes.size(), 0.0) {
     for (size_t v = 0; v < m.volumes.size(); ++v) {
       const int b = m.volumes[v].body;
       if (b >= 0 && m.body_name[b] != "base_link") floor_pairs.push_back(static_cast<int>(v));
@@ -66,6 +69,7 @@ struct SelfCollision::Impl {
         if (near(bi, bj) || near(bj, bi)) continue;
         pairs.emplace_back(i, j);
       }
+    dist.reserve(pairs.size() + floor_pairs.size());
   }
 };
 
@@ -73,28 +77,43 @@ SelfCollision::SelfCollision(const Model& model) : impl_(std::make_unique<Impl>(
 SelfCollision::~SelfCollision() = default;
 size_t SelfCollision::pairCount() const { return impl_->pairs.size() + impl_->floor_pairs.size(); }
 
-const std::vector<PairDistance>& SelfCollision::distances(const Data& data) {
+const std::vector<PairDistance>& SelfCollision::distances(const Data& data, double cutoff) {
   Impl& I = *impl_;
   I.dist.clear();
+  // every volume's core segment in the world once, with its bounding sphere
+  for (size_t v = 0; v < I.model.volumes.size(); ++v) {
+    const Volume& vo = I.model.volumes[v];
+    if (vo.body < 0) continue;
+    I.w0[v] = data.op[vo.body] + data.oR[vo.body] * vo.a;
+    I.w1[v] = data.op[vo.body] + data.oR[vo.body] * vo.b;
+    I.mid[v] = 0.5 * (I.w0[v] + I.w1[v]);
+    I.reach[v] = 0.5 * (I.w1[v] - I.w0[v]).norm() + vo.radius;
+  }
   for (const auto& [i, j] : I.pairs) {
-    // swept-sphere volumes: the distance of the core segments minus the radii, exact
     const Volume& va = I.model.volumes[i];
     const Volume& vb = I.model.volumes[j];
-    const Vector3d a0 = data.op[va.body] + data.oR[va.body] * va.a, a1 = data.op[va.body] + data.oR[va.body] * va.b;
-    const Vector3d b0 = data.op[vb.body] + data.oR[vb.body] * vb.a, b1 = data.op[vb.body] + data.oR[vb.body] * vb.b;
+    const Vector3d dm = I.mid[j] - I.mid[i];
+    const double lb = dm.norm() - I.reach[i] - I.reach[j];
+    if (lb > cutoff) {  // the bounding spheres' distance, a lower bound of the pair's
+      const Vector3d e = lb > 0 ? Vector3d(dm.normalized()) : Vector3d::UnitZ();
+      I.dist.push_back({i, j, lb, I.mid[i], I.mid[j], e, true});
+      continue;
+    }
+    // swept-sphere volumes: the distance of the core segments minus the radii, exact
     Vector3d ca, cb;
-    closestSegments(a0, a1, b0, b1, ca, cb);
+    closestSegments(I.w0[i], I.w1[i], I.w0[j], I.w1[j], ca, cb);
     const double dc = (cb - ca).norm();
     const Vector3d e = dc > 1e-12 ? Vector3d((cb - ca) / dc) : Vector3d::UnitZ();
-    I.dist.push_back({i, j, dc - va.radius - vb.radius, ca + va.radius * e, cb - vb.radius * e, e});
+    I.dist.push_back({i, j, dc - va.radius - vb.radius, ca + va.radius * e, cb - vb.radius * e, e, false});
   }
   // the floor (z = 0), the 28th volume of Fig. 3.2: a = -1
   for (int j : I.floor_pairs) {
     const Volume& vb = I.model.volumes[j];
-    const Vector3d b0 = data.op[vb.body] + data.oR[vb.body] * vb.a, b1 = data.op[vb.body] + data.oR[vb.body] * vb.b;
+    const Vector3d& b0 = I.w0[j];
+    const Vector3d& b1 = I.w1[j];
     const Vector3d c = b0.z() <= b1.z() ? b0 : b1;
     I.dist.push_back({-1, j, c.z() - vb.radius, Vector3d(c.x(), c.y(), 0.0), c - vb.radius * Vector3d::UnitZ(),
-                      Vector3d::UnitZ()});
+                      Vector3d::UnitZ(), false});
   }
   return I.dist;
 }

@@ -114,7 +114,10 @@ namespace wb {
 
 void Ctx::minv(const Eigen::Ref<const VectorX, 0, Eigen::InnerStride<>>& x, Eigen::Ref<VectorX> out) const {
   for (int k = 0; k < nb; ++k) out[k] = x[k] / adm_mass[k];
-  out.tail(nu) = llt_qq->solve(x.tail(nu));
+  if (minv_qq)
+    out.tail(nu).noalias() = *minv_qq * x.tail(nu);
+  else
+    out.tail(nu) = llt_qq->solve(x.tail(nu));
 }
 
 double Ctx::mbarDiag(int k) const {
@@ -583,7 +586,8 @@ class SelfCollisionTask : public CollisionTaskBase {
       : CollisionTaskBase(s, m, static_cast<int>(param(s, "max_rows"))), sca_(sca) {}
   void update(const Ctx& c) override {
     begin();
-    const auto& dist = sca_->distances(*c.d);
+    // pairs far outside the field only need a bound (d_min stays exact below d0 + 0.2 m)
+    const auto& dist = sca_->distances(*c.d, d0_ + 0.2);
     int id = 0;
     for (const auto& pd : dist) {
       ++id;
@@ -645,10 +649,23 @@ class EnvCollisionTask : public CollisionTaskBase {
         for (int vi : vols_) {
           const Volume& v = m.volumes[vi];
           const Vector3d a = d.op[v.body] + d.oR[v.body] * v.a, b = d.op[v.body] + d.oR[v.body] * v.b;
-          // broadphase: bounding spheres
+          // broadphase: bounding spheres, then the box's distance to the segment's centre (the
+          // signed distance is 1-Lipschitz: the segment is no closer than that minus its half
+          // length). Beyond d0 + 0.2 m the bound stands for the distance (d_min exact below).
+          const double cut = d0_ + 0.2;
           const Vector3d mid = 0.5 * (a + b);
-          if ((mid - ob.center).norm() - 0.5 * (b - a).norm() - v.radius - rb > d0_) continue;
+          const double reach = 0.5 * (b - a).norm() + v.radius;
+          const double dc = (mid - ob.center).norm();
+          if (dc - reach - rb > cut) {
+            d_min = std::min(d_min, dc - reach - rb);
+            continue;
+          }
           const Vector3d al = R.transpose() * (a - ob.center), bl = R.transpose() * (b - ob.center);
+          const double lb = boxSdf(0.5 * (al + bl), ob.half) - reach;
+          if (lb > cut) {
+            d_min = std::min(d_min, lb);
+            continue;
+          }
           // the signed distance of a convex set is convex along the segment: golden section
           double lo = 0, hi = 1;
           const double g = 0.6180339887498949;

@@ -26,6 +26,7 @@ struct Ctx {
   int nb = 0, nu = 0;
   bool base = false;
   const Eigen::LLT<MatrixX>* llt_qq = nullptr;
+  const MatrixX* minv_qq = nullptr;  // M_qq^-1 (from llt_qq) where the caller has it
   Eigen::Vector3d adm_mass = Eigen::Vector3d::Ones();
   double damping_floor = 1.0;
   const std::vector<BoxObstacle>* obstacles = nullptr;

@@ -402,10 +402,14 @@ ArmIk::ArmIk(const Model& model, const Vector3d& tool_tip, const Quaterniond& to
     if (c < 0) throw PlannerError(PlannerError::Input, "the robot model lacks the torso or right-arm joints");
   const VectorX h = home();
   for (int k = 0; k < 10; ++k) home_[k] = h[coords_[k]];
+  data_ = std::make_shared<Data>(model_);
+  path_ = kinematicPath(model_, model_.frames[frame_].body);
+  t2_ = model_.coordId("torso_2");
+  t3_ = model_.coordId("torso_3");
 }
 
 Vector3d ArmIk::toolPoint(const Vector3d& base, const VectorX& q0) const {
-  Data d(model_);
+  Data& d = *data_;
   VectorX q = q0;
   q.head<3>() = base;
   forwardKinematics(model_, d, q);
@@ -431,24 +435,25 @@ VectorX ArmIk::home() const {
 }
 
 IkResult ArmIk::solve(const Vector3d& base, const Vector3d& p, const Quaterniond& qd, const VectorX& seed) const {
-  Data d(model_);
+  Data& d = *data_;
   VectorX q = seed;
   q.head<3>() = base;
   const Matrix3d Rd = qd.toRotationMatrix();
   MatrixX J(6, model_.nq);
   Eigen::Matrix<double, 6, 10> Js;
   IkResult res;
+  double err_25 = INFINITY;  // position error 25 iterations ago
   auto limits = [&](int c, double& lo, double& hi) {
     lo = model_.lower[c] + 0.01;
     hi = model_.upper[c] - 0.01;
-    if (model_.coord_name[c] == "torso_3") {  // Table 3.2: q_t3 in [max(0, -q_t2), min(135 deg, 135 deg - q_t2)]
-      const double t2 = q[model_.coordId("torso_2")];
+    if (c == t3_) {  // Table 3.2: q_t3 in [max(0, -q_t2), min(135 deg, 135 deg - q_t2)]
+      const double t2 = q[t2_];
       lo = std::max(lo, std::max(0.0, -t2));
       hi = std::min(hi, std::min(2.356, 2.356 - t2));
     }
   };
   for (int it = 0; it < 150; ++it) {
-    forwardKinematics(model_, d, q);
+    forwardKinematicsPath(model_, d, q, path_);
     Matrix3d R;
     Vector3d x;
     framePose(model_, d, frame_, R, x);
@@ -459,6 +464,12 @@ IkResult ArmIk::solve(const Vector3d& base, const Vector3d& p, const Quaterniond
     res.pos_err = e.head<3>().norm();
     res.rot_err = std::abs(aa.angle());
     if (res.pos_err < 1e-3 && res.rot_err < 5e-3 && it > 10) break;
+    // stalled far from the target (out of reach, or held by the joint limits): no better in the
+    // last 25 iterations by 1 % of the error
+    if (it % 25 == 0) {
+      if (it > 0 && res.pos_err > 0.02 && res.pos_err > 0.99 * err_25) break;
+      err_25 = res.pos_err;
+    }
     frameJacobian(model_, d, frame_, J);
     for (int k = 0; k < 10; ++k) Js.col(k) = J.col(coords_[k]);
     const double lambda = 0.05;
@@ -501,7 +512,8 @@ struct VolumeChecker::Impl {
   };
   std::vector<Vol> vols;
   mutable std::string last;
-  Impl(const Model& m, const Map& mp) : model(m), map(mp) {
+  std::unique_ptr<Data> data;  // workspace of free() (one thread)
+  Impl(const Model& m, const Map& mp) : model(m), map(mp), data(std::make_unique<Data>(m)) {
     tree = std::make_shared<fcl::OcTree<double>>(mp.sharedOctree());
     tree->setOccupancyThres(mp.octree().getOccupancyThres());
     tree_obj = std::make_unique<fcl::CollisionObject<double>>(tree);
@@ -523,7 +535,7 @@ std::string VolumeChecker::lastHit() const { return impl_->last; }
 
 bool VolumeChecker::free(const VectorX& q) const {
   const Impl& I = *impl_;
-  Data d(I.model);
+  Data& d = *I.data;
   forwardKinematics(I.model, d, q);
   for (const auto& vol : I.vols) {
     const Volume& v = *vol.v;
@@ -574,6 +586,27 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
     double score, margin;
   };
   std::vector<Cand> cands;
+  // the fraction of the sampled contact poses the arm reaches from base; only a candidate that
+  // reaches all of them is ever used, so the first miss ends the count (quick) unless the full
+  // figure is wanted for the failure's reason
+  auto score = [&](const Vector3d& base, bool quick) {
+    int ok = 0;
+    double margin = INFINITY;
+    VectorX seed = ik.home();
+    const double n_sub = std::ceil(double(contact.size()) / stride);
+    for (size_t k = 0; k < contact.size(); k += stride) {
+      const ToolPose& tpz = path.poses[contact[k]];
+      const IkResult r = ik.solve(base, tpz.contact, tpz.q, seed);
+      if (r.ok && r.limit_margin >= min_margin) {
+        ++ok;
+        seed = r.q;
+        margin = std::min(margin, r.limit_margin);
+      } else if (quick) {
+        return Cand{base, -1.0, 0.0};
+      }
+    }
+    return Cand{base, ok / n_sub, std::isfinite(margin) ? margin : 0};
+  };
   for (const Vector2d& dir : dirs) {
     const Vector2d lat(-dir.y(), dir.x());
     for (double dstand = 0.35; dstand <= 1.05 + 1e-9; dstand += 0.1)
@@ -586,27 +619,15 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
           bool avoided = false;
           for (const auto& a : avoid) avoided |= (a.head<2>() - base.head<2>()).norm() < 0.25;
           if (avoided) continue;
-          int ok = 0;
-          double margin = INFINITY;
-          VectorX seed = ik.home();
-          for (size_t k = 0; k < contact.size(); k += stride) {
-            const ToolPose& tpz = path.poses[contact[k]];
-            const IkResult r = ik.solve(base, tpz.contact, tpz.q, seed);
-            if (r.ok && r.limit_margin >= min_margin) {
-              ++ok;
-              seed = r.q;
-              margin = std::min(margin, r.limit_margin);
-            }
-          }
-          const double n_sub = std::ceil(double(contact.size()) / stride);
-          cands.push_back({base, ok / n_sub, std::isfinite(margin) ? margin : 0});
+          cands.push_back(score(base, true));
         }
   }
-  std::sort(cands.begin(), cands.end(), [](const Cand& a, const Cand& b) {
+  const auto better = [](const Cand& a, const Cand& b) {
     if (a.score != b.score) return a.score > b.score;
     if (a.margin != b.margin) return a.margin > b.margin;
     return a.base.x() + 1e-3 * a.base.y() < b.base.x() + 1e-3 * b.base.y();
-  });
+  };
+  std::sort(cands.begin(), cands.end(), better);
   for (size_t c = 0; c < std::min<size_t>(cands.size(), 5); ++c) {
     if (cands[c].score < 1.0) break;
     // verify every contact pose, warm-started along the path
@@ -637,6 +658,10 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
       return pl;
     }
   }
+  // no candidate verified: the partial figures, for the reason and the best partial placement
+  for (Cand& c : cands)
+    if (c.score < 0) c = score(c.base, false);
+  std::sort(cands.begin(), cands.end(), better);
   char buf[200];
   std::snprintf(buf, sizeof buf, "no base pose reaches every tool pose: best reaches %.0f %% of the sampled poses (%d candidates, %zu free)",
                 cands.empty() ? 0.0 : 100 * cands.front().score, pl.candidates, cands.size());

@@ -140,11 +140,23 @@ struct Data {
   Eigen::LLT<MatrixX> llt_sub;     // for forwardDynamicsPrescribed
   MatrixX M_sub;
   VectorX rhs_sub;
+  // M = A^T Mu A entry by entry: for the k-th entry of the lower triangle (column-wise), the
+  // products of URDF-space entries it sums (only ancestor-descendant pairs: the rest are zero)
+  struct MTerm {
+    int i, j;
+    double c;
+  };
+  std::vector<int> m_first;
+  std::vector<MTerm> m_terms;
 };
 
 // ---- algorithms: none allocates -------------------------------------------------------
 // Joint transforms and world poses of all bodies.
 void forwardKinematics(const Model& model, Data& data, const VectorX& q);
+// The bodies from the root to body (root first), and forward kinematics of only those: the
+// poses of the other bodies in data stay as they were (an IK along one chain).
+std::vector<int> kinematicPath(const Model& model, int body);
+void forwardKinematicsPath(const Model& model, Data& data, const VectorX& q, const std::vector<int>& path);
 // Recursive Newton-Euler: data.tau = M(q) qdd + C(q, qd) qd + (with_gravity ? g(q) : 0).
 // Also leaves body velocities/accelerations in data.v, data.a (gravity excluded from a if off).
 const VectorX& rnea(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
@@ -159,6 +171,11 @@ const VectorX& computeCoriolis(const Model& model, Data& data, const VectorX& q,
 // C(q, a) b = (c(q, a + b) - c(q, a - b)) / 4. Two RNEA passes; out must not alias qd or b.
 void coriolisTimes(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
                    const VectorX& b, Eigen::Ref<VectorX> out);
+// The same two, at the configuration of the last crba() (its world-frame quantities and
+// composite inertias reused: no kinematics, gravity without a pass): crba(q) must be the last
+// algorithm run on data at this q.
+const VectorX& computeGravityAfterCrba(const Model& model, Data& data);
+void coriolisTimesAfterCrba(const Model& model, Data& data, const VectorX& qd, const VectorX& b, Eigen::Ref<VectorX> out);
 // C(q, qd) as a matrix (nq x nq), n polarizations. For tests and analysis, not the hot loop.
 void coriolisMatrix(const Model& model, Data& data, const VectorX& q, const VectorX& qd, MatrixX& C);
 // World pose of a frame; forwardKinematics must have run.

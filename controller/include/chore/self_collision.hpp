@@ -5,6 +5,7 @@
 // reduction of (3.11)-(3.23)). Reference implementation; allocates.
 #pragma once
 
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -24,6 +25,7 @@ struct PairDistance {
   double d;                  // surface distance [m] (negative: penetration depth)
   Eigen::Vector3d pa, pb;    // closest points on the surfaces, world
   Eigen::Vector3d e;         // unit normal from a's core toward b's (also when they overlap)
+  bool bound = false;        // d is only a lower bound (the bounding spheres'; beyond the cutoff)
 };
 
 class SelfCollision {
@@ -33,8 +35,10 @@ class SelfCollision {
   explicit SelfCollision(const Model& model);
   ~SelfCollision();
   size_t pairCount() const;
-  // distances of every pair (forwardKinematics must have run on data)
-  const std::vector<PairDistance>& distances(const Data& data);
+  // distances of every pair (forwardKinematics must have run on data); a pair whose bounding
+  // spheres are farther apart than cutoff gets that lower bound instead (bound = true, the
+  // points are the volumes' centres): no allocation
+  const std::vector<PairDistance>& distances(const Data& data, double cutoff = INFINITY);
   // potential (3.8) summed over the pairs; torque = -dV/dq + damping (needs M for the damping)
   double potential(const Model& model, const Data& data, const SelfCollisionParams& p);
   VectorX torque(const Model& model, Data& data, const VectorX& qd, const MatrixX& M, const SelfCollisionParams& p,

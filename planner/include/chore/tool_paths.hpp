@@ -84,7 +84,10 @@ class ArmIk {
 
  private:
   Model model_;
+  mutable std::shared_ptr<Data> data_;  // workspace of solve() and toolPoint() (one thread)
   int frame_;
+  std::vector<int> path_;    // the bodies from the root to the tool's
+  int t2_ = -1, t3_ = -1;    // torso_2, torso_3
   std::vector<int> coords_;  // torso + right arm
   double home_[10];
   bool left_home_ = false;
