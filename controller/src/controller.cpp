@@ -209,13 +209,14 @@ namespace {
 struct RowBasis {
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   RowMajor U, Y;  // rows, stored contiguously: the projections run along them
-  VectorX act;
+  VectorX act, coef;
   int count = 0;
   VectorX u, y;
   void resize(int rows, int n) {
     U = RowMajor::Zero(std::max(rows, 1), n);
     Y = RowMajor::Zero(std::max(rows, 1), n);
     act = VectorX::Zero(std::max(rows, 1));
+    coef = VectorX::Zero(std::max(rows, 1));
     u = VectorX::Zero(n);
     y = VectorX::Zero(n);
     count = 0;
@@ -227,10 +228,16 @@ struct RowBasis {
     else y = u;
     const double orig = u.dot(y);
     if (!(orig > 1e-18)) return;
-    for (int k = from; k < count; ++k) {
-      const double ck = act[k] * u.dot(Y.row(k));
-      u.noalias() -= ck * U.row(k).transpose();
-      y.noalias() -= ck * Y.row(k).transpose();
+    // classical Gram-Schmidt as three matrix-vector products (the rows before are orthonormal
+    // in the metric, U_k . Y_j = delta_kj, so it equals the modified one up to rounding; a row
+    // left with less than 1 % of its norm is dropped below anyway)
+    const int m = count - from;
+    if (m > 0) {
+      auto c = coef.head(m);
+      c.noalias() = Y.middleRows(from, m) * u;
+      c.array() *= act.segment(from, m).array();
+      u.noalias() -= U.middleRows(from, m).transpose() * c;
+      y.noalias() -= Y.middleRows(from, m).transpose() * c;
     }
     const double n2 = u.dot(y);
     const double rho = std::sqrt(std::max(0.0, n2 / orig));
@@ -248,6 +255,36 @@ struct RowBasis {
     for (int k = b; k < e; ++k) tau.noalias() -= (act[k] * Y.row(k).dot(tau)) * U.row(k).transpose();
   }
 };
+
+// M^-1 from M's Cholesky factor (lower, M = L L^T): the columns of L^-1 by column-oriented
+// forward substitution, then M^-1 = L^-T L^-1 (lower half, mirrored). About n^3 / 3
+// multiply-adds, a third of two triangular solves on the identity; no allocation.
+void inverseFromCholesky(const MatrixX& L, MatrixX& Linv, MatrixX& Minv) {
+  const Eigen::Index n = L.rows();
+  const double* l = L.data();
+  double* w = Linv.data();
+  for (Eigen::Index j = 0; j < n; ++j) {
+    double* x = w + j * n;
+    for (Eigen::Index i = 0; i < n; ++i) x[i] = 0.0;
+    x[j] = 1.0;
+    for (Eigen::Index k = j; k < n; ++k) {
+      const double* lk = l + k * n;
+      const double xk = x[k] / lk[k];
+      x[k] = xk;
+      for (Eigen::Index i = k + 1; i < n; ++i) x[i] -= xk * lk[i];
+    }
+  }
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const double* cj = w + j * n;
+    for (Eigen::Index i = j; i < n; ++i) {
+      const double* ci = w + i * n;
+      double sum = 0.0;
+      for (Eigen::Index k = i; k < n; ++k) sum += ci[k] * cj[k];
+      Minv(i, j) = sum;
+      Minv(j, i) = sum;
+    }
+  }
+}
 
 }  // namespace
 
@@ -268,7 +305,7 @@ struct WholeBodyController::Impl {
   RowBasis basis, ebasis;  // projector basis; energy basis (W = Mbar) when the projector is another
   std::vector<int> row_end, erow_end;  // basis rows after each level
   int nb = 0, nu = 0;
-  MatrixX Mqq, Minv_qq;  // M_qq and its inverse, once per cycle (every Mbar^-1 x is then a product)
+  MatrixX Mqq, Minv_qq, Linv_qq;  // M_qq and its inverse, once per cycle (every Mbar^-1 x is then a product)
   Eigen::LLT<MatrixX> llt_qq;
   VectorX tau, yb, cvec, g_cur, tmp_u, yd, tau_lvl, tmp_n;
   int tcp_frame[2] = {-1, -1};
@@ -290,6 +327,7 @@ struct WholeBodyController::Impl {
     Mqq.setIdentity();
     llt_qq.compute(Mqq);
     Minv_qq = MatrixX::Identity(nu, nu);
+    Linv_qq = MatrixX::Identity(nu, nu);
     tau = VectorX::Zero(model.nq);
     yb = VectorX::Zero(model.nq);
     cvec = VectorX::Zero(model.nq);
@@ -535,8 +573,7 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   }
   I.Mqq = d.M.bottomRightCorner(nu, nu);
   I.llt_qq.compute(I.Mqq);
-  I.Minv_qq.setIdentity();
-  I.llt_qq.solveInPlace(I.Minv_qq);
+  inverseFromCholesky(I.llt_qq.matrixLLT(), I.Linv_qq, I.Minv_qq);
   I.tau.setZero();
   lap(0);
   // closed-loop velocity: the admittance state for the base, the measured joint velocities

@@ -115,15 +115,25 @@ Data::Data(const Model& model)
   for (int i = 0; i < model.nu; ++i)
     for (int k = i; k >= 0; k = model.parent[k]) anc[static_cast<size_t>(i) * model.nu + k] = 1;
   auto related = [&](int i, int j) { return anc[static_cast<size_t>(i) * model.nu + j] || anc[static_cast<size_t>(j) * model.nu + i]; };
-  m_first.reserve(static_cast<size_t>(model.nq) * (model.nq + 1) / 2 + 1);
-  m_first.push_back(0);
-  for (int b = 0; b < model.nq; ++b)
-    for (int a = b; a < model.nq; ++a) {
+  const int nq = model.nq, nu = model.nu;
+  std::vector<MTerm> terms;
+  for (int b = 0; b < nq; ++b)
+    for (int a = b; a < nq; ++a) {
+      const int dst = b * nq + a, dst_t = a * nq + b;
+      terms.clear();
       for (const auto& ta : model.urdf_of_coord[a])
         for (const auto& tb : model.urdf_of_coord[b])
-          if (related(ta.coord, tb.coord)) m_terms.push_back({ta.coord, tb.coord, ta.coeff * tb.coeff});
-      m_first.push_back(static_cast<int>(m_terms.size()));
+          if (related(ta.coord, tb.coord)) terms.push_back({tb.coord * nu + ta.coord, ta.coeff * tb.coeff});
+      if (terms.empty()) {
+        m_copy.push_back({dst, dst_t, -1});
+      } else if (terms.size() == 1 && terms[0].c == 1.0) {
+        m_copy.push_back({dst, dst_t, terms[0].src});
+      } else {
+        m_sum.push_back({dst, dst_t, static_cast<int>(m_terms.size())});
+        m_terms.insert(m_terms.end(), terms.begin(), terms.end());
+      }
     }
+  m_sum.push_back({-1, -1, static_cast<int>(m_terms.size())});  // the end of the last entry's terms
   // factor once so the LLT objects own storage of the right size
   M.setIdentity();
   llt.compute(M);
@@ -142,8 +152,12 @@ std::vector<int> kinematicPath(const Model& model, int body) {
 }
 
 void forwardKinematicsPath(const Model& model, Data& data, const VectorX& q, const std::vector<int>& path) {
-  toUrdf(model, q, data.qu);
-  for (int b : path) jointTransform(model, data, b);
+  for (int b : path) {
+    double s = 0.0;
+    for (const auto& t : model.terms[b]) s += t.coeff * q[t.coord];
+    data.qu[b] = s;
+    jointTransform(model, data, b);
+  }
 }
 
 namespace {
@@ -251,7 +265,7 @@ void rneaWorld(const Model& model, Data& data, const VectorX& qdd, bool with_gra
 // without transforms, and F = Ic_i S_i stays valid for every ancestor j, M_ij = S_j . F.
 void crbaWorld(const Model& model, Data& data) {
   for (int i = 0; i < model.nu; ++i) data.Ic[i] = data.Iw[i];
-  data.Mu.setZero();  // pairs that are neither ancestor nor descendant stay zero
+  // only ancestor-descendant pairs of Mu are written, and only those are read below
   for (int i = model.nu - 1; i >= 0; --i) {
     const Vector6d F = inertiaTimes(data.Ic[i], data.Sw[i]);
     for (int j = i; j >= 0; j = model.parent[j]) data.Mu(i, j) = data.Mu(j, i) = data.Sw[j].dot(F);
@@ -264,15 +278,15 @@ void crbaWorld(const Model& model, Data& data) {
     }
   }
   // M = A^T Mu A with A sparse: M(a, b) = sum over the URDF joints of a and b
+  const double* mu = data.Mu.data();
+  double* M = data.M.data();
+  for (const Data::MCopy& e : data.m_copy) M[e.dst] = M[e.dst_t] = e.src >= 0 ? mu[e.src] : 0.0;
   const Data::MTerm* tm = data.m_terms.data();
-  const int* first = data.m_first.data();
-  int k = 0;
-  for (int b = 0; b < model.nq; ++b)
-    for (int a = b; a < model.nq; ++a, ++k) {
-      double v = 0.0;
-      for (int t = first[k]; t < first[k + 1]; ++t) v += tm[t].c * data.Mu(tm[t].i, tm[t].j);
-      data.M(a, b) = data.M(b, a) = v;
-    }
+  for (size_t k = 0; k + 1 < data.m_sum.size(); ++k) {
+    double v = 0.0;
+    for (int t = data.m_sum[k].src; t < data.m_sum[k + 1].src; ++t) v += tm[t].c * mu[tm[t].src];
+    M[data.m_sum[k].dst] = M[data.m_sum[k].dst_t] = v;
+  }
   data.M.diagonal() += model.armature;
 }
 }  // namespace

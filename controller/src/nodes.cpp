@@ -199,7 +199,7 @@ struct ControllerNode::Impl {
   bool have_state = false;
   bool pending_config = false;
   ControllerConfig pending;
-  long dropped = 0, cycles = 0;
+  long dropped = 0, cycles = 0, commands = 0;
   double next_status_t = 0, V_last = 0, V_inc_max = 0;
   bool have_V = false;
   int8_t health = chore_msgs::controller_status_t::HEALTH_NO_CONFIG;
@@ -314,7 +314,7 @@ struct ControllerNode::Impl {
       cmd.base_acc[i] = o.base_acc[i];
     }
     const int len = cmd.encode(buf.data(), 0, static_cast<int>(buf.size()));
-    if (len > 0) lcm.publish(channels::kCommand, buf.data(), len);
+    if (len > 0 && lcm.publish(channels::kCommand, buf.data(), len) == 0) ++commands;
     if (have_V) V_inc_max = std::max(V_inc_max, o.V - V_last);
     V_last = o.V;
     have_V = true;
@@ -387,6 +387,7 @@ ControllerNode::~ControllerNode() {
 }
 long ControllerNode::droppedMessages() const { return impl_->dropped; }
 long ControllerNode::cycles() const { return impl_->cycles; }
+long ControllerNode::commandsPublished() const { return impl_->commands; }
 const WholeBodyController& ControllerNode::controller() const { return impl_->ctrl; }
 
 // ---------------------------------------------------------------------------------------
@@ -476,7 +477,7 @@ struct PlantNode::Impl {
     plant.addPush(fr.body, p_body, force, plant.time() + d.duration);
   }
 
-  void publish() {
+  bool publish() {
     state.utime = static_cast<int64_t>(std::llround(plant.time() * 1e6));
     state.seq = seq++;
     for (int i = 0; i < n; ++i) {
@@ -493,7 +494,7 @@ struct PlantNode::Impl {
       state.steer_rate[w] = plant.steerRate(w);
     }
     const int len = state.encode(buf.data(), 0, static_cast<int>(buf.size()));
-    if (len > 0) lcm.publish(channels::kState, buf.data(), len);
+    const bool sent = len > 0 && lcm.publish(channels::kState, buf.data(), len) == 0;
     // contact sensing at 100 Hz while there is contact
     if (seq % 10 == 0 && !plant.contacts().empty()) {
       chore_msgs::contact_sensor_t c{};
@@ -506,6 +507,7 @@ struct PlantNode::Impl {
       c.n = static_cast<int32_t>(c.volume.size());
       lcm.publish(channels::kContacts, &c);
     }
+    return sent;
   }
 };
 
@@ -513,7 +515,7 @@ PlantNode::PlantNode(lcm::LCM& lcm, Plant& plant) : impl_(std::make_unique<Impl>
 PlantNode::~PlantNode() {
   for (auto* s : impl_->subs) impl_->lcm.unsubscribe(s);
 }
-void PlantNode::publishState() { impl_->publish(); }
+bool PlantNode::publishState() { return impl_->publish(); }
 long PlantNode::droppedMessages() const { return impl_->dropped; }
 bool PlantNode::haveCommand() const { return impl_->have_cmd; }
 int64_t PlantNode::lastStateSeq() const { return impl_->seq - 1; }

@@ -36,6 +36,7 @@ void Plant::setContactBodies(const std::vector<std::string>& names) {
   for (const auto& cv : volumes_)
     if (cv.name.rfind("tool_", 0) == 0) keep.push_back(cv);
   volumes_ = keep;
+  near_age_ = 1 << 30;
   for (const auto& n : names)
     for (const auto& v : model_.volumes)
       if (v.name == n) {
@@ -67,6 +68,7 @@ void Plant::rebuildTools() {
   for (const auto& cv : volumes_)
     if (cv.name.rfind("tool_", 0) != 0) keep.push_back(cv);
   volumes_ = keep;
+  near_age_ = 1 << 30;
   for (int s = 0; s < 2; ++s) {
     if (!has_tool_[s] || tools_[s].tip_radius <= 0) continue;
     const Frame& fr = model_.frames[tcp_frame_[s]];
@@ -75,9 +77,13 @@ void Plant::rebuildTools() {
   }
 }
 
-void Plant::addSurface(const Surface& s) { surfaces_.push_back(s); }
+void Plant::addSurface(const Surface& s) {
+  surfaces_.push_back(s);
+  near_age_ = 1 << 30;
+}
 
 void Plant::setState(const VectorX& q, const VectorX& qd) {
+  near_age_ = 1 << 30;
   q_ = q;
   qd_ = qd;
   base_vel_ = model_.n_base == 3 ? Vector3d(qd.head<3>()) : Vector3d::Zero();
@@ -134,10 +140,9 @@ void boxClosest(const Surface& s, const Vector3d& x, Vector3d& closest, Vector3d
 
 void Plant::addContactForces(const VectorX& qd, bool record) {
   if (record) contacts_.clear();
-  auto sphereContact = [&](int vi, const ContactVolume& cv, const Vector3d& c) {
-    const uint64_t mask = vi < static_cast<int>(near_.size()) ? near_[vi] : ~uint64_t(0);
-    for (size_t si = 0; si < surfaces_.size(); ++si) {
-      if (si < 64 && !(mask >> si & 1)) continue;
+  const size_t ns = surfaces_.size();
+  auto surfaceContact = [&](int vi, const ContactVolume& cv, const Vector3d& c, size_t si) {
+    {
       const Surface& s = surfaces_[si];
       Vector3d n, closest;
       double dist;
@@ -149,7 +154,7 @@ void Plant::addContactForces(const VectorX& qd, bool record) {
         // inside the cup only: the wall (toward the axis) or the bottom (up), the nearer
         const Vector3d d = c - s.point;
         const double r = std::hypot(d.x(), d.y()), R = s.half.x(), zb = -s.half.z();
-        if (r >= R || d.z() > s.half.z() || d.z() < zb) continue;
+        if (r >= R || d.z() > s.half.z() || d.z() < zb) return;
         const double dw = R - r, db = d.z() - zb;
         if (dw <= db) {
           n = r > 1e-9 ? Vector3d(-d.x() / r, -d.y() / r, 0) : Vector3d::UnitX();
@@ -162,11 +167,11 @@ void Plant::addContactForces(const VectorX& qd, bool record) {
       } else {
         // broadphase: the box's bounding sphere
         const double reach = cv.radius + s.half.norm();
-        if ((c - s.point).squaredNorm() > reach * reach) continue;
+        if ((c - s.point).squaredNorm() > reach * reach) return;
         boxClosest(s, c, closest, n, dist);
       }
       const double depth = cv.radius - dist;
-      if (depth <= 0) continue;
+      if (depth <= 0) return;
       const Vector3d p = c - cv.radius * n;  // deepest point of the robot volume
       const Vector3d v = pointVelocity(model_, data_, cv.body, p, qd);
       const double vn = n.dot(v);
@@ -181,8 +186,19 @@ void Plant::addContactForces(const VectorX& qd, bool record) {
       if (record && contacts_.size() < contacts_.capacity()) contacts_.push_back({vi, s.name, p, F, depth});
     }
   };
+  // the near surfaces only (set bits of the broadphase mask, in order), then any beyond 64
+  auto sphereContact = [&](int vi, const ContactVolume& cv, const Vector3d& c) {
+    const uint64_t mask = vi < static_cast<int>(near_.size()) ? near_[vi] : ~uint64_t(0);
+    for (uint64_t m = mask; m; m &= m - 1) {
+      const size_t si = static_cast<size_t>(__builtin_ctzll(m));
+      if (si >= ns) break;
+      surfaceContact(vi, cv, c, si);
+    }
+    for (size_t si = 64; si < ns; ++si) surfaceContact(vi, cv, c, si);
+  };
   for (int vi = 0; vi < static_cast<int>(volumes_.size()); ++vi) {
     const auto& cv = volumes_[vi];
+    if (vi < static_cast<int>(near_.size()) && near_[vi] == 0 && ns <= 64) continue;  // nothing near
     const Matrix3d& R = data_.oR[cv.body];
     const Vector3d& o = data_.op[cv.body];
     const Vector3d a = o + R * cv.a;
@@ -270,7 +286,16 @@ void Plant::updateSteering() {
 
 // Broadphase once per step: for every contact volume the surfaces within 5 cm of its bounding
 // sphere (a volume moves millimetres within a step).
+// The contact broadphase, every 10th step: a surface counts as near a volume within 5 cm plus
+// 10 cm of travel (10 m/s for the 10 ms until the next update), so that no contact is missed.
 void Plant::updateNear() {
+  constexpr int kEvery = 10;
+  constexpr double kMargin = 0.05 + 0.10;
+  if (near_age_ < kEvery && near_.size() == volumes_.size()) {
+    ++near_age_;
+    return;
+  }
+  near_age_ = 1;
   near_.assign(volumes_.size(), ~uint64_t(0));
   if (surfaces_.empty() || volumes_.empty()) return;
   forwardKinematics(model_, data_, q_);
@@ -278,7 +303,7 @@ void Plant::updateNear() {
     const auto& cv = volumes_[vi];
     const Vector3d a = data_.op[cv.body] + data_.oR[cv.body] * cv.a, b = data_.op[cv.body] + data_.oR[cv.body] * cv.b;
     const Vector3d c = 0.5 * (a + b);
-    const double rad = 0.5 * (b - a).norm() + cv.radius + 0.05;
+    const double rad = 0.5 * (b - a).norm() + cv.radius + kMargin;
     uint64_t m = 0;
     for (size_t si = 0; si < surfaces_.size() && si < 64; ++si) {
       const Surface& s = surfaces_[si];

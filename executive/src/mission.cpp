@@ -332,9 +332,10 @@ class Mission {
     monitor();
   }
   void onState(const lcm::ReceiveBuffer* rb, const std::string&) {
-    chore_msgs::robot_state_t m;
+    // decoded into a kept message (its arrays keep their storage), taken only when whole
+    chore_msgs::robot_state_t& m = state_in_;
     if (m.decode(rb->data, 0, rb->data_size) < 0 || m.n != model_.nq || static_cast<int>(m.q.size()) != model_.nq) return;
-    state_ = std::move(m);
+    std::swap(state_, m);
     ++states_;
     if (!plant_ && !req_.replay) {  // another process's plant sets the clock
       now_us_ = state_.utime;
@@ -736,7 +737,7 @@ class Mission {
   double press_scale_ = 1, press_scale_max_ = 4;
   int press_axis_ = -1;
   chore_msgs::controller_status_t status_;
-  chore_msgs::robot_state_t state_;
+  chore_msgs::robot_state_t state_, state_in_;
   chore_msgs::joint_command_t cmd_;
   bool have_status_ = false;
   double last_status_t_ = 0, last_heard_t_ = 0, d_min_self_ = INFINITY;  // last status; last status or joint command
@@ -794,7 +795,15 @@ void Mission::step() {
     t_ = steps_ * missionPlantParams().dt;
   } else if (plant_) {
     now_us_ = std::llround(t_ * 1e6);
-    pnode_->publishState();
+    // In process (memq) every handle() answers one queued message; a select before each is a
+    // system call that would find what is known: the state is queued (the executive subscribes
+    // to it, so memq keeps it), and so is the command the controller answered it with (the
+    // executive subscribes to that too). The rest (status, events, plans) is drained as usual.
+    const long cmds = ctrl_ ? ctrl_->commandsPublished() : 0;
+    if (pnode_->publishState()) {
+      lcm_.handle();
+      if (ctrl_ && ctrl_->commandsPublished() > cmds) lcm_.handle();
+    }
     while (lcm_.handleTimeout(0) > 0) {
     }
     plant_->step();
@@ -1153,7 +1162,7 @@ json Mission::run() {
     if (plan_tool["placement"].contains("base")) place = jv3(plan_tool["placement"]["base"]);
     else if (!path.empty()) place = path.front().base;
     // the octree around the working place as boxes for the controller (environment collision)
-    obstacles_ = loadMapOrScene(map_path_).obstacleBoxes(place.head<2>(), 1.5);
+    obstacles_ = currentMap().obstacleBoxes(place.head<2>(), 1.5);
     // not the chore's own object: the brush works inside the mug, collision avoidance would keep
     // it out (the octree's boxes lying within the target's extent are dropped)
     if (rc_.target_class == "mug") {

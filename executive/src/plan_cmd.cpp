@@ -1,4 +1,5 @@
 // `chore scene build|show` and `chore plan base`.
+#include <sys/stat.h>
 #include <cmath>
 #include <iostream>
 #include <sstream>
@@ -96,6 +97,28 @@ Map loadMapOrScene(const std::string& map_path, double occupancy_threshold) {
   return Map::fromScene(loadSceneDescription(defaultScenePath()), occupancy_threshold);
 }
 
+namespace {
+// The last map a plan request loaded, kept while its file (or the built-in scene's) is unchanged:
+// a mission asks for a dozen plans on the same map, and building the octree is most of a
+// small request's time.
+std::shared_ptr<const Map> sharedMapOrScene(const std::string& map_path, double occupancy_threshold) {
+  static std::string last_key;
+  static std::shared_ptr<const Map> last;
+  const std::string file = map_path.empty() ? defaultScenePath() : map_path;
+  struct stat st {};
+  if (stat(file.c_str(), &st) != 0) return std::make_shared<const Map>(loadMapOrScene(map_path, occupancy_threshold));  // its error
+  char key[64];
+  std::snprintf(key, sizeof key, "|%lld.%09ld|%lld|%.17g", static_cast<long long>(st.st_mtim.tv_sec), st.st_mtim.tv_nsec,
+                static_cast<long long>(st.st_size), occupancy_threshold);
+  const std::string k = map_path + "|" + file + key;
+  if (!last || k != last_key) {
+    last = std::make_shared<const Map>(loadMapOrScene(map_path, occupancy_threshold));
+    last_key = k;
+  }
+  return last;
+}
+}  // namespace
+
 int cmdScene(int argc, char** argv) {
   if (argc < 3 || std::string(argv[2]) == "--help" || std::string(argv[2]) == "-h") {
     std::cout << kSceneHelp;
@@ -152,7 +175,8 @@ int cmdScene(int argc, char** argv) {
 }
 
 json planBaseJson(const BasePlanRequest& req, const std::string& map_path, unsigned seed, double margin) {
-  const Map m = loadMapOrScene(map_path, g_occupancy);
+  const std::shared_ptr<const Map> mp = sharedMapOrScene(map_path, g_occupancy);
+  const Map& m = *mp;
   const CollisionChecker checker(m, Footprint::justinDriving(margin));
   const BasePlan plan = planBase(checker, req, seed);
   json traj = json::array();
@@ -193,7 +217,8 @@ json planToolJson(const std::string& chore, std::string target, const std::strin
   pp.tool_reach = (tool_rot.conjugate() * tip).x();  // the working point ahead of the hand, in the tool's axes
 
   const auto t0 = std::chrono::steady_clock::now();
-  const Map m = loadMapOrScene(map_path, g_occupancy);
+  const std::shared_ptr<const Map> mp = sharedMapOrScene(map_path, g_occupancy);
+  const Map& m = *mp;
   Footprint platform_only;
   platform_only.boxes.push_back(Footprint::justinDriving(0.03).boxes.front());
   const CollisionChecker platform(m, platform_only);

@@ -473,14 +473,16 @@ IkResult ArmIk::solve(const Vector3d& base, const Vector3d& p, const Quaterniond
     frameJacobian(model_, d, frame_, J);
     for (int k = 0; k < 10; ++k) Js.col(k) = J.col(coords_[k]);
     const double lambda = 0.05;
-    const Eigen::Matrix<double, 6, 6> A = Js * Js.transpose() + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
+    // (lazy: coefficient-wise products, these are too small for the blocked kernels)
+    const Eigen::Matrix<double, 6, 6> A = Js.lazyProduct(Js.transpose()) + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
     const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(A);
-    Eigen::Matrix<double, 10, 1> dq = Js.transpose() * ldlt.solve(e);
+    Eigen::Matrix<double, 10, 1> dq = Js.transpose().lazyProduct(ldlt.solve(e));
     // in the null space of the task, drift toward the home posture: it keeps the joints away
     // from their limits, which is the reachability margin
     Eigen::Matrix<double, 10, 1> z;
     for (int k = 0; k < 10; ++k) z[k] = 0.2 * (home_[k] - q[coords_[k]]);
-    dq += z - Js.transpose() * ldlt.solve(Js * z);
+    const Eigen::Matrix<double, 6, 1> Jz = Js.lazyProduct(z);
+    dq += z - Js.transpose().lazyProduct(ldlt.solve(Jz));
     const double mx = dq.cwiseAbs().maxCoeff();
     if (mx > 0.3) dq *= 0.3 / mx;
     for (int k = 0; k < 10; ++k) {

@@ -140,14 +140,19 @@ struct Data {
   Eigen::LLT<MatrixX> llt_sub;     // for forwardDynamicsPrescribed
   MatrixX M_sub;
   VectorX rhs_sub;
-  // M = A^T Mu A entry by entry: for the k-th entry of the lower triangle (column-wise), the
-  // products of URDF-space entries it sums (only ancestor-descendant pairs: the rest are zero)
+  // M = A^T Mu A, precomputed per entry of M's lower triangle (only ancestor-descendant pairs
+  // of Mu are nonzero): a copy of one Mu entry where the two coordinates are plain joints
+  // (src < 0: a structural zero), else a sum of weighted Mu entries (the coupled torso)
+  struct MCopy {
+    int dst, dst_t, src;  // offsets into M.data() (the entry, its mirror) and Mu.data()
+  };
   struct MTerm {
-    int i, j;
+    int src;
     double c;
   };
-  std::vector<int> m_first;
-  std::vector<MTerm> m_terms;
+  std::vector<MCopy> m_copy;
+  std::vector<MCopy> m_sum;    // src: the first term of the entry in m_terms
+  std::vector<MTerm> m_terms;  // m_sum[k]'s terms: [m_sum[k].src, m_sum[k + 1].src)
 };
 
 // ---- algorithms: none allocates -------------------------------------------------------

@@ -33,6 +33,7 @@ class ControllerNode {
   ~ControllerNode();
   long droppedMessages() const;
   long cycles() const;
+  long commandsPublished() const;  // joint commands sent (one per accepted state)
   const WholeBodyController& controller() const;
 
  private:
@@ -44,7 +45,7 @@ class PlantNode {
  public:
   PlantNode(lcm::LCM& lcm, Plant& plant);
   ~PlantNode();
-  void publishState();
+  bool publishState();  // false: the state could not be sent
   long droppedMessages() const;
   bool haveCommand() const;
   // lockstep: the seq of the last published state and the state seq the last accepted command

@@ -131,7 +131,8 @@ class Plant {
   Eigen::Vector3d base_vel_eff_ = Eigen::Vector3d::Zero();
   bool steer_limited_ = false;
   void updateSteering();
-  std::vector<uint64_t> near_;  // per contact volume: surfaces near it this step (bit mask)
+  std::vector<uint64_t> near_;  // per contact volume: surfaces within reach (bit mask)
+  int near_age_ = 1 << 30;      // steps since near_ was computed (large: stale)
   void updateNear();
   std::vector<Surface> surfaces_;
   std::vector<ContactVolume> volumes_;
