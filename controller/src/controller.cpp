@@ -209,14 +209,13 @@ namespace {
 struct RowBasis {
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   RowMajor U, Y;  // rows, stored contiguously: the projections run along them
-  VectorX act, coef;
+  VectorX act;
   int count = 0;
   VectorX u, y;
   void resize(int rows, int n) {
     U = RowMajor::Zero(std::max(rows, 1), n);
     Y = RowMajor::Zero(std::max(rows, 1), n);
     act = VectorX::Zero(std::max(rows, 1));
-    coef = VectorX::Zero(std::max(rows, 1));
     u = VectorX::Zero(n);
     y = VectorX::Zero(n);
     count = 0;
@@ -228,16 +227,21 @@ struct RowBasis {
     else y = u;
     const double orig = u.dot(y);
     if (!(orig > 1e-18)) return;
-    // classical Gram-Schmidt as three matrix-vector products (the rows before are orthonormal
-    // in the metric, U_k . Y_j = delta_kj, so it equals the modified one up to rounding; a row
-    // left with less than 1 % of its norm is dropped below anyway)
-    const int m = count - from;
-    if (m > 0) {
-      auto c = coef.head(m);
-      c.noalias() = Y.middleRows(from, m) * u;
-      c.array() *= act.segment(from, m).array();
-      u.noalias() -= U.middleRows(from, m).transpose() * c;
-      y.noalias() -= Y.middleRows(from, m).transpose() * c;
+    // modified Gram-Schmidt, in priority order: with fractional activations the rows before are
+    // not orthonormal to each other, so the order matters (a classical one would differ)
+    const Eigen::Index n = u.size();
+    double* up = u.data();
+    double* yp = y.data();
+    for (int k = from; k < count; ++k) {  // plain loops over the contiguous rows
+      const double* Uk = U.data() + k * n;
+      const double* Yk = Y.data() + k * n;
+      double d = 0.0;
+      for (Eigen::Index i = 0; i < n; ++i) d += up[i] * Yk[i];
+      const double ck = act[k] * d;
+      for (Eigen::Index i = 0; i < n; ++i) {
+        up[i] -= ck * Uk[i];
+        yp[i] -= ck * Yk[i];
+      }
     }
     const double n2 = u.dot(y);
     const double rho = std::sqrt(std::max(0.0, n2 / orig));

@@ -36,7 +36,7 @@ void Plant::setContactBodies(const std::vector<std::string>& names) {
   for (const auto& cv : volumes_)
     if (cv.name.rfind("tool_", 0) == 0) keep.push_back(cv);
   volumes_ = keep;
-  near_age_ = 1 << 30;
+  near_travel_ = INFINITY;
   for (const auto& n : names)
     for (const auto& v : model_.volumes)
       if (v.name == n) {
@@ -68,7 +68,7 @@ void Plant::rebuildTools() {
   for (const auto& cv : volumes_)
     if (cv.name.rfind("tool_", 0) != 0) keep.push_back(cv);
   volumes_ = keep;
-  near_age_ = 1 << 30;
+  near_travel_ = INFINITY;
   for (int s = 0; s < 2; ++s) {
     if (!has_tool_[s] || tools_[s].tip_radius <= 0) continue;
     const Frame& fr = model_.frames[tcp_frame_[s]];
@@ -79,11 +79,11 @@ void Plant::rebuildTools() {
 
 void Plant::addSurface(const Surface& s) {
   surfaces_.push_back(s);
-  near_age_ = 1 << 30;
+  near_travel_ = INFINITY;
 }
 
 void Plant::setState(const VectorX& q, const VectorX& qd) {
-  near_age_ = 1 << 30;
+  near_travel_ = INFINITY;
   q_ = q;
   qd_ = qd;
   base_vel_ = model_.n_base == 3 ? Vector3d(qd.head<3>()) : Vector3d::Zero();
@@ -284,18 +284,21 @@ void Plant::updateSteering() {
   (void)A;
 }
 
-// Broadphase once per step: for every contact volume the surfaces within 5 cm of its bounding
-// sphere (a volume moves millimetres within a step).
-// The contact broadphase, every 10th step: a surface counts as near a volume within 5 cm plus
-// 10 cm of travel (10 m/s for the 10 ms until the next update), so that no contact is missed.
+// The contact broadphase: for every contact volume the surfaces within 5 cm plus a travel
+// margin of its bounding sphere, recomputed once the volumes may have moved that margin. The
+// bound on any volume point's speed: the prismatic joints' speeds plus every revolute joint's
+// times 3 m (farther than any volume, a held broom's head included, is from any axis).
 void Plant::updateNear() {
-  constexpr int kEvery = 10;
-  constexpr double kMargin = 0.05 + 0.10;
-  if (near_age_ < kEvery && near_.size() == volumes_.size()) {
-    ++near_age_;
-    return;
+  constexpr double kTravel = 0.10, kLever = 3.0;
+  double v = 0;
+  for (int i = 0; i < model_.nu; ++i) {
+    double w = 0;
+    for (const auto& t : model_.terms[i]) w += t.coeff * qd_[t.coord];
+    v += std::abs(w) * (model_.joint_type[i] == JointType::Revolute ? kLever : 1.0);
   }
-  near_age_ = 1;
+  near_travel_ += 1.5 * v * params_.dt;  // 1.5: the velocity changes within a step
+  if (near_travel_ < kTravel && near_.size() == volumes_.size()) return;
+  near_travel_ = 1.5 * v * params_.dt;  // this step's own motion
   near_.assign(volumes_.size(), ~uint64_t(0));
   if (surfaces_.empty() || volumes_.empty()) return;
   forwardKinematics(model_, data_, q_);
@@ -303,7 +306,7 @@ void Plant::updateNear() {
     const auto& cv = volumes_[vi];
     const Vector3d a = data_.op[cv.body] + data_.oR[cv.body] * cv.a, b = data_.op[cv.body] + data_.oR[cv.body] * cv.b;
     const Vector3d c = 0.5 * (a + b);
-    const double rad = 0.5 * (b - a).norm() + cv.radius + kMargin;
+    const double rad = 0.5 * (b - a).norm() + cv.radius + 0.05 + kTravel;
     uint64_t m = 0;
     for (size_t si = 0; si < surfaces_.size() && si < 64; ++si) {
       const Surface& s = surfaces_[si];

@@ -132,7 +132,7 @@ class Plant {
   bool steer_limited_ = false;
   void updateSteering();
   std::vector<uint64_t> near_;  // per contact volume: surfaces within reach (bit mask)
-  int near_age_ = 1 << 30;      // steps since near_ was computed (large: stale)
+  double near_travel_ = INFINITY;  // bound on how far any volume moved since near_ [m]
   void updateNear();
   std::vector<Surface> surfaces_;
   std::vector<ContactVolume> volumes_;
