@@ -235,10 +235,17 @@ struct RowBasis {
     for (int k = from; k < count; ++k) {  // plain loops over the contiguous rows
       const double* Uk = U.data() + k * n;
       const double* Yk = Y.data() + k * n;
-      double d = 0.0;
-      for (Eigen::Index i = 0; i < n; ++i) d += up[i] * Yk[i];
-      const double ck = act[k] * d;
-      for (Eigen::Index i = 0; i < n; ++i) {
+      double d0 = 0.0, d1 = 0.0, d2 = 0.0, d3 = 0.0;  // four chains: the sum is not latency-bound
+      Eigen::Index i = 0;
+      for (; i + 4 <= n; i += 4) {
+        d0 += up[i] * Yk[i];
+        d1 += up[i + 1] * Yk[i + 1];
+        d2 += up[i + 2] * Yk[i + 2];
+        d3 += up[i + 3] * Yk[i + 3];
+      }
+      for (; i < n; ++i) d0 += up[i] * Yk[i];
+      const double ck = act[k] * ((d0 + d1) + (d2 + d3));
+      for (i = 0; i < n; ++i) {
         up[i] -= ck * Uk[i];
         yp[i] -= ck * Yk[i];
       }

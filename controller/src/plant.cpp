@@ -37,6 +37,7 @@ void Plant::setContactBodies(const std::vector<std::string>& names) {
     if (cv.name.rfind("tool_", 0) == 0) keep.push_back(cv);
   volumes_ = keep;
   near_travel_ = INFINITY;
+  end_valid_ = false;
   for (const auto& n : names)
     for (const auto& v : model_.volumes)
       if (v.name == n) {
@@ -69,6 +70,7 @@ void Plant::rebuildTools() {
     if (cv.name.rfind("tool_", 0) != 0) keep.push_back(cv);
   volumes_ = keep;
   near_travel_ = INFINITY;
+  end_valid_ = false;
   for (int s = 0; s < 2; ++s) {
     if (!has_tool_[s] || tools_[s].tip_radius <= 0) continue;
     const Frame& fr = model_.frames[tcp_frame_[s]];
@@ -80,10 +82,12 @@ void Plant::rebuildTools() {
 void Plant::addSurface(const Surface& s) {
   surfaces_.push_back(s);
   near_travel_ = INFINITY;
+  end_valid_ = false;
 }
 
 void Plant::setState(const VectorX& q, const VectorX& qd) {
   near_travel_ = INFINITY;
+  end_valid_ = false;
   q_ = q;
   qd_ = qd;
   base_vel_ = model_.n_base == 3 ? Vector3d(qd.head<3>()) : Vector3d::Zero();
@@ -224,8 +228,13 @@ void Plant::derivative(double t, const VectorX& q, const VectorX& qd, VectorX& q
       else if (q[i] < model_.lower[i])
         tau_total_[i] -= params_.end_stop_stiffness * (q[i] - model_.lower[i]) + params_.end_stop_damping * std::min(0.0, qd[i]);
     }
-  forwardKinematics(model_, data_, q);
-  if (!volumes_.empty() && !surfaces_.empty()) addContactForces(qd, record);
+  if (!record && end_valid_ && q == end_q_ && qd == end_qd_) {
+    tau_total_ += end_contact_tau_;  // data_ holds the kinematics at q already
+  } else {
+    end_valid_ = false;
+    forwardKinematics(model_, data_, q);
+    if (!volumes_.empty() && !surfaces_.empty()) addContactForces(qd, record);
+  }
   if (!pushes_.empty()) {
     for (const auto& p : pushes_)
       if (t < p.t_end) addPointForce(model_, data_, p.body, data_.op[p.body] + data_.oR[p.body] * p.point, p.force, tau_total_);
@@ -372,6 +381,10 @@ void Plant::step() {
     forwardKinematics(model_, data_, q_);
     tau_total_.setZero();
     addContactForces(qd_, true);
+    end_contact_tau_ = tau_total_;
+    end_q_ = q_;
+    end_qd_ = qd_;
+    end_valid_ = true;
     for (const auto& c : contacts_) {
       const int s = volumes_[c.volume].side;
       if (s < 0) continue;

@@ -133,6 +133,10 @@ class Plant {
   void updateSteering();
   std::vector<uint64_t> near_;  // per contact volume: surfaces within reach (bit mask)
   double near_travel_ = INFINITY;  // bound on how far any volume moved since near_ [m]
+  // the end of the last step: data_'s kinematics and the contact torque at (end_q_, end_qd_),
+  // which the next step's first stage reuses when its state is that one (no base impulse)
+  VectorX end_q_, end_qd_, end_contact_tau_;
+  bool end_valid_ = false;
   void updateNear();
   std::vector<Surface> surfaces_;
   std::vector<ContactVolume> volumes_;
