@@ -1,12 +1,15 @@
 #include "mission.hpp"
 
+#include <fcntl.h>
 #include <sys/resource.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <lcm/lcm-cpp.hpp>
 #include <deque>
@@ -1487,26 +1490,63 @@ void printMissionSummary(FILE* out, const json& r) {
 }
 
 int benchMission(const std::string& json_path) {
-  json runs = json::array();
+  // each mission three times (this machine's speed varies from run to run): the median run
+  // counts; the real-time factor is simulated over wall time, planning included
+  constexpr int kReps = 3;
+  json runs = json::array(), medians = json::array();
   double worst_rtf = INFINITY, rss = 0;
-  for (const char* cmd : {"wipe the kitchen window"}) {
-    MissionRequest req;
-    req.command = cmd;
-    req.progress = false;
-    const json r = runMission(req);
-    runs.push_back({{"command", cmd}, {"success", r["success"]}, {"sim_time_s", r["sim_time_s"]}, {"wall_time_s", r["wall_time_s"]},
-                    {"real_time_factor", r["real_time_factor"]}, {"planning_wall_time_s", r["planning_wall_time_s"]},
-                    {"simulation_real_time_factor", r["simulation_real_time_factor"]}, {"peak_rss_mb", r["peak_rss_mb"]}});
-    worst_rtf = std::min(worst_rtf, r["real_time_factor"].get<double>());
-    rss = std::max(rss, r["peak_rss_mb"].get<double>());
-    std::printf("chore bench mission: \"%s\" %s, %.1f s simulated in %.1f s wall: %.1fx real time (%.1f s of it planning;\n"
-                "  the simulation alone %.1fx), peak %.0f MB\n", cmd,
-                r["success"].get<bool>() ? "done" : "FAILED", r["sim_time_s"].get<double>(), r["wall_time_s"].get<double>(),
-                r["real_time_factor"].get<double>(), r["planning_wall_time_s"].get<double>(),
-                r["simulation_real_time_factor"].get<double>(), r["peak_rss_mb"].get<double>());
+  for (const char* cmd : {"wipe the kitchen window", "clean the mug"}) {
+    std::vector<json> reps;
+    for (int k = 0; k < kReps; ++k) {
+      // in a process of its own, as `chore run` (a second mission in one process does not
+      // repeat the first: OMPL's random seed is process-wide and set once)
+      char tmpl[] = "/tmp/chore_bench_XXXXXX";
+      const int fd = mkstemp(tmpl);
+      if (fd < 0) throw std::runtime_error("chore bench mission: cannot create a temporary file");
+      close(fd);
+      const pid_t pid = fork();
+      if (pid == 0) {
+        const int devnull = open("/dev/null", O_WRONLY);
+        if (devnull >= 0) dup2(devnull, 1), dup2(devnull, 2);
+        execl("/proc/self/exe", "chore", "run", cmd, "--quiet", "--json", tmpl, static_cast<char*>(nullptr));
+        _exit(127);
+      }
+      int status = 0;
+      if (pid < 0 || waitpid(pid, &status, 0) < 0 || !WIFEXITED(status) || WEXITSTATUS(status) > 1) {
+        unlink(tmpl);
+        throw std::runtime_error(std::string("chore bench mission: chore run \"") + cmd + "\" did not complete");
+      }
+      std::ifstream in(tmpl);
+      json r;
+      try {
+        in >> r;
+      } catch (const std::exception&) {
+        unlink(tmpl);
+        throw std::runtime_error(std::string("chore bench mission: no result from chore run \"") + cmd + "\"");
+      }
+      unlink(tmpl);
+      const json run = {{"command", cmd}, {"success", r["success"]}, {"sim_time_s", r["sim_time_s"]}, {"wall_time_s", r["wall_time_s"]},
+                        {"real_time_factor", r["real_time_factor"]}, {"planning_wall_time_s", r["planning_wall_time_s"]},
+                        {"simulation_real_time_factor", r["simulation_real_time_factor"]}, {"peak_rss_mb", r["peak_rss_mb"]},
+                        {"reason", r.value("reason", "")}, {"coverage", r["coverage"]}};
+      runs.push_back(run);
+      reps.push_back(run);
+      rss = std::max(rss, r["peak_rss_mb"].get<double>());
+      std::fprintf(stderr, "  %s, run %d: %.1f s wall\n", cmd, k + 1, r["wall_time_s"].get<double>());
+    }
+    std::sort(reps.begin(), reps.end(), [](const json& x, const json& y) { return x["wall_time_s"].get<double>() < y["wall_time_s"].get<double>(); });
+    const json& m = reps[kReps / 2];
+    medians.push_back(m);
+    worst_rtf = std::min(worst_rtf, m["real_time_factor"].get<double>());
+    std::printf("chore bench mission: \"%s\" %s, %.1f s simulated in %.2f s wall (median of %d; %.2f-%.2f): %.1fx real time\n"
+                "  (%.2f s of it planning; the simulation alone %.1fx), peak %.0f MB\n", cmd,
+                m["success"].get<bool>() ? "done" : "FAILED", m["sim_time_s"].get<double>(), m["wall_time_s"].get<double>(), kReps,
+                reps.front()["wall_time_s"].get<double>(), reps.back()["wall_time_s"].get<double>(), m["real_time_factor"].get<double>(),
+                m["planning_wall_time_s"].get<double>(), m["simulation_real_time_factor"].get<double>(), m["peak_rss_mb"].get<double>());
   }
-  const json out = {{"benchmark", "mission"}, {"runs", runs}, {"real_time_factor_min", worst_rtf}, {"peak_rss_mb", rss},
-                    {"targets", {{"real_time_factor_min", 20}, {"peak_rss_mb", 500}}}};
+  std::printf("  slowest: %.1fx real time (target 20x), peak %.0f MB (target 500 MB)\n", worst_rtf, rss);
+  const json out = {{"benchmark", "mission"}, {"repetitions", kReps}, {"runs", runs}, {"medians", medians}, {"real_time_factor_min", worst_rtf},
+                    {"peak_rss_mb", rss}, {"targets", {{"real_time_factor_min", 20}, {"peak_rss_mb", 500}}}};
   if (!json_path.empty()) writeJson(json_path, out);
   return 0;
 }

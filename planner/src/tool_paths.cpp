@@ -9,6 +9,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <thread>
 #include <map>
 #include <set>
 
@@ -408,6 +409,12 @@ ArmIk::ArmIk(const Model& model, const Vector3d& tool_tip, const Quaterniond& to
   t3_ = model_.coordId("torso_3");
 }
 
+ArmIk ArmIk::clone() const {
+  ArmIk c = *this;
+  c.data_ = std::make_shared<Data>(model_);
+  return c;
+}
+
 Vector3d ArmIk::toolPoint(const Vector3d& base, const VectorX& q0) const {
   Data& d = *data_;
   VectorX q = q0;
@@ -591,14 +598,14 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
   // the fraction of the sampled contact poses the arm reaches from base; only a candidate that
   // reaches all of them is ever used, so the first miss ends the count (quick) unless the full
   // figure is wanted for the failure's reason
-  auto score = [&](const Vector3d& base, bool quick) {
+  auto score = [&](const ArmIk& ikw, const Vector3d& base, bool quick) {
     int ok = 0;
     double margin = INFINITY;
-    VectorX seed = ik.home();
+    VectorX seed = ikw.home();
     const double n_sub = std::ceil(double(contact.size()) / stride);
     for (size_t k = 0; k < contact.size(); k += stride) {
       const ToolPose& tpz = path.poses[contact[k]];
-      const IkResult r = ik.solve(base, tpz.contact, tpz.q, seed);
+      const IkResult r = ikw.solve(base, tpz.contact, tpz.q, seed);
       if (r.ok && r.limit_margin >= min_margin) {
         ++ok;
         seed = r.q;
@@ -621,8 +628,18 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
           bool avoided = false;
           for (const auto& a : avoid) avoided |= (a.head<2>() - base.head<2>()).norm() < 0.25;
           if (avoided) continue;
-          cands.push_back(score(base, true));
+          cands.push_back({base, 0.0, 0.0});
         }
+  }
+  // the candidates scored on two threads, each with an IK of its own (a candidate's score does
+  // not depend on the others', so the result is the same as in one)
+  {
+    const ArmIk ik2 = ik.clone();
+    std::thread other([&] {
+      for (size_t c = 1; c < cands.size(); c += 2) cands[c] = score(ik2, cands[c].base, true);
+    });
+    for (size_t c = 0; c < cands.size(); c += 2) cands[c] = score(ik, cands[c].base, true);
+    other.join();
   }
   const auto better = [](const Cand& a, const Cand& b) {
     if (a.score != b.score) return a.score > b.score;
@@ -662,7 +679,7 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
   }
   // no candidate verified: the partial figures, for the reason and the best partial placement
   for (Cand& c : cands)
-    if (c.score < 0) c = score(c.base, false);
+    if (c.score < 0) c = score(ik, c.base, false);
   std::sort(cands.begin(), cands.end(), better);
   char buf[200];
   std::snprintf(buf, sizeof buf, "no base pose reaches every tool pose: best reaches %.0f %% of the sampled poses (%d candidates, %zu free)",

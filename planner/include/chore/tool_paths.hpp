@@ -75,6 +75,8 @@ class ArmIk {
   IkResult solve(const Eigen::Vector3d& base, const Eigen::Vector3d& p, const Eigen::Quaterniond& q,
                  const VectorX& seed) const;
   VectorX home() const;
+  // a copy with a workspace of its own (one per thread; copies otherwise share it)
+  ArmIk clone() const;
   // the left arm in its home posture in home() (the volume checks see it where the executive
   // holds it); off: at zero, inside the body's volumes (what the window placements were tuned on)
   void setLeftArmHome(bool on) { left_home_ = on; }
