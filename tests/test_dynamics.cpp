@@ -83,6 +83,7 @@ TEST(Dynamics, MassMatrixSymmetricPositiveDefinite) {
   }
 }
 
+// RNEA = M qdd + c + g; the Coriolis matrix; the controller's shortcuts after crba()
 TEST(Dynamics, RneaEqualsMqddPlusCPlusG) {
   const Model& m = robot();
   Data d(m);
@@ -98,24 +99,14 @@ TEST(Dynamics, RneaEqualsMqddPlusCPlusG) {
     MatrixX C;
     coriolisMatrix(m, d, q, qd, C);
     EXPECT_LT((C * qd - c).norm(), 1e-9 * (1.0 + c.norm()));
-  }
-}
-
-// The controller's shortcuts after crba(): gravity from the composite inertias, C(q, a) b in
-// world-frame passes, both equal to the body-frame RNEA's.
-TEST(Dynamics, GravityAndCoriolisAfterCrbaEqualTheRnea) {
-  const Model& m = robot();
-  Data d(m);
-  std::mt19937 rng(13);
-  for (int k = 0; k < 20; ++k) {
-    const VectorX q = randomQ(m, rng), qd = randomV(m.nq, rng, 2.0), b = randomV(m.nq, rng, 1.0);
-    const VectorX g = computeGravity(m, d, q);
+    // the controller's shortcuts after crba(): gravity from the composite inertias, C(q, qd) b
+    // in world-frame passes, both equal to the body-frame RNEA's
+    const VectorX b = randomV(m.nq, rng, 1.0);
     VectorX cb(m.nq), cb2(m.nq);
     coriolisTimes(m, d, q, qd, b, cb);
     crba(m, d, q);
-    const VectorX g2 = computeGravityAfterCrba(m, d);
+    EXPECT_LT((computeGravityAfterCrba(m, d) - g).norm(), 1e-10 * (1.0 + g.norm())) << "sample " << k;
     coriolisTimesAfterCrba(m, d, qd, b, cb2);
-    EXPECT_LT((g2 - g).norm(), 1e-10 * (1.0 + g.norm())) << "sample " << k;
     EXPECT_LT((cb2 - cb).norm(), 1e-10 * (1.0 + cb.norm())) << "sample " << k;
     EXPECT_GT(g.norm(), 1.0);  // not trivially zero
   }
