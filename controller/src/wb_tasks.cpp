@@ -666,23 +666,26 @@ class EnvCollisionTask : public CollisionTaskBase {
             d_min = std::min(d_min, lb);
             continue;
           }
-          // the signed distance of a convex set is convex along the segment: golden section
-          double lo = 0, hi = 1;
-          const double g = 0.6180339887498949;
-          double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
-          double f1 = boxSdf(al + x1 * (bl - al), ob.half), f2 = boxSdf(al + x2 * (bl - al), ob.half);
-          for (int it = 0; it < 28; ++it) {
-            if (f1 < f2) {
-              hi = x2, x2 = x1, f2 = f1, x1 = hi - g * (hi - lo), f1 = boxSdf(al + x1 * (bl - al), ob.half);
-            } else {
-              lo = x1, x1 = x2, f1 = f2, x2 = lo + g * (hi - lo), f2 = boxSdf(al + x2 * (bl - al), ob.half);
+          double t = 0, ft = boxSdf(al, ob.half);
+          if (!(al == bl)) {  // a sphere has nothing to search
+            // the signed distance of a convex set is convex along the segment: golden section
+            double lo = 0, hi = 1;
+            const double g = 0.6180339887498949;
+            double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
+            double f1 = boxSdf(al + x1 * (bl - al), ob.half), f2 = boxSdf(al + x2 * (bl - al), ob.half);
+            for (int it = 0; it < 28; ++it) {
+              if (f1 < f2) {
+                hi = x2, x2 = x1, f2 = f1, x1 = hi - g * (hi - lo), f1 = boxSdf(al + x1 * (bl - al), ob.half);
+              } else {
+                lo = x1, x1 = x2, f1 = f2, x2 = lo + g * (hi - lo), f2 = boxSdf(al + x2 * (bl - al), ob.half);
+              }
             }
+            const double f0 = ft, fe = boxSdf(bl, ob.half);
+            t = 0.5 * (lo + hi);
+            ft = boxSdf(al + t * (bl - al), ob.half);
+            if (f0 < ft) t = 0, ft = f0;
+            if (fe < ft) t = 1, ft = fe;
           }
-          double t = 0.5 * (lo + hi);
-          double ft = boxSdf(al + t * (bl - al), ob.half);
-          const double f0 = boxSdf(al, ob.half), fe = boxSdf(bl, ob.half);
-          if (f0 < ft) t = 0, ft = f0;
-          if (fe < ft) t = 1, ft = fe;
           const double dist = ft - v.radius;
           if (dist >= d0_) {
             d_min = std::min(d_min, dist);
