@@ -2,10 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <lcm/lcm-cpp.hpp>
 #include <nlohmann/json.hpp>
 
 #include "chore_msgs/plan_response_t.hpp"
+#include "mission.hpp"
 #include "planner_service.hpp"
 
 using namespace chore::cli;
@@ -76,4 +79,44 @@ TEST(PlannerService, AnswersRequestsOverLcm) {
   }
   EXPECT_EQ(client.got.back().status, int(chore_msgs::plan_response_t::STATUS_BAD_REQUEST));
   EXPECT_EQ(svc.served(), 5);
+  // a long-lived service plans each mission as a fresh process would: a request numbered 1
+  // starts a mission, and the random sequence over, so the first base request again (after
+  // others drew from OMPL's random numbers) gives the same bytes, with no wall-clock time in
+  // them; within a mission the sequence goes on, and another seed gives another path
+  EXPECT_FALSE(j1.contains("time_ms"));
+  base.goal[0] = 6.5;
+  base.request_id = 6;
+  const std::string later = ask(base).result_json;
+  EXPECT_NE(later, r1.result_json);
+  base.request_id = 1;
+  EXPECT_EQ(ask(base).result_json, r1.result_json);
+  base.seed = 4;
+  EXPECT_NE(ask(base).result_json, r1.result_json);
+}
+
+// Two missions in one process (what `chore serve` does with each command it gets): the second
+// plans, simulates and logs exactly what the first did, to the byte.
+TEST(PlannerService, SecondMissionInOneProcessRepeatsTheFirst) {
+  const std::string dir = std::string(CHORE_TEST_TMP);
+  const std::string kb = dir + "/service_mission_kb.sqlite";
+  std::remove(kb.c_str());
+  const std::string log = dir + "/service_mission.lcmlog";
+  auto once = [&](std::string* bytes) {
+    MissionRequest req;
+    req.command = "clean the mug";
+    req.kb_path = kb;
+    req.log_path = log;
+    req.progress = false;
+    const json r = runMission(req);
+    std::ifstream f(log, std::ios::binary);
+    *bytes = std::string((std::istreambuf_iterator<char>(f)), {});
+    return r;
+  };
+  std::string la, lb;
+  const json a = once(&la), b = once(&lb);
+  ASSERT_TRUE(a["success"].get<bool>()) << a.dump();
+  for (const char* k : {"success", "coverage", "max_contact_force", "sim_time_s", "phases", "detections", "replans"})
+    EXPECT_EQ(a[k], b[k]) << k;
+  EXPECT_GT(la.size(), 1000000u);
+  EXPECT_TRUE(la == lb) << "the two mission logs differ";
 }

@@ -1435,8 +1435,13 @@ json Mission::run() {
   out["kill_controller_at"] = req_.kill_controller_at;
   out["kb"] = kbp_;
   out["map"] = req_.map_path;
-  // the end of the mission on the bus and in the log: chore send, chore inspect and replay read it
-  publishOnly("summary", out);
+  // the end of the mission on the bus and in the log (chore send, chore inspect and replay read
+  // it): the outcome, a function of command, seed and inputs. This machine's wall-clock figures
+  // stay out of it, so that the same command and seed give the same log to the byte.
+  json logged = out;
+  for (const char* k : {"wall_time_s", "real_time_factor", "planning_wall_time_s", "simulation_real_time_factor", "peak_rss_mb"})
+    logged.erase(k);
+  publishOnly("summary", logged);
   for (int k = 0; k < 1000 && lcm_.handleTimeout(0) > 0; ++k) {  // delivered (and logged) now
   }
   return out;
@@ -1498,8 +1503,7 @@ int benchMission(const std::string& json_path) {
   for (const char* cmd : {"wipe the kitchen window", "clean the mug"}) {
     std::vector<json> reps;
     for (int k = 0; k < kReps; ++k) {
-      // in a process of its own, as `chore run` (a second mission in one process does not
-      // repeat the first: OMPL's random seed is process-wide and set once)
+      // in a process of its own, as `chore run`: its peak resident memory is the mission's
       char tmpl[] = "/tmp/chore_bench_XXXXXX";
       const int fd = mkstemp(tmpl);
       if (fd < 0) throw std::runtime_error("chore bench mission: cannot create a temporary file");

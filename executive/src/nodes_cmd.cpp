@@ -455,6 +455,12 @@ int cmdSend(int argc, char** argv) {
     }
   }
   if (!f.finished) return 1;
+  if (f.result.is_object() && f.result.contains("sim_time_s") && !f.result.contains("wall_time_s")) {
+    // the summary on the bus carries no wall-clock figures: the time this command took here
+    const double wall = std::chrono::duration<double>(Clock::now() - w0).count();
+    f.result["wall_time_s"] = wall;
+    f.result["real_time_factor"] = f.result["sim_time_s"].get<double>() / std::max(wall, 1e-9);
+  }
   if (f.result.is_object() && f.result.contains("phases")) printMissionSummary(json_path == "-" ? stderr : stdout, f.result);
   if (!json_path.empty()) writeJson(json_path, f.result);
   return f.exit_code;

@@ -190,7 +190,7 @@ json planBaseJson(const BasePlanRequest& req, const std::string& map_path, unsig
 }
 
 json planToolJson(const std::string& chore, std::string target, const std::string& map_path,
-                  const std::string& kb_path, bool place_only, const std::vector<Eigen::Vector3d>& avoid) {
+                  const std::string& kb_path, bool place_only, const std::vector<Eigen::Vector3d>& avoid, unsigned rng_seed) {
   kb::KnowledgeBase kb(kb_path);
   const kb::ResolvedChore rc = kb.resolve(chore);
   if (target.empty()) {
@@ -304,7 +304,7 @@ json planToolJson(const std::string& chore, std::string target, const std::strin
             ready = pre + d * out;
             break;
           }
-        const ToolMotion tm = approach ? planToolMotion(m, ready, pre, 0.04, reach, g_seed) : planToolMotion(m, pre, ready, 0.04, reach, g_seed);
+        const ToolMotion tm = approach ? planToolMotion(m, ready, pre, 0.04, reach, rng_seed) : planToolMotion(m, pre, ready, 0.04, reach, rng_seed);
         json pts = json::array();
         for (const auto& x : tm.points) pts.push_back(poseJson(x));
         // the last (first) straight piece to the surface is in contact by design
@@ -365,7 +365,7 @@ int planTool(int argc, char** argv, bool place_only) {
     } else throw UsageError(std::string("chore plan ") + argv[2] + ": unknown option '" + a + "'");
   }
   if (chore.empty()) throw UsageError(std::string("chore plan ") + argv[2] + ": --chore CHORE is required");
-  const json j = planToolJson(chore, target, map_path, kb_path, place_only);
+  const json j = planToolJson(chore, target, map_path, kb_path, place_only, {}, g_seed);
   if (!json_path.empty()) writeJson(json_path, j);
   std::ostream& o = json_path == "-" ? std::cerr : std::cout;
   char buf[400];

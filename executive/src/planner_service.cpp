@@ -34,6 +34,10 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
   }
   res.request_id = req.request_id;
   res.utime = req.utime;
+  // an executive numbers its requests from 1 in every mission: a first request starts the
+  // random sequence over, so a mission in a long-lived service plans as it would in a process of
+  // its own (`chore run`)
+  if (req.request_id == 1) planner::restartRandomSequence(req.seed > 0 ? static_cast<unsigned>(req.seed) : 1u);
   try {
     json j;
     if (req.kind == "base") {
@@ -51,12 +55,17 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
     } else if (req.kind == "place" || req.kind == "tool") {
       std::vector<Eigen::Vector3d> avoid;
       for (int k = 0; k < req.n_avoid; ++k) avoid.emplace_back(req.avoid[k][0], req.avoid[k][1], req.avoid[k][2]);
-      j = planToolJson(req.chore, req.target, req.map, kb_path_, req.kind == "place", avoid);
+      j = planToolJson(req.chore, req.target, req.map, kb_path_, req.kind == "place", avoid,
+                       req.seed > 0 ? static_cast<unsigned>(req.seed) : 1u);
     } else {
       throw UsageError("unknown request kind '" + req.kind + "' (base, place, tool)");
     }
     res.status = j["success"].get<bool>() ? chore_msgs::plan_response_t::STATUS_OK : chore_msgs::plan_response_t::STATUS_NO_PLAN;
     res.reason = j.value("reason", "");
+    // the answer is a function of the request: the wall-clock planning time stays out of it, so
+    // a mission log is the same bytes for the same command and seed (the executive reports the
+    // time it waited for plans as planning_wall_time_s)
+    j.erase("time_ms");
     res.result_json = j.dump();
   } catch (const planner::PlannerError& e) {
     res.status = e.kind == planner::PlannerError::Input ? chore_msgs::plan_response_t::STATUS_BAD_REQUEST

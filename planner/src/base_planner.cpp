@@ -187,6 +187,14 @@ bool g_seeded = false;
 
 }  // namespace
 
+// OMPL 1.5 re-seeds its seed generator on every RNG::setSeed, also after RNGs exist (it logs an
+// error about it, silenced here): the sequence of seeds the next RNGs get starts over.
+void restartRandomSequence(unsigned seed) {
+  ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
+  ompl::RNG::setSeed(seed == 0 ? 1u : seed);
+  g_seeded = true;
+}
+
 namespace {
 
 ob::PlannerPtr makePlanner(const std::string& name, const ob::SpaceInformationPtr& si) {

@@ -129,8 +129,12 @@ struct BasePlan {
 };
 
 // Plans with OMPL; seed makes the result reproducible (OMPL's RNG is seeded once, before any
-// planner exists, from the first seed a process uses).
+// planner exists, from the first seed a process uses; later plans draw on from that sequence).
 BasePlan planBase(const CollisionChecker& checker, const BasePlanRequest& req, unsigned seed);
+// Restarts the random sequence every OMPL planner of this process draws from, as if the process
+// were fresh and its first plan had this seed: a long-lived service calls it when a new mission
+// starts, so that each mission plans what the same mission in its own process would.
+void restartRandomSequence(unsigned seed);
 // OMPL's Benchmark over one query and several planners, saved in OMPL's benchmark log format
 // (ompl_benchmark_statistics.py reads it).
 void writeOmplBenchmark(const CollisionChecker& checker, const BasePlanRequest& req,
