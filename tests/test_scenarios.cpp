@@ -41,6 +41,11 @@ TEST(Scenarios, Planar4Stability) {
   EXPECT_LT(s["S2_max_increase_after_S1_below_1e-5"].get<double>(), 1e-6 * s["S_start"][1].get<double>());
   EXPECT_LT(s["S3_max_increase_after_S2_below_1e-5"].get<double>(), 1e-6);
   for (int l = 0; l < 3; ++l) EXPECT_LT(s["final_level_err"][l].get<double>(), 1e-3);
+  // on Fig. 5.18's scale S_2 and S_3 fall from the 1 % gates on: their rises after it add up to
+  // under 1 % of the level's start; each rise is the coupling term of (5.65)
+  EXPECT_LT(s["S2_total_rise_after_S1_below_1pct_fraction"].get<double>(), 0.01);
+  EXPECT_LT(s["S3_total_rise_after_S2_below_1pct_fraction"].get<double>(), 0.01);
+  for (int l = 0; l < 3; ++l) EXPECT_LT(s["rise_beyond_coupling_fraction"][l].get<double>(), 1e-4) << l;
   const json s3 = sim("planar4-stability --set sim=3")["summary"];
   EXPECT_TRUE(s3["converged"].get<bool>());
   const json nomu = sim("planar4-stability --set sim=2 --set tau_mu=false")["summary"];

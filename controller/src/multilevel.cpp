@@ -58,8 +58,10 @@ MultiLevelOutput multiLevelCompliance(const std::vector<Level>& levels, const Ma
   out.Lambda.resize(r);
   out.S.resize(r);
   out.tau_p.resize(r);
+  out.w.resize(r);
   for (size_t i = 0; i < r; ++i) {
     out.v[i] = Jbar[i] * qd;
+    out.w[i] = levels[i].J * (Z[i].transpose() * out.v[i]);
     out.Lambda[i] = Z[i] * M * Z[i].transpose();  // (5.56)
     out.S[i] = 0.5 * out.v[i].dot(out.Lambda[i] * out.v[i]) + levels[i].V;  // (5.64)
     const VectorX F = levels[i].grad + levels[i].D * (levels[i].J * qd);

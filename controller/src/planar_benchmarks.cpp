@@ -198,6 +198,16 @@ StabilityRun runPlanar4Stability(int sim, bool with_mu, double duration) {
                               : std::array<double, 3>{(S[0] - S_prev[0]) / dt, (S[1] - S_prev[1]) / dt, (S[2] - S_prev[2]) / dt});
     S_prev = S;
     run.err.push_back({e1.norm(), std::abs(e2), std::abs(e3)});
+    std::array<double, 3> s565{}, s567{}, cpl{};
+    for (int l = 0; l < 3; ++l) {
+      const VectorX xd_l = L[l].J * qd, F = L[l].grad + L[l].D * xd_l, &w = o.w[l];
+      s565[l] = -w.dot(F) + L[l].grad.dot(xd_l);  // (5.65), free motion
+      s567[l] = -w.dot(L[l].D * w);                 // (5.67)
+      cpl[l] = (L[l].grad - L[l].D * w).dot(xd_l - w);
+    }
+    run.Sdot_565.push_back(s565);
+    run.Sdot_567.push_back(s567);
+    run.coupling.push_back(cpl);
     run.final_err = run.err.back();
     if (k == steps) break;
     const VectorX tau = computeGravity(m, d, q) + o.tau;
@@ -209,6 +219,42 @@ StabilityRun runPlanar4Stability(int sim, bool with_mu, double duration) {
     plant.step();
   }
   return run;
+}
+
+StorageTerms storageTerms(const StabilityRun& r) {
+  StorageTerms e;
+  if (r.S.size() < 2) return e;
+  const double dt = r.t[1] - r.t[0];
+  size_t g = 0;
+  while (g < r.S.size() && r.S[g][0] >= 1e-5 * r.S[0][0]) ++g;
+  std::array<double, 3> err{}, rise{};
+  for (size_t k = 0; k + 1 < r.S.size(); ++k)
+    for (int l = 0; l < 3; ++l) {
+      const double fd = (r.S[k + 1][l] - r.S[k][l]) / dt, an = 0.5 * (r.Sdot_565[k][l] + r.Sdot_565[k + 1][l]);
+      const double c = 0.5 * (r.coupling[k][l] + r.coupling[k + 1][l]);
+      err[l] = std::max(err[l], std::abs(fd - an));
+      e.sdot_max[l] = std::max(e.sdot_max[l], std::abs(an));
+      if (fd > 0) rise[l] = std::max(rise[l], fd - c);  // the (5.67) part is <= 0
+      e.coupling_max[l] = std::max(e.coupling_max[l], std::abs(r.coupling[k][l]));
+      if (k >= g) e.coupling_max_converged[l] = std::max(e.coupling_max_converged[l], std::abs(r.coupling[k][l]));
+    }
+  for (int l = 0; l < 3; ++l) {
+    e.fd_error[l] = err[l] / std::max(e.sdot_max[l], 1e-300);
+    e.unexplained_rise[l] = rise[l] / std::max(e.sdot_max[l], 1e-300);
+  }
+  return e;
+}
+
+double totalIncreaseAfter(const StabilityRun& r, int level, int gate, double fraction) {
+  size_t k0 = r.S.size();
+  for (size_t k = 0; k < r.S.size(); ++k)
+    if (r.S[k][gate] < fraction * r.S[0][gate]) {
+      k0 = k + 1;
+      break;
+    }
+  double sum = 0;
+  for (size_t k = std::max<size_t>(k0, 1); k < r.S.size(); ++k) sum += std::max(0.0, r.S[k][level] - r.S[k - 1][level]);
+  return sum;
 }
 
 double maxIncreaseAfter(const StabilityRun& r, int level, int gate, double fraction) {

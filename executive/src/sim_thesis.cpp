@@ -156,6 +156,16 @@ json planar4Stability(const SimRequest& req) {
   };
   s["S2_monotone_once_S1_below_fraction"] = monotone_gate(1, 0);
   s["S3_monotone_once_S2_below_fraction"] = monotone_gate(2, 1);
+  // the rises after the 1 % gates, summed, as a fraction of the level's start (Fig. 5.18's scale)
+  s["S2_total_rise_after_S1_below_1pct_fraction"] = totalIncreaseAfter(r, 1, 0, 0.01) / std::max(r.S[0][1], 1e-300);
+  s["S3_total_rise_after_S2_below_1pct_fraction"] = totalIncreaseAfter(r, 2, 1, 0.01) / std::max(r.S[0][2], 1e-300);
+  // (5.65)-(5.67): dS_i/dt against the thesis's terms; rises are the coupling through the higher
+  // levels' velocities, which vanishes once they stopped
+  const StorageTerms st = storageTerms(r);
+  s["Sdot_vs_5_65_error_fraction"] = st.fd_error;
+  s["rise_beyond_coupling_fraction"] = st.unexplained_rise;
+  s["coupling_max_W"] = st.coupling_max;
+  s["coupling_max_after_S1_below_1e-5_W"] = st.coupling_max_converged;
   const double s0 = r.S[0][0] + r.S[0][1] + r.S[0][2], s1 = r.S.back()[0] + r.S.back()[1] + r.S.back()[2];
   s["energy_ratio_end"] = s1 / s0;
   s["converged"] = r.finite && s1 < 0.1 * s0;

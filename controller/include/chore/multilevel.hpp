@@ -28,6 +28,7 @@ struct MultiLevelOutput {
   std::vector<MatrixX> Lambda;    // Lambda_i
   std::vector<double> S;          // storage function per level (5.64)
   std::vector<VectorX> tau_p;     // projected torque per level
+  std::vector<VectorX> w;         // J_i Z_i^T v_i: the level's task velocity from its own v_i (5.66)
 };
 
 // jacobians(q) must return the levels' Jacobians at q (for Jbar-dot); C is C(q, qd).

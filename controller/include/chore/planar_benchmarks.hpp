@@ -33,10 +33,24 @@ ProjectorRun runPlanar4Projectors(ProjectorKind kind, double duration = 4.0);
 struct StabilityRun {
   std::vector<double> t;
   std::vector<std::array<double, 3>> S, Sdot, err;
+  // per sample, from the state: dS_i/dt by (5.65); its part (5.67), -w_i^T D_i w_i with
+  // w_i = J_i Z_i^T v_i, which is all of it within A_{i-1}; and the rest, the coupling
+  // (grad_i - D_i w_i)^T (J_i qdot - w_i) through the higher levels' velocities
+  std::vector<std::array<double, 3>> Sdot_565, Sdot_567, coupling;
   std::array<double, 3> final_err{};
   bool finite = true;
 };
 StabilityRun runPlanar4Stability(int sim, bool with_mu = true, double duration = 5.0);
+// How the run's storage functions follow (5.65)-(5.67), per level: fd_error, the largest
+// |(S(k+1) - S(k))/dt - mean (5.65)| over max |dS/dt|; unexplained_rise, the largest rise rate
+// beyond the coupling term over max |dS/dt|; the coupling's largest |value| over the run and
+// after S_1 fell below 1e-5 of its start.
+struct StorageTerms {
+  std::array<double, 3> fd_error{}, sdot_max{}, unexplained_rise{}, coupling_max{}, coupling_max_converged{};
+};
+StorageTerms storageTerms(const StabilityRun& r);
+// the sum of all one-step increases of S_level after S_gate fell below fraction of its start
+double totalIncreaseAfter(const StabilityRun& r, int level, int gate, double fraction);
 // largest one-step increase of S_level after the first sample where S_gate fell below
 // fraction * S_gate(0); gate < 0: from the start
 double maxIncreaseAfter(const StabilityRun& r, int level, int gate, double fraction = 0.01);
