@@ -94,6 +94,67 @@ TEST(PlannerService, AnswersRequestsOverLcm) {
   EXPECT_NE(ask(base).result_json, r1.result_json);
 }
 
+// A prepared request (plan_request_t::prepare) is planned on another thread and answered
+// nothing; the same request later gets that plan, the same bytes it would get unprepared. Another
+// request in between waits for the prepared one (the random numbers keep their order).
+TEST(PlannerService, PreparedRequestIsAnsweredLaterWithTheSamePlan) {
+  const std::string kb = std::string(CHORE_TEST_TMP) + "/service_prepare_kb.sqlite";
+  std::remove(kb.c_str());
+  lcm::LCM lcm("memq://");
+  ASSERT_TRUE(lcm.good());
+  PlannerService svc(lcm, kb);
+  Client client;
+  lcm.subscribe(kPlanResponseChannel, &Client::on, &client);
+  auto send = [&](chore_msgs::plan_request_t r) {
+    r.version = chore_msgs::plan_request_t::VERSION;
+    lcm.publish(kPlanRequestChannel, &r);
+    while (lcm.handleTimeout(0) > 0) {
+    }
+  };
+  chore_msgs::plan_request_t base{};
+  base.request_id = 1;  // a mission's first request: the random sequence starts over
+  base.kind = "base";
+  base.has_goal = 1;
+  base.goal[0] = 6.5, base.goal[1] = 6.5, base.goal[2] = 0;
+  base.seed = 1;
+  chore_msgs::plan_request_t tool{};
+  tool.request_id = 2;
+  tool.kind = "tool";
+  tool.chore = "wipe_window";
+  tool.target = "living_window";
+  tool.seed = 1;
+  // unprepared
+  send(base);
+  send(tool);
+  ASSERT_EQ(client.got.size(), 2u);
+  const chore_msgs::plan_response_t plain = client.got.back();
+  ASSERT_EQ(plain.status, int(chore_msgs::plan_response_t::STATUS_OK)) << plain.reason;
+  // prepared after the first answer, then asked for (under another id)
+  send(base);
+  chore_msgs::plan_request_t prep = tool;
+  prep.request_id = 0;
+  prep.prepare = 1;
+  send(prep);
+  EXPECT_EQ(client.got.size(), 3u);  // no answer to the preparation
+  tool.request_id = 9;
+  send(tool);
+  ASSERT_EQ(client.got.size(), 4u);
+  EXPECT_EQ(client.got.back().request_id, 9);
+  EXPECT_EQ(client.got.back().result_json, plain.result_json);
+  // a different request after a preparation gets its own answer
+  send(base);
+  send(prep);
+  chore_msgs::plan_request_t other = tool;
+  other.kind = "place";
+  other.request_id = 10;
+  send(other);
+  ASSERT_EQ(client.got.size(), 6u);
+  EXPECT_EQ(client.got.back().request_id, 10);
+  const json jo = json::parse(client.got.back().result_json);
+  EXPECT_FALSE(jo.contains("path"));  // a placement, not the prepared tool plan
+  EXPECT_TRUE(jo["placement"]["success"].get<bool>());
+}
+
 // Two missions in one process (what `chore serve` does with each command it gets): the second
 // plans, simulates and logs exactly what the first did, to the byte.
 TEST(PlannerService, SecondMissionInOneProcessRepeatsTheFirst) {

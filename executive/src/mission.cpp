@@ -486,6 +486,28 @@ class Mission {
       std::fprintf(stderr, "%s[%7.2f s] %-10s %s %s\n", tty_ ? "\r" : "", t_ - t_start_, phase_name_.c_str(), type.c_str(), detail.dump().c_str());
     }
   }
+  // The chore's first tool plan, asked for ahead (plan_request_t::prepare): the planner works on
+  // it while the robot fetches the tool; planTool's request, the same one, gets it then. Sent
+  // after the mission's first answer (which starts the planner's random sequence), unanswered.
+  chore_msgs::plan_request_t toolRequest() const {
+    chore_msgs::plan_request_t r{};
+    r.kind = "tool";
+    r.chore = chore_;
+    r.target = target_name_;
+    return r;
+  }
+  void prepareToolPlan() {
+    chore_msgs::plan_request_t r = toolRequest();
+    r.version = chore_msgs::plan_request_t::VERSION;
+    r.utime = now_us_;
+    r.request_id = 0;
+    r.seed = req_.seed;
+    r.map = map_path_;
+    r.n_avoid = 0;
+    r.prepare = 1;
+    lcm_.publish(kPlanRequestChannel, &r);
+    sent();
+  }
   // planner request through LCM; the service answers within the same dispatch
   json plan(chore_msgs::plan_request_t r, std::string* why) {
     r.version = chore_msgs::plan_request_t::VERSION;
@@ -950,6 +972,8 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal) {
   r.has_goal = 1;
   std::string why;
   json p = plan(r, &why);
+  if (name == "fetch_tool" && !p.is_null() && std::find(rc_.steps.begin(), rc_.steps.end(), "drive") != rc_.steps.end())
+    prepareToolPlan();
   // The base ended a floor stroke closer to the furniture than the driving footprint allows (the
   // strokes check the platform alone): back out first, straight, to the nearest pose (behind
   // first) from which the planner finds a path.
@@ -1145,10 +1169,7 @@ json Mission::run() {
   surface_n_ = n.norm() > 0 ? Vector3d(n.normalized()) : Vector3d::UnitZ();
   auto planTool = [&](bool replan) {
     phaseBegin(replan ? "replan" : "plan");
-    chore_msgs::plan_request_t r{};
-    r.kind = "tool";
-    r.chore = chore_;
-    r.target = target_name_;
+    chore_msgs::plan_request_t r = toolRequest();
     for (const auto& b : failed_bases) r.avoid.push_back({b.x(), b.y(), b.z()});
     std::string why;
     plan_tool = plan(r, &why);

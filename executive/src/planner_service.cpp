@@ -18,7 +18,24 @@ PlannerService::PlannerService(lcm::LCM& lcm, std::string kb_path) : lcm_(lcm), 
   sub_ = lcm_.subscribe(kPlanRequestChannel, &PlannerService::onRequest, this);
 }
 
-PlannerService::~PlannerService() { lcm_.unsubscribe(sub_); }
+PlannerService::~PlannerService() {
+  lcm_.unsubscribe(sub_);
+  finishPrepared();
+}
+
+namespace {
+
+// what identifies a request's plan: everything but its id, time and the prepare flag
+std::vector<uint8_t> requestKey(chore_msgs::plan_request_t r) {
+  r.request_id = 0;
+  r.utime = 0;
+  r.prepare = 0;
+  std::vector<uint8_t> b(static_cast<size_t>(r.getEncodedSize()));
+  r.encode(b.data(), 0, static_cast<int>(b.size()));
+  return b;
+}
+
+}  // namespace
 
 void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&) {
   chore_msgs::plan_request_t req;
@@ -32,12 +49,44 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
     lcm_.publish(kPlanResponseChannel, &res);
     return;
   }
-  res.request_id = req.request_id;
-  res.utime = req.utime;
   // an executive numbers its requests from 1 in every mission: a first request starts the
   // random sequence over, so a mission in a long-lived service plans as it would in a process of
   // its own (`chore run`)
+  finishPrepared();  // whatever comes next, the prepared plan drew its random numbers before it
   if (req.request_id == 1) planner::restartRandomSequence(req.seed > 0 ? static_cast<unsigned>(req.seed) : 1u);
+  if (req.prepare) {
+    prepared_key_ = requestKey(req);
+    prepared_thread_ = std::thread([this, req] {
+      try {
+        prepared_ = answer(req);
+      } catch (...) {  // answer() reports what it knows; anything else is a failed plan
+        prepared_ = chore_msgs::plan_response_t{};
+        prepared_.version = chore_msgs::plan_response_t::VERSION;
+        prepared_.status = chore_msgs::plan_response_t::STATUS_NO_PLAN;
+        prepared_.reason = "planner error";
+      }
+    });
+    return;
+  }
+  const std::vector<uint8_t> key = requestKey(req);
+  if (!prepared_key_.empty() && key == prepared_key_) {
+    res = prepared_;  // planned while the client did other things
+  } else {
+    res = answer(req);
+  }
+  prepared_key_.clear();
+  res.request_id = req.request_id;
+  res.utime = req.utime;
+  ++served_;
+  lcm_.publish(kPlanResponseChannel, &res);
+}
+
+
+chore_msgs::plan_response_t PlannerService::answer(const chore_msgs::plan_request_t& req) const {
+  chore_msgs::plan_response_t res{};
+  res.version = chore_msgs::plan_response_t::VERSION;
+  res.request_id = req.request_id;
+  res.utime = req.utime;
   try {
     json j;
     if (req.kind == "base") {
@@ -75,8 +124,7 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
     res.status = chore_msgs::plan_response_t::STATUS_BAD_REQUEST;
     res.reason = e.what();
   }
-  ++served_;
-  lcm_.publish(kPlanResponseChannel, &res);
+  return res;
 }
 
 }  // namespace chore::cli

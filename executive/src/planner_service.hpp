@@ -4,6 +4,10 @@
 #include <lcm/lcm-cpp.hpp>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
+#include <vector>
+
+#include "chore_msgs/plan_response_t.hpp"
 
 #include "chore_msgs/plan_request_t.hpp"
 
@@ -21,10 +25,19 @@ class PlannerService {
 
  private:
   void onRequest(const lcm::ReceiveBuffer* rb, const std::string& channel);
+  chore_msgs::plan_response_t answer(const chore_msgs::plan_request_t& req) const;
   lcm::LCM& lcm_;
   std::string kb_path_;
   lcm::Subscription* sub_ = nullptr;
   long served_ = 0;
+  // a prepared request (plan_request_t::prepare): its key (the encoded request without id, time
+  // and the prepare flag), the thread planning it and the answer it leaves
+  std::vector<uint8_t> prepared_key_;
+  std::thread prepared_thread_;
+  chore_msgs::plan_response_t prepared_;
+  void finishPrepared() {
+    if (prepared_thread_.joinable()) prepared_thread_.join();
+  }
 };
 
 }  // namespace chore::cli
