@@ -223,8 +223,26 @@ struct RowBasis {
   void append(const Eigen::Ref<const Eigen::RowVectorXd, 0, Eigen::InnerStride<>>& row, double a, int from, bool dynamic, const wb::Ctx& c) {
     if (a <= 0 || count >= U.rows()) return;
     u = row.transpose();
-    if (dynamic) c.minv(u, y);
-    else y = u;
+    if (dynamic) {
+      // a joint task's row is a unit vector e_i: Mbar^-1 e_i is a column of Mbar^-1, the same
+      // numbers the product gives (the other terms are exact zeros), without its n^2 work
+      Eigen::Index one = -1;
+      bool unit = true;
+      for (Eigen::Index i = 0; i < u.size() && unit; ++i)
+        if (u[i] != 0.0) {
+          if (u[i] == 1.0 && one < 0) one = i;
+          else unit = false;
+        }
+      if (unit && one >= 0 && (one < c.nb || c.minv_qq)) {
+        y.setZero();
+        if (one < c.nb) y[one] = 1.0 / c.adm_mass[one];
+        else y.tail(c.nu) = c.minv_qq->col(one - c.nb);
+      } else {
+        c.minv(u, y);
+      }
+    } else {
+      y = u;
+    }
     const double orig = u.dot(y);
     if (!(orig > 1e-18)) return;
     // modified Gram-Schmidt, in priority order: with fractional activations the rows before are
