@@ -199,7 +199,7 @@ struct ControllerNode::Impl {
   bool have_state = false;
   bool pending_config = false;
   ControllerConfig pending;
-  long dropped = 0, cycles = 0, commands = 0;
+  long dropped = 0, cycles = 0, commands = 0, statuses = 0;
   double next_status_t = 0, V_last = 0, V_inc_max = 0;
   bool have_V = false;
   int8_t health = chore_msgs::controller_status_t::HEALTH_NO_CONFIG;
@@ -377,7 +377,7 @@ struct ControllerNode::Impl {
     status.E_kin = o.E_kin;
     for (int i = 0; i < 3; ++i) status.base_vel_des[i] = o.base_vel_des[i];
     const int len = status.encode(buf.data(), 0, static_cast<int>(buf.size()));
-    if (len > 0) lcm.publish(channels::kStatus, buf.data(), len);
+    if (len > 0 && lcm.publish(channels::kStatus, buf.data(), len) == 0) ++statuses;
   }
 };
 
@@ -388,6 +388,7 @@ ControllerNode::~ControllerNode() {
 long ControllerNode::droppedMessages() const { return impl_->dropped; }
 long ControllerNode::cycles() const { return impl_->cycles; }
 long ControllerNode::commandsPublished() const { return impl_->commands; }
+long ControllerNode::statusPublished() const { return impl_->statuses; }
 const WholeBodyController& ControllerNode::controller() const { return impl_->ctrl; }
 
 // ---------------------------------------------------------------------------------------
@@ -399,7 +400,7 @@ struct PlantNode::Impl {
   chore_msgs::joint_command_t cmd;
   std::vector<uint8_t> buf;
   VectorX tau;
-  long dropped = 0, seq = 0;
+  long dropped = 0, seq = 0, contacts_sent = 0;
   int64_t cmd_seq = -1;
   bool have_cmd = false;
   std::vector<lcm::Subscription*> subs;
@@ -505,7 +506,7 @@ struct PlantNode::Impl {
         c.force.push_back({ci.force_w.x(), ci.force_w.y(), ci.force_w.z()});
       }
       c.n = static_cast<int32_t>(c.volume.size());
-      lcm.publish(channels::kContacts, &c);
+      if (lcm.publish(channels::kContacts, &c) == 0) ++contacts_sent;
     }
     return sent;
   }
@@ -516,6 +517,7 @@ PlantNode::~PlantNode() {
   for (auto* s : impl_->subs) impl_->lcm.unsubscribe(s);
 }
 bool PlantNode::publishState() { return impl_->publish(); }
+long PlantNode::contactsPublished() const { return impl_->contacts_sent; }
 long PlantNode::droppedMessages() const { return impl_->dropped; }
 bool PlantNode::haveCommand() const { return impl_->have_cmd; }
 int64_t PlantNode::lastStateSeq() const { return impl_->seq - 1; }

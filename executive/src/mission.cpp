@@ -392,7 +392,7 @@ class Mission {
     m.type = type;
     m.phase = phase_name_;
     m.detail_json = detail.dump();
-    lcm_.publish(kEventChannel, &m);
+    ++published_, lcm_.publish(kEventChannel, &m);
     sent();
   }
   // contacts of the arm and body (not the tool tip) that the map does not explain
@@ -507,7 +507,7 @@ class Mission {
     r.map = map_path_;
     r.n_avoid = 0;
     r.prepare = 1;
-    lcm_.publish(kPlanRequestChannel, &r);
+    ++published_, lcm_.publish(kPlanRequestChannel, &r);
     sent();
   }
   // planner request through LCM; the service answers within the same dispatch
@@ -521,7 +521,7 @@ class Mission {
     pending_id_ = r.request_id;
     have_plan_ = false;
     const auto w0 = std::chrono::steady_clock::now();
-    lcm_.publish(kPlanRequestChannel, &r);
+    ++published_, lcm_.publish(kPlanRequestChannel, &r);
     sent();
     if (planner_) {  // in process: the service answers within the same dispatch
       for (int k = 0; k < 1000 && !have_plan_; ++k) lcm_.handleTimeout(0);
@@ -653,7 +653,7 @@ class Mission {
   void publish(const ControllerConfig& c) {
     chore_msgs::controller_config_t m = configToMsg(c);
     m.utime = now_us_;
-    lcm_.publish(channels::kConfig, &m);
+    ++published_, lcm_.publish(channels::kConfig, &m);
     sent();
     last_config_ = c;
   }
@@ -669,7 +669,7 @@ class Mission {
       const Vector3d com = v3(tool_.at("com")), tip = v3(tool_.at("tcp_offset"));
       for (int i = 0; i < 3; ++i) m.com[i] = com[i], m.tip[i] = tip[i];
       m.tip_radius = side == kRight ? 0.02 : 0.0;
-      lcm_.publish(channels::kTool, &m);
+      ++published_, lcm_.publish(channels::kTool, &m);
     sent();
     }
   }
@@ -803,6 +803,7 @@ class Mission {
   json events_ = json::array(), detections_ = json::array(), decisions_ = json::array(), phases_ = json::array();
   int replans_ = 0;
   double planning_wall_ = 0;
+  long published_ = 0, published_drained_ = -1;  // messages the executive published; at the last drain
   json replan_list_ = json::array();
   bool tty_ = isatty(STDERR_FILENO);
   double next_progress_ = 0, next_progress_event_ = 0, t_start_ = 0, next_line_t_ = 0;
@@ -822,16 +823,27 @@ void Mission::step() {
     t_ = steps_ * missionPlantParams().dt;
   } else if (plant_) {
     now_us_ = std::llround(t_ * 1e6);
-    // In process (memq) every handle() answers one queued message; a select before each is a
-    // system call that would find what is known: the state is queued (the executive subscribes
-    // to it, so memq keeps it), and so is the command the controller answered it with (the
-    // executive subscribes to that too). The rest (status, events, plans) is drained as usual.
-    const long cmds = ctrl_ ? ctrl_->commandsPublished() : 0;
+    // In process (memq) every handle() answers one queued message, and a select before each
+    // is a system call (an expensive one in this VM) that would find what is known. Queued are
+    // (memq keeps what has a subscriber; the executive subscribes to all four): the state and
+    // the contact message the plant sent with it, and what the controller sent while handling
+    // them (the command, the 100 Hz status). Those are handled one by one, counted. Anything
+    // else (the executive's own events, configurations, plans: it counts what it publishes) is
+    // drained with selects as before.
+    auto published = [&] { return (ctrl_ ? ctrl_->commandsPublished() + ctrl_->statusPublished() : 0) + pnode_->contactsPublished(); };
+    long before = published();
     if (pnode_->publishState()) {
-      lcm_.handle();
-      if (ctrl_ && ctrl_->commandsPublished() > cmds) lcm_.handle();
+      long queued = 1 + published() - before;
+      while (queued > 0) {
+        before = published();
+        lcm_.handle();
+        queued += published() - before - 1;
+      }
     }
-    while (lcm_.handleTimeout(0) > 0) {
+    if (published_ != published_drained_) {
+      while (lcm_.handleTimeout(0) > 0) {
+      }
+      published_drained_ = published_;
     }
     plant_->step();
     ++steps_;

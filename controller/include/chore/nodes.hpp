@@ -34,6 +34,7 @@ class ControllerNode {
   long droppedMessages() const;
   long cycles() const;
   long commandsPublished() const;  // joint commands sent (one per accepted state)
+  long statusPublished() const;    // status messages sent
   const WholeBodyController& controller() const;
 
  private:
@@ -46,6 +47,7 @@ class PlantNode {
   PlantNode(lcm::LCM& lcm, Plant& plant);
   ~PlantNode();
   bool publishState();  // false: the state could not be sent
+  long contactsPublished() const;  // contact sensor messages sent (with the states)
   long droppedMessages() const;
   bool haveCommand() const;
   // lockstep: the seq of the last published state and the state seq the last accepted command
