@@ -242,56 +242,6 @@ TEST(Dynamics, ForwardDynamicsInvertsRnea) {
   }
 }
 
-// The two-part forward dynamics gives forwardDynamics' and forwardDynamicsPrescribed's numbers
-// to the bit; and a plant whose first RK4 stage runs on a second thread
-// (PlantParams::parallel_first_stage) steps exactly as one without, through commands, a new
-// state, a tool attached mid-run and contacts with the floor.
-TEST(Dynamics, PreparedForwardDynamicsAndParallelFirstStageAreTheSame) {
-  const Model& m = robot();
-  Data d1(m), d2(m);
-  std::mt19937 rng(21);
-  for (int k = 0; k < 5; ++k) {
-    const VectorX q = randomQ(m, rng), qd = randomV(m.nq, rng, 2.0), tau = randomV(m.nq, rng, 50.0);
-    const Eigen::Vector3d ab(0.3, -0.2, 0.5);
-    for (int np : {0, 3}) {
-      const VectorX a = np ? forwardDynamicsPrescribed(m, d1, q, qd, tau, np, ab) : forwardDynamics(m, d1, q, qd, tau);
-      prepareForwardDynamics(m, d2, q, qd, np);
-      const VectorX b = solvePreparedForwardDynamics(m, d2, tau, np, np ? Eigen::Ref<const VectorX>(ab) : d2.qdd.head(0));
-      EXPECT_TRUE(a == b) << "np " << np << ": " << (a - b).norm();
-    }
-  }
-  auto run = [&](bool parallel) {
-    PlantParams pp;
-    pp.parallel_first_stage = parallel;
-    Plant p(m, pp);
-    Surface floor;
-    floor.name = "floor";
-    p.addSurface(floor);
-    std::mt19937 r(5);
-    p.setState(VectorX::Zero(m.nq), VectorX::Zero(m.nq));
-    std::vector<VectorX> out;
-    for (int k = 0; k < 1500; ++k) {
-      if (k % 50 == 0) p.setCommand(randomV(m.nq, r, 20.0), Eigen::Vector3d(0.2, 0, 0.1), Eigen::Vector3d::Zero());
-      if (k == 400) p.setState(p.q(), 0.5 * p.qd());
-      if (k == 700) {
-        Tool tool;
-        tool.mass = 0.4;
-        tool.com = Eigen::Vector3d(0.05, 0, 0);
-        tool.tip = Eigen::Vector3d(0.3, 0, 0);
-        tool.tip_radius = 0.03;
-        p.attachTool(0, tool);
-      }
-      p.step();
-      out.push_back(p.qd());
-    }
-    return out;
-  };
-  const auto a = run(false), b = run(true);
-  ASSERT_EQ(a.size(), b.size());
-  for (size_t k = 0; k < a.size(); ++k) ASSERT_TRUE(a[k] == b[k]) << "step " << k << ": " << (a[k] - b[k]).norm();
-  EXPECT_GT(a.back().norm(), 0.1);
-}
-
 // The plant itself (not a hand-written integrator) on the unactuated, undamped robot (base
 // free, no end stops, no contacts, gravity on), 10 s at 1 kHz: its RK4 conserves the energy to
 // 1e-6 of the scale, and the error does not grow. (A semi-implicit Euler, tried for speed, drifts

@@ -478,38 +478,6 @@ const VectorX& forwardDynamicsPrescribed(const Model& model, Data& data, const V
   return data.qdd;
 }
 
-void prepareForwardDynamics(const Model& model, Data& data, const VectorX& q, const VectorX& qd, int np) {
-  biasAndInertia(model, data, q, qd, false);
-  if (np == 0) {
-    data.llt.compute(data.M);
-    return;
-  }
-  const int nf = model.nq - np;
-  auto Mff = data.M_sub.topLeftCorner(nf, nf);
-  Mff = data.M.bottomRightCorner(nf, nf);
-  Eigen::LLT<Eigen::Ref<MatrixX>> llt(Mff);  // in place: M_sub holds the factor
-}
-
-const VectorX& solvePreparedForwardDynamics(const Model& model, Data& data, const VectorX& tau, int np,
-                                            const Eigen::Ref<const VectorX>& qdd_p) {
-  if (np == 0) {
-    data.qdd = tau - data.h;
-    data.llt.solveInPlace(data.qdd);
-    return data.qdd;
-  }
-  const int nf = model.nq - np;
-  auto rhs = data.rhs_sub.head(nf);
-  rhs = tau.tail(nf) - data.h.tail(nf);
-  rhs.noalias() -= data.M.bottomLeftCorner(nf, np) * qdd_p;
-  // LLT::solveInPlace's two triangular solves on the factor left in M_sub
-  Eigen::Ref<MatrixX> Mff = data.M_sub.topLeftCorner(nf, nf);
-  Mff.triangularView<Eigen::Lower>().solveInPlace(rhs);
-  Mff.adjoint().triangularView<Eigen::Upper>().solveInPlace(rhs);
-  data.qdd.head(np) = qdd_p;
-  data.qdd.tail(nf) = rhs;
-  return data.qdd;
-}
-
 double kineticEnergy(const Model& model, Data& data, const VectorX& q, const VectorX& qd) {
   crba(model, data, q);
   return 0.5 * qd.dot(data.M * qd);

@@ -1,112 +1,12 @@
 #include "chore/plant.hpp"
 #include "chore/tasks.hpp"
 
-#include <atomic>
-#include <chrono>
 #include <cmath>
-#include <condition_variable>
-#include <mutex>
-#include <thread>
 
 namespace chore {
 
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
-
-namespace {
-inline void cpuRelax() {
-#if defined(__x86_64__) || defined(__i386__)
-  __builtin_ia32_pause();
-#else
-  std::this_thread::yield();
-#endif
-}
-}  // namespace
-
-// The worker of PlantParams::parallel_first_stage: prepareForwardDynamics for a posted state
-// into its own Data. The main thread posts at the end of a step and takes the result at the
-// start of the next; in between it only reads what the worker does not write.
-struct Plant::FirstStage {
-  explicit FirstStage(const Model& m) : d(m), q(VectorX::Zero(m.nq)), qd(VectorX::Zero(m.nq)) {
-    th = std::thread([this] { run(); });
-  }
-  ~FirstStage() {
-    {
-      std::lock_guard<std::mutex> lk(mu);
-      stop.store(true);
-    }
-    cv.notify_one();
-    th.join();
-  }
-  Data d;
-  VectorX q, qd;
-  int np = 0;
-  const Model* model = nullptr;
-  bool pending = false;  // main thread: a job was posted and not taken yet
-  std::atomic<uint64_t> posted{0}, finished{0};
-  std::atomic<bool> stop{false}, sleeping{false};
-  std::mutex mu;
-  std::condition_variable cv;
-  std::thread th;
-
-  void run() {
-    uint64_t seen = 0;
-    for (;;) {
-      auto t0 = std::chrono::steady_clock::now();
-      int spins = 0;
-      while (posted.load() == seen && !stop.load()) {
-        if (++spins < 128) {
-          cpuRelax();
-          continue;
-        }
-        spins = 0;
-        if (std::chrono::steady_clock::now() - t0 > std::chrono::microseconds(200)) {
-          std::unique_lock<std::mutex> lk(mu);
-          sleeping.store(true);
-          cv.wait(lk, [&] { return posted.load() != seen || stop.load(); });
-          sleeping.store(false);
-          t0 = std::chrono::steady_clock::now();
-        }
-      }
-      if (stop.load()) return;
-      seen = posted.load();
-      prepareForwardDynamics(*model, d, q, qd, np);
-      finished.store(seen, std::memory_order_release);
-    }
-  }
-  void post() {
-    posted.store(posted.load() + 1);
-    pending = true;
-    if (sleeping.load()) {
-      std::lock_guard<std::mutex> lk(mu);
-      cv.notify_one();
-    }
-  }
-  void wait() {
-    const uint64_t n = posted.load();
-    while (finished.load(std::memory_order_acquire) != n) cpuRelax();
-  }
-};
-
-Plant::~Plant() = default;
-
-void Plant::startFirstStage() {
-  FirstStage& f = *first_;
-  f.wait();
-  f.q = q_;
-  f.qd = qd_;
-  f.np = params_.base_free ? 0 : model_.n_base;
-  f.model = &model_;
-  f.post();
-}
-
-Data* Plant::takeFirstStage(const VectorX& q, const VectorX& qd) {
-  FirstStage& f = *first_;
-  if (!f.pending) return nullptr;
-  f.wait();
-  f.pending = false;
-  return f.q == q && f.qd == qd ? &f.d : nullptr;
-}
 
 Plant::Plant(const Model& model, const PlantParams& params)
     : model_(model), base_model_(model), params_(params), data_(model) {
@@ -128,7 +28,6 @@ Plant::Plant(const Model& model, const PlantParams& params)
   steer_.assign(wheels_.size(), 0.0);
   steer_rate_.assign(wheels_.size(), 0.0);
   steer_limited_ = std::isfinite(params_.steer_rate_max) && wheels_.size() == 4 && model_.n_base == 3;
-  if (params_.parallel_first_stage) first_ = std::make_unique<FirstStage>(model_);
 }
 
 void Plant::setContactBodies(const std::vector<std::string>& names) {
@@ -162,15 +61,10 @@ void Plant::detachTool(int side) {
 }
 
 void Plant::rebuildTools() {
-  if (first_) {  // the worker reads the model: let it finish, and forget its result
-    first_->wait();
-    first_->pending = false;
-  }
   model_ = base_model_;
   for (int s = 0; s < 2; ++s)
     if (has_tool_[s] && tools_[s].mass > 0) attachPayload(model_, tcp_frame_[s], tools_[s].mass, tools_[s].com);
   data_ = Data(model_);
-  if (first_) first_->d = Data(model_);
   std::vector<ContactVolume> keep;
   for (const auto& cv : volumes_)
     if (cv.name.rfind("tool_", 0) != 0) keep.push_back(cv);
@@ -324,7 +218,7 @@ void Plant::addContactForces(const VectorX& qd, bool record) {
   }
 }
 
-void Plant::derivative(double t, const VectorX& q, const VectorX& qd, VectorX& qdd, bool record, Data* pre) {
+void Plant::derivative(double t, const VectorX& q, const VectorX& qd, VectorX& qdd, bool record) {
   const int nb = params_.base_free ? 0 : model_.n_base;
   tau_total_ = tau_applied_;
   if (params_.end_stops)
@@ -346,8 +240,7 @@ void Plant::derivative(double t, const VectorX& q, const VectorX& qd, VectorX& q
       if (t < p.t_end) addPointForce(model_, data_, p.body, data_.op[p.body] + data_.oR[p.body] * p.point, p.force, tau_total_);
   }
   if (nb == 0) {
-    qdd = pre ? solvePreparedForwardDynamics(model_, *pre, tau_total_, 0, pre->qdd.head(0))
-              : forwardDynamics(model_, data_, q, qd, tau_total_, true);
+    qdd = forwardDynamics(model_, data_, q, qd, tau_total_, true);
     return;
   }
   Vector3d a;
@@ -357,8 +250,7 @@ void Plant::derivative(double t, const VectorX& q, const VectorX& qd, VectorX& q
   } else {
     a = base_acc_;
   }
-  qdd = pre ? solvePreparedForwardDynamics(model_, *pre, tau_total_, nb, a)
-            : forwardDynamicsPrescribed(model_, data_, q, qd, tau_total_, nb, a, true);
+  qdd = forwardDynamicsPrescribed(model_, data_, q, qd, tau_total_, nb, a, true);
 }
 
 // Steering of the four wheels toward the velocity of their contact points (base frame): a wheel
@@ -465,7 +357,7 @@ void Plant::step() {
       qd_.head<3>() += dv;
     }
   }
-  derivative(t_, q_, qd_, k1v_, false, first_ ? takeFirstStage(q_, qd_) : nullptr);
+  derivative(t_, q_, qd_, k1v_, false);
   k1q_ = qd_;
   qs_ = q_ + 0.5 * h * k1q_;
   vs_ = qd_ + 0.5 * h * k1v_;
@@ -511,7 +403,6 @@ void Plant::step() {
       ++i;
     }
   }
-  if (first_) startFirstStage();  // the next step's first stage, while the controller computes
 }
 
 double Plant::energy() { return kineticEnergy(model_, data_, q_, qd_) + potentialEnergy(model_, data_, q_); }

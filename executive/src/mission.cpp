@@ -263,9 +263,7 @@ class Mission {
     if (rc_.target_class == "floor") force_limit_ = -rc_.params.at("cartesian.force_limit.lower").vec[2];
     if (req.replay && !req.lcm) throw std::logic_error("a replay needs its LCM");
     if (!req.lcm) {
-      PlantParams pp = missionPlantParams();
-      pp.parallel_first_stage = true;  // in process the steps follow each other without pause
-      plant_ = std::make_unique<Plant>(model_, pp);
+      plant_ = std::make_unique<Plant>(model_, missionPlantParams());
       buildHome(*plant_, model_, kbp_, req_.variant);
     }
     if (!req.log_path.empty()) {

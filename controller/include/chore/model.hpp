@@ -209,12 +209,6 @@ const VectorX& forwardDynamicsPrescribed(const Model& model, Data& data, const V
                                          const VectorX& qd, const VectorX& tau, int np,
                                          const Eigen::Ref<const VectorX>& qdd_p,
                                          bool kinematics_current = false);
-// The same in two parts: what does not depend on tau (M, h and the factorization of M, or of
-// M_uu for np > 0) from q, qd; then the solve for a tau (and qdd_p). Together they give the
-// numbers of forwardDynamics / forwardDynamicsPrescribed to the bit.
-void prepareForwardDynamics(const Model& model, Data& data, const VectorX& q, const VectorX& qd, int np);
-const VectorX& solvePreparedForwardDynamics(const Model& model, Data& data, const VectorX& tau, int np,
-                                            const Eigen::Ref<const VectorX>& qdd_p);
 double kineticEnergy(const Model& model, Data& data, const VectorX& q, const VectorX& qd);
 double potentialEnergy(const Model& model, Data& data, const VectorX& q);
 

@@ -11,7 +11,6 @@
 
 #include <array>
 #include <string>
-#include <memory>
 #include <vector>
 
 #include "chore/model.hpp"
@@ -37,11 +36,6 @@ struct PlantParams {
   // finite rate limit the base follows only the motion its wheels' actual directions allow
   // (least squares), else the steering is ideal and only reported
   double steer_rate_max = INFINITY;  // [rad/s]
-  // The next step's first RK4 stage does not depend on the command: its M, C qd + g and the
-  // factorization run on a second thread between steps (while the controller computes), the
-  // rest of the step waits for them. The same numbers as without; for in-process missions, where
-  // the steps follow each other without pause (the thread spins up to 0.2 ms, then sleeps).
-  bool parallel_first_stage = false;
 };
 
 struct Surface {
@@ -73,9 +67,6 @@ struct ContactInfo {
 class Plant {
  public:
   Plant(const Model& model, const PlantParams& params);
-  ~Plant();
-  Plant(const Plant&) = delete;
-  Plant& operator=(const Plant&) = delete;
   void attachTool(int side, const Tool& tool);  // between steps (rebuilds the model)
   void detachTool(int side);
   void addSurface(const Surface& s);
@@ -122,8 +113,7 @@ class Plant {
     Eigen::Vector3d point, force;
     double t_end;
   };
-  // pre: the first stage's M, h and factorization for (q, qd), prepared by the worker
-  void derivative(double t, const VectorX& q, const VectorX& qd, VectorX& qdd, bool record, Data* pre = nullptr);
+  void derivative(double t, const VectorX& q, const VectorX& qd, VectorX& qdd, bool record);
   void addContactForces(const VectorX& qd, bool record);
 
   Model model_, base_model_;
@@ -157,11 +147,6 @@ class Plant {
   // RK4 scratch
   VectorX k1q_, k1v_, k2q_, k2v_, k3q_, k3v_, k4q_, k4v_, qs_, vs_, Jrow_;
   MatrixX Jp_;
-  // PlantParams::parallel_first_stage: the worker and its own Data
-  struct FirstStage;
-  std::unique_ptr<FirstStage> first_;
-  void startFirstStage();                                      // at the end of a step
-  Data* takeFirstStage(const VectorX& q, const VectorX& qd);  // null if none for (q, qd)
 };
 
 }  // namespace chore
