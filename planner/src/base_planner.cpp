@@ -52,8 +52,10 @@ struct CollisionChecker::Impl {
   std::shared_ptr<fcl::OcTree<double>> tree;
   std::unique_ptr<fcl::CollisionObject<double>> tree_obj;
   std::vector<std::unique_ptr<fcl::CollisionObject<double>>> boxes;
+  std::vector<Map::ColumnTable> columns;  // per footprint box: the columns reaching its heights
   mutable long fcl_calls = 0;
   Impl(const Map& m, const Footprint& f) : map(m), fp(f) {
+    for (const auto& b : fp.boxes) columns.push_back(m.columnTable(b.center.z() - b.size.z() / 2, b.center.z() + b.size.z() / 2));
     tree = std::make_shared<fcl::OcTree<double>>(m.sharedOctree());
     tree->setOccupancyThres(m.octree().getOccupancyThres());  // one threshold for both
     tree_obj = std::make_unique<fcl::CollisionObject<double>>(tree);
@@ -77,19 +79,15 @@ bool CollisionChecker::inBounds(const Vector3d& pose) const {
 bool CollisionChecker::free(const Vector3d& pose) const {
   if (!inBounds(pose)) return false;
   const Impl& I = *impl_;
-  const double c = std::cos(pose.z()), s = std::sin(pose.z()), res = I.map.resolution();
+  const double c = std::cos(pose.z()), s = std::sin(pose.z());
   for (size_t k = 0; k < I.fp.boxes.size(); ++k) {
     const auto& b = I.fp.boxes[k];
     const Vector3d cw(pose.x() + c * b.center.x() - s * b.center.y(), pose.y() + s * b.center.x() + c * b.center.y(), b.center.z());
     const double ex = 0.5 * (std::abs(c) * b.size.x() + std::abs(s) * b.size.y());
     const double ey = 0.5 * (std::abs(s) * b.size.x() + std::abs(c) * b.size.y());
-    const double z0 = cw.z() - b.size.z() / 2, z1 = cw.z() + b.size.z() / 2;
-    // broadphase: the columns under the box's x-y bounding rectangle
-    bool near = false;
-    for (double x = cw.x() - ex; x <= cw.x() + ex + res && !near; x += res)
-      for (double y = cw.y() - ey; y <= cw.y() + ey + res && !near; y += res)
-        near = I.map.columnOccupied(std::min(x, cw.x() + ex), std::min(y, cw.y() + ey), z0, z1);
-    if (!near) continue;
+    // broadphase: the columns under the box's x-y bounding rectangle (a summed-area table of
+    // the columns reaching the box's heights; it was a walk over them at the map's resolution)
+    if (!I.columns[k].any(cw.x() - ex, cw.y() - ey, cw.x() + ex, cw.y() + ey)) continue;
     // narrow phase: FCL box against the octree
     ++I.fcl_calls;
     fcl::Transform3d T = fcl::Transform3d::Identity();

@@ -299,6 +299,31 @@ bool Map::columnOccupied(double x, double y, double z0, double z1) const {
   return I.zlo[k] <= z1 && I.zhi[k] >= z0;
 }
 
+Map::ColumnTable Map::columnTable(double z0, double z1) const {
+  const Impl& I = *impl_;
+  ColumnTable t;
+  t.lox = I.lo.x(), t.loy = I.lo.y(), t.res = I.res, t.nx = I.nx, t.ny = I.ny;
+  t.sat.assign(static_cast<size_t>(I.nx + 1) * (I.ny + 1), 0);
+  const size_t w = static_cast<size_t>(I.nx) + 1;
+  for (int j = 0; j < I.ny; ++j)
+    for (int i = 0; i < I.nx; ++i) {
+      const size_t k = static_cast<size_t>(j) * I.nx + i;
+      const int occ = I.zlo[k] <= z1 && I.zhi[k] >= z0 ? 1 : 0;  // as columnOccupied
+      t.sat[(j + 1) * w + i + 1] = occ + t.sat[j * w + i + 1] + t.sat[(j + 1) * w + i] - t.sat[j * w + i];
+    }
+  return t;
+}
+
+bool Map::ColumnTable::any(double x0, double y0, double x1, double y1) const {
+  // the cells columnOccupied maps these corners to, clipped to the grid (outside: free)
+  const int i0 = std::max(0, static_cast<int>(std::floor((x0 - lox) / res))), j0 = std::max(0, static_cast<int>(std::floor((y0 - loy) / res)));
+  const int i1 = std::min(nx - 1, static_cast<int>(std::floor((x1 - lox) / res))), j1 = std::min(ny - 1, static_cast<int>(std::floor((y1 - loy) / res)));
+  if (i0 > i1 || j0 > j1) return false;
+  const size_t w = static_cast<size_t>(nx) + 1;
+  const int n = sat[(j1 + 1) * w + i1 + 1] - sat[j0 * w + i1 + 1] - sat[(j1 + 1) * w + i0] + sat[j0 * w + i0];
+  return n > 0;
+}
+
 namespace {
 
 // grey level of a column by its height: taller is darker

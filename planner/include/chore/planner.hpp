@@ -57,6 +57,19 @@ class Map {
   size_t occupiedLeaves() const;
   // broadphase: is any occupied voxel in the column of (x, y) between z0 and z1?
   bool columnOccupied(double x, double y, double z0, double z1) const;
+  // The same for every column of the x-y grid at once, as a summed-area table: any() answers
+  // whether columnOccupied holds at some cell of a rectangle [x0, x1] x [y0, y1], in O(1).
+  class ColumnTable {
+   public:
+    bool any(double x0, double y0, double x1, double y1) const;
+
+   private:
+    friend class Map;
+    double lox = 0, loy = 0, res = 1;
+    int nx = 0, ny = 0;
+    std::vector<int> sat;  // (nx + 1) x (ny + 1), row j major
+  };
+  ColumnTable columnTable(double z0, double z1) const;
   // The occupied voxels within `radius` (square, x-y) of `center` merged into few axis-aligned
   // boxes (z runs per column, then greedily along x and y): exactly the occupied space there,
   // for the controller's environment-collision task.
