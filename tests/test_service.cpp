@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iterator>
+#include <memory>
 #include <lcm/lcm-cpp.hpp>
 #include <nlohmann/json.hpp>
 
@@ -21,22 +22,33 @@ struct Client {
   void on(const lcm::ReceiveBuffer* rb, const std::string&, const chore_msgs::plan_response_t* m) { got.push_back(*m); }
 };
 
-}  // namespace
-
-TEST(PlannerService, AnswersRequestsOverLcm) {
-  const std::string kb = std::string(CHORE_TEST_TMP) + "/service_kb.sqlite";
-  std::remove(kb.c_str());
-  lcm::LCM lcm("memq://");
-  ASSERT_TRUE(lcm.good());
-  PlannerService svc(lcm, kb);
+// a planner service and a client on one memq:// LCM, with a fresh knowledge base
+struct Rig {
+  std::string kb;
+  lcm::LCM lcm{"memq://"};
+  std::unique_ptr<PlannerService> svc;
   Client client;
-  lcm.subscribe(kPlanResponseChannel, &Client::on, &client);
-  auto ask = [&](chore_msgs::plan_request_t r) {
+  explicit Rig(const std::string& kb_name) : kb(std::string(CHORE_TEST_TMP) + "/" + kb_name) {
+    std::remove(kb.c_str());
+    svc = std::make_unique<PlannerService>(lcm, kb);
+    lcm.subscribe(kPlanResponseChannel, &Client::on, &client);
+  }
+  void send(chore_msgs::plan_request_t r) {
     r.version = chore_msgs::plan_request_t::VERSION;
     lcm.publish(kPlanRequestChannel, &r);
     while (lcm.handleTimeout(0) > 0) {
     }
-    return client.got.back();
+  }
+};
+
+}  // namespace
+
+TEST(PlannerService, AnswersRequestsOverLcm) {
+  Rig rig("service_kb.sqlite");
+  ASSERT_TRUE(rig.lcm.good());
+  auto ask = [&](const chore_msgs::plan_request_t& r) {
+    rig.send(r);
+    return rig.client.got.back();
   };
   chore_msgs::plan_request_t base{};
   base.request_id = 1;
@@ -74,11 +86,11 @@ TEST(PlannerService, AnswersRequestsOverLcm) {
   EXPECT_NE(r5.reason.find("collision"), std::string::npos);
   // garbage on the request channel is answered, not fatal
   const uint8_t junk[5] = {1, 2, 3, 4, 5};
-  lcm.publish(kPlanRequestChannel, junk, sizeof junk);
-  while (lcm.handleTimeout(0) > 0) {
+  rig.lcm.publish(kPlanRequestChannel, junk, sizeof junk);
+  while (rig.lcm.handleTimeout(0) > 0) {
   }
-  EXPECT_EQ(client.got.back().status, int(chore_msgs::plan_response_t::STATUS_BAD_REQUEST));
-  EXPECT_EQ(svc.served(), 5);
+  EXPECT_EQ(rig.client.got.back().status, int(chore_msgs::plan_response_t::STATUS_BAD_REQUEST));
+  EXPECT_EQ(rig.svc->served(), 5);
   // a long-lived service plans each mission as a fresh process would: a request numbered 1
   // starts a mission, and the random sequence over, so the first base request again (after
   // others drew from OMPL's random numbers) gives the same bytes, with no wall-clock time in
@@ -98,19 +110,10 @@ TEST(PlannerService, AnswersRequestsOverLcm) {
 // nothing; the same request later gets that plan, the same bytes it would get unprepared. Another
 // request in between waits for the prepared one (the random numbers keep their order).
 TEST(PlannerService, PreparedRequestIsAnsweredLaterWithTheSamePlan) {
-  const std::string kb = std::string(CHORE_TEST_TMP) + "/service_prepare_kb.sqlite";
-  std::remove(kb.c_str());
-  lcm::LCM lcm("memq://");
-  ASSERT_TRUE(lcm.good());
-  PlannerService svc(lcm, kb);
-  Client client;
-  lcm.subscribe(kPlanResponseChannel, &Client::on, &client);
-  auto send = [&](chore_msgs::plan_request_t r) {
-    r.version = chore_msgs::plan_request_t::VERSION;
-    lcm.publish(kPlanRequestChannel, &r);
-    while (lcm.handleTimeout(0) > 0) {
-    }
-  };
+  Rig rig("service_prepare_kb.sqlite");
+  ASSERT_TRUE(rig.lcm.good());
+  auto send = [&](const chore_msgs::plan_request_t& r) { rig.send(r); };
+  auto& client = rig.client;
   chore_msgs::plan_request_t base{};
   base.request_id = 1;  // a mission's first request: the random sequence starts over
   base.kind = "base";
