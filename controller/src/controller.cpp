@@ -211,17 +211,33 @@ struct RowBasis {
   RowMajor U, Y;  // rows, stored contiguously: the projections run along them
   VectorX act;
   int count = 0;
+  // while every row has activation 1: the coordinates the rows touch (n <= 64); once there are
+  // as many rows as coordinates they span every vector on those, and a further row on them
+  // would leave a residual at round-off, which is dropped (rho <= rho0): it is dropped unseen
+  bool all_full = true;
+  uint64_t support = 0;
   VectorX u, y;
+  void clear() {
+    count = 0;
+    all_full = true;
+    support = 0;
+  }
   void resize(int rows, int n) {
     U = RowMajor::Zero(std::max(rows, 1), n);
     Y = RowMajor::Zero(std::max(rows, 1), n);
     act = VectorX::Zero(std::max(rows, 1));
     u = VectorX::Zero(n);
     y = VectorX::Zero(n);
-    count = 0;
+    clear();
   }
   void append(const Eigen::Ref<const Eigen::RowVectorXd, 0, Eigen::InnerStride<>>& row, double a, int from, bool dynamic, const wb::Ctx& c) {
     if (a <= 0 || count >= U.rows()) return;
+    const bool track = U.cols() <= 64;
+    uint64_t rs = 0;
+    if (track)
+      for (Eigen::Index i = 0; i < row.size(); ++i)
+        if (row[i] != 0.0) rs |= uint64_t(1) << i;
+    if (track && from == 0 && all_full && count > 0 && count == __builtin_popcountll(support) && (rs & ~support) == 0) return;
     u = row.transpose();
     if (dynamic) {
       // a joint task's row is a unit vector e_i: Mbar^-1 e_i is a column of Mbar^-1, the same
@@ -277,6 +293,8 @@ struct RowBasis {
     U.row(count) = inv * u.transpose();
     Y.row(count) = inv * y.transpose();
     act[count] = a * s;
+    all_full = all_full && act[count] == 1.0;
+    support |= rs;
     ++count;
   }
   // tau -= sum_{k in [b, e)} act_k U_k (Y_k . tau)
@@ -667,8 +685,8 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   const bool successive = I.proj == ProjectorKind::SuccessiveStatic || I.proj == ProjectorKind::SuccessiveDynamic;
   const bool none = I.proj == ProjectorKind::None;
   const bool sep_energy = I.proj != ProjectorKind::AugmentedDynamic;
-  I.basis.count = 0;
-  I.ebasis.count = 0;
+  I.basis.clear();
+  I.ebasis.clear();
   for (int l = 1; l <= r; ++l) {
     const int lb = successive ? I.basis.count : 0;
     if (l < r && !none)
