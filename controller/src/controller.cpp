@@ -200,6 +200,33 @@ ControllerConfig defaultHierarchy(const Model& model, std::vector<CartesianTaskC
 
 namespace {
 
+// The modified Gram-Schmidt sweep of RowBasis::append: for each row k in [from, count),
+// c = act_k (u . Y_k), then u -= c U_k and y -= c Y_k. Plain loops over contiguous rows, built
+// for AVX2 and AVX-512 as well (picked at load time): the same operations in the same order,
+// and no fused multiply-adds, so every version gives the same bits as the default one.
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("fp-contract=off")))
+void gramSchmidtKernel(const double* U, const double* Y, const double* act, int from, int count, Eigen::Index n,
+                       double* up, double* yp) {
+  for (int k = from; k < count; ++k) {
+    const double* Uk = U + k * n;
+    const double* Yk = Y + k * n;
+    double d0 = 0.0, d1 = 0.0, d2 = 0.0, d3 = 0.0;  // four chains: the sum is not latency-bound
+    Eigen::Index i = 0;
+    for (; i + 4 <= n; i += 4) {
+      d0 += up[i] * Yk[i];
+      d1 += up[i + 1] * Yk[i + 1];
+      d2 += up[i + 2] * Yk[i + 2];
+      d3 += up[i + 3] * Yk[i + 3];
+    }
+    for (; i < n; ++i) d0 += up[i] * Yk[i];
+    const double ck = act[k] * ((d0 + d1) + (d2 + d3));
+    for (i = 0; i < n; ++i) {
+      up[i] -= ck * Uk[i];
+      yp[i] -= ck * Yk[i];
+    }
+  }
+}
+
 // Orthonormal rows of the stacked task Jacobians in the W^-1 metric (modified Gram-Schmidt in
 // priority order): U W^-1 U^T = I, Y = U W^-1. With activations a_k in {0, 1} the projector
 // N = I - U^T diag(a) Y is exactly (4.9) (augmented) of the active rows; in between, rows are
@@ -263,27 +290,7 @@ struct RowBasis {
     if (!(orig > 1e-18)) return;
     // modified Gram-Schmidt, in priority order: with fractional activations the rows before are
     // not orthonormal to each other, so the order matters (a classical one would differ)
-    const Eigen::Index n = u.size();
-    double* up = u.data();
-    double* yp = y.data();
-    for (int k = from; k < count; ++k) {  // plain loops over the contiguous rows
-      const double* Uk = U.data() + k * n;
-      const double* Yk = Y.data() + k * n;
-      double d0 = 0.0, d1 = 0.0, d2 = 0.0, d3 = 0.0;  // four chains: the sum is not latency-bound
-      Eigen::Index i = 0;
-      for (; i + 4 <= n; i += 4) {
-        d0 += up[i] * Yk[i];
-        d1 += up[i + 1] * Yk[i + 1];
-        d2 += up[i + 2] * Yk[i + 2];
-        d3 += up[i + 3] * Yk[i + 3];
-      }
-      for (; i < n; ++i) d0 += up[i] * Yk[i];
-      const double ck = act[k] * ((d0 + d1) + (d2 + d3));
-      for (i = 0; i < n; ++i) {
-        up[i] -= ck * Uk[i];
-        yp[i] -= ck * Yk[i];
-      }
-    }
+    gramSchmidtKernel(U.data(), Y.data(), act.data(), from, count, u.size(), u.data(), y.data());
     const double n2 = u.dot(y);
     const double rho = std::sqrt(std::max(0.0, n2 / orig));
     const double rho0 = 1e-2;
