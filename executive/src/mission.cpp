@@ -269,6 +269,8 @@ class Mission {
     if (!req.log_path.empty()) {
       log_ = std::make_unique<lcm::LogFile>(req.log_path, "w");
       if (!log_->good()) throw UsageError("cannot write log file '" + req.log_path + "'");
+      // a mission writes ~1 MB of log a simulated second: 1 MiB writes instead of 4 KiB ones
+      std::setvbuf(log_->getFilePtr(), nullptr, _IOFBF, size_t(1) << 20);
     }
     if (log_) subs_.push_back(lcm_.subscribe(".*", &Mission::onAny, this));
     if (plant_) {  // in process: the controller, plant and planner nodes live here too
