@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <fcl/geometry/octree/octree.h>
 #include <fcl/geometry/shape/box.h>
 #include <fcl/narrowphase/collision.h>
@@ -332,10 +333,14 @@ ToolMotion planToolMotion(const Map& map, const Vector3d& from, const Vector3d& 
     return out;
   }
   auto space = std::make_shared<ob::RealVectorStateSpace>(3);
+  // the search box: the motion's bounding box grown by twice its length, 0.1 to 0.6 m. Where the
+  // arm works near its limits (the mug's retreat) most of a wider box is out of reach, and each
+  // such sample costs failed inverse kinematics (0.6 m around a 4 cm retreat: 0.35 s)
+  const double grow = std::clamp(2.0 * (to - from).norm(), 0.1, 0.6);
   ob::RealVectorBounds b(3);
   for (int i = 0; i < 3; ++i) {
-    b.setLow(i, std::max(map.min()[i], std::min(from[i], to[i]) - 0.6));
-    b.setHigh(i, std::min(map.max()[i], std::max(from[i], to[i]) + 0.6));
+    b.setLow(i, std::max(map.min()[i], std::min(from[i], to[i]) - grow));
+    b.setHigh(i, std::min(map.max()[i], std::max(from[i], to[i]) + grow));
   }
   space->setBounds(b);
   og::SimpleSetup ss(space);
