@@ -63,17 +63,19 @@ SpringWrench cartesianSpring(const Eigen::Matrix3d& Rd, const Eigen::Vector3d& p
 }
 
 Matrix6d doubleDiagonalizationDamping(const Matrix6d& Lambda_inv, const Matrix6d& K, double xi, double k0_floor) {
-  // Lambda = (J Mbar^-1 J^T)^-1; near singular configurations regularize its inverse.
-  Eigen::LDLT<Matrix6d> ldlt(Lambda_inv + 1e-9 * Matrix6d::Identity());
-  const Matrix6d Lambda = ldlt.solve(Matrix6d::Identity());
-  Eigen::LLT<Matrix6d> llt(0.5 * (Lambda + Lambda.transpose()));
-  const Matrix6d L = llt.matrixL();
-  // C = L^-1 K L^-T, symmetric
-  Matrix6d C = L.triangularView<Eigen::Lower>().solve(K);
-  C = L.triangularView<Eigen::Lower>().solve(C.transpose()).eval();
+  // Lambda = (J Mbar^-1 J^T)^-1; near singular configurations regularize its inverse. With
+  // Lambda^-1 = R R^T (Cholesky, R lower), L = R^-T is a factor of Lambda (L L^T = Lambda), so
+  // C = L^-1 K L^-T = R^T K R needs no inverse of Lambda^-1, and Q = L V = R^-T V is one
+  // triangular solve: Lambda = Q Q^T, K = Q diag(k0) Q^T.
+  Eigen::LLT<Matrix6d> llt(0.5 * (Lambda_inv + Lambda_inv.transpose()) + 1e-9 * Matrix6d::Identity());
+  const Matrix6d R = llt.matrixL();
+  Matrix6d KR;
+  KR.noalias() = K * R;
+  Matrix6d C;
+  C.noalias() = R.transpose() * KR;
   C = 0.5 * (C + C.transpose()).eval();
   Eigen::SelfAdjointEigenSolver<Matrix6d> es(C);
-  const Matrix6d Q = L * es.eigenvectors();
+  const Matrix6d Q = R.transpose().triangularView<Eigen::Upper>().solve(es.eigenvectors());
   Vector6d dk;
   for (int i = 0; i < 6; ++i) dk[i] = 2.0 * xi * std::sqrt(std::max(es.eigenvalues()[i], k0_floor));
   return Q * dk.asDiagonal() * Q.transpose();

@@ -234,9 +234,14 @@ void CartesianTask::update(const Ctx& c) {
   tau.noalias() = J6_.transpose() * W;
   // reflected inertia of the closed loop, Mbar = blkdiag(M_adm, M_qq) (5.17)
   for (int k = 0; k < c.nb; ++k) X_.row(k) = J6_.col(k).transpose() / c.adm_mass[k];
-  X_.bottomRows(c.nu) = J6_.rightCols(c.nu).transpose();
-  c.llt_qq->solveInPlace(X_.bottomRows(c.nu));
-  const Matrix6d Linv = J6_ * X_;
+  if (c.minv_qq) {  // coefficient-wise: too small for the blocked kernels
+    X_.bottomRows(c.nu).noalias() = c.minv_qq->lazyProduct(J6_.rightCols(c.nu).transpose());
+  } else {
+    X_.bottomRows(c.nu) = J6_.rightCols(c.nu).transpose();
+    c.llt_qq->solveInPlace(X_.bottomRows(c.nu));
+  }
+  Matrix6d Linv;
+  Linv.noalias() = J6_.lazyProduct(X_);
   Matrix6d Kw = Matrix6d::Zero();
   Kw.topLeftCorner<3, 3>() = Rd * cfg.k_tra.asDiagonal() * Rd.transpose();
   Kw.bottomRightCorner<3, 3>() = Rd * cfg.k_rot.asDiagonal() * Rd.transpose();
@@ -417,7 +422,7 @@ class SingularityTask : public Task {
     for (int j = 0; j < na && j < 7; ++j) Ja.col(j) = J6_.col(coords_[j]);
     const Eigen::Matrix<double, 6, 6> G = Ja * Ja.transpose();
     Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(G);
-    const double det = G.determinant();
+    const double det = ldlt.vectorD().prod();  // G = P^T L D L^T P
     manip = std::sqrt(std::max(0.0, det));
     tau.setZero();
     V = 0;
