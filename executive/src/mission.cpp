@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <fstream>
 #include <iostream>
 #include <lcm/lcm-cpp.hpp>
@@ -200,12 +201,19 @@ struct Coverage {
   double cyl_radius = 0;  // > 0: the inner wall of a cup about n through c, unrolled (arc length, height)
   std::unordered_set<long> planned, done;
   static long key(int i, int j) { return (static_cast<long>(i) << 32) ^ static_cast<unsigned>(j); }
+  // the footprint's cells depend only on the cell of p: a stamp into `done` from the cell of the
+  // previous one (most of them at 100 Hz) adds nothing and is skipped
+  long last_done = std::numeric_limits<long>::min();
   void stamp(std::unordered_set<long>& s, const Vector3d& p) {
     const Vector3d d = p - c;
     const double a = cyl_radius > 0 ? cyl_radius * std::atan2(d.dot(v), d.dot(u)) : d.dot(u);
     const double b = cyl_radius > 0 ? d.dot(n) : d.dot(v);
     const int r = static_cast<int>(std::ceil(radius / cell));
     const int i0 = static_cast<int>(std::floor(a / cell)), j0 = static_cast<int>(std::floor(b / cell));
+    if (&s == &done) {
+      if (key(i0, j0) == last_done) return;
+      last_done = key(i0, j0);
+    }
     for (int i = -r; i <= r; ++i)
       for (int j = -r; j <= r; ++j)
         if ((i * i + j * j) * cell * cell <= radius * radius) s.insert(key(i0 + i, j0 + j));
@@ -214,10 +222,15 @@ struct Coverage {
     const int n = std::max(1, static_cast<int>((b - a).norm() / cell));
     for (int k = 0; k <= n; ++k) stamp(planned, a + (b - a) * (double(k) / n));
   }
+  // the sets only grow: counted again only when one of them did
+  mutable size_t counted_done = 0, counted_planned = 0, hit = 0;
   double fraction() const {
     if (planned.empty()) return 0;
-    size_t hit = 0;
-    for (long k : done) hit += planned.count(k);
+    if (done.size() != counted_done || planned.size() != counted_planned) {
+      hit = 0;
+      for (long k : done) hit += planned.count(k);
+      counted_done = done.size(), counted_planned = planned.size();
+    }
     return double(hit) / planned.size();
   }
 };
