@@ -202,9 +202,11 @@ namespace {
 
 // The modified Gram-Schmidt sweep of RowBasis::append: for each row k in [from, count),
 // c = act_k (u . Y_k), then u -= c U_k and y -= c Y_k. Plain loops over contiguous rows, built
-// for AVX2 and AVX-512 as well (picked at load time): the same operations in the same order,
-// and no fused multiply-adds, so every version gives the same bits as the default one.
-__attribute__((target_clones("avx512f", "avx2", "default"), optimize("fp-contract=off")))
+// for AVX2 as well (picked at load time): the same operations in the same order, and AVX2 has no
+// fused multiply-adds, so both versions give the same bits. Measured on this machine's AMD EPYC
+// (n = 26, 20 rows): 17.1 ns a row with AVX2, 17.8 with SSE2, 17.8 with AVX-512 (and eight
+// partial sums instead of four were slower in all three): the sweep is bound by its chain.
+__attribute__((target_clones("avx2", "default")))
 void gramSchmidtKernel(const double* U, const double* Y, const double* act, int from, int count, Eigen::Index n,
                        double* up, double* yp) {
   for (int k = from; k < count; ++k) {
