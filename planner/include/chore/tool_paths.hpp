@@ -131,7 +131,9 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
 // A collision-free motion of the tool's working point (approach or retreat), planned with OMPL
 // (RRTConnect in R^3, deterministic simplification) against the map: a sphere of the given
 // radius around the point must stay free (FCL sphere vs octree) and `reachable` must accept
-// every checked point. Every solve has the time limit.
+// every checked point. RRTConnect stops at its first solution; one that finds none stops after
+// 100000 iterations, the time limit is a safety net only (10 s: a mug retreat takes ~50 ms, and
+// at 1 s one slowed down by the machine's load could fail where it succeeds otherwise).
 struct ToolMotion {
   bool success = false;
   std::string reason;
@@ -140,6 +142,6 @@ struct ToolMotion {
 };
 ToolMotion planToolMotion(const Map& map, const Eigen::Vector3d& from, const Eigen::Vector3d& to, double radius,
                           const std::function<bool(const Eigen::Vector3d&)>& reachable, unsigned seed,
-                          double time_limit = 1.0);
+                          double time_limit = 10.0);
 
 }  // namespace chore::planner
