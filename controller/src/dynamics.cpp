@@ -125,7 +125,7 @@ Data::Data(const Model& model)
         for (const auto& tb : model.urdf_of_coord[b])
           if (related(ta.coord, tb.coord)) terms.push_back({tb.coord * nu + ta.coord, ta.coeff * tb.coeff});
       if (terms.empty()) {
-        m_copy.push_back({dst, dst_t, -1});
+        // unrelated coordinates: M stays 0 there (set below; crbaWorld writes only the others)
       } else if (terms.size() == 1 && terms[0].c == 1.0) {
         m_copy.push_back({dst, dst_t, terms[0].src});
       } else {
@@ -134,7 +134,8 @@ Data::Data(const Model& model)
       }
     }
   m_sum.push_back({-1, -1, static_cast<int>(m_terms.size())});  // the end of the last entry's terms
-  // factor once so the LLT objects own storage of the right size
+  // factor once so the LLT objects own storage of the right size; M's entries of unrelated
+  // coordinate pairs keep these zeros (off the diagonal: a coordinate is related to itself)
   M.setIdentity();
   llt.compute(M);
 }
@@ -280,7 +281,7 @@ void crbaWorld(const Model& model, Data& data) {
   // M = A^T Mu A with A sparse: M(a, b) = sum over the URDF joints of a and b
   const double* mu = data.Mu.data();
   double* M = data.M.data();
-  for (const Data::MCopy& e : data.m_copy) M[e.dst] = M[e.dst_t] = e.src >= 0 ? mu[e.src] : 0.0;
+  for (const Data::MCopy& e : data.m_copy) M[e.dst] = M[e.dst_t] = mu[e.src];
   const Data::MTerm* tm = data.m_terms.data();
   for (size_t k = 0; k + 1 < data.m_sum.size(); ++k) {
     double v = 0.0;
