@@ -330,6 +330,18 @@ json planToolJson(const std::string& chore, std::string target, const std::strin
     j["approach"] = approach_json;
     j["retreat"] = retreat_json;
   }
+  if (!success) {  // why, for the planner service's answer and the mission's failure
+    std::string why;
+    if (placement.value("success", true) == false)
+      why = "no base placement: " + placement.value("reason", std::string());
+    else if (rc.target_class == "floor")
+      why = "the arm reaches " + std::to_string(reachable) + " of the " + std::to_string(contact) + " stroke poses";
+    else if (!approach_json.is_null() && !approach_json["success"].get<bool>())
+      why = "no approach: " + approach_json["reason"].get<std::string>();
+    else if (!retreat_json.is_null() && !retreat_json["success"].get<bool>())
+      why = "no retreat: " + retreat_json["reason"].get<std::string>();
+    j["reason"] = why;
+  }
   if (!place_only) {
     json path = json::array();
     for (const auto& pz : tp.poses)
