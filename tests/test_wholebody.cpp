@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 #include "alloc_counter.hpp"
 #include "chore/controller.hpp"
@@ -316,4 +317,59 @@ TEST(WholeBody, ForceLimitFeedbackHoldsTheMeasuredForceAtTheLimit) {
   c.cartesian[0].force_feedback = -1;
   EXPECT_FALSE(ctrl.configure(c, tt, q, &why));
   EXPECT_NE(why.find("force_feedback"), std::string::npos) << why;
+}
+
+// A level of unit rows that completes the span of the rows above (the drive: the base's joint
+// impedance on level 1, a posture on every upper-body coordinate on level 2, joint damping on
+// level 3) takes the shortcut: no basis for its rows, nothing for the levels below, its kinetic
+// energy the rest. The torque and the level storage must be those of the same hierarchy without
+// the starved bottom level (computed the general way: there level 2 is the last), to the bit;
+// and a posture that leaves coordinates free must leave the bottom level its torque.
+TEST(WholeBody, CompletingUnitRowLevelStarvesTheLevelsBelowExactly) {
+  const Model& m = robot();
+  const VectorX q0 = home(m);
+  auto config = [&](bool damping, const std::string& posture_group) {
+    ControllerConfig c;
+    c.base_active = true;
+    c.transition_time = 0.0;
+    TaskSpec b;
+    b.name = "base", b.type = "joint_impedance", b.level = 1, b.group = "base";
+    b.params = {{"stiffness", 1500}, {"damping_ratio", 1.0}, {"traj_duration", 0.0}};
+    b.target = {0.1, -0.05, 0.2};
+    TaskSpec p;
+    p.name = "posture", p.type = "joint_impedance", p.level = 2, p.group = posture_group;
+    p.params = {{"stiffness", 150}, {"damping_ratio", 0.7}};
+    for (int k : groupCoords(m, posture_group)) p.target.push_back(q0[k] + 0.05);
+    TaskSpec d;
+    d.name = "joint_damping", d.type = "joint_damping", d.level = 3, d.group = "upper";
+    c.tasks = {b, p};
+    if (damping) c.tasks.push_back(d);
+    return c;
+  };
+  WholeBodyController a(m), b(m), free_coords(m);
+  std::string why;
+  ASSERT_TRUE(a.configure(config(true, "upper"), 0, q0, &why)) << why;
+  ASSERT_TRUE(b.configure(config(false, "upper"), 0, q0, &why)) << why;
+  ASSERT_TRUE(free_coords.configure(config(true, "arms"), 0, q0, &why)) << why;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int k = 0; k < 20; ++k) {
+    VectorX q = q0, qd(m.nq);
+    for (int i = 0; i < m.nq; ++i) q[i] += 0.1 * u(rng), qd[i] = 0.5 * u(rng);
+    const double t = 1e-3 * (k + 1);
+    const ControllerOutput& oa = a.update(t, q, qd);
+    const ControllerOutput& ob = b.update(t, q, qd);
+    ASSERT_EQ(oa.n_levels, 3);
+    ASSERT_EQ(ob.n_levels, 2);
+    EXPECT_EQ((oa.tau - ob.tau).cwiseAbs().maxCoeff(), 0.0) << "cycle " << k;
+    EXPECT_EQ(oa.levels[0].T, ob.levels[0].T);
+    EXPECT_EQ(oa.levels[1].T, ob.levels[1].T);
+    EXPECT_EQ(oa.levels[2].tau_norm, 0.0);
+    EXPECT_EQ(oa.levels[2].T, 0.0);
+    EXPECT_GT(oa.levels[1].T, 0.0);
+    EXPECT_NEAR(oa.levels[0].T + oa.levels[1].T, oa.E_kin, 1e-12 * (1 + oa.E_kin));
+    const ControllerOutput& of = free_coords.update(t, q, qd);
+    EXPECT_GT(of.levels[2].tau_norm, 1e-3) << "the torso and the neck are free: joint damping acts there";
+    EXPECT_GT(of.levels[2].T, 0.0);
+  }
 }

@@ -306,6 +306,33 @@ struct RowBasis {
     support |= rs;
     ++count;
   }
+  // Whether rows (all with activation 1, each a unit row e_i on a coordinate no row so far
+  // touches, none twice) complete the span: the rows so far span exactly their coordinates
+  // (every activation 1, as many rows as coordinates), and these add the rest. Then the rows of
+  // this level and the ones before span every vector: nothing is left for the levels below.
+  bool unitRowsComplete(const std::vector<std::unique_ptr<wb::Task>>& tasks, int first, int last) const {
+    const Eigen::Index n = U.cols();
+    if (n > 64 || !all_full || count != __builtin_popcountll(support)) return false;
+    uint64_t s = support;
+    int added = 0;
+    for (int k = first; k < last; ++k) {
+      const wb::Task& tk = *tasks[k];
+      for (int row = 0; row < tk.rows; ++row) {
+        if (tk.a * tk.row_act[row] != 1.0) return false;
+        Eigen::Index one = -1;
+        for (Eigen::Index i = 0; i < n; ++i) {
+          const double v = tk.J(row, i);
+          if (v == 0.0) continue;
+          if (v != 1.0 || one >= 0) return false;
+          one = i;
+        }
+        if (one < 0 || (s >> one) & 1) return false;
+        s |= uint64_t(1) << one;
+        ++added;
+      }
+    }
+    return count + added == n;
+  }
   // tau -= sum_{k in [b, e)} act_k U_k (Y_k . tau)
   void project(Eigen::Ref<VectorX> tau, int b, int e) const {
     for (int k = b; k < e; ++k) tau.noalias() -= (act[k] * Y.row(k).dot(tau)) * U.row(k).transpose();
@@ -696,9 +723,16 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   const bool sep_energy = I.proj != ProjectorKind::AugmentedDynamic;
   I.basis.clear();
   I.ebasis.clear();
+  // the level whose unit rows (a joint impedance on every remaining coordinate, as while
+  // driving) complete the span of the rows above: its rows need no basis (no level below gets
+  // anything, and its kinetic energy is what the levels above leave), 0: none
+  int full_level = 0;
   for (int l = 1; l <= r; ++l) {
     const int lb = successive ? I.basis.count : 0;
-    if (l < r && !none)
+    if (l < r && I.proj == ProjectorKind::AugmentedDynamic && !full_level &&
+        I.basis.unitRowsComplete(I.tasks, I.level_first[l], I.level_first[l + 1]))
+      full_level = l;
+    if (l < r && !none && !full_level)
       for (int k = I.level_first[l]; k < I.level_first[l + 1]; ++k) {
         const wb::Task& tk = *I.tasks[k];
         for (int row = 0; row < tk.rows; ++row) I.basis.append(tk.J.row(row), tk.a * tk.row_act[row], lb, dyn, cx);
@@ -730,7 +764,9 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
       actl = std::max(actl, tk.a);
     }
     const double n_raw = I.tau_lvl.norm();
-    if (!none && l > 1) {
+    if (full_level && l > full_level) {
+      I.tau_lvl.setZero();  // the null space of rows that span everything
+    } else if (!none && l > 1) {
       if (successive) {
         for (int j = l - 1; j >= 1; --j) I.basis.project(I.tau_lvl, j >= 2 ? I.row_end[j - 1] : 0, I.row_end[j]);
       } else {
@@ -747,7 +783,10 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
     // kinetic part (5.64): energy of the level's rows in the hierarchy coordinates; the last
     // level takes the rest (the remaining null space)
     double Tl = 0;
-    if (l < r) {
+    if (full_level && l >= full_level) {
+      Tl = l == full_level ? E_kin - T_sum : 0.0;  // the rest, then nothing
+      T_sum += Tl;
+    } else if (l < r) {
       for (int k = (l >= 2 ? EE[l - 1] : 0); k < EE[l]; ++k) {
         const double v = EB.U.row(k).dot(I.yd);
         Tl += 0.5 * EB.act[k] * v * v;
