@@ -36,7 +36,7 @@ const char* kBenchHelp =
     "       chore bench mission [--json FILE|-]\n"
     "       chore bench logs [--json FILE|-]\n"
     "\n"
-    "mission: \"wipe the kitchen window\" and \"clean the mug\", three runs each, each a chore run\n"
+    "mission: \"wipe the kitchen window\" and \"clean the mug\", five runs each, each a chore run\n"
     "process of its own; per mission the median run's wall time, real-time factor (simulated\n"
     "over wall time, planning included), planning time and peak resident memory.\n"
     "\n"

@@ -1543,9 +1543,10 @@ void printMissionSummary(FILE* out, const json& r) {
 }
 
 int benchMission(const std::string& json_path) {
-  // each mission three times (this machine's speed varies from run to run): the median run
-  // counts; the real-time factor is simulated over wall time, planning included
-  constexpr int kReps = 3;
+  // each mission five times (this machine's speed varies from run to run: now and then a run
+  // takes 30 % longer, seen with every build): the median run counts; the real-time factor is
+  // simulated over wall time, planning included
+  constexpr int kReps = 5;
   json runs = json::array(), medians = json::array();
   double worst_rtf = INFINITY, rss = 0;
   for (const char* cmd : {"wipe the kitchen window", "clean the mug"}) {
