@@ -184,3 +184,26 @@ TEST(PlannerService, SecondMissionInOneProcessRepeatsTheFirst) {
   EXPECT_GT(la.size(), 1000000u);
   EXPECT_TRUE(la == lb) << "the two mission logs differ";
 }
+
+// A tool plan that cannot be made says why: every base pose within 2 m of the mug marked as
+// failed before (the `avoid` list of a stalled mission's replan) leaves no placement.
+TEST(PlannerService, FailedToolPlanSaysWhy) {
+  Rig rig("service_fail_kb.sqlite");
+  ASSERT_TRUE(rig.lcm.good());
+  chore_msgs::plan_request_t tool{};
+  tool.request_id = 1;
+  tool.kind = "tool";
+  tool.chore = "clean_mug";
+  tool.target = "mug";
+  tool.seed = 1;
+  for (double x = 2.2 - 2.0; x <= 2.2 + 2.0; x += 0.3)
+    for (double y = 5.8 - 2.0; y <= 5.8 + 2.0; y += 0.3) tool.avoid.push_back({x, y, 0.0});
+  tool.n_avoid = static_cast<int32_t>(tool.avoid.size());
+  rig.send(tool);
+  ASSERT_EQ(rig.client.got.size(), 1u);
+  const chore_msgs::plan_response_t& r = rig.client.got.back();
+  EXPECT_EQ(r.status, int(chore_msgs::plan_response_t::STATUS_NO_PLAN));
+  EXPECT_EQ(r.reason.rfind("no base placement: ", 0), 0u) << r.reason;
+  EXPECT_GT(r.reason.size(), std::string("no base placement: ").size()) << r.reason;
+  EXPECT_FALSE(json::parse(r.result_json)["success"].get<bool>());
+}
