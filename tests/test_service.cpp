@@ -41,6 +41,16 @@ struct Rig {
   }
 };
 
+chore_msgs::plan_request_t toolRequest(int64_t id, const std::string& chore, const std::string& target) {
+  chore_msgs::plan_request_t r{};
+  r.request_id = id;
+  r.kind = "tool";
+  r.chore = chore;
+  r.target = target;
+  r.seed = 1;
+  return r;
+}
+
 }  // namespace
 
 TEST(PlannerService, AnswersRequestsOverLcm) {
@@ -120,12 +130,7 @@ TEST(PlannerService, PreparedRequestIsAnsweredLaterWithTheSamePlan) {
   base.has_goal = 1;
   base.goal[0] = 6.5, base.goal[1] = 6.5, base.goal[2] = 0;
   base.seed = 1;
-  chore_msgs::plan_request_t tool{};
-  tool.request_id = 2;
-  tool.kind = "tool";
-  tool.chore = "wipe_window";
-  tool.target = "living_window";
-  tool.seed = 1;
+  chore_msgs::plan_request_t tool = toolRequest(2, "wipe_window", "living_window");
   // unprepared
   send(base);
   send(tool);
@@ -190,12 +195,7 @@ TEST(PlannerService, SecondMissionInOneProcessRepeatsTheFirst) {
 TEST(PlannerService, FailedToolPlanSaysWhy) {
   Rig rig("service_fail_kb.sqlite");
   ASSERT_TRUE(rig.lcm.good());
-  chore_msgs::plan_request_t tool{};
-  tool.request_id = 1;
-  tool.kind = "tool";
-  tool.chore = "clean_mug";
-  tool.target = "mug";
-  tool.seed = 1;
+  chore_msgs::plan_request_t tool = toolRequest(1, "clean_mug", "mug");
   for (double x = 2.2 - 2.0; x <= 2.2 + 2.0; x += 0.3)
     for (double y = 5.8 - 2.0; y <= 5.8 + 2.0; y += 0.3) tool.avoid.push_back({x, y, 0.0});
   tool.n_avoid = static_cast<int32_t>(tool.avoid.size());
