@@ -192,6 +192,14 @@ TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
     const double off = (Eigen::Vector3d(p0["reference"][0], p0["reference"][1], p0["reference"][2]) -
                         Eigen::Vector3d(p0["contact"][0], p0["contact"][1], p0["contact"][2])).norm();
     EXPECT_GT(off, 0.0);
+    // a fixed base placement is one the base can drive to (the base planner's driving footprint)
+    if (j["placement"].contains("base")) {
+      const auto& b = j["placement"]["base"];
+      const std::string goal = std::to_string(b[0].get<double>()) + "," + std::to_string(b[1].get<double>()) + "," +
+                               std::to_string(b[2].get<double>());
+      const CmdResult drive = sh(bin + " plan base --kb " + kb + " --goal " + goal + " --json -");
+      EXPECT_EQ(drive.code, 0) << c.chore << " on " << c.target << ": placement " << goal << ": " << drive.out << drive.err;
+    }
     // the same command gives the same plan
     const CmdResult r2 = sh(bin + " plan tool --kb " + kb + " --chore " + c.chore + " --target " + c.target + " --json -");
     json j2 = json::parse(r2.out);

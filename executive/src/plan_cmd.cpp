@@ -265,7 +265,10 @@ json planToolJson(const std::string& chore, std::string target, const std::strin
     success = contact > 0 && reachable == contact;
     placement = {{"mode", "moving base along the strokes"}, {"reachable", reachable}, {"poses", contact}};
   } else {
-    const Placement pl = placeBase(tp, surf, ik, platform, 0.05, &volumes, avoid);
+    // a placement the base can drive to: the driving footprint the base planner checks its goal
+    // with (the platform alone let a replan pick a pose whose drive then had "goal is in collision")
+    const CollisionChecker driving(m, Footprint::justinDriving(0.03));
+    const Placement pl = placeBase(tp, surf, ik, driving, 0.05, &volumes, avoid);
     for (auto& pz : tp.poses) pz.base = pl.base;
     success = pl.success;
     if (pl.success) {
