@@ -71,6 +71,19 @@ TEST(Mission, WipeTheWindowEndToEnd) {
   for (const auto& p : j["phases"]) names.push_back(p["name"].get<std::string>());
   for (const char* step : {"fetch_tool", "drive", "place_base", "approach", "execute", "retreat", "stow_tool"})
     EXPECT_NE(std::find(names.begin(), names.end(), step), names.end()) << step;
+  // the known defect of the drive (README: an arm dragging along the furniture folds the torso
+  // onto its end stop; here at 28 s, unwound again before the window) is reported as it happens
+  int lost = 0;
+  for (const auto& d : j["detections"]) {
+    if (d["type"] != "posture_lost") continue;
+    ++lost;
+    const auto& x = d["detail"];
+    EXPECT_EQ(d["phase"], "drive");
+    EXPECT_EQ(x["joint"], "torso_2");
+    EXPECT_LE(std::abs(x["q_rad"].get<double>() - x["limit_rad"].get<double>()), 0.02 + 0.05);  // end-stop spring
+    EXPECT_GE(x["for_s"].get<double>(), 1.0);
+  }
+  EXPECT_EQ(lost, 1);
   std::printf("coverage %.3f, max contact force %.2f N, sim %.1f s, wall %.1f s\n", j["coverage"].get<double>(),
               j["max_contact_force"].get<double>(), j["sim_time_s"].get<double>(), j["wall_time_s"].get<double>());
   // the log: every message decodes with the generated types, stamped in sim time

@@ -347,8 +347,33 @@ class Mission {
     last_heard_t_ = std::max(last_heard_t_, last_status_t_);
     have_status_ = true;
     if (std::isfinite(status_.d_min_self)) d_min_self_ = std::min(d_min_self_, status_.d_min_self);
+    watchDrivePosture();
     monitor();
   }
+  // While driving, the upper body holds its posture; a joint held at its end stop (the torso
+  // folded over by an arm dragging along furniture) is reported once a phase: the approach that
+  // follows will start from there (README: the mission's seed-dependence defect).
+  void watchDrivePosture() {
+    const bool driving = phase_name_ == "fetch_tool" || phase_name_ == "drive" || phase_name_ == "stow_tool";
+    if (!driving || posture_reported_phase_ == phase_t0_ || static_cast<int>(state_.q.size()) != model_.nq) {
+      if (!driving) at_stop_since_ = -1;
+      return;
+    }
+    int at = -1;
+    for (int k = model_.n_base; k < model_.nq && at < 0; ++k)
+      if (state_.q[k] > model_.upper[k] - 0.02 || state_.q[k] < model_.lower[k] + 0.02) at = k;
+    if (at < 0) {
+      at_stop_since_ = -1;
+      return;
+    }
+    if (at_stop_since_ < 0) at_stop_since_ = t_;
+    if (t_ - at_stop_since_ < 1.0) return;
+    posture_reported_phase_ = phase_t0_;
+    const bool up = state_.q[at] > model_.upper[at] - 0.02;
+    event("posture_lost", {{"joint", model_.coord_name[at]}, {"q_rad", state_.q[at]}, {"limit_rad", up ? model_.upper[at] : model_.lower[at]},
+                           {"for_s", t_ - at_stop_since_}});
+  }
+  double at_stop_since_ = -1, posture_reported_phase_ = -1;
   void onState(const lcm::ReceiveBuffer* rb, const std::string&) {
     // decoded into a kept message (its arrays keep their storage), taken only when whole
     chore_msgs::robot_state_t& m = state_in_;
