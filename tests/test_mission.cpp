@@ -2,6 +2,7 @@
 // embedded defaults, its JSON contract and its LCM log.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include <lcm/lcm-cpp.hpp>
@@ -10,6 +11,7 @@
 #include "chore_msgs/controller_config_t.hpp"
 #include "chore_msgs/controller_status_t.hpp"
 #include "chore_msgs/mission_event_t.hpp"
+#include "chore_msgs/contact_sensor_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
 #include "test_util.hpp"
 
@@ -71,19 +73,11 @@ TEST(Mission, WipeTheWindowEndToEnd) {
   for (const auto& p : j["phases"]) names.push_back(p["name"].get<std::string>());
   for (const char* step : {"fetch_tool", "drive", "place_base", "approach", "execute", "retreat", "stow_tool"})
     EXPECT_NE(std::find(names.begin(), names.end(), step), names.end()) << step;
-  // the known defect of the drive (README: an arm dragging along the furniture folds the torso
-  // onto its end stop; here at 28 s, unwound again before the window) is reported as it happens
+  // the drive holds the carrying posture: no upper-body joint at its end stop (an arm dragging
+  // along the furniture used to fold the torso over onto it)
   int lost = 0;
-  for (const auto& d : j["detections"]) {
-    if (d["type"] != "posture_lost") continue;
-    ++lost;
-    const auto& x = d["detail"];
-    EXPECT_EQ(d["phase"], "drive");
-    EXPECT_EQ(x["joint"], "torso_2");
-    EXPECT_LE(std::abs(x["q_rad"].get<double>() - x["limit_rad"].get<double>()), 0.02 + 0.05);  // end-stop spring
-    EXPECT_GE(x["for_s"].get<double>(), 1.0);
-  }
-  EXPECT_EQ(lost, 1);
+  for (const auto& d : j["detections"]) lost += d["type"] == "posture_lost";
+  EXPECT_EQ(lost, 0);
   std::printf("coverage %.3f, max contact force %.2f N, sim %.1f s, wall %.1f s\n", j["coverage"].get<double>(),
               j["max_contact_force"].get<double>(), j["sim_time_s"].get<double>(), j["wall_time_s"].get<double>());
   // the log: every message decodes with the generated types, stamped in sim time
@@ -92,10 +86,17 @@ TEST(Mission, WipeTheWindowEndToEnd) {
   long states = 0, statuses = 0, events = 0, bad = 0;
   int64_t last = -1;
   bool monotone = true;
+  std::string phase;
+  double drive_force = 0;  // the largest contact force on the robot while it drives
   for (const lcm::LogEvent* e = f.readNextEvent(); e; e = f.readNextEvent()) {
     monotone &= e->timestamp >= last;
     last = e->timestamp;
-    if (e->channel == "CHORE_ROBOT_STATE") {
+    if (e->channel == "CHORE_PLANT_CONTACTS") {
+      chore_msgs::contact_sensor_t m;
+      bad += m.decode(e->data, 0, e->datalen) != e->datalen;
+      if (phase == "fetch_tool" || phase == "drive" || phase == "stow_tool")
+        for (int k = 0; k < m.n; ++k) drive_force = std::max(drive_force, std::sqrt(m.force[k][0] * m.force[k][0] + m.force[k][1] * m.force[k][1] + m.force[k][2] * m.force[k][2]));
+    } else if (e->channel == "CHORE_ROBOT_STATE") {
       chore_msgs::robot_state_t m;
       bad += m.decode(e->data, 0, e->datalen) != e->datalen;
       ++states;
@@ -108,10 +109,15 @@ TEST(Mission, WipeTheWindowEndToEnd) {
       bad += m.decode(e->data, 0, e->datalen) != e->datalen;
       EXPECT_FALSE(m.type.empty());
       EXPECT_TRUE(json::accept(m.detail_json)) << m.detail_json;
+      if (m.type == "phase") phase = json::parse(m.detail_json).value("status", "") == "start" ? m.phase : std::string();
       ++events;
     }
   }
   EXPECT_EQ(bad, 0);
+  // the driving footprint holds the arms and the tool: the drives touch nothing (before it did,
+  // the elbows hit the doorway's frame with up to 4.9 kN and the torso folded over)
+  EXPECT_LT(drive_force, 1.0);
+  std::printf("largest contact force while driving %.2f N\n", drive_force);
   EXPECT_TRUE(monotone);
   EXPECT_GT(states, 50000);  // 1 kHz over the mission
   EXPECT_GT(statuses, 5000);

@@ -42,7 +42,7 @@ TEST(Planner, MapOfTheHome) {
   EXPECT_FALSE(c.free({2.0, 6.0, 0.0}));   // on the kitchen table
   EXPECT_FALSE(c.free({9.0, 3.0, 0.0}));   // outside
   EXPECT_TRUE(c.free({2.65, 4.5, M_PI / 2}));   // through the doorway, aligned
-  EXPECT_FALSE(c.free({2.65, 4.5, M_PI / 4}));  // diagonal: 1.22 m in a 1.2 m door
+  EXPECT_FALSE(c.free({2.65, 4.5, M_PI / 4}));  // diagonal: the arms do not fit the 1.8 m door
 }
 
 // FCL agrees with a brute-force voxel test on the boxes it is asked about.
@@ -127,8 +127,8 @@ TEST(Planner, BasePathsBetweenRandomFreePosesAreCollisionFree) {
 TEST(Planner, CliIsDeterministicAndRejectsBadInput) {
   const std::string dir = CHORE_TEST_TMP;
   const std::string bin = CHORE_BIN;
-  const CmdResult a = sh(bin + " plan base --goal 2.0,7.0,1.57 --seed 11 --json -");
-  const CmdResult b = sh(bin + " plan base --goal 2.0,7.0,1.57 --seed 11 --json -");
+  const CmdResult a = sh(bin + " plan base --goal 2.0,6.85,1.57 --seed 11 --json -");
+  const CmdResult b = sh(bin + " plan base --goal 2.0,6.85,1.57 --seed 11 --json -");
   ASSERT_EQ(a.code, 0) << a.err;
   json ja = json::parse(a.out), jb = json::parse(b.out);
   EXPECT_TRUE(ja["success"].get<bool>());
@@ -165,9 +165,27 @@ TEST(Planner, CliIsDeterministicAndRejectsBadInput) {
     EXPECT_NE(r.err.find(expect), std::string::npos) << args << " said: " << r.err;
   }
   // no path within the time limit: exit 1 with the reason, never a hang
-  const CmdResult slow = sh(bin + " plan base --goal 2.0,7.0,1.57 --time-limit 0.001");
+  const CmdResult slow = sh(bin + " plan base --goal 2.0,6.85,1.57 --time-limit 0.001");
   EXPECT_EQ(slow.code, 1);
   EXPECT_NE(slow.out.find("time limit"), std::string::npos) << slow.out << slow.err;
+}
+
+// `plan base --to TARGET` finds a stand-off pose the driving footprint (arms and tool included)
+// fits for every target of the home: 0.9 m before the first two left the hands in the wall, the
+// horizontal ones were approached from +x into the table and the tool corner's wall.
+TEST(Planner, EveryTargetOfTheHomeCanBeDrivenTo) {
+  const std::string bin = CHORE_BIN, kb = std::string(CHORE_TEST_TMP) + "/planner_to_kb.sqlite";
+  std::remove(kb.c_str());
+  for (const char* t : {"kitchen_window", "living_window", "kitchen_table", "mug", "tool_corner", "living_floor"}) {
+    const CmdResult r = sh(bin + " plan base --to " + t + " --kb " + kb + " --json -");
+    ASSERT_EQ(r.code, 0) << t << ": " << r.err;
+    const json j = json::parse(r.out);
+    EXPECT_TRUE(j["success"].get<bool>()) << t;
+    ASSERT_FALSE(j["path"].empty()) << t;
+    const json& goal = j["path"].back();
+    const CollisionChecker c(home(), Footprint::justinDriving(0.03));
+    EXPECT_TRUE(c.free({goal[0].get<double>(), goal[1].get<double>(), goal[2].get<double>()})) << t;
+  }
 }
 
 TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {

@@ -32,7 +32,7 @@ Eigen::Vector3d chairCenter(const std::string& kb_path) {
   const auto& nv = w.at("surface_normal").vec;
   const Vector3d p(pv[0], pv[1], pv[2]), n = Vector3d(nv[0], nv[1], nv[2]).normalized();
   const Vector3d u = Vector3d::UnitZ().cross(n).normalized();
-  return p + 0.5 * n + 0.45 * u + Vector3d(0, 0, 0.65 - p.z());
+  return p + 0.7 * n + 0.2 * u + Vector3d(0, 0, 0.65 - p.z());
 }
 
 void buildHome(Plant& plant, const Model& model, const std::string& kb_path, const std::string& variant) {
@@ -68,8 +68,9 @@ void buildHome(Plant& plant, const Model& model, const std::string& kb_path, con
     plant.addSurface(s);
   }
   if (variant == "blocked") {
-    // a high-backed chair (1.3 m), not in the map: from the first placement the arm runs into it
-    // (a 1.1 m one the arm, sensing it, slid over)
+    // a high-backed chair (1.3 m), not in the map, 0.55-0.85 m before the window's right half:
+    // the drive to the first placement ends with the right wrist against it, and the approach
+    // from there stalls (a 1.1 m one the arm, sensing it, slid over)
     Surface chair;
     chair.type = Surface::Box;
     chair.name = "chair";

@@ -312,7 +312,7 @@ class Mission {
   json run();
 
  private:
-  // where the robot stands to take the tool from its storage: 0.9 m from it toward the middle
+  // where the robot stands to take the tool from its storage: 1.0 m from it toward the middle
   // of the home, facing it
   Vector3d pickupPose() const {
     kb::KnowledgeBase kb(kbp_);
@@ -321,7 +321,7 @@ class Mission {
     const auto scene = planner::loadSceneDescription(planner::defaultScenePath());
     Eigen::Vector2d dir = (0.5 * (scene.min + scene.max)).head<2>() - p.head<2>();
     dir.normalize();
-    const Eigen::Vector2d xy = p.head<2>() + 0.9 * dir;
+    const Eigen::Vector2d xy = p.head<2>() + 1.0 * dir;
     return Vector3d(xy.x(), xy.y(), std::atan2(-dir.y(), -dir.x()));
   }
   // ---- LCM
@@ -352,7 +352,7 @@ class Mission {
   }
   // While driving, the upper body holds its posture; a joint held at its end stop (the torso
   // folded over by an arm dragging along furniture) is reported once a phase: the approach that
-  // follows will start from there (README: the mission's seed-dependence defect).
+  // follows would start from there (the driving footprint holds the arms, so it should not happen).
   void watchDrivePosture() {
     const bool driving = phase_name_ == "fetch_tool" || phase_name_ == "drive" || phase_name_ == "stow_tool";
     if (!driving || posture_reported_phase_ == phase_t0_ || static_cast<int>(state_.q.size()) != model_.nq) {
@@ -593,12 +593,8 @@ class Mission {
   // drive: the base follows the path, the upper body holds its posture
   // A heading target as the same angle nearest the measured heading: the base's joint impedance
   // does not wrap, and a path's headings may jump by 2 pi (atan2) or run past pi (a turn).
-  // KNOWN DEFECT: applied on floor chores only (their strokes wind the heading up by turns).
-  // Elsewhere targets go raw, and where a drive's path crosses +-pi the base turns a full
-  // circle; the window missions pass only with it: unwrapped, the kitchen drive hooks the arm on
-  // the doorway and the table (torso_1 twisted to 3.25 rad) and the approach stalls (README).
+  // (Sent raw, a drive whose path crosses +-pi turned the base a full circle.)
   double unwrapHeading(double th) const {
-    if (rc_.target_class != "floor") return th;
     const double now = state_.q.size() > 2 ? state_.q[2] : 0.0;
     return now + std::remainder(th - now, 2 * M_PI);
   }
@@ -1027,9 +1023,10 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal) {
   if (name == "fetch_tool" && !p.is_null() && std::find(rc_.steps.begin(), rc_.steps.end(), "drive") != rc_.steps.end())
     prepareToolPlan();
   // The base ended a floor stroke closer to the furniture than the driving footprint allows (the
-  // strokes check the platform alone): back out first, straight, to the nearest pose (behind
-  // first) from which the planner finds a path.
-  if (p.is_null() && why.find("start is in collision") != std::string::npos) {
+  // strokes check the platform alone), or the arms stand around an obstacle the robot learned
+  // where it works (no path out): back out first, straight, to the nearest pose (behind first)
+  // from which the planner finds a path.
+  if (p.is_null() && (why.find("start is in collision") != std::string::npos || why.find("no path") != std::string::npos)) {
     const Vector3d s0 = q0.head<3>();
     json pe;
     Vector3d esc = s0;
@@ -1053,6 +1050,32 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal) {
       for (int i = 0; i < 2; ++i) r.start[i] = q0[i];
     }
   }
+  // The goal is closer to the furniture than the driving footprint (arms in the carrying
+  // posture) allows: a floor stroke's base pose, which is checked with the platform and the
+  // arm's working posture. Drive to the nearest pose before it (behind first, same heading)
+  // the planner finds a path to, then straight on to the goal, slowly.
+  Vector3d stage = goal;
+  bool staged = false;
+  if (p.is_null() && why.find("goal is in collision") != std::string::npos) {
+    json ps;
+    for (double dist : {0.15, 0.3, 0.45, 0.6}) {
+      for (int k = 0; k < 8 && ps.is_null(); ++k) {
+        const double ang = goal.z() + M_PI + (k % 2 ? 1 : -1) * ((k + 1) / 2) * M_PI / 4;
+        stage = Vector3d(goal.x() + dist * std::cos(ang), goal.y() + dist * std::sin(ang), goal.z());
+        for (int i = 0; i < 2; ++i) r.goal[i] = stage[i];
+        std::string w;
+        ps = plan(r, &w);
+      }
+      if (!ps.is_null()) break;
+    }
+    if (!ps.is_null()) {
+      event("decision", {{"action", "drive to a pose before the goal, then straight on"}, {"reason", why}, {"to", {stage.x(), stage.y(), stage.z()}}});
+      p = ps;
+      staged = true;
+    } else {
+      for (int i = 0; i < 2; ++i) r.goal[i] = goal[i];
+    }
+  }
   for (int retry = 0; p.is_null() && retry < max_retries_; ++retry) {
     event("planner_failed", {{"request", "base"}, {"reason", why}});
     event("decision", {{"action", "retry the base plan"}, {"attempt", retry + 2}});
@@ -1073,6 +1096,11 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal) {
     std::snprintf(buf, sizeof buf, "driving %3.0f %%", 100.0 * k / traj.size());
     progress_line_ = buf;
     if (!settle(dt_seg)) return false;
+  }
+  if (staged) {
+    const double T = std::max(1.0, (goal - stage).head<2>().norm() / 0.15);
+    sendDrive(goal, T);
+    if (!settle(T)) return false;
   }
   sendDrive(goal, 0.0);
   // settle at the goal

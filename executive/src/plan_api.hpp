@@ -14,7 +14,7 @@ nlohmann::json planToolJson(const std::string& chore, std::string target, const 
                             const std::string& kb_path, bool place_only,
                             const std::vector<Eigen::Vector3d>& avoid_bases = {}, unsigned seed = 1);
 Eigen::Vector3d homeDockPose();                                                       // the robot's waiting pose
-Eigen::Vector3d standoffPose(const std::string& target, const std::string& kb_path);  // 0.9 m in front of a target
+Eigen::Vector3d standoffPose(const std::string& target, const std::string& kb_path, const std::string& map_path);  // in front of a target
 planner::Map loadMapOrScene(const std::string& map_path, double occupancy_threshold = 0.5);  // empty: the built-in home
 
 }  // namespace chore::cli

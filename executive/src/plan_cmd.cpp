@@ -51,7 +51,7 @@ const char* kPlanHelp =
     "\n"
     "Plans a collision-free platform path in SE(2) with OMPL in the map (default: the built-in\n"
     "home), simplifies it, and time-parameterizes it within the base limits (0.5 m/s, 1 rad/s,\n"
-    "0.5 m/s^2, 1 rad/s^2). --to TARGET drives to a stand-off pose 0.9 m in front of a target of\n"
+    "0.5 m/s^2, 1 rad/s^2). --to TARGET drives to a stand-off pose 0.9 m (or the nearest farther free one) in front of a target of\n"
     "the knowledge base. JSON: success, reason, path, length, rotation, time_ms, duration,\n"
     "trajectory. Exit 0 with a path, 1 when none was found, 2 for bad input.\n"
     "\n"
@@ -75,19 +75,6 @@ json poseJson(const Eigen::Vector3d& p) { return json::array({p.x(), p.y(), p.z(
 
 }  // namespace
 
-// A base pose 0.9 m in front of a target of the knowledge base, facing it.
-Eigen::Vector3d standoffPose(const std::string& target, const std::string& kb_path) {
-  kb::KnowledgeBase kb(kb_path);
-  const kb::Entity e = kb.get(target);
-  if (e.kind != "target") throw UsageError("'" + target + "' is a " + e.kind + ", not a target");
-  const auto& p = e.at("position").vec;
-  const auto& n = e.at("surface_normal").vec;
-  Eigen::Vector2d dir(n[0], n[1]);
-  if (dir.norm() < 0.5) dir = Eigen::Vector2d(1, 0);  // horizontal surfaces: approach from -x
-  dir.normalize();
-  const double standoff = 0.9;
-  return Eigen::Vector3d(p[0] + standoff * dir.x(), p[1] + standoff * dir.y(), std::atan2(-dir.y(), -dir.x()));
-}
 
 // Where the robot waits in the built-in home.
 Eigen::Vector3d homeDockPose() { return Eigen::Vector3d(3.5, 3.0, 0.0); }
@@ -118,6 +105,30 @@ std::shared_ptr<const Map> sharedMapOrScene(const std::string& map_path, double 
   return last;
 }
 }  // namespace
+
+// A base pose in front of a target of the knowledge base (a horizontal one: on the side of the
+// home's middle), facing it: 0.9 m from its position,
+// or the nearest farther one (5 cm steps, up to 2 m) the driving footprint fits in the map.
+Eigen::Vector3d standoffPose(const std::string& target, const std::string& kb_path, const std::string& map_path) {
+  kb::KnowledgeBase kb(kb_path);
+  const kb::Entity e = kb.get(target);
+  if (e.kind != "target") throw UsageError("'" + target + "' is a " + e.kind + ", not a target");
+  const auto& p = e.at("position").vec;
+  const auto& n = e.at("surface_normal").vec;
+  Eigen::Vector2d dir(n[0], n[1]);
+  if (dir.norm() < 0.5) {  // horizontal surfaces: from the middle of the home
+    const auto scene = loadSceneDescription(defaultScenePath());
+    dir = (0.5 * (scene.min + scene.max)).head<2>() - Eigen::Vector2d(p[0], p[1]);
+    if (dir.norm() < 1e-6) dir = Eigen::Vector2d(1, 0);
+  }
+  dir.normalize();
+  auto at = [&](double d) { return Eigen::Vector3d(p[0] + d * dir.x(), p[1] + d * dir.y(), std::atan2(-dir.y(), -dir.x())); };
+  const std::shared_ptr<const Map> mp = sharedMapOrScene(map_path, g_occupancy);
+  const CollisionChecker checker(*mp, Footprint::justinDriving(0.03));
+  for (double d = 0.9; d <= 2.0 + 1e-9; d += 0.05)
+    if (checker.free(at(d))) return at(d);
+  return at(0.9);  // the planner says why it cannot go there
+}
 
 int cmdScene(int argc, char** argv) {
   if (argc < 3 || std::string(argv[2]) == "--help" || std::string(argv[2]) == "-h") {
@@ -452,7 +463,7 @@ int cmdPlan(int argc, char** argv) {
     }
   }
   if (have_goal == !target.empty()) throw UsageError("chore plan base: give exactly one of --goal x,y,theta and --to TARGET");
-  if (!target.empty()) req.goal = standoffPose(target, kb_path);
+  if (!target.empty()) req.goal = standoffPose(target, kb_path, map);
   const json j = planBaseJson(req, map, seed, margin);
   if (!json_path.empty()) writeJson(json_path, j);
   if (!svg.empty()) {

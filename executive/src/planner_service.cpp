@@ -95,7 +95,7 @@ chore_msgs::plan_response_t PlannerService::answer(const chore_msgs::plan_reques
       if (req.has_goal)
         b.goal = Eigen::Vector3d(req.goal[0], req.goal[1], req.goal[2]);
       else if (!req.target.empty())
-        b.goal = standoffPose(req.target, kb_path_);
+        b.goal = standoffPose(req.target, kb_path_, req.map);
       else
         throw UsageError("base request needs a goal or a target");
       if (!b.start.allFinite() || !b.goal.allFinite()) throw UsageError("start and goal must be finite");

@@ -424,9 +424,9 @@ void seed(State& st) {
   add("living_floor", "target", "floor", "free floor of the living room",
       {{"position", "5.0,2.3,0"}, {"size", "5.5,4.1,0"}, {"surface_normal", "0,0,1"}});
   add("kitchen_table", "target", "table", "kitchen table",
-      {{"position", "2.0,6.0,0.75"}, {"size", "1.2,0.8,0.75"}, {"surface_normal", "0,0,1"}});
+      {{"position", "2.0,5.7,0.75"}, {"size", "1.2,0.8,0.75"}, {"surface_normal", "0,0,1"}});
   add("mug", "target", "mug", "a mug on the kitchen table",
-      {{"position", "2.2,5.8,0.80"}, {"size", "0.08,0.08,0.10"}, {"surface_normal", "0,0,1"}});
+      {{"position", "2.2,5.5,0.80"}, {"size", "0.08,0.08,0.10"}, {"surface_normal", "0,0,1"}});
   add("tool_corner", "target", "storage", "corner where the tools are kept",
       {{"position", "0.4,0.4,0"}, {"size", "0.6,0.6,1.0"}, {"surface_normal", "0,0,1"}});
   // tools

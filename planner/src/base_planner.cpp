@@ -31,11 +31,17 @@ namespace og = ompl::geometric;
 
 Footprint Footprint::justinDriving(double m) {
   Footprint f;
-  // Driving: legs retracted and arms tucked, so that the robot is about 0.9 m wide overall as
-  // Rollin' Justin is when it passes doors (Sec. 2.3.1). Platform 0.8 m square up to 0.6 m,
-  // upper body 0.6 m deep and 0.9 m wide from 0.6 m to 1.9 m.
+  // Driving: the platform with its legs retracted (0.8 m square up to 0.6 m, Sec. 2.3.1), the
+  // torso, chest and head (0.52 m deep, 0.54 m wide from 0.6 m to 1.9 m) and the arms.
   f.boxes.push_back({Vector3d(0, 0, 0.3), Vector3d(0.8 + 2 * m, 0.8 + 2 * m, 0.6)});
-  f.boxes.push_back({Vector3d(0.1, 0, 1.25), Vector3d(0.6 + 2 * m, 0.9 + 2 * m, 1.3)});
+  f.boxes.push_back({Vector3d(0.14, 0, 1.25), Vector3d(0.52 + 2 * m, 0.54 + 2 * m, 1.3)});
+  // The arms in the carrying posture (the home posture: hands 0.65 m ahead at 1.25 m, elbows
+  // 0.67 m to the side), a box per segment and side: upper arm, forearm, hand with 0.2 m of tool.
+  for (double sy : {-1.0, 1.0}) {
+    f.boxes.push_back({Vector3d(0.40, sy * 0.56, 1.665), Vector3d(0.52 + 2 * m, 0.24 + 2 * m, 0.38 + 2 * m)});
+    f.boxes.push_back({Vector3d(0.58, sy * 0.485, 1.415), Vector3d(0.16 + 2 * m, 0.39 + 2 * m, 0.45 + 2 * m)});
+    f.boxes.push_back({Vector3d(0.69, sy * 0.35, 1.25), Vector3d(0.36 + 2 * m, 0.14 + 2 * m, 0.14 + 2 * m)});
+  }
   return f;
 }
 
