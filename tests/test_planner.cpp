@@ -45,6 +45,32 @@ TEST(Planner, MapOfTheHome) {
   EXPECT_FALSE(c.free({2.65, 4.5, M_PI / 4}));  // diagonal: the arms do not fit the 1.8 m door
 }
 
+// The driving footprint holds the arms in the carrying posture (the doorway fits them only
+// aligned) and, with a chore named, its tool as carried: the broom stands head down 0.22 m
+// ahead of the platform, low enough to pass under the arms' boxes.
+TEST(Planner, DrivingFootprintHoldsTheArmsAndTheCarriedTool) {
+  const Map& m = home();
+  const CollisionChecker bare(m, Footprint::justinDriving(0.03));
+  Footprint with_broom = Footprint::justinDriving(0.03);
+  with_broom.carrying({0, 0, -1}, 1.1, 0.4, 0.03);
+  EXPECT_EQ(with_broom.boxes.size(), bare.footprint().boxes.size() + 2);
+  const CollisionChecker broom(m, with_broom);
+  // facing south 5 cm before the armchair's north face (y = 1.4, 0.8 m high): the platform and
+  // the arms are clear, the broom's head at (2.3, 1.23, 0.15) is inside the armchair
+  const Eigen::Vector3d before_armchair(2.65, 1.88, -M_PI / 2);
+  EXPECT_TRUE(bare.free(before_armchair));
+  EXPECT_FALSE(broom.free(before_armchair));
+  EXPECT_TRUE(broom.free({2.65, 2.3, -M_PI / 2}));  // 0.4 m further back
+  // the hands and 0.2 m of tool reach 0.9 m ahead: 0.85 m before the kitchen window's wall
+  // they are in it, 1.05 m before it not
+  EXPECT_FALSE(bare.free({2.0, 7.05, M_PI / 2}));
+  EXPECT_TRUE(bare.free({2.0, 6.85, M_PI / 2}));
+  // a broom held forward (its direction is the tool's, in the base frame) reaches 1.1 m further
+  Footprint forward = Footprint::justinDriving(0.03);
+  forward.carrying({1, 0, 0}, 1.1, 0.4, 0.03);
+  EXPECT_FALSE(CollisionChecker(m, forward).free({2.0, 6.85, M_PI / 2}));
+}
+
 // FCL agrees with a brute-force voxel test on the boxes it is asked about.
 TEST(Planner, CheckerAgreesWithVoxelBruteForce) {
   const Map& m = home();
@@ -157,6 +183,7 @@ TEST(Planner, CliIsDeterministicAndRejectsBadInput) {
       {"plan base --goal 1,2", "expects x,y,theta"},
       {"plan base --goal 6.5,6.5,0 --planner astar", "unknown planner"},
       {"plan base --to nosuch_window --kb " + dir + "/planner_bad_kb.sqlite", "unknown object"},
+      {"plan base --goal 3.5,3.0,0.1 --carrying nosuch --kb " + dir + "/planner_bad_kb.sqlite", "unknown chore"},
       {"scene build --scene " + dir + "/missing.json", "cannot read"},
   };
   for (const auto& [args, expect] : bad) {

@@ -1012,6 +1012,7 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal) {
   phaseBegin(name);
   chore_msgs::plan_request_t r{};
   r.kind = "base";
+  r.chore = holding_ ? chore_ : std::string();  // the footprint carries the tool
   r.has_start = 1;
   const VectorX q0 = qMeas();
   for (int i = 0; i < 3; ++i) r.start[i] = q0[i], r.goal[i] = goal[i];

@@ -9,7 +9,9 @@
 
 namespace chore::cli {
 
-nlohmann::json planBaseJson(const planner::BasePlanRequest& req, const std::string& map_path, unsigned seed, double margin);
+// chore: the robot carries its tool (the footprint holds it); empty: no tool
+nlohmann::json planBaseJson(const planner::BasePlanRequest& req, const std::string& map_path, unsigned seed, double margin,
+                            const std::string& chore = "", const std::string& kb_path = "");
 nlohmann::json planToolJson(const std::string& chore, std::string target, const std::string& map_path,
                             const std::string& kb_path, bool place_only,
                             const std::vector<Eigen::Vector3d>& avoid_bases = {}, unsigned seed = 1);

@@ -47,13 +47,16 @@ const char* kPlanHelp =
     "usage: chore plan base (--goal x,y,theta | --to TARGET) [--from x,y,theta] [--map FILE]\n"
     "                       [--planner rrtconnect|prmstar|bitstar|informedrrtstar] [--seed N]\n"
     "                       [--time-limit S] [--margin M] [--occupancy P] [--svg FILE] [--kb FILE]\n"
-    "                       [--json FILE|-]\n"
+    "                       [--carrying CHORE] [--json FILE|-]\n"
     "\n"
     "Plans a collision-free platform path in SE(2) with OMPL in the map (default: the built-in\n"
     "home), simplifies it, and time-parameterizes it within the base limits (0.5 m/s, 1 rad/s,\n"
-    "0.5 m/s^2, 1 rad/s^2). --to TARGET drives to a stand-off pose 0.9 m (or the nearest farther free one) in front of a target of\n"
-    "the knowledge base. JSON: success, reason, path, length, rotation, time_ms, duration,\n"
-    "trajectory. Exit 0 with a path, 1 when none was found, 2 for bad input.\n"
+    "0.5 m/s^2, 1 rad/s^2). --to TARGET drives to a stand-off pose in front of a target of the\n"
+    "knowledge base: 0.9 m, or the nearest farther one the robot fits. The robot is the driving\n"
+    "footprint: platform, torso and the arms in the carrying posture; --carrying CHORE adds the\n"
+    "chore's tool as it is carried (a broom head down). JSON: success, reason, path, length,\n"
+    "rotation, time_ms, duration, trajectory. Exit 0 with a path, 1 when none was found, 2 for\n"
+    "bad input.\n"
     "\n"
     "usage: chore plan tool --chore CHORE [--target T] [--map FILE] [--seed N] [--occupancy P] [--kb FILE]\n"
     "                       [--json FILE|-]\n"
@@ -185,10 +188,29 @@ int cmdScene(int argc, char** argv) {
   throw UsageError("chore scene: unknown subcommand '" + sub + "' (build, show)");
 }
 
-json planBaseJson(const BasePlanRequest& req, const std::string& map_path, unsigned seed, double margin) {
+// The driving footprint, with the chore's tool in the hand as it is carried (a broom stands head
+// down, outside the platform's box) when a chore is named.
+Footprint carryingFootprint(const kb::ResolvedChore& rc, double margin) {
+  Footprint f = Footprint::justinDriving(margin);
+  if (!rc.params.count("tool.tcp_offset")) return f;
+  const auto& off = rc.params.at("tool.tcp_offset").vec;
+  const double length = Eigen::Vector3d(off[0], off[1], off[2]).norm();
+  Eigen::Vector3d dir = Eigen::Vector3d::UnitX();
+  if (rc.params.count("tool.carry_direction")) {
+    const auto& d = rc.params.at("tool.carry_direction").vec;
+    if (Eigen::Vector3d(d[0], d[1], d[2]).norm() > 1e-9) dir = Eigen::Vector3d(d[0], d[1], d[2]);
+  }
+  double head = 0;
+  if (rc.params.count("tool.footprint")) head = std::max(rc.params.at("tool.footprint").vec[0], rc.params.at("tool.footprint").vec[1]);
+  return f.carrying(dir, length, head, margin);
+}
+
+json planBaseJson(const BasePlanRequest& req, const std::string& map_path, unsigned seed, double margin,
+                  const std::string& chore, const std::string& kb_path) {
   const std::shared_ptr<const Map> mp = sharedMapOrScene(map_path, g_occupancy);
   const Map& m = *mp;
-  const CollisionChecker checker(m, Footprint::justinDriving(margin));
+  const CollisionChecker checker(m, chore.empty() ? Footprint::justinDriving(margin)
+                                                  : carryingFootprint(kb::KnowledgeBase(kb_path).resolve(chore), margin));
   const BasePlan plan = planBase(checker, req, seed);
   json traj = json::array();
   for (const auto& tp : plan.trajectory) traj.push_back({{"t", tp.t}, {"pose", poseJson(tp.pose)}, {"vel", poseJson(tp.vel)}});
@@ -278,7 +300,7 @@ json planToolJson(const std::string& chore, std::string target, const std::strin
   } else {
     // a placement the base can drive to: the driving footprint the base planner checks its goal
     // with (the platform alone let a replan pick a pose whose drive then had "goal is in collision")
-    const CollisionChecker driving(m, Footprint::justinDriving(0.03));
+    const CollisionChecker driving(m, carryingFootprint(rc, 0.03));
     const Placement pl = placeBase(tp, surf, ik, driving, 0.05, &volumes, avoid);
     for (auto& pz : tp.poses) pz.base = pl.base;
     success = pl.success;
@@ -418,7 +440,7 @@ int cmdPlan(int argc, char** argv) {
   BasePlanRequest req;
   req.start = homeDockPose();
   bool have_goal = false;
-  std::string map, json_path, target, svg, kb_path = kb::KnowledgeBase::defaultPath();
+  std::string map, json_path, target, svg, carrying, kb_path = kb::KnowledgeBase::defaultPath();
   unsigned seed = 1;
   double margin = 0.03;
   for (int i = 3; i < argc; ++i) {
@@ -440,6 +462,8 @@ int cmdPlan(int argc, char** argv) {
       have_goal = true;
     } else if (a == "--from") {
       req.start = parsePose(a, needValue(i, argc, argv));
+    } else if (a == "--carrying") {
+      carrying = needValue(i, argc, argv);
     } else if (a == "--to") {
       target = needValue(i, argc, argv);
     } else if (a == "--map") {
@@ -464,7 +488,7 @@ int cmdPlan(int argc, char** argv) {
   }
   if (have_goal == !target.empty()) throw UsageError("chore plan base: give exactly one of --goal x,y,theta and --to TARGET");
   if (!target.empty()) req.goal = standoffPose(target, kb_path, map);
-  const json j = planBaseJson(req, map, seed, margin);
+  const json j = planBaseJson(req, map, seed, margin, carrying, kb_path);
   if (!json_path.empty()) writeJson(json_path, j);
   if (!svg.empty()) {
     std::vector<Eigen::Vector3d> path;

@@ -100,7 +100,7 @@ chore_msgs::plan_response_t PlannerService::answer(const chore_msgs::plan_reques
         throw UsageError("base request needs a goal or a target");
       if (!b.start.allFinite() || !b.goal.allFinite()) throw UsageError("start and goal must be finite");
       if (!req.planner.empty()) b.planner = req.planner;
-      j = planBaseJson(b, req.map, static_cast<unsigned>(req.seed), 0.03);
+      j = planBaseJson(b, req.map, static_cast<unsigned>(req.seed), 0.03, req.chore, kb_path_);
     } else if (req.kind == "place" || req.kind == "tool") {
       std::vector<Eigen::Vector3d> avoid;
       for (int k = 0; k < req.n_avoid; ++k) avoid.emplace_back(req.avoid[k][0], req.avoid[k][1], req.avoid[k][2]);

@@ -45,6 +45,20 @@ Footprint Footprint::justinDriving(double m) {
   return f;
 }
 
+Footprint& Footprint::carrying(const Vector3d& dir_in, double length, double head, double m) {
+  if (!(length > 0) || !dir_in.allFinite() || dir_in.norm() < 1e-9) return *this;
+  const Vector3d dir = dir_in.normalized(), hand(0.65, -0.35, 1.25), tip = hand + length * dir;
+  // a tool held forward whose working point lies in the right hand's box (the wiper, the mug
+  // brush: 0.2 m) is covered by it already
+  const Box& hand_box = boxes.size() > 4 ? boxes[4] : boxes.back();  // justinDriving's right hand
+  if (((tip - hand_box.center).cwiseAbs() - 0.5 * hand_box.size).maxCoeff() <= 0) return *this;
+  const Vector3d lo = hand.cwiseMin(tip), hi = hand.cwiseMax(tip);
+  boxes.push_back({0.5 * (lo + hi), (hi - lo) + Vector3d::Constant(0.06 + 2 * m)});  // the handle
+  // its head, across the robot (the broom's 40 cm head held square to the direction of travel)
+  boxes.push_back({tip, Vector3d(0.1 + 2 * m, std::max(head, 0.06) + 2 * m, 0.2 + 2 * m)});
+  return *this;
+}
+
 double footprintRadius(const Footprint& f) {
   double r = 0;
   for (const auto& b : f.boxes)

@@ -92,6 +92,10 @@ struct Footprint {
   };
   std::vector<Box> boxes;
   static Footprint justinDriving(double margin);
+  // with a tool carried in the right hand (home posture: the hand 0.65 m ahead, 0.35 m to the
+  // right, 1.25 m up), pointing along dir (base frame) for length to its working point, whose
+  // head is head wide (across the robot): the handle's and the head's boxes added
+  Footprint& carrying(const Eigen::Vector3d& dir, double length, double head, double margin);
 };
 
 // Collision of the footprint at a base pose (x, y, theta) against the map: a 2-D column test
