@@ -174,6 +174,28 @@ TEST(Mission, CleanTheMugEndToEnd) {
               j["sim_time_s"].get<double>());
 }
 
+// Other planner seeds, other paths: with the arms outside the old driving footprint the mug
+// failed for seeds 2 and 4 (the torso folded over on the way, the approach stalled) and the
+// kitchen window with seed 2 went to 41 N with a self-collision of -34 cm.
+TEST(Mission, OutcomesDoNotDependOnThePlannerSeed) {
+  for (int seed : {2, 4}) {
+    const CmdResult r = chore("run \"clean the mug\" --seed " + std::to_string(seed) + " --quiet --json -" + kbArg());
+    ASSERT_EQ(r.code, 0) << "mug, seed " << seed << ": " << r.err << r.out;
+    const json j = json::parse(r.out);
+    EXPECT_GE(j["coverage_of_planned"].get<double>(), 0.95) << seed;
+    EXPECT_LE(j["max_contact_force"].get<double>(), 21.0) << seed;
+    for (const auto& d : j["detections"]) EXPECT_NE(d["type"], "posture_lost") << seed << ": " << d.dump();
+  }
+  const CmdResult r = chore("run \"wipe the kitchen window\" --seed 2 --quiet --json -" + kbArg());
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = json::parse(r.out);
+  EXPECT_GE(j["coverage"].get<double>(), 0.95);
+  EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
+  ASSERT_TRUE(j["d_min_self"].is_number());
+  EXPECT_GT(j["d_min_self"].get<double>(), 0.0);
+  EXPECT_EQ(j["replans"].get<int>(), 0);
+}
+
 // A chair the map does not know stops the arm: the executive detects the local minimum from
 // the storage function and kinetic energy, learns the obstacle from the contact sensing,
 // re-places the base and finishes.
