@@ -1027,54 +1027,48 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal) {
   // strokes check the platform alone), or the arms stand around an obstacle the robot learned
   // where it works (no path out): back out first, straight, to the nearest pose (behind first)
   // from which the planner finds a path.
+  // the nearest pose around c (behind it first: 0.15-0.6 m, eight directions, same heading) that
+  // gives a plan with it as the request's start or goal (xy); the request is left as it was
+  // when none does
+  auto planAround = [&](const Vector3d& c, double* xy, Vector3d* at) {
+    json found;
+    for (double dist : {0.15, 0.3, 0.45, 0.6}) {
+      for (int k = 0; k < 8 && found.is_null(); ++k) {
+        const double ang = c.z() + M_PI + (k % 2 ? 1 : -1) * ((k + 1) / 2) * M_PI / 4;
+        *at = Vector3d(c.x() + dist * std::cos(ang), c.y() + dist * std::sin(ang), c.z());
+        xy[0] = at->x(), xy[1] = at->y();
+        std::string w;
+        found = plan(r, &w);
+      }
+      if (!found.is_null()) break;
+    }
+    if (found.is_null()) xy[0] = c.x(), xy[1] = c.y();
+    return found;
+  };
   if (p.is_null() && (why.find("start is in collision") != std::string::npos || why.find("no path") != std::string::npos)) {
     const Vector3d s0 = q0.head<3>();
-    json pe;
     Vector3d esc = s0;
-    for (double dist : {0.15, 0.3, 0.45, 0.6}) {
-      for (int k = 0; k < 8 && pe.is_null(); ++k) {
-        const double ang = s0.z() + M_PI + (k % 2 ? 1 : -1) * ((k + 1) / 2) * M_PI / 4;
-        esc = Vector3d(s0.x() + dist * std::cos(ang), s0.y() + dist * std::sin(ang), s0.z());
-        for (int i = 0; i < 2; ++i) r.start[i] = esc[i];
-        std::string w;
-        pe = plan(r, &w);
-      }
-      if (!pe.is_null()) break;
-    }
+    const json pe = planAround(s0, r.start, &esc);
     if (!pe.is_null()) {
       const double T = std::max(1.0, (esc - s0).head<2>().norm() / 0.15);
       event("decision", {{"action", "back out before driving"}, {"reason", why}, {"to", {esc.x(), esc.y(), esc.z()}}});
       sendDrive(esc, T);
       if (!settle(T + 0.5)) return false;
       p = pe;
-    } else {
-      for (int i = 0; i < 2; ++i) r.start[i] = q0[i];
     }
   }
   // The goal is closer to the furniture than the driving footprint (arms in the carrying
   // posture) allows: a floor stroke's base pose, which is checked with the platform and the
-  // arm's working posture. Drive to the nearest pose before it (behind first, same heading)
-  // the planner finds a path to, then straight on to the goal, slowly.
+  // arm's working posture. Drive to the nearest pose before it the planner finds a path to,
+  // then straight on to the goal, slowly.
   Vector3d stage = goal;
   bool staged = false;
   if (p.is_null() && why.find("goal is in collision") != std::string::npos) {
-    json ps;
-    for (double dist : {0.15, 0.3, 0.45, 0.6}) {
-      for (int k = 0; k < 8 && ps.is_null(); ++k) {
-        const double ang = goal.z() + M_PI + (k % 2 ? 1 : -1) * ((k + 1) / 2) * M_PI / 4;
-        stage = Vector3d(goal.x() + dist * std::cos(ang), goal.y() + dist * std::sin(ang), goal.z());
-        for (int i = 0; i < 2; ++i) r.goal[i] = stage[i];
-        std::string w;
-        ps = plan(r, &w);
-      }
-      if (!ps.is_null()) break;
-    }
+    const json ps = planAround(goal, r.goal, &stage);
     if (!ps.is_null()) {
       event("decision", {{"action", "drive to a pose before the goal, then straight on"}, {"reason", why}, {"to", {stage.x(), stage.y(), stage.z()}}});
       p = ps;
       staged = true;
-    } else {
-      for (int i = 0; i < 2; ++i) r.goal[i] = goal[i];
     }
   }
   for (int retry = 0; p.is_null() && retry < max_retries_; ++retry) {
