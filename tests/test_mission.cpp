@@ -52,6 +52,14 @@ TEST(Mission, CommandsAreResolvedAgainstTheKnowledgeBase) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("blocked"), std::string::npos) << r.err;
   EXPECT_EQ(chore("run --help").code, 0);
+  // a knowledge base that has the mug where an older home had it: exit 2 with the fix, before
+  // the robot moves
+  const std::string old_kb = std::string(CHORE_TEST_TMP) + "/mission_old_mug_kb.sqlite";
+  std::remove(old_kb.c_str());
+  ASSERT_EQ(chore("kb --kb " + old_kb + " set mug.position 2.2,5.8,0.80").code, 0);
+  r = chore("run \"clean the mug\" --quiet --kb " + old_kb);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("chore kb set mug.position 2.2,5.5,0.8"), std::string::npos) << r.err;
 }
 
 TEST(Mission, WipeTheWindowEndToEnd) {

@@ -184,6 +184,12 @@ ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb)
 namespace {
 
 Vector3d v3(const kb::Value& v) { return Vector3d(v.vec[0], v.vec[1], v.vec[2]); }
+// "2.2, 5.5, 0.8" (sep ", ") or "2.2,5.5,0.8" (sep ","): what chore kb set reads
+std::string fmtVec(const Vector3d& x, const char* sep = ", ") {
+  char b[96];
+  std::snprintf(b, sizeof b, "%g%s%g%s%g", x.x(), sep, x.y(), sep, x.z());
+  return b;
+}
 Vector3d jv3(const json& a) { return Vector3d(a[0].get<double>(), a[1].get<double>(), a[2].get<double>()); }
 
 double peakRssMb() {
@@ -258,6 +264,17 @@ class Mission {
     target_ = kb.get(pc.target);
     tool_ = kb.get(rc_.tool);
     chore_ = pc.chore;
+    // the built-in home has the target as an object of its own (the mug, the kitchen table): a
+    // knowledge base seeded by an older version may still have it where the home had it then
+    if (req.map_path.empty()) {
+      const auto scene = planner::loadSceneDescription(planner::defaultScenePath());
+      const Vector3d p = v3(target_.at("position"));
+      for (const auto& b : scene.boxes)
+        if (b.name == pc.target && (b.center - p).head<2>().norm() > 0.05)
+          throw UsageError("the knowledge base has " + pc.target + " at " + fmtVec(p) + ", the built-in home at " +
+                           fmtVec(Vector3d(b.center.x(), b.center.y(), p.z())) + " (a database seeded by an older chore): " +
+                           "chore kb set " + pc.target + ".position " + fmtVec(Vector3d(b.center.x(), b.center.y(), p.z()), ","));
+    }
     auto P = [&](const char* k) { return rc_.params.at(k).num; };
     tol_ = P("monitor.position_tolerance");
     stall_T_ = P("monitor.stall_time");
