@@ -1040,10 +1040,6 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal) {
   json p = plan(r, &why);
   if (name == "fetch_tool" && !p.is_null() && std::find(rc_.steps.begin(), rc_.steps.end(), "drive") != rc_.steps.end())
     prepareToolPlan();
-  // The base ended a floor stroke closer to the furniture than the driving footprint allows (the
-  // strokes check the platform alone), or the arms stand around an obstacle the robot learned
-  // where it works (no path out): back out first, straight, to the nearest pose (behind first)
-  // from which the planner finds a path.
   // the nearest pose around c (behind it first: 0.15-0.6 m, eight directions, same heading) that
   // gives a plan with it as the request's start or goal (xy); the request is left as it was
   // when none does
@@ -1062,6 +1058,10 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal) {
     if (found.is_null()) xy[0] = c.x(), xy[1] = c.y();
     return found;
   };
+  // The base ended a floor stroke closer to the furniture than the driving footprint allows (the
+  // strokes check the platform alone), or the arms stand around an obstacle the robot learned
+  // where it works (no path out): back out first, straight, to the nearest pose (behind first)
+  // from which the planner finds a path.
   if (p.is_null() && (why.find("start is in collision") != std::string::npos || why.find("no path") != std::string::npos)) {
     const Vector3d s0 = q0.head<3>();
     Vector3d esc = s0;
