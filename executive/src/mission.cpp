@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
 #include <fstream>
 #include <iostream>
@@ -1614,6 +1615,19 @@ int benchMission(const std::string& json_path) {
   constexpr int kReps = 5;
   json runs = json::array(), medians = json::array();
   double worst_rtf = INFINITY, rss = 0;
+  // on a knowledge base of its own, seeded with the embedded defaults: the user's edits (or a
+  // database from an older version) neither change the figures nor break the benchmark
+  char kb_dir[] = "/tmp/chore_bench_kb_XXXXXX";
+  if (!mkdtemp(kb_dir)) throw std::runtime_error("chore bench mission: cannot create a temporary directory");
+  const std::string kb_path = std::string(kb_dir) + "/kb.sqlite";
+  struct Cleanup {
+    std::string dir;
+    ~Cleanup() {
+      std::error_code ec;
+      std::filesystem::remove_all(dir, ec);
+    }
+  } cleanup{kb_dir};
+  { kb::KnowledgeBase seeded(kb_path); }
   for (const char* cmd : {"wipe the kitchen window", "clean the mug"}) {
     std::vector<json> reps;
     for (int k = 0; k < kReps; ++k) {
@@ -1626,13 +1640,22 @@ int benchMission(const std::string& json_path) {
       if (pid == 0) {
         const int devnull = open("/dev/null", O_WRONLY);
         if (devnull >= 0) dup2(devnull, 1), dup2(devnull, 2);
-        execl("/proc/self/exe", "chore", "run", cmd, "--quiet", "--json", tmpl, static_cast<char*>(nullptr));
+        execl("/proc/self/exe", "chore", "run", cmd, "--quiet", "--kb", kb_path.c_str(), "--json", tmpl, static_cast<char*>(nullptr));
         _exit(127);
       }
       int status = 0;
       if (pid < 0 || waitpid(pid, &status, 0) < 0 || !WIFEXITED(status) || WEXITSTATUS(status) > 1) {
+        std::string why = pid < 0 ? "cannot start it" : WIFSIGNALED(status) ? "killed by signal " + std::to_string(WTERMSIG(status))
+                                                                             : "exit code " + std::to_string(WEXITSTATUS(status));
+        try {
+          std::ifstream in(tmpl);
+          json r;
+          in >> r;
+          if (r.contains("reason")) why += ": " + r["reason"].get<std::string>();
+        } catch (const std::exception&) {
+        }
         unlink(tmpl);
-        throw std::runtime_error(std::string("chore bench mission: chore run \"") + cmd + "\" did not complete");
+        throw std::runtime_error(std::string("chore bench mission: chore run \"") + cmd + "\" did not complete (" + why + ")");
       }
       std::ifstream in(tmpl);
       json r;
