@@ -223,20 +223,24 @@ struct Coverage {
     }
     for (int i = -r; i <= r; ++i)
       for (int j = -r; j <= r; ++j)
-        if ((i * i + j * j) * cell * cell <= radius * radius) s.insert(key(i0 + i, j0 + j));
+        if ((i * i + j * j) * cell * cell <= radius * radius) {
+          const long k = key(i0 + i, j0 + j);
+          if (s.insert(k).second && &s == &done && planned.count(k)) ++hit;  // a new cell, counted as it comes
+        }
   }
   void plannedSegment(const Vector3d& a, const Vector3d& b) {
     const int n = std::max(1, static_cast<int>((b - a).norm() / cell));
     for (int k = 0; k <= n; ++k) stamp(planned, a + (b - a) * (double(k) / n));
   }
-  // the sets only grow: counted again only when one of them did
-  mutable size_t counted_done = 0, counted_planned = 0, hit = 0;
+  // the sets only grow: `done` counts its planned cells as they come (stamp), all of them are
+  // counted again only when `planned` grew
+  mutable size_t counted_planned = 0, hit = 0;
   double fraction() const {
     if (planned.empty()) return 0;
-    if (done.size() != counted_done || planned.size() != counted_planned) {
+    if (planned.size() != counted_planned) {
       hit = 0;
       for (long k : done) hit += planned.count(k);
-      counted_done = done.size(), counted_planned = planned.size();
+      counted_planned = planned.size();
     }
     return double(hit) / planned.size();
   }
