@@ -2,6 +2,7 @@
 // embedded defaults, its JSON contract and its LCM log.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -11,6 +12,7 @@
 #include "chore_msgs/controller_config_t.hpp"
 #include "chore_msgs/controller_status_t.hpp"
 #include "chore_msgs/mission_event_t.hpp"
+#include "chore_msgs/plan_request_t.hpp"
 #include "chore_msgs/contact_sensor_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
 #include "test_util.hpp"
@@ -208,7 +210,8 @@ TEST(Mission, OutcomesDoNotDependOnThePlannerSeed) {
 // the storage function and kinetic energy, learns the obstacle from the contact sensing,
 // re-places the base and finishes.
 TEST(Mission, BlockedWindowReplansFromTheStorageFunctions) {
-  const CmdResult r = chore("run \"wipe the kitchen window\" --scene-variant blocked --quiet --json -" + kbArg());
+  const std::string log = std::string(CHORE_TEST_TMP) + "/mission_blocked.lcmlog";
+  const CmdResult r = chore("run \"wipe the kitchen window\" --scene-variant blocked --quiet --json - --log " + log + kbArg());
   ASSERT_EQ(r.code, 0) << r.err << r.out;
   const json j = json::parse(r.out);
   EXPECT_TRUE(j["success"].get<bool>());
@@ -221,6 +224,45 @@ TEST(Mission, BlockedWindowReplansFromTheStorageFunctions) {
   for (const auto& d : j["decisions"]) reported |= d["detail"].contains("obstacles_learned");
   EXPECT_TRUE(reported);
   std::printf("blocked: %d replan(s), coverage %.3f\n", j["replans"].get<int>(), j["coverage"].get<double>());
+  // the planner hears of the learned obstacles in the requests themselves (no file: a planner
+  // on another machine plans on them too), and the same command and seed give the same log:
+  // every message of a second run equal to the first's but the summary, which has wall times
+  const std::string log2 = std::string(CHORE_TEST_TMP) + "/mission_blocked2.lcmlog";
+  const CmdResult r2 = chore("run \"wipe the kitchen window\" --scene-variant blocked --quiet --log " + log2 + kbArg());
+  ASSERT_EQ(r2.code, 0) << r2.err;
+  lcm::LogFile f1(log, "r"), f2(log2, "r");
+  ASSERT_TRUE(f1.good() && f2.good());
+  long n = 0, differing = 0, with_obstacles = 0;
+  std::string last_diff;
+  for (;;) {
+    const lcm::LogEvent* a = f1.readNextEvent();
+    const lcm::LogEvent* b = f2.readNextEvent();
+    if (!a || !b) {
+      EXPECT_TRUE(!a && !b) << "the logs differ in length after " << n << " events";
+      break;
+    }
+    ++n;
+    if (a->channel == "CHORE_PLAN_REQUEST") {
+      chore_msgs::plan_request_t q;
+      ASSERT_EQ(q.decode(a->data, 0, a->datalen), a->datalen);
+      EXPECT_TRUE(q.map.empty()) << q.map;
+      if (q.n_obstacles > 0) ++with_obstacles;
+    }
+    const bool same = a->timestamp == b->timestamp && a->channel == b->channel && a->datalen == b->datalen &&
+                      std::equal(static_cast<const char*>(a->data), static_cast<const char*>(a->data) + a->datalen,
+                                 static_cast<const char*>(b->data));
+    if (!same) {
+      ++differing;
+      chore_msgs::mission_event_t e;
+      last_diff = a->channel;
+      if (a->channel == "CHORE_MISSION_EVENT" && e.decode(a->data, 0, a->datalen) == a->datalen) last_diff += " " + e.type;
+    }
+  }
+  EXPECT_GT(with_obstacles, 0);
+  EXPECT_EQ(differing, 1) << "last: " << last_diff;
+  EXPECT_EQ(last_diff, "CHORE_MISSION_EVENT summary");
+  std::printf("blocked twice: %ld messages, %ld differ (the summary); %ld plan requests carry learned obstacles\n", n, differing,
+              with_obstacles);
 }
 
 // The controller node dies mid-mission: the executive reports "controller silent" within the

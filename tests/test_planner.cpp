@@ -348,6 +348,40 @@ TEST(Map, ObstacleBoxesAreExactlyTheOccupiedVoxels) {
   EXPECT_LE(box_volume, 1.25 * voxels * r * r * r);
 }
 
+// What a client learned, added to a map: the same octree as a scene that had the box from the
+// start (so a planner told of it plans as on a map file holding it), a saved and reloaded map
+// takes it too, and a box that is not one is refused.
+TEST(Map, LearnedBoxesAreOccupiedAsIfMapped) {
+  SceneDescription scene = loadSceneDescription(defaultScenePath());
+  SceneBox chair;
+  chair.name = "learned_0";
+  chair.center = Eigen::Vector3d(4.0, 3.0, 0.5);
+  chair.size = Eigen::Vector3d(0.2, 0.2, 0.2);
+  Map added = Map::fromScene(scene);
+  EXPECT_FALSE(added.columnOccupied(4.0, 3.0, 0.3, 0.7));
+  const size_t before = added.occupiedLeaves();
+  added.addBoxes({chair});
+  EXPECT_TRUE(added.columnOccupied(4.0, 3.0, 0.3, 0.7));
+  EXPECT_FALSE(added.columnOccupied(4.0, 3.0, 0.7, 2.0));  // only where the box is
+  EXPECT_GT(added.occupiedLeaves(), before);
+  scene.boxes.push_back(chair);
+  const Map mapped = Map::fromScene(scene);
+  std::ostringstream a, b;
+  added.octree().writeBinaryConst(a);
+  mapped.octree().writeBinaryConst(b);
+  EXPECT_TRUE(a.str() == b.str()) << "the octrees differ";
+  const std::string file = std::string(CHORE_TEST_TMP) + "/learned_map.bt";
+  Map::fromScene(loadSceneDescription(defaultScenePath())).save(file);
+  Map loaded = Map::load(file);
+  loaded.addBoxes({chair});
+  EXPECT_TRUE(loaded.columnOccupied(4.0, 3.0, 0.3, 0.7));
+  for (const Eigen::Vector3d& size : {Eigen::Vector3d(0, 0.2, 0.2), Eigen::Vector3d(-1, 1, 1), Eigen::Vector3d(NAN, 1, 1)}) {
+    SceneBox bad = chair;
+    bad.size = size;
+    EXPECT_THROW(loaded.addBoxes({bad}), PlannerError);
+  }
+}
+
 // Tool paths are timed at the pattern speed with the acceleration limit: at rest in the
 // meander's 90-degree corners, nowhere faster than the speed, no speed change steeper than
 // the limit between poses.

@@ -94,20 +94,35 @@ TEST(PlannerService, AnswersRequestsOverLcm) {
   const auto r5 = ask(base);
   EXPECT_EQ(r5.status, int(chore_msgs::plan_response_t::STATUS_BAD_REQUEST));
   EXPECT_NE(r5.reason.find("collision"), std::string::npos);
+  // an obstacle the client learned, sent with the request, is in the map the planner plans on
+  // (the goal of the first request now lies in it); one that is no box is a bad request
+  base.goal[0] = 6.5;
+  base.request_id = 6;
+  base.n_obstacles = 1;
+  base.obstacles = {{6.5, 6.5, 0.5, 0.3, 0.3, 0.3}};
+  const auto r6 = ask(base);
+  EXPECT_EQ(r6.status, int(chore_msgs::plan_response_t::STATUS_BAD_REQUEST)) << r6.reason;
+  EXPECT_NE(r6.reason.find("collision"), std::string::npos) << r6.reason;
+  base.obstacles = {{6.5, 6.5, 0.5, NAN, 0.3, 0.3}};
+  const auto r7 = ask(base);
+  EXPECT_EQ(r7.status, int(chore_msgs::plan_response_t::STATUS_BAD_REQUEST));
+  EXPECT_NE(r7.reason.find("finite"), std::string::npos) << r7.reason;
+  base.n_obstacles = 0;
+  base.obstacles.clear();
   // garbage on the request channel is answered, not fatal
   const uint8_t junk[5] = {1, 2, 3, 4, 5};
   rig.lcm.publish(kPlanRequestChannel, junk, sizeof junk);
   while (rig.lcm.handleTimeout(0) > 0) {
   }
   EXPECT_EQ(rig.client.got.back().status, int(chore_msgs::plan_response_t::STATUS_BAD_REQUEST));
-  EXPECT_EQ(rig.svc->served(), 5);
+  EXPECT_EQ(rig.svc->served(), 7);
   // a long-lived service plans each mission as a fresh process would: a request numbered 1
   // starts a mission, and the random sequence over, so the first base request again (after
   // others drew from OMPL's random numbers) gives the same bytes, with no wall-clock time in
   // them; within a mission the sequence goes on, and another seed gives another path
   EXPECT_FALSE(j1.contains("time_ms"));
   base.goal[0] = 6.5;
-  base.request_id = 6;
+  base.request_id = 8;
   const std::string later = ask(base).result_json;
   EXPECT_NE(later, r1.result_json);
   base.request_id = 1;

@@ -325,7 +325,6 @@ class Mission {
       subs_.push_back(lcm_.subscribe(kPlanResponseChannel, &Mission::onPlan, this));
       subs_.push_back(lcm_.subscribe(channels::kContacts, &Mission::onContacts, this));
     }
-    map_path_ = req.map_path;
   }
   ~Mission() {
     for (auto* sub : subs_) lcm_.unsubscribe(sub);
@@ -515,22 +514,24 @@ class Mission {
       learned_.push_back(b);
       ++added;
     }
-    if (added == 0) return 0;
-    planner::SceneDescription scene = planner::loadSceneDescription(planner::defaultScenePath());
-    if (!req_.map_path.empty()) return 0;  // a user's map: nothing to merge into (kept as is)
-    for (const auto& b : learned_) scene.boxes.push_back(b);
-    map_path_ = "/tmp/chore_mission_map_" + std::to_string(getpid()) + ".bt";
-    planner::Map::fromScene(scene).save(map_path_);
-    map_cache_.reset();
+    if (added > 0) map_cache_.reset();  // the planner hears of them with every request (obstacles)
     return added;
   }
   // the planner's map as the executive knows it (the scene, or the user's, plus what it learned)
+  MapSpec mapSpec() const {
+    MapSpec m(req_.map_path);
+    m.learned = learned_;
+    return m;
+  }
   const planner::Map& currentMap() {
-    if (!map_cache_ || map_cache_path_ != map_path_) {
-      map_cache_ = std::make_unique<planner::Map>(loadMapOrScene(map_path_));
-      map_cache_path_ = map_path_;
-    }
+    if (!map_cache_) map_cache_ = std::make_unique<planner::Map>(loadMapOrScene(mapSpec()));
     return *map_cache_;
+  }
+  void setMap(chore_msgs::plan_request_t& r) const {
+    r.map = req_.map_path;
+    r.n_obstacles = static_cast<int32_t>(learned_.size());
+    r.obstacles.clear();
+    for (const auto& b : learned_) r.obstacles.push_back({b.center.x(), b.center.y(), b.center.z(), b.size.x(), b.size.y(), b.size.z()});
   }
   void onPlan(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::plan_response_t r;
@@ -564,7 +565,7 @@ class Mission {
     r.utime = now_us_;
     r.request_id = 0;
     r.seed = req_.seed;
-    r.map = map_path_;
+    setMap(r);
     r.n_avoid = 0;
     r.prepare = 1;
     ++published_, lcm_.publish(kPlanRequestChannel, &r);
@@ -576,7 +577,7 @@ class Mission {
     r.utime = now_us_;
     r.request_id = ++request_id_;
     r.seed = req_.seed;
-    r.map = map_path_;
+    setMap(r);
     r.n_avoid = static_cast<int32_t>(r.avoid.size());
     pending_id_ = r.request_id;
     have_plan_ = false;
@@ -831,13 +832,11 @@ class Mission {
   ControllerConfig last_config_;
   bool holding_ = false;
   std::vector<planner::SceneBox> obstacles_;  // the map near the base, for environment collision
-  std::string map_path_;                      // the planner's map (learned obstacles added)
   std::deque<std::pair<double, Vector3d>> recent_contacts_;
   std::map<std::string, double> contact_volumes_;  // robot volume -> last time it touched something unmapped
   std::vector<planner::SceneBox> learned_;
   std::vector<planner::SceneBox> sensed_;  // touched since the last replan, not yet in the map
-  std::unique_ptr<planner::Map> map_cache_;
-  std::string map_cache_path_;
+  std::unique_ptr<planner::Map> map_cache_;  // mapSpec() built (reset when it changes)
   Vector3d left_hold_p_ = Vector3d::Zero();
   Eigen::Quaterniond left_hold_q_ = Eigen::Quaterniond::Identity();
   // monitor state

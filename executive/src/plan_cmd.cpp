@@ -82,27 +82,35 @@ json poseJson(const Eigen::Vector3d& p) { return json::array({p.x(), p.y(), p.z(
 // Where the robot waits in the built-in home.
 Eigen::Vector3d homeDockPose() { return Eigen::Vector3d(3.5, 3.0, 0.0); }
 
-Map loadMapOrScene(const std::string& map_path, double occupancy_threshold) {
-  if (!map_path.empty()) return Map::load(map_path, occupancy_threshold);
-  return Map::fromScene(loadSceneDescription(defaultScenePath()), occupancy_threshold);
+Map loadMapOrScene(const MapSpec& map, double occupancy_threshold) {
+  Map m = map.path.empty() ? Map::fromScene(loadSceneDescription(defaultScenePath()), occupancy_threshold)
+                           : Map::load(map.path, occupancy_threshold);
+  m.addBoxes(map.learned);
+  return m;
 }
 
 namespace {
 // The last map a plan request loaded, kept while its file (or the built-in scene's) is unchanged:
 // a mission asks for a dozen plans on the same map, and building the octree is most of a
 // small request's time.
-std::shared_ptr<const Map> sharedMapOrScene(const std::string& map_path, double occupancy_threshold) {
+std::shared_ptr<const Map> sharedMapOrScene(const MapSpec& map, double occupancy_threshold) {
   static std::string last_key;
   static std::shared_ptr<const Map> last;
-  const std::string file = map_path.empty() ? defaultScenePath() : map_path;
+  const std::string file = map.path.empty() ? defaultScenePath() : map.path;
   struct stat st {};
-  if (stat(file.c_str(), &st) != 0) return std::make_shared<const Map>(loadMapOrScene(map_path, occupancy_threshold));  // its error
+  if (stat(file.c_str(), &st) != 0) return std::make_shared<const Map>(loadMapOrScene(map, occupancy_threshold));  // its error
   char key[64];
   std::snprintf(key, sizeof key, "|%lld.%09ld|%lld|%.17g", static_cast<long long>(st.st_mtim.tv_sec), st.st_mtim.tv_nsec,
                 static_cast<long long>(st.st_size), occupancy_threshold);
-  const std::string k = map_path + "|" + file + key;
+  std::string k = map.path + "|" + file + key;
+  for (const auto& b : map.learned) {
+    char bk[256];
+    std::snprintf(bk, sizeof bk, "|%.17g %.17g %.17g %.17g %.17g %.17g %.17g", b.center.x(), b.center.y(), b.center.z(), b.size.x(),
+                  b.size.y(), b.size.z(), b.yaw);
+    k += bk;
+  }
   if (!last || k != last_key) {
-    last = std::make_shared<const Map>(loadMapOrScene(map_path, occupancy_threshold));
+    last = std::make_shared<const Map>(loadMapOrScene(map, occupancy_threshold));
     last_key = k;
   }
   return last;
@@ -112,7 +120,7 @@ std::shared_ptr<const Map> sharedMapOrScene(const std::string& map_path, double 
 // A base pose in front of a target of the knowledge base (a horizontal one: on the side of the
 // home's middle), facing it: 0.9 m from its position,
 // or the nearest farther one (5 cm steps, up to 2 m) the driving footprint fits in the map.
-Eigen::Vector3d standoffPose(const std::string& target, const std::string& kb_path, const std::string& map_path) {
+Eigen::Vector3d standoffPose(const std::string& target, const std::string& kb_path, const MapSpec& map) {
   kb::KnowledgeBase kb(kb_path);
   const kb::Entity e = kb.get(target);
   if (e.kind != "target") throw UsageError("'" + target + "' is a " + e.kind + ", not a target");
@@ -126,7 +134,7 @@ Eigen::Vector3d standoffPose(const std::string& target, const std::string& kb_pa
   }
   dir.normalize();
   auto at = [&](double d) { return Eigen::Vector3d(p[0] + d * dir.x(), p[1] + d * dir.y(), std::atan2(-dir.y(), -dir.x())); };
-  const std::shared_ptr<const Map> mp = sharedMapOrScene(map_path, g_occupancy);
+  const std::shared_ptr<const Map> mp = sharedMapOrScene(map, g_occupancy);
   const CollisionChecker checker(*mp, Footprint::justinDriving(0.03));
   for (double d = 0.9; d <= 2.0 + 1e-9; d += 0.05)
     if (checker.free(at(d))) return at(d);
@@ -205,9 +213,9 @@ Footprint carryingFootprint(const kb::ResolvedChore& rc, double margin) {
   return f.carrying(dir, length, head, margin);
 }
 
-json planBaseJson(const BasePlanRequest& req, const std::string& map_path, unsigned seed, double margin,
+json planBaseJson(const BasePlanRequest& req, const MapSpec& map, unsigned seed, double margin,
                   const std::string& chore, const std::string& kb_path) {
-  const std::shared_ptr<const Map> mp = sharedMapOrScene(map_path, g_occupancy);
+  const std::shared_ptr<const Map> mp = sharedMapOrScene(map, g_occupancy);
   const Map& m = *mp;
   const CollisionChecker checker(m, chore.empty() ? Footprint::justinDriving(margin)
                                                   : carryingFootprint(kb::KnowledgeBase(kb_path).resolve(chore), margin));
@@ -222,7 +230,7 @@ json planBaseJson(const BasePlanRequest& req, const std::string& map_path, unsig
           {"time_ms", plan.time_ms}, {"trajectory", traj}};
 }
 
-json planToolJson(const std::string& chore, std::string target, const std::string& map_path,
+json planToolJson(const std::string& chore, std::string target, const MapSpec& map,
                   const std::string& kb_path, bool place_only, const std::vector<Eigen::Vector3d>& avoid, unsigned rng_seed) {
   kb::KnowledgeBase kb(kb_path);
   const kb::ResolvedChore rc = kb.resolve(chore);
@@ -250,7 +258,7 @@ json planToolJson(const std::string& chore, std::string target, const std::strin
   pp.tool_reach = (tool_rot.conjugate() * tip).x();  // the working point ahead of the hand, in the tool's axes
 
   const auto t0 = std::chrono::steady_clock::now();
-  const std::shared_ptr<const Map> mp = sharedMapOrScene(map_path, g_occupancy);
+  const std::shared_ptr<const Map> mp = sharedMapOrScene(map, g_occupancy);
   const Map& m = *mp;
   Footprint platform_only;
   platform_only.boxes.push_back(Footprint::justinDriving(0.03).boxes.front());

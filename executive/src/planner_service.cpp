@@ -89,22 +89,31 @@ chore_msgs::plan_response_t PlannerService::answer(const chore_msgs::plan_reques
   res.utime = req.utime;
   try {
     json j;
+    MapSpec map(req.map);
+    if (req.n_obstacles < 0 || req.n_obstacles > 1000) throw UsageError("n_obstacles must be in [0, 1000]");
+    for (int k = 0; k < req.n_obstacles; ++k) {
+      planner::SceneBox b;
+      b.name = "learned_" + std::to_string(k);
+      b.center = Eigen::Vector3d(req.obstacles[k][0], req.obstacles[k][1], req.obstacles[k][2]);
+      b.size = Eigen::Vector3d(req.obstacles[k][3], req.obstacles[k][4], req.obstacles[k][5]);
+      map.learned.push_back(b);
+    }
     if (req.kind == "base") {
       planner::BasePlanRequest b;
       b.start = req.has_start ? Eigen::Vector3d(req.start[0], req.start[1], req.start[2]) : homeDockPose();
       if (req.has_goal)
         b.goal = Eigen::Vector3d(req.goal[0], req.goal[1], req.goal[2]);
       else if (!req.target.empty())
-        b.goal = standoffPose(req.target, kb_path_, req.map);
+        b.goal = standoffPose(req.target, kb_path_, map);
       else
         throw UsageError("base request needs a goal or a target");
       if (!b.start.allFinite() || !b.goal.allFinite()) throw UsageError("start and goal must be finite");
       if (!req.planner.empty()) b.planner = req.planner;
-      j = planBaseJson(b, req.map, static_cast<unsigned>(req.seed), 0.03, req.chore, kb_path_);
+      j = planBaseJson(b, map, static_cast<unsigned>(req.seed), 0.03, req.chore, kb_path_);
     } else if (req.kind == "place" || req.kind == "tool") {
       std::vector<Eigen::Vector3d> avoid;
       for (int k = 0; k < req.n_avoid; ++k) avoid.emplace_back(req.avoid[k][0], req.avoid[k][1], req.avoid[k][2]);
-      j = planToolJson(req.chore, req.target, req.map, kb_path_, req.kind == "place", avoid,
+      j = planToolJson(req.chore, req.target, map, kb_path_, req.kind == "place", avoid,
                        req.seed > 0 ? static_cast<unsigned>(req.seed) : 1u);
     } else {
       throw UsageError("unknown request kind '" + req.kind + "' (base, place, tool)");

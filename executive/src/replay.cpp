@@ -88,10 +88,12 @@ json configJson(const chore_msgs::controller_config_t& m) {
 json planRequestJson(const chore_msgs::plan_request_t& r) {
   json avoid = json::array();
   for (const auto& a : r.avoid) avoid.push_back({a[0], a[1], a[2]});
+  json obstacles = json::array();
+  for (const auto& o : r.obstacles) obstacles.push_back({o[0], o[1], o[2], o[3], o[4], o[5]});
   return {{"utime", r.utime}, {"request_id", r.request_id}, {"kind", r.kind}, {"chore", r.chore}, {"target", r.target},
           {"start", r.has_start ? json({r.start[0], r.start[1], r.start[2]}) : json(nullptr)},
           {"goal", r.has_goal ? json({r.goal[0], r.goal[1], r.goal[2]}) : json(nullptr)},
-          {"seed", r.seed}, {"avoid", avoid}};  // map: a per-process temporary file, not compared
+          {"seed", r.seed}, {"map", r.map}, {"avoid", avoid}, {"obstacles", obstacles}};
 }
 
 json toolJson(const chore_msgs::plant_tool_t& t) {

@@ -199,6 +199,26 @@ void checkThreshold(double t) {
 }
 }  // namespace
 
+namespace {
+// every voxel whose centre lies inside the (yawed) box marked occupied (lazily: the caller
+// updates the inner nodes)
+void markBox(octomap::OcTree& tree, double res, const SceneBox& b) {
+  const double c = std::cos(b.yaw), s = std::sin(b.yaw);
+  const double ex = 0.5 * (std::abs(c) * b.size.x() + std::abs(s) * b.size.y());
+  const double ey = 0.5 * (std::abs(s) * b.size.x() + std::abs(c) * b.size.y());
+  const Vector3d lo(b.center.x() - ex, b.center.y() - ey, b.center.z() - b.size.z() / 2);
+  const Vector3d hi(b.center.x() + ex, b.center.y() + ey, b.center.z() + b.size.z() / 2);
+  for (double x = std::floor(lo.x() / res) * res + res / 2; x < hi.x(); x += res)
+    for (double y = std::floor(lo.y() / res) * res + res / 2; y < hi.y(); y += res)
+      for (double z = std::floor(lo.z() / res) * res + res / 2; z < hi.z(); z += res) {
+        const double dx = x - b.center.x(), dy = y - b.center.y();
+        const double lx = c * dx + s * dy, ly = -s * dx + c * dy;
+        if (std::abs(lx) > b.size.x() / 2 + 1e-9 || std::abs(ly) > b.size.y() / 2 + 1e-9) continue;
+        tree.updateNode(octomap::point3d(x, y, z), true, true);
+      }
+}
+}  // namespace
+
 Map Map::fromScene(const SceneDescription& scene, double occupancy_threshold) {
   checkThreshold(occupancy_threshold);
   Map m;
@@ -208,26 +228,24 @@ Map Map::fromScene(const SceneDescription& scene, double occupancy_threshold) {
   I.hi = scene.max;
   I.tree = std::make_shared<octomap::OcTree>(I.res);
   I.tree->setOccupancyThres(occupancy_threshold);
-  for (const auto& b : scene.boxes) {
-    const double c = std::cos(b.yaw), s = std::sin(b.yaw);
-    const double ex = 0.5 * (std::abs(c) * b.size.x() + std::abs(s) * b.size.y());
-    const double ey = 0.5 * (std::abs(s) * b.size.x() + std::abs(c) * b.size.y());
-    const Vector3d lo(b.center.x() - ex, b.center.y() - ey, b.center.z() - b.size.z() / 2);
-    const Vector3d hi(b.center.x() + ex, b.center.y() + ey, b.center.z() + b.size.z() / 2);
-    // voxel centres inside the (rotated) box
-    for (double x = std::floor(lo.x() / I.res) * I.res + I.res / 2; x < hi.x(); x += I.res)
-      for (double y = std::floor(lo.y() / I.res) * I.res + I.res / 2; y < hi.y(); y += I.res)
-        for (double z = std::floor(lo.z() / I.res) * I.res + I.res / 2; z < hi.z(); z += I.res) {
-          const double dx = x - b.center.x(), dy = y - b.center.y();
-          const double lx = c * dx + s * dy, ly = -s * dx + c * dy;
-          if (std::abs(lx) > b.size.x() / 2 + 1e-9 || std::abs(ly) > b.size.y() / 2 + 1e-9) continue;
-          I.tree->updateNode(octomap::point3d(x, y, z), true, true);
-        }
-  }
+  for (const auto& b : scene.boxes) markBox(*I.tree, I.res, b);
   I.tree->updateInnerOccupancy();
   I.tree->prune();
   I.buildColumns();
   return m;
+}
+
+void Map::addBoxes(const std::vector<SceneBox>& boxes) {
+  for (const auto& b : boxes)
+    if (!b.center.allFinite() || !b.size.allFinite() || !(b.size.minCoeff() > 0) || !std::isfinite(b.yaw) || b.size.maxCoeff() > 100)
+      throw PlannerError(PlannerError::Input, "box '" + b.name + "': centre, size and yaw must be finite, the size in (0, 100] m");
+  if (boxes.empty()) return;
+  Impl& I = *impl_;
+  if (I.tree.use_count() > 1) I.tree = std::make_shared<octomap::OcTree>(*I.tree);  // others keep theirs
+  for (const auto& b : boxes) markBox(*I.tree, I.res, b);
+  I.tree->updateInnerOccupancy();
+  I.tree->prune();
+  I.buildColumns();
 }
 
 Map Map::load(const std::string& path, double occupancy_threshold) {

@@ -45,6 +45,9 @@ class Map {
   // .bt (binary) or .ot; PlannerError(Input) for a missing, corrupt or empty file
   static Map load(const std::string& path, double occupancy_threshold = 0.5);
   void save(const std::string& path) const;  // .bt
+  // boxes marked occupied (what a client learned, from contact): every voxel whose centre lies
+  // inside one; PlannerError(Input) for a box that is not finite or not of positive size
+  void addBoxes(const std::vector<SceneBox>& boxes);
   ~Map();
   Map(Map&&) noexcept;
   Map& operator=(Map&&) noexcept;
