@@ -43,9 +43,13 @@ assert d["recorded"] == 100.0 and d["replayed"] == 200.0, d
 assert d["t"] > 30, d  # at the first work configuration, after the drive
 print(f"ok: changed stiffness: first divergence at {d['t']:.3f} s on {d['channel']} {d['field']}: {d['recorded']} -> {d['replayed']}")
 PY
-# a bad --set: exit 2
-"$CHORE" replay normal.lcm --set wipe_window.no_such_param=1 >/dev/null 2>&1; rc=$?
+# a bad --set: exit 2, and the edited copy of the knowledge base is not left behind (nor is
+# the one of a good --set above)
+mkdir -p tmpdir && rm -f tmpdir/*
+TMPDIR=$PWD/tmpdir "$CHORE" replay normal.lcm --set wipe_window.no_such_param=1 >/dev/null 2>&1; rc=$?
 [ $rc = 2 ] || fail "replay with an unknown parameter: exit $rc, expected 2"
+TMPDIR=$PWD/tmpdir "$CHORE" replay normal.lcm --set wipe_window.path.speed=0.2 >/dev/null 2>&1
+[ -z "$(ls tmpdir)" ] || fail "temporary files left: $(ls tmpdir)"
 
 # the same command and seed against the simulator: the same outcome
 "$CHORE" replay normal.lcm --resimulate --check --quiet --json resim.json >resim.out 2>&1 || fail "resimulation: $(cat resim.out)"

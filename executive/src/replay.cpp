@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <lcm/lcm-cpp.hpp>
@@ -335,7 +336,12 @@ class LogReplay : public ReplaySource {
 };
 
 std::string tempKbWithEdits(const std::string& base, const std::vector<std::string>& sets) {
-  const std::string path = "/tmp/chore_replay_kb_" + std::to_string(getpid()) + ".sqlite";
+  // a unique name in TMPDIR (or /tmp)
+  std::string tmpl = (std::filesystem::temp_directory_path() / "chore_replay_kb_XXXXXX.sqlite").string();
+  const int fd = mkstemps(tmpl.data(), 7);
+  if (fd < 0) throw UsageError("cannot create a temporary copy of the knowledge base in " + std::filesystem::temp_directory_path().string());
+  close(fd);
+  const std::string path = tmpl;
   {
     std::ifstream in(base, std::ios::binary);
     if (!in) throw UsageError("cannot read the knowledge base '" + base + "'");
@@ -343,14 +349,19 @@ std::string tempKbWithEdits(const std::string& base, const std::vector<std::stri
     out << in.rdbuf();
     if (!out) throw UsageError("cannot write '" + path + "'");
   }
-  std::vector<std::pair<std::string, std::string>> edits;
-  for (const auto& s : sets) {
-    const auto eq = s.find('=');
-    if (eq == std::string::npos || eq == 0) throw UsageError("--set: expects NAME.PARAM=VALUE, got '" + s + "'");
-    edits.push_back({s.substr(0, eq), s.substr(eq + 1)});
+  try {
+    std::vector<std::pair<std::string, std::string>> edits;
+    for (const auto& s : sets) {
+      const auto eq = s.find('=');
+      if (eq == std::string::npos || eq == 0) throw UsageError("--set: expects NAME.PARAM=VALUE, got '" + s + "'");
+      edits.push_back({s.substr(0, eq), s.substr(eq + 1)});
+    }
+    kb::KnowledgeBase kb(path);
+    kb.set(edits);
+  } catch (...) {  // a refused edit leaves no copy behind
+    for (const char* suffix : {"", "-wal", "-shm", "-journal"}) std::remove((path + suffix).c_str());
+    throw;
   }
-  kb::KnowledgeBase kb(path);
-  kb.set(edits);
   return path;
 }
 
@@ -382,7 +393,15 @@ json replayLog(const ReplayRequest& req) {
   std::string kb = req.kb_path;
   if (kb.empty()) kb = s.value("kb", "");
   if (kb.empty() || access(kb.c_str(), R_OK) != 0) kb = kb::KnowledgeBase::defaultPath();
-  if (!req.sets.empty()) kb = tempKbWithEdits(kb, req.sets);
+  // the edited copy goes when this returns or throws (a failed replay left them in /tmp)
+  struct TempKb {
+    std::string path;
+    ~TempKb() {
+      if (path.empty()) return;
+      for (const char* suffix : {"", "-wal", "-shm", "-journal"}) std::remove((path + suffix).c_str());
+    }
+  } temp_kb;
+  if (!req.sets.empty()) kb = temp_kb.path = tempKbWithEdits(kb, req.sets);
   mr.kb_path = kb;
   mr.map_path = s.value("map", "");
   mr.progress = false;
@@ -417,7 +436,6 @@ json replayLog(const ReplayRequest& req) {
     out["resimulation"] = {{"same_outcome", d.empty()}, {"recorded", a}, {"resimulated", b},
                            {"first_difference", d.empty() ? json(nullptr) : json({{"field", d}, {"recorded", ra}, {"resimulated", rb}})}};
   }
-  if (!req.sets.empty()) std::remove(kb.c_str());
   return out;
 }
 
