@@ -93,9 +93,10 @@ const std::vector<PairDistance>& SelfCollision::distances(const Data& data, doub
     const Volume& va = I.model.volumes[i];
     const Volume& vb = I.model.volumes[j];
     const Vector3d dm = I.mid[j] - I.mid[i];
-    const double lb = dm.norm() - I.reach[i] - I.reach[j];
+    const double dn = dm.norm();
+    const double lb = dn - I.reach[i] - I.reach[j];
     if (lb > cutoff) {  // the bounding spheres' distance, a lower bound of the pair's
-      const Vector3d e = lb > 0 ? Vector3d(dm.normalized()) : Vector3d::UnitZ();
+      const Vector3d e = lb > 0 ? Vector3d(dm / dn) : Vector3d::UnitZ();  // normalized(), its norm once
       I.dist.push_back({i, j, lb, I.mid[i], I.mid[j], e, true});
       continue;
     }
