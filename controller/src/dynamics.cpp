@@ -116,6 +116,10 @@ Data::Data(const Model& model)
     for (int k = i; k >= 0; k = model.parent[k]) anc[static_cast<size_t>(i) * model.nu + k] = 1;
   auto related = [&](int i, int j) { return anc[static_cast<size_t>(i) * model.nu + j] || anc[static_cast<size_t>(j) * model.nu + i]; };
   const int nq = model.nq, nu = model.nu;
+  // crbaWorld writes Mu's lower triangle only: every joint's parent comes before it (the URDF
+  // loader numbers the joints depth first)
+  for (int i = 0; i < nu; ++i)
+    if (model.parent[i] >= i) throw ModelError("joint " + std::to_string(i) + " comes before its parent");
   std::vector<MTerm> terms;
   for (int b = 0; b < nq; ++b)
     for (int a = b; a < nq; ++a) {
@@ -123,7 +127,11 @@ Data::Data(const Model& model)
       terms.clear();
       for (const auto& ta : model.urdf_of_coord[a])
         for (const auto& tb : model.urdf_of_coord[b])
-          if (related(ta.coord, tb.coord)) terms.push_back({tb.coord * nu + ta.coord, ta.coeff * tb.coeff});
+          if (related(ta.coord, tb.coord)) {
+            // Mu is symmetric, crbaWorld writes its lower triangle: the entry there
+            const int r = std::max(ta.coord, tb.coord), c = std::min(ta.coord, tb.coord);
+            terms.push_back({c * nu + r, ta.coeff * tb.coeff});
+          }
       if (terms.empty()) {
         // unrelated coordinates: M stays 0 there (set below; crbaWorld writes only the others)
       } else if (terms.size() == 1 && terms[0].c == 1.0) {
@@ -266,10 +274,12 @@ void rneaBiasWorld(const Model& model, Data& data, bool with_gravity) {
 // without transforms, and F = Ic_i S_i stays valid for every ancestor j, M_ij = S_j . F.
 void crbaWorld(const Model& model, Data& data) {
   for (int i = 0; i < model.nu; ++i) data.Ic[i] = data.Iw[i];
-  // only ancestor-descendant pairs of Mu are written, and only those are read below
+  // only ancestor-descendant pairs of Mu's lower triangle are written, and only those are read below
   for (int i = model.nu - 1; i >= 0; --i) {
     const Vector6d F = inertiaTimes(data.Ic[i], data.Sw[i]);
-    for (int j = i; j >= 0; j = model.parent[j]) data.Mu(i, j) = data.Mu(j, i) = data.Sw[j].dot(F);
+    double* row = data.Mu.data() + i;  // Mu(i, j) for i and its ancestors j < i: the lower triangle
+    const Eigen::Index ld = data.Mu.outerStride();
+    for (int j = i; j >= 0; j = model.parent[j]) row[j * ld] = data.Sw[j].dot(F);
     const int p = model.parent[i];
     if (p >= 0) {
       Inertia& P = data.Ic[p];

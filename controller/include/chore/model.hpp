@@ -132,7 +132,7 @@ struct Data {
   std::vector<Vector6d> Sw;        // joint motion subspaces in world coordinates
   VectorX qu, vu, au, tau_u;       // URDF joint space
   VectorX tau;                     // reduced, output of rnea()
-  MatrixX Mu;                      // URDF-space inertia
+  MatrixX Mu;                      // URDF-space inertia (crba: its lower triangle)
   MatrixX M;                       // reduced joint-space inertia, output of crba()
   MatrixX J6;                      // 6 x nq scratch
   VectorX g, c, h, qdd, tmp1, tmp2, tmp3;
