@@ -227,11 +227,8 @@ namespace {
 // Body inertias and joint motion subspaces in world coordinates (transforms current).
 void worldQuantities(const Model& model, Data& data) {
   for (int i = 0; i < model.nu; ++i) {
-    Transform X;  // world -> body i
-    X.E = data.oR[i].transpose();
-    X.r = data.op[i];
     data.Iw[i] = Inertia{};
-    addInertiaToParent(X, model.inertia[i], data.Iw[i]);
+    addInertiaToWorld(data.oR[i], data.op[i], model.inertia[i], data.Iw[i]);
     const Vector3d a = data.oR[i] * model.axis[i];
     Vector6d& S = data.Sw[i];
     if (model.joint_type[i] == JointType::Revolute) {
