@@ -85,9 +85,10 @@ TEST(Mission, WipeTheWindowEndToEnd) {
     EXPECT_NE(std::find(names.begin(), names.end(), step), names.end()) << step;
   // the drive holds the carrying posture: no upper-body joint at its end stop (an arm dragging
   // along the furniture used to fold the torso over onto it)
-  int lost = 0;
-  for (const auto& d : j["detections"]) lost += d["type"] == "posture_lost";
+  int lost = 0, drive_contacts = 0;
+  for (const auto& d : j["detections"]) lost += d["type"] == "posture_lost", drive_contacts += d["type"] == "drive_contact";
   EXPECT_EQ(lost, 0);
+  EXPECT_EQ(drive_contacts, 0);  // nothing touched with more than 10 N while driving
   std::printf("coverage %.3f, max contact force %.2f N, sim %.1f s, wall %.1f s\n", j["coverage"].get<double>(),
               j["max_contact_force"].get<double>(), j["sim_time_s"].get<double>(), j["wall_time_s"].get<double>());
   // the log: every message decodes with the generated types, stamped in sim time
@@ -223,6 +224,11 @@ TEST(Mission, BlockedWindowReplansFromTheStorageFunctions) {
   bool reported = false;
   for (const auto& d : j["decisions"]) reported |= d["detail"].contains("obstacles_learned");
   EXPECT_TRUE(reported);
+  // the drive's end that brought the wrist against the chair is reported as it happens
+  int unmapped_drive_contacts = 0;
+  for (const auto& d : j["detections"])
+    if (d["type"] == "drive_contact" && d["phase"] == "drive" && !d["detail"]["mapped"].get<bool>()) ++unmapped_drive_contacts;
+  EXPECT_GE(unmapped_drive_contacts, 1);
   std::printf("blocked: %d replan(s), coverage %.3f\n", j["replans"].get<int>(), j["coverage"].get<double>());
   // the planner hears of the learned obstacles in the requests themselves (no file: a planner
   // on another machine plans on them too), and the same command and seed give the same log:

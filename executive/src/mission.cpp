@@ -467,6 +467,18 @@ class Mission {
       const Vector3d obj = p - 0.1 * f.normalized();
       recent_contacts_.push_back({c.utime * 1e-6, obj});
       contact_volumes_[c.volume[k]] = c.utime * 1e-6;
+      // while driving the robot should touch nothing (the footprint holds the carrying posture):
+      // a body volume pressed with more than 10 N is reported, once per volume and drive (it
+      // is not reacted to: the drive goes on)
+      const bool driving = phase_name_ == "fetch_tool" || phase_name_ == "drive" || phase_name_ == "stow_tool";
+      if (driving && f.norm() > 10.0) {
+        double& reported = drive_contact_reported_[c.volume[k]];
+        if (reported != phase_t0_ + 1.0) {
+          reported = phase_t0_ + 1.0;  // (+1: a phase starting at t = 0 differs from "never")
+          event("drive_contact", {{"volume", c.volume[k]}, {"force_N", f.norm()}, {"at", {p.x(), p.y(), p.z()}},
+                                  {"mapped", currentMap().columnOccupied(obj.x(), obj.y(), obj.z() - 0.05, obj.z() + 0.05)}});
+        }
+      }
       // sensed at once: the controller's environment collision avoidance keeps the body off it
       // (while working; a contact at a mapped object, whose surface lies between the contact
       // point and 10 cm behind it, is explained)
@@ -834,6 +846,7 @@ class Mission {
   std::vector<planner::SceneBox> obstacles_;  // the map near the base, for environment collision
   std::deque<std::pair<double, Vector3d>> recent_contacts_;
   std::map<std::string, double> contact_volumes_;  // robot volume -> last time it touched something unmapped
+  std::map<std::string, double> drive_contact_reported_;  // robot volume -> 1 + start of the drive it was reported in
   std::vector<planner::SceneBox> learned_;
   std::vector<planner::SceneBox> sensed_;  // touched since the last replan, not yet in the map
   std::unique_ptr<planner::Map> map_cache_;  // mapSpec() built (reset when it changes)
