@@ -245,6 +245,26 @@ TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
       const CmdResult drive = sh(bin + " plan base --kb " + kb + " --goal " + goal + " --json -");
       EXPECT_EQ(drive.code, 0) << c.chore << " on " << c.target << ": placement " << goal << ": " << drive.out << drive.err;
     }
+    // a lifted move between strokes, followed straight from pose to pose as the controller does,
+    // keeps the head clear of walls and furniture (checked every 1 cm: the samples of a move
+    // can lie 25 cm apart where the base turns, and one such move went through a 10 cm wall)
+    if (c.chore == "sweep_floor") {
+      const auto& path = j["path"];
+      int lifted_moves = 0;
+      for (size_t k = 1; k < path.size(); ++k) {
+        if (path[k]["in_contact"].get<bool>() && path[k - 1]["in_contact"].get<bool>()) continue;
+        ++lifted_moves;
+        const Eigen::Vector3d a(path[k - 1]["contact"][0], path[k - 1]["contact"][1], path[k - 1]["contact"][2]);
+        const Eigen::Vector3d b(path[k]["contact"][0], path[k]["contact"][1], path[k]["contact"][2]);
+        const int n = static_cast<int>(std::ceil((b - a).norm() / 0.01));
+        for (int i = 1; i < n; ++i) {
+          const Eigen::Vector3d x = a + (b - a) * (double(i) / n);
+          ASSERT_FALSE(home().columnOccupied(x.x(), x.y(), std::max(0.0, x.z() - 0.05), x.z() + 0.05))
+              << "lifted move " << k - 1 << " -> " << k << " passes through the map at " << x.transpose();
+        }
+      }
+      EXPECT_GT(lifted_moves, 100);
+    }
     // the same command gives the same plan
     const CmdResult r2 = sh(bin + " plan tool --kb " + kb + " --chore " + c.chore + " --target " + c.target + " --json -");
     json j2 = json::parse(r2.out);

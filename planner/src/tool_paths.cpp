@@ -218,15 +218,29 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
   // A lifted move between two poses: the base pose and the tool pose relative to the base are
   // interpolated (the tool turns with the base; a world-linear tool path while the base turns
   // half round would leave the arm's workspace), one pose per 0.25 rad or 0.1 m of the base.
-  // Where the straight move is blocked (a base pose on it collides, or the arm cannot hold the
-  // tool there clear of the furniture: accept), the base goes round by an OMPL path (seeded);
-  // false when that is blocked too.
+  // Where the straight move is blocked (a base pose on it collides, the head's way from pose to
+  // pose crosses furniture, or the arm cannot hold the tool there clear of it: accept), the head
+  // goes over at 55 cm (over the coffee table), then the base round by an OMPL path (seeded),
+  // at 10 cm and at 55 cm; false when all are blocked.
   // The broom's head clear of the furniture while it moves lifted between strokes (the IK checks
   // the arm, not the tool: a straight move at 10 cm went through the coffee table)
   auto toolFree = [&](const ToolPose& m) {
     return !map.columnOccupied(m.contact.x(), m.contact.y(), std::max(0.0, m.contact.z() - 0.05), m.contact.z() + 0.05);
   };
   int relocations = 0;
+  constexpr double kHighLift = 0.55;  // [m] the head over low furniture (the coffee table is 0.45 m high)
+  // the straight move between two samples of a lifted move, as the controller follows it: its
+  // points every 1 cm (the samples can lie 25 cm apart where the base turns, the tool 1-1.5 m
+  // from it: such a move went through a 10 cm wall between two free samples)
+  auto segmentFree = [&](const Vector3d& a, const Vector3d& b) {
+    const int n = static_cast<int>(std::ceil((b - a).norm() / 0.01));
+    ToolPose m;
+    for (int i = 1; i < n; ++i) {
+      m.contact = a + (b - a) * (double(i) / n);
+      if (!toolFree(m)) return false;
+    }
+    return true;
+  };
   auto transfer = [&](const ToolPose& from, const ToolPose& to, std::vector<ToolPose>& out) {
     auto rel = [](const ToolPose& x, Vector3d& pr, Quaterniond& qr) {
       const Quaterniond Rz(Eigen::AngleAxisd(x.base.z(), Vector3d::UnitZ()));
@@ -237,10 +251,11 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
     Quaterniond q0, q1;
     rel(from, p0, q0);
     rel(to, p1, q1);
-    p0.z() = std::max(p0.z(), 0.1), p1.z() = std::max(p1.z(), 0.1);
-    // along base waypoints: the tool's relative pose by the fraction of the way
-    auto along = [&](const std::vector<Vector3d>& bases) {
+    // along base waypoints: the tool's relative pose by the fraction of the way, lifted to at
+    // least lift (10 cm; over low furniture higher)
+    auto along = [&](const std::vector<Vector3d>& bases, double lift) {
       out.clear();
+      p0.z() = std::max(from.contact.z(), lift), p1.z() = std::max(to.contact.z(), lift);
       std::vector<double> len(bases.size(), 0.0);
       for (size_t k = 1; k < bases.size(); ++k)
         len[k] = len[k - 1] + (bases[k] - bases[k - 1]).head<2>().norm() + 0.3 * std::abs(std::remainder(bases[k].z() - bases[k - 1].z(), 2 * M_PI));
@@ -258,13 +273,16 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
           const Quaterniond Rz(Eigen::AngleAxisd(m.base.z(), Vector3d::UnitZ()));
           m.contact = m.reference = Vector3d(m.base.x(), m.base.y(), 0) + Rz * (p0 + s * (p1 - p0));
           m.q = Rz * q0.slerp(s, q1);
-          if (!platform.free(m.base) || !toolFree(m) || (accept && !accept(m.base, m))) return false;
+          if (!platform.free(m.base) || !toolFree(m) || !segmentFree(out.empty() ? from.contact : out.back().contact, m.contact) ||
+              (accept && !accept(m.base, m)))
+            return false;
           out.push_back(m);
         }
       }
-      return true;
+      return segmentFree(out.empty() ? from.contact : out.back().contact, to.contact);
     };
-    if (along({from.base, to.base})) return true;
+    for (double lift : {0.1, kHighLift})
+      if (along({from.base, to.base}, lift)) return true;
     BasePlanRequest req;
     req.start = from.base, req.goal = to.base;
     req.time_limit = 1.0;
@@ -274,7 +292,8 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
     ++relocations;
     std::vector<Vector3d> bases = bp.path;
     bases.front() = from.base, bases.back() = to.base;
-    if (along(bases)) return true;
+    for (double lift : {0.1, kHighLift})
+      if (along(bases, lift)) return true;
     out.clear();
     return false;
   };
