@@ -148,13 +148,19 @@ TEST(Mission, SweepTheFloorEndToEnd) {
   EXPECT_TRUE(j["success"].get<bool>());
   EXPECT_GE(j["coverage"].get<double>(), 0.90);
   EXPECT_DOUBLE_EQ(j["force_limit"].get<double>(), 10.0);
-  int sensed = 0, over = 0;
+  int sensed = 0, over = 0, lost = 0;
   for (const auto& d : j["detections"]) {
     sensed += d["type"] == "obstacle_sensed";  // the body touched something (walls, furniture)
     over += d["type"] == "force_limit_exceeded";
+    lost += d["type"] == "contact_lost";
   }
   EXPECT_EQ(sensed, 0);
   EXPECT_EQ(over, 0);  // the downward force not held above its limit
+  // the broom comes down onto the floor at every stroke's start: no contact is expected on the
+  // way down (it was: 46 false contact_lost, each raising the stiffness or logging it at its bound)
+  EXPECT_EQ(lost, 0);
+  // the touch-downs' peaks only (a lifted move through the end of a wall gave 35 N before)
+  EXPECT_LT(j["max_contact_force"].get<double>(), 15.0);
   ASSERT_TRUE(j["d_min_self"].is_number());
   EXPECT_GT(j["d_min_self"].get<double>(), 0.0);  // no self-collision over the mission
   std::vector<std::string> names;

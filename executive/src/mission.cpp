@@ -855,7 +855,7 @@ class Mission {
   // monitor state
   double tol_, stall_T_, conflict_ratio_, force_sat_T_, contact_loss_T_, contact_min_, watchdog_, force_limit_;
   int max_retries_;
-  bool monitoring_ = false, in_contact_expected_ = false;
+  bool monitoring_ = false, in_contact_expected_ = false, stroke_ = false;
   double stall_since_ = -1, conflict_since_ = -1, no_contact_since_ = -1, over_force_since_ = -1;
   double S_at_stall_start_ = 0, stall_S_min_ = INFINITY;
   std::string stall_cause_;  // the detection that stopped the last Cartesian phase
@@ -987,8 +987,12 @@ void Mission::monitor() {
   } else {
     conflict_since_ = -1;
   }
+  if (!stroke_) {
+    no_contact_since_ = -1;
+    contact_lost_flag_ = false;
+  }
   if (in_contact_expected_) {
-    if (fn < contact_min_) {
+    if (stroke_ && fn < contact_min_) {
       if (no_contact_since_ < 0) no_contact_since_ = t;
       if (!contact_lost_flag_ && t - no_contact_since_ >= contact_loss_T_) {
         contact_lost_flag_ = true;
@@ -1162,7 +1166,11 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
       const Eigen::Quaterniond q(status_.tcp_pose[0][3], status_.tcp_pose[0][4], status_.tcp_pose[0][5], status_.tcp_pose[0][6]);
       seg = std::max({seg, 1.0, (p - wps[k].ref).norm() / 0.1, q.angularDistance(wps[k].q) / 0.4});
     }
+    // on the surface (the error along its normal is the press, the force limit holds) when the
+    // waypoint is; in contact, for the contact-loss watch, only on a segment that runs on the
+    // surface: the descent from a lifted pose touches down somewhere along it, not from its start
     in_contact_expected_ = wps[k].in_contact && (name == "execute" || name == "rewipe");
+    stroke_ = in_contact_expected_ && (k == 0 || wps[k - 1].in_contact);
     // the first segment from rest (quintic), then a streamed path at constant velocity
     sendWork(wps[k].ref, wps[k].q, seg, wps[k].base, seg, k > start && !wps[k].rest);
     if (!settle(seg)) return false;
@@ -1189,7 +1197,7 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
     *stalled_at = wps.size() - 1;
     return false;
   }
-  in_contact_expected_ = false;
+  in_contact_expected_ = stroke_ = false;
   *stalled_at = wps.size();
   return true;
 }
@@ -1447,7 +1455,7 @@ json Mission::run() {
         framePose(model_, d, model_.frameId("right_tcp"), R, p);
         size_t dummy = 0;
         monitoring_ = false;
-        in_contact_expected_ = false;
+        in_contact_expected_ = stroke_ = false;
         sendWork(p + 0.15 * surface_n_, path[at].q, 1.0, place, 1.0);
         if (!settle(1.5)) { ok = false; break; }
         if (!planTool(true)) { ok = false; break; }
