@@ -296,6 +296,37 @@ TEST(Mission, ControllerSilentIsDetectedWithinTheWatchdog) {
 // Contact lost while wiping (the reference only 1 mm behind the glass): the executive doubles the
 // stiffness along the force-limited axis, within the knowledge base's bound (here 2x), and the
 // controller configurations that follow carry it; the mission still finishes.
+// Self-collision: the closest pair of the robot's volumes (the controller's status) nearer than
+// monitor.self_collision_min (0 by default: overlapping) holds the robot and ends the mission
+// with the reason. The window keeps 7.3 cm between its volumes: at a limit of 9 cm the
+// detection comes on the approach, at the first status below it.
+TEST(Mission, SelfCollisionHoldsTheRobotAndEndsTheMission) {
+  const std::string kb = std::string(CHORE_TEST_TMP) + "/mission_self_kb.sqlite";
+  std::remove(kb.c_str());
+  EXPECT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.self_collision_min -0.01").code, 2);  // below its range
+  ASSERT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.self_collision_min 0.09").code, 0);
+  const CmdResult r = chore("run \"wipe the window\" --quiet --json - --kb " + kb);
+  ASSERT_EQ(r.code, 1) << r.err << r.out;
+  const json j = json::parse(r.out);
+  EXPECT_FALSE(j["success"].get<bool>());
+  EXPECT_NE(j["reason"].get<std::string>().find("self-collision"), std::string::npos) << j["reason"];
+  int n = 0;
+  double t_det = -1;
+  for (const auto& d : j["detections"])
+    if (d["type"] == "self_collision") {
+      ++n, t_det = d["t"].get<double>();
+      EXPECT_LT(d["detail"]["d_min_m"].get<double>(), 0.09);
+      EXPECT_GT(d["detail"]["d_min_m"].get<double>(), 0.08);  // the first status below the limit
+    }
+  EXPECT_EQ(n, 1);
+  bool held = false;
+  for (const auto& d : j["decisions"])
+    held |= d["detail"]["action"] == "hold safely" && d["t"].get<double>() >= t_det && d["t"].get<double>() < t_det + 0.05;
+  EXPECT_TRUE(held) << j["decisions"].dump();
+  // it ended there, not after the wipe (105 s; with the default limit the window test succeeds)
+  EXPECT_LT(j["sim_time_s"].get<double>(), 60.0);
+}
+
 TEST(Mission, ContactLostRaisesTheStiffnessWithinItsBound) {
   const std::string kb = std::string(CHORE_TEST_TMP) + "/mission_press_kb.sqlite";
   std::remove(kb.c_str());

@@ -289,6 +289,7 @@ class Mission {
     contact_loss_T_ = P("monitor.contact_loss_time");
     contact_min_ = P("monitor.contact_force_min");
     press_scale_max_ = rc_.params.count("monitor.stiffness_scale_max") ? P("monitor.stiffness_scale_max") : 4.0;
+    self_min_ = rc_.params.count("monitor.self_collision_min") ? P("monitor.self_collision_min") : 0.0;
     // the force-limited translational axis of the tool frame (Table 7.1: window x, floor z)
     for (int i = 0; i < 3 && press_axis_ < 0; ++i)
       if (std::isfinite(rc_.params.at("cartesian.force_limit.upper").vec[i]) || std::isfinite(rc_.params.at("cartesian.force_limit.lower").vec[i]))
@@ -368,6 +369,12 @@ class Mission {
     last_heard_t_ = std::max(last_heard_t_, last_status_t_);
     have_status_ = true;
     if (std::isfinite(status_.d_min_self)) d_min_self_ = std::min(d_min_self_, status_.d_min_self);
+    // the self-collision avoidance lost: two of the robot's volumes overlap (or come nearer than
+    // the knowledge base allows); nothing the executive can replan makes that safe to go on with
+    if (!self_collided_ && std::isfinite(status_.d_min_self) && status_.d_min_self < self_min_) {
+      self_collided_ = true;
+      event("self_collision", {{"d_min_m", status_.d_min_self}, {"limit_m", self_min_}});
+    }
     watchDrivePosture();
     monitor();
   }
@@ -830,7 +837,8 @@ class Mission {
   int64_t now_us_ = 0;
   long steps_ = 0, states_ = 0;
   bool stop_requested_ = false, plant_silent_ = false, killed_ = false, press_pending_ = false;
-  double press_scale_ = 1, press_scale_max_ = 4;
+  double press_scale_ = 1, press_scale_max_ = 4, self_min_ = 0;
+  bool self_collided_ = false;
   int press_axis_ = -1;
   chore_msgs::controller_status_t status_;
   chore_msgs::robot_state_t state_, state_in_;
@@ -1041,6 +1049,11 @@ bool Mission::settle(double T) {
     if (silent_) return failed("controller silent");
     if (plant_silent_) return failed("plant silent (no robot state for 5 s of wall time)");
     if (stop_requested_) return failed("stopped by the user");
+    if (self_collided_) {
+      char buf[128];
+      std::snprintf(buf, sizeof buf, "self-collision: the robot's closest volumes %.1f cm apart (limit %.1f cm)", 100 * d_min_self_, 100 * self_min_);
+      return failed(buf);
+    }
     if (req_.replay && req_.replay->aborted()) return failed("replay: diverged from the log");
   }
   return true;

@@ -227,6 +227,8 @@ const std::vector<ParamSpec>& schema() {
        "contact lost: the executive doubles the stiffness along the force-limited axis, up to this factor"},
       {"chore", "monitor.watchdog", V::Number, 0, "s", mkNum(0.1), 0.002, 10, false, "",
        "controller silent when no status arrives for this long (sim time)"},
+      {"chore", "monitor.self_collision_min", V::Number, 0, "m", mkNum(0), 0, 0.5, false, "",
+       "self-collision: the controller's closest pair of robot volumes nearer than this (0: they overlap) holds the robot and ends the mission"},
   };
   return s;
 }
