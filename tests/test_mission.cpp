@@ -182,6 +182,9 @@ TEST(Mission, CleanTheMugEndToEnd) {
   EXPECT_GE(j["coverage_of_planned"].get<double>(), 0.95);
   EXPECT_GT(j["max_contact_force"].get<double>(), 1.0);  // it did touch the wall
   EXPECT_LE(j["max_contact_force"].get<double>(), 21.0);
+  // the brush goes into the mug from its pre-contact pose above it: no contact is expected on
+  // that first segment (it was: a contact_lost 0.5 s in, which doubled the stiffness)
+  for (const auto& d : j["detections"]) EXPECT_NE(d["type"], "contact_lost") << d.dump();
   std::vector<std::string> names;
   for (const auto& p : j["phases"]) names.push_back(p["name"].get<std::string>());
   for (const char* step : {"fetch_tool", "drive", "approach", "execute", "retreat", "stow_tool"})

@@ -864,6 +864,7 @@ class Mission {
   double tol_, stall_T_, conflict_ratio_, force_sat_T_, contact_loss_T_, contact_min_, watchdog_, force_limit_;
   int max_retries_;
   bool monitoring_ = false, in_contact_expected_ = false, stroke_ = false;
+  double last_fn_ = 0;  // the last status's normal contact force [N]
   double stall_since_ = -1, conflict_since_ = -1, no_contact_since_ = -1, over_force_since_ = -1;
   double S_at_stall_start_ = 0, stall_S_min_ = INFINITY;
   std::string stall_cause_;  // the detection that stopped the last Cartesian phase
@@ -959,6 +960,7 @@ void Mission::monitor() {
   const Eigen::Quaterniond q_tcp(s.tcp_pose[0][3], s.tcp_pose[0][4], s.tcp_pose[0][5], s.tcp_pose[0][6]);
   const Vector3d f_w = q_tcp.normalized() * Vector3d(s.wrench_estimate[0][0], s.wrench_estimate[0][1], s.wrench_estimate[0][2]);
   const double fn = f_w.dot(n_here);
+  last_fn_ = fn;
   if (fn > max_force_) max_force_ = fn, max_force_t_ = t - t_start_, max_force_phase_ = phase_name_;
   // the Cartesian task's level
   int lvl = 0;
@@ -1182,8 +1184,9 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
     // on the surface (the error along its normal is the press, the force limit holds) when the
     // waypoint is; in contact, for the contact-loss watch, only on a segment that runs on the
     // surface: the descent from a lifted pose touches down somewhere along it, not from its start
+    // (the first segment of the phase starts wherever the tool is: on the surface if in contact)
     in_contact_expected_ = wps[k].in_contact && (name == "execute" || name == "rewipe");
-    stroke_ = in_contact_expected_ && (k == 0 || wps[k - 1].in_contact);
+    stroke_ = in_contact_expected_ && (k == start ? last_fn_ >= contact_min_ : wps[k - 1].in_contact);
     // the first segment from rest (quintic), then a streamed path at constant velocity
     sendWork(wps[k].ref, wps[k].q, seg, wps[k].base, seg, k > start && !wps[k].rest);
     if (!settle(seg)) return false;
