@@ -447,7 +447,7 @@ void seed(State& st) {
        {"hierarchy", "cartesian_impedance,joint_impedance,end_stops,singularity_avoidance"},
        {"cartesian.stiffness.translational", "400,400,800"}, {"cartesian.stiffness.rotational", "30,30,60"},
        {"cartesian.force_limit.lower", "-20,-20,-20"}, {"cartesian.force_limit.upper", "20,20,20"},
-       {"reference_offset", "0.01"}, {"path.lane_spacing", "0.02"}, {"path.overlap", "0.5"}, {"path.speed", "0.05"}});
+       {"reference_offset", "0.02"}, {"path.lane_spacing", "0.02"}, {"path.overlap", "0.5"}, {"path.speed", "0.05"}});
   add("wipe_window", "chore", "wiping", "wipe the window (Table 7.1)",
       {{"tool", "window_wiper"}, {"target_class", "window"},
        {"actuators", "right_arm,torso,base"},
