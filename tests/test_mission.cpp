@@ -374,6 +374,34 @@ TEST(Mission, ContactLostRaisesTheStiffnessWithinItsBound) {
   std::remove(log.c_str());
 }
 
+// The tool pulled off the window (fault injection: 15 N along the normal for 3 s, more than the
+// spring's 10 N force limit): contact is lost, the stiffness is raised twice to its bound
+// (re-armed after each raise), then, lost at the bound with the tool off the glass, the path
+// stops and the base is re-placed; the wipe resumes from the new placement and finishes.
+TEST(Mission, ToolHeldOffTheSurfaceReplacesTheBase) {
+  const CmdResult r = chore("run \"wipe the window\" --pull-tool-at 60 --quiet --json -" + kbArg());
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_GE(j["coverage"].get<double>(), 0.95);
+  EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
+  std::vector<std::string> actions;
+  double off = 0;
+  for (const auto& d : j["decisions"]) {
+    if (d["detail"].value("cause", "") != "contact_lost") continue;
+    actions.push_back(d["detail"]["action"].get<std::string>());
+    if (actions.back().rfind("stop the path", 0) == 0) off = d["detail"]["off_surface_m"].get<double>();
+  }
+  const std::vector<std::string> want = {"raise the stiffness along the force-limited axis", "raise the stiffness along the force-limited axis",
+                                         "stop the path: the tool is held off the surface", "re-place the base and replan"};
+  EXPECT_EQ(actions, want) << j["decisions"].dump();
+  EXPECT_GT(off, 0.02);  // further than monitor.position_tolerance from the glass
+  ASSERT_EQ(j["replan_list"].size(), 1u);
+  EXPECT_EQ(j["replan_list"][0]["cause"], "contact_lost");
+  EXPECT_GT(j["replan_list"][0]["t"].get<double>(), 60.0);
+  EXPECT_EQ(chore("run \"wipe the window\" --pull-tool-at -1").code, 2);
+}
+
 // A coverage gap (contact counted only above 9.8 N, so a fifth of the window is missed on the
 // first pass): the executive wipes the missed poses again, pass by pass, and the coverage rises
 // (the contact-loss reaction raises the stiffness on the way); the force limit holds.

@@ -32,6 +32,7 @@
 #include "chore_msgs/mission_event_t.hpp"
 #include "chore_msgs/plan_request_t.hpp"
 #include "chore_msgs/plan_response_t.hpp"
+#include "chore_msgs/plant_disturbance_t.hpp"
 #include "chore_msgs/plant_tool_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
 #include "cli_util.hpp"
@@ -710,13 +711,22 @@ class Mission {
   }
   // contact lost while the path is in contact: double the stiffness along the force-limited axis
   // (the reference lies behind the surface: the spring then pushes harder), within the bound
+  // The watch is re-armed after a raise: contact still lost after another monitor.contact_loss_time
+  // raises again. Lost at the bound with the tool off the surface (further than
+  // monitor.position_tolerance from its plane, on a stroke), pressing cannot bring it back from
+  // here: a stall, and the base is re-placed as for a local minimum. (Below the force threshold
+  // but at the surface, it is kept: the coverage check wipes the missed poses again.)
   void pressHarder() {
     press_pending_ = false;
     if (press_axis_ < 0) return;
     const double k = rc_.params.at("cartesian.stiffness.translational").vec[press_axis_];
     if (press_scale_ >= press_scale_max_) {
-      event("decision", {{"action", "keep the stiffness"}, {"cause", "contact_lost"}, {"reason", "at its bound"},
-                         {"stiffness_N_per_m", k * press_scale_}, {"bound_factor", press_scale_max_}});
+      const double gap = surfaceGap();
+      const bool held_off = stroke_ && contact_lost_flag_ && gap > tol_;
+      event("decision", {{"action", held_off ? "stop the path: the tool is held off the surface" : "keep the stiffness"},
+                         {"cause", "contact_lost"}, {"reason", "at its bound"}, {"stiffness_N_per_m", k * press_scale_},
+                         {"bound_factor", press_scale_max_}, {"off_surface_m", std::isfinite(gap) ? json(gap) : json(nullptr)}});
+      if (held_off && !stalled_) stalled_ = true, stall_cause_ = "contact_lost";
       return;
     }
     const double from = press_scale_;
@@ -724,6 +734,13 @@ class Mission {
     event("decision", {{"action", "raise the stiffness along the force-limited axis"}, {"cause", "contact_lost"},
                        {"axis", std::string(1, "xyz"[press_axis_])}, {"from_N_per_m", k * from}, {"to_N_per_m", k * press_scale_},
                        {"bound_factor", press_scale_max_}});
+    no_contact_since_ = -1, contact_lost_flag_ = false;  // re-armed: the raise gets its own time
+  }
+  // the TCP's distance in front of a plane target (window, floor) along its normal [m]; NaN for a mug
+  double surfaceGap() const {
+    if (rc_.target_class == "mug") return NAN;
+    const Vector3d p(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]);
+    return (p - v3(target_.at("position"))).dot(surface_n_);
   }
   static bool has(const std::vector<std::string>& v, const char* x) { return std::find(v.begin(), v.end(), x) != v.end(); }
   void publish(const ControllerConfig& c) {
@@ -836,7 +853,8 @@ class Mission {
   double t_ = 0;
   int64_t now_us_ = 0;
   long steps_ = 0, states_ = 0;
-  bool stop_requested_ = false, plant_silent_ = false, killed_ = false, press_pending_ = false;
+  bool stop_requested_ = false, plant_silent_ = false, killed_ = false, pulled_ = false, press_pending_ = false;
+  static constexpr double kPullForce = 15, kPullTime = 3;  // [N], [s]: more than the spring's force limit (10 N at the window)
   double press_scale_ = 1, press_scale_max_ = 4, self_min_ = 0;
   bool self_collided_ = false;
   int press_axis_ = -1;
@@ -892,6 +910,19 @@ void Mission::step() {
     ctrl_.reset();  // fault injection: the controller node dies
     killed_ = true;
     event("fault_injected", {{"what", "controller node stopped"}});
+  }
+  if (req_.pull_tool_at > 0 && !pulled_ && t_ >= req_.pull_tool_at && (plant_ || req_.replay)) {
+    // fault injection: someone pulls the tool off its surface (along the surface's normal)
+    pulled_ = true;
+    chore_msgs::plant_disturbance_t dm{};
+    dm.version = chore_msgs::plant_disturbance_t::VERSION;
+    dm.utime = now_us_;
+    dm.link = "right_tcp";
+    for (int i = 0; i < 3; ++i) dm.force[i] = kPullForce * surface_n_[i];
+    dm.duration = kPullTime;
+    ++published_, lcm_.publish(channels::kDisturbance, &dm);
+    sent();
+    event("fault_injected", {{"what", "the tool pulled off its surface"}, {"force_N", kPullForce}, {"for_s", kPullTime}});
   }
   if (req_.replay) {  // the recorded messages of this cycle, on the in-process clock
     now_us_ = std::llround(t_ * 1e6);
@@ -1195,11 +1226,11 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
       std::snprintf(buf, sizeof buf, " | path %3.0f %%", 100.0 * (k + 1) / wps.size());
       progress_line_ += buf;
     }
+    if (press_pending_ && !stalled_) pressHarder();
     if (stalled_) {
       *stalled_at = k;
       return false;
     }
-    if (press_pending_) pressHarder();
   }
   // converge at the last waypoint
   for (int i = 0; i < 20 && !stalled_; ++i) {
@@ -1587,6 +1618,7 @@ json Mission::run() {
   out["log"] = req_.log_path;
   out["contact_force_min"] = contact_min_;
   out["kill_controller_at"] = req_.kill_controller_at;
+  out["pull_tool_at"] = req_.pull_tool_at;
   out["kb"] = kbp_;
   out["map"] = req_.map_path;
   // the end of the mission on the bus and in the log (chore send, chore inspect and replay read
@@ -1619,7 +1651,7 @@ namespace chore::cli {
 namespace {
 const char* kRunHelp =
     "usage: chore run \"COMMAND\" [--seed N] [--log FILE] [--json FILE|-] [--kb FILE] [--map FILE]\n"
-    "                 [--scene-variant blocked] [--quiet]\n"
+    "                 [--scene-variant blocked] [--quiet] [--kill-controller-at S] [--pull-tool-at S]\n"
     "\n"
     "Runs a whole mission in one process on the embedded defaults: in-process LCM (memq://), the\n"
     "SQLite knowledge base, the built-in home, the simulated robot. COMMAND is a household phrase:\n"
@@ -1630,6 +1662,8 @@ const char* kRunHelp =
     "--log records every LCM message, stamped with sim time. --scene-variant blocked puts a chair\n"
     "by the window that the map does not know. --kill-controller-at S stops the controller node\n"
     "at sim time S (fault injection: the executive must report \"controller silent\").\n"
+    "--pull-tool-at S pulls the tool off its surface at sim time S, 15 N for 3 s (fault injection:\n"
+    "contact lost, the stiffness raised to its bound, then the base re-placed).\n"
     "Exit: 0 done, 1 mission failed (with the reason), 2 bad command or input.\n";
 }  // namespace
 
@@ -1758,6 +1792,11 @@ int cmdRun(int argc, char** argv) {
       req.variant = needValue(i, argc, argv);
     } else if (a == "--quiet") {
       req.progress = false;
+    } else if (a == "--pull-tool-at") {
+      const std::string v = needValue(i, argc, argv);
+      char* end = nullptr;
+      req.pull_tool_at = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0' || !(req.pull_tool_at > 0)) throw UsageError("--pull-tool-at: expects a time > 0 [s]");
     } else if (a == "--kill-controller-at") {
       const std::string v = needValue(i, argc, argv);
       char* end = nullptr;

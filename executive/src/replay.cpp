@@ -390,6 +390,7 @@ json replayLog(const ReplayRequest& req) {
   mr.seed = s.value("seed", 1u);
   mr.variant = s.value("variant", "");
   mr.kill_controller_at = s.value("kill_controller_at", 0.0);
+  mr.pull_tool_at = s.value("pull_tool_at", 0.0);
   std::string kb = req.kb_path;
   if (kb.empty()) kb = s.value("kb", "");
   if (kb.empty() || access(kb.c_str(), R_OK) != 0) kb = kb::KnowledgeBase::defaultPath();
