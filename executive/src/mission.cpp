@@ -709,8 +709,8 @@ class Mission {
     }
     publish(c);
   }
-  // contact lost while the path is in contact: double the stiffness along the force-limited axis
-  // (the reference lies behind the surface: the spring then pushes harder), within the bound
+  // Contact lost while the path is in contact: double the stiffness along the force-limited axis
+  // (the reference lies behind the surface: the spring then pushes harder), within the bound.
   // The watch is re-armed after a raise: contact still lost after another monitor.contact_loss_time
   // raises again. Lost at the bound with the tool off the surface (further than
   // monitor.position_tolerance from its plane, on a stroke), pressing cannot bring it back from
