@@ -223,7 +223,7 @@ TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
     double min_coverage;
   };
   for (const Case& c : std::vector<Case>{{"wipe_window", "living_window", 0.95}, {"wipe_window", "kitchen_window", 0.95},
-                                          {"sweep_floor", "living_floor", 0.90}, {"clean_mug", "mug", 0.90}}) {
+                                          {"sweep_floor", "living_floor", 0.92}, {"clean_mug", "mug", 0.90}}) {
     const CmdResult r = sh(bin + " plan tool --kb " + kb + " --chore " + c.chore + " --target " + c.target + " --json -");
     ASSERT_EQ(r.code, 0) << c.chore << ": " << r.err;
     json j = json::parse(r.out);

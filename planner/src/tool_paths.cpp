@@ -251,6 +251,21 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
     Quaterniond q0, q1;
     rel(from, p0, q0);
     rel(to, p1, q1);
+    // one lifted pose of the move: the base there, the tool's pose relative to it by the
+    // fraction s of the way from the first relative pose to the last; false where it is blocked
+    auto place = [&](const Vector3d& base, double s) {
+      ToolPose m = to;
+      m.in_contact = false;
+      m.base = base;
+      const Quaterniond Rz(Eigen::AngleAxisd(m.base.z(), Vector3d::UnitZ()));
+      m.contact = m.reference = Vector3d(m.base.x(), m.base.y(), 0) + Rz * (p0 + s * (p1 - p0));
+      m.q = Rz * q0.slerp(s, q1);
+      if (!platform.free(m.base) || !toolFree(m) || !segmentFree(out.empty() ? from.contact : out.back().contact, m.contact) ||
+          (accept && !accept(m.base, m)))
+        return false;
+      out.push_back(m);
+      return true;
+    };
     // along base waypoints: the tool's relative pose by the fraction of the way, lifted to at
     // least lift (10 cm; over low furniture higher)
     auto along = [&](const std::vector<Vector3d>& bases, double lift) {
@@ -265,24 +280,49 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
         const int n = std::max(1, static_cast<int>(std::ceil(std::max(std::abs(dth) / 0.25, (b1 - b0).head<2>().norm() / 0.1))));
         for (int i = k == 0 ? 1 : 0; i < n; ++i) {
           const double u = double(i) / n;
-          ToolPose m = to;
-          m.in_contact = false;
-          m.base.head<2>() = b0.head<2>() + u * (b1 - b0).head<2>();
-          m.base.z() = b0.z() + u * dth;
+          Vector3d b;
+          b.head<2>() = b0.head<2>() + u * (b1 - b0).head<2>();
+          b.z() = b0.z() + u * dth;
           const double s = len.back() > 0 ? (len[k] + u * (len[k + 1] - len[k])) / len.back() : 1.0;
-          const Quaterniond Rz(Eigen::AngleAxisd(m.base.z(), Vector3d::UnitZ()));
-          m.contact = m.reference = Vector3d(m.base.x(), m.base.y(), 0) + Rz * (p0 + s * (p1 - p0));
-          m.q = Rz * q0.slerp(s, q1);
-          if (!platform.free(m.base) || !toolFree(m) || !segmentFree(out.empty() ? from.contact : out.back().contact, m.contact) ||
-              (accept && !accept(m.base, m)))
-            return false;
-          out.push_back(m);
+          if (!place(b, s)) return false;
         }
+      }
+      return segmentFree(out.empty() ? from.contact : out.back().contact, to.contact);
+    };
+    // the same move in two stages, where both at once is blocked: the tool to its new pose
+    // over the standing base, then the base (or the base first). Beside a wall, with the head
+    // to the left of the base, the torso twists toward it and a sideways step swings the left
+    // arm into the wall; the head first brought in front of the base untwists the torso.
+    auto staged = [&](bool tool_first, double lift) {
+      out.clear();
+      p0.z() = std::max(from.contact.z(), lift), p1.z() = std::max(to.contact.z(), lift);
+      const Vector3d &b0 = from.base, &b1 = to.base;
+      const double dth = std::remainder(b1.z() - b0.z(), 2 * M_PI);
+      const int nb = std::max(1, static_cast<int>(std::ceil(std::max(std::abs(dth) / 0.25, (b1 - b0).head<2>().norm() / 0.1))));
+      const int nt = std::max(1, static_cast<int>(std::ceil((p1 - p0).norm() / 0.1)));
+      auto baseAt = [&](double u) {
+        Vector3d b;
+        b.head<2>() = b0.head<2>() + u * (b1 - b0).head<2>();
+        b.z() = b0.z() + u * dth;
+        return b;
+      };
+      if (tool_first) {
+        for (int i = 1; i <= nt; ++i)
+          if (!place(b0, double(i) / nt)) return false;
+        for (int i = 1; i < nb; ++i)
+          if (!place(baseAt(double(i) / nb), 1.0)) return false;
+      } else {
+        for (int i = 1; i <= nb; ++i)
+          if (!place(baseAt(double(i) / nb), 0.0)) return false;
+        for (int i = 1; i < nt; ++i)
+          if (!place(b1, double(i) / nt)) return false;
       }
       return segmentFree(out.empty() ? from.contact : out.back().contact, to.contact);
     };
     for (double lift : {0.1, kHighLift})
       if (along({from.base, to.base}, lift)) return true;
+    for (bool tool_first : {true, false})
+      if (staged(tool_first, 0.1)) return true;
     BasePlanRequest req;
     req.start = from.base, req.goal = to.base;
     req.time_limit = 1.0;
