@@ -287,6 +287,10 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
       seed = r.q;
       return true;
     });
+    // the pattern's own base plans (round furniture between strokes) drew seeds from OMPL's
+    // sequence: start it over, so that the drives planned after this do not depend on how many
+    // the pattern needed (a change to the pattern changed the mission's first drive)
+    restartRandomSequence(rng_seed);
   }
   else if (rc.target_class == "mug") tp = mugCircles(surf, pp);
   else throw UsageError("no tool-path pattern for targets of class '" + rc.target_class + "' (window, floor, mug)");
