@@ -167,6 +167,14 @@ TEST(Mission, SweepTheFloorEndToEnd) {
   for (const auto& p : j["phases"]) names.push_back(p["name"].get<std::string>());
   for (const char* step : {"fetch_tool", "drive", "execute", "retreat", "stow_tool"})
     EXPECT_NE(std::find(names.begin(), names.end(), step), names.end()) << step;
+  // the retreat lifts the broom off the floor before the drive (it stayed pressed toward the last
+  // stroke's reference 5 cm below the floor: 7.1 N, 6.7 cm off its reference)
+  for (const auto& p : j["phases"])
+    if (p["name"] == "retreat") {
+      EXPECT_EQ(p["status"], "done");
+      EXPECT_LT(p["contact_force_N"].get<double>(), 1.0);
+      EXPECT_LT(p["final_error_m"].get<double>(), 0.02);
+    }
   std::printf("coverage %.3f, max contact force %.2f N (peak), %zu replans, sim %.1f s, wall %.1f s\n",
               j["coverage"].get<double>(), j["max_contact_force"].get<double>(), j["replan_list"].size(),
               j["sim_time_s"].get<double>(), j["wall_time_s"].get<double>());

@@ -832,7 +832,10 @@ class Mission {
     d["status"] = ok ? "done" : "failed";
     d["duration_s"] = t_ - phase_t0_;
     event("phase", d);
-    phases_.push_back({{"name", phase_name_}, {"status", ok ? "done" : "failed"}, {"start_s", phase_t0_ - t_start_}, {"end_s", t_ - t_start_}});
+    json entry = {{"name", phase_name_}, {"status", ok ? "done" : "failed"}, {"start_s", phase_t0_ - t_start_}, {"end_s", t_ - t_start_}};
+    for (auto it = detail.begin(); it != detail.end(); ++it)  // the phase's end figures
+      if (!entry.contains(it.key()) && it.key() != "duration_s") entry[it.key()] = it.value();
+    phases_.push_back(entry);
   }
 
   const MissionRequest& req_;
@@ -1385,6 +1388,15 @@ json Mission::run() {
     };
     if (plan_tool.contains("approach")) motion(plan_tool["approach"], approach, true);
     if (plan_tool.contains("retreat")) motion(plan_tool["retreat"], retreat, false);
+    // a base that moves with the strokes (the floor) has no planned retreat: the tool comes up
+    // 10 cm off the surface where it is, at rest (without it the broom stayed pressed into the
+    // floor toward the last stroke's reference, 5 cm below, until the drive took it along)
+    if (!plan_tool.contains("retreat") && !path.empty() && path.back().in_contact) {
+      const Waypoint& e = path.back();
+      const Vector3d up = e.contact + 0.1 * surface_n_;
+      retreat.push_back({0.0, e.contact, e.contact, e.base, e.q, false});
+      retreat.push_back({1.0, up, up, e.base, e.q, false, true});
+    }
     // coverage raster on the surface (kept across replans: what was wiped stays wiped)
     if (replan) {
       phaseEnd(true, {{"placement", plan_tool["placement"]}, {"poses", path.size()}});
@@ -1549,7 +1561,9 @@ json Mission::run() {
       size_t at = 0;
       ok = cartesianPhase("retreat", retreat, 0, &at);
       monitoring_ = false;
-      phaseEnd(ok);
+      const Vector3d e(status_.tcp_pose[0][0] - status_.tcp_ref[0][0], status_.tcp_pose[0][1] - status_.tcp_ref[0][1],
+                       status_.tcp_pose[0][2] - status_.tcp_ref[0][2]);
+      phaseEnd(ok, {{"final_error_m", e.norm()}, {"contact_force_N", last_fn_}});
       // stuck while backing off: the chore is done; the drive to the storage takes the arm along
       if (!ok && failure_.empty()) {
         event("decision", {{"action", "leave the retreat unfinished and drive on"}, {"reason", stall_cause_}});
