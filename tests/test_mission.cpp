@@ -304,9 +304,43 @@ TEST(Mission, ControllerSilentIsDetectedWithinTheWatchdog) {
   EXPECT_LE(t_silent - 20.0, 0.1 + 0.011);
 }
 
-// Contact lost while wiping (the reference only 1 mm behind the glass): the executive doubles the
-// stiffness along the force-limited axis, within the knowledge base's bound (here 2x), and the
-// controller configurations that follow carry it; the mission still finishes.
+
+// The protective stop of a drive (monitor.drive_force_max, off by default): with seed 7 of the
+// blocked variant the stow drive drags the left wrist along the unmapped chair (98-102 N), then
+// folds the torso and presses the chest into the kitchen table (187 N, posture lost). With the
+// stop at 100 N the drive holds, backs off, learns the chair and plans the rest around it.
+TEST(Mission, ProtectiveStopBacksOffAndPlansTheDriveAroundTheObject) {
+  const std::string kb = std::string(CHORE_TEST_TMP) + "/mission_stop_kb.sqlite";
+  std::remove(kb.c_str());
+  EXPECT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.drive_force_max -5").code, 2);  // below its range
+  ASSERT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.drive_force_max 100").code, 0);
+  const CmdResult r = chore("run \"wipe the window\" --scene-variant blocked --seed 7 --quiet --json - --kb " + kb);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_GE(j["coverage"].get<double>(), 0.95);
+  int stops = 0, posture = 0;
+  double t_stop = -1;
+  for (const auto& d : j["detections"]) {
+    if (d["type"] == "drive_force_limit") {
+      ++stops, t_stop = d["t"].get<double>();
+      EXPECT_GT(d["detail"]["force_N"].get<double>(), 100.0);
+      EXPECT_EQ(d["phase"], "stow_tool");
+    }
+    posture += d["type"] == "posture_lost";
+  }
+  EXPECT_EQ(stops, 1);
+  EXPECT_EQ(posture, 0);  // the drag that folded the torso does not happen
+  bool backed = false;
+  for (const auto& d : j["decisions"])
+    backed |= d["detail"]["action"].get<std::string>().rfind("protective stop", 0) == 0 && d["t"].get<double>() >= t_stop &&
+              d["t"].get<double>() < t_stop + 0.5;
+  EXPECT_TRUE(backed);
+  bool replanned = false;
+  for (const auto& rp : j["replan_list"]) replanned |= rp["cause"] == "drive_force_limit" && rp["obstacles_learned"].get<int>() >= 1;
+  EXPECT_TRUE(replanned);
+}
+
 // Self-collision: the closest pair of the robot's volumes (the controller's status) nearer than
 // monitor.self_collision_min (0 by default: overlapping) holds the robot and ends the mission
 // with the reason. The window keeps 7.3 cm between its volumes: at a limit of 9 cm the
@@ -338,6 +372,9 @@ TEST(Mission, SelfCollisionHoldsTheRobotAndEndsTheMission) {
   EXPECT_LT(j["sim_time_s"].get<double>(), 60.0);
 }
 
+// Contact lost while wiping (the reference only 1 mm behind the glass): the executive doubles the
+// stiffness along the force-limited axis, within the knowledge base's bound (here 2x), and the
+// controller configurations that follow carry it; the mission still finishes.
 TEST(Mission, ContactLostRaisesTheStiffnessWithinItsBound) {
   const std::string kb = std::string(CHORE_TEST_TMP) + "/mission_press_kb.sqlite";
   std::remove(kb.c_str());

@@ -291,6 +291,7 @@ class Mission {
     contact_min_ = P("monitor.contact_force_min");
     press_scale_max_ = rc_.params.count("monitor.stiffness_scale_max") ? P("monitor.stiffness_scale_max") : 4.0;
     self_min_ = rc_.params.count("monitor.self_collision_min") ? P("monitor.self_collision_min") : 0.0;
+    drive_force_max_ = rc_.params.count("monitor.drive_force_max") ? P("monitor.drive_force_max") : 0.0;
     // the force-limited translational axis of the tool frame (Table 7.1: window x, floor z)
     for (int i = 0; i < 3 && press_axis_ < 0; ++i)
       if (std::isfinite(rc_.params.at("cartesian.force_limit.upper").vec[i]) || std::isfinite(rc_.params.at("cartesian.force_limit.lower").vec[i]))
@@ -476,9 +477,23 @@ class Mission {
       recent_contacts_.push_back({c.utime * 1e-6, obj});
       contact_volumes_[c.volume[k]] = c.utime * 1e-6;
       // while driving the robot should touch nothing (the footprint holds the carrying posture):
-      // a body volume pressed with more than 10 N is reported, once per volume and drive (it
-      // is not reacted to: the drive goes on)
+      // a body volume pressed with more than 10 N is reported, once per volume and drive (the
+      // drive goes on, unless the protective stop above is on and the object unknown)
+      // explained by the map: its surface lies between the contact point and 10 cm behind it
+      bool mapped = false;
+      for (double back : {0.0, 0.05, 0.1}) {
+        const Vector3d x = p - back * f.normalized();
+        mapped |= currentMap().columnOccupied(x.x(), x.y(), x.z() - 0.05, x.z() + 0.05);
+      }
       const bool driving = phase_name_ == "fetch_tool" || phase_name_ == "drive" || phase_name_ == "stow_tool";
+      // pressed by an object the planner did not know of, harder than the limit: the drive stops
+      // (a mapped one is the footprint's or the posture's fault: replanning in the same map would
+      // meet it again; it is reported below)
+      if (driving && drive_force_max_ > 0 && !mapped && !drive_stop_pending_ && !drive_stopping_ && f.norm() > drive_force_max_) {
+        drive_stop_pending_ = true;
+        drive_stop_detail_ = {{"volume", c.volume[k]}, {"force_N", f.norm()}, {"limit_N", drive_force_max_}, {"at", {p.x(), p.y(), p.z()}}};
+        event("drive_force_limit", drive_stop_detail_);
+      }
       if (driving && f.norm() > 10.0) {
         double& reported = drive_contact_reported_[c.volume[k]];
         if (reported != phase_t0_ + 1.0) {
@@ -488,13 +503,7 @@ class Mission {
         }
       }
       // sensed at once: the controller's environment collision avoidance keeps the body off it
-      // (while working; a contact at a mapped object, whose surface lies between the contact
-      // point and 10 cm behind it, is explained)
-      bool mapped = false;
-      for (double back : {0.0, 0.05, 0.1}) {
-        const Vector3d x = p - back * f.normalized();
-        mapped |= currentMap().columnOccupied(x.x(), x.y(), x.z() - 0.05, x.z() + 0.05);
-      }
+      // (while working; a contact at a mapped object is explained)
       if (monitoring_ && sensed_.size() < 30 && !mapped) {
         bool dup = false;
         for (const auto* list : {&learned_, &sensed_})
@@ -811,7 +820,8 @@ class Mission {
   void monitor();
 
   // ---- phases
-  bool drivePhase(const std::string& name, const Vector3d& goal);
+  bool drivePhase(const std::string& name, const Vector3d& goal, int attempt = 0);
+  bool protectiveStop(const std::string& name, const Vector3d& goal, const json& traj, size_t k, double dt_seg, int attempt);
   bool cartesianPhase(const std::string& name, const std::vector<Waypoint>& wps, size_t start, size_t* stalled_at);
   bool settle(double T);
   bool rewipe(const std::vector<Waypoint>& path);
@@ -823,6 +833,7 @@ class Mission {
   }
   void phaseBegin(const std::string& n) {
     phase_name_ = n;
+    drive_stop_pending_ = false;
     phase_t0_ = t_;
     event("phase", {{"name", n}, {"status", "start"}});
   }
@@ -876,6 +887,11 @@ class Mission {
   std::deque<std::pair<double, Vector3d>> recent_contacts_;
   std::map<std::string, double> contact_volumes_;  // robot volume -> last time it touched something unmapped
   std::map<std::string, double> drive_contact_reported_;  // robot volume -> 1 + start of the drive it was reported in
+  // protective stop of a drive: a body volume pressed by an object the map does not hold with
+  // more than monitor.drive_force_max; set in onContacts, handled by the drive
+  bool drive_stop_pending_ = false, drive_stopping_ = false, drive_moving_ = false;
+  double drive_force_max_ = 0;  // 0: off
+  json drive_stop_detail_;
   std::vector<planner::SceneBox> learned_;
   std::vector<planner::SceneBox> sensed_;  // touched since the last replan, not yet in the map
   std::unique_ptr<planner::Map> map_cache_;  // mapSpec() built (reset when it changes)
@@ -1091,11 +1107,52 @@ bool Mission::settle(double T) {
       return failed(buf);
     }
     if (req_.replay && req_.replay->aborted()) return failed("replay: diverged from the log");
+    if (drive_stop_pending_ && drive_moving_) break;  // the drive reacts at once
   }
   return true;
 }
 
-bool Mission::drivePhase(const std::string& name, const Vector3d& goal) {
+// A drive pressed against an unknown object: hold, back 0.5 s along the path, learn the
+// object from the contacts, and plan the rest of the drive around it, up to monitor.max_retries
+// times; else hold safely and stop.
+bool Mission::protectiveStop(const std::string& name, const Vector3d& goal, const json& traj, size_t k, double dt_seg,
+                             int attempt) {
+  drive_stop_pending_ = false;
+  drive_stopping_ = true;
+  drive_moving_ = false;
+  const Vector3d here = qMeas().head<3>();
+  sendDrive(here, 0.0);
+  const size_t nback = static_cast<size_t>(std::ceil(0.5 / std::max(dt_seg, 1e-3)));
+  const Vector3d back = jv3(traj[k > nback ? k - nback : 0]["pose"]);
+  json d = {{"action", attempt < max_retries_ ? "protective stop: back off along the path and plan the rest around the contact"
+                                              : "hold safely and stop"},
+            {"contact", drive_stop_detail_}, {"attempt", attempt + 1}};
+  bool ok = settle(0.2);
+  if (ok && attempt < max_retries_) {
+    d["back_to"] = {back.x(), back.y(), back.z()};
+    event("decision", d);
+    sendDrive(back, 1.0);
+    ok = settle(1.5);
+  } else if (ok) {
+    event("decision", d);
+  }
+  drive_stopping_ = false;
+  if (!ok) return false;
+  const int learned = learnObstacles();
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "protective stop: %s pressed with %.0f N (limit %.0f N) by an object the map does not hold",
+                drive_stop_detail_.value("volume", std::string("?")).c_str(), drive_stop_detail_.value("force_N", 0.0), drive_force_max_);
+  if (attempt >= max_retries_) {
+    phaseEnd(false);
+    return failed(buf);
+  }
+  phaseEnd(false, {{"stopped", buf}, {"obstacles_learned", learned}});
+  ++replans_;
+  replan_list_.push_back({{"t", t_ - t_start_}, {"cause", "drive_force_limit"}, {"phase", name}, {"obstacles_learned", learned}});
+  return drivePhase(name, goal, attempt + 1);
+}
+
+bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int attempt) {
   phaseBegin(name);
   chore_msgs::plan_request_t r{};
   r.kind = "base";
@@ -1171,27 +1228,41 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal) {
   }
   const auto& traj = p["trajectory"];
   const double dt_seg = traj.size() > 1 ? traj[1]["t"].get<double>() - traj[0]["t"].get<double>() : 0.1;
+  drive_moving_ = true;
   for (size_t k = 1; k < traj.size(); ++k) {
     const Vector3d target = jv3(traj[k]["pose"]);
     sendDrive(target, dt_seg);
     char buf[96];
     std::snprintf(buf, sizeof buf, "driving %3.0f %%", 100.0 * k / traj.size());
     progress_line_ = buf;
-    if (!settle(dt_seg)) return false;
+    if (!settle(dt_seg)) {
+      drive_moving_ = false;
+      return false;
+    }
+    if (drive_stop_pending_) return protectiveStop(name, goal, traj, k, dt_seg, attempt);
   }
   if (staged) {
     const double T = std::max(1.0, (goal - stage).head<2>().norm() / 0.15);
     sendDrive(goal, T);
-    if (!settle(T)) return false;
+    if (!settle(T)) {
+      drive_moving_ = false;
+      return false;
+    }
+    if (drive_stop_pending_) return protectiveStop(name, goal, traj, traj.size() - 1, dt_seg, attempt);
   }
   sendDrive(goal, 0.0);
   // settle at the goal
   for (int k = 0; k < 40; ++k) {
-    if (!settle(0.1)) return false;
+    if (!settle(0.1)) {
+      drive_moving_ = false;
+      return false;
+    }
+    if (drive_stop_pending_) return protectiveStop(name, goal, traj, traj.size() - 1, dt_seg, attempt);
     Vector3d e = qMeas().head<3>() - goal;
     e.z() = std::remainder(e.z(), 2 * M_PI);
     if (e.head<2>().norm() < 0.02 && std::abs(e.z()) < 0.03) break;
   }
+  drive_moving_ = false;
   Vector3d e = qMeas().head<3>() - goal;
   e.z() = std::remainder(e.z(), 2 * M_PI);
   phaseEnd(true, {{"path_length_m", p["length"]}, {"final_error_m", e.head<2>().norm()}, {"final_heading_error_rad", std::abs(e.z())}});

@@ -229,6 +229,8 @@ const std::vector<ParamSpec>& schema() {
        "controller silent when no status arrives for this long (sim time)"},
       {"chore", "monitor.self_collision_min", V::Number, 0, "m", mkNum(0), 0, 0.5, false, "",
        "self-collision: the controller's closest pair of robot volumes nearer than this (0: they overlap) holds the robot and ends the mission"},
+      {"chore", "monitor.drive_force_max", V::Number, 0, "N", mkNum(0), 0, 1000, false, "",
+       "protective stop (0: off): a drive whose body is pressed harder than this by an object the map does not hold stops, backs off and plans around it"},
   };
   return s;
 }
