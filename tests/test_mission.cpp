@@ -339,6 +339,19 @@ TEST(Mission, ProtectiveStopBacksOffAndPlansTheDriveAroundTheObject) {
   bool replanned = false;
   for (const auto& rp : j["replan_list"]) replanned |= rp["cause"] == "drive_force_limit" && rp["obstacles_learned"].get<int>() >= 1;
   EXPECT_TRUE(replanned);
+  // the stopped drive's phase names the contact peaks of its volumes (the events name each
+  // volume once, at its first 10 N)
+  int stopped = 0;
+  for (const auto& p : j["phases"])
+    if (p.contains("stopped")) {
+      ++stopped;
+      EXPECT_EQ(p["status"], "failed");
+      ASSERT_TRUE(p.contains("contact_peaks_N")) << p.dump();
+      double peak = 0;
+      for (const auto& [volume, f] : p["contact_peaks_N"].items()) peak = std::max(peak, f.get<double>());
+      EXPECT_GT(peak, 100.0) << p.dump();
+    }
+  EXPECT_EQ(stopped, 1);
 }
 
 // Self-collision: the closest pair of the robot's volumes (the controller's status) nearer than

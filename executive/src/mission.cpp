@@ -495,6 +495,8 @@ class Mission {
         event("drive_force_limit", drive_stop_detail_);
       }
       if (driving && f.norm() > 10.0) {
+        double& peak = drive_peaks_[c.volume[k]];
+        peak = std::max(peak, f.norm());
         double& reported = drive_contact_reported_[c.volume[k]];
         if (reported != phase_t0_ + 1.0) {
           reported = phase_t0_ + 1.0;  // (+1: a phase starting at t = 0 differs from "never")
@@ -834,17 +836,20 @@ class Mission {
   void phaseBegin(const std::string& n) {
     phase_name_ = n;
     drive_stop_pending_ = false;
+    drive_peaks_.clear();
     phase_t0_ = t_;
     event("phase", {{"name", n}, {"status", "start"}});
   }
   void phaseEnd(bool ok, const json& detail = json::object()) {
     json d = detail;
+    // a drive's contacts (the drive_contact events name each volume once, at its first 10 N)
+    if (!drive_peaks_.empty()) d["contact_peaks_N"] = drive_peaks_;
     d["name"] = phase_name_;
     d["status"] = ok ? "done" : "failed";
     d["duration_s"] = t_ - phase_t0_;
     event("phase", d);
     json entry = {{"name", phase_name_}, {"status", ok ? "done" : "failed"}, {"start_s", phase_t0_ - t_start_}, {"end_s", t_ - t_start_}};
-    for (auto it = detail.begin(); it != detail.end(); ++it)  // the phase's end figures
+    for (auto it = d.begin(); it != d.end(); ++it)  // the phase's end figures
       if (!entry.contains(it.key()) && it.key() != "duration_s") entry[it.key()] = it.value();
     phases_.push_back(entry);
   }
@@ -887,6 +892,7 @@ class Mission {
   std::deque<std::pair<double, Vector3d>> recent_contacts_;
   std::map<std::string, double> contact_volumes_;  // robot volume -> last time it touched something unmapped
   std::map<std::string, double> drive_contact_reported_;  // robot volume -> 1 + start of the drive it was reported in
+  std::map<std::string, double> drive_peaks_;  // robot volume -> its largest contact force above 10 N in this drive
   // protective stop of a drive: a body volume pressed by an object the map does not hold with
   // more than monitor.drive_force_max; set in onContacts, handled by the drive
   bool drive_stop_pending_ = false, drive_stopping_ = false, drive_moving_ = false;
