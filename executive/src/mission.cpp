@@ -833,7 +833,16 @@ class Mission {
     if (failure_.empty()) failure_ = why;
     return false;
   }
+  // contacts after a drive's end but still in its phase (the hand turning the broom at the tool
+  // corner, the tool set down after the stow drive) go into that phase's peaks in the summary
+  void mergePeaks() {
+    if (drive_peaks_.empty() || phases_.empty() || phases_.back()["name"] != phase_name_) return;
+    json& pk = phases_.back()["contact_peaks_N"];
+    for (const auto& [v, f] : drive_peaks_)
+      if (!pk.contains(v) || pk[v].get<double>() < f) pk[v] = f;
+  }
   void phaseBegin(const std::string& n) {
+    mergePeaks();
     phase_name_ = n;
     drive_stop_pending_ = false;
     drive_peaks_.clear();
@@ -1684,6 +1693,7 @@ json Mission::run() {
   out["variant"] = req_.variant;
   out["seed"] = req_.seed;
   out["reason"] = ok ? "" : failure_;
+  mergePeaks();
   out["phases"] = phases_;
   out["detections"] = detections_;
   out["decisions"] = decisions_;
