@@ -32,6 +32,16 @@ std::string kbArg() {
 }
 CmdResult chore(const std::string& args) { return sh(std::string(CHORE_BIN) + " " + args); }
 
+// a fresh knowledge base (file under the test directory) with wipe_window's KEY set to VALUE, an
+// out-of-range value refused first (exit 2, nothing written)
+std::string windowKbWith(const std::string& file, const std::string& key, const std::string& bad, const std::string& value) {
+  const std::string kb = std::string(CHORE_TEST_TMP) + "/" + file;
+  std::remove(kb.c_str());
+  EXPECT_EQ(chore("kb --kb " + kb + " set wipe_window." + key + " " + bad).code, 2) << key << " " << bad;
+  EXPECT_EQ(chore("kb --kb " + kb + " set wipe_window." + key + " " + value).code, 0) << key << " " << value;
+  return kb;
+}
+
 }  // namespace
 
 TEST(Mission, CommandsAreResolvedAgainstTheKnowledgeBase) {
@@ -319,16 +329,12 @@ TEST(Mission, ControllerSilentIsDetectedWithinTheWatchdog) {
   EXPECT_LE(t_silent - 20.0, 0.1 + 0.011);
 }
 
-
 // The protective stop of a drive (monitor.drive_force_max, off by default): with seed 7 of the
-// blocked variant the stow drive drags the left wrist along the unmapped chair (98-102 N), then
-// folds the torso and presses the chest into the kitchen table (187 N, posture lost). With the
-// stop at 100 N the drive holds, backs off, learns the chair and plans the rest around it.
+// blocked variant the stow drive drags the left wrist along the unmapped chair, then folds the
+// torso and presses the chest into the kitchen table (peaks 1398 N and 547 N, posture lost). With
+// the stop at 100 N the drive holds, backs off, learns the chair and plans the rest around it.
 TEST(Mission, ProtectiveStopBacksOffAndPlansTheDriveAroundTheObject) {
-  const std::string kb = std::string(CHORE_TEST_TMP) + "/mission_stop_kb.sqlite";
-  std::remove(kb.c_str());
-  EXPECT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.drive_force_max -5").code, 2);  // below its range
-  ASSERT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.drive_force_max 100").code, 0);
+  const std::string kb = windowKbWith("mission_stop_kb.sqlite", "monitor.drive_force_max", "-5", "100");
   const CmdResult r = chore("run \"wipe the window\" --scene-variant blocked --seed 7 --quiet --json - --kb " + kb);
   ASSERT_EQ(r.code, 0) << r.err << r.out;
   const json j = json::parse(r.out);
@@ -374,10 +380,7 @@ TEST(Mission, ProtectiveStopBacksOffAndPlansTheDriveAroundTheObject) {
 // with the reason. The window keeps 7.3 cm between its volumes: at a limit of 9 cm the
 // detection comes on the approach, at the first status below it.
 TEST(Mission, SelfCollisionHoldsTheRobotAndEndsTheMission) {
-  const std::string kb = std::string(CHORE_TEST_TMP) + "/mission_self_kb.sqlite";
-  std::remove(kb.c_str());
-  EXPECT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.self_collision_min -0.01").code, 2);  // below its range
-  ASSERT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.self_collision_min 0.09").code, 0);
+  const std::string kb = windowKbWith("mission_self_kb.sqlite", "monitor.self_collision_min", "-0.01", "0.09");
   const CmdResult r = chore("run \"wipe the window\" --quiet --json - --kb " + kb);
   ASSERT_EQ(r.code, 1) << r.err << r.out;
   const json j = json::parse(r.out);
