@@ -1773,9 +1773,22 @@ void printMissionSummary(FILE* out, const json& r) {
               r["success"].get<bool>() ? "" : r["reason"].get<std::string>().c_str());
   std::fprintf(out, "  chore %s on %s, %zu phases, %zu detections, %d replans\n", r["chore"].get<std::string>().c_str(),
               r["target"].get<std::string>().c_str(), r["phases"].size(), r["detections"].size(), r["replans"].get<int>());
-  for (const auto& p : r["phases"])
-    std::fprintf(out, "    %-10s %-6s %7.2f .. %7.2f s\n", p["name"].get<std::string>().c_str(), p["status"].get<std::string>().c_str(),
-                p["start_s"].get<double>(), p["end_s"].get<double>());
+  for (const auto& p : r["phases"]) {
+    // a drive's body contacts, the strongest three
+    std::string contacts;
+    if (p.contains("contact_peaks_N") && p["contact_peaks_N"].is_object()) {
+      std::vector<std::pair<double, std::string>> pk;
+      for (const auto& [v, f] : p["contact_peaks_N"].items()) pk.emplace_back(f.get<double>(), v);
+      std::sort(pk.rbegin(), pk.rend());
+      for (size_t i = 0; i < pk.size() && i < 3; ++i) {
+        char buf[96];
+        std::snprintf(buf, sizeof buf, "%s%s %.0f N", i ? ", " : "  body contact peaks: ", pk[i].second.c_str(), pk[i].first);
+        contacts += buf;
+      }
+    }
+    std::fprintf(out, "    %-10s %-6s %7.2f .. %7.2f s%s\n", p["name"].get<std::string>().c_str(), p["status"].get<std::string>().c_str(),
+                p["start_s"].get<double>(), p["end_s"].get<double>(), contacts.c_str());
+  }
   for (const auto& d : r["detections"])
     std::fprintf(out, "    detection at %7.2f s: %s %s\n", d["t"].get<double>(), d["type"].get<std::string>().c_str(), d["detail"].dump().c_str());
   std::fprintf(out, "  coverage %.1f %%, max contact force %.2f N, sim time %.1f s, wall time %.1f s (%.0fx real time)\n",
