@@ -476,9 +476,6 @@ class Mission {
       const Vector3d obj = p - 0.1 * f.normalized();
       recent_contacts_.push_back({c.utime * 1e-6, obj});
       contact_volumes_[c.volume[k]] = c.utime * 1e-6;
-      // while driving the robot should touch nothing (the footprint holds the carrying posture):
-      // a body volume pressed with more than 10 N is reported, once per volume and drive (the
-      // drive goes on, unless the protective stop above is on and the object unknown)
       // explained by the map: its surface lies between the contact point and 10 cm behind it
       bool mapped = false;
       for (double back : {0.0, 0.05, 0.1}) {
@@ -494,6 +491,10 @@ class Mission {
         drive_stop_detail_ = {{"volume", c.volume[k]}, {"force_N", f.norm()}, {"limit_N", drive_force_max_}, {"at", {p.x(), p.y(), p.z()}}};
         event("drive_force_limit", drive_stop_detail_);
       }
+      // while driving the robot should touch nothing (the footprint holds the carrying posture):
+      // a body volume pressed with more than 10 N is reported, once per volume and drive, and its
+      // peak kept for the phase (the drive goes on, unless the protective stop above is on and
+      // the object unknown)
       if (driving && f.norm() > 10.0) {
         double& peak = drive_peaks_[c.volume[k]];
         peak = std::max(peak, f.norm());
