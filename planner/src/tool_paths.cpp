@@ -220,8 +220,9 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
   // half round would leave the arm's workspace), one pose per 0.25 rad or 0.1 m of the base.
   // Where the straight move is blocked (a base pose on it collides, the head's way from pose to
   // pose crosses furniture, or the arm cannot hold the tool there clear of it: accept), the head
-  // goes over at 55 cm (over the coffee table), then the base round by an OMPL path (seeded),
-  // at 10 cm and at 55 cm; false when all are blocked.
+  // goes over at 55 cm (over the coffee table), then in two stages at 10 cm (tool first, or base
+  // first), then the base round by an OMPL path (seeded), at 10 cm and at 55 cm; false when all
+  // are blocked.
   // The broom's head clear of the furniture while it moves lifted between strokes (the IK checks
   // the arm, not the tool: a straight move at 10 cm went through the coffee table)
   auto toolFree = [&](const ToolPose& m) {
