@@ -242,6 +242,51 @@ TEST(Dynamics, ForwardDynamicsInvertsRnea) {
   }
 }
 
+// M's coordinates form a tree (the base and torso a chain, two arms and the neck branches that
+// do not couple), and its L^T D L factorization solves as a dense Cholesky does, on the whole
+// matrix and on the block after the base; a matrix that is not positive definite is reported.
+TEST(Dynamics, TreeFactorizationSolvesLikeCholesky) {
+  const Model& m = robot();
+  Data d(m);
+  ASSERT_TRUE(d.tree);
+  // a right-arm and a left-arm coordinate never couple; an arm's first joint hangs on the torso
+  const int ra = m.coordId("right_arm_1"), la = m.coordId("left_arm_1"), t3 = m.coordId("torso_3");
+  ASSERT_GE(ra, 0);
+  ASSERT_GE(la, 0);
+  ASSERT_GE(t3, 0);
+  EXPECT_EQ(d.lambda[ra], t3);
+  EXPECT_EQ(d.lambda[la], t3);
+  std::mt19937 rng(12);
+  for (int k = 0; k < 20; ++k) {
+    crba(m, d, randomQ(m, rng));
+    EXPECT_EQ(d.M(la, ra), 0.0);
+    for (int off : {0, 3}) {
+      const int n = m.nq - off;
+      const MatrixX H = d.M.bottomRightCorner(n, n);
+      const VectorX b = randomV(n, rng, 10.0);
+      MatrixX A = H;
+      VectorX x = b;
+      ASSERT_TRUE(treeFactor(d, off, n, A.data(), A.outerStride()));
+      treeSolve(d, off, n, A.data(), A.outerStride(), x.data());
+      const VectorX x_ref = H.llt().solve(b);
+      EXPECT_LT((x - x_ref).norm(), 1e-10 * x_ref.norm());
+      EXPECT_LT((H * x - b).norm(), 1e-10 * b.norm());
+      // L^T D L = H, L unit lower triangular on the chain entries (L(r, c) where H(c, r) was),
+      // 1 / D(r) on the diagonal
+      MatrixX L = MatrixX::Identity(n, n);
+      VectorX D(n);
+      for (int r = 0; r < n; ++r) {
+        D[r] = 1.0 / A(r, r);
+        for (int c = d.lambda[r + off] - off; c >= 0; c = d.lambda[c + off] - off) L(r, c) = A(c, r);
+      }
+      EXPECT_LT((L.transpose() * D.asDiagonal() * L - H).norm(), 1e-12 * H.norm());
+    }
+  }
+  MatrixX A = d.M;
+  A(ra, ra) = -1.0;
+  EXPECT_FALSE(treeFactor(d, 0, m.nq, A.data(), A.outerStride()));
+}
+
 // The plant itself (not a hand-written integrator) on the unactuated, undamped robot (base
 // free, no end stops, no contacts, gravity on), 10 s at 1 kHz: its RK4 conserves the energy to
 // 1e-6 of the scale, and the error does not grow. (A semi-implicit Euler, tried for speed, drifts

@@ -121,6 +121,7 @@ Data::Data(const Model& model)
   for (int i = 0; i < nu; ++i)
     if (model.parent[i] >= i) throw ModelError("joint " + std::to_string(i) + " comes before its parent");
   std::vector<MTerm> terms;
+  std::vector<char> nz(static_cast<size_t>(nq) * nq, 0);  // nz[a * nq + b], b <= a: M(a, b) structurally nonzero
   for (int b = 0; b < nq; ++b)
     for (int a = b; a < nq; ++a) {
       const int dst = b * nq + a, dst_t = a * nq + b;
@@ -132,6 +133,7 @@ Data::Data(const Model& model)
             const int r = std::max(ta.coord, tb.coord), c = std::min(ta.coord, tb.coord);
             terms.push_back({c * nu + r, ta.coeff * tb.coeff});
           }
+      nz[static_cast<size_t>(a) * nq + b] = !terms.empty();
       if (terms.empty()) {
         // unrelated coordinates: M stays 0 there (set below; crbaWorld writes only the others)
       } else if (terms.size() == 1 && terms[0].c == 1.0) {
@@ -142,6 +144,39 @@ Data::Data(const Model& model)
       }
     }
   m_sum.push_back({-1, -1, static_cast<int>(m_terms.size())});  // the end of the last entry's terms
+  // the coordinates' tree: each one's parent is its largest coupled predecessor, and the tree
+  // holds if the coupled predecessors are exactly the chain of parents
+  lambda.assign(nq, -1);
+  tree = true;
+  std::vector<char> chain(nq);
+  for (int a = 0; a < nq; ++a) {
+    for (int b = a - 1; b >= 0 && lambda[a] < 0; --b)
+      if (nz[static_cast<size_t>(a) * nq + b]) lambda[a] = b;
+    std::fill(chain.begin(), chain.end(), 0);
+    for (int b = lambda[a]; b >= 0; b = lambda[b]) chain[b] = 1;
+    for (int b = 0; b < a; ++b)
+      if (chain[b] != nz[static_cast<size_t>(a) * nq + b]) tree = false;
+  }
+  run_begin.assign(nq + 1, 0);
+  runs.clear();
+  std::vector<int> ch;
+  for (int a = 0; a < nq; ++a) {
+    run_begin[a] = static_cast<int>(runs.size());
+    ch.clear();
+    for (int b = lambda[a]; b >= 0; b = lambda[b]) ch.push_back(b);
+    std::reverse(ch.begin(), ch.end());
+    for (size_t k = 0; k < ch.size(); ++k)
+      if (k > 0 && ch[k] == runs.back()[1]) ++runs.back()[1];
+      else runs.push_back({ch[k], ch[k] + 1});
+  }
+  run_begin[nq] = static_cast<int>(runs.size());
+  for (int a = 0; a < nq; ++a)
+    if (run_begin[a + 1] - run_begin[a] > kMaxRuns) tree = false;
+  std::vector<int> depth(nq, 0);
+  for (int a = 0; a < nq; ++a) depth[a] = lambda[a] < 0 ? 0 : depth[lambda[a]] + 1;
+  leaves_first.resize(nq);
+  for (int a = 0; a < nq; ++a) leaves_first[a] = a;
+  std::sort(leaves_first.begin(), leaves_first.end(), [&](int x, int y) { return depth[x] != depth[y] ? depth[x] > depth[y] : x > y; });
   // factor once so the LLT objects own storage of the right size; M's entries of unrelated
   // coordinate pairs keep these zeros (off the diagonal: a coordinate is related to itself)
   M.setIdentity();
@@ -454,12 +489,85 @@ void biasAndInertia(const Model& model, Data& data, const VectorX& q, const Vect
 }
 }  // namespace
 
+namespace {
+// a's chain within the block from off: its runs, clipped to [off, ...) and shifted by -off
+struct Runs {
+  int n = 0;
+  std::array<int, 2> r[Data::kMaxRuns];
+};
+inline void chainFrom(const Data& data, int a, int off, Runs& out) {
+  out.n = 0;
+  for (int k = data.run_begin[a]; k < data.run_begin[a + 1]; ++k) {
+    const int lo = std::max(data.runs[k][0], off) - off, hi = data.runs[k][1] - off;
+    if (lo < hi) out.r[out.n++] = {lo, hi};
+  }
+}
+}  // namespace
+
+bool treeFactor(const Data& data, int off, int m, double* A, Eigen::Index ld) {
+  bool ok = true;
+  Runs ch;
+  // H = L^T D L, L unit lower triangular (Featherstone 2005, the L^T D L variant: no square
+  // roots). k from the leaves: every pair j <= i on k's chain loses H_ki H_kj / D_k (i's own
+  // chain is k's below i), then H_ki becomes L_ki = H_ki / D_k
+  for (const int kc : data.leaves_first) {
+    if (kc < off) continue;
+    const int k = kc - off;
+    chainFrom(data, kc, off, ch);
+    double* rk = A + k * ld;
+    if (!(rk[k] > 0.0)) ok = false;  // then NaNs or infinities follow (no silent result)
+    const double inv = 1.0 / rk[k];
+    for (int p = 0; p < ch.n; ++p)
+      for (int i = ch.r[p][0]; i < ch.r[p][1]; ++i) {
+        const double a = rk[i] * inv;
+        double* ri = A + i * ld;
+        for (int q = 0; q < p; ++q)
+          for (int j = ch.r[q][0]; j < ch.r[q][1]; ++j) ri[j] -= a * rk[j];
+        for (int j = ch.r[p][0]; j <= i; ++j) ri[j] -= a * rk[j];
+      }
+    for (int p = 0; p < ch.n; ++p)
+      for (int c = ch.r[p][0]; c < ch.r[p][1]; ++c) rk[c] *= inv;
+    rk[k] = inv;  // 1 / D_k: the solves multiply by it
+  }
+  return ok;
+}
+
+void treeSolve(const Data& data, int off, int m, const double* A, Eigen::Index ld, double* b) {
+  Runs ch;
+  // L^T y = b from the leaves, then x = D^-1 y - (L - I) x from the root
+  for (const int ic : data.leaves_first) {
+    if (ic < off) continue;
+    const int i = ic - off;
+    chainFrom(data, ic, off, ch);
+    const double* ri = A + i * ld;
+    const double bi = b[i];
+    for (int p = 0; p < ch.n; ++p)
+      for (int j = ch.r[p][0]; j < ch.r[p][1]; ++j) b[j] -= ri[j] * bi;
+  }
+  for (auto it = data.leaves_first.rbegin(); it != data.leaves_first.rend(); ++it) {
+    if (*it < off) continue;
+    const int i = *it - off;
+    chainFrom(data, *it, off, ch);
+    const double* ri = A + i * ld;
+    double s = b[i] * ri[i];
+    for (int p = 0; p < ch.n; ++p)
+      for (int j = ch.r[p][0]; j < ch.r[p][1]; ++j) s -= ri[j] * b[j];
+    b[i] = s;
+  }
+}
+
 const VectorX& forwardDynamics(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
                                const VectorX& tau, bool kinematics_current) {
   biasAndInertia(model, data, q, qd, kinematics_current);
-  data.llt.compute(data.M);
   data.qdd = tau - data.h;
-  data.llt.solveInPlace(data.qdd);
+  if (data.tree) {
+    data.M_sub = data.M;
+    treeFactor(data, 0, model.nq, data.M_sub.data(), data.M_sub.outerStride());
+    treeSolve(data, 0, model.nq, data.M_sub.data(), data.M_sub.outerStride(), data.qdd.data());
+  } else {
+    data.llt.compute(data.M);
+    data.llt.solveInPlace(data.qdd);
+  }
   return data.qdd;
 }
 
@@ -474,10 +582,16 @@ const VectorX& forwardDynamicsPrescribed(const Model& model, Data& data, const V
   auto rhs = data.rhs_sub.head(nf);
   rhs = tau.tail(nf) - data.h.tail(nf);
   rhs.noalias() -= data.M.bottomLeftCorner(nf, np) * qdd_p;
-  // in-place Cholesky on the block (Eigen's LLT<Ref> avoids a copy; at n = 23 it beats a
-  // plain-loop one built for AVX-512, measured: 1.37 vs 1.59 us)
-  Eigen::LLT<Eigen::Ref<MatrixX>> llt(Mff);
-  llt.solveInPlace(rhs);
+  if (data.tree) {
+    // the tree's factorization: the two arms and the neck do not couple
+    treeFactor(data, np, nf, Mff.data(), Mff.outerStride());
+    treeSolve(data, np, nf, Mff.data(), Mff.outerStride(), rhs.data());
+  } else {
+    // in-place Cholesky on the block (Eigen's LLT<Ref> avoids a copy; at n = 23 it beats a
+    // plain-loop one built for AVX-512, measured: 1.37 vs 1.59 us)
+    Eigen::LLT<Eigen::Ref<MatrixX>> llt(Mff);
+    llt.solveInPlace(rhs);
+  }
   data.qdd.head(np) = qdd_p;
   data.qdd.tail(nf) = rhs;
   return data.qdd;

@@ -351,8 +351,13 @@ void Plant::step() {
       Mff = data_.M.bottomRightCorner(nf, nf);
       auto rhs = data_.rhs_sub.head(nf);
       rhs.noalias() = data_.M.bottomLeftCorner(nf, nb) * dv;
-      Eigen::LLT<Eigen::Ref<MatrixX>> llt(Mff);
-      llt.solveInPlace(rhs);
+      if (data_.tree) {
+        treeFactor(data_, nb, nf, Mff.data(), Mff.outerStride());
+        treeSolve(data_, nb, nf, Mff.data(), Mff.outerStride(), rhs.data());
+      } else {
+        Eigen::LLT<Eigen::Ref<MatrixX>> llt(Mff);
+        llt.solveInPlace(rhs);
+      }
       qd_.tail(nf) -= rhs;
       qd_.head<3>() += dv;
     }

@@ -12,6 +12,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -153,7 +154,36 @@ struct Data {
   std::vector<MCopy> m_copy;
   std::vector<MCopy> m_sum;    // src: the first term of the entry in m_terms
   std::vector<MTerm> m_terms;  // m_sum[k]'s terms: [m_sum[k].src, m_sum[k + 1].src)
+  // M's sparsity as a tree of coordinates: lambda[a] is the largest coordinate b < a with
+  // M(a, b) structurally nonzero (-1: none). tree: the coordinates b < a with M(a, b) nonzero are
+  // exactly a's chain lambda[a], lambda[lambda[a]], ... for every a (branches do not couple),
+  // and then M = L^T L factors without fill-in (Featherstone 2005), see treeFactor().
+  std::vector<int> lambda;
+  bool tree = false;
+  // every coordinate's chain as ascending runs of consecutive coordinates [lo, hi) (the torso,
+  // then the arm's joints before it): runs[run_begin[a] .. run_begin[a + 1])
+  // (tree needs at most kMaxRuns runs a coordinate)
+  static constexpr int kMaxRuns = 8;
+  std::vector<std::array<int, 2>> runs;
+  std::vector<int> run_begin;
+  // the coordinates by their chain's length, longest first (ties: the larger first): a valid
+  // order to eliminate them from the leaves, in which the branches take turns (their pivots'
+  // square roots do not wait on each other)
+  std::vector<int> leaves_first;
 };
+
+// In-place L^T D L factorization (L unit lower triangular, D diagonal) of the SPD matrix
+// H = M[off:, off:] (m x m) and solves with it, on M's tree of coordinates (data.tree must hold;
+// rows and columns before off are dropped). A holds H column-major with leading dimension ld,
+// both triangles (H is symmetric); the factor works on the upper one, read as row-major lower
+// (H(r, c), c <= r, at A[r * ld + c]: a row's entries lie together), and leaves L(r, c) there and
+// 1 / D(r) on the diagonal. Only the entries on a coordinate's chain are read or written: about
+// the sum over coordinates of their chain length squared over two multiply-adds, instead of
+// m^3 / 3 for a dense Cholesky, and no square roots.
+// False if H is not positive definite (the factor and what it solves then hold NaNs or infinities).
+bool treeFactor(const Data& data, int off, int m, double* A, Eigen::Index ld);
+// b = H^-1 b with the factor of treeFactor().
+void treeSolve(const Data& data, int off, int m, const double* A, Eigen::Index ld, double* b);
 
 // ---- algorithms: none allocates -------------------------------------------------------
 // Joint transforms and world poses of all bodies.
