@@ -1,5 +1,8 @@
 #include "planner_service.hpp"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <iostream>
 
@@ -57,6 +60,9 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
   if (req.prepare) {
     prepared_key_ = requestKey(req);
     prepared_thread_ = std::thread([this, req] {
+      // planned beside the 1 kHz loop: at the lowest priority, it takes (with the thread it may
+      // start) only the CPU time the loop leaves; the plan is the same whenever it finishes
+      setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 19);
       try {
         prepared_ = answer(req);
       } catch (...) {  // answer() reports what it knows; anything else is a failed plan
