@@ -1,11 +1,13 @@
 #include "mission.hpp"
 
 #include <fcntl.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -1797,6 +1799,79 @@ void printMissionSummary(FILE* out, const json& r) {
               r["wall_time_s"].get<double>(), r["real_time_factor"].get<double>());
 }
 
+namespace {
+// The CPU a process's main thread last ran on (/proc/PID/stat, field 39), -1 if unknown.
+int lastCpu(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  if (!std::getline(in, line)) return -1;
+  const size_t close = line.rfind(')');  // the command name may hold spaces
+  if (close == std::string::npos) return -1;
+  std::istringstream rest(line.substr(close + 1));
+  std::string field;
+  for (int k = 3; k <= 39 && rest >> field; ++k)
+    if (k == 39) return std::atoi(field.c_str());
+  return -1;
+}
+
+// How fast each CPU this process may use runs the simulation's dynamics now: the median of 7
+// batches of 300 plant steps (the mission's robot and plant, holding its home posture under
+// gravity compensation), the calling thread pinned to each CPU in turn.
+std::map<int, double> plantStepUsPerCpu() {
+  std::map<int, double> out;
+  cpu_set_t all;
+  CPU_ZERO(&all);
+  if (sched_getaffinity(0, sizeof(all), &all) != 0) return out;
+  const Model model = loadUrdf(defaultUrdfPath());
+  Data data(model);
+  const VectorX q0 = homePosture(model);
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (!CPU_ISSET(c, &all)) continue;
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(c, &one);
+    if (sched_setaffinity(0, sizeof(one), &one) != 0) continue;
+    Plant plant(model, missionPlantParams());
+    plant.setState(q0, VectorX::Zero(model.nq));
+    const VectorX tau = computeGravity(model, data, q0);
+    plant.setCommand(tau, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+    for (int k = 0; k < 300; ++k) plant.step();  // warm up
+    std::vector<double> us;
+    for (int b = 0; b < 7; ++b) {
+      const auto t0 = std::chrono::steady_clock::now();
+      for (int k = 0; k < 300; ++k) plant.step();
+      us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / 300);
+    }
+    std::nth_element(us.begin(), us.begin() + 3, us.end());
+    out[c] = us[3];
+  }
+  sched_setaffinity(0, sizeof(all), &all);
+  return out;
+}
+
+json cpuJson(const std::map<int, double>& m) {
+  json j = json::object();
+  for (const auto& [c, v] : m) j[std::to_string(c)] = v;
+  return j;
+}
+
+std::string cpuLine(const std::map<int, double>& m) {
+  std::string s;
+  char b[64];
+  double lo = INFINITY, hi = 0;
+  for (const auto& [c, v] : m) {
+    std::snprintf(b, sizeof b, "%scpu%d %.1f us", s.empty() ? "" : ", ", c, v);
+    s += b;
+    lo = std::min(lo, v), hi = std::max(hi, v);
+  }
+  if (m.size() > 1) {
+    std::snprintf(b, sizeof b, " (slowest/fastest %.2f)", hi / lo);
+    s += b;
+  }
+  return s;
+}
+}  // namespace
+
 int benchMission(const std::string& json_path) {
   // each mission five times (this machine's speed varies from run to run: now and then a run
   // takes 30 % longer, seen with every build): the median run counts; the real-time factor is
@@ -1817,6 +1892,11 @@ int benchMission(const std::string& json_path) {
     }
   } cleanup{kb_dir};
   { kb::KnowledgeBase seeded(kb_path); }
+  // this machine's vCPUs run the same code at different speeds, and the kernel places each run:
+  // each CPU's speed now, and the CPU each run's simulation ran on, tell runs apart
+  const std::map<int, double> speed_before = plantStepUsPerCpu();
+  std::printf("chore bench mission: a plant step takes %s\n", cpuLine(speed_before).c_str());
+  std::fflush(stdout);  // before the runs' lines on stderr
   for (const char* cmd : {"wipe the kitchen window", "clean the mug"}) {
     std::vector<json> reps;
     for (int k = 0; k < kReps; ++k) {
@@ -1833,7 +1913,20 @@ int benchMission(const std::string& json_path) {
         _exit(127);
       }
       int status = 0;
-      if (pid < 0 || waitpid(pid, &status, 0) < 0 || !WIFEXITED(status) || WEXITSTATUS(status) > 1) {
+      bool waited = false;
+      std::map<int, int> on_cpu;  // every 20 ms: the CPU its main thread (the simulation) last ran on
+      while (pid > 0) {
+        const pid_t w = waitpid(pid, &status, WNOHANG);
+        if (w == pid) {
+          waited = true;
+          break;
+        }
+        if (w < 0 && errno != EINTR) break;
+        const int c = lastCpu(pid);
+        if (c >= 0) ++on_cpu[c];
+        usleep(20000);
+      }
+      if (pid < 0 || !waited || !WIFEXITED(status) || WEXITSTATUS(status) > 1) {
         std::string why = pid < 0 ? "cannot start it" : WIFSIGNALED(status) ? "killed by signal " + std::to_string(WTERMSIG(status))
                                                                              : "exit code " + std::to_string(WEXITSTATUS(status));
         try {
@@ -1855,14 +1948,25 @@ int benchMission(const std::string& json_path) {
         throw std::runtime_error(std::string("chore bench mission: no result from chore run \"") + cmd + "\"");
       }
       unlink(tmpl);
+      int samples = 0, main_cpu = -1, main_n = 0;
+      for (const auto& [c, n] : on_cpu) {
+        samples += n;
+        if (n > main_n) main_cpu = c, main_n = n;
+      }
+      json share = json::object();
+      for (const auto& [c, n] : on_cpu) share[std::to_string(c)] = static_cast<double>(n) / samples;
       const json run = {{"command", cmd}, {"success", r["success"]}, {"sim_time_s", r["sim_time_s"]}, {"wall_time_s", r["wall_time_s"]},
                         {"real_time_factor", r["real_time_factor"]}, {"planning_wall_time_s", r["planning_wall_time_s"]},
                         {"simulation_real_time_factor", r["simulation_real_time_factor"]}, {"peak_rss_mb", r["peak_rss_mb"]},
-                        {"reason", r.value("reason", "")}, {"coverage", r["coverage"]}};
+                        {"reason", r.value("reason", "")}, {"coverage", r["coverage"]}, {"cpu_share", share}};
       runs.push_back(run);
       reps.push_back(run);
       rss = std::max(rss, r["peak_rss_mb"].get<double>());
-      std::fprintf(stderr, "  %s, run %d: %.1f s wall\n", cmd, k + 1, r["wall_time_s"].get<double>());
+      if (main_cpu >= 0)
+        std::fprintf(stderr, "  %s, run %d: %.1f s wall, %.1fx, on cpu%d %.0f %% of the time\n", cmd, k + 1, r["wall_time_s"].get<double>(),
+                     r["real_time_factor"].get<double>(), main_cpu, 100.0 * main_n / samples);
+      else
+        std::fprintf(stderr, "  %s, run %d: %.1f s wall, %.1fx\n", cmd, k + 1, r["wall_time_s"].get<double>(), r["real_time_factor"].get<double>());
     }
     std::sort(reps.begin(), reps.end(), [](const json& x, const json& y) { return x["wall_time_s"].get<double>() < y["wall_time_s"].get<double>(); });
     const json& m = reps[kReps / 2];
@@ -1875,8 +1979,11 @@ int benchMission(const std::string& json_path) {
                 m["planning_wall_time_s"].get<double>(), m["simulation_real_time_factor"].get<double>(), m["peak_rss_mb"].get<double>());
   }
   std::printf("  slowest: %.1fx real time (target 20x), peak %.0f MB (target 500 MB)\n", worst_rtf, rss);
+  const std::map<int, double> speed_after = plantStepUsPerCpu();
+  std::printf("  a plant step now takes %s\n", cpuLine(speed_after).c_str());
   const json out = {{"benchmark", "mission"}, {"repetitions", kReps}, {"runs", runs}, {"medians", medians}, {"real_time_factor_min", worst_rtf},
-                    {"peak_rss_mb", rss}, {"targets", {{"real_time_factor_min", 20}, {"peak_rss_mb", 500}}}};
+                    {"peak_rss_mb", rss}, {"plant_step_us_per_cpu", {{"before", cpuJson(speed_before)}, {"after", cpuJson(speed_after)}}},
+                    {"targets", {{"real_time_factor_min", 20}, {"peak_rss_mb", 500}}}};
   if (!json_path.empty()) writeJson(json_path, out);
   return 0;
 }
