@@ -556,6 +556,23 @@ void treeSolve(const Data& data, int off, int m, const double* A, Eigen::Index l
   }
 }
 
+void solveTrailingBlock(Data& data, int np, Eigen::Ref<VectorX> x) {
+  const int nf = static_cast<int>(data.M.rows()) - np;
+  // a copy of the block in preallocated storage (no allocation), factored in place
+  auto Mff = data.M_sub.topLeftCorner(nf, nf);
+  Mff = data.M.bottomRightCorner(nf, nf);
+  if (data.tree) {
+    // the tree's factorization: the two arms and the neck do not couple
+    treeFactor(data, np, nf, Mff.data(), Mff.outerStride());
+    treeSolve(data, np, nf, Mff.data(), Mff.outerStride(), x.data());
+  } else {
+    // Eigen's LLT<Ref> avoids another copy; at n = 23 it beats a plain-loop one built for
+    // AVX-512, measured: 1.37 vs 1.59 us
+    Eigen::LLT<Eigen::Ref<MatrixX>> llt(Mff);
+    llt.solveInPlace(x);
+  }
+}
+
 const VectorX& forwardDynamics(const Model& model, Data& data, const VectorX& q, const VectorX& qd,
                                const VectorX& tau, bool kinematics_current) {
   biasAndInertia(model, data, q, qd, kinematics_current);
@@ -577,21 +594,10 @@ const VectorX& forwardDynamicsPrescribed(const Model& model, Data& data, const V
   const int n = model.nq, nf = n - np;
   biasAndInertia(model, data, q, qd, kinematics_current);
   // Fixed-size views into preallocated storage: no allocation.
-  auto Mff = data.M_sub.topLeftCorner(nf, nf);
-  Mff = data.M.bottomRightCorner(nf, nf);
   auto rhs = data.rhs_sub.head(nf);
   rhs = tau.tail(nf) - data.h.tail(nf);
   rhs.noalias() -= data.M.bottomLeftCorner(nf, np) * qdd_p;
-  if (data.tree) {
-    // the tree's factorization: the two arms and the neck do not couple
-    treeFactor(data, np, nf, Mff.data(), Mff.outerStride());
-    treeSolve(data, np, nf, Mff.data(), Mff.outerStride(), rhs.data());
-  } else {
-    // in-place Cholesky on the block (Eigen's LLT<Ref> avoids a copy; at n = 23 it beats a
-    // plain-loop one built for AVX-512, measured: 1.37 vs 1.59 us)
-    Eigen::LLT<Eigen::Ref<MatrixX>> llt(Mff);
-    llt.solveInPlace(rhs);
-  }
+  solveTrailingBlock(data, np, rhs);
   data.qdd.head(np) = qdd_p;
   data.qdd.tail(nf) = rhs;
   return data.qdd;

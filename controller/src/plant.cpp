@@ -347,17 +347,9 @@ void Plant::step() {
     if (dv.squaredNorm() > 0) {
       crba(model_, data_, q_);
       const int nf = model_.nq - nb;
-      auto Mff = data_.M_sub.topLeftCorner(nf, nf);
-      Mff = data_.M.bottomRightCorner(nf, nf);
       auto rhs = data_.rhs_sub.head(nf);
       rhs.noalias() = data_.M.bottomLeftCorner(nf, nb) * dv;
-      if (data_.tree) {
-        treeFactor(data_, nb, nf, Mff.data(), Mff.outerStride());
-        treeSolve(data_, nb, nf, Mff.data(), Mff.outerStride(), rhs.data());
-      } else {
-        Eigen::LLT<Eigen::Ref<MatrixX>> llt(Mff);
-        llt.solveInPlace(rhs);
-      }
+      solveTrailingBlock(data_, nb, rhs);
       qd_.tail(nf) -= rhs;
       qd_.head<3>() += dv;
     }

@@ -184,6 +184,9 @@ struct Data {
 bool treeFactor(const Data& data, int off, int m, double* A, Eigen::Index ld);
 // b = H^-1 b with the factor of treeFactor().
 void treeSolve(const Data& data, int off, int m, const double* A, Eigen::Index ld, double* b);
+// x = M[np:, np:]^-1 x for data.M as the last crba() or forward dynamics left it (x of size
+// nq - np; not data.M_sub, which it uses): by the tree's factor, else a dense Cholesky.
+void solveTrailingBlock(Data& data, int np, Eigen::Ref<VectorX> x);
 
 // ---- algorithms: none allocates -------------------------------------------------------
 // Joint transforms and world poses of all bodies.
