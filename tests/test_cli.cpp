@@ -144,6 +144,24 @@ TEST(Cli, BadInputExitsTwoWithOneLineReason) {
   }
 }
 
+// --json - leaves stdout to the JSON alone: the benchmark's and the lists' text go to stderr,
+// and an error is a JSON object there too (with the exit code), its one line on stderr as well.
+TEST(Cli, JsonOnStdoutIsJsonAlone) {
+  for (const char* args : {"bench controller-core --cycles 200 --json -", "sim --list --json -", "sim --list-params --json -"}) {
+    const CmdResult r = run(args);
+    ASSERT_EQ(r.code, 0) << args << ": " << r.err;
+    EXPECT_NO_THROW(json::parse(r.out)) << args << " wrote: " << r.out.substr(0, 200);
+    EXPECT_FALSE(r.err.empty()) << args << ": its text belongs on stderr";
+  }
+  const CmdResult r = run("sim step --set controller.k_tra=nan --json -");
+  EXPECT_EQ(r.code, 2);
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j["success"], false);
+  EXPECT_EQ(j["exit_code"], 2);
+  EXPECT_NE(j["error"].get<std::string>().find("NaN"), std::string::npos) << j.dump();
+  EXPECT_NE(r.err.find("NaN"), std::string::npos) << r.err;
+}
+
 TEST(Cli, ModelDumpIsConsistent) {
   const CmdResult r = run("model dump --random 3 --json -");
   ASSERT_EQ(r.code, 0) << r.err;

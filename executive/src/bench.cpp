@@ -22,6 +22,7 @@
 #include "chore/planner.hpp"
 #include <random>
 #include <sys/resource.h>
+#include <unistd.h>
 
 namespace chore::cli {
 
@@ -318,6 +319,10 @@ int benchPlanner(const std::string& map_path, unsigned seed, const std::string& 
   return ok == static_cast<int>(tplan.size()) ? 0 : 1;
 }
 
+namespace {
+int benchControllerCore(long cycles, bool gbench, char* argv0, const std::string& json_path);
+}  // namespace
+
 int cmdBench(int argc, char** argv) {
   std::string name, json_path, map_path, log_path;
   unsigned seed = 1;
@@ -358,13 +363,52 @@ int cmdBench(int argc, char** argv) {
     std::cerr << kBenchHelp;
     return 2;
   }
-  if (name == "planner") return benchPlanner(map_path, seed, log_path, json_path);
-  if (name == "controller") return benchController(cycles, json_path);
-  if (name == "mission") return benchMission(json_path);
-  if (name == "logs") return benchLogs(json_path);
-  if (name != "controller-core")
+  if (name != "planner" && name != "controller" && name != "mission" && name != "logs" && name != "controller-core")
     throw UsageError("chore bench: unknown benchmark '" + name + "' (known: controller, controller-core, mission, logs, planner)");
+  const auto run = [&](const std::string& json) {
+    if (name == "planner") return benchPlanner(map_path, seed, log_path, json);
+    if (name == "controller") return benchController(cycles, json);
+    if (name == "mission") return benchMission(json);
+    if (name == "logs") return benchLogs(json);
+    return benchControllerCore(cycles, gbench, argv[0], json);
+  };
+  if (json_path != "-") return run(json_path);
+  // --json -: stdout carries the JSON alone; the benchmark's text (its lines, Google
+  // Benchmark's table) goes to stderr meanwhile, the JSON to a file shown once it is done
+  char tmpl[] = "/tmp/chore_bench_json_XXXXXX";
+  const int fd = mkstemp(tmpl);
+  if (fd < 0) throw std::runtime_error("chore bench: cannot create a temporary file");
+  close(fd);
+  std::cout.flush();
+  std::fflush(stdout);
+  const int saved = dup(1);
+  dup2(2, 1);
+  const auto restore = [&] {
+    std::cout.flush();
+    std::fflush(stdout);
+    dup2(saved, 1);
+    close(saved);
+  };
+  int rc;
+  try {
+    rc = run(tmpl);
+  } catch (...) {
+    restore();
+    unlink(tmpl);
+    throw;
+  }
+  restore();
+  {
+    std::ifstream in(tmpl);
+    std::cout << in.rdbuf();
+    std::cout.flush();
+  }
+  unlink(tmpl);
+  return rc;
+}
 
+namespace {
+int benchControllerCore(long cycles, bool gbench, char* argv0, const std::string& json_path) {
   Rig rig;
   std::vector<double> tc, tp;
   tc.reserve(cycles);
@@ -412,7 +456,7 @@ int cmdBench(int argc, char** argv) {
     benchmark::RegisterBenchmark("rnea", BM_Rnea);
     benchmark::RegisterBenchmark("forward_dynamics_prescribed_base", BM_ForwardDynamicsPrescribedBase);
     int bargc = 1;
-    char* bargv[] = {argv[0], nullptr};
+    char* bargv[] = {argv0, nullptr};
     benchmark::Initialize(&bargc, bargv);
     benchmark::RunSpecifiedBenchmarks();
     benchmark::Shutdown();
@@ -420,5 +464,6 @@ int cmdBench(int argc, char** argv) {
   if (!json_path.empty()) writeJson(json_path, out);
   return 0;
 }
+}  // namespace
 
 }  // namespace chore::cli

@@ -81,21 +81,16 @@ json vectorJson(const VectorX& v) { return json(std::vector<double>(v.data(), v.
 int cmdSim(int argc, char** argv) {
   SimRequest req;
   std::string json_path;
+  bool list = false, list_params = false;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
       std::cout << kSimHelp;
       return 0;
     } else if (a == "--list") {
-      for (const auto& s : scenarios()) std::printf("%-22s %5.1f s  %s\n", s.name.c_str(), s.duration, s.description.c_str());
-      return 0;
+      list = true;
     } else if (a == "--list-params") {
-      SimParams p;
-      std::printf("%-36s %-10s %-22s %s\n", "key", "unit", "default", "meaning");
-      for (const auto& pi : paramRegistry())
-        std::printf("%-36s %-10s %-22s %s\n", pi.key.c_str(), pi.unit.c_str(), formatValue(p, pi).c_str(), pi.help.c_str());
-      std::printf("(scenarios change some defaults; `chore sim NAME --json -` shows the values used)\n");
-      return 0;
+      list_params = true;
     } else if (a == "--duration") {
       const std::string v = needValue(i, argc, argv);
       char* end = nullptr;
@@ -121,6 +116,26 @@ int cmdSim(int argc, char** argv) {
     } else {
       throw UsageError("chore sim: one scenario at a time, got '" + req.scenario + "' and '" + a + "'");
     }
+  }
+  if (list || list_params) {
+    FILE* out = json_path == "-" ? stderr : stdout;  // stdout carries the JSON then
+    json j = json::array();
+    if (list) {
+      for (const auto& s : scenarios()) {
+        std::fprintf(out, "%-22s %5.1f s  %s\n", s.name.c_str(), s.duration, s.description.c_str());
+        j.push_back({{"name", s.name}, {"duration_s", s.duration}, {"description", s.description}});
+      }
+    } else {
+      SimParams p;
+      std::fprintf(out, "%-36s %-10s %-22s %s\n", "key", "unit", "default", "meaning");
+      for (const auto& pi : paramRegistry()) {
+        std::fprintf(out, "%-36s %-10s %-22s %s\n", pi.key.c_str(), pi.unit.c_str(), formatValue(p, pi).c_str(), pi.help.c_str());
+        j.push_back({{"key", pi.key}, {"unit", pi.unit}, {"default", formatValue(p, pi)}, {"meaning", pi.help}});
+      }
+      std::fprintf(out, "(scenarios change some defaults; `chore sim NAME --json -` shows the values used)\n");
+    }
+    if (!json_path.empty()) writeJson(json_path, {{list ? "scenarios" : "params", j}});
+    return 0;
   }
   if (req.scenario.empty()) throw UsageError("chore sim: which scenario? (chore sim --list)");
   const json r = runSim(req);
@@ -208,6 +223,24 @@ int cmdModel(int argc, char** argv) {
 
 }  // namespace
 
+namespace {
+// An error ends the command: the message on stderr, and where --json names a file (or - for
+// stdout) the same there, so that a machine reading the JSON learns why there is no result.
+int fail(int argc, char** argv, const std::string& message, int code) {
+  std::cerr << "chore: " << message << "\n";
+  std::string json_path;
+  for (int i = 1; i + 1 < argc; ++i)
+    if (std::string(argv[i]) == "--json") json_path = argv[i + 1];
+  if (!json_path.empty()) {
+    try {
+      writeJson(json_path, {{"success", false}, {"error", message}, {"exit_code", code}});
+    } catch (const std::exception&) {  // the message above stands
+    }
+  }
+  return code;
+}
+}  // namespace
+
 int main(int argc, char** argv) {
   try {
     if (argc < 2) {
@@ -238,19 +271,14 @@ int main(int argc, char** argv) {
     if (cmd == "send") return cmdSend(argc, argv);
     throw UsageError("unknown command '" + cmd + "' (see chore --help)");
   } catch (const UsageError& e) {
-    std::cerr << "chore: " << e.what() << "\n";
-    return 2;
+    return fail(argc, argv, e.what(), 2);
   } catch (const planner::PlannerError& e) {
-    std::cerr << "chore: " << e.what() << "\n";
-    return e.kind == planner::PlannerError::Input ? 2 : 1;
+    return fail(argc, argv, e.what(), e.kind == planner::PlannerError::Input ? 2 : 1);
   } catch (const kb::KbError& e) {
-    std::cerr << "chore: " << e.what() << "\n";
-    return 2;
+    return fail(argc, argv, e.what(), 2);
   } catch (const ModelError& e) {
-    std::cerr << "chore: " << e.what() << "\n";
-    return 2;
+    return fail(argc, argv, e.what(), 2);
   } catch (const std::exception& e) {
-    std::cerr << "chore: failed: " << e.what() << "\n";
-    return 1;
+    return fail(argc, argv, std::string("failed: ") + e.what(), 1);
   }
 }
