@@ -375,6 +375,42 @@ TEST(Mission, ProtectiveStopBacksOffAndPlansTheDriveAroundTheObject) {
   EXPECT_EQ(stopped, 1);
 }
 
+// The posture's protective stop (monitor.drive_posture_stop, 0.1 s by default): a joint held at
+// its end stop while an object the map does not hold presses the body stops the drive. Seed 7
+// of the blocked variant, force stop off: with it off the stow drive drags the left arm along the
+// chair and presses the chest into the table (peaks above 1000 N); on, the drive stops once the
+// torso is forced to its end stop, backs off, learns the chair and plans the rest around it.
+TEST(Mission, PostureStopEndsTheDragAlongAnUnknownObject) {
+  double peak[2] = {0, 0};
+  for (int on = 0; on < 2; ++on) {
+    const std::string kb = windowKbWith(on ? "mission_posture_on.sqlite" : "mission_posture_off.sqlite", "monitor.drive_posture_stop", "-1",
+                                        on ? "0.1" : "0");
+    const CmdResult r = chore("run \"wipe the window\" --scene-variant blocked --seed 7 --quiet --json - --kb " + kb);
+    ASSERT_EQ(r.code, 0) << r.err << r.out;
+    const json j = json::parse(r.out);
+    EXPECT_TRUE(j["success"].get<bool>());
+    EXPECT_GE(j["coverage"].get<double>(), 0.95);
+    int forced = 0;
+    for (const auto& d : j["detections"])
+      if (d["type"] == "drive_posture_forced") {
+        ++forced;
+        EXPECT_EQ(d["phase"], "stow_tool");
+        EXPECT_EQ(d["detail"]["joint"].get<std::string>().rfind("torso", 0), 0u) << d.dump();
+        EXPECT_GT(d["detail"]["force_N"].get<double>(), 10.0);
+      }
+    EXPECT_EQ(forced, on ? 1 : 0);
+    int replans = 0;
+    for (const auto& rp : j["replan_list"]) replans += rp["cause"] == "drive_posture_forced" && rp["obstacles_learned"].get<int>() >= 1;
+    EXPECT_EQ(replans, on ? 1 : 0);
+    for (const auto& p : j["phases"])
+      if (p["name"] == "stow_tool" && p.contains("contact_peaks_N"))
+        for (const auto& [volume, f] : p["contact_peaks_N"].items()) peak[on] = std::max(peak[on], f.get<double>());
+  }
+  std::printf("stow drive's largest contact: %.0f N without the posture stop, %.0f N with it\n", peak[0], peak[1]);
+  EXPECT_GT(peak[0], 1000.0);
+  EXPECT_LT(peak[1], 600.0);
+}
+
 // Self-collision: the closest pair of the robot's volumes (the controller's status) nearer than
 // monitor.self_collision_min (0 by default: overlapping) holds the robot and ends the mission
 // with the reason. The window keeps 7.3 cm between its volumes: at a limit of 9 cm the

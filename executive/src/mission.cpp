@@ -294,6 +294,7 @@ class Mission {
     press_scale_max_ = rc_.params.count("monitor.stiffness_scale_max") ? P("monitor.stiffness_scale_max") : 4.0;
     self_min_ = rc_.params.count("monitor.self_collision_min") ? P("monitor.self_collision_min") : 0.0;
     drive_force_max_ = rc_.params.count("monitor.drive_force_max") ? P("monitor.drive_force_max") : 0.0;
+    drive_posture_stop_ = rc_.params.count("monitor.drive_posture_stop") ? P("monitor.drive_posture_stop") : 0.0;
     // the force-limited translational axis of the tool frame (Table 7.1: window x, floor z)
     for (int i = 0; i < 3 && press_axis_ < 0; ++i)
       if (std::isfinite(rc_.params.at("cartesian.force_limit.upper").vec[i]) || std::isfinite(rc_.params.at("cartesian.force_limit.lower").vec[i]))
@@ -399,6 +400,20 @@ class Mission {
       return;
     }
     if (at_stop_since_ < 0) at_stop_since_ = t_;
+    // a joint forced to its end stop while an object the map does not hold presses the body:
+    // the drive drags the arm along it (the carrying posture holds otherwise), the protective
+    // stop takes over before the arm is wedged (a contact of this drive: one the back-off of
+    // the drive before left behind does not count)
+    if (drive_posture_stop_ > 0 && t_ - at_stop_since_ >= drive_posture_stop_ && t_ - unmapped_t_ < 1.0 && unmapped_t_ >= phase_t0_ &&
+        !drive_stop_pending_ && !drive_stopping_) {
+      drive_stop_pending_ = true;
+      drive_stop_cause_ = "drive_posture_forced";
+      drive_stop_detail_ = unmapped_detail_;
+      drive_stop_detail_["joint"] = model_.coord_name[at];
+      drive_stop_detail_["q_rad"] = state_.q[at];
+      drive_stop_detail_["at_stop_for_s"] = t_ - at_stop_since_;
+      event("drive_posture_forced", drive_stop_detail_);
+    }
     if (t_ - at_stop_since_ < 1.0) return;
     posture_reported_phase_ = phase_t0_;
     const bool up = state_.q[at] > model_.upper[at] - 0.02;
@@ -490,8 +505,14 @@ class Mission {
       // meet it again; it is reported below)
       if (driving && drive_force_max_ > 0 && !mapped && !drive_stop_pending_ && !drive_stopping_ && f.norm() > drive_force_max_) {
         drive_stop_pending_ = true;
+        drive_stop_cause_ = "drive_force_limit";
         drive_stop_detail_ = {{"volume", c.volume[k]}, {"force_N", f.norm()}, {"limit_N", drive_force_max_}, {"at", {p.x(), p.y(), p.z()}}};
         event("drive_force_limit", drive_stop_detail_);
+      }
+      // the latest unknown object pressing the body, for the posture's protective stop
+      if (driving && !mapped && f.norm() > 10.0) {
+        unmapped_t_ = c.utime * 1e-6;
+        unmapped_detail_ = {{"volume", c.volume[k]}, {"force_N", f.norm()}, {"at", {p.x(), p.y(), p.z()}}};
       }
       // while driving the robot should touch nothing (the footprint holds the carrying posture):
       // a body volume pressed with more than 10 N is reported, once per volume and drive, and its
@@ -909,6 +930,10 @@ class Mission {
   // more than monitor.drive_force_max; set in onContacts, handled by the drive
   bool drive_stop_pending_ = false, drive_stopping_ = false, drive_moving_ = false;
   double drive_force_max_ = 0;  // 0: off
+  double drive_posture_stop_ = 0;  // [s] 0: off
+  std::string drive_stop_cause_ = "drive_force_limit";
+  double unmapped_t_ = -INFINITY;  // the latest unknown object pressing the body while driving
+  json unmapped_detail_;
   json drive_stop_detail_;
   std::vector<planner::SceneBox> learned_;
   std::vector<planner::SceneBox> sensed_;  // touched since the last replan, not yet in the map
@@ -1157,16 +1182,21 @@ bool Mission::protectiveStop(const std::string& name, const Vector3d& goal, cons
   drive_stopping_ = false;
   if (!ok) return false;
   const int learned = learnObstacles();
-  char buf[160];
-  std::snprintf(buf, sizeof buf, "protective stop: %s pressed with %.0f N (limit %.0f N) by an object the map does not hold",
-                drive_stop_detail_.value("volume", std::string("?")).c_str(), drive_stop_detail_.value("force_N", 0.0), drive_force_max_);
+  char buf[200];
+  if (drive_stop_cause_ == "drive_posture_forced")
+    std::snprintf(buf, sizeof buf, "protective stop: %s forced to its end stop while %s was pressed with %.0f N by an object the map does not hold",
+                  drive_stop_detail_.value("joint", std::string("?")).c_str(), drive_stop_detail_.value("volume", std::string("?")).c_str(),
+                  drive_stop_detail_.value("force_N", 0.0));
+  else
+    std::snprintf(buf, sizeof buf, "protective stop: %s pressed with %.0f N (limit %.0f N) by an object the map does not hold",
+                  drive_stop_detail_.value("volume", std::string("?")).c_str(), drive_stop_detail_.value("force_N", 0.0), drive_force_max_);
   if (attempt >= max_retries_) {
     phaseEnd(false);
     return failed(buf);
   }
   phaseEnd(false, {{"stopped", buf}, {"obstacles_learned", learned}});
   ++replans_;
-  replan_list_.push_back({{"t", t_ - t_start_}, {"cause", "drive_force_limit"}, {"phase", name}, {"obstacles_learned", learned}});
+  replan_list_.push_back({{"t", t_ - t_start_}, {"cause", drive_stop_cause_}, {"phase", name}, {"obstacles_learned", learned}});
   return drivePhase(name, goal, attempt + 1);
 }
 
