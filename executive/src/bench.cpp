@@ -382,6 +382,10 @@ int cmdBench(int argc, char** argv) {
   std::cout.flush();
   std::fflush(stdout);
   const int saved = dup(1);
+  if (saved < 0) {
+    unlink(tmpl);
+    throw std::runtime_error("chore bench: cannot keep stdout aside");
+  }
   dup2(2, 1);
   const auto restore = [&] {
     std::cout.flush();
