@@ -135,6 +135,8 @@ TEST(Cli, BadInputExitsTwoWithOneLineReason) {
       {"frobnicate", "unknown command"},
       {"model dump --q 1,2,3", "expects 22 values"},
       {"bench nosuch", "unknown benchmark"},
+      {"run \"wipe the window\" --integrator euler", "known: heun, rk4"},
+      {"node plant --integrator rk5", "known: heun, rk4"},
   };
   for (const auto& [args, expect] : cases) {
     const CmdResult r = run(args);

@@ -287,11 +287,14 @@ TEST(Dynamics, TreeFactorizationSolvesLikeCholesky) {
   EXPECT_FALSE(treeFactor(d, 0, m.nq, A.data(), A.outerStride()));
 }
 
-// The plant itself (not a hand-written integrator) on the unactuated, undamped robot (base
-// free, no end stops, no contacts, gravity on), 10 s at 1 kHz: its RK4 conserves the energy to
-// 1e-6 of the scale, and the error does not grow. (A semi-implicit Euler, tried for speed, drifts
-// from 2e-3 in the first second to 5e-2 in the last: the mission plant stays on RK4.)
-TEST(Dynamics, PlantConservesTheEnergyOfTheUnactuatedRobot) {
+namespace {
+// The plant itself (not a hand-written integrator) on the unactuated, undamped robot (base free,
+// no end stops, no contacts, gravity on) from a random state: the largest energy error over
+// [0, 1 s] and over [T - 1 s, T], relative to the scale of a 1 m drop of the robot.
+struct EnergyError {
+  double first = 0, last = 0, moved = 0;
+};
+EnergyError plantEnergyError(PlantParams::Integrator integrator, double dt, double T) {
   const Model& m = robot();
   Data d(m);
   std::mt19937 rng(8);
@@ -300,19 +303,53 @@ TEST(Dynamics, PlantConservesTheEnergyOfTheUnactuatedRobot) {
   pp.base_free = true;
   pp.end_stops = false;
   pp.torque_limits = false;
+  pp.integrator = integrator;
+  pp.dt = dt;
   Plant plant(m, pp);
   plant.setState(q0, v0);
   plant.setCommand(VectorX::Zero(m.nq), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
   auto energy = [&] { return kineticEnergy(m, d, plant.q(), plant.qd()) + potentialEnergy(m, d, plant.q()); };
   const double E0 = energy(), scale = kineticEnergy(m, d, q0, v0) + m.totalMass() * 9.81 * 1.0;
-  double first = 0, last = 0;
-  for (int k = 0; k < 10000; ++k) {
+  EnergyError out;
+  const long n = std::lround(T / dt), n1 = std::lround(1.0 / dt);
+  for (long k = 0; k < n; ++k) {
     plant.step();
     const double e = std::abs(energy() - E0) / scale;
-    if (k < 1000) first = std::max(first, e);
-    if (k >= 9000) last = std::max(last, e);
+    if (k < n1) out.first = std::max(out.first, e);
+    if (k >= n - n1) out.last = std::max(out.last, e);
   }
-  EXPECT_LT(std::max(first, last), 1e-6);
-  EXPECT_GT(plant.qd().norm(), 0.1);  // it moved
-  std::printf("plant RK4: energy error %.2e in the first second, %.2e in the last\n", first, last);
+  out.moved = plant.qd().norm();
+  return out;
+}
+}  // namespace
+
+// RK4, the plant's default, 10 s at 1 kHz: the energy is conserved to 1e-6 of the scale, and the
+// error does not grow. (A semi-implicit Euler, tried for speed, drifts from 2e-3 in the first
+// second to 5e-2 in the last.)
+TEST(Dynamics, PlantConservesTheEnergyOfTheUnactuatedRobot) {
+  const EnergyError e = plantEnergyError(PlantParams::Integrator::RK4, 1e-3, 10.0);
+  EXPECT_LT(std::max(e.first, e.last), 1e-6);
+  EXPECT_GT(e.moved, 0.1);  // it moved
+  std::printf("plant RK4: energy error %.2e in the first second, %.2e in the last\n", e.first, e.last);
+}
+
+// Heun's method, the missions' plant: second order, so its energy error over the same 10 s is
+// larger than RK4's but small (below 1e-4 of the scale), and it falls with the step between h^2
+// (the error that oscillates) and h^3 (the drift: on an oscillation of frequency w a step scales
+// the amplitude by 1 + (w h)^4 / 8, the rate is w^4 h^3 / 8): to between an eighth and a quarter
+// at half the step. RK4 falls faster (h^4 to h^5).
+TEST(Dynamics, HeunPlantIsSecondOrderInTheEnergyError) {
+  const EnergyError h1 = plantEnergyError(PlantParams::Integrator::Heun, 1e-3, 10.0);
+  const EnergyError h2 = plantEnergyError(PlantParams::Integrator::Heun, 5e-4, 10.0);
+  EXPECT_LT(std::max(h1.first, h1.last), 1e-4);
+  EXPECT_GT(h1.moved, 0.1);
+  const double ratio = std::max(h1.first, h1.last) / std::max(h2.first, h2.last);
+  EXPECT_GT(ratio, 3.5);
+  EXPECT_LT(ratio, 8.5);
+  const EnergyError r1 = plantEnergyError(PlantParams::Integrator::RK4, 2e-3, 4.0);
+  const EnergyError r2 = plantEnergyError(PlantParams::Integrator::RK4, 1e-3, 4.0);
+  const double ratio4 = std::max(r1.first, r1.last) / std::max(r2.first, r2.last);
+  EXPECT_GT(ratio4, 10.0);
+  std::printf("plant Heun: energy error %.2e at 1 ms, %.2e at 0.5 ms (ratio %.2f; RK4 at 2 ms / 1 ms: %.1f)\n",
+              std::max(h1.first, h1.last), std::max(h2.first, h2.last), ratio, ratio4);
 }

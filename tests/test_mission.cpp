@@ -82,6 +82,7 @@ TEST(Mission, WipeTheWindowEndToEnd) {
   for (const char* k : {"success", "phases", "detections", "replans", "coverage", "max_contact_force", "sim_time_s", "wall_time_s"})
     EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_EQ(j["plant_integrator"], "heun");  // the default (checked against RK4 in the README)
   EXPECT_GE(j["coverage"].get<double>(), 0.95);
   // the normal contact force within 10 N + 5 % (the wrist sensor's force along the window's
   // normal, sampled at the status rate), no self-collision

@@ -373,3 +373,85 @@ TEST(WholeBody, CompletingUnitRowLevelStarvesTheLevelsBelowExactly) {
     EXPECT_GT(of.levels[2].T, 0.0);
   }
 }
+
+// The missions' plant integrator (Heun's method) against the reference (RK4) in the mission's
+// kind of motion: the default hierarchy with the platform admittance on drives the tip of a
+// wiper-like tool (the mission's compliant lip, 3 kN/m) 5 cm into a pane along tool x within 1 s
+// and presses it there with the window's gains (a 10 N force limit, the force feedback), 3 s.
+// Both runs must agree on the TCP path and the base path to 0.1 mm and on the force to 1 %.
+TEST(WholeBody, HeunPlantTracksTheRk4PlantInContact) {
+  const Model& m = robot();
+  const VectorX q0 = home(m);
+  const Eigen::Matrix3d R = reach(m, q0, Eigen::Vector3d::Zero()).ref_quat.toRotationMatrix();
+  Tool tool;
+  tool.mass = 0.3;
+  tool.com = Eigen::Vector3d(0.06, 0, 0);
+  tool.tip = Eigen::Vector3d(0.12, 0, 0);
+  tool.tip_radius = 0.02;
+  Data d(m);
+  forwardKinematics(m, d, q0);
+  Eigen::Matrix3d Rt;
+  Eigen::Vector3d pt;
+  framePose(m, d, m.frameId("right_tcp"), Rt, pt);
+  // a pane 20 x 20 cm, 1 cm thick, 2 cm ahead of the tip (a finite box: no other volume meets it)
+  Surface wall;
+  wall.name = "wall";
+  wall.type = Surface::Box;
+  wall.R = R;
+  wall.half = Eigen::Vector3d(0.005, 0.1, 0.1);
+  wall.point = pt + Rt * tool.tip + (tool.tip_radius + 0.02 + 0.005) * R.col(0);
+  const Eigen::Vector3d normal = -R.col(0);
+  struct Run {
+    std::vector<Eigen::Vector3d> tcp, base;
+    double f_max = 0, f_end = 0;
+  };
+  auto run = [&](PlantParams::Integrator integrator) {
+    PlantParams pp;
+    pp.tool_contact_stiffness = 3000;
+    pp.tool_contact_damping = 60;
+    pp.integrator = integrator;
+    Loop L(m, pp);
+    L.plant.attachTool(kRight, tool);
+    L.plant.addSurface(wall);
+    L.plant.setState(q0, VectorX::Zero(m.nq));
+    CartesianTaskConfig t = reach(m, q0, Rt * tool.tip + 0.05 * R.col(0), 1.0);
+    t.wrench_upper[0] = 10.0;  // the window's gains (knowledge base): stiffness, force feedback
+    t.k_tra = Eigen::Vector3d(100, 500, 1000);
+    t.force_feedback = 2.0;
+    t.force_feedback_i = 60.0;
+    ControllerConfig c = defaultHierarchy(m, {t});
+    c.tool_mass[kRight] = tool.mass;
+    c.tool_com[kRight] = tool.com;
+    c.tool_tip[kRight] = tool.tip;
+    std::string why;
+    EXPECT_TRUE(L.ctrl.configure(c, 0, q0, &why)) << why;
+    Run r;
+    for (int k = 0; k < 3000; ++k) {
+      L.ctrl.setMeasuredWrench(kRight, L.plant.tcpWrench(kRight));
+      L.step();
+      double f = 0;
+      for (const auto& ct : L.plant.contacts())
+        if (ct.surface == "wall") f += ct.force_w.dot(normal);
+      r.f_max = std::max(r.f_max, f);
+      r.f_end = f;
+      const auto& o = L.ctrl.output();
+      EXPECT_TRUE(o.finite);
+      r.tcp.push_back(o.tcp_pose[kRight].head<3>());
+      r.base.push_back(L.plant.q().head<3>());
+    }
+    return r;
+  };
+  const Run a = run(PlantParams::Integrator::RK4), b = run(PlantParams::Integrator::Heun);
+  double dtcp = 0, dbase = 0;
+  for (size_t k = 0; k < a.tcp.size(); ++k) {
+    dtcp = std::max(dtcp, (a.tcp[k] - b.tcp[k]).norm());
+    dbase = std::max(dbase, (a.base[k] - b.base[k]).norm());
+  }
+  std::printf("RK4 vs Heun: TCP %.2e m, base %.2e, wall force peak %.3f / %.3f N, at the end %.3f / %.3f N\n", dtcp, dbase,
+              a.f_max, b.f_max, a.f_end, b.f_end);
+  EXPECT_GT(a.f_max, 8.0);  // it pressed the pane
+  EXPECT_LT(dtcp, 1e-4);
+  EXPECT_LT(dbase, 1e-4);
+  EXPECT_NEAR(b.f_max, a.f_max, 0.01 * a.f_max);
+  EXPECT_NEAR(b.f_end, a.f_end, 0.01 * a.f_end);
+}

@@ -356,20 +356,29 @@ void Plant::step() {
   }
   derivative(t_, q_, qd_, k1v_, false);
   k1q_ = qd_;
-  qs_ = q_ + 0.5 * h * k1q_;
-  vs_ = qd_ + 0.5 * h * k1v_;
-  derivative(t_ + 0.5 * h, qs_, vs_, k2v_, false);
-  k2q_ = vs_;
-  qs_ = q_ + 0.5 * h * k2q_;
-  vs_ = qd_ + 0.5 * h * k2v_;
-  derivative(t_ + 0.5 * h, qs_, vs_, k3v_, false);
-  k3q_ = vs_;
-  qs_ = q_ + h * k3q_;
-  vs_ = qd_ + h * k3v_;
-  derivative(t_ + h, qs_, vs_, k4v_, false);
-  k4q_ = vs_;
-  q_ += (h / 6.0) * (k1q_ + 2.0 * k2q_ + 2.0 * k3q_ + k4q_);
-  qd_ += (h / 6.0) * (k1v_ + 2.0 * k2v_ + 2.0 * k3v_ + k4v_);
+  if (params_.integrator == PlantParams::Integrator::Heun) {
+    // Euler predictor to t + h, then the trapezoid of the two slopes
+    qs_ = q_ + h * k1q_;
+    vs_ = qd_ + h * k1v_;
+    derivative(t_ + h, qs_, vs_, k2v_, false);
+    q_ += (0.5 * h) * (k1q_ + vs_);
+    qd_ += (0.5 * h) * (k1v_ + k2v_);
+  } else {
+    qs_ = q_ + 0.5 * h * k1q_;
+    vs_ = qd_ + 0.5 * h * k1v_;
+    derivative(t_ + 0.5 * h, qs_, vs_, k2v_, false);
+    k2q_ = vs_;
+    qs_ = q_ + 0.5 * h * k2q_;
+    vs_ = qd_ + 0.5 * h * k2v_;
+    derivative(t_ + 0.5 * h, qs_, vs_, k3v_, false);
+    k3q_ = vs_;
+    qs_ = q_ + h * k3q_;
+    vs_ = qd_ + h * k3v_;
+    derivative(t_ + h, qs_, vs_, k4v_, false);
+    k4q_ = vs_;
+    q_ += (h / 6.0) * (k1q_ + 2.0 * k2q_ + 2.0 * k3q_ + k4q_);
+    qd_ += (h / 6.0) * (k1v_ + 2.0 * k2v_ + 2.0 * k3v_ + k4v_);
+  }
   t_ += h;
   // contacts and wrist wrenches at the new state
   for (auto& w : ft_) w.setZero();

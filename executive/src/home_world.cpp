@@ -13,11 +13,22 @@ namespace chore::cli {
 
 using Eigen::Vector3d;
 
-PlantParams missionPlantParams() {
+PlantParams missionPlantParams(PlantParams::Integrator integrator) {
   PlantParams pp;
   pp.tool_contact_stiffness = 3000;
   pp.tool_contact_damping = 60;
+  pp.integrator = integrator;
   return pp;
+}
+
+PlantParams::Integrator parseIntegrator(const std::string& name) {
+  if (name == "heun") return PlantParams::Integrator::Heun;
+  if (name == "rk4") return PlantParams::Integrator::RK4;
+  throw UsageError("--integrator: unknown integrator '" + name + "' (known: heun, rk4)");
+}
+
+const char* integratorName(PlantParams::Integrator integrator) {
+  return integrator == PlantParams::Integrator::Heun ? "heun" : "rk4";
 }
 
 void checkSceneVariant(const std::string& variant) {

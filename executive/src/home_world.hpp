@@ -12,8 +12,13 @@
 namespace chore::cli {
 
 // The mission's plant parameters: the tool tip is compliant like a wiper's rubber lip or
-// bristles (3 kN/m); the robot's own volumes meet the scene stiffly.
-PlantParams missionPlantParams();
+// bristles (3 kN/m); the robot's own volumes meet the scene stiffly. Integrated with Heun's
+// method by default: every mission's outcome the same as with RK4 to the digits reported, at
+// half the dynamics evaluations (README, "Mission speed").
+PlantParams missionPlantParams(PlantParams::Integrator integrator = PlantParams::Integrator::Heun);
+// "heun" or "rk4" (UsageError naming both for anything else), and back.
+PlantParams::Integrator parseIntegrator(const std::string& name);
+const char* integratorName(PlantParams::Integrator integrator);
 
 // Scene variants: "" (the home as mapped) or "blocked" (a chair by the window the map does not
 // know). UsageError for anything else.

@@ -304,7 +304,7 @@ class Mission {
     if (rc_.target_class == "floor") force_limit_ = -rc_.params.at("cartesian.force_limit.lower").vec[2];
     if (req.replay && !req.lcm) throw std::logic_error("a replay needs its LCM");
     if (!req.lcm) {
-      plant_ = std::make_unique<Plant>(model_, missionPlantParams());
+      plant_ = std::make_unique<Plant>(model_, missionPlantParams(parseIntegrator(req.integrator)));
       buildHome(*plant_, model_, kbp_, req_.variant);
     }
     if (!req.log_path.empty()) {
@@ -1753,6 +1753,7 @@ json Mission::run() {
   out["contact_force_min"] = contact_min_;
   out["kill_controller_at"] = req_.kill_controller_at;
   out["pull_tool_at"] = req_.pull_tool_at;
+  if (plant_ || req_.replay) out["plant_integrator"] = req_.integrator;
   out["kb"] = kbp_;
   out["map"] = req_.map_path;
   // the end of the mission on the bus and in the log (chore send, chore inspect and replay read
@@ -1786,6 +1787,7 @@ namespace {
 const char* kRunHelp =
     "usage: chore run \"COMMAND\" [--seed N] [--log FILE] [--json FILE|-] [--kb FILE] [--map FILE]\n"
     "                 [--scene-variant blocked] [--quiet] [--kill-controller-at S] [--pull-tool-at S]\n"
+    "                 [--integrator heun|rk4]\n"
     "\n"
     "Runs a whole mission in one process on the embedded defaults: in-process LCM (memq://), the\n"
     "SQLite knowledge base, the built-in home, the simulated robot. COMMAND is a household phrase:\n"
@@ -1798,6 +1800,8 @@ const char* kRunHelp =
     "at sim time S (fault injection: the executive must report \"controller silent\").\n"
     "--pull-tool-at S pulls the tool off its surface at sim time S, 15 N for 3 s (fault injection:\n"
     "contact lost, the stiffness raised to its bound, then the base re-placed).\n"
+    "--integrator: the simulated robot's integration method, Heun's (default, two dynamics\n"
+    "evaluations a step) or classic RK4 (four; the reference the default was checked against).\n"
     "Exit: 0 done, 1 mission failed (with the reason), 2 bad command or input.\n";
 }  // namespace
 
@@ -1824,9 +1828,10 @@ void printMissionSummary(FILE* out, const json& r) {
   }
   for (const auto& d : r["detections"])
     std::fprintf(out, "    detection at %7.2f s: %s %s\n", d["t"].get<double>(), d["type"].get<std::string>().c_str(), d["detail"].dump().c_str());
-  std::fprintf(out, "  coverage %.1f %%, max contact force %.2f N, sim time %.1f s, wall time %.1f s (%.0fx real time)\n",
+  std::fprintf(out, "  coverage %.1f %%, max contact force %.2f N, sim time %.1f s, wall time %.1f s (%.0fx real time)%s\n",
               100 * r["coverage"].get<double>(), r["max_contact_force"].get<double>(), r["sim_time_s"].get<double>(),
-              r["wall_time_s"].get<double>(), r["real_time_factor"].get<double>());
+              r["wall_time_s"].get<double>(), r["real_time_factor"].get<double>(),
+              r.contains("plant_integrator") ? (", plant " + r["plant_integrator"].get<std::string>()).c_str() : "");
 }
 
 namespace {
@@ -2049,6 +2054,9 @@ int cmdRun(int argc, char** argv) {
       char* end = nullptr;
       req.pull_tool_at = std::strtod(v.c_str(), &end);
       if (v.empty() || *end != '\0' || !(req.pull_tool_at > 0)) throw UsageError("--pull-tool-at: expects a time > 0 [s]");
+    } else if (a == "--integrator") {
+      req.integrator = needValue(i, argc, argv);
+      parseIntegrator(req.integrator);
     } else if (a == "--kill-controller-at") {
       const std::string v = needValue(i, argc, argv);
       char* end = nullptr;

@@ -57,7 +57,7 @@ double number(int& i, int argc, char** argv, double lo, double hi) {
 const char* kNodeHelp =
     "usage: chore node controller [--lcm URL] [--json FILE|-]\n"
     "       chore node plant [--lcm URL] [--kb FILE] [--scene-variant blocked] [--speed X]\n"
-    "                        [--step-timeout-ms MS] [--duration S] [--json FILE|-]\n"
+    "                        [--step-timeout-ms MS] [--duration S] [--integrator heun|rk4] [--json FILE|-]\n"
     "       chore node planner [--lcm URL] [--kb FILE] [--json FILE|-]\n"
     "\n"
     "Runs one component as its own process until SIGINT/SIGTERM (a deployment spreads them over\n"
@@ -71,7 +71,8 @@ const char* kNodeHelp =
     "              at most --step-timeout-ms (20) of wall time, then steps anyway; 10 steps without a\n"
     "              command and it brakes (gravity compensation and joint damping, base stopped).\n"
     "              --speed X paces simulated time at X times wall time (0: as fast as lockstep goes;\n"
-    "              default 1). --duration S stops after S simulated seconds.\n"
+    "              default 1). --duration S stops after S simulated seconds. --integrator: Heun's\n"
+    "              method (default) or classic RK4, as for chore run.\n"
     "  planner     answers plan requests (CHORE_PLAN_REQUEST -> CHORE_PLAN_RESPONSE).\n"
     "--json writes what the node did (cycles, steps, requests) when it stops.\n";
 
@@ -90,17 +91,17 @@ int runControllerNode(const std::string& url) {
 }
 
 int runPlantNode(const std::string& url, const std::string& kb_path, const std::string& variant, double speed,
-                 double step_timeout_ms, double duration) {
+                 double step_timeout_ms, double duration, PlantParams::Integrator integrator) {
   checkSceneVariant(variant);
   auto lcm = openLcm(url, "chore node plant");
   const Model model = loadUrdf(defaultUrdfPath());
-  Plant plant(model, missionPlantParams());
+  Plant plant(model, missionPlantParams(integrator));
   buildHome(plant, model, kb_path, variant);
   PlantNode node(*lcm, plant);
   Data data(model);
   VectorX brake = VectorX::Zero(model.nq);
-  std::fprintf(stderr, "chore node plant: the home%s on %s, lockstep timeout %.0f ms, speed %s\n",
-               variant.empty() ? "" : (" (" + variant + ")").c_str(), url.c_str(), step_timeout_ms,
+  std::fprintf(stderr, "chore node plant: the home%s on %s, %s integrator, lockstep timeout %.0f ms, speed %s\n",
+               variant.empty() ? "" : (" (" + variant + ")").c_str(), url.c_str(), integratorName(integrator), step_timeout_ms,
                speed > 0 ? (std::to_string(speed) + "x").c_str() : "unpaced");
   const auto wall0 = Clock::now();
   const double t0 = plant.time();
@@ -143,7 +144,7 @@ int runPlantNode(const std::string& url, const std::string& kb_path, const std::
   }
   std::fprintf(stderr, "chore node plant: stopped at t = %.3f s after %ld steps (%ld without a fresh command)\n", plant.time(), steps,
                late);
-  g_summary = {{"component", "plant"}, {"lcm", url}, {"sim_time_s", plant.time()}, {"steps", steps}, {"steps_without_command", late},
+  g_summary = {{"component", "plant"}, {"integrator", integratorName(integrator)}, {"lcm", url}, {"sim_time_s", plant.time()}, {"steps", steps}, {"steps_without_command", late},
                {"dropped_messages", node.droppedMessages()}};
   return 0;
 }
@@ -181,6 +182,7 @@ std::string normalized(std::string t) {
 int cmdNode(int argc, char** argv) {
   std::string url = kDefaultUrl, kb_path = kb::KnowledgeBase::defaultPath(), which, variant, json_path;
   double speed = 1, step_timeout_ms = 20, duration = 0;
+  PlantParams::Integrator integrator = PlantParams::Integrator::Heun;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
@@ -198,6 +200,8 @@ int cmdNode(int argc, char** argv) {
       step_timeout_ms = number(i, argc, argv, 1, 60000);
     } else if (a == "--duration") {
       duration = number(i, argc, argv, 0, 1e9);
+    } else if (a == "--integrator") {
+      integrator = parseIntegrator(needValue(i, argc, argv));
     } else if (a == "--json") {
       json_path = needValue(i, argc, argv);
     } else if (which.empty() && !a.empty() && a[0] != '-') {
@@ -211,7 +215,7 @@ int cmdNode(int argc, char** argv) {
   installSignals();
   int rc = 0;
   if (which == "controller") rc = runControllerNode(url);
-  if (which == "plant") rc = runPlantNode(url, kb_path, variant, speed, step_timeout_ms, duration);
+  if (which == "plant") rc = runPlantNode(url, kb_path, variant, speed, step_timeout_ms, duration, integrator);
   if (which == "planner") rc = runPlannerNode(url, kb_path);
   if (!json_path.empty()) writeJson(json_path, g_summary);
   return rc;

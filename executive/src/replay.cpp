@@ -20,6 +20,7 @@
 #include "chore_msgs/plant_tool_t.hpp"
 #include "cli_util.hpp"
 #include "inspect.hpp"
+#include "home_world.hpp"
 #include "log_reader.hpp"
 #include "mission.hpp"
 #include "planner_service.hpp"
@@ -391,6 +392,8 @@ json replayLog(const ReplayRequest& req) {
   mr.variant = s.value("variant", "");
   mr.kill_controller_at = s.value("kill_controller_at", 0.0);
   mr.pull_tool_at = s.value("pull_tool_at", 0.0);
+  mr.integrator = s.value("plant_integrator", "rk4");  // logs from before the choice: RK4
+  parseIntegrator(mr.integrator);
   std::string kb = req.kb_path;
   if (kb.empty()) kb = s.value("kb", "");
   if (kb.empty() || access(kb.c_str(), R_OK) != 0) kb = kb::KnowledgeBase::defaultPath();

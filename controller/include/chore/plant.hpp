@@ -2,8 +2,9 @@
 // mechanical end stops, a velocity-controlled base with a first-order lag (so the admittance
 // assumption rdot ~ rdot_des only holds approximately, as on the robot), compliant contact of
 // the robot's swept-sphere volumes and tools with scene planes and boxes (spring-damper normal
-// force, regularized Coulomb friction), and scripted external pushes. Integrated with classic
-// RK4 at a fixed step; deterministic: the same inputs give the same bits.
+// force, regularized Coulomb friction), and scripted external pushes. Integrated at a fixed step
+// with classic RK4 (or Heun's method, PlantParams::integrator); deterministic: the same inputs
+// give the same bits.
 #pragma once
 
 #include <cmath>
@@ -36,6 +37,9 @@ struct PlantParams {
   // finite rate limit the base follows only the motion its wheels' actual directions allow
   // (least squares), else the steering is ideal and only reported
   double steer_rate_max = INFINITY;  // [rad/s]
+  // the explicit Runge-Kutta method of a step: classic RK4 (four dynamics evaluations, fourth
+  // order), or Heun's (explicit trapezoidal rule: two evaluations, second order)
+  enum class Integrator { RK4, Heun } integrator = Integrator::RK4;
 };
 
 struct Surface {
