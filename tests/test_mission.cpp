@@ -170,8 +170,10 @@ TEST(Mission, SweepTheFloorEndToEnd) {
   // the broom comes down onto the floor at every stroke's start: no contact is expected on the
   // way down (it was: 46 false contact_lost, each raising the stiffness or logging it at its bound)
   EXPECT_EQ(lost, 0);
-  // the touch-downs' peaks only (a lifted move through the end of a wall gave 35 N before)
-  EXPECT_LT(j["max_contact_force"].get<double>(), 15.0);
+  // the downward force within 10 N + 5 %, as the window's: a lifted move through the end of a
+  // wall gave 35 N before, then the base's sideways steps at full speed and the touch-downs
+  // 11.3 N (the planner now slows the base into its corners and the reference through the floor)
+  EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
   ASSERT_TRUE(j["d_min_self"].is_number());
   EXPECT_GT(j["d_min_self"].get<double>(), 0.0);  // no self-collision over the mission
   std::vector<std::string> names;

@@ -264,6 +264,30 @@ TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
         }
       }
       EXPECT_GT(lifted_moves, 100);
+      // the timing: a stroke's start lowers the reference through the floor at most 0.075 m/s,
+      // and the base's velocity from segment to segment (the controller follows each at
+      // constant velocity) changes by at most 0.3 m/s on the floor (the base's sideways steps
+      // at full speed changed it by 0.6 m/s: 11.3-11.5 N against the 10 N limit)
+      auto vec = [](const json& v) { return Eigen::Vector3d(v[0], v[1], v[2]); };
+      double touch_max = 0, dv_max = 0;
+      Eigen::Vector2d v_prev = Eigen::Vector2d::Zero();
+      int touch_downs = 0;
+      for (size_t k = 1; k < path.size(); ++k) {
+        const double dt = path[k]["t"].get<double>() - path[k - 1]["t"].get<double>();
+        ASSERT_GT(dt, 0.0) << "pose " << k;
+        const Eigen::Vector2d v = (vec(path[k]["base"]) - vec(path[k - 1]["base"])).head<2>() / dt;
+        if (k > 1 && path[k - 1]["in_contact"].get<bool>()) dv_max = std::max(dv_max, (v - v_prev).norm());
+        v_prev = v;
+        if (!path[k - 1]["in_contact"].get<bool>() && path[k]["in_contact"].get<bool>()) {
+          ++touch_downs;
+          touch_max = std::max(touch_max, (vec(path[k]["reference"]) - vec(path[k - 1]["reference"])).norm() / dt);
+        }
+      }
+      EXPECT_GT(touch_downs, 20);
+      EXPECT_LE(touch_max, 0.075 + 1e-9);
+      EXPECT_LE(dv_max, 0.3);
+      std::printf("sweep plan: %d touch-downs at most %.3f m/s, base velocity steps on the floor at most %.3f m/s\n",
+                  touch_downs, touch_max, dv_max);
     }
     // the same command gives the same plan
     const CmdResult r2 = sh(bin + " plan tool --kb " + kb + " --chore " + c.chore + " --target " + c.target + " --json -");

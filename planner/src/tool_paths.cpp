@@ -105,23 +105,54 @@ void finish(ToolPath& tp, double speed, double accel) {
   } else {
     std::fill(v.begin(), v.end(), speed);
   }
+  // the fastest motion over a distance from speed v0 to v1 within the acceleration and vmax
+  auto profileTime = [accel](double v0, double v1, double dist, double vmax) {
+    const double vp = std::sqrt(accel * dist + 0.5 * (v0 * v0 + v1 * v1));
+    return vp <= vmax ? (2 * vp - v0 - v1) / accel
+                      : (2 * vmax - v0 - v1) / accel + (dist - (2 * vmax * vmax - v0 * v0 - v1 * v1) / (2 * accel)) / vmax;
+  };
+  const bool limited = accel > 0 && std::isfinite(accel);
+  // A moving base (floor strokes): at most 0.3 m/s and 0.4 rad/s between poses, and slowed into
+  // the corners of its own path like the tool. The base steps sideways within a stroke where it
+  // cannot stand behind the lane (beside a wall, 0.25 m): a 90-degree turn of the base at full
+  // speed jerked the broom into the floor (11.3-11.5 N against its 10 N limit at every such turn).
+  constexpr double kBaseSpeed = 0.3, kTouchSpeed = 0.075;
+  bool moving_base = limited;
+  for (size_t i = 0; i < n && moving_base; ++i) moving_base = tp.poses[i].base.allFinite();
+  std::vector<double> db(n, 0.0), vb(n, kBaseSpeed);
+  if (moving_base) {
+    for (size_t i = 1; i < n; ++i) db[i] = (tp.poses[i].base - tp.poses[i - 1].base).head<2>().norm();
+    vb[0] = vb[n - 1] = 0;
+    Eigen::Vector2d dir = Eigen::Vector2d::Zero();  // the base's last direction of travel
+    for (size_t i = 1; i + 1 < n; ++i) {
+      const Eigen::Vector2d a = (tp.poses[i].base - tp.poses[i - 1].base).head<2>(), b = (tp.poses[i + 1].base - tp.poses[i].base).head<2>();
+      if (a.norm() > 1e-9) dir = a.normalized();
+      if (b.norm() < 1e-9 || dir.isZero()) continue;
+      const double c = dir.dot(b.normalized());
+      if (c < 0.999) vb[i] = kBaseSpeed * std::max(0.0, c);
+    }
+    for (size_t i = 1; i < n; ++i) vb[i] = std::min(vb[i], std::sqrt(vb[i - 1] * vb[i - 1] + 2 * accel * db[i]));
+    for (size_t i = n - 1; i-- > 0;) vb[i] = std::min(vb[i], std::sqrt(vb[i + 1] * vb[i + 1] + 2 * accel * db[i + 1]));
+  }
   double t = 0;
   tp.poses[0].t = 0;
   for (size_t i = 1; i < n; ++i) {
     const double vm = 0.5 * (v[i - 1] + v[i]);
     double dt = vm > 1e-9 ? d[i] / vm : INFINITY;
-    if (accel > 0 && std::isfinite(accel)) {
+    if (limited) {
       // at most the fastest profile from v[i-1] to v[i] within the acceleration and the speed
       // (two slow poses around a shallow corner would otherwise crawl at their speed between them)
-      const double v0 = v[i - 1], v1 = v[i], vp = std::sqrt(accel * d[i] + 0.5 * (v0 * v0 + v1 * v1));
-      const double tp = vp <= speed ? (2 * vp - v0 - v1) / accel
-                                    : (2 * speed - v0 - v1) / accel + (d[i] - (2 * speed * speed - v0 * v0 - v1 * v1) / (2 * accel)) / speed;
-      dt = std::min(dt, tp);
+      dt = std::min(dt, profileTime(v[i - 1], v[i], d[i], speed));
     }
     if (!std::isfinite(dt)) dt = d[i] / speed;
-    // a moving base (floor strokes): at most 0.3 m/s and 0.4 rad/s between poses
-    const Vector3d db = tp.poses[i].base - tp.poses[i - 1].base;
-    if (db.allFinite()) dt = std::max({dt, db.head<2>().norm() / 0.3, std::abs(std::remainder(db.z(), 2 * M_PI)) / 0.4});
+    const Vector3d dbase = tp.poses[i].base - tp.poses[i - 1].base;
+    if (dbase.allFinite()) dt = std::max({dt, dbase.head<2>().norm() / kBaseSpeed, std::abs(std::remainder(dbase.z(), 2 * M_PI)) / 0.4});
+    if (moving_base) dt = std::max(dt, profileTime(vb[i - 1], vb[i], db[i], kBaseSpeed));
+    // a touch-down (from a pose off the surface to one on it): the reference, which lies behind
+    // the surface, at most kTouchSpeed (a stroke's start lowered the broom's reference through
+    // the floor at 0.11-0.15 m/s, and the force overshot its 10 N limit by up to 1.4 N)
+    if (!tp.poses[i - 1].in_contact && tp.poses[i].in_contact)
+      dt = std::max(dt, (tp.poses[i].reference - tp.poses[i - 1].reference).norm() / kTouchSpeed);
     t += dt;
     tp.poses[i].t = t;
   }
