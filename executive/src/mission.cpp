@@ -1908,10 +1908,14 @@ std::string cpuLine(const std::map<int, double>& m) {
 }  // namespace
 
 int benchMission(const std::string& json_path) {
-  // each mission five times (this machine's speed varies from run to run: now and then a run
-  // takes 30 % longer, seen with every build): the median run counts; the real-time factor is
-  // simulated over wall time, planning included
-  constexpr int kReps = 5;
+  // each mission five times, the sweep (870 s simulated, ~45 s a run) three (this machine's speed
+  // varies from run to run: now and then a run takes 30 % longer, seen with every build): the
+  // median run counts; the real-time factor is simulated over wall time, planning included
+  struct Bench {
+    const char* cmd;
+    int reps;
+  };
+  const Bench missions[] = {{"wipe the kitchen window", 5}, {"clean the mug", 5}, {"sweep the floor", 3}};
   json runs = json::array(), medians = json::array();
   double worst_rtf = INFINITY, rss = 0;
   // on a knowledge base of its own, seeded with the embedded defaults: the user's edits (or a
@@ -1932,7 +1936,9 @@ int benchMission(const std::string& json_path) {
   const std::map<int, double> speed_before = plantStepUsPerCpu();
   std::printf("chore bench mission: a plant step takes %s\n", cpuLine(speed_before).c_str());
   std::fflush(stdout);  // before the runs' lines on stderr
-  for (const char* cmd : {"wipe the kitchen window", "clean the mug"}) {
+  for (const Bench& bm : missions) {
+    const char* cmd = bm.cmd;
+    const int kReps = bm.reps;
     std::vector<json> reps;
     for (int k = 0; k < kReps; ++k) {
       // in a process of its own, as `chore run`: its peak resident memory is the mission's
@@ -2016,7 +2022,9 @@ int benchMission(const std::string& json_path) {
   std::printf("  slowest: %.1fx real time (target 20x), peak %.0f MB (target 500 MB)\n", worst_rtf, rss);
   const std::map<int, double> speed_after = plantStepUsPerCpu();
   std::printf("  a plant step now takes %s\n", cpuLine(speed_after).c_str());
-  const json out = {{"benchmark", "mission"}, {"repetitions", kReps}, {"runs", runs}, {"medians", medians}, {"real_time_factor_min", worst_rtf},
+  json repetitions = json::object();
+  for (const Bench& bm : missions) repetitions[bm.cmd] = bm.reps;
+  const json out = {{"benchmark", "mission"}, {"repetitions", repetitions}, {"runs", runs}, {"medians", medians}, {"real_time_factor_min", worst_rtf},
                     {"peak_rss_mb", rss}, {"plant_step_us_per_cpu", {{"before", cpuJson(speed_before)}, {"after", cpuJson(speed_after)}}},
                     {"targets", {{"real_time_factor_min", 20}, {"peak_rss_mb", 500}}}};
   if (!json_path.empty()) writeJson(json_path, out);
