@@ -71,6 +71,9 @@ struct SelfCollision::Impl {
       }
     dist.reserve(pairs.size() + floor_pairs.size());
   }
+  // the pair distances of distances() and nearDistances(): with far_min, the pairs beyond the
+  // cutoff only lower *far_min; without, they are listed with their bound
+  void compute(const Data& data, double cutoff, double* far_min);
 };
 
 SelfCollision::SelfCollision(const Model& model) : impl_(std::make_unique<Impl>(model)) {}
@@ -78,7 +81,18 @@ SelfCollision::~SelfCollision() = default;
 size_t SelfCollision::pairCount() const { return impl_->pairs.size() + impl_->floor_pairs.size(); }
 
 const std::vector<PairDistance>& SelfCollision::distances(const Data& data, double cutoff) {
-  Impl& I = *impl_;
+  impl_->compute(data, cutoff, nullptr);
+  return impl_->dist;
+}
+
+const std::vector<PairDistance>& SelfCollision::nearDistances(const Data& data, double cutoff, double* far_min) {
+  *far_min = INFINITY;
+  impl_->compute(data, cutoff, far_min);
+  return impl_->dist;
+}
+
+void SelfCollision::Impl::compute(const Data& data, double cutoff, double* far_min) {
+  Impl& I = *this;
   I.dist.clear();
   // every volume's core segment in the world once, with its bounding sphere
   for (size_t v = 0; v < I.model.volumes.size(); ++v) {
@@ -89,6 +103,7 @@ const std::vector<PairDistance>& SelfCollision::distances(const Data& data, doub
     I.mid[v] = 0.5 * (I.w0[v] + I.w1[v]);
     I.reach[v] = 0.5 * (I.w1[v] - I.w0[v]).norm() + vo.radius;
   }
+  int index = 0;
   for (const auto& [i, j] : I.pairs) {
     const Volume& va = I.model.volumes[i];
     const Volume& vb = I.model.volumes[j];
@@ -96,8 +111,13 @@ const std::vector<PairDistance>& SelfCollision::distances(const Data& data, doub
     const double dn = dm.norm();
     const double lb = dn - I.reach[i] - I.reach[j];
     if (lb > cutoff) {  // the bounding spheres' distance, a lower bound of the pair's
-      const Vector3d e = lb > 0 ? Vector3d(dm / dn) : Vector3d::UnitZ();  // normalized(), its norm once
-      I.dist.push_back({i, j, lb, I.mid[i], I.mid[j], e, true});
+      if (far_min) {
+        *far_min = std::min(*far_min, lb);
+      } else {
+        const Vector3d e = lb > 0 ? Vector3d(dm / dn) : Vector3d::UnitZ();  // normalized(), its norm once
+        I.dist.push_back({i, j, lb, I.mid[i], I.mid[j], e, true, index});
+      }
+      ++index;
       continue;
     }
     // swept-sphere volumes: the distance of the core segments minus the radii, exact
@@ -105,7 +125,8 @@ const std::vector<PairDistance>& SelfCollision::distances(const Data& data, doub
     closestSegments(I.w0[i], I.w1[i], I.w0[j], I.w1[j], ca, cb);
     const double dc = (cb - ca).norm();
     const Vector3d e = dc > 1e-12 ? Vector3d((cb - ca) / dc) : Vector3d::UnitZ();
-    I.dist.push_back({i, j, dc - va.radius - vb.radius, ca + va.radius * e, cb - vb.radius * e, e, false});
+    I.dist.push_back({i, j, dc - va.radius - vb.radius, ca + va.radius * e, cb - vb.radius * e, e, false, index});
+    ++index;
   }
   // the floor (z = 0), the 28th volume of Fig. 3.2: a = -1
   for (int j : I.floor_pairs) {
@@ -114,9 +135,8 @@ const std::vector<PairDistance>& SelfCollision::distances(const Data& data, doub
     const Vector3d& b1 = I.w1[j];
     const Vector3d c = b0.z() <= b1.z() ? b0 : b1;
     I.dist.push_back({-1, j, c.z() - vb.radius, Vector3d(c.x(), c.y(), 0.0), c - vb.radius * Vector3d::UnitZ(),
-                      Vector3d::UnitZ(), false});
+                      Vector3d::UnitZ(), false, index++});
   }
-  return I.dist;
 }
 
 double SelfCollision::minDistance(const Data& data) {

@@ -591,16 +591,17 @@ class SelfCollisionTask : public CollisionTaskBase {
       : CollisionTaskBase(s, m, static_cast<int>(param(s, "max_rows"))), sca_(sca) {}
   void update(const Ctx& c) override {
     begin();
-    // pairs far outside the field only need a bound (d_min stays exact below d0 + 0.2 m)
-    const auto& dist = sca_->distances(*c.d, d0_ + 0.2);
-    int id = 0;
+    // pairs far outside the field only need a bound (d_min stays exact below d0 + 0.2 m): the
+    // smallest one, not a list of them
+    double far_min;
+    const auto& dist = sca_->nearDistances(*c.d, d0_ + 0.2, &far_min);
+    d_min = std::min(d_min, far_min);
     for (const auto& pd : dist) {
-      ++id;
       if (pd.d >= d0_) {
         d_min = std::min(d_min, pd.d);
         continue;
       }
-      addPair(c, {pd.d, pd.a >= 0 ? c.m->volumes[pd.a].body : -1, c.m->volumes[pd.b].body, pd.pa, pd.pb, pd.e, id});
+      addPair(c, {pd.d, pd.a >= 0 ? c.m->volumes[pd.a].body : -1, c.m->volumes[pd.b].body, pd.pa, pd.pb, pd.e, pd.index + 1});
     }
     finish();
   }

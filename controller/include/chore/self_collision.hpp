@@ -26,6 +26,7 @@ struct PairDistance {
   Eigen::Vector3d pa, pb;    // closest points on the surfaces, world
   Eigen::Vector3d e;         // unit normal from a's core toward b's (also when they overlap)
   bool bound = false;        // d is only a lower bound (the bounding spheres'; beyond the cutoff)
+  int index = -1;            // the pair's place in distances(): the volume pairs, then the floor's
 };
 
 class SelfCollision {
@@ -39,6 +40,10 @@ class SelfCollision {
   // spheres are farther apart than cutoff gets that lower bound instead (bound = true, the
   // points are the volumes' centres): no allocation
   const std::vector<PairDistance>& distances(const Data& data, double cutoff = INFINITY);
+  // The same, without the pairs beyond the cutoff: their smallest bound goes to *far_min
+  // (INFINITY if none). The pairs left and their distances are those of distances(), bit for
+  // bit; the controller's cycle has no use for the rest (most of them).
+  const std::vector<PairDistance>& nearDistances(const Data& data, double cutoff, double* far_min);
   // potential (3.8) summed over the pairs; torque = -dV/dq + damping (needs M for the damping)
   double potential(const Model& model, const Data& data, const SelfCollisionParams& p);
   VectorX torque(const Model& model, Data& data, const VectorX& qd, const MatrixX& M, const SelfCollisionParams& p,
