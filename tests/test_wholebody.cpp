@@ -382,24 +382,21 @@ TEST(WholeBody, CompletingUnitRowLevelStarvesTheLevelsBelowExactly) {
 TEST(WholeBody, HeunPlantTracksTheRk4PlantInContact) {
   const Model& m = robot();
   const VectorX q0 = home(m);
-  const Eigen::Matrix3d R = reach(m, q0, Eigen::Vector3d::Zero()).ref_quat.toRotationMatrix();
+  const CartesianTaskConfig tcp = reach(m, q0, Eigen::Vector3d::Zero());  // the TCP's pose now
+  const Eigen::Matrix3d R = tcp.ref_quat.toRotationMatrix();
+  const Eigen::Vector3d pt = tcp.ref_pos;
   Tool tool;
   tool.mass = 0.3;
   tool.com = Eigen::Vector3d(0.06, 0, 0);
   tool.tip = Eigen::Vector3d(0.12, 0, 0);
   tool.tip_radius = 0.02;
-  Data d(m);
-  forwardKinematics(m, d, q0);
-  Eigen::Matrix3d Rt;
-  Eigen::Vector3d pt;
-  framePose(m, d, m.frameId("right_tcp"), Rt, pt);
   // a pane 20 x 20 cm, 1 cm thick, 2 cm ahead of the tip (a finite box: no other volume meets it)
   Surface wall;
   wall.name = "wall";
   wall.type = Surface::Box;
   wall.R = R;
   wall.half = Eigen::Vector3d(0.005, 0.1, 0.1);
-  wall.point = pt + Rt * tool.tip + (tool.tip_radius + 0.02 + 0.005) * R.col(0);
+  wall.point = pt + R * tool.tip + (tool.tip_radius + 0.02 + 0.005) * R.col(0);
   const Eigen::Vector3d normal = -R.col(0);
   struct Run {
     std::vector<Eigen::Vector3d> tcp, base;
@@ -414,7 +411,7 @@ TEST(WholeBody, HeunPlantTracksTheRk4PlantInContact) {
     L.plant.attachTool(kRight, tool);
     L.plant.addSurface(wall);
     L.plant.setState(q0, VectorX::Zero(m.nq));
-    CartesianTaskConfig t = reach(m, q0, Rt * tool.tip + 0.05 * R.col(0), 1.0);
+    CartesianTaskConfig t = reach(m, q0, R * tool.tip + 0.05 * R.col(0), 1.0);
     t.wrench_upper[0] = 10.0;  // the window's gains (knowledge base): stiffness, force feedback
     t.k_tra = Eigen::Vector3d(100, 500, 1000);
     t.force_feedback = 2.0;
