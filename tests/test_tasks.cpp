@@ -162,3 +162,50 @@ TEST(SelfCollision, PairsDistancesAndGradient) {
   const VectorX tau_d = sc.torque(m, d, qd, M, par) - tau;
   EXPECT_LT(tau_d.dot(qd), 0.0);
 }
+
+// nearDistances (the controller's cycle) against distances: the pairs within the cutoff the
+// same, bit for bit and in order with their indices, and the far ones' smallest bound, at
+// random postures and for cutoffs from none to all pairs.
+TEST(SelfCollision, NearDistancesAreTheExactOnesAndTheSmallestBound) {
+  const Model m = loadUrdf(defaultUrdfPath());
+  Data d(m);
+  SelfCollision sc(m);
+  std::mt19937 rng(5);
+  int far_seen = 0, near_seen = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    VectorX q = VectorX::Zero(m.nq);
+    for (int k = m.n_base; k < m.nq; ++k) {
+      const double lo = std::max(m.lower[k], -2.0), hi = std::min(m.upper[k], 2.0);
+      q[k] = std::uniform_real_distribution<double>(lo, hi)(rng);
+    }
+    forwardKinematics(m, d, q);
+    for (double cutoff : {-1.0, 0.05, 0.3, double(INFINITY)}) {
+      const std::vector<PairDistance> all = sc.distances(d, cutoff);  // a copy: the next call reuses it
+      double far_min = 0;
+      const std::vector<PairDistance>& near = sc.nearDistances(d, cutoff, &far_min);
+      double expect_far = INFINITY;
+      std::vector<const PairDistance*> exact;
+      for (size_t k = 0; k < all.size(); ++k) {
+        EXPECT_EQ(all[k].index, static_cast<int>(k));
+        if (all[k].bound) expect_far = std::min(expect_far, all[k].d), ++far_seen;
+        else exact.push_back(&all[k]);
+      }
+      EXPECT_EQ(far_min, expect_far);
+      ASSERT_EQ(near.size(), exact.size()) << "cutoff " << cutoff;
+      near_seen += static_cast<int>(near.size());
+      for (size_t k = 0; k < near.size(); ++k) {
+        const PairDistance &n = near[k], &e = *exact[k];
+        EXPECT_EQ(n.index, e.index);
+        EXPECT_EQ(n.a, e.a);
+        EXPECT_EQ(n.b, e.b);
+        EXPECT_EQ(n.d, e.d);  // bit for bit
+        EXPECT_EQ(n.pa, e.pa);
+        EXPECT_EQ(n.pb, e.pb);
+        EXPECT_EQ(n.e, e.e);
+        EXPECT_FALSE(n.bound);
+      }
+    }
+  }
+  EXPECT_GT(far_seen, 0);
+  EXPECT_GT(near_seen, 0);
+}
