@@ -208,6 +208,23 @@ TEST(Mission, SweepTheFloorEndToEnd) {
               j["sim_time_s"].get<double>(), j["wall_time_s"].get<double>());
 }
 
+// Seed 7's plan (its OMPL detours differ from the default seed's) came down from a lifted move
+// at 55 cm beside the coffee table with the broom head's centre clear and its end on the table's
+// edge: 22 N there, 10.73 N on the floor's force after it. The planner now checks both ends of
+// the head above 30 cm.
+TEST(Mission, SweepSeed7KeepsTheHeadOffTheCoffeeTable) {
+  const std::string kb = std::string(CHORE_TEST_TMP) + "/mission_sweep7_kb.sqlite";
+  std::remove(kb.c_str());
+  const CmdResult r = chore("run \"sweep the floor\" --seed 7 --quiet --json - --kb " + kb);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_GE(j["coverage"].get<double>(), 0.90);
+  EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
+  for (const auto& d : j["detections"]) EXPECT_NE(d["type"], "obstacle_sensed") << d.dump();
+  std::printf("seed 7: coverage %.3f, max contact force %.2f N\n", j["coverage"].get<double>(), j["max_contact_force"].get<double>());
+}
+
 // The mug: the brush circles inside it (the plant models its inner wall and bottom), the left
 // hand holds still, the contact force along the wall's normal within Table 7.1's 20 N.
 TEST(Mission, CleanTheMugEndToEnd) {

@@ -247,23 +247,35 @@ TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
     }
     // a lifted move between strokes, followed straight from pose to pose as the controller does,
     // keeps the head clear of walls and furniture (checked every 1 cm: the samples of a move
-    // can lie 25 cm apart where the base turns, and one such move went through a 10 cm wall)
+    // can lie 25 cm apart where the base turns, and one such move went through a 10 cm wall);
+    // above 30 cm (over and beside the furniture's tops) both ends of the 40 cm head as well:
+    // one came down from 55 cm with its end on the coffee table's edge
     if (c.chore == "sweep_floor") {
       const auto& path = j["path"];
-      int lifted_moves = 0;
+      int lifted_moves = 0, high_points = 0;
+      auto free = [](const Eigen::Vector3d& x) {
+        return !home().columnOccupied(x.x(), x.y(), std::max(0.0, x.z() - 0.05), x.z() + 0.05);
+      };
       for (size_t k = 1; k < path.size(); ++k) {
         if (path[k]["in_contact"].get<bool>() && path[k - 1]["in_contact"].get<bool>()) continue;
         ++lifted_moves;
         const Eigen::Vector3d a(path[k - 1]["contact"][0], path[k - 1]["contact"][1], path[k - 1]["contact"][2]);
         const Eigen::Vector3d b(path[k]["contact"][0], path[k]["contact"][1], path[k]["contact"][2]);
+        const auto& qj = path[k]["quat"];
+        const Eigen::Quaterniond q(qj[0].get<double>(), qj[1].get<double>(), qj[2].get<double>(), qj[3].get<double>());
+        const Eigen::Vector3d half = 0.2 * (q * Eigen::Vector3d::UnitY());  // the head's half width (knowledge base: 0.40 m)
         const int n = static_cast<int>(std::ceil((b - a).norm() / 0.01));
         for (int i = 1; i < n; ++i) {
           const Eigen::Vector3d x = a + (b - a) * (double(i) / n);
-          ASSERT_FALSE(home().columnOccupied(x.x(), x.y(), std::max(0.0, x.z() - 0.05), x.z() + 0.05))
-              << "lifted move " << k - 1 << " -> " << k << " passes through the map at " << x.transpose();
+          ASSERT_TRUE(free(x)) << "lifted move " << k - 1 << " -> " << k << " passes through the map at " << x.transpose();
+          if (x.z() <= 0.3) continue;
+          ++high_points;
+          ASSERT_TRUE(free(x + half) && free(x - half))
+              << "lifted move " << k - 1 << " -> " << k << ": an end of the head meets the map at " << x.transpose();
         }
       }
       EXPECT_GT(lifted_moves, 100);
+      EXPECT_GT(high_points, 100);  // it went over the furniture
       // the timing: a stroke's start lowers the reference through the floor at most 0.075 m/s,
       // and the base's velocity from segment to segment (the controller follows each at
       // constant velocity) changes by at most 0.3 m/s on the floor (the base's sideways steps

@@ -256,21 +256,31 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
   // are blocked.
   // The broom's head clear of the furniture while it moves lifted between strokes (the IK checks
   // the arm, not the tool: a straight move at 10 cm went through the coffee table)
-  auto toolFree = [&](const ToolPose& m) {
-    return !map.columnOccupied(m.contact.x(), m.contact.y(), std::max(0.0, m.contact.z() - 0.05), m.contact.z() + 0.05);
+  // Above the low furniture's tops' height the whole head is checked, its two ends as well (the
+  // head is w wide along the tool's y axis): coming down from 55 cm beside the coffee table, a
+  // head whose centre was clear set its end on the table's edge (22 N). Lower, the centre only:
+  // at 10 cm the ends of a head beside a wall or a sofa would block the moves along them.
+  constexpr double kHeadCheckZ = 0.3;
+  auto pointFree = [&](const Vector3d& c) {
+    return !map.columnOccupied(c.x(), c.y(), std::max(0.0, c.z() - 0.05), c.z() + 0.05);
   };
+  auto headFree = [&](const Vector3d& c, const Quaterniond& q) {
+    if (!pointFree(c)) return false;
+    if (c.z() <= kHeadCheckZ) return true;
+    const Vector3d half = 0.5 * w * (q * Vector3d::UnitY());
+    return pointFree(c + half) && pointFree(c - half);
+  };
+  auto toolFree = [&](const ToolPose& m) { return headFree(m.contact, m.q); };
   int relocations = 0;
   constexpr double kHighLift = 0.55;  // [m] the head over low furniture (the coffee table is 0.45 m high)
   // the straight move between two samples of a lifted move, as the controller follows it: its
   // points every 1 cm (the samples can lie 25 cm apart where the base turns, the tool 1-1.5 m
   // from it: such a move went through a 10 cm wall between two free samples)
-  auto segmentFree = [&](const Vector3d& a, const Vector3d& b) {
+  // (the head's orientation on it: q, the pose's at its end)
+  auto segmentFree = [&](const Vector3d& a, const Vector3d& b, const Quaterniond& q) {
     const int n = static_cast<int>(std::ceil((b - a).norm() / 0.01));
-    ToolPose m;
-    for (int i = 1; i < n; ++i) {
-      m.contact = a + (b - a) * (double(i) / n);
-      if (!toolFree(m)) return false;
-    }
+    for (int i = 1; i < n; ++i)
+      if (!headFree(a + (b - a) * (double(i) / n), q)) return false;
     return true;
   };
   auto transfer = [&](const ToolPose& from, const ToolPose& to, std::vector<ToolPose>& out) {
@@ -292,7 +302,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
       const Quaterniond Rz(Eigen::AngleAxisd(m.base.z(), Vector3d::UnitZ()));
       m.contact = m.reference = Vector3d(m.base.x(), m.base.y(), 0) + Rz * (p0 + s * (p1 - p0));
       m.q = Rz * q0.slerp(s, q1);
-      if (!platform.free(m.base) || !toolFree(m) || !segmentFree(out.empty() ? from.contact : out.back().contact, m.contact) ||
+      if (!platform.free(m.base) || !toolFree(m) || !segmentFree(out.empty() ? from.contact : out.back().contact, m.contact, m.q) ||
           (accept && !accept(m.base, m)))
         return false;
       out.push_back(m);
@@ -319,7 +329,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
           if (!place(b, s)) return false;
         }
       }
-      return segmentFree(out.empty() ? from.contact : out.back().contact, to.contact);
+      return segmentFree(out.empty() ? from.contact : out.back().contact, to.contact, to.q);
     };
     // the same move in two stages, where both at once is blocked: the tool to its new pose
     // over the standing base, then the base (or the base first). Beside a wall, with the head
@@ -349,7 +359,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
         for (int i = 1; i < nt; ++i)
           if (!place(b1, double(i) / nt)) return false;
       }
-      return segmentFree(out.empty() ? from.contact : out.back().contact, to.contact);
+      return segmentFree(out.empty() ? from.contact : out.back().contact, to.contact, to.q);
     };
     for (double lift : {0.1, kHighLift})
       if (along({from.base, to.base}, lift)) return true;
