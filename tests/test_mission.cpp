@@ -180,12 +180,15 @@ TEST(Mission, SweepTheFloorEndToEnd) {
   for (const auto& p : j["phases"]) names.push_back(p["name"].get<std::string>());
   for (const char* step : {"fetch_tool", "drive", "execute", "retreat", "stow_tool"})
     EXPECT_NE(std::find(names.begin(), names.end(), step), names.end()) << step;
-  // every reported drive contact is within the peaks its phase names (the hand turning the broom
-  // at the tool corner comes after the fetch drive's end, in the same phase)
-  int drive_contacts = 0;
+  // every reported body contact is within the peaks its phase names (the hand turning the broom
+  // at the tool corner comes after the fetch drive's end, in the same phase): drive contacts, and
+  // work contacts while sweeping (the left arm against the north wall, below)
+  int drive_contacts = 0, work_contacts = 0;
+  double work_peak = 0;
   for (const auto& d : j["detections"]) {
-    if (d["type"] != "drive_contact") continue;
-    ++drive_contacts;
+    if (d["type"] != "drive_contact" && d["type"] != "work_contact") continue;
+    EXPECT_EQ(d["type"] == "drive_contact", d["phase"] != "execute") << d.dump();
+    ++(d["type"] == "drive_contact" ? drive_contacts : work_contacts);
     const json* ph = nullptr;
     for (const auto& p : j["phases"])
       if (p["name"] == d["phase"] && p["start_s"].get<double>() <= d["t"].get<double>() + 1e-9) ph = &p;
@@ -193,8 +196,10 @@ TEST(Mission, SweepTheFloorEndToEnd) {
     const std::string v = d["detail"]["volume"];
     ASSERT_TRUE(ph->contains("contact_peaks_N") && (*ph)["contact_peaks_N"].contains(v)) << ph->dump() << d.dump();
     EXPECT_GE((*ph)["contact_peaks_N"][v].get<double>(), d["detail"]["force_N"].get<double>()) << d.dump();
+    if (d["type"] == "work_contact") work_peak = std::max(work_peak, (*ph)["contact_peaks_N"][v].get<double>());
   }
-  std::printf("%d drive contacts reported, each within its phase's peaks\n", drive_contacts);
+  std::printf("%d drive contacts and %d work contacts reported, each within its phase's peaks (work: up to %.0f N)\n",
+              drive_contacts, work_contacts, work_peak);
   // the retreat lifts the broom off the floor before the drive (it stayed pressed toward the last
   // stroke's reference 5 cm below the floor: 7.1 N, 6.7 cm off its reference)
   for (const auto& p : j["phases"])

@@ -514,18 +514,20 @@ class Mission {
         unmapped_t_ = c.utime * 1e-6;
         unmapped_detail_ = {{"volume", c.volume[k]}, {"force_N", f.norm()}, {"at", {p.x(), p.y(), p.z()}}};
       }
-      // while driving the robot should touch nothing (the footprint holds the carrying posture):
-      // a body volume pressed with more than 10 N is reported, once per volume and drive, and its
-      // peak kept for the phase (the drive goes on, unless the protective stop above is on and
-      // the object unknown)
-      if (driving && f.norm() > 10.0) {
-        double& peak = drive_peaks_[c.volume[k]];
+      // the robot's body should touch nothing, only its tool: while driving the footprint holds
+      // the carrying posture, while working the plan keeps the arms clear at their IK postures. A
+      // body volume pressed with more than 10 N is reported, once per volume and phase
+      // (drive_contact while driving, work_contact else), and its peak kept for the phase (the
+      // drive goes on, unless the protective stop above is on and the object unknown)
+      if (f.norm() > 10.0) {
+        double& peak = contact_peaks_[c.volume[k]];
         peak = std::max(peak, f.norm());
-        double& reported = drive_contact_reported_[c.volume[k]];
+        double& reported = contact_reported_[c.volume[k]];
         if (reported != phase_t0_ + 1.0) {
           reported = phase_t0_ + 1.0;  // (+1: a phase starting at t = 0 differs from "never")
-          event("drive_contact", {{"volume", c.volume[k]}, {"force_N", f.norm()}, {"at", {p.x(), p.y(), p.z()}},
-                                  {"mapped", currentMap().columnOccupied(obj.x(), obj.y(), obj.z() - 0.05, obj.z() + 0.05)}});
+          event(driving ? "drive_contact" : "work_contact",
+                {{"volume", c.volume[k]}, {"force_N", f.norm()}, {"at", {p.x(), p.y(), p.z()}},
+                 {"mapped", currentMap().columnOccupied(obj.x(), obj.y(), obj.z() - 0.05, obj.z() + 0.05)}});
         }
       }
       // sensed at once: the controller's environment collision avoidance keeps the body off it
@@ -860,23 +862,24 @@ class Mission {
   // contacts after a drive's end but still in its phase (the hand turning the broom at the tool
   // corner, the tool set down after the stow drive) go into that phase's peaks in the summary
   void mergePeaks() {
-    if (drive_peaks_.empty() || phases_.empty() || phases_.back()["name"] != phase_name_) return;
+    if (contact_peaks_.empty() || phases_.empty() || phases_.back()["name"] != phase_name_) return;
     json& pk = phases_.back()["contact_peaks_N"];
-    for (const auto& [v, f] : drive_peaks_)
+    for (const auto& [v, f] : contact_peaks_)
       if (!pk.contains(v) || pk[v].get<double>() < f) pk[v] = f;
   }
   void phaseBegin(const std::string& n) {
     mergePeaks();
     phase_name_ = n;
     drive_stop_pending_ = false;
-    drive_peaks_.clear();
+    contact_peaks_.clear();
     phase_t0_ = t_;
     event("phase", {{"name", n}, {"status", "start"}});
   }
   void phaseEnd(bool ok, const json& detail = json::object()) {
     json d = detail;
-    // a drive's contacts (the drive_contact events name each volume once, at its first 10 N)
-    if (!drive_peaks_.empty()) d["contact_peaks_N"] = drive_peaks_;
+    // the phase's body contacts (the drive_contact and work_contact events name each volume
+    // once, at its first 10 N)
+    if (!contact_peaks_.empty()) d["contact_peaks_N"] = contact_peaks_;
     d["name"] = phase_name_;
     d["status"] = ok ? "done" : "failed";
     d["duration_s"] = t_ - phase_t0_;
@@ -924,8 +927,8 @@ class Mission {
   std::vector<planner::SceneBox> obstacles_;  // the map near the base, for environment collision
   std::deque<std::pair<double, Vector3d>> recent_contacts_;
   std::map<std::string, double> contact_volumes_;  // robot volume -> last time it touched something unmapped
-  std::map<std::string, double> drive_contact_reported_;  // robot volume -> 1 + start of the drive it was reported in
-  std::map<std::string, double> drive_peaks_;  // robot volume -> its largest contact force above 10 N in this drive
+  std::map<std::string, double> contact_reported_;  // robot volume -> 1 + start of the phase it was reported in
+  std::map<std::string, double> contact_peaks_;  // robot volume -> its largest contact force above 10 N in this phase
   // protective stop of a drive: a body volume pressed by an object the map does not hold with
   // more than monitor.drive_force_max; set in onContacts, handled by the drive
   bool drive_stop_pending_ = false, drive_stopping_ = false, drive_moving_ = false;
@@ -1811,7 +1814,7 @@ void printMissionSummary(FILE* out, const json& r) {
   std::fprintf(out, "  chore %s on %s, %zu phases, %zu detections, %d replans\n", r["chore"].get<std::string>().c_str(),
               r["target"].get<std::string>().c_str(), r["phases"].size(), r["detections"].size(), r["replans"].get<int>());
   for (const auto& p : r["phases"]) {
-    // a drive's body contacts, the strongest three
+    // a phase's body contacts, the strongest three
     std::string contacts;
     if (p.contains("contact_peaks_N") && p["contact_peaks_N"].is_object()) {
       std::vector<std::pair<double, std::string>> pk;
