@@ -148,16 +148,26 @@ TEST(Mission, WipeTheWindowEndToEnd) {
   std::remove(log.c_str());  // about 120 MB
 }
 
-// The floor: the base follows the strokes (the broom held in Table 7.1's frame, z up: the force
-// limit bounds the downward force), planned collision-free for the platform, arms and torso.
-TEST(Mission, SweepTheFloorEndToEnd) {
-  const std::string kb = std::string(CHORE_TEST_TMP) + "/mission_sweep_kb.sqlite";
-  std::remove(kb.c_str());  // the seeded broom and floor of this version
-  const CmdResult r = chore("run \"sweep the floor\" --quiet --json - --kb " + kb);
-  ASSERT_EQ(r.code, 0) << r.err << r.out;
+// "sweep the floor" with extra options, on a knowledge base of its own (NAME) seeded anew (the
+// broom and floor of this version): its summary, checked for success and 90 % of the floor
+// (an empty object when it did not exit 0)
+json sweep(const std::string& options, const std::string& name) {
+  const std::string kb = std::string(CHORE_TEST_TMP) + "/" + name;
+  std::remove(kb.c_str());
+  const CmdResult r = chore("run \"sweep the floor\" --quiet --json - --kb " + kb + options);
+  EXPECT_EQ(r.code, 0) << r.err << r.out;
+  if (r.code != 0) return json::object();
   const json j = json::parse(r.out);
   EXPECT_TRUE(j["success"].get<bool>());
   EXPECT_GE(j["coverage"].get<double>(), 0.90);
+  return j;
+}
+
+// The floor: the base follows the strokes (the broom held in Table 7.1's frame, z up: the force
+// limit bounds the downward force), planned collision-free for the platform, arms and torso.
+TEST(Mission, SweepTheFloorEndToEnd) {
+  const json j = sweep("", "mission_sweep_kb.sqlite");
+  ASSERT_TRUE(j.contains("success"));
   EXPECT_DOUBLE_EQ(j["force_limit"].get<double>(), 10.0);
   int sensed = 0, over = 0, lost = 0;
   for (const auto& d : j["detections"]) {
@@ -218,13 +228,8 @@ TEST(Mission, SweepTheFloorEndToEnd) {
 // edge: 22 N there, 10.73 N on the floor's force after it. The planner now checks both ends of
 // the head above 30 cm.
 TEST(Mission, SweepSeed7KeepsTheHeadOffTheCoffeeTable) {
-  const std::string kb = std::string(CHORE_TEST_TMP) + "/mission_sweep7_kb.sqlite";
-  std::remove(kb.c_str());
-  const CmdResult r = chore("run \"sweep the floor\" --seed 7 --quiet --json - --kb " + kb);
-  ASSERT_EQ(r.code, 0) << r.err << r.out;
-  const json j = json::parse(r.out);
-  EXPECT_TRUE(j["success"].get<bool>());
-  EXPECT_GE(j["coverage"].get<double>(), 0.90);
+  const json j = sweep(" --seed 7", "mission_sweep7_kb.sqlite");
+  ASSERT_TRUE(j.contains("success"));
   EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
   for (const auto& d : j["detections"]) EXPECT_NE(d["type"], "obstacle_sensed") << d.dump();
   std::printf("seed 7: coverage %.3f, max contact force %.2f N\n", j["coverage"].get<double>(), j["max_contact_force"].get<double>());
