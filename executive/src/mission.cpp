@@ -515,7 +515,7 @@ class Mission {
         unmapped_detail_ = {{"volume", c.volume[k]}, {"force_N", f.norm()}, {"at", {p.x(), p.y(), p.z()}}};
       }
       // the robot's body should touch nothing, only its tool: while driving the footprint holds
-      // the carrying posture, while working the plan keeps the arms clear at their IK postures. A
+      // the carrying posture, while working the plan checks the arms at their IK postures. A
       // body volume pressed with more than 10 N is reported, once per volume and phase
       // (drive_contact while driving, work_contact else), and its peak kept for the phase (the
       // drive goes on, unless the protective stop above is on and the object unknown)
