@@ -96,10 +96,12 @@ TEST(Mission, WipeTheWindowEndToEnd) {
     EXPECT_NE(std::find(names.begin(), names.end(), step), names.end()) << step;
   // the drive holds the carrying posture: no upper-body joint at its end stop (an arm dragging
   // along the furniture used to fold the torso over onto it)
-  int lost = 0, drive_contacts = 0;
-  for (const auto& d : j["detections"]) lost += d["type"] == "posture_lost", drive_contacts += d["type"] == "drive_contact";
+  int lost = 0, drive_contacts = 0, work_contacts = 0;
+  for (const auto& d : j["detections"])
+    lost += d["type"] == "posture_lost", drive_contacts += d["type"] == "drive_contact", work_contacts += d["type"] == "work_contact";
   EXPECT_EQ(lost, 0);
   EXPECT_EQ(drive_contacts, 0);  // nothing touched with more than 10 N while driving
+  EXPECT_EQ(work_contacts, 0);   // nor by the body while working (only the wiper touches the pane)
   std::printf("coverage %.3f, max contact force %.2f N, sim %.1f s, wall %.1f s\n", j["coverage"].get<double>(),
               j["max_contact_force"].get<double>(), j["sim_time_s"].get<double>(), j["wall_time_s"].get<double>());
   // the log: every message decodes with the generated types, stamped in sim time
@@ -247,7 +249,10 @@ TEST(Mission, CleanTheMugEndToEnd) {
   EXPECT_LE(j["max_contact_force"].get<double>(), 21.0);
   // the brush goes into the mug from its pre-contact pose above it: no contact is expected on
   // that first segment (it was: a contact_lost 0.5 s in, which doubled the stiffness)
-  for (const auto& d : j["detections"]) EXPECT_NE(d["type"], "contact_lost") << d.dump();
+  for (const auto& d : j["detections"]) {
+    EXPECT_NE(d["type"], "contact_lost") << d.dump();
+    EXPECT_NE(d["type"], "work_contact") << d.dump();  // only the brush touches the mug
+  }
   std::vector<std::string> names;
   for (const auto& p : j["phases"]) names.push_back(p["name"].get<std::string>());
   for (const char* step : {"fetch_tool", "drive", "approach", "execute", "retreat", "stow_tool"})
@@ -297,10 +302,14 @@ TEST(Mission, BlockedWindowReplansFromTheStorageFunctions) {
   for (const auto& d : j["decisions"]) reported |= d["detail"].contains("obstacles_learned");
   EXPECT_TRUE(reported);
   // the drive's end that brought the wrist against the chair is reported as it happens
-  int unmapped_drive_contacts = 0;
-  for (const auto& d : j["detections"])
+  // and so is the approach that pressed it against the chair, before the stall (a work contact)
+  int unmapped_drive_contacts = 0, unmapped_work_contacts = 0;
+  for (const auto& d : j["detections"]) {
     if (d["type"] == "drive_contact" && d["phase"] == "drive" && !d["detail"]["mapped"].get<bool>()) ++unmapped_drive_contacts;
+    if (d["type"] == "work_contact" && d["phase"] == "approach" && !d["detail"]["mapped"].get<bool>()) ++unmapped_work_contacts;
+  }
   EXPECT_GE(unmapped_drive_contacts, 1);
+  EXPECT_GE(unmapped_work_contacts, 1);
   std::printf("blocked: %d replan(s), coverage %.3f\n", j["replans"].get<int>(), j["coverage"].get<double>());
   // the planner hears of the learned obstacles in the requests themselves (no file: a planner
   // on another machine plans on them too), and the same command and seed give the same log:
