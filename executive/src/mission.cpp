@@ -480,17 +480,37 @@ class Mission {
     ++published_, lcm_.publish(kEventChannel, &m);
     sent();
   }
+  // A volume pressed with more than 10 N, reported once per volume and phase (drive_contact
+  // while driving, work_contact else) with the point and whether the map explains it, and its
+  // peak kept for the phase
+  void reportContact(const std::string& volume, const Vector3d& f, const Vector3d& p, const Vector3d& obj, bool driving) {
+    double& peak = contact_peaks_[volume];
+    peak = std::max(peak, f.norm());
+    double& reported = contact_reported_[volume];
+    if (reported != phase_t0_ + 1.0) {
+      reported = phase_t0_ + 1.0;  // (+1: a phase starting at t = 0 differs from "never")
+      event(driving ? "drive_contact" : "work_contact",
+            {{"volume", volume}, {"force_N", f.norm()}, {"at", {p.x(), p.y(), p.z()}},
+             {"mapped", currentMap().columnOccupied(obj.x(), obj.y(), obj.z() - 0.05, obj.z() + 0.05)}});
+    }
+  }
   // contacts of the arm and body (not the tool tip) that the map does not explain
   void onContacts(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::contact_sensor_t c;
     if (c.decode(rb->data, 0, rb->data_size) < 0) return;
+    const bool driving = phase_name_ == "fetch_tool" || phase_name_ == "drive" || phase_name_ == "stow_tool";
     for (int k = 0; k < c.n; ++k) {
-      if (c.volume[k].rfind("tool_", 0) == 0) continue;
       const Vector3d p(c.point[k][0], c.point[k][1], c.point[k][2]);
       const Vector3d f(c.force[k][0], c.force[k][1], c.force[k][2]);
       if (p.z() < 0.02 || f.norm() < 1e-6) continue;  // the floor
       // the object lies behind the contact point, against the force it exerts on the robot
       const Vector3d obj = p - 0.1 * f.normalized();
+      // the tool touches what it works on; while driving it, too, should touch nothing (the
+      // stow drive's first step swings the broom from its last stroke to the carrying posture)
+      if (c.volume[k].rfind("tool_", 0) == 0) {
+        if (driving && f.norm() > 10.0) reportContact(c.volume[k], f, p, obj, true);
+        continue;
+      }
       recent_contacts_.push_back({c.utime * 1e-6, obj});
       contact_volumes_[c.volume[k]] = c.utime * 1e-6;
       // explained by the map: its surface lies between the contact point and 10 cm behind it
@@ -499,7 +519,6 @@ class Mission {
         const Vector3d x = p - back * f.normalized();
         mapped |= currentMap().columnOccupied(x.x(), x.y(), x.z() - 0.05, x.z() + 0.05);
       }
-      const bool driving = phase_name_ == "fetch_tool" || phase_name_ == "drive" || phase_name_ == "stow_tool";
       // pressed by an object the planner did not know of, harder than the limit: the drive stops
       // (a mapped one is the footprint's or the posture's fault: replanning in the same map would
       // meet it again; it is reported below)
@@ -515,21 +534,9 @@ class Mission {
         unmapped_detail_ = {{"volume", c.volume[k]}, {"force_N", f.norm()}, {"at", {p.x(), p.y(), p.z()}}};
       }
       // the robot's body should touch nothing, only its tool: while driving the footprint holds
-      // the carrying posture, while working the plan checks the arms at their IK postures. A
-      // body volume pressed with more than 10 N is reported, once per volume and phase
-      // (drive_contact while driving, work_contact else), and its peak kept for the phase (the
+      // the carrying posture, while working the plan checks the arms at their IK postures (the
       // drive goes on, unless the protective stop above is on and the object unknown)
-      if (f.norm() > 10.0) {
-        double& peak = contact_peaks_[c.volume[k]];
-        peak = std::max(peak, f.norm());
-        double& reported = contact_reported_[c.volume[k]];
-        if (reported != phase_t0_ + 1.0) {
-          reported = phase_t0_ + 1.0;  // (+1: a phase starting at t = 0 differs from "never")
-          event(driving ? "drive_contact" : "work_contact",
-                {{"volume", c.volume[k]}, {"force_N", f.norm()}, {"at", {p.x(), p.y(), p.z()}},
-                 {"mapped", currentMap().columnOccupied(obj.x(), obj.y(), obj.z() - 0.05, obj.z() + 0.05)}});
-        }
-      }
+      if (f.norm() > 10.0) reportContact(c.volume[k], f, p, obj, driving);
       // sensed at once: the controller's environment collision avoidance keeps the body off it
       // (while working; a contact at a mapped object is explained)
       if (monitoring_ && sensed_.size() < 30 && !mapped) {
