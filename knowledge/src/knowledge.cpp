@@ -462,7 +462,12 @@ void seed(State& st) {
        {"hierarchy", "cartesian_impedance,self_collision_avoidance,joint_impedance,end_stops,singularity_avoidance"},
        {"cartesian.stiffness.translational", "1000,500,300"}, {"cartesian.stiffness.rotational", "200,10,500"},
        {"cartesian.force_limit.lower", "-inf,-inf,-10"}, {"cartesian.force_limit.upper", "inf,inf,inf"},
-       {"reference_offset", "0.05"}, {"path.lane_spacing", "0.32"}, {"path.overlap", "0.2"}, {"path.speed", "0.3"}});
+       {"reference_offset", "0.05"}, {"path.lane_spacing", "0.32"}, {"path.overlap", "0.2"}, {"path.speed", "0.3"},
+       // the posture the controller settles in on the strokes (the sweep's log, seed 1: torso
+       // twisted 0.61 rad and bent 1.1 rad over the broom); with the home posture, the plan's IK
+       // had the torso straight while the controller's was twisted, and the left arm checked
+       // clear of the north wall pressed into it (196-407 N)
+       {"work_posture", "0.61,0.27,1.10,-1.19,1.79,-1.20,1.09,0.16,-1.64,0.31"}, {"path.hand_clearance", "0.03"}});
 }
 
 json entityJson(const Entity& e) {
@@ -783,6 +788,12 @@ std::string KnowledgeBase::undo() {
   }, false, &txn);
   summary = "undid edit " + std::to_string(txn) + " (" + std::to_string(rows.size()) + " change" + (rows.size() == 1 ? "" : "s") + ")";
   return summary;
+}
+
+const std::vector<std::string>& workPostureJoints() {
+  static const std::vector<std::string> j = {"torso_1",     "torso_2",     "torso_3",     "right_arm_1", "right_arm_2",
+                                             "right_arm_3", "right_arm_4", "right_arm_5", "right_arm_6", "right_arm_7"};
+  return j;
 }
 
 Eigen::Quaterniond tcpRotation(const std::vector<double>& rpy) {

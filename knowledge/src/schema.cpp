@@ -191,6 +191,14 @@ const std::vector<ParamSpec>& schema() {
       {"chore", "cartesian.torque_limit.upper", V::Vector, 3, "Nm", mkVec({inf, inf, inf}), 0, inf, true, "", ""},
       {"chore", "joint_impedance.stiffness", V::Number, 0, "Nm/rad", mkNum(30), 0, 1e4, false, "", "spring on q - q_des"},
       {"chore", "joint_impedance.damping_ratio", V::Number, 0, "-", mkNum(0.7), 0, 2, false, "", ""},
+      {"chore", "work_posture", V::Vector, 10, "rad", mkVec({0, 0.15, 0.30, -0.5203, 1.4253, -0.8111, 1.2768, -0.2249, -1.5844, -0.2236}),
+       -3.2, 3.2, false, "",
+       "torso_1..3 and right_arm_1..7 while working: the joint impedance's target there, and the posture the "
+       "planner's IK keeps to in the task's null space, so that its collision checks see the arm where the "
+       "controller holds it (default: the home posture)"},
+      {"chore", "path.hand_clearance", V::Number, 0, "m", mkNum(0), 0, 0.2, false, "",
+       "extra clearance of the tool hand and wrist from the map at the path's contact poses (floor): a broom pressed "
+       "on the floor turns about its head, the hand sits lower than the plan's IK has it"},
       {"chore", "joint_damping", V::Number, 0, "Nm s/rad", mkNum(2), 0, 1e3, false, "", "upper-body joint damping"},
       {"chore", "end_stops.stiffness", V::Number, 0, "Nm/rad", mkNum(200), 0, 1e5, false, "", "(3.58)-(3.59)"},
       {"chore", "end_stops.margin", V::Number, 0, "rad", mkNum(0.1), 0, 1, false, "", "activation distance to the limit"},

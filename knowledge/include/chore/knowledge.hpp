@@ -20,6 +20,8 @@ namespace chore::kb {
 // A tool's tcp_rpy (roll, pitch, yaw about the TCP's x, y, z [rad]) as the rotation from the
 // TCP frame to the controlled frame: Rz(yaw) Ry(pitch) Rx(roll).
 Eigen::Quaterniond tcpRotation(const std::vector<double>& rpy);
+// The joints of a chore's work_posture, in its order: torso_1..3, right_arm_1..7.
+const std::vector<std::string>& workPostureJoints();
 
 class KbError : public std::runtime_error {
  public:
