@@ -212,6 +212,10 @@ TEST(Mission, SweepTheFloorEndToEnd) {
   }
   std::printf("%d drive contacts and %d work contacts reported, each within its phase's peaks (work: up to %.0f N)\n",
               drive_contacts, work_contacts, work_peak);
+  // the plan's IK keeps to the posture the controller holds (the chore's work_posture) and its
+  // volume check sees a capsule's side: the left arm pressed into the end of the north wall with
+  // 196 N (seeds 3 and 6: 407 N) while the plan had it clear; now it brushes it at 31 N
+  EXPECT_LT(work_peak, 60.0);
   // the retreat lifts the broom off the floor before the drive (it stayed pressed toward the last
   // stroke's reference 5 cm below the floor: 7.1 N, 6.7 cm off its reference)
   for (const auto& p : j["phases"])
@@ -234,7 +238,15 @@ TEST(Mission, SweepSeed7KeepsTheHeadOffTheCoffeeTable) {
   ASSERT_TRUE(j.contains("success"));
   EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
   for (const auto& d : j["detections"]) EXPECT_NE(d["type"], "obstacle_sensed") << d.dump();
-  std::printf("seed 7: coverage %.3f, max contact force %.2f N\n", j["coverage"].get<double>(), j["max_contact_force"].get<double>());
+  // the body while sweeping (the build before the work posture: the left shoulder on the north
+  // wall at 196 N; now 87 N at most, on the wall's end)
+  double work_peak = 0;
+  for (const auto& p : j["phases"])
+    if (p["name"] == "execute" && p.contains("contact_peaks_N"))
+      for (const auto& [v, f] : p["contact_peaks_N"].items()) work_peak = std::max(work_peak, f.get<double>());
+  EXPECT_LT(work_peak, 120.0);
+  std::printf("seed 7: coverage %.3f, max contact force %.2f N, body contacts while sweeping up to %.0f N\n",
+              j["coverage"].get<double>(), j["max_contact_force"].get<double>(), work_peak);
 }
 
 // The mug: the brush circles inside it (the plant models its inner wall and bottom), the left

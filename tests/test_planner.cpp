@@ -486,3 +486,89 @@ TEST(ToolPaths, MeanderSlowsIntoItsCornersWithinTheAccelerationLimit) {
   fast.acceleration = 10;
   EXPECT_LT(windowMeander(win, fast).duration, tp.duration);
 }
+
+// The plan's volume check sees a capsule whose side reaches into an obstacle: a thin post 5 mm
+// inside the side of the arm's longest horizontal capsule, away from the columns at its ends and
+// centre (the broadphase that looked at those three columns alone passed it, and the sweep's left
+// arm pressed into the wall's end), and the tool hand's extra clearance rejects a post just off
+// the hand's surface that the plain check passes.
+TEST(ToolPaths, VolumeCheckSeesACapsuleSideAndTheHandsClearance) {
+  using chore::Data;
+  using chore::Model;
+  using chore::VectorX;
+  const Model model = chore::loadUrdf(chore::defaultUrdfPath());
+  ArmIk ik(model, Eigen::Vector3d(0.2, 0, 0));
+  ik.setLeftArmHome(true);
+  const VectorX q = ik.home();
+  Data d(model);
+  chore::forwardKinematics(model, d, q);
+  auto ends = [&](const chore::Volume& v, Eigen::Vector3d& a, Eigen::Vector3d& b) {
+    a = d.op[v.body] + d.oR[v.body] * v.a;
+    b = d.op[v.body] + d.oR[v.body] * v.b;
+  };
+  // the capsule with the longest horizontal extent, off the base
+  const chore::Volume* cap = nullptr;
+  double best = 0;
+  for (const auto& v : model.volumes) {
+    if (v.body < 0 || model.body_name[v.body] == "base_link" || v.type == chore::VolumeType::Sphere) continue;
+    Eigen::Vector3d a, b;
+    ends(v, a, b);
+    if ((b - a).head<2>().norm() > best) best = (b - a).head<2>().norm(), cap = &v;
+  }
+  ASSERT_NE(cap, nullptr);
+  ASSERT_GT(best, 0.12) << cap->name;
+  ASSERT_GT(cap->radius, 0.04) << cap->name;
+  Eigen::Vector3d a, b;
+  ends(*cap, a, b);
+  SceneDescription empty;
+  empty.name = "empty";
+  empty.min = Eigen::Vector3d(-2, -2, 0);
+  empty.max = Eigen::Vector3d(2, 2, 2.5);
+  empty.resolution = 0.01;
+  ASSERT_TRUE(VolumeChecker(model, Map::fromScene(empty)).free(q)) << "the home posture in an empty room";
+  // a 1 cm post, vertical, its centre 5 mm inside the capsule's side at a quarter of its length
+  const Eigen::Vector3d at = a + 0.25 * (b - a);
+  const Eigen::Vector2d axis = (b - a).head<2>().normalized(), side(-axis.y(), axis.x());
+  SceneDescription post = empty;
+  SceneBox p;
+  p.name = "post";
+  p.center = Eigen::Vector3d(at.x(), at.y(), at.z()) + Eigen::Vector3d(side.x(), side.y(), 0) * (cap->radius - 0.005);
+  p.size = Eigen::Vector3d(0.01, 0.01, 0.04);
+  post.boxes.push_back(p);
+  const Map post_map = Map::fromScene(post);
+  const double z0 = p.center.z() - 0.02, z1 = p.center.z() + 0.02;
+  for (const Eigen::Vector3d& c : {a, b, Eigen::Vector3d(0.5 * (a + b))})
+    ASSERT_FALSE(post_map.columnOccupied(c.x(), c.y(), z0, z1)) << "the post stands in the column of an end or the centre";
+  const VolumeChecker check(model, post_map);
+  EXPECT_FALSE(check.free(q)) << "a post 5 mm inside " << cap->name << "'s side passed";
+  EXPECT_EQ(check.lastHit(), cap->name);
+  // the hand: a post 1.5 cm off its surface, straight out along x or y, passes without the extra
+  // clearance and fails with 3 cm of it
+  const chore::Volume* hand = nullptr;
+  for (const auto& v : model.volumes)
+    if (v.name == "right_hand") hand = &v;
+  ASSERT_NE(hand, nullptr);
+  Eigen::Vector3d ha, hb;
+  ends(*hand, ha, hb);
+  const Eigen::Vector3d hc = 0.5 * (ha + hb);
+  const double reach = hand->radius + 0.5 * (hb - ha).norm();
+  int tried = 0;
+  const std::vector<Eigen::Vector3d> dirs = {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(-1, 0, 0), Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(0, -1, 0)};
+  for (const Eigen::Vector3d& dir : dirs) {
+    SceneDescription near = empty;
+    SceneBox h;
+    h.name = "near_hand";
+    h.center = hc + dir * (reach + 0.015 + 0.005);
+    h.size = Eigen::Vector3d(0.01, 0.01, 0.01);
+    near.boxes.push_back(h);
+    const Map near_map = Map::fromScene(near);
+    if (!VolumeChecker(model, near_map).free(q)) continue;  // another volume of the arm is there
+    ++tried;
+    VolumeChecker::Options o;
+    o.hand_pad = 0.03;
+    EXPECT_FALSE(VolumeChecker(model, near_map, o).free(q)) << "3 cm of clearance around the hand";
+    o.hand_pad = 0.005;
+    EXPECT_TRUE(VolumeChecker(model, near_map, o).free(q)) << "5 mm of clearance around the hand";
+  }
+  EXPECT_GT(tried, 0);
+}

@@ -722,6 +722,20 @@ class Mission {
       }
     }
     c.cartesian = keep;
+    // the joint impedance pulls the torso and the tool arm toward the chore's working posture
+    // (the planner's IK keeps to it too, so its checks see the arm where this holds it), reached
+    // from the carrying posture over 2 s; the other joints keep the carrying posture (while
+    // the hand turns to grasp the tool, before it holds it, the posture at the start)
+    if (holding_) {
+      VectorX q = q_carry_;
+      const std::vector<double>& wp = rc_.params.at("work_posture").vec;
+      for (size_t k = 0; k < wp.size(); ++k) q[work_coords_[k]] = wp[k];
+      for (auto& t : c.tasks)
+        if (t.type == "joint_impedance" && t.group == "upper") {
+          t.target.assign(q.data() + 3, q.data() + model_.nq);
+          t.params["traj_duration"] = 2.0;
+        }
+    }
     for (const auto& b : obstacles_) c.obstacles.push_back({b.name, b.center, 0.5 * b.size, b.yaw});
     // objects the map did not have and the robot touched: environment collision avoidance right
     // below the task keeps the body off them (in the task's null space)
@@ -912,6 +926,7 @@ class Mission {
   kb::Entity target_, tool_;
   std::string chore_, target_name_;
   VectorX q_, q_home_, q_carry_;  // measured; home posture; posture while carrying the tool
+  std::vector<int> work_coords_;  // the coordinates of the chore's work_posture
   double t_ = 0;
   int64_t now_us_ = 0;
   long steps_ = 0, states_ = 0;
@@ -1444,6 +1459,8 @@ bool Mission::rewipe(const std::vector<Waypoint>& path) {
 json Mission::run() {
   const auto wall0 = std::chrono::steady_clock::now();
   q_home_ = homePosture(model_);
+  work_coords_.clear();
+  for (const auto& j : kb::workPostureJoints()) work_coords_.push_back(model_.coordId(j));
   q_carry_ = q_home_;
   if (plant_ || req_.replay) {
     step();

@@ -264,9 +264,24 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
   platform_only.boxes.push_back(Footprint::justinDriving(0.03).boxes.front());
   const CollisionChecker platform(m, platform_only);
   ArmIk ik(loadUrdf(defaultUrdfPath()), tip, tool_rot);
-  // on the floor the base runs along walls and furniture: the checks see the left arm where it is
-  ik.setLeftArmHome(rc.target_class == "floor");
-  const VolumeChecker volumes(ik.model(), m);  // arm and torso against the map
+  // the checks see the left arm where the executive holds it, at home (on the floor the base runs
+  // along walls and furniture; at the windows, placements with the arm at zero, inside the body,
+  // put the elbow on the kitchen's west wall: 51 N once the checks saw a capsule's side)
+  ik.setLeftArmHome(true);
+  {
+    // the IK keeps to the chore's working posture in the task's null space, as the controller's
+    // joint impedance does: the checks below see the arm where the controller will hold it
+    const std::vector<double>& wp = rc.params.at("work_posture").vec;
+    VectorX q = ik.home();
+    for (size_t k = 0; k < wp.size(); ++k) q[ik.model().coordId(kb::workPostureJoints()[k])] = wp[k];
+    ik.setRest(q);
+  }
+  // arm and torso against the map, the left arm at home (where the executive holds it)
+  VolumeChecker::Options vo;
+  const VolumeChecker volumes(ik.model(), m, vo);
+  // at the contact poses, the tool hand with the chore's extra clearance
+  vo.hand_pad = rc.params.at("path.hand_clearance").num;
+  const VolumeChecker volumes_hand(ik.model(), m, vo);
   ToolPath tp;
   if (rc.target_class == "window") tp = windowMeander(surf, pp);
   else if (rc.target_class == "floor") {
@@ -282,6 +297,7 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
       IkResult r = ik.solve(base, pz.contact, pz.q, seed);
       if (!r.ok) r = ik.solve(base, pz.contact, pz.q, ik.home());
       if (!r.ok || r.limit_margin < 0.1 || !volumes.free(r.q)) return false;
+      if (pz.in_contact && !volumes_hand.free(r.q)) return false;
       forwardKinematics(ik.model(), dd, r.q);
       if (self.minDistance(dd) < 0.05) return false;
       seed = r.q;
@@ -313,7 +329,24 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
     // a placement the base can drive to: the driving footprint the base planner checks its goal
     // with (the platform alone let a replan pick a pose whose drive then had "goal is in collision")
     const CollisionChecker driving(m, carryingFootprint(rc, 0.03));
-    const Placement pl = placeBase(tp, surf, ik, driving, 0.05, &volumes, avoid);
+    Placement pl = placeBase(tp, surf, ik, driving, 0.05, &volumes, avoid);
+    // none with the left arm clear: the best one with the rest clear, and the plan says so (the
+    // living window: every placement has the left elbow on the east wall; the executive reports
+    // the contact when it comes)
+    const VolumeChecker* vc = &volumes;
+    bool left_arm_clear = true;
+    VolumeChecker::Options no_left;
+    no_left.left_arm = false;
+    const VolumeChecker volumes_no_left(ik.model(), m, no_left);
+    if (!pl.success) {
+      Placement alt = placeBase(tp, surf, ik, driving, 0.05, &volumes_no_left, avoid);
+      if (alt.success) {
+        pl = alt;
+        pl.reason = "the left arm not clear (no placement has it clear of the map); " + pl.reason;
+        vc = &volumes_no_left;
+        left_arm_clear = false;
+      }
+    }
     for (auto& pz : tp.poses) pz.base = pl.base;
     success = pl.success;
     if (pl.success) {
@@ -342,7 +375,7 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
         auto reach = [&](const Eigen::Vector3d& x) {
           for (const VectorX& s0 : {seed, ik.home()}) {
             const IkResult r = ik.solve(pl.base, x, at.q, s0);
-            if (r.ok && volumes.free(r.q)) return true;
+            if (r.ok && vc->free(r.q)) return true;
           }
           return false;
         };
@@ -367,7 +400,7 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
     contact = pl.poses;
     placement = {{"mode", "fixed base"}, {"success", pl.success}, {"base", poseJson(pl.base)}, {"reason", pl.reason},
                  {"candidates", pl.candidates}, {"reachable", pl.reachable}, {"poses", pl.poses},
-                 {"min_limit_margin", pl.min_limit_margin}, {"max_ik_error", pl.max_pos_err}};
+                 {"min_limit_margin", pl.min_limit_margin}, {"max_ik_error", pl.max_pos_err}, {"left_arm_clear", left_arm_clear}};
   }
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   json j = {{"success", success}, {"chore", chore}, {"target", target}, {"pattern", tp.pattern},

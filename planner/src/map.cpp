@@ -317,6 +317,20 @@ bool Map::columnOccupied(double x, double y, double z0, double z1) const {
   return I.zlo[k] <= z1 && I.zhi[k] >= z0;
 }
 
+bool Map::columnsOccupied(double x0, double y0, double x1, double y1, double z0, double z1) const {
+  const Impl& I = *impl_;
+  const int i0 = std::max(0, static_cast<int>(std::floor((x0 - I.lo.x()) / I.res)));
+  const int j0 = std::max(0, static_cast<int>(std::floor((y0 - I.lo.y()) / I.res)));
+  const int i1 = std::min(I.nx - 1, static_cast<int>(std::floor((x1 - I.lo.x()) / I.res)));
+  const int j1 = std::min(I.ny - 1, static_cast<int>(std::floor((y1 - I.lo.y()) / I.res)));
+  for (int j = j0; j <= j1; ++j)
+    for (int i = i0; i <= i1; ++i) {
+      const size_t k = static_cast<size_t>(j) * I.nx + i;
+      if (I.zlo[k] <= z1 && I.zhi[k] >= z0) return true;
+    }
+  return false;
+}
+
 Map::ColumnTable Map::columnTable(double z0, double z1) const {
   const Impl& I = *impl_;
   ColumnTable t;

@@ -510,6 +510,10 @@ ArmIk::ArmIk(const Model& model, const Vector3d& tool_tip, const Quaterniond& to
   t3_ = model_.coordId("torso_3");
 }
 
+void ArmIk::setRest(const VectorX& q) {
+  for (int k = 0; k < 10; ++k) home_[k] = q[coords_[k]];
+}
+
 ArmIk ArmIk::clone() const {
   ArmIk c = *this;
   c.data_ = std::make_shared<Data>(model_);
@@ -539,6 +543,7 @@ VectorX ArmIk::home() const {
     const int c = model_.coordId("left_arm_" + std::to_string(i + 1));
     if (c >= 0 && left_home_) q[c] = mirror[i] * arm[i];
   }
+
   return q;
 }
 
@@ -619,27 +624,31 @@ struct VolumeChecker::Impl {
   struct Vol {
     const Volume* v;
     std::unique_ptr<fcl::CollisionObject<double>> obj;
+    double pad = 0;  // extra radius [m]
   };
   std::vector<Vol> vols;
   mutable std::string last;
   std::unique_ptr<Data> data;  // workspace of free() (one thread)
-  Impl(const Model& m, const Map& mp) : model(m), map(mp), data(std::make_unique<Data>(m)) {
+  Impl(const Model& m, const Map& mp, const Options& o) : model(m), map(mp), data(std::make_unique<Data>(m)) {
     tree = std::make_shared<fcl::OcTree<double>>(mp.sharedOctree());
     tree->setOccupancyThres(mp.octree().getOccupancyThres());
     tree_obj = std::make_unique<fcl::CollisionObject<double>>(tree);
     for (const auto& v : m.volumes) {
       if (v.body < 0 || m.body_name[v.body] == "base_link") continue;
+      if (!o.left_arm && m.body_name[v.body].rfind("left_", 0) == 0 && m.body_name[v.body] != "left_arm_mount") continue;
       std::shared_ptr<fcl::CollisionGeometry<double>> g;
+      const double pad = v.name == "right_hand" || v.name == "right_wrist" ? o.hand_pad : 0.0;
       if (v.type == VolumeType::Sphere)
-        g = std::make_shared<fcl::Sphere<double>>(v.radius);
+        g = std::make_shared<fcl::Sphere<double>>(v.radius + pad);
       else
-        g = std::make_shared<fcl::Capsule<double>>(v.radius, (v.b - v.a).norm());
-      vols.push_back({&v, std::make_unique<fcl::CollisionObject<double>>(g)});
+        g = std::make_shared<fcl::Capsule<double>>(v.radius + pad, (v.b - v.a).norm());
+      vols.push_back({&v, std::make_unique<fcl::CollisionObject<double>>(g), pad});
     }
   }
 };
 
-VolumeChecker::VolumeChecker(const Model& model, const Map& map) : impl_(std::make_unique<Impl>(model, map)) {}
+VolumeChecker::VolumeChecker(const Model& model, const Map& map, const Options& options)
+    : impl_(std::make_unique<Impl>(model, map, options)) {}
 VolumeChecker::~VolumeChecker() = default;
 std::string VolumeChecker::lastHit() const { return impl_->last; }
 
@@ -651,11 +660,10 @@ bool VolumeChecker::free(const VectorX& q) const {
     const Volume& v = *vol.v;
     const Vector3d a = d.op[v.body] + d.oR[v.body] * v.a, b = d.op[v.body] + d.oR[v.body] * v.b;
     const Vector3d c = 0.5 * (a + b);
-    const double reach = v.radius + 0.5 * (b - a).norm() + I.map.resolution();
-    if (!I.map.columnOccupied(c.x(), c.y(), c.z() - reach, c.z() + reach) &&
-        !I.map.columnOccupied(a.x(), a.y(), a.z() - reach, a.z() + reach) &&
-        !I.map.columnOccupied(b.x(), b.y(), b.z() - reach, b.z() + reach))
-      continue;  // nothing in these columns at this height (broadphase)
+    // broadphase: the columns under the volume's bounding box, a voxel's width around it (the
+    // columns at its ends and centre alone let a capsule whose side reached into a wall pass)
+    const Vector3d lo = a.cwiseMin(b).array() - (v.radius + vol.pad + I.map.resolution()), hi = a.cwiseMax(b).array() + (v.radius + vol.pad + I.map.resolution());
+    if (!I.map.columnsOccupied(lo.x(), lo.y(), hi.x(), hi.y(), lo.z(), hi.z())) continue;
     fcl::Transform3d T = fcl::Transform3d::Identity();
     T.translation() = c;
     if ((b - a).norm() > 1e-9) T.linear() = Eigen::Quaterniond::FromTwoVectors(Vector3d::UnitZ(), (b - a).normalized()).toRotationMatrix();

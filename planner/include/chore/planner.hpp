@@ -60,6 +60,8 @@ class Map {
   size_t occupiedLeaves() const;
   // broadphase: is any occupied voxel in the column of (x, y) between z0 and z1?
   bool columnOccupied(double x, double y, double z0, double z1) const;
+  // the same for any column whose cell meets the rectangle [x0, x1] x [y0, y1]
+  bool columnsOccupied(double x0, double y0, double x1, double y1, double z0, double z1) const;
   // The same for every column of the x-y grid at once, as a summed-area table: any() answers
   // whether columnOccupied holds at some cell of a rectangle [x0, x1] x [y0, y1], in O(1).
   class ColumnTable {

@@ -80,6 +80,9 @@ class ArmIk {
   // the left arm in its home posture in home() (the volume checks see it where the executive
   // holds it); off: at zero, inside the body's volumes (what the window placements were tuned on)
   void setLeftArmHome(bool on) { left_home_ = on; }
+  // the posture solve() drifts toward in the task's null space (torso and right arm of q; by
+  // default home())
+  void setRest(const VectorX& q);
   // world position of the tool's working point for a base pose and configuration
   Eigen::Vector3d toolPoint(const Eigen::Vector3d& base, const VectorX& q) const;
   const Model& model() const { return model_; }
@@ -99,7 +102,12 @@ class ArmIk {
 // against the map: FCL spheres and capsules vs the octree, behind the column broadphase.
 class VolumeChecker {
  public:
-  VolumeChecker(const Model& model, const Map& map);
+  struct Options {
+    double hand_pad = 0.0;  // extra radius of the right hand's and wrist's volumes [m]
+    bool left_arm = true;   // false: the left arm's moving volumes are not checked
+  };
+  VolumeChecker(const Model& model, const Map& map) : VolumeChecker(model, map, Options{}) {}
+  VolumeChecker(const Model& model, const Map& map, const Options& options);
   ~VolumeChecker();
   bool free(const VectorX& q) const;
   std::string lastHit() const;  // the volume that collided in the last failed check
