@@ -252,7 +252,7 @@ TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
     // one came down from 55 cm with its end on the coffee table's edge
     if (c.chore == "sweep_floor") {
       const auto& path = j["path"];
-      int lifted_moves = 0, high_points = 0;
+      int lifted_moves = 0, high_points = 0, low_points = 0, low_ends_in = 0;
       auto free = [](const Eigen::Vector3d& x) {
         return !home().columnOccupied(x.x(), x.y(), std::max(0.0, x.z() - 0.05), x.z() + 0.05);
       };
@@ -268,7 +268,11 @@ TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
         for (int i = 1; i < n; ++i) {
           const Eigen::Vector3d x = a + (b - a) * (double(i) / n);
           ASSERT_TRUE(free(x)) << "lifted move " << k - 1 << " -> " << k << " passes through the map at " << x.transpose();
-          if (x.z() <= 0.3) continue;
+          if (x.z() <= 0.3) {
+            ++low_points;
+            low_ends_in += !free(x + half) + !free(x - half);
+            continue;
+          }
           ++high_points;
           ASSERT_TRUE(free(x + half) && free(x - half))
               << "lifted move " << k - 1 << " -> " << k << ": an end of the head meets the map at " << x.transpose();
@@ -276,6 +280,14 @@ TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
       }
       EXPECT_GT(lifted_moves, 100);
       EXPECT_GT(high_points, 100);  // it went over the furniture
+      // below 30 cm the ends are kept clear where any move allows it (the straight move, in
+      // stages, round the furniture sideways): where a lane is cut by furniture the move between
+      // its runs took the head's end along it (the coffee table's side: 12.65 N at its corner);
+      // the 1 cm points with an end in the map were 3.2 % of the low ones (263 of 8238), now
+      // 0.9 % (77 of 8657)
+      ASSERT_GT(low_points, 1000);
+      EXPECT_LT(double(low_ends_in) / low_points, 0.015) << low_ends_in << " of " << low_points;
+      std::printf("sweep plan: %d of %d low lifted points (1 cm) with an end of the head in the map\n", low_ends_in, low_points);
       // the timing: a stroke's start lowers the reference through the floor at most 0.075 m/s,
       // and the base's velocity from segment to segment (the controller follows each at
       // constant velocity) changes by at most 0.3 m/s on the floor (the base's sideways steps

@@ -264,9 +264,12 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
   auto pointFree = [&](const Vector3d& c) {
     return !map.columnOccupied(c.x(), c.y(), std::max(0.0, c.z() - 0.05), c.z() + 0.05);
   };
+  // While ends_low is set (the moves tried first), the ends are checked below 30 cm too; the
+  // moves tried after them check the centre only there (below: a lane cut by furniture).
+  bool ends_low = false;
   auto headFree = [&](const Vector3d& c, const Quaterniond& q) {
     if (!pointFree(c)) return false;
-    if (c.z() <= kHeadCheckZ) return true;
+    if (c.z() <= kHeadCheckZ && !ends_low) return true;
     const Vector3d half = 0.5 * w * (q * Vector3d::UnitY());
     return pointFree(c + half) && pointFree(c - half);
   };
@@ -295,12 +298,13 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
     rel(to, p1, q1);
     // one lifted pose of the move: the base there, the tool's pose relative to it by the
     // fraction s of the way from the first relative pose to the last; false where it is blocked
-    auto place = [&](const Vector3d& base, double s) {
+    // (shifted by the world offset dw: the detour round furniture below)
+    auto place = [&](const Vector3d& base, double s, const Vector3d& dw = Vector3d::Zero()) {
       ToolPose m = to;
       m.in_contact = false;
       m.base = base;
       const Quaterniond Rz(Eigen::AngleAxisd(m.base.z(), Vector3d::UnitZ()));
-      m.contact = m.reference = Vector3d(m.base.x(), m.base.y(), 0) + Rz * (p0 + s * (p1 - p0));
+      m.contact = m.reference = Vector3d(m.base.x(), m.base.y(), 0) + Rz * (p0 + s * (p1 - p0)) + dw;
       m.q = Rz * q0.slerp(s, q1);
       if (!platform.free(m.base) || !toolFree(m) || !segmentFree(out.empty() ? from.contact : out.back().contact, m.contact, m.q) ||
           (accept && !accept(m.base, m)))
@@ -361,6 +365,45 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
       }
       return segmentFree(out.empty() ? from.contact : out.back().contact, to.contact, to.q);
     };
+    // round furniture at 10 cm: the head first sideways by d (perpendicular to its way), then
+    // along with the base, then back, every pose with the head's ends clear
+    auto detour = [&](double d) {
+      out.clear();
+      p0.z() = std::max(from.contact.z(), 0.1), p1.z() = std::max(to.contact.z(), 0.1);
+      Vector3d way = to.contact - from.contact;
+      way.z() = 0;
+      if (way.norm() < 0.05) return false;
+      const Vector3d side = d * Vector3d(-way.y(), way.x(), 0).normalized();
+      const int ns = std::max(1, static_cast<int>(std::ceil(std::abs(d) / 0.05)));
+      for (int i = 1; i <= ns; ++i)
+        if (!place(from.base, 0.0, side * (double(i) / ns))) return false;
+      const Vector3d &b0 = from.base, &b1 = to.base;
+      const double dth = std::remainder(b1.z() - b0.z(), 2 * M_PI);
+      const int n = std::max(1, static_cast<int>(std::ceil(std::max(std::abs(dth) / 0.25, std::max((b1 - b0).head<2>().norm(), way.norm()) / 0.1))));
+      for (int i = 1; i <= n; ++i) {
+        const double u = double(i) / n;
+        Vector3d b;
+        b.head<2>() = b0.head<2>() + u * (b1 - b0).head<2>();
+        b.z() = b0.z() + u * dth;
+        if (!place(b, u, side)) return false;
+      }
+      for (int i = ns - 1; i >= 1; --i)
+        if (!place(to.base, 1.0, side * (double(i) / ns))) return false;
+      return segmentFree(out.back().contact, to.contact, to.q);
+    };
+    // the moves with the head's ends clear first; then, where none is (a lane cut by furniture:
+    // the moves between its runs), the same with the centre only below 30 cm: seed 4's head,
+    // dragged along the coffee table's side that way, caught its end on the corner (12.65 N)
+    ends_low = true;
+    bool ok = false;
+    for (double lift : {0.1, kHighLift})
+      if (!ok && along({from.base, to.base}, lift)) ok = true;
+    for (bool tool_first : {true, false})
+      if (!ok && staged(tool_first, 0.1)) ok = true;
+    for (double d : {0.15, -0.15, 0.3, -0.3})
+      if (!ok && detour(d)) ok = true;
+    ends_low = false;
+    if (ok) return true;
     for (double lift : {0.1, kHighLift})
       if (along({from.base, to.base}, lift)) return true;
     for (bool tool_first : {true, false})
