@@ -265,8 +265,9 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
   const CollisionChecker platform(m, platform_only);
   ArmIk ik(loadUrdf(defaultUrdfPath()), tip, tool_rot);
   // the checks see the left arm where the executive holds it, at home (on the floor the base runs
-  // along walls and furniture; at the windows, placements with the arm at zero, inside the body,
-  // put the elbow on the kitchen's west wall: 51 N once the checks saw a capsule's side)
+  // along walls and furniture; at the windows the arm at zero, pointing up, failed every
+  // kitchen placement once the checks saw a capsule's side, and left unchecked it let a placement
+  // put the left elbow on a wall: 51 N)
   ik.setLeftArmHome(true);
   {
     // the IK keeps to the chore's working posture in the task's null space, as the controller's

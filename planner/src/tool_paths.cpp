@@ -252,14 +252,17 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
   // Where the straight move is blocked (a base pose on it collides, the head's way from pose to
   // pose crosses furniture, or the arm cannot hold the tool there clear of it: accept), the head
   // goes over at 55 cm (over the coffee table), then in two stages at 10 cm (tool first, or base
-  // first), then the base round by an OMPL path (seeded), at 10 cm and at 55 cm; false when all
-  // are blocked.
+  // first), then sideways round the furniture at 10 cm, all with both ends of the head clear;
+  // then the straight move and the stages again with the centre only checked below 30 cm; then
+  // the base round by an OMPL path (seeded), at 10 cm and at 55 cm; false when all are blocked.
   // The broom's head clear of the furniture while it moves lifted between strokes (the IK checks
   // the arm, not the tool: a straight move at 10 cm went through the coffee table)
   // Above the low furniture's tops' height the whole head is checked, its two ends as well (the
   // head is w wide along the tool's y axis): coming down from 55 cm beside the coffee table, a
-  // head whose centre was clear set its end on the table's edge (22 N). Lower, the centre only:
-  // at 10 cm the ends of a head beside a wall or a sofa would block the moves along them.
+  // head whose centre was clear set its end on the table's edge (22 N). Lower, the ends are
+  // checked on the moves tried first, the centre alone on the ones after them: with the ends
+  // checked on every move, those of a head beside a wall or a sofa blocked the moves along them
+  // (planned coverage 86-92 %).
   constexpr double kHeadCheckZ = 0.3;
   auto pointFree = [&](const Vector3d& c) {
     return !map.columnOccupied(c.x(), c.y(), std::max(0.0, c.z() - 0.05), c.z() + 0.05);
