@@ -378,6 +378,76 @@ TEST(WholeBody, CompletingUnitRowLevelStarvesTheLevelsBelowExactly) {
 // kind of motion: the default hierarchy with the platform admittance on drives the tip of a
 // wiper-like tool (the mission's compliant lip, 3 kN/m) 5 cm into a pane along tool x within 1 s
 // and presses it there with the window's gains (a 10 N force limit, the force feedback), 3 s.
+
+// Levels below the lowest one with an active task (the sweep's end stops and singularity
+// avoidance under its joint impedance, while no joint is near a limit): they add no torque, so
+// the cycle builds no projector rows for the lowest active level, which takes the kinetic energy
+// the levels above leave, as the last level does. The torque is the bitwise same as without the
+// inactive level, the inactive level reports no torque and no energy, and the levels' T add up
+// to E_kin. With a joint inside its end stop's margin the level below is active and gets torque
+// through the projector of the levels above.
+TEST(WholeBody, LevelsBelowTheLowestActiveOneAddNothingAndItTakesTheRest) {
+  const Model& m = robot();
+  const VectorX q0 = home(m);
+  auto config = [&](bool end_stops) {
+    ControllerConfig c = defaultHierarchy(m, {reach(m, q0, {0.1, 0.05, 0.05}, 0.0)});
+    c.tasks.clear();
+    TaskSpec sc;
+    sc.name = "self_collision", sc.type = "self_collision", sc.level = 2;
+    TaskSpec ji;
+    ji.name = "joint_impedance", ji.type = "joint_impedance", ji.level = 3, ji.group = "upper";
+    ji.params = {{"stiffness", 50}, {"damping_ratio", 0.7}};
+    for (int k : groupCoords(m, "upper")) ji.target.push_back(q0[k]);
+    TaskSpec es;
+    es.name = "end_stops", es.type = "end_stops", es.level = 4, es.group = "upper";
+    c.tasks = {sc, ji};
+    if (end_stops) c.tasks.push_back(es);
+    c.transition_time = 0.0;
+    return c;
+  };
+  WholeBodyController a(m), b(m);
+  std::string why;
+  ASSERT_TRUE(a.configure(config(true), 0, q0, &why)) << why;
+  ASSERT_TRUE(b.configure(config(false), 0, q0, &why)) << why;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int k = 0; k < 20; ++k) {
+    VectorX q = q0, qd(m.nq);
+    for (int i = 0; i < m.nq; ++i) q[i] += 0.05 * u(rng), qd[i] = 0.5 * u(rng);
+    const double t = 1e-3 * (k + 1);
+    const ControllerOutput& oa = a.update(t, q, qd);
+    const ControllerOutput& ob = b.update(t, q, qd);
+    ASSERT_EQ(oa.n_levels, 4);
+    ASSERT_EQ(ob.n_levels, 3);
+    EXPECT_EQ((oa.tau - ob.tau).cwiseAbs().maxCoeff(), 0.0) << "cycle " << k;
+    for (int l = 0; l < 3; ++l) EXPECT_EQ(oa.levels[l].T, ob.levels[l].T) << "level " << l + 1 << ", cycle " << k;
+    EXPECT_EQ(oa.levels[3].tau_norm, 0.0);
+    EXPECT_EQ(oa.levels[3].T, 0.0);
+    EXPECT_EQ(oa.levels[3].S, 0.0);
+    EXPECT_GT(oa.levels[2].T, 0.0);
+    EXPECT_NEAR(oa.levels[0].T + oa.levels[1].T + oa.levels[2].T, oa.E_kin, 1e-12 * (1 + oa.E_kin));
+  }
+  // the joint impedance on the arms only, a neck joint inside its end stop's margin: the end stops
+  // are active and act through the hierarchy (on the upper body above, they would be starved)
+  WholeBodyController c(m), d(m);
+  ControllerConfig ca = config(true), cb = config(false);
+  for (ControllerConfig* cc : {&ca, &cb}) {
+    cc->tasks[1].group = "arms";
+    cc->tasks[1].target.clear();
+    for (int k : groupCoords(m, "arms")) cc->tasks[1].target.push_back(q0[k]);
+  }
+  ASSERT_TRUE(c.configure(ca, 0, q0, &why)) << why;
+  ASSERT_TRUE(d.configure(cb, 0, q0, &why)) << why;
+  VectorX q = q0, qd = VectorX::Zero(m.nq);
+  const int e = m.coordId("neck_pan");
+  q[e] = m.upper[e] - 0.02;
+  qd[m.coordId("right_arm_2")] = 0.3, qd[e] = 0.2;
+  const ControllerOutput& oc = c.update(1.0, q, qd);
+  EXPECT_GT(oc.levels[3].tau_norm, 1e-3);
+  EXPECT_NEAR(oc.levels[0].T + oc.levels[1].T + oc.levels[2].T + oc.levels[3].T, oc.E_kin, 1e-12 * (1 + oc.E_kin));
+  const ControllerOutput& od = d.update(1.0, q, qd);
+  EXPECT_GT((oc.tau - od.tau).cwiseAbs().maxCoeff(), 1e-3);
+}
 // Both runs must agree on the TCP path and the base path to 0.1 mm and on the force to 1 %.
 TEST(WholeBody, HeunPlantTracksTheRk4PlantInContact) {
   const Model& m = robot();

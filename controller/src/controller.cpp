@@ -752,18 +752,31 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   // driving) complete the span of the rows above: its rows need no basis (no level below gets
   // anything, and its kinetic energy is what the levels above leave), 0: none
   int full_level = 0;
+  // the lowest level with an active task: the levels below it put no torque through, so its rows
+  // (and theirs) project nothing and need no basis, and it takes the kinetic energy the levels
+  // above leave (as the last level does). With the sweep's joint impedance on every upper-body
+  // coordinate above inactive end stops and singularity avoidance, that is 19 rows of
+  // Gram-Schmidt a cycle saved; the torque is the same to the bit (the levels below add zeros)
+  int last = 0;
+  for (int l = r; l >= 1 && !last; --l)
+    for (int k = I.level_first[l]; k < I.level_first[l + 1]; ++k)
+      if (I.tasks[k]->a > 0 && (I.tasks[k]->rows > 0 || I.tasks[k]->tau.squaredNorm() > 0)) {
+        last = l;
+        break;
+      }
+  if (last == 0) last = r;
   for (int l = 1; l <= r; ++l) {
     const int lb = successive ? I.basis.count : 0;
-    if (l < r && I.proj == ProjectorKind::AugmentedDynamic && !full_level &&
+    if (l < last && I.proj == ProjectorKind::AugmentedDynamic && !full_level &&
         I.basis.unitRowsComplete(I.tasks, I.level_first[l], I.level_first[l + 1]))
       full_level = l;
-    if (l < r && !none && !full_level)
+    if (l < last && !none && !full_level)
       for (int k = I.level_first[l]; k < I.level_first[l + 1]; ++k) {
         const wb::Task& tk = *I.tasks[k];
         for (int row = 0; row < tk.rows; ++row) I.basis.append(tk.J.row(row), tk.a * tk.row_act[row], lb, dyn, cx);
       }
     I.row_end[l] = I.basis.count;
-    if (sep_energy && l < r)
+    if (sep_energy && l < last)
       for (int k = I.level_first[l]; k < I.level_first[l + 1]; ++k) {
         const wb::Task& tk = *I.tasks[k];
         for (int row = 0; row < tk.rows; ++row) I.ebasis.append(tk.J.row(row), tk.a * tk.row_act[row], 0, true, cx);
@@ -789,8 +802,8 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
       actl = std::max(actl, tk.a);
     }
     const double n_raw = I.tau_lvl.norm();
-    if (full_level && l > full_level) {
-      I.tau_lvl.setZero();  // the null space of rows that span everything
+    if ((full_level && l > full_level) || l > last) {
+      I.tau_lvl.setZero();  // the null space of rows that span everything; below the last active level: nothing
     } else if (!none && l > 1) {
       if (successive) {
         for (int j = l - 1; j >= 1; --j) I.basis.project(I.tau_lvl, j >= 2 ? I.row_end[j - 1] : 0, I.row_end[j]);
@@ -811,14 +824,17 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
     if (full_level && l >= full_level) {
       Tl = l == full_level ? E_kin - T_sum : 0.0;  // the rest, then nothing
       T_sum += Tl;
-    } else if (l < r) {
+    } else if (l < last) {
       for (int k = (l >= 2 ? EE[l - 1] : 0); k < EE[l]; ++k) {
         const double v = EB.U.row(k).dot(I.yd);
         Tl += 0.5 * EB.act[k] * v * v;
       }
       T_sum += Tl;
-    } else {
+    } else if (l == last) {
       Tl = E_kin - T_sum;
+      T_sum += Tl;
+    } else {
+      Tl = 0.0;
     }
     ls.T = Tl;
     ls.S = Tl + Vl;
