@@ -222,8 +222,10 @@ TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
     std::string chore, target;
     double min_coverage;
   };
+  // the sweep: 94.3 % with the second round of passes (lanes shifted by a quarter and three
+  // quarters of the spacing), 92.3 % with the first round alone
   for (const Case& c : std::vector<Case>{{"wipe_window", "living_window", 0.95}, {"wipe_window", "kitchen_window", 0.95},
-                                          {"sweep_floor", "living_floor", 0.92}, {"clean_mug", "mug", 0.90}}) {
+                                          {"sweep_floor", "living_floor", 0.935}, {"clean_mug", "mug", 0.90}}) {
     const CmdResult r = sh(bin + " plan tool --kb " + kb + " --chore " + c.chore + " --target " + c.target + " --json -");
     ASSERT_EQ(r.code, 0) << c.chore << ": " << r.err;
     json j = json::parse(r.out);

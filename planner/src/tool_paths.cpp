@@ -8,6 +8,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <thread>
 #include <map>
@@ -289,7 +290,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
       if (!headFree(a + (b - a) * (double(i) / n), q)) return false;
     return true;
   };
-  auto transfer = [&](const ToolPose& from, const ToolPose& to, std::vector<ToolPose>& out) {
+  auto transfer = [&](const ToolPose& from, const ToolPose& to, std::vector<ToolPose>& out, bool strict) {
     auto rel = [](const ToolPose& x, Vector3d& pr, Quaterniond& qr) {
       const Quaterniond Rz(Eigen::AngleAxisd(x.base.z(), Vector3d::UnitZ()));
       pr = Rz.conjugate() * (x.contact - Vector3d(x.base.x(), x.base.y(), 0));
@@ -396,7 +397,9 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
     };
     // the moves with the head's ends clear first; then, where none is (a lane cut by furniture:
     // the moves between its runs), the same with the centre only below 30 cm: seed 4's head,
-    // dragged along the coffee table's side that way, caught its end on the corner (12.65 N)
+    // dragged along the coffee table's side that way, caught its end on the corner (12.65 N).
+    // strict (the second round of passes): no centre-only moves, the OMPL round with the ends
+    // checked too
     ends_low = true;
     bool ok = false;
     for (double lift : {0.1, kHighLift})
@@ -405,23 +408,26 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
       if (!ok && staged(tool_first, 0.1)) ok = true;
     for (double d : {0.15, -0.15, 0.3, -0.3})
       if (!ok && detour(d)) ok = true;
-    ends_low = false;
+    ends_low = strict;
     if (ok) return true;
-    for (double lift : {0.1, kHighLift})
-      if (along({from.base, to.base}, lift)) return true;
-    for (bool tool_first : {true, false})
-      if (staged(tool_first, 0.1)) return true;
+    if (!strict) {
+      for (double lift : {0.1, kHighLift})
+        if (along({from.base, to.base}, lift)) return true;
+      for (bool tool_first : {true, false})
+        if (staged(tool_first, 0.1)) return true;
+    }
     BasePlanRequest req;
     req.start = from.base, req.goal = to.base;
     req.time_limit = 1.0;
     req.max_iterations = 20000;
     const BasePlan bp = planBase(platform, req, 1000 + static_cast<unsigned>(relocations));
-    if (!bp.success) return out.clear(), false;
+    if (!bp.success) return ends_low = false, out.clear(), false;
     ++relocations;
     std::vector<Vector3d> bases = bp.path;
     bases.front() = from.base, bases.back() = to.base;
     for (double lift : {0.1, kHighLift})
-      if (along(bases, lift)) return true;
+      if (along(bases, lift)) return ends_low = false, true;
+    ends_low = false;
     out.clear();
     return false;
   };
@@ -432,15 +438,22 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
   // wall), then with the base east of it, then lanes along y the same way, and lanes shifted by
   // half the spacing; every pass after the first keeps only the poses over floor that the earlier
   // ones missed (strokes along y reach between furniture and walls where strokes along x cannot).
-  for (int axis = 0; axis < 2; ++axis)
-    for (double shift : {0.0, 0.5})
+  // A second round of the same passes with the lanes shifted by a quarter and three quarters of
+  // the spacing reaches strips the first left between furniture and walls (the default plan
+  // 92.3 -> 94.3 %, missions 90.6-93.0 -> 92.4-95.7 % for seeds 1-7, 25 % more simulated time).
+  // Its moves between strokes are strict: the head's ends clear below 30 cm too, or the stroke is
+  // left out (with the centre-only fallback, seed 4's head caught the coffee table's corner).
+  for (int pass = 0; pass < 4; ++pass)  // round 0: x, y; round 1: x, y
+    for (double shift : pass < 2 ? std::array<double, 2>{0.0, 0.5} : std::array<double, 2>{0.25, 0.75})
       for (double sd : {-1.0, 1.0}) {  // the base's side of the broom along the lanes
+        const int round = pass / 2, axis = pass % 2;
+        const bool strict = round > 0;
         const int a = axis, b = 1 - axis;  // along, across
         const Vector2d ea = Vector2d::Unit(a), eb = Vector2d::Unit(b);
         const double span = hi[b] - lo[b];
         const int nlanes = std::max(1, static_cast<int>(std::ceil((span - w) / p.lane_spacing - 1e-9)) + 1);
         const double s = nlanes > 1 ? (span - w) / (nlanes - 1) : 0;
-        const bool extra = axis > 0 || shift > 0 || sd > 0;
+        const bool extra = round > 0 || axis > 0 || shift > 0 || sd > 0;
         auto bandFree = [&](double u, double v) {
           for (double dv = -w / 2; dv <= w / 2 + 1e-9; dv += 0.025) {
             const double vv = std::clamp(v + dv, lo[b] + 1e-6, hi[b] - 1e-6);
@@ -513,7 +526,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
                 lifted.contact.z() = lifted.reference.z() = 0.1;
                 // no way there from the last pose: the rest of this stroke is left out (later
                 // passes come from other sides)
-                if (!tp.poses.empty() && !transfer(tp.poses.back(), lifted, via)) break;
+                if (!tp.poses.empty() && !transfer(tp.poses.back(), lifted, via, strict)) break;
                 tp.poses.insert(tp.poses.end(), via.begin(), via.end());
                 tp.poses.push_back(lifted);
                 first = false;
