@@ -58,6 +58,27 @@ struct Loop {
   }
 };
 
+// The same cycles on a hierarchy of `levels` levels (a) and on it without its lowest level (b):
+// 20 states near q0 (joint offsets up to spread, velocities up to 0.5), one cycle apart; the
+// torque must be the same to the bit, then f(k, t, q, qd, out_a, out_b) checks the rest.
+template <class F>
+void againstItWithoutTheLowestLevel(WholeBodyController& a, WholeBodyController& b, int levels, const Model& m,
+                                    const VectorX& q0, unsigned seed, double spread, F f) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int k = 0; k < 20; ++k) {
+    VectorX q = q0, qd(m.nq);
+    for (int i = 0; i < m.nq; ++i) q[i] += spread * u(rng), qd[i] = 0.5 * u(rng);
+    const double t = 1e-3 * (k + 1);
+    const ControllerOutput& oa = a.update(t, q, qd);
+    const ControllerOutput& ob = b.update(t, q, qd);
+    ASSERT_EQ(oa.n_levels, levels);
+    ASSERT_EQ(ob.n_levels, levels - 1);
+    EXPECT_EQ((oa.tau - ob.tau).cwiseAbs().maxCoeff(), 0.0) << "cycle " << k;
+    f(k, t, q, qd, oa, ob);
+  }
+}
+
 }  // namespace
 
 TEST(WholeBody, DefaultHierarchyConvergesAndLevelStorageAddsUpToV) {
@@ -351,17 +372,8 @@ TEST(WholeBody, CompletingUnitRowLevelStarvesTheLevelsBelowExactly) {
   ASSERT_TRUE(a.configure(config(true, "upper"), 0, q0, &why)) << why;
   ASSERT_TRUE(b.configure(config(false, "upper"), 0, q0, &why)) << why;
   ASSERT_TRUE(free_coords.configure(config(true, "arms"), 0, q0, &why)) << why;
-  std::mt19937 rng(5);
-  std::uniform_real_distribution<double> u(-1, 1);
-  for (int k = 0; k < 20; ++k) {
-    VectorX q = q0, qd(m.nq);
-    for (int i = 0; i < m.nq; ++i) q[i] += 0.1 * u(rng), qd[i] = 0.5 * u(rng);
-    const double t = 1e-3 * (k + 1);
-    const ControllerOutput& oa = a.update(t, q, qd);
-    const ControllerOutput& ob = b.update(t, q, qd);
-    ASSERT_EQ(oa.n_levels, 3);
-    ASSERT_EQ(ob.n_levels, 2);
-    EXPECT_EQ((oa.tau - ob.tau).cwiseAbs().maxCoeff(), 0.0) << "cycle " << k;
+  againstItWithoutTheLowestLevel(a, b, 3, m, q0, 5, 0.1, [&](int, double t, const VectorX& q, const VectorX& qd,
+                                                           const ControllerOutput& oa, const ControllerOutput& ob) {
     EXPECT_EQ(oa.levels[0].T, ob.levels[0].T);
     EXPECT_EQ(oa.levels[1].T, ob.levels[1].T);
     EXPECT_EQ(oa.levels[2].tau_norm, 0.0);
@@ -371,7 +383,7 @@ TEST(WholeBody, CompletingUnitRowLevelStarvesTheLevelsBelowExactly) {
     const ControllerOutput& of = free_coords.update(t, q, qd);
     EXPECT_GT(of.levels[2].tau_norm, 1e-3) << "the torso and the neck are free: joint damping acts there";
     EXPECT_GT(of.levels[2].T, 0.0);
-  }
+  });
 }
 
 // The missions' plant integrator (Heun's method) against the reference (RK4) in the mission's
@@ -409,24 +421,15 @@ TEST(WholeBody, LevelsBelowTheLowestActiveOneAddNothingAndItTakesTheRest) {
   std::string why;
   ASSERT_TRUE(a.configure(config(true), 0, q0, &why)) << why;
   ASSERT_TRUE(b.configure(config(false), 0, q0, &why)) << why;
-  std::mt19937 rng(11);
-  std::uniform_real_distribution<double> u(-1, 1);
-  for (int k = 0; k < 20; ++k) {
-    VectorX q = q0, qd(m.nq);
-    for (int i = 0; i < m.nq; ++i) q[i] += 0.05 * u(rng), qd[i] = 0.5 * u(rng);
-    const double t = 1e-3 * (k + 1);
-    const ControllerOutput& oa = a.update(t, q, qd);
-    const ControllerOutput& ob = b.update(t, q, qd);
-    ASSERT_EQ(oa.n_levels, 4);
-    ASSERT_EQ(ob.n_levels, 3);
-    EXPECT_EQ((oa.tau - ob.tau).cwiseAbs().maxCoeff(), 0.0) << "cycle " << k;
+  againstItWithoutTheLowestLevel(a, b, 4, m, q0, 11, 0.05, [&](int k, double, const VectorX&, const VectorX&,
+                                                            const ControllerOutput& oa, const ControllerOutput& ob) {
     for (int l = 0; l < 3; ++l) EXPECT_EQ(oa.levels[l].T, ob.levels[l].T) << "level " << l + 1 << ", cycle " << k;
     EXPECT_EQ(oa.levels[3].tau_norm, 0.0);
     EXPECT_EQ(oa.levels[3].T, 0.0);
     EXPECT_EQ(oa.levels[3].S, 0.0);
     EXPECT_GT(oa.levels[2].T, 0.0);
     EXPECT_NEAR(oa.levels[0].T + oa.levels[1].T + oa.levels[2].T, oa.E_kin, 1e-12 * (1 + oa.E_kin));
-  }
+  });
   // the joint impedance on the arms only, a neck joint inside its end stop's margin: the end stops
   // are active and act through the hierarchy (on the upper body above, they would be starved)
   WholeBodyController c(m), d(m);
