@@ -165,13 +165,14 @@ TEST(SelfCollision, PairsDistancesAndGradient) {
 
 // nearDistances (the controller's cycle) against distances: the pairs within the cutoff the
 // same, bit for bit and in order with their indices, and the far ones' smallest bound, at
-// random postures and for cutoffs from none to all pairs.
+// random postures and for cutoffs from none to all pairs; with a field (the task's d0), the
+// pairs inside it the same and the smallest distance the same.
 TEST(SelfCollision, NearDistancesAreTheExactOnesAndTheSmallestBound) {
   const Model m = loadUrdf(defaultUrdfPath());
   Data d(m);
   SelfCollision sc(m);
   std::mt19937 rng(5);
-  int far_seen = 0, near_seen = 0;
+  int far_seen = 0, near_seen = 0, pruned_out = 0;
   for (int trial = 0; trial < 20; ++trial) {
     VectorX q = VectorX::Zero(m.nq);
     for (int k = m.n_base; k < m.nq; ++k) {
@@ -204,8 +205,35 @@ TEST(SelfCollision, NearDistancesAreTheExactOnesAndTheSmallestBound) {
         EXPECT_EQ(n.e, e.e);
         EXPECT_FALSE(n.bound);
       }
+      // with a field below the cutoff (the task's d0): every pair nearer than the field listed
+      // with the same bits and in order, the pairs beyond it only where they may be the closest,
+      // the smallest distance the same
+      for (double field : {0.0, 0.05, 0.15}) {
+        if (!(field < cutoff)) continue;
+        double far_f = 0;
+        const std::vector<PairDistance>& pruned = sc.nearDistances(d, cutoff, &far_f, field);
+        EXPECT_EQ(far_f, expect_far);
+        double min_all = expect_far, min_pruned = far_f;
+        std::vector<const PairDistance*> inside;
+        for (const PairDistance* e : exact) {
+          min_all = std::min(min_all, e->d);
+          if (e->d < field) inside.push_back(e);
+        }
+        std::vector<const PairDistance*> listed_inside;
+        for (const auto& n : pruned) {
+          min_pruned = std::min(min_pruned, n.d);
+          EXPECT_EQ(n.d, all[n.index].d) << "index " << n.index;
+          if (n.d < field) listed_inside.push_back(&n);
+        }
+        EXPECT_EQ(min_pruned, min_all) << "cutoff " << cutoff << ", field " << field;
+        ASSERT_EQ(listed_inside.size(), inside.size()) << "cutoff " << cutoff << ", field " << field;
+        for (size_t k = 0; k < inside.size(); ++k) EXPECT_EQ(listed_inside[k]->index, inside[k]->index);
+        pruned_out += static_cast<int>(exact.size() - pruned.size());
+      }
     }
   }
   EXPECT_GT(far_seen, 0);
   EXPECT_GT(near_seen, 0);
+  EXPECT_GT(pruned_out, 0);  // the field leaves pairs out
+  std::printf("the field left %d exact distances out\n", pruned_out);
 }

@@ -51,6 +51,7 @@ struct SelfCollision::Impl {
   std::vector<PairDistance> dist;
   std::vector<Vector3d> w0, w1, mid;  // per volume: core segment ends, centre (world)
   std::vector<double> reach;         // half length + radius: the bounding sphere
+  std::vector<std::pair<int, double>> later;  // nearDistances with a field: pairs beyond it, their bound
   explicit Impl(const Model& m)
       : model(m), w0(m.volumes.size(), Vector3d::Zero()), w1(w0), mid(w0), reach(m.volumes.size(), 0.0) {
     for (size_t v = 0; v < m.volumes.size(); ++v) {
@@ -70,10 +71,12 @@ struct SelfCollision::Impl {
         pairs.emplace_back(i, j);
       }
     dist.reserve(pairs.size() + floor_pairs.size());
+    later.reserve(pairs.size());
   }
   // the pair distances of distances() and nearDistances(): with far_min, the pairs beyond the
   // cutoff only lower *far_min; without, they are listed with their bound
-  void compute(const Data& data, double cutoff, double* far_min);
+  void compute(const Data& data, double cutoff, double* far_min, double field = INFINITY);
+  void exact(int index);  // pair index's exact distance, listed
 };
 
 SelfCollision::SelfCollision(const Model& model) : impl_(std::make_unique<Impl>(model)) {}
@@ -85,15 +88,33 @@ const std::vector<PairDistance>& SelfCollision::distances(const Data& data, doub
   return impl_->dist;
 }
 
-const std::vector<PairDistance>& SelfCollision::nearDistances(const Data& data, double cutoff, double* far_min) {
+const std::vector<PairDistance>& SelfCollision::nearDistances(const Data& data, double cutoff, double* far_min, double field) {
   *far_min = INFINITY;
-  impl_->compute(data, cutoff, far_min);
+  impl_->compute(data, cutoff, far_min, field);
   return impl_->dist;
 }
 
-void SelfCollision::Impl::compute(const Data& data, double cutoff, double* far_min) {
+// swept-sphere volumes: the distance of the core segments minus the radii, exact
+void SelfCollision::Impl::exact(int index) {
+  const auto& [i, j] = pairs[index];
+  const Volume& va = model.volumes[i];
+  const Volume& vb = model.volumes[j];
+  Vector3d ca, cb;
+  closestSegments(w0[i], w1[i], w0[j], w1[j], ca, cb);
+  const double dc = (cb - ca).norm();
+  const Vector3d e = dc > 1e-12 ? Vector3d((cb - ca) / dc) : Vector3d::UnitZ();
+  dist.push_back({i, j, dc - va.radius - vb.radius, ca + va.radius * e, cb - vb.radius * e, e, false, index});
+}
+
+void SelfCollision::Impl::compute(const Data& data, double cutoff, double* far_min, double field) {
   Impl& I = *this;
   I.dist.clear();
+  I.later.clear();
+  // a margin far above the rounding of the bound against the exact distance (1e-16 m): a pair
+  // left for later is certainly beyond the field, and one skipped certainly not nearer than the
+  // smallest listed
+  constexpr double kMargin = 1e-9;
+  const bool prune = far_min && field < cutoff;
   // every volume's core segment in the world once, with its bounding sphere
   for (size_t v = 0; v < I.model.volumes.size(); ++v) {
     const Volume& vo = I.model.volumes[v];
@@ -105,8 +126,6 @@ void SelfCollision::Impl::compute(const Data& data, double cutoff, double* far_m
   }
   int index = 0;
   for (const auto& [i, j] : I.pairs) {
-    const Volume& va = I.model.volumes[i];
-    const Volume& vb = I.model.volumes[j];
     const Vector3d dm = I.mid[j] - I.mid[i];
     const double dn = dm.norm();
     const double lb = dn - I.reach[i] - I.reach[j];
@@ -120,13 +139,11 @@ void SelfCollision::Impl::compute(const Data& data, double cutoff, double* far_m
       ++index;
       continue;
     }
-    // swept-sphere volumes: the distance of the core segments minus the radii, exact
-    Vector3d ca, cb;
-    closestSegments(I.w0[i], I.w1[i], I.w0[j], I.w1[j], ca, cb);
-    const double dc = (cb - ca).norm();
-    const Vector3d e = dc > 1e-12 ? Vector3d((cb - ca) / dc) : Vector3d::UnitZ();
-    I.dist.push_back({i, j, dc - va.radius - vb.radius, ca + va.radius * e, cb - vb.radius * e, e, false, index});
-    ++index;
+    if (prune && lb > field + kMargin) {
+      I.later.emplace_back(index++, lb);
+      continue;
+    }
+    I.exact(index++);
   }
   // the floor (z = 0), the 28th volume of Fig. 3.2: a = -1
   for (int j : I.floor_pairs) {
@@ -136,6 +153,15 @@ void SelfCollision::Impl::compute(const Data& data, double cutoff, double* far_m
     const Vector3d c = b0.z() <= b1.z() ? b0 : b1;
     I.dist.push_back({-1, j, c.z() - vb.radius, Vector3d(c.x(), c.y(), 0.0), c - vb.radius * Vector3d::UnitZ(),
                       Vector3d::UnitZ(), false, index++});
+  }
+  if (I.later.empty()) return;
+  // the pairs beyond the field, by branch and bound on the smallest distance listed
+  double best = far_min ? *far_min : INFINITY;
+  for (const auto& pd : I.dist) best = std::min(best, pd.d);
+  for (const auto& [k, lb] : I.later) {
+    if (lb >= best + kMargin) continue;
+    I.exact(k);
+    best = std::min(best, I.dist.back().d);
   }
 }
 

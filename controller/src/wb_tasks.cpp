@@ -592,9 +592,10 @@ class SelfCollisionTask : public CollisionTaskBase {
   void update(const Ctx& c) override {
     begin();
     // pairs far outside the field only need a bound (d_min stays exact below d0 + 0.2 m): the
-    // smallest one, not a list of them
+    // smallest one, not a list of them; and of the pairs outside the field only those that
+    // may be the closest
     double far_min;
-    const auto& dist = sca_->nearDistances(*c.d, d0_ + 0.2, &far_min);
+    const auto& dist = sca_->nearDistances(*c.d, d0_ + 0.2, &far_min, d0_);
     d_min = std::min(d_min, far_min);
     for (const auto& pd : dist) {
       if (pd.d >= d0_) {

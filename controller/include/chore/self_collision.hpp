@@ -42,8 +42,13 @@ class SelfCollision {
   const std::vector<PairDistance>& distances(const Data& data, double cutoff = INFINITY);
   // The same, without the pairs beyond the cutoff: their smallest bound goes to *far_min
   // (INFINITY if none). The pairs left and their distances are those of distances(), bit for
-  // bit; the controller's cycle has no use for the rest (most of them).
-  const std::vector<PairDistance>& nearDistances(const Data& data, double cutoff, double* far_min);
+  // bit; the controller's cycle has no use for the rest (most of them). With a field below the
+  // cutoff, a pair whose bound lies beyond the field is left out too where that bound is not
+  // below the smallest distance listed (it can lower neither that minimum nor enter the field):
+  // every pair nearer than the field is listed, and the smallest distance listed (or far_min)
+  // is the same; those pairs come first, in order, then the floor's, then the rest.
+  const std::vector<PairDistance>& nearDistances(const Data& data, double cutoff, double* far_min,
+                                                 double field = INFINITY);
   // potential (3.8) summed over the pairs; torque = -dV/dq + damping (needs M for the damping)
   double potential(const Model& model, const Data& data, const SelfCollisionParams& p);
   VectorX torque(const Model& model, Data& data, const VectorX& qd, const MatrixX& M, const SelfCollisionParams& p,
