@@ -408,8 +408,8 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
       if (!ok && staged(tool_first, 0.1)) ok = true;
     for (double d : {0.15, -0.15, 0.3, -0.3})
       if (!ok && detour(d)) ok = true;
+    if (ok) return ends_low = false, true;
     ends_low = strict;
-    if (ok) return true;
     if (!strict) {
       for (double lift : {0.1, kHighLift})
         if (along({from.base, to.base}, lift)) return true;
