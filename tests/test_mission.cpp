@@ -165,6 +165,24 @@ json sweep(const std::string& options, const std::string& name) {
   return j;
 }
 
+// The living window (the east wall's): the placement keeps the left arm, held at home, clear of
+// the wall (its elbow met the wall beside the pane with 86 N while the placement verified only
+// its best 5 candidates, none of them clear): done, and nothing but the wiper touches anything.
+TEST(Mission, WipeTheLivingWindowWithTheLeftArmClear) {
+  const CmdResult r = chore("run \"wipe the living window\" --quiet --json -" + kbArg());
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_GE(j["coverage"].get<double>(), 0.95);
+  EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
+  ASSERT_TRUE(j["d_min_self"].is_number());
+  EXPECT_GT(j["d_min_self"].get<double>(), 0.0);
+  for (const auto& d : j["detections"]) EXPECT_NE(d["type"], "work_contact") << d.dump();
+  for (const auto& p : j["phases"]) EXPECT_FALSE(p.contains("contact_peaks_N")) << p.dump();
+  std::printf("living window: coverage %.3f, max contact force %.2f N, %zu detections\n", j["coverage"].get<double>(),
+              j["max_contact_force"].get<double>(), j["detections"].size());
+}
+
 // The floor: the base follows the strokes (the broom held in Table 7.1's frame, z up: the force
 // limit bounds the downward force), planned collision-free for the platform, arms and torso.
 TEST(Mission, SweepTheFloorEndToEnd) {

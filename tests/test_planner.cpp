@@ -239,15 +239,14 @@ TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
     const double off = (Eigen::Vector3d(p0["reference"][0], p0["reference"][1], p0["reference"][2]) -
                         Eigen::Vector3d(p0["contact"][0], p0["contact"][1], p0["contact"][2])).norm();
     EXPECT_GT(off, 0.0);
-    // the left arm is checked at home, where the executive holds it: the kitchen window's
-    // placement has it clear; the living window has none that does (the elbow on the east wall),
-    // and the plan says so instead of failing
+    // the left arm is checked at home, where the executive holds it: both windows' placements
+    // have it clear (the living window's is the 7th candidate by reach, turned 0.4 rad; while
+    // the placement verified the best 5 only, it had none, and the mission's left elbow met the
+    // east wall with 86 N)
     if (c.chore == "wipe_window") {
       ASSERT_TRUE(j["placement"].contains("left_arm_clear")) << c.target;
-      EXPECT_EQ(j["placement"]["left_arm_clear"].get<bool>(), c.target == "kitchen_window") << c.target;
-      if (c.target == "living_window") {
-        EXPECT_NE(j["placement"]["reason"].get<std::string>().find("the left arm not clear"), std::string::npos);
-      }
+      EXPECT_TRUE(j["placement"]["left_arm_clear"].get<bool>()) << c.target << ": " << j["placement"].dump();
+      EXPECT_EQ(j["placement"]["reason"].get<std::string>().find("the left arm not clear"), std::string::npos);
     }
     // a fixed base placement is one the base can drive to (the base planner's driving footprint)
     if (j["placement"].contains("base")) {

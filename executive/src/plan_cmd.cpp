@@ -332,8 +332,8 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
     const CollisionChecker driving(m, carryingFootprint(rc, 0.03));
     Placement pl = placeBase(tp, surf, ik, driving, 0.05, &volumes, avoid);
     // none with the left arm clear: the best one with the rest clear, and the plan says so (the
-    // living window: every placement has the left elbow on the east wall; the executive reports
-    // the contact when it comes)
+    // executive reports the contact when it comes; the living window had none while the
+    // placement verified only its best 5 candidates)
     const VolumeChecker* vc = &volumes;
     bool left_arm_clear = true;
     VolumeChecker::Options no_left;

@@ -815,7 +815,10 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
     return a.base.x() + 1e-3 * a.base.y() < b.base.x() + 1e-3 * b.base.y();
   };
   std::sort(cands.begin(), cands.end(), better);
-  for (size_t c = 0; c < std::min<size_t>(cands.size(), 5); ++c) {
+  // the best 20 that reach every sampled pose, verified in turn: the living window's first with
+  // the left arm clear of the east wall is the 7th (with the best 5 only, it had none: the
+  // mission's left elbow met the wall with 86 N)
+  for (size_t c = 0; c < std::min<size_t>(cands.size(), 20); ++c) {
     if (cands[c].score < 1.0) break;
     // verify every contact pose, warm-started along the path
     VectorX seed = ik.home();
