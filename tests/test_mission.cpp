@@ -165,16 +165,28 @@ json sweep(const std::string& options, const std::string& name) {
   return j;
 }
 
+// A window mission that must end done (exit 0): coverage >= 95 %, the normal force within
+// 10 N + 5 %. The summary, or an empty object when there is none (a failure recorded).
+json windowDone(const std::string& args) {
+  const CmdResult r = chore("run " + args + " --quiet --json -" + kbArg());
+  EXPECT_EQ(r.code, 0) << r.err << r.out;
+  const json j = json::parse(r.out, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) {
+    ADD_FAILURE() << "no summary: " << r.err << r.out;
+    return json::object();
+  }
+  EXPECT_TRUE(j.value("success", false));
+  EXPECT_GE(j.value("coverage", 0.0), 0.95);
+  EXPECT_LE(j.value("max_contact_force", 1e9), 10.5);
+  return j;
+}
+
 // The living window (the east wall's): the placement keeps the left arm, held at home, clear of
 // the wall (its elbow met the wall beside the pane with 86 N while the placement verified only
 // its best 5 candidates, none of them clear): done, and nothing but the wiper touches anything.
 TEST(Mission, WipeTheLivingWindowWithTheLeftArmClear) {
-  const CmdResult r = chore("run \"wipe the living window\" --quiet --json -" + kbArg());
-  ASSERT_EQ(r.code, 0) << r.err << r.out;
-  const json j = json::parse(r.out);
-  EXPECT_TRUE(j["success"].get<bool>());
-  EXPECT_GE(j["coverage"].get<double>(), 0.95);
-  EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
+  const json j = windowDone("\"wipe the living window\"");
+  if (j.empty()) return;
   ASSERT_TRUE(j["d_min_self"].is_number());
   EXPECT_GT(j["d_min_self"].get<double>(), 0.0);
   for (const auto& d : j["detections"]) EXPECT_NE(d["type"], "work_contact") << d.dump();
@@ -560,12 +572,8 @@ TEST(Mission, ContactLostRaisesTheStiffnessWithinItsBound) {
 // (re-armed after each raise), then, lost at the bound with the tool off the glass, the path
 // stops and the base is re-placed; the wipe resumes from the new placement and finishes.
 TEST(Mission, ToolHeldOffTheSurfaceReplacesTheBase) {
-  const CmdResult r = chore("run \"wipe the window\" --pull-tool-at 60 --quiet --json -" + kbArg());
-  ASSERT_EQ(r.code, 0) << r.err << r.out;
-  const json j = json::parse(r.out);
-  EXPECT_TRUE(j["success"].get<bool>());
-  EXPECT_GE(j["coverage"].get<double>(), 0.95);
-  EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
+  const json j = windowDone("\"wipe the window\" --pull-tool-at 60");
+  if (j.empty()) return;
   std::vector<std::string> actions;
   double off = 0;
   for (const auto& d : j["decisions"]) {
