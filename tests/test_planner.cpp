@@ -222,10 +222,11 @@ TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
     std::string chore, target;
     double min_coverage;
   };
-  // the sweep: 94.3 % with the second round of passes (lanes shifted by a quarter and three
-  // quarters of the spacing), 92.3 % with the first round alone
+  // the sweep: 92.6 % with the second round of passes (lanes shifted by a quarter and three
+  // quarters of the spacing) and the head's ends checked on every lifted move (94.3 % with the
+  // first round's moves checking the centre only below 30 cm where nothing else was free)
   for (const Case& c : std::vector<Case>{{"wipe_window", "living_window", 0.95}, {"wipe_window", "kitchen_window", 0.95},
-                                          {"sweep_floor", "living_floor", 0.935}, {"clean_mug", "mug", 0.90}}) {
+                                          {"sweep_floor", "living_floor", 0.92}, {"clean_mug", "mug", 0.90}}) {
     const CmdResult r = sh(bin + " plan tool --kb " + kb + " --chore " + c.chore + " --target " + c.target + " --json -");
     ASSERT_EQ(r.code, 0) << c.chore << ": " << r.err;
     json j = json::parse(r.out);
@@ -291,13 +292,12 @@ TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
       }
       EXPECT_GT(lifted_moves, 100);
       EXPECT_GT(high_points, 100);  // it went over the furniture
-      // below 30 cm the ends are kept clear where any move allows it (the straight move, in
-      // stages, round the furniture sideways): where a lane is cut by furniture the move between
-      // its runs took the head's end along it (the coffee table's side: 12.65 N at its corner);
-      // the 1 cm points with an end in the map were 3.2 % of the low ones (263 of 8238), now
-      // 0.9 % (77 of 8657)
+      // below 30 cm too: where a lane is cut by furniture the move between its runs took the
+      // head's end along it (the coffee table's side: 12.65 N at its corner); the 1 cm points
+      // with an end in the map were 3.2 % of the low ones (263 of 8238), then 0.9 % (77 of 8657)
+      // while the first round's moves fell back to the centre alone, now none (of 9385)
       ASSERT_GT(low_points, 1000);
-      EXPECT_LT(double(low_ends_in) / low_points, 0.015) << low_ends_in << " of " << low_points;
+      EXPECT_EQ(low_ends_in, 0) << low_ends_in << " of " << low_points;
       std::printf("sweep plan: %d of %d low lifted points (1 cm) with an end of the head in the map\n", low_ends_in, low_points);
       // the timing: a stroke's start lowers the reference through the floor at most 0.075 m/s,
       // and the base's velocity from segment to segment (the controller follows each at

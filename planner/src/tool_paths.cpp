@@ -253,27 +253,24 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
   // Where the straight move is blocked (a base pose on it collides, the head's way from pose to
   // pose crosses furniture, or the arm cannot hold the tool there clear of it: accept), the head
   // goes over at 55 cm (over the coffee table), then in two stages at 10 cm (tool first, or base
-  // first), then sideways round the furniture at 10 cm, all with both ends of the head clear;
-  // then the straight move and the stages again with the centre only checked below 30 cm; then
-  // the base round by an OMPL path (seeded), at 10 cm and at 55 cm; false when all are blocked.
+  // first), then sideways round the furniture at 10 cm, then the base round by an OMPL path
+  // (seeded), at 10 cm and at 55 cm, all with both ends of the head clear; false when all are
+  // blocked (the stroke is then left out: later passes come from other sides).
   // The broom's head clear of the furniture while it moves lifted between strokes (the IK checks
   // the arm, not the tool: a straight move at 10 cm went through the coffee table)
-  // Above the low furniture's tops' height the whole head is checked, its two ends as well (the
-  // head is w wide along the tool's y axis): coming down from 55 cm beside the coffee table, a
-  // head whose centre was clear set its end on the table's edge (22 N). Lower, the ends are
-  // checked on the moves tried first, the centre alone on the ones after them: with the ends
-  // checked on every move, those of a head beside a wall or a sofa blocked the moves along them
-  // (planned coverage 86-92 %).
-  constexpr double kHeadCheckZ = 0.3;
+  // The whole head is checked, its centre and its two ends (the head is w wide along the tool's
+  // y axis): coming down from 55 cm beside the coffee table, a head whose centre was clear set
+  // its end on the table's edge (22 N), and where a lane is cut by furniture, a move between its
+  // runs checked by the centre alone below 30 cm took the head's end along the coffee table's
+  // side (12.65 N at its corner). Until the OMPL round checked the ends too, that centre-only
+  // fallback was what kept the first round's coverage (planned 86-92 % without it; with the
+  // second round of passes and the OMPL round, the default plan 94.1 -> 92.6 %, seeds 1-7
+  // 92.4-95.7 -> 92.6-95.5 %, and no head end in the map on any move, 77 points before).
   auto pointFree = [&](const Vector3d& c) {
     return !map.columnOccupied(c.x(), c.y(), std::max(0.0, c.z() - 0.05), c.z() + 0.05);
   };
-  // While ends_low is set (the moves tried first), the ends are checked below 30 cm too; the
-  // moves tried after them check the centre only there (below: a lane cut by furniture).
-  bool ends_low = false;
   auto headFree = [&](const Vector3d& c, const Quaterniond& q) {
     if (!pointFree(c)) return false;
-    if (c.z() <= kHeadCheckZ && !ends_low) return true;
     const Vector3d half = 0.5 * w * (q * Vector3d::UnitY());
     return pointFree(c + half) && pointFree(c - half);
   };
@@ -290,7 +287,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
       if (!headFree(a + (b - a) * (double(i) / n), q)) return false;
     return true;
   };
-  auto transfer = [&](const ToolPose& from, const ToolPose& to, std::vector<ToolPose>& out, bool strict) {
+  auto transfer = [&](const ToolPose& from, const ToolPose& to, std::vector<ToolPose>& out) {
     auto rel = [](const ToolPose& x, Vector3d& pr, Quaterniond& qr) {
       const Quaterniond Rz(Eigen::AngleAxisd(x.base.z(), Vector3d::UnitZ()));
       pr = Rz.conjugate() * (x.contact - Vector3d(x.base.x(), x.base.y(), 0));
@@ -395,39 +392,23 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
         if (!place(to.base, 1.0, side * (double(i) / ns))) return false;
       return segmentFree(out.back().contact, to.contact, to.q);
     };
-    // the moves with the head's ends clear first; then, where none is (a lane cut by furniture:
-    // the moves between its runs), the same with the centre only below 30 cm: seed 4's head,
-    // dragged along the coffee table's side that way, caught its end on the corner (12.65 N).
-    // strict (the second round of passes): no centre-only moves, the OMPL round with the ends
-    // checked too
-    ends_low = true;
-    bool ok = false;
     for (double lift : {0.1, kHighLift})
-      if (!ok && along({from.base, to.base}, lift)) ok = true;
+      if (along({from.base, to.base}, lift)) return true;
     for (bool tool_first : {true, false})
-      if (!ok && staged(tool_first, 0.1)) ok = true;
+      if (staged(tool_first, 0.1)) return true;
     for (double d : {0.15, -0.15, 0.3, -0.3})
-      if (!ok && detour(d)) ok = true;
-    if (ok) return ends_low = false, true;
-    ends_low = strict;
-    if (!strict) {
-      for (double lift : {0.1, kHighLift})
-        if (along({from.base, to.base}, lift)) return true;
-      for (bool tool_first : {true, false})
-        if (staged(tool_first, 0.1)) return true;
-    }
+      if (detour(d)) return true;
     BasePlanRequest req;
     req.start = from.base, req.goal = to.base;
     req.time_limit = 1.0;
     req.max_iterations = 20000;
     const BasePlan bp = planBase(platform, req, 1000 + static_cast<unsigned>(relocations));
-    if (!bp.success) return ends_low = false, out.clear(), false;
+    if (!bp.success) return out.clear(), false;
     ++relocations;
     std::vector<Vector3d> bases = bp.path;
     bases.front() = from.base, bases.back() = to.base;
     for (double lift : {0.1, kHighLift})
-      if (along(bases, lift)) return ends_low = false, true;
-    ends_low = false;
+      if (along(bases, lift)) return true;
     out.clear();
     return false;
   };
@@ -440,14 +421,12 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
   // ones missed (strokes along y reach between furniture and walls where strokes along x cannot).
   // A second round of the same passes with the lanes shifted by a quarter and three quarters of
   // the spacing reaches strips the first left between furniture and walls (the default plan
-  // 92.3 -> 94.3 %, missions 90.6-93.0 -> 92.4-95.7 % for seeds 1-7, 25 % more simulated time).
-  // Its moves between strokes are strict: the head's ends clear below 30 cm too, or the stroke is
-  // left out (with the centre-only fallback, seed 4's head caught the coffee table's corner).
+  // 92.3 -> 94.3 %, missions 90.6-93.0 -> 92.4-95.7 % for seeds 1-7, 25 % more simulated time;
+  // then with the centre-only moves below 30 cm in the first round).
   for (int pass = 0; pass < 4; ++pass)  // round 0: x, y; round 1: x, y
     for (double shift : pass < 2 ? std::array<double, 2>{0.0, 0.5} : std::array<double, 2>{0.25, 0.75})
       for (double sd : {-1.0, 1.0}) {  // the base's side of the broom along the lanes
         const int round = pass / 2, axis = pass % 2;
-        const bool strict = round > 0;
         const int a = axis, b = 1 - axis;  // along, across
         const Vector2d ea = Vector2d::Unit(a), eb = Vector2d::Unit(b);
         const double span = hi[b] - lo[b];
@@ -526,7 +505,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
                 lifted.contact.z() = lifted.reference.z() = 0.1;
                 // no way there from the last pose: the rest of this stroke is left out (later
                 // passes come from other sides)
-                if (!tp.poses.empty() && !transfer(tp.poses.back(), lifted, via, strict)) break;
+                if (!tp.poses.empty() && !transfer(tp.poses.back(), lifted, via)) break;
                 tp.poses.insert(tp.poses.end(), via.begin(), via.end());
                 tp.poses.push_back(lifted);
                 first = false;
