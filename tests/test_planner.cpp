@@ -222,7 +222,7 @@ TEST(Planner, ToolPathsCoverTheirSurfacesAndAreReachable) {
     std::string chore, target;
     double min_coverage;
   };
-  // the sweep: 92.6 % with the second round of passes (lanes shifted by a quarter and three
+  // the sweep: 93.3 % with the second round of passes (lanes shifted by a quarter and three
   // quarters of the spacing) and the head's ends checked on every lifted move (94.3 % with the
   // first round's moves checking the centre only below 30 cm where nothing else was free)
   for (const Case& c : std::vector<Case>{{"wipe_window", "living_window", 0.95}, {"wipe_window", "kitchen_window", 0.95},
