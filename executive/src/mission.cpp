@@ -460,7 +460,9 @@ class Mission {
     t.erase(0, t.find_first_not_of(" \t"));
     t.erase(t.find_last_not_of(" \t") + 1);
     if (t == "stop") {
+      if (stop_requested_ && c.mission_id == stop_from_) return;  // chore send repeating it until answered
       stop_requested_ = true;
+      stop_from_ = c.mission_id;
       event("stop_requested", {{"for", c.mission_id}});
     } else if (t == "status") {
       publishOnly("status", {{"state", "running"}, {"command", req_.command}, {"mission_id", req_.mission_id}, {"t", t_ - t_start_},
@@ -930,6 +932,7 @@ class Mission {
   double t_ = 0;
   int64_t now_us_ = 0;
   long steps_ = 0, states_ = 0;
+  long stop_from_ = 0;  // the command that asked for the stop
   bool stop_requested_ = false, plant_silent_ = false, killed_ = false, pulled_ = false, press_pending_ = false;
   static constexpr double kPullForce = 15, kPullTime = 3;  // [N], [s]: more than the spring's force limit (10 N at the window)
   double press_scale_ = 1, press_scale_max_ = 4, self_min_ = 0;

@@ -249,6 +249,7 @@ struct Server {
     }
     const std::string t = normalized(c.text);
     if (busy) {  // the running mission answers stop and status itself
+      if (c.mission_id == running_id) return;  // chore send repeating its command until answered
       if (t != "stop" && t != "status")
         publishEvent(lcm, c.mission_id, "rejected",
                      {{"error", "busy with mission " + std::to_string(running_id) + " (send \"stop\" first)"}, {"exit_code", 1}});
@@ -341,7 +342,9 @@ const char* kSendHelp =
     "detections and decisions as they happen, a progress line, the summary at the end; --json\n"
     "writes the mission's result (the fields of chore run --json). \"stop\" ends the running\n"
     "mission, \"status\" asks what runs. --log FILE: where the executive records the mission.\n"
-    "No answer within --connect-timeout (5 s of wall time): exit 1. Exit codes are the mission's:\n"
+    "The command is sent again every 0.5 s until the executive answers (UDP may drop it or the\n"
+    "answer; the executive ignores the repeats), and no answer within --connect-timeout (5 s of\n"
+    "wall time) exits 1. Exit codes are the mission's:\n"
     "0 done, 1 failed, 2 bad command. Default URL: udpm://239.255.76.67:7667?ttl=0.\n";
 
 struct Follower {
@@ -446,9 +449,17 @@ int cmdSend(int argc, char** argv) {
   installSignals();
   lcm->publish(kMissionCommandChannel, &c);
   const auto w0 = Clock::now();
+  double next_resend = 0.5;
   while (!f.finished && !g_stop) {
     lcm->handleTimeout(100);
     const double el = std::chrono::duration<double>(Clock::now() - w0).count();
+    // UDP multicast drops what a busy receiver's socket cannot hold (a mission's 1 kHz traffic
+    // reaches every node): the command, or the executive's answer to it, may be lost; it is sent
+    // again every 0.5 s until an answer comes (the executive ignores the repeats: same mission id)
+    if (!f.answered && el >= next_resend && el <= connect_timeout) {
+      lcm->publish(kMissionCommandChannel, &c);
+      next_resend += 0.5;
+    }
     if (!f.answered && el > connect_timeout) {
       std::fprintf(stderr, "chore send: no executive answered on %s within %.1f s (is chore serve running?)\n", url.c_str(), connect_timeout);
       return 1;
