@@ -1,5 +1,6 @@
 // `chore run`: household commands against the knowledge base, a whole window mission on the
 // embedded defaults, its JSON contract and its LCM log.
+#include <fstream>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -64,6 +65,19 @@ TEST(Mission, CommandsAreResolvedAgainstTheKnowledgeBase) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("blocked"), std::string::npos) << r.err;
   EXPECT_EQ(chore("run --help").code, 0);
+  // a map that is missing or not an OctoMap: exit 2 with the reason before the mission starts
+  // (the corrupt one ran the mission, its every base plan failing: exit 1)
+  const std::string bad_map = std::string(CHORE_TEST_TMP) + "/mission_corrupt_map.bt";
+  const std::string bad_log = std::string(CHORE_TEST_TMP) + "/mission_corrupt_map.lcmlog";
+  { std::ofstream(bad_map) << "not an octree\n"; }
+  std::remove(bad_log.c_str());
+  r = chore("run \"wipe the window\" --quiet --map " + bad_map + " --log " + bad_log + kbArg());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("not a readable OctoMap"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::ifstream(bad_log).good()) << "a mission log was written";
+  r = chore("run \"wipe the window\" --quiet --map " + bad_map + ".missing" + kbArg());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("cannot read"), std::string::npos) << r.err;
   // a knowledge base that has the mug where an older home had it: exit 2 with the fix, before
   // the robot moves
   const std::string old_kb = std::string(CHORE_TEST_TMP) + "/mission_old_mug_kb.sqlite";

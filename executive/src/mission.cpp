@@ -2113,6 +2113,15 @@ int cmdRun(int argc, char** argv) {
     return 2;
   }
   if (!req.map_path.empty() && access(req.map_path.c_str(), R_OK) != 0) throw UsageError("--map: cannot read '" + req.map_path + "'");
+  // a corrupt map is bad input too (exit 2 before the mission starts, as chore plan does), not a
+  // mission whose every base plan fails (it was: exit 1 after three tries of the fetch drive)
+  if (!req.map_path.empty()) {
+    try {
+      planner::Map::load(req.map_path);
+    } catch (const planner::PlannerError& e) {
+      throw UsageError(std::string("--map: ") + e.what());
+    }
+  }
   const json r = runMission(req);
   FILE* out = json_path == "-" ? stderr : stdout;  // stdout carries the JSON then
   printMissionSummary(out, r);
