@@ -78,6 +78,12 @@ TEST(Mission, CommandsAreResolvedAgainstTheKnowledgeBase) {
   r = chore("run \"wipe the window\" --quiet --map " + bad_map + ".missing" + kbArg());
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("cannot read"), std::string::npos) << r.err;
+  // a --json file that cannot be written: exit 2 at once, not after the mission (which it ran,
+  // then lost its result)
+  r = chore("run \"wipe the window\" --quiet --json " + std::string(CHORE_TEST_TMP) + "/no_such_dir/result.json" + kbArg());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--json: cannot write"), std::string::npos) << r.err;
+  EXPECT_EQ(r.out.find("mission \"wipe the window\""), std::string::npos) << "the mission ran: " << r.out;
   // a knowledge base that has the mug where an older home had it: exit 2 with the fix, before
   // the robot moves
   const std::string old_kb = std::string(CHORE_TEST_TMP) + "/mission_old_mug_kb.sqlite";

@@ -335,7 +335,7 @@ int cmdBench(int argc, char** argv) {
       std::cout << kBenchHelp;
       return 0;
     } else if (a == "--json") {
-      json_path = needValue(i, argc, argv);
+      json_path = jsonOutPath(i, argc, argv);
     } else if (a == "--cycles") {
       const std::string v = needValue(i, argc, argv);
       char* end = nullptr;

@@ -1,6 +1,7 @@
 #include "cli_util.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <iostream>
@@ -20,6 +21,19 @@ void writeJson(const std::string& path, const nlohmann::json& j) {
     if (!f) throw UsageError("failed writing '" + path + "'");
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) throw UsageError("cannot write '" + path + "'");
+}
+
+std::string jsonOutPath(int& i, int argc, char** argv) {
+  const std::string path = needValue(i, argc, argv);
+  if (path == "-") return path;
+  // writeJson writes PATH.tmp and renames it over PATH: that file must be creatable now
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::app);
+    if (!f) throw UsageError(std::string(argv[i - 1]) + ": cannot write '" + path + "'");
+  }
+  std::remove(tmp.c_str());
+  return path;
 }
 
 std::string needValue(int& i, int argc, char** argv) {

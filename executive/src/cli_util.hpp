@@ -13,6 +13,9 @@ namespace chore::cli {
 void writeJson(const std::string& path, const nlohmann::json& j);
 // The value after option argv[i] (advancing i); UsageError when there is none.
 std::string needValue(int& i, int argc, char** argv);
+// The value after --json (advancing i): "-" or a file writeJson() will be able to write (checked
+// now, so that a long run does not end in "cannot write"); UsageError else.
+std::string jsonOutPath(int& i, int argc, char** argv);
 // "1,2.5,-3" as finite numbers; UsageError naming the flag for anything else.
 std::vector<double> parseNumberList(const std::string& flag, const std::string& text);
 

@@ -501,7 +501,7 @@ int cmdInspect(int argc, char** argv) {
     } else if (a == "--html") {
       req.html_path = needValue(i, argc, argv);
     } else if (a == "--json") {
-      json_path = needValue(i, argc, argv);
+      json_path = jsonOutPath(i, argc, argv);
     } else if (a == "--series") {
       req.with_series = true;
     } else if (a == "--mission") {

@@ -147,7 +147,7 @@ int cmdKb(int argc, char** argv) {
     } else if (a == "--kb") {
       kb_path = needValue(i, argc, argv);
     } else if (a == "--json") {
-      json_path = needValue(i, argc, argv);
+      json_path = jsonOutPath(i, argc, argv);
     } else if (cmd.empty() && !a.empty() && a[0] != '-') {
       cmd = a;
     } else {

@@ -102,7 +102,7 @@ int cmdSim(int argc, char** argv) {
     } else if (a.rfind("--set=", 0) == 0) {
       req.sets.push_back(a.substr(6));
     } else if (a == "--json") {
-      json_path = needValue(i, argc, argv);
+      json_path = jsonOutPath(i, argc, argv);
     } else if (a == "--log") {
       req.log_path = needValue(i, argc, argv);
     } else if (a == "--urdf") {
@@ -170,7 +170,7 @@ int cmdModel(int argc, char** argv) {
     } else if (a == "--urdf") {
       urdf = needValue(i, argc, argv);
     } else if (a == "--json") {
-      json_path = needValue(i, argc, argv);
+      json_path = jsonOutPath(i, argc, argv);
     } else {
       throw UsageError("chore model dump: unknown option '" + a + "'");
     }

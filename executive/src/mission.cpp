@@ -2078,7 +2078,7 @@ int cmdRun(int argc, char** argv) {
     } else if (a == "--log") {
       req.log_path = needValue(i, argc, argv);
     } else if (a == "--json") {
-      json_path = needValue(i, argc, argv);
+      json_path = jsonOutPath(i, argc, argv);
     } else if (a == "--kb") {
       req.kb_path = needValue(i, argc, argv);
     } else if (a == "--map") {

@@ -203,7 +203,7 @@ int cmdNode(int argc, char** argv) {
     } else if (a == "--integrator") {
       integrator = parseIntegrator(needValue(i, argc, argv));
     } else if (a == "--json") {
-      json_path = needValue(i, argc, argv);
+      json_path = jsonOutPath(i, argc, argv);
     } else if (which.empty() && !a.empty() && a[0] != '-') {
       which = a;
     } else {
@@ -276,7 +276,7 @@ int cmdServe(int argc, char** argv) {
     } else if (a == "--quiet") {
       quiet = true;
     } else if (a == "--json") {
-      json_path = needValue(i, argc, argv);
+      json_path = jsonOutPath(i, argc, argv);
     } else {
       throw UsageError("chore serve: unknown option '" + a + "' (see chore serve --help)");
     }
@@ -415,7 +415,7 @@ int cmdSend(int argc, char** argv) {
     } else if (a == "--log") {
       log_path = needValue(i, argc, argv);
     } else if (a == "--json") {
-      json_path = needValue(i, argc, argv);
+      json_path = jsonOutPath(i, argc, argv);
     } else if (a == "--quiet") {
       quiet = true;
     } else if (a == "--connect-timeout") {

@@ -165,7 +165,7 @@ int cmdScene(int argc, char** argv) {
     } else if (a == "--png") {
       png = needValue(i, argc, argv);
     } else if (a == "--json") {
-      json_path = needValue(i, argc, argv);
+      json_path = jsonOutPath(i, argc, argv);
     } else {
       throw UsageError("chore scene " + sub + ": unknown option '" + a + "'");
     }
@@ -452,7 +452,7 @@ int planTool(int argc, char** argv, bool place_only) {
     else if (a == "--target") target = needValue(i, argc, argv);
     else if (a == "--map") map_path = needValue(i, argc, argv);
     else if (a == "--kb") kb_path = needValue(i, argc, argv);
-    else if (a == "--json") json_path = needValue(i, argc, argv);
+    else if (a == "--json") json_path = jsonOutPath(i, argc, argv);
     else if (a == "--help" || a == "-h") {
       std::cout << kPlanHelp;
       return 0;
@@ -527,7 +527,7 @@ int cmdPlan(int argc, char** argv) {
     } else if (a == "--kb") {
       kb_path = needValue(i, argc, argv);
     } else if (a == "--json") {
-      json_path = needValue(i, argc, argv);
+      json_path = jsonOutPath(i, argc, argv);
     } else {
       throw UsageError("chore plan base: unknown option '" + a + "'");
     }

@@ -585,7 +585,7 @@ int cmdReplay(int argc, char** argv) {
     } else if (a == "--resimulate") {
       req.resimulate = true;
     } else if (a == "--json") {
-      json_path = needValue(i, argc, argv);
+      json_path = jsonOutPath(i, argc, argv);
     } else if (a == "--quiet") {
       req.progress = false;
     } else if (!a.empty() && a[0] == '-') {
@@ -636,7 +636,7 @@ int cmdDiff(int argc, char** argv) {
       std::cout << kDiffHelp;
       return 0;
     } else if (x == "--json") {
-      json_path = needValue(i, argc, argv);
+      json_path = jsonOutPath(i, argc, argv);
     } else if (!x.empty() && x[0] == '-') {
       throw UsageError("chore diff: unknown option '" + x + "' (see chore diff --help)");
     } else if (a.empty()) {
