@@ -97,12 +97,23 @@ EOF
 "${E[@]}" "$CHORE" send status --lcm "$URL" --connect-timeout 10 >"$WORK/status.out" 2>&1 || fail "chore serve did not answer status after the failed mission"
 grep -q '"idle"' "$WORK/status.out" || fail "status: $(cat "$WORK/status.out")"
 echo "ok: the executive still serves: $(cat "$WORK/status.out")"
+# 4. the same mission id again (chore send repeats its command when the end did not reach it):
+# that mission's end at once, no new mission
+MID=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['mission_id'])" "$WORK/mission.json")
+"${E[@]}" "$CHORE" send "wipe the window" --id "$MID" --lcm "$URL" --json "$WORK/again.json" --connect-timeout 10 >"$WORK/again.out" 2>"$WORK/again.err"
+rc=$?
+[ $rc = 1 ] || fail "the same id again: exit $rc, expected the mission's 1"
+python3 -c "import json,sys; r=json.load(open(sys.argv[1])); assert r['mission_id'] == int(sys.argv[2]) and r['reason'] == 'controller silent', r" "$WORK/again.json" "$MID" ||
+  fail "the same id again: not that mission's end"
+"${E[@]}" "$CHORE" send status --lcm "$URL" --connect-timeout 10 >"$WORK/status2.out" 2>&1 || fail "status after the repeat"
+python3 -c "import json,sys; n=[json.loads(open(f).read().split(' ', 1)[1])['missions_run'] for f in sys.argv[1:]]; assert n[0] == n[1], n" "$WORK/status.out" "$WORK/status2.out" ||
+  fail "the same id again started a mission: $(cat "$WORK/status.out") / $(cat "$WORK/status2.out")"
+echo "ok: the same id again ($MID): that mission's end, exit 1, no new mission"
 kill -INT "$LOGGER"; wait "$LOGGER" 2>/dev/null
 [ -s "$WORK/multiprocess.lcm" ] || fail "lcm-logger recorded nothing"
 echo "ok: lcm-logger recorded $(stat -c %s "$WORK/multiprocess.lcm") bytes"
 # chore inspect reads lcm-logger's log of the multi-process run (its stamps are wall clock; the
 # messages carry sim time)
-MID=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['mission_id'])" "$WORK/mission.json")
 "$CHORE" inspect "$WORK/multiprocess.lcm" --mission "$MID" --html "$WORK/multiprocess.html" --json "$WORK/inspect.json" >"$WORK/inspect.out" 2>&1
 rc=$?
 [ $rc = 0 ] || fail "inspect of lcm-logger's log: exit $rc: $(tail -3 "$WORK/inspect.out")"

@@ -319,6 +319,9 @@ json inspectLog(const InspectRequest& req) {
     if (!r.is(kEventChannel)) continue;
     if (ev.decode(r.data, 0, r.data_len) != r.data_len) continue;
     if (ev.type == "progress" || ev.type == "status" || ev.type == "rejected") continue;
+    // the executive answers a repeated command of an ended mission with its summary again
+    // (chore send --id, or a send whose end was lost): the first one is the mission's
+    if (ev.type == "summary" && missions.count(ev.mission_id) && missions[ev.mission_id].summary.is_object()) continue;
     if (!missions.count(ev.mission_id)) order.push_back(ev.mission_id);
     MissionData& md = missions[ev.mission_id];
     md.id = ev.mission_id;

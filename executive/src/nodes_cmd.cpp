@@ -6,6 +6,7 @@
 #include <csignal>
 #include <cstdio>
 #include <deque>
+#include <map>
 #include <iostream>
 #include <lcm/lcm-cpp.hpp>
 #include <thread>
@@ -241,6 +242,15 @@ struct Server {
   std::deque<chore_msgs::mission_command_t> queue;
   bool busy = false;
   long running_id = 0;
+  // the last missions' final events (summary or rejection), by mission id: chore send repeats its
+  // command when the end did not reach it, and gets that event again
+  std::map<long, std::pair<std::string, json>> ended;
+  std::deque<long> ended_order;
+  void end(long id, const std::string& type, const json& detail) {
+    if (!ended.count(id)) ended_order.push_back(id);
+    ended[id] = {type, detail};
+    while (ended_order.size() > 50) ended.erase(ended_order.front()), ended_order.pop_front();
+  }
   void onCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::mission_command_t c;
     if (c.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) {
@@ -248,6 +258,10 @@ struct Server {
       return;
     }
     const std::string t = normalized(c.text);
+    if (auto it = ended.find(c.mission_id); it != ended.end()) {  // a repeat after the end
+      publishEvent(lcm, c.mission_id, it->second.first, it->second.second);
+      return;
+    }
     if (busy) {  // the running mission answers stop and status itself
       if (c.mission_id == running_id) return;  // chore send repeating its command until answered
       if (t != "stop" && t != "status")
@@ -313,15 +327,21 @@ int cmdServe(int argc, char** argv) {
       try {
         std::fprintf(stderr, "chore serve: mission %ld \"%s\"\n", c.mission_id, c.text.c_str());
         const json r = runMission(req);  // it publishes its "summary" event itself
+        json logged = r;  // as the mission published it: without this machine's wall-clock figures
+        for (const char* k : {"wall_time_s", "real_time_factor", "planning_wall_time_s", "simulation_real_time_factor", "peak_rss_mb"})
+          logged.erase(k);
+        srv.end(c.mission_id, "summary", logged);
         results.push_back({{"mission_id", c.mission_id}, {"command", c.text}, {"success", r["success"]}, {"reason", r["reason"]}});
         if (!quiet) printMissionSummary(stderr, r);
         ++done;
       } catch (const UsageError& e) {
         std::fprintf(stderr, "chore serve: rejected \"%s\": %s\n", c.text.c_str(), e.what());
         publishEvent(*lcm, c.mission_id, "rejected", {{"error", e.what()}, {"exit_code", 2}});
+        srv.end(c.mission_id, "rejected", {{"error", e.what()}, {"exit_code", 2}});
       } catch (const std::exception& e) {
         std::fprintf(stderr, "chore serve: mission \"%s\" failed: %s\n", c.text.c_str(), e.what());
         publishEvent(*lcm, c.mission_id, "rejected", {{"error", e.what()}, {"exit_code", 1}});
+        srv.end(c.mission_id, "rejected", {{"error", e.what()}, {"exit_code", 1}});
       }
       srv.busy = false;
     }
@@ -336,7 +356,7 @@ namespace {
 
 const char* kSendHelp =
     "usage: chore send \"COMMAND\" [--lcm URL] [--seed N] [--log FILE] [--json FILE|-] [--quiet]\n"
-    "                  [--connect-timeout S] [--timeout S]\n"
+    "                  [--connect-timeout S] [--timeout S] [--id N]\n"
     "\n"
     "Submits a household command to a running executive (chore serve) and follows it: phases,\n"
     "detections and decisions as they happen, a progress line, the summary at the end; --json\n"
@@ -344,7 +364,11 @@ const char* kSendHelp =
     "mission, \"status\" asks what runs. --log FILE: where the executive records the mission.\n"
     "The command is sent again every 0.5 s until the executive answers (UDP may drop it or the\n"
     "answer; the executive ignores the repeats), and no answer within --connect-timeout (5 s of\n"
-    "wall time) exits 1. Exit codes are the mission's:\n"
+    "wall time) exits 1. When nothing comes for 3 s while it follows, it sends the command again:\n"
+    "a running mission ignores it, a finished one's end comes again. --id N: the mission's id\n"
+    "(default: one of its own; the summary's mission_id): the same id again follows that mission\n"
+    "if it runs, or prints its end if it ended (the executive keeps its last 50). Exit codes are\n"
+    "the mission's:\n"
     "0 done, 1 failed, 2 bad command. Default URL: udpm://239.255.76.67:7667?ttl=0.\n";
 
 struct Follower {
@@ -352,6 +376,7 @@ struct Follower {
   long id;
   bool quiet, tty;
   bool answered = false, finished = false;
+  Clock::time_point last_heard{};
   int exit_code = 1;
   json result;
   void onEvent(const lcm::ReceiveBuffer* rb, const std::string&) {
@@ -362,6 +387,7 @@ struct Follower {
     const bool mine = e.mission_id == id || (d.is_object() && d.value("for", 0L) == id);
     if (!mine) return;
     answered = true;
+    last_heard = Clock::now();
     if (e.type == "progress") {
       if (!quiet)
         std::fprintf(stderr, "%s[%7.2f s] %-10s %s%s", tty ? "\r" : "", d.value("t", 0.0), d.value("phase", "").c_str(),
@@ -401,6 +427,7 @@ struct Follower {
 int cmdSend(int argc, char** argv) {
   std::string url = kDefaultUrl, text, log_path, json_path;
   double connect_timeout = 5, timeout = 3600;
+  long given_id = 0;
   unsigned seed = 1;
   bool quiet = false;
   for (int i = 2; i < argc; ++i) {
@@ -420,6 +447,8 @@ int cmdSend(int argc, char** argv) {
       quiet = true;
     } else if (a == "--connect-timeout") {
       connect_timeout = number(i, argc, argv, 0.1, 3600);
+    } else if (a == "--id") {
+      given_id = static_cast<long>(number(i, argc, argv, 1, 140737488355327.0));
     } else if (a == "--timeout") {
       timeout = number(i, argc, argv, 1, 1e6);
     } else if (!a.empty() && a[0] == '-') {
@@ -437,7 +466,7 @@ int cmdSend(int argc, char** argv) {
   auto lcm = openLcm(url, "chore send");
   const long id = (static_cast<long>(getpid()) << 24) ^
                   std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
-  Follower f(id & 0x7fffffffffffL, quiet, isatty(STDERR_FILENO) != 0);
+  Follower f(given_id > 0 ? given_id : id & 0x7fffffffffffL, quiet, isatty(STDERR_FILENO) != 0);
   lcm->subscribe(kEventChannel, &Follower::onEvent, &f);
   chore_msgs::mission_command_t c{};
   c.version = chore_msgs::mission_command_t::VERSION;
@@ -459,6 +488,13 @@ int cmdSend(int argc, char** argv) {
     if (!f.answered && el >= next_resend && el <= connect_timeout) {
       lcm->publish(kMissionCommandChannel, &c);
       next_resend += 0.5;
+    }
+    // nothing for 3 s while following (a running mission reports its progress every 0.5 s of sim
+    // time): the end may have been lost; the command again gets it from the executive, which
+    // ignores it while the mission runs
+    if (f.answered && std::chrono::duration<double>(Clock::now() - f.last_heard).count() > 3.0) {
+      lcm->publish(kMissionCommandChannel, &c);
+      f.last_heard = Clock::now();
     }
     if (!f.answered && el > connect_timeout) {
       std::fprintf(stderr, "chore send: no executive answered on %s within %.1f s (is chore serve running?)\n", url.c_str(), connect_timeout);
