@@ -266,6 +266,20 @@ TEST(Mission, SweepTheFloorEndToEnd) {
   // volume check sees a capsule's side: the left arm pressed into the end of the north wall with
   // 196 N (seeds 3 and 6: 407 N) while the plan had it clear; now it brushes it at 31 N
   EXPECT_LT(work_peak, 60.0);
+  // the last stroke ends beside the coffee table's corner, closer than the driving footprint
+  // allows: the stow drive backs out with the broom held as it is, its head's way clear, and
+  // takes the carrying posture there; taken while backing out it swung the broom along the
+  // table's side and onto its top (57 N on the broom)
+  bool held_backout = false;
+  for (const auto& d : j["decisions"])
+    if (d["detail"]["action"] == "back out before driving" && d["phase"] == "stow_tool")
+      held_backout = d["detail"]["posture"] == "held, then the carrying posture";
+  EXPECT_TRUE(held_backout) << j["decisions"].dump();
+  for (const auto& p : j["phases"]) {
+    if (p["name"] == "stow_tool" && p.contains("contact_peaks_N")) {
+      EXPECT_FALSE(p["contact_peaks_N"].contains("tool_right")) << p.dump();
+    }
+  }
   // the retreat lifts the broom off the floor before the drive (it stayed pressed toward the last
   // stroke's reference 5 cm below the floor: 7.1 N, 6.7 cm off its reference)
   for (const auto& p : j["phases"])

@@ -17,6 +17,7 @@
 #include <iostream>
 #include <lcm/lcm-cpp.hpp>
 #include <deque>
+#include <functional>
 #include <map>
 #include <set>
 #include <sstream>
@@ -687,7 +688,9 @@ class Mission {
     const double now = state_.q.size() > 2 ? state_.q[2] : 0.0;
     return now + std::remainder(th - now, 2 * M_PI);
   }
-  void sendDrive(const Vector3d& base_target, double T) {
+  // (posture_override: the upper body's target in q's layout; null: the carrying posture, or
+  // home without a tool)
+  void sendDrive(const Vector3d& base_target, double T, const VectorX* posture_override = nullptr) {
     ControllerConfig c = baseConfig();
     c.cartesian.clear();
     c.tasks.clear();
@@ -698,7 +701,7 @@ class Mission {
     TaskSpec post;
     post.name = "posture", post.type = "joint_impedance", post.level = 2, post.group = "upper";
     post.params = {{"stiffness", 150}, {"damping_ratio", 0.7}};
-    const VectorX& posture = holding_ ? q_carry_ : q_home_;
+    const VectorX& posture = posture_override ? *posture_override : holding_ ? q_carry_ : q_home_;
     for (int k = 3; k < model_.nq; ++k) post.target.push_back(posture[k]);
     TaskSpec d;
     d.name = "joint_damping", d.type = "joint_damping", d.level = 3, d.group = "upper";
@@ -1246,12 +1249,13 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
   // the nearest pose around c (behind it first: 0.15-0.6 m, eight directions, same heading) that
   // gives a plan with it as the request's start or goal (xy); the request is left as it was
   // when none does
-  auto planAround = [&](const Vector3d& c, double* xy, Vector3d* at) {
+  auto planAround = [&](const Vector3d& c, double* xy, Vector3d* at, const std::function<bool(const Vector3d&)>& ok = nullptr) {
     json found;
     for (double dist : {0.15, 0.3, 0.45, 0.6}) {
       for (int k = 0; k < 8 && found.is_null(); ++k) {
         const double ang = c.z() + M_PI + (k % 2 ? 1 : -1) * ((k + 1) / 2) * M_PI / 4;
         *at = Vector3d(c.x() + dist * std::cos(ang), c.y() + dist * std::sin(ang), c.z());
+        if (ok && !ok(*at)) continue;
         xy[0] = at->x(), xy[1] = at->y();
         std::string w;
         found = plan(r, &w);
@@ -1265,15 +1269,44 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
   // strokes check the platform alone), or the arms stand around an obstacle the robot learned
   // where it works (no path out): back out first, straight, to the nearest pose (behind first)
   // from which the planner finds a path.
+  // A floor tool (the broom after its last stroke, lifted 10 cm) backs out held as it is, to the
+  // nearest such pose where the head's straight way (its centre and both ends) keeps 1.5 cm from
+  // the map, and takes the carrying posture there: taken while backing out, seed 1's broom
+  // swung from the last stroke, beside the coffee table's corner, along the table's side and
+  // onto its top (57 N); held while backing out straight behind, it slid along the table's side.
   if (p.is_null() && (why.find("start is in collision") != std::string::npos || why.find("no path") != std::string::npos)) {
     const Vector3d s0 = q0.head<3>();
     Vector3d esc = s0;
-    const json pe = planAround(s0, r.start, &esc);
+    const bool floor_tool = holding_ && rc_.target_class == "floor";
+    const Vector3d tip(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]);
+    const Eigen::Quaterniond q_tip(status_.tcp_pose[0][3], status_.tcp_pose[0][4], status_.tcp_pose[0][5], status_.tcp_pose[0][6]);
+    const Vector3d half = 0.5 * tool_.at("footprint").vec[0] * (q_tip.normalized() * Vector3d::UnitY());
+    auto headClear = [&](const Vector3d& to) {
+      const Vector3d d((to - s0).x(), (to - s0).y(), 0.0);
+      const int n = std::max(1, static_cast<int>(std::ceil(d.norm() / 0.02)));
+      constexpr double m = 0.015;
+      for (int i = 0; i <= n; ++i) {
+        // the margin from 1.5 cm of the way on (the last stroke may end closer: the head moves away)
+        const double mi = d.norm() * i / n >= m ? m : 0.0;
+        for (const Vector3d& c : {Vector3d(tip + d * (double(i) / n)), Vector3d(tip + d * (double(i) / n) + half), Vector3d(tip + d * (double(i) / n) - half)})
+          for (const auto& o : {Vector3d(0, 0, 0), Vector3d(mi, 0, 0), Vector3d(-mi, 0, 0), Vector3d(0, mi, 0), Vector3d(0, -mi, 0)})
+            if (currentMap().columnOccupied(c.x() + o.x(), c.y() + o.y(), std::max(0.0, c.z() - m), c.z() + m)) return false;
+      }
+      return true;
+    };
+    json pe = floor_tool ? planAround(s0, r.start, &esc, headClear) : json();
+    const bool held = !pe.is_null();
+    if (pe.is_null()) pe = planAround(s0, r.start, &esc);
     if (!pe.is_null()) {
       const double T = std::max(1.0, (esc - s0).head<2>().norm() / 0.15);
-      event("decision", {{"action", "back out before driving"}, {"reason", why}, {"to", {esc.x(), esc.y(), esc.z()}}});
-      sendDrive(esc, T);
+      event("decision", {{"action", "back out before driving"}, {"reason", why}, {"to", {esc.x(), esc.y(), esc.z()}},
+                         {"posture", held ? "held, then the carrying posture" : "the carrying posture"}});
+      sendDrive(esc, T, held ? &q0 : nullptr);
       if (!settle(T + 0.5)) return false;
+      if (held) {
+        sendDrive(esc, 0.0);
+        if (!settle(2.0)) return false;
+      }
       p = pe;
     }
   }
