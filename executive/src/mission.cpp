@@ -1280,7 +1280,7 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
     const bool floor_tool = holding_ && rc_.target_class == "floor";
     const Vector3d tip(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]);
     const Eigen::Quaterniond q_tip(status_.tcp_pose[0][3], status_.tcp_pose[0][4], status_.tcp_pose[0][5], status_.tcp_pose[0][6]);
-    const Vector3d half = 0.5 * tool_.at("footprint").vec[0] * (q_tip.normalized() * Vector3d::UnitY());
+    const Vector3d half = floor_tool ? Vector3d(0.5 * tool_.at("footprint").vec[0] * (q_tip.normalized() * Vector3d::UnitY())) : Vector3d::Zero();
     auto headClear = [&](const Vector3d& to) {
       const Vector3d d((to - s0).x(), (to - s0).y(), 0.0);
       const int n = std::max(1, static_cast<int>(std::ceil(d.norm() / 0.02)));
