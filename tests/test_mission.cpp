@@ -266,6 +266,17 @@ TEST(Mission, SweepTheFloorEndToEnd) {
   // volume check sees a capsule's side: the left arm pressed into the end of the north wall with
   // 196 N (seeds 3 and 6: 407 N) while the plan had it clear; now it brushes it at 31 N
   EXPECT_LT(work_peak, 60.0);
+  // the first stroke's base pose lies 0.7 m from the south wall, where the carrying posture's
+  // right elbow meets it (46 N at the end of the drive): the drive stops before it and the work
+  // phase takes the base on, in the working posture
+  bool stopped_before = false;
+  for (const auto& d : j["decisions"]) stopped_before |= d["detail"]["action"] == "stop before the first stroke's pose: the work phase takes the base on";
+  EXPECT_TRUE(stopped_before) << j["decisions"].dump();
+  for (const auto& p : j["phases"]) {
+    if (p["name"] == "drive") {
+      EXPECT_FALSE(p.contains("contact_peaks_N")) << p.dump();
+    }
+  }
   // the last stroke ends beside the coffee table's corner, closer than the driving footprint
   // allows: the stow drive backs out with the broom held as it is, its head's way clear, and
   // takes the carrying posture there; taken while backing out it swung the broom along the

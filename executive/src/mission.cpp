@@ -1350,6 +1350,21 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
     }
     if (drive_stop_pending_) return protectiveStop(name, goal, traj, k, dt_seg, attempt);
   }
+  // A floor tool's first stroke: its base pose is checked with the arm's working posture, not
+  // the carrying one (beside the south wall, the carrying posture's right elbow, turned out to
+  // hold the broom head down, lies 0.6 m to the base's right: 46 N on the wall at the end of the
+  // straight stretch). The drive ends before it, and the work phase takes the base the rest of
+  // the way as it does from stroke to stroke, the arm going over to the working posture with
+  // the tool on its way to the first (lifted) pose.
+  if (staged && holding_ && rc_.target_class == "floor" && name == "drive") {
+    drive_moving_ = false;
+    Vector3d e = qMeas().head<3>() - stage;
+    e.z() = std::remainder(e.z(), 2 * M_PI);
+    event("decision", {{"action", "stop before the first stroke's pose: the work phase takes the base on"},
+                       {"at", {stage.x(), stage.y(), stage.z()}}, {"goal", {goal.x(), goal.y(), goal.z()}}});
+    phaseEnd(true, {{"path_length_m", p["length"]}, {"final_error_m", e.head<2>().norm()}, {"final_heading_error_rad", std::abs(e.z())}, {"stopped_before_goal_m", (goal - stage).head<2>().norm()}});
+    return true;
+  }
   if (staged) {
     const double T = std::max(1.0, (goal - stage).head<2>().norm() / 0.15);
     sendDrive(goal, T);
