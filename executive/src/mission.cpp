@@ -461,7 +461,10 @@ class Mission {
     t.erase(0, t.find_first_not_of(" \t"));
     t.erase(t.find_last_not_of(" \t") + 1);
     if (t == "stop") {
-      if (stop_requested_ && c.mission_id == stop_from_) return;  // chore send repeating it until answered
+      if (stop_requested_ && c.mission_id == stop_from_) {  // chore send repeating it: its answer was lost
+        publishOnly("stop_requested", {{"for", c.mission_id}});
+        return;
+      }
       stop_requested_ = true;
       stop_from_ = c.mission_id;
       event("stop_requested", {{"for", c.mission_id}});
