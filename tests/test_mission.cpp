@@ -272,8 +272,16 @@ TEST(Mission, SweepTheFloorEndToEnd) {
   bool stopped_before = false;
   for (const auto& d : j["decisions"]) stopped_before |= d["detail"]["action"] == "stop before the first stroke's pose: the work phase takes the base on";
   EXPECT_TRUE(stopped_before) << j["decisions"].dump();
+  // and the fetch: facing the tool stand squarely, the hand turning the broom head down swung
+  // the right elbow into the west wall (82 N, every seed); the base now stands turned by the
+  // broom's pickup_turn, backs out to where the planner's footprint (with the turned arm) is free
+  // and drives from there
+  bool fetch_backout = false;
+  for (const auto& d : j["decisions"])
+    fetch_backout |= d["detail"]["action"] == "back out before driving" && d["phase"] == "drive";
+  EXPECT_TRUE(fetch_backout) << j["decisions"].dump();
   for (const auto& p : j["phases"]) {
-    if (p["name"] == "drive") {
+    if (p["name"] == "drive" || p["name"] == "fetch_tool") {
       EXPECT_FALSE(p.contains("contact_peaks_N")) << p.dump();
     }
   }
@@ -286,9 +294,10 @@ TEST(Mission, SweepTheFloorEndToEnd) {
     if (d["detail"]["action"] == "back out before driving" && d["phase"] == "stow_tool")
       held_backout = d["detail"]["posture"] == "held, then the carrying posture";
   EXPECT_TRUE(held_backout) << j["decisions"].dump();
+  // (and the right elbow, on the tool corner's wall at the stow: 24 N before the pickup_turn)
   for (const auto& p : j["phases"]) {
-    if (p["name"] == "stow_tool" && p.contains("contact_peaks_N")) {
-      EXPECT_FALSE(p["contact_peaks_N"].contains("tool_right")) << p.dump();
+    if (p["name"] == "stow_tool") {
+      EXPECT_FALSE(p.contains("contact_peaks_N")) << p.dump();
     }
   }
   // the retreat lifts the broom off the floor before the drive (it stayed pressed toward the last

@@ -28,6 +28,7 @@
 #include "chore/nodes.hpp"
 #include "chore/planner.hpp"
 #include "chore/plant.hpp"
+#include "chore/tool_paths.hpp"
 #include "chore_msgs/contact_sensor_t.hpp"
 #include "chore_msgs/joint_command_t.hpp"
 #include "chore_msgs/mission_command_t.hpp"
@@ -341,7 +342,7 @@ class Mission {
 
  private:
   // where the robot stands to take the tool from its storage: 1.0 m from it toward the middle
-  // of the home, facing it
+  // of the home, facing it (turned by the tool's pickup_turn)
   Vector3d pickupPose() const {
     kb::KnowledgeBase kb(kbp_);
     const std::string storage = tool_.at("storage").str.empty() ? "tool_corner" : tool_.at("storage").str;
@@ -350,7 +351,10 @@ class Mission {
     Eigen::Vector2d dir = (0.5 * (scene.min + scene.max)).head<2>() - p.head<2>();
     dir.normalize();
     const Eigen::Vector2d xy = p.head<2>() + 1.0 * dir;
-    return Vector3d(xy.x(), xy.y(), std::atan2(-dir.y(), -dir.x()));
+    // facing the storage, turned by the tool's pickup_turn (the broom: its turned hand swings the
+    // right elbow out toward the corner's west wall, 82 N facing the stand squarely)
+    const double turn = tool_.params.count("pickup_turn") ? tool_.at("pickup_turn").num : 0.0;
+    return Vector3d(xy.x(), xy.y(), std::atan2(-dir.y(), -dir.x()) + turn);
   }
   // ---- LCM
   // one received message, as LCM would hand it to the subscription of its channel
@@ -840,20 +844,10 @@ class Mission {
   // when the base turns).
   bool carryPose(const Vector3d& base) {
     q_carry_ = q_home_;
-    Vector3d dir = tool_.params.count("carry_direction") ? v3(tool_.at("carry_direction")) : Vector3d::UnitX();
-    if (dir.norm() < 1e-9) dir = Vector3d::UnitX();
-    dir.normalize();
-    Data d(model_);
-    VectorX q = q_home_;
-    q.head<3>().setZero();
-    forwardKinematics(model_, d, q);
-    Eigen::Matrix3d R;
+    const Vector3d dir = tool_.params.count("carry_direction") ? v3(tool_.at("carry_direction")) : Vector3d::UnitX();
+    Eigen::Matrix3d Rc;
     Vector3d p;
-    framePose(model_, d, model_.frameId("right_tcp"), R, p);
-    Vector3d axis = v3(tool_.at("tcp_offset"));
-    axis = axis.norm() > 1e-9 ? Vector3d(R * axis.normalized()) : Vector3d(R.col(0));  // the tool's direction at home
-    if (axis.dot(dir) > std::cos(0.05)) return true;  // the home orientation carries it
-    const Eigen::Matrix3d Rc = Eigen::Quaterniond::FromTwoVectors(axis, dir).toRotationMatrix() * R;
+    if (!planner::carryHandPose(model_, q_home_, v3(tool_.at("tcp_offset")), dir, &Rc, &p)) return true;  // the home orientation carries it
     const Eigen::Matrix3d Rz = Eigen::AngleAxisd(base.z(), Vector3d::UnitZ()).toRotationMatrix();
     const Vector3d pw = Vector3d(base.x(), base.y(), 0) + Rz * p;
     event("decision", {{"action", "turn the hand to grasp and carry the tool"}, {"tool", rc_.tool},
@@ -1262,6 +1256,9 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
         xy[0] = at->x(), xy[1] = at->y();
         std::string w;
         found = plan(r, &w);
+        // a start the planner takes, short of a goal it does not (the goal's own pose is then
+        // staged below)
+        if (found.is_null() && xy == r.start && w.find("goal is in collision") != std::string::npos) found = {{"start_only", true}};
       }
       if (!found.is_null()) break;
     }
@@ -1310,7 +1307,11 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
         sendDrive(esc, 0.0);
         if (!settle(2.0)) return false;
       }
-      p = pe;
+      if (pe.contains("start_only")) {
+        why = "goal is in collision";
+      } else {
+        p = pe;
+      }
     }
   }
   // The goal is closer to the furniture than the driving footprint (arms in the carrying

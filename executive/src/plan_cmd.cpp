@@ -210,7 +210,23 @@ Footprint carryingFootprint(const kb::ResolvedChore& rc, double margin) {
   }
   double head = 0;
   if (rc.params.count("tool.footprint")) head = std::max(rc.params.at("tool.footprint").vec[0], rc.params.at("tool.footprint").vec[1]);
-  return f.carrying(dir, length, head, margin);
+  f.carrying(dir, length, head, margin);
+  // A tool carried along another direction than the hand's at home (a broom, head down): the
+  // executive turns the hand where the home posture has it (carryHandPose), and that swings the
+  // right elbow forward and out, 0.83 m ahead and 0.6 m to the right. The arm's volumes in that
+  // posture (the IK of torso and arm resting at home, as the controller's null space does) join
+  // the footprint, a box around each: without them the planner drove the elbow through the south
+  // wall (101 N) with the base turned at the tool corner.
+  static const Model model = loadUrdf(defaultUrdfPath());
+  ArmIk ik(model, Eigen::Vector3d::Zero());
+  ik.setLeftArmHome(true);
+  const VectorX q0 = ik.home();
+  Eigen::Matrix3d R;
+  Eigen::Vector3d p;
+  if (!carryHandPose(model, q0, Eigen::Vector3d(off[0], off[1], off[2]), dir, &R, &p)) return f;
+  const IkResult r = ik.solve(Eigen::Vector3d::Zero(), p, Eigen::Quaterniond(R), q0);
+  if (r.ok) addVolumeBoxes(f, model, r.q, "right", margin);
+  return f;
 }
 
 json planBaseJson(const BasePlanRequest& req, const MapSpec& map, unsigned seed, double margin,

@@ -437,7 +437,7 @@ void seed(State& st) {
   // limit on z bounds the downward force)
   add("broom", "tool", "broom", "broom with a 40 cm head, 1.1 m from the hand",
       {{"mass", "1.2"}, {"com", "0.6,0,0"}, {"tcp_offset", "1.10,0,0"}, {"tcp_rpy", "0,-0.785398,0"}, {"footprint", "0.40,0.06"}, {"grasp", "both"}, {"storage", "tool_corner"},
-       {"carry_direction", "0,0,-1"}});
+       {"carry_direction", "0,0,-1"}, {"pickup_turn", "0.4"}});
   add("mug_brush", "tool", "brush", "bottle brush for mugs",
       {{"mass", "0.15"}, {"com", "0.08,0,0"}, {"tcp_offset", "0.18,0,0"}, {"footprint", "0.04,0.04"}, {"grasp", "right"}, {"storage", "tool_corner"}});
   // chores, Table 7.1 (tool coordinates x, y, z)

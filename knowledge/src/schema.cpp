@@ -159,6 +159,9 @@ const std::vector<ParamSpec>& schema() {
       {"tool", "carry_direction", V::Vector, 3, "-", mkVec({1, 0, 0}), -1, 1, false, "",
        "where the tool points (from the hand toward its working point) in the base frame when it is grasped "
        "and carried: 1,0,0 forward; a broom stands head down, 0,0,-1"},
+      {"tool", "pickup_turn", V::Number, 0, "rad", mkNum(0), -3.15, 3.15, false, "",
+       "the base's heading where it picks the tool up, turned this much counterclockwise from facing the "
+       "storage: room for the arm as it turns the hand to carry the tool"},
       // ---- targets
       {"target", "position", V::Vector, 3, "m", mkVec({0, 0, 0}), -100, 100, false, "", "position in the home (world)"},
       {"target", "yaw", V::Number, 0, "rad", mkNum(0), -7, 7, false, "", "heading about world z"},

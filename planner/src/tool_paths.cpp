@@ -839,4 +839,34 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
   return pl;
 }
 
+bool carryHandPose(const Model& model, const VectorX& q_home, const Vector3d& tool_offset, const Vector3d& dir_in,
+                   Matrix3d* R, Vector3d* p) {
+  Vector3d dir = dir_in.norm() > 1e-9 ? Vector3d(dir_in.normalized()) : Vector3d::UnitX();
+  VectorX q = q_home;
+  q.head(model.n_base).setZero();
+  Data d(model);
+  forwardKinematics(model, d, q);
+  Matrix3d Rh;
+  framePose(model, d, model.frameId("right_tcp"), Rh, *p);
+  // the tool's direction at home
+  const Vector3d axis = tool_offset.norm() > 1e-9 ? Vector3d(Rh * tool_offset.normalized()) : Vector3d(Rh.col(0));
+  *R = Rh;
+  if (axis.dot(dir) > std::cos(0.05)) return false;
+  *R = Eigen::Quaterniond::FromTwoVectors(axis, dir).toRotationMatrix() * Rh;
+  return true;
+}
+
+void addVolumeBoxes(Footprint& f, const Model& model, const VectorX& q_in, const std::string& part, double m) {
+  VectorX q = q_in;
+  q.head(model.n_base).setZero();
+  Data d(model);
+  forwardKinematics(model, d, q);
+  for (const auto& v : model.volumes) {
+    if (v.body < 0 || model.body_name[v.body].find(part) == std::string::npos) continue;
+    const Vector3d a = d.op[v.body] + d.oR[v.body] * v.a, b = d.op[v.body] + d.oR[v.body] * v.b;
+    const Vector3d lo = a.cwiseMin(b), hi = a.cwiseMax(b);
+    f.boxes.push_back({0.5 * (lo + hi), (hi - lo) + Vector3d::Constant(2 * (v.radius + m))});
+  }
+}
+
 }  // namespace chore::planner

@@ -152,4 +152,16 @@ ToolMotion planToolMotion(const Map& map, const Eigen::Vector3d& from, const Eig
                           const std::function<bool(const Eigen::Vector3d&)>& reachable, unsigned seed,
                           double time_limit = 10.0);
 
+// Carrying a tool: the right hand's pose (base frame, the base at the origin) in which a tool
+// whose working point lies at tool_offset (right TCP frame) points along dir (base frame): the
+// hand where q_home holds it, turned by the smallest rotation. False when q_home's hand points
+// the tool along dir already (within 0.05 rad: nothing to turn).
+bool carryHandPose(const Model& model, const VectorX& q_home, const Eigen::Vector3d& tool_offset, const Eigen::Vector3d& dir,
+                   Eigen::Matrix3d* R, Eigen::Vector3d* p);
+
+// Adds to f a box (base frame, margin m) around each volume of the bodies whose name contains
+// part at configuration q (its base coordinates ignored): an arm held in a posture the
+// footprint's own boxes do not hold.
+void addVolumeBoxes(Footprint& f, const Model& model, const VectorX& q, const std::string& part, double m);
+
 }  // namespace chore::planner
