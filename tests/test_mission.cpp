@@ -264,8 +264,9 @@ TEST(Mission, SweepTheFloorEndToEnd) {
               drive_contacts, work_contacts, work_peak);
   // the plan's IK keeps to the posture the controller holds (the chore's work_posture) and its
   // volume check sees a capsule's side: the left arm pressed into the end of the north wall with
-  // 196 N (seeds 3 and 6: 407 N) while the plan had it clear; now it brushes it at 31 N
-  EXPECT_LT(work_peak, 60.0);
+  // 196 N (seeds 3 and 6: 407 N) while the plan had it clear, then 31 N; the plan now also checks
+  // the body with the work posture's torso (the controller's) beside the IK's: 20 N
+  EXPECT_LT(work_peak, 40.0);
   // the first stroke's base pose lies 0.7 m from the south wall, where the carrying posture's
   // right elbow meets it (46 N at the end of the drive): the drive stops before it and the work
   // phase takes the base on, in the working posture
@@ -285,16 +286,16 @@ TEST(Mission, SweepTheFloorEndToEnd) {
       EXPECT_FALSE(p.contains("contact_peaks_N")) << p.dump();
     }
   }
-  // the last stroke ends beside the coffee table's corner, closer than the driving footprint
-  // allows: the stow drive backs out with the broom held as it is, its head's way clear, and
-  // takes the carrying posture there; taken while backing out it swung the broom along the
-  // table's side and onto its top (57 N on the broom)
+  // the fetch's back-out (above) keeps the posture held until it is out, its head's and the
+  // body's straight way clear (the stow's back-out, where a stroke ends closer to the
+  // furniture than the driving footprint allows, is the same: seed 3 below)
   bool held_backout = false;
   for (const auto& d : j["decisions"])
-    if (d["detail"]["action"] == "back out before driving" && d["phase"] == "stow_tool")
+    if (d["detail"]["action"] == "back out before driving" && d["phase"] == "drive")
       held_backout = d["detail"]["posture"] == "held, then the carrying posture";
   EXPECT_TRUE(held_backout) << j["decisions"].dump();
-  // (and the right elbow, on the tool corner's wall at the stow: 24 N before the pickup_turn)
+  // no contact on the stow drive either (the right elbow on the tool corner's wall: 24 N before
+  // the pickup_turn; an earlier plan's broom on the coffee table: 57 N before the held back-out)
   for (const auto& p : j["phases"]) {
     if (p["name"] == "stow_tool") {
       EXPECT_FALSE(p.contains("contact_peaks_N")) << p.dump();
@@ -313,23 +314,33 @@ TEST(Mission, SweepTheFloorEndToEnd) {
               j["sim_time_s"].get<double>(), j["wall_time_s"].get<double>());
 }
 
-// Seed 7's plan (its OMPL detours differ from the default seed's) came down from a lifted move
-// at 55 cm beside the coffee table with the broom head's centre clear and its end on the table's
-// edge: 22 N there, 10.73 N on the floor's force after it. The planner now checks both ends of
-// the head above 30 cm.
-TEST(Mission, SweepSeed7KeepsTheHeadOffTheCoffeeTable) {
-  const json j = sweep(" --seed 7", "mission_sweep7_kb.sqlite");
+// Seed 3's last stroke ends facing south beside the east wall, the torso twisted over the broom
+// and closer to the wall than the driving footprint allows: the stow drive backs out with the
+// posture held, straight north, where the head's and the body's way is clear (north-east, the way
+// it took while only the head's way was checked, the left elbow met the wall with 77 N), and no
+// body contact on the drives. The plan's checks of the body (the torso as the controller holds
+// it, the base's sideways steps) keep the work contacts low (seeds 4 and 7 had 77 N).
+TEST(Mission, SweepSeed3BacksOutClearOfTheEastWall) {
+  const json j = sweep(" --seed 3", "mission_sweep3_kb.sqlite");
   ASSERT_TRUE(j.contains("success"));
+  EXPECT_TRUE(j["success"].get<bool>());
   EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
   for (const auto& d : j["detections"]) EXPECT_NE(d["type"], "obstacle_sensed") << d.dump();
-  // the body while sweeping (the build before the work posture: the left shoulder on the north
-  // wall at 196 N; now 87 N at most, on the wall's end)
+  bool stow_held = false;
+  for (const auto& d : j["decisions"])
+    if (d["detail"]["action"] == "back out before driving" && d["phase"] == "stow_tool")
+      stow_held = d["detail"]["posture"] == "held, then the carrying posture";
+  EXPECT_TRUE(stow_held) << j["decisions"].dump();
   double work_peak = 0;
-  for (const auto& p : j["phases"])
+  for (const auto& p : j["phases"]) {
     if (p["name"] == "execute" && p.contains("contact_peaks_N"))
       for (const auto& [v, f] : p["contact_peaks_N"].items()) work_peak = std::max(work_peak, f.get<double>());
-  EXPECT_LT(work_peak, 120.0);
-  std::printf("seed 7: coverage %.3f, max contact force %.2f N, body contacts while sweeping up to %.0f N\n",
+    if (p["name"] == "fetch_tool" || p["name"] == "drive" || p["name"] == "stow_tool") {
+      EXPECT_FALSE(p.contains("contact_peaks_N")) << p.dump();
+    }
+  }
+  EXPECT_LT(work_peak, 40.0);
+  std::printf("seed 3: coverage %.3f, max contact force %.2f N, body contacts while sweeping up to %.0f N\n",
               j["coverage"].get<double>(), j["max_contact_force"].get<double>(), work_peak);
 }
 

@@ -1294,7 +1294,22 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
       }
       return true;
     };
-    json pe = floor_tool ? planAround(s0, r.start, &esc, headClear) : json();
+    // and the body, held as it is, keeps clear of the map on that way (seed 3's last stroke ends
+    // facing south by the east wall, the torso twisted: backing out north-east took the left
+    // elbow into the wall, 77 N)
+    std::unique_ptr<planner::VolumeChecker> body;
+    if (floor_tool) body = std::make_unique<planner::VolumeChecker>(model_, currentMap());
+    auto wayClear = [&](const Vector3d& to) {
+      if (!headClear(to)) return false;
+      const int n = std::max(1, static_cast<int>(std::ceil((to - s0).head<2>().norm() / 0.02)));
+      VectorX q = q0;
+      for (int i = 1; i <= n; ++i) {
+        q.head<3>() = s0 + (to - s0) * (double(i) / n);
+        if (!body->free(q)) return false;
+      }
+      return true;
+    };
+    json pe = floor_tool ? planAround(s0, r.start, &esc, wayClear) : json();
     const bool held = !pe.is_null();
     if (pe.is_null()) pe = planAround(s0, r.start, &esc);
     if (!pe.is_null()) {

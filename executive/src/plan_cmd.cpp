@@ -285,6 +285,7 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
   // kitchen placement once the checks saw a capsule's side, and left unchecked it let a placement
   // put the left elbow on a wall: 51 N)
   ik.setLeftArmHome(true);
+  VectorX rest_q;
   {
     // the IK keeps to the chore's working posture in the task's null space, as the controller's
     // joint impedance does: the checks below see the arm where the controller will hold it
@@ -292,13 +293,20 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
     VectorX q = ik.home();
     for (size_t k = 0; k < wp.size(); ++k) q[ik.model().coordId(kb::workPostureJoints()[k])] = wp[k];
     ik.setRest(q);
+    rest_q = q;
   }
+  std::vector<int> torso_coords;
+  for (const char* n : {"torso_1", "torso_2", "torso_3"}) torso_coords.push_back(ik.model().coordId(n));
   // arm and torso against the map, the left arm at home (where the executive holds it)
   VolumeChecker::Options vo;
   const VolumeChecker volumes(ik.model(), m, vo);
   // at the contact poses, the tool hand with the chore's extra clearance
   vo.hand_pad = rc.params.at("path.hand_clearance").num;
   const VolumeChecker volumes_hand(ik.model(), m, vo);
+  // the body without the tool arm (torso, head, the left arm)
+  VolumeChecker::Options vb;
+  vb.right_arm = false;
+  const VolumeChecker volumes_body(ik.model(), m, vb);
   ToolPath tp;
   if (rc.target_class == "window") tp = windowMeander(surf, pp);
   else if (rc.target_class == "floor") {
@@ -310,6 +318,8 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
     VectorX seed = ik.home();
     SelfCollision self(ik.model());
     Data dd(ik.model());
+    ToolPose prev;  // the last accepted pose
+    bool have_prev = false;
     tp = floorStrokes(surf, pp, m, platform, [&](const Eigen::Vector3d& base, const ToolPose& pz) {
       IkResult r = ik.solve(base, pz.contact, pz.q, seed);
       if (!r.ok) r = ik.solve(base, pz.contact, pz.q, ik.home());
@@ -317,7 +327,45 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
       if (pz.in_contact && !volumes_hand.free(r.q)) return false;
       forwardKinematics(ik.model(), dd, r.q);
       if (self.minDistance(dd) < 0.05) return false;
+      // The IK's torso is one the controller may not take: its joint impedance holds the torso
+      // near the work posture while the Cartesian task moves the arm (seeds 1-3, 5, 6: the left
+      // upper arm on the east end of the kitchen wall at a stroke's end, 61 N, with the IK's
+      // torso clear of it). The body (torso, head, left arm) with the work posture's torso is
+      // checked too.
+      {
+        VectorX w = r.q;
+        for (int c : torso_coords) w[c] = rest_q[c];
+        if (!volumes_body.free(w)) return false;
+      }
+      // The base stepping sideways within a stroke (0.25 m from one 2 cm pose to the next, from
+      // behind the lane to beside it) while the head stays on the lane: every 5 cm of the base
+      // on the way, the arm and torso as the IK takes them and the body with the torso held as
+      // it was (the controller's, seed 4: its torso stayed twisted 0.85 rad, the IK's untwisted
+      // to 0.61, and the left elbow went round the end of a kitchen wall in the plan and into
+      // it in the mission, 77 N). Checked at the two poses alone before.
+      if (pz.in_contact && have_prev && prev.in_contact && prev.lane == pz.lane) {
+        const Eigen::Vector3d b0 = prev.base;
+        const double d = (base - b0).head<2>().norm();
+        if (d > 0.05 && d < 0.6) {
+          const int n = static_cast<int>(std::ceil(d / 0.05));
+          VectorX qs = seed;
+          for (int i = 1; i < n; ++i) {
+            const double u = double(i) / n;
+            Eigen::Vector3d b = b0 + u * (base - b0);
+            b.z() = b0.z() + u * std::remainder(base.z() - b0.z(), 2 * M_PI);
+            VectorX held = seed;
+            held.head<3>() = b;
+            if (!volumes_body.free(held)) return false;
+            const IkResult ri = ik.solve(b, prev.contact + u * (pz.contact - prev.contact), pz.q, qs);
+            if (!ri.ok || !volumes.free(ri.q)) return false;
+            qs = ri.q;
+          }
+        }
+      }
       seed = r.q;
+      prev = pz;
+      prev.base = base;
+      have_prev = true;
       return true;
     });
     // the pattern's own base plans (round furniture between strokes) drew seeds from OMPL's

@@ -674,6 +674,7 @@ struct VolumeChecker::Impl {
     for (const auto& v : m.volumes) {
       if (v.body < 0 || m.body_name[v.body] == "base_link") continue;
       if (!o.left_arm && m.body_name[v.body].rfind("left_", 0) == 0 && m.body_name[v.body] != "left_arm_mount") continue;
+      if (!o.right_arm && m.body_name[v.body].rfind("right_", 0) == 0 && m.body_name[v.body] != "right_arm_mount") continue;
       std::shared_ptr<fcl::CollisionGeometry<double>> g;
       const double pad = v.name == "right_hand" || v.name == "right_wrist" ? o.hand_pad : 0.0;
       if (v.type == VolumeType::Sphere)

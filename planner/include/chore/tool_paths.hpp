@@ -105,6 +105,7 @@ class VolumeChecker {
   struct Options {
     double hand_pad = 0.0;  // extra radius of the right hand's and wrist's volumes [m]
     bool left_arm = true;   // false: the left arm's moving volumes are not checked
+    bool right_arm = true;  // false: the right arm's (shoulder to hand) are not checked
   };
   VolumeChecker(const Model& model, const Map& map) : VolumeChecker(model, map, Options{}) {}
   VolumeChecker(const Model& model, const Map& map, const Options& options);
