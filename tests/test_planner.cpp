@@ -630,4 +630,24 @@ TEST(ToolPaths, VolumeCheckSeesACapsuleSideAndTheHandsClearance) {
     EXPECT_TRUE(VolumeChecker(model, near_map, o).free(q)) << "5 mm of clearance around the hand";
   }
   EXPECT_GT(tried, 0);
+  // the body without the tool arm (the floor plan's checks of the torso where the controller
+  // holds it): a post in the right hand fails the full check, passes without the right arm
+  {
+    SceneDescription in_hand = empty;
+    SceneBox h;
+    h.name = "in_hand";
+    h.center = hc;
+    h.size = Eigen::Vector3d(0.02, 0.02, 0.02);
+    in_hand.boxes.push_back(h);
+    const Map in_map = Map::fromScene(in_hand);
+    const VolumeChecker full(model, in_map);
+    EXPECT_FALSE(full.free(q));
+    EXPECT_EQ(full.lastHit(), "right_hand");
+    VolumeChecker::Options o;
+    o.left_arm = false;
+    EXPECT_FALSE(VolumeChecker(model, in_map, o).free(q));
+    o.left_arm = true;
+    o.right_arm = false;
+    EXPECT_TRUE(VolumeChecker(model, in_map, o).free(q));
+  }
 }
