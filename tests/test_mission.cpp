@@ -653,6 +653,22 @@ TEST(Mission, ToolHeldOffTheSurfaceReplacesTheBase) {
   ASSERT_EQ(j["replan_list"].size(), 1u);
   EXPECT_EQ(j["replan_list"][0]["cause"], "contact_lost");
   EXPECT_GT(j["replan_list"][0]["t"].get<double>(), 60.0);
+  // the new placement holds every posture's gravity torques within 85 % of the joints' limits:
+  // the one before it, 1 m beside the window, needed 101 % of torso_2's 230 Nm at its outer
+  // poses; the torso folded onto its end stop in the retreat (posture lost) and the stow drive
+  // dragged the arms and chest along the table (452 N on the chest)
+  const json* replan = nullptr;
+  for (const auto& p : j["phases"])
+    if (p["name"] == "replan") replan = &p;
+  ASSERT_NE(replan, nullptr) << j["phases"].dump();
+  EXPECT_LE((*replan)["placement"]["max_gravity_share"].get<double>(), 0.85);
+  EXPECT_GT((*replan)["placement"]["max_gravity_share"].get<double>(), 0.3);  // computed
+  for (const auto& d : j["detections"]) EXPECT_NE(d["type"], "posture_lost") << d.dump();
+  for (const auto& p : j["phases"]) {
+    if (p["name"] == "retreat" || p["name"] == "stow_tool") {
+      EXPECT_FALSE(p.contains("contact_peaks_N")) << p.dump();
+    }
+  }
   EXPECT_EQ(chore("run \"wipe the window\" --pull-tool-at -1").code, 2);
 }
 

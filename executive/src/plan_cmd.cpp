@@ -466,7 +466,7 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
     contact = pl.poses;
     placement = {{"mode", "fixed base"}, {"success", pl.success}, {"base", poseJson(pl.base)}, {"reason", pl.reason},
                  {"candidates", pl.candidates}, {"reachable", pl.reachable}, {"poses", pl.poses},
-                 {"min_limit_margin", pl.min_limit_margin}, {"max_ik_error", pl.max_pos_err}, {"left_arm_clear", left_arm_clear}};
+                 {"min_limit_margin", pl.min_limit_margin}, {"max_ik_error", pl.max_pos_err}, {"max_gravity_share", pl.max_gravity_share}, {"left_arm_clear", left_arm_clear}};
   }
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   json j = {{"success", success}, {"chore", chore}, {"target", target}, {"pattern", tp.pattern},

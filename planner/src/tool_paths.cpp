@@ -719,6 +719,14 @@ bool VolumeChecker::free(const VectorX& q) const {
   return true;
 }
 
+double gravityShare(const Model& model, Data& data, const VectorX& q) {
+  const VectorX& g = computeGravity(model, data, q);
+  double share = 0;
+  for (int k = model.n_base; k < model.nq; ++k)
+    if (model.effort[k] > 0) share = std::max(share, std::abs(g[k]) / model.effort[k]);
+  return share;
+}
+
 Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& ik, const CollisionChecker& platform,
                     double min_margin, const VolumeChecker* volumes, const std::vector<Eigen::Vector3d>& avoid) {
   Placement pl;
@@ -750,11 +758,12 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
     int ok = 0;
     double margin = INFINITY;
     VectorX seed = ikw.home();
+    Data gd(ikw.model());
     const double n_sub = std::ceil(double(contact.size()) / stride);
     for (size_t k = 0; k < contact.size(); k += stride) {
       const ToolPose& tpz = path.poses[contact[k]];
       const IkResult r = ikw.solve(base, tpz.contact, tpz.q, seed);
-      if (r.ok && r.limit_margin >= min_margin) {
+      if (r.ok && r.limit_margin >= min_margin && gravityShare(ikw.model(), gd, r.q) <= kMaxGravityShare) {
         ++ok;
         seed = r.q;
         margin = std::min(margin, r.limit_margin);
@@ -802,15 +811,19 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
     if (cands[c].score < 1.0) break;
     // verify every contact pose, warm-started along the path
     VectorX seed = ik.home();
+    Data gd(ik.model());
     int ok = 0;
-    double margin = INFINITY, err = 0;
+    double margin = INFINITY, err = 0, share = 0;
     for (int i : contact) {
       const IkResult r = ik.solve(cands[c].base, path.poses[i].contact, path.poses[i].q, seed);
-      if (r.ok && r.limit_margin >= min_margin && (!volumes || volumes->free(r.q))) {
+      if (!r.ok || r.limit_margin < min_margin) continue;
+      const double gs = gravityShare(ik.model(), gd, r.q);
+      if (gs <= kMaxGravityShare && (!volumes || volumes->free(r.q))) {
         ++ok;
         seed = r.q;
         margin = std::min(margin, r.limit_margin);
         err = std::max(err, r.pos_err);
+        share = std::max(share, gs);
       }
     }
     if (ok == pl.poses) {
@@ -820,10 +833,12 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
       pl.reachable = ok;
       pl.min_limit_margin = margin;
       pl.max_pos_err = err;
-      char buf[256];
+      pl.max_gravity_share = share;
+      char buf[300];
       std::snprintf(buf, sizeof buf,
-                    "reaches all %d tool poses with joint-limit margin %.3f rad (max IK error %.1f mm); best of %d candidates, %zu free",
-                    ok, margin, 1000 * err, pl.candidates, cands.size());
+                    "reaches all %d tool poses with joint-limit margin %.3f rad (max IK error %.1f mm), gravity at most %.0f %% "
+                    "of a joint's torque limit; best of %d candidates, %zu free",
+                    ok, margin, 1000 * err, 100 * share, pl.candidates, cands.size());
       pl.reason = pl.reason_prefix + buf;
       return pl;
     }

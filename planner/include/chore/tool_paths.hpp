@@ -125,12 +125,21 @@ struct Placement {
   Eigen::Vector3d base = Eigen::Vector3d::Zero();
   int candidates = 0, reachable = 0, poses = 0;
   double min_limit_margin = 0, max_pos_err = 0;
+  double max_gravity_share = 0;  // largest |g_i(q)| / effort_i over the verified postures
 };
+
+// Static feasibility of a placement's postures: the gravity torque of every joint within this
+// share of its effort limit (the rest is for the motion and the contact force). The torso's
+// 230 Nm (Table 3.2) is what binds: a re-placement 1 m beside the kitchen window needed 101 %
+// of torso_2's for its outer poses, and the torso folded onto its end stop.
+constexpr double kMaxGravityShare = 0.85;
+double gravityShare(const Model& model, Data& data, const VectorX& q);
 
 // Sample base poses in front of the surface (a deterministic grid of stand-off, lateral offset
 // and heading), keep the free ones, score by the fraction of tool poses the IK reaches with
 // joint-limit margin, then verify the best on every pose.
-// With volumes, every verified pose must also leave the arm and torso volumes free.
+// With volumes, every verified pose must also leave the arm and torso volumes free. Every
+// scored and verified posture must hold its gravity torques within kMaxGravityShare.
 // avoid: base poses that failed before (a stalled mission re-places the base): candidates
 // within 0.25 m of one are skipped.
 Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& ik, const CollisionChecker& platform,
