@@ -107,6 +107,29 @@ TEST(Planner, CarryingFootprintHoldsTheTurnedArm) {
   EXPECT_TRUE(CollisionChecker(m, turned).free({at.x() - 0.3 * std::cos(th), at.y() - 0.3 * std::sin(th), th}));
 }
 
+// The placement's static feasibility: the home posture's gravity torques are well within the
+// joints' limits; the torso bent forward (torso_2 at 1.2 rad, torso_3 at 0) with the arms
+// out puts more on torso_2 than its 230 Nm allow.
+TEST(Planner, GravityShareOfAPosture) {
+  const chore::Model model = chore::loadUrdf(chore::defaultUrdfPath());
+  chore::Data d(model);
+  ArmIk ik(model, Eigen::Vector3d::Zero());
+  ik.setLeftArmHome(true);
+  chore::VectorX q = ik.home();
+  const double home_share = gravityShare(model, d, q);
+  EXPECT_GT(home_share, 0.05);
+  EXPECT_LT(home_share, 0.5);
+  q[model.coordId("torso_2")] = 1.2;
+  q[model.coordId("torso_3")] = 0.0;
+  for (const char* j : {"right_arm_2", "left_arm_2"}) q[model.coordId(j)] = 0.0;  // the arms straight
+  const double bent = gravityShare(model, d, q);
+  EXPECT_GT(bent, kMaxGravityShare);
+  const chore::VectorX& g = chore::computeGravity(model, d, q);
+  EXPECT_NEAR(bent, std::abs(g[model.coordId("torso_2")]) / model.effort[model.coordId("torso_2")], 1e-12);
+  std::printf("gravity share: home %.2f, bent forward %.2f (torso_2 %.0f Nm of %.0f)\n", home_share, bent,
+              g[model.coordId("torso_2")], model.effort[model.coordId("torso_2")]);
+}
+
 // FCL agrees with a brute-force voxel test on the boxes it is asked about.
 TEST(Planner, CheckerAgreesWithVoxelBruteForce) {
   const Map& m = home();

@@ -1256,9 +1256,9 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
         xy[0] = at->x(), xy[1] = at->y();
         std::string w;
         found = plan(r, &w);
-        // a start the planner takes, short of a goal it does not (the goal's own pose is then
-        // staged below)
-        if (found.is_null() && xy == r.start && w.find("goal is in collision") != std::string::npos) found = {{"start_only", true}};
+        // searching a start (xy is the request's start): one the planner takes, short of a goal
+        // it does not, will do (the goal's own pose is then staged below)
+        if (found.is_null() && xy == &r.start[0] && w.find("goal is in collision") != std::string::npos) found = {{"start_only", true}};
       }
       if (!found.is_null()) break;
     }
