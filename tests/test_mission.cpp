@@ -672,6 +672,49 @@ TEST(Mission, ToolHeldOffTheSurfaceReplacesTheBase) {
   EXPECT_EQ(chore("run \"wipe the window\" --pull-tool-at -1").code, 2);
 }
 
+// The tool snagged on a stroke (fault injection: 60 N against its way for 6 s, more than the
+// tangential springs give within monitor.hold_error): the streamed path waits at its waypoint
+// while the tool lags, so the tool comes to rest against the snag and the local-minimum watch
+// sees S_1 and E_kin stop falling with the error above tolerance; the base is re-placed and the
+// wipe finishes. With the wait off (monitor.hold_error 0) the reference runs on past the held tool,
+// which is dragged along behind it: no detection, no replan, and the snagged stretch is missed.
+TEST(Mission, SnaggedToolComesToRestAndIsALocalMinimum) {
+  const CmdResult r = chore("run \"wipe the window\" --snag-tool-at 60 --quiet --json -" + kbArg());
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_GE(j["coverage"].get<double>(), 0.95);
+  EXPECT_DOUBLE_EQ(j["snag_tool_at"].get<double>(), 60.0);
+  const json* lm = nullptr;
+  for (const auto& d : j["detections"])
+    if (d["type"] == "local_minimum" && !lm) lm = &d;
+  ASSERT_NE(lm, nullptr) << j["detections"].dump();
+  const double t_lm = (*lm)["t"].get<double>();
+  // within the stall time (2 s) of the tool's coming to rest, and before the snag lets go (66 s)
+  EXPECT_GT(t_lm, 62.0);
+  EXPECT_LT(t_lm, 66.0);
+  EXPECT_GT((*lm)["detail"]["error_m"].get<double>(), 0.04);  // held back further than monitor.hold_error
+  EXPECT_LT((*lm)["detail"]["E_kin"].get<double>(), 0.05);
+  EXPECT_GE((*lm)["detail"]["S"].get<double>(), 0.98 * (*lm)["detail"]["S_at_start"].get<double>());
+  EXPECT_GE(j["path_holds"]["count"].get<int>(), 1);
+  EXPECT_GT(j["path_holds"]["time_s"].get<double>(), 2.0);
+  ASSERT_EQ(j["replan_list"].size(), 1u) << j["replan_list"].dump();
+  EXPECT_EQ(j["replan_list"][0]["cause"], "local_minimum");
+  // the wait off: the tool is dragged along behind the reference, nothing is detected
+  const std::string kb = windowKbWith("mission_nohold_kb.sqlite", "monitor.hold_error", "-0.01", "0");
+  const CmdResult r0 = chore("run \"wipe the window\" --snag-tool-at 60 --quiet --json - --kb " + kb);
+  ASSERT_EQ(r0.code, 0) << r0.err << r0.out;
+  const json j0 = json::parse(r0.out);
+  for (const auto& d : j0["detections"]) EXPECT_NE(d["type"], "local_minimum") << d.dump();
+  EXPECT_EQ(j0["replan_list"].size(), 0u);
+  EXPECT_EQ(j0["path_holds"]["count"].get<int>(), 0);
+  EXPECT_LT(j0["coverage"].get<double>(), j["coverage"].get<double>() - 0.02);
+  std::printf("snag at 60 s: local minimum at %.2f s (error %.3f m), held %.1f s, coverage %.3f; without the wait none, coverage %.3f\n",
+              t_lm, (*lm)["detail"]["error_m"].get<double>(), j["path_holds"]["time_s"].get<double>(), j["coverage"].get<double>(),
+              j0["coverage"].get<double>());
+  EXPECT_EQ(chore("run \"wipe the window\" --snag-tool-at 0").code, 2);
+}
+
 // A coverage gap (contact counted only above 9.8 N, so a fifth of the window is missed on the
 // first pass): the executive wipes the missed poses again, pass by pass, and the coverage rises
 // (the contact-loss reaction raises the stiffness on the way); the force limit holds.

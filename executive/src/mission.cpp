@@ -288,6 +288,7 @@ class Mission {
     auto P = [&](const char* k) { return rc_.params.at(k).num; };
     tol_ = P("monitor.position_tolerance");
     stall_T_ = P("monitor.stall_time");
+    hold_err_ = rc_.params.count("monitor.hold_error") ? P("monitor.hold_error") : 0.0;
     conflict_ratio_ = P("monitor.conflict_ratio");
     force_sat_T_ = P("monitor.force_saturation_time");
     max_retries_ = static_cast<int>(P("monitor.max_retries"));
@@ -935,6 +936,11 @@ class Mission {
   long stop_from_ = 0;  // the command that asked for the stop
   bool stop_requested_ = false, plant_silent_ = false, killed_ = false, pulled_ = false, press_pending_ = false;
   static constexpr double kPullForce = 15, kPullTime = 3;  // [N], [s]: more than the spring's force limit (10 N at the window)
+  // [N], [s]: the tool caught, against the way it goes, harder than the tangential springs hold
+  // within monitor.hold_error (500 and 1000 N/m at the window: 12 and 6 cm)
+  static constexpr double kSnagForce = 60, kSnagTime = 6;
+  bool snagged_ = false;
+  Vector3d seg_dir_ = Vector3d::Zero();  // the streamed reference's direction on the current segment
   double press_scale_ = 1, press_scale_max_ = 4, self_min_ = 0;
   bool self_collided_ = false;
   int press_axis_ = -1;
@@ -972,7 +978,11 @@ class Mission {
   double tol_, stall_T_, conflict_ratio_, force_sat_T_, contact_loss_T_, contact_min_, watchdog_, force_limit_;
   int max_retries_;
   bool monitoring_ = false, in_contact_expected_ = false, stroke_ = false;
-  double last_fn_ = 0;  // the last status's normal contact force [N]
+  double last_fn_ = 0;   // the last status's normal contact force [N]
+  int holds_ = 0;          // streamed waypoints the path waited at
+  double hold_time_ = 0;   // and the time it waited [s]
+  double last_err_ = 0;  // the last status's tracking error of the tool (tangential on a surface) [m]
+  double hold_err_ = 0;  // monitor.hold_error
   double stall_since_ = -1, conflict_since_ = -1, no_contact_since_ = -1, over_force_since_ = -1;
   double S_at_stall_start_ = 0, stall_S_min_ = INFINITY;
   std::string stall_cause_;  // the detection that stopped the last Cartesian phase
@@ -1013,6 +1023,20 @@ void Mission::step() {
     ++published_, lcm_.publish(channels::kDisturbance, &dm);
     sent();
     event("fault_injected", {{"what", "the tool pulled off its surface"}, {"force_N", kPullForce}, {"for_s", kPullTime}});
+  }
+  if (req_.snag_tool_at > 0 && !snagged_ && t_ >= req_.snag_tool_at && stroke_ && seg_dir_.norm() > 0.5 && (plant_ || req_.replay)) {
+    // fault injection: the tool catches on something on a stroke (a force against its way)
+    snagged_ = true;
+    chore_msgs::plant_disturbance_t dm{};
+    dm.version = chore_msgs::plant_disturbance_t::VERSION;
+    dm.utime = now_us_;
+    dm.link = "right_tcp";
+    for (int i = 0; i < 3; ++i) dm.force[i] = -kSnagForce * seg_dir_[i];
+    dm.duration = kSnagTime;
+    ++published_, lcm_.publish(channels::kDisturbance, &dm);
+    sent();
+    event("fault_injected", {{"what", "the tool snagged on its stroke"}, {"force_N", kSnagForce}, {"for_s", kSnagTime},
+                             {"against", {seg_dir_.x(), seg_dir_.y(), seg_dir_.z()}}});
   }
   if (req_.replay) {  // the recorded messages of this cycle, on the in-process clock
     now_us_ = std::llround(t_ * 1e6);
@@ -1082,6 +1106,7 @@ void Mission::monitor() {
   const Vector3d f_w = q_tcp.normalized() * Vector3d(s.wrench_estimate[0][0], s.wrench_estimate[0][1], s.wrench_estimate[0][2]);
   const double fn = f_w.dot(n_here);
   last_fn_ = fn;
+  last_err_ = err;
   if (fn > max_force_) max_force_ = fn, max_force_t_ = t - t_start_, max_force_phase_ = phase_name_;
   // the Cartesian task's level
   int lvl = 0;
@@ -1436,8 +1461,24 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
     in_contact_expected_ = wps[k].in_contact && (name == "execute" || name == "rewipe");
     stroke_ = in_contact_expected_ && (k == start ? last_fn_ >= contact_min_ : wps[k - 1].in_contact);
     // the first segment from rest (quintic), then a streamed path at constant velocity
+    seg_dir_ = k > start ? Vector3d(wps[k].ref - wps[k - 1].ref) : Vector3d::Zero();
+    seg_dir_ = seg_dir_.norm() > 1e-6 ? Vector3d(seg_dir_.normalized()) : Vector3d::Zero();
     sendWork(wps[k].ref, wps[k].q, seg, wps[k].base, seg, k > start && !wps[k].rest);
     if (!settle(seg)) return false;
+    // the streamed path waits while the tool lags its reference (held back by something): the
+    // reference does not run on past a blocked tool, which comes to rest against what holds it,
+    // and the local-minimum watch (error above tolerance, S and E_kin not falling) sees it; the
+    // wait ends when the tool catches up (below tolerance), on a detection, or after the stall
+    // time and 2 s more
+    if (hold_err_ > 0 && k > start && last_err_ > hold_err_ && !stalled_) {
+      const double t0 = t_, e0 = last_err_;
+      while (last_err_ > tol_ && !stalled_ && t_ - t0 < stall_T_ + 2.0)
+        if (!settle(0.01)) return false;
+      ++holds_;
+      hold_time_ += t_ - t0;
+      if (t_ - t0 > 0.5)
+        event("path_hold", {{"waypoint", k}, {"error_m", e0}, {"for_s", t_ - t0}, {"stalled", stalled_}});
+    }
     if (name == "execute" || name == "rewipe") {
       char buf[64];
       std::snprintf(buf, sizeof buf, " | path %3.0f %%", 100.0 * (k + 1) / wps.size());
@@ -1850,6 +1891,8 @@ json Mission::run() {
   out["contact_force_min"] = contact_min_;
   out["kill_controller_at"] = req_.kill_controller_at;
   out["pull_tool_at"] = req_.pull_tool_at;
+  out["snag_tool_at"] = req_.snag_tool_at;
+  out["path_holds"] = {{"count", holds_}, {"time_s", hold_time_}};
   if (plant_ || req_.replay) out["plant_integrator"] = req_.integrator;
   out["kb"] = kbp_;
   out["map"] = req_.map_path;
@@ -1884,7 +1927,7 @@ namespace {
 const char* kRunHelp =
     "usage: chore run \"COMMAND\" [--seed N] [--log FILE] [--json FILE|-] [--kb FILE] [--map FILE]\n"
     "                 [--scene-variant blocked] [--quiet] [--kill-controller-at S] [--pull-tool-at S]\n"
-    "                 [--integrator heun|rk4]\n"
+    "                 [--snag-tool-at S] [--integrator heun|rk4]\n"
     "\n"
     "Runs a whole mission in one process on the embedded defaults: in-process LCM (memq://), the\n"
     "SQLite knowledge base, the built-in home, the simulated robot. COMMAND is a household phrase:\n"
@@ -1897,6 +1940,8 @@ const char* kRunHelp =
     "at sim time S (fault injection: the executive must report \"controller silent\").\n"
     "--pull-tool-at S pulls the tool off its surface at sim time S, 15 N for 3 s (fault injection:\n"
     "contact lost, the stiffness raised to its bound, then the base re-placed).\n"
+    "--snag-tool-at S: from sim time S, the tool's next stroke catches, 60 N against its way for\n"
+    "6 s (fault injection: the path waits for the lagging tool, a local minimum, the base re-placed).\n"
     "--integrator: the simulated robot's integration method, Heun's (default, two dynamics\n"
     "evaluations a step) or classic RK4 (four; the reference the default was checked against).\n"
     "Exit: 0 done, 1 mission failed (with the reason), 2 bad command or input.\n";
@@ -2159,6 +2204,11 @@ int cmdRun(int argc, char** argv) {
       char* end = nullptr;
       req.pull_tool_at = std::strtod(v.c_str(), &end);
       if (v.empty() || *end != '\0' || !(req.pull_tool_at > 0)) throw UsageError("--pull-tool-at: expects a time > 0 [s]");
+    } else if (a == "--snag-tool-at") {
+      const std::string v = needValue(i, argc, argv);
+      char* end = nullptr;
+      req.snag_tool_at = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0' || !(req.snag_tool_at > 0)) throw UsageError("--snag-tool-at: expects a time > 0 [s]");
     } else if (a == "--integrator") {
       req.integrator = needValue(i, argc, argv);
       parseIntegrator(req.integrator);

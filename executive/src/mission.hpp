@@ -53,6 +53,7 @@ struct MissionRequest {
   double time_limit = 900;  // sim seconds
   double kill_controller_at = 0;  // > 0: fault injection, the controller node stops then [s]
   double pull_tool_at = 0;        // > 0: fault injection, the tool pulled off its surface then (15 N, 3 s) [s]
+  double snag_tool_at = 0;        // > 0: fault injection, the tool snagged on a stroke from then on (60 N against its way, 6 s) [s]
   std::string integrator = "heun";  // the in-process plant's: "heun" or "rk4" (missionPlantParams)
   // null: everything in this process on memq://. Else the executive alone on this LCM; the
   // plant, controller and planner are other processes (chore node ...), the plant sets the clock.

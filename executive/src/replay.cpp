@@ -392,6 +392,7 @@ json replayLog(const ReplayRequest& req) {
   mr.variant = s.value("variant", "");
   mr.kill_controller_at = s.value("kill_controller_at", 0.0);
   mr.pull_tool_at = s.value("pull_tool_at", 0.0);
+  mr.snag_tool_at = s.value("snag_tool_at", 0.0);
   mr.integrator = s.value("plant_integrator", "rk4");  // logs from before the choice: RK4
   parseIntegrator(mr.integrator);
   std::string kb = req.kb_path;

@@ -223,6 +223,8 @@ const std::vector<ParamSpec>& schema() {
       {"chore", "monitor.position_tolerance", V::Number, 0, "m", mkNum(0.02), 0, 1, false, "", "converged below this"},
       {"chore", "monitor.stall_time", V::Number, 0, "s", mkNum(2), 0.01, 600, false, "",
        "T: local minimum when the error stays above tolerance while S_i and E_kin stop falling"},
+      {"chore", "monitor.hold_error", V::Number, 0, "m", mkNum(0.04), 0, 1, false, "",
+       "a streamed path waits at its waypoint while the tool lags it by more than this (0: never), so that a blocked tool comes to rest and the local-minimum watch sees it"},
       {"chore", "monitor.conflict_ratio", V::Number, 0, "-", mkNum(0.2), 0, 1, false, "",
        "a level is starved when r_i = |tau_i^p| / |tau_i| stays below this for T"},
       {"chore", "monitor.force_saturation_time", V::Number, 0, "s", mkNum(3), 0.01, 600, false, "",
