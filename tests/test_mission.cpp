@@ -107,6 +107,10 @@ TEST(Mission, WipeTheWindowEndToEnd) {
   // the normal contact force within 10 N + 5 % (the wrist sensor's force along the window's
   // normal, sampled at the status rate), no self-collision
   EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
+  EXPECT_TRUE(j["force_limit_kept"].get<bool>());  // the summary's own check of the same bound
+  char line[96];
+  std::snprintf(line, sizeof line, "max contact force %.2f N (limit 10 N + 5 %%: kept)", j["max_contact_force"].get<double>());
+  EXPECT_NE(r.err.find(line), std::string::npos) << r.err;
   EXPECT_GT(j["max_contact_force"].get<double>(), 9.0);  // it did press
   ASSERT_TRUE(j["d_min_self"].is_number());
   EXPECT_GT(j["d_min_self"].get<double>(), 0.0);
@@ -198,6 +202,7 @@ json windowDone(const std::string& args) {
   EXPECT_TRUE(j.value("success", false));
   EXPECT_GE(j.value("coverage", 0.0), 0.95);
   EXPECT_LE(j.value("max_contact_force", 1e9), 10.5);
+  EXPECT_TRUE(j.value("force_limit_kept", false));
   return j;
 }
 
@@ -236,6 +241,7 @@ TEST(Mission, SweepTheFloorEndToEnd) {
   // wall gave 35 N before, then the base's sideways steps at full speed and the touch-downs
   // 11.3 N (the planner now slows the base into its corners and the reference through the floor)
   EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
+  EXPECT_TRUE(j["force_limit_kept"].get<bool>());  // the summary's own check of the same bound
   ASSERT_TRUE(j["d_min_self"].is_number());
   EXPECT_GT(j["d_min_self"].get<double>(), 0.0);  // no self-collision over the mission
   std::vector<std::string> names;
@@ -325,6 +331,7 @@ TEST(Mission, SweepSeed3BacksOutClearOfTheEastWall) {
   ASSERT_TRUE(j.contains("success"));
   EXPECT_TRUE(j["success"].get<bool>());
   EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
+  EXPECT_TRUE(j["force_limit_kept"].get<bool>());  // the summary's own check of the same bound
   for (const auto& d : j["detections"]) EXPECT_NE(d["type"], "obstacle_sensed") << d.dump();
   bool stow_held = false;
   for (const auto& d : j["decisions"])
@@ -354,6 +361,7 @@ TEST(Mission, CleanTheMugEndToEnd) {
   EXPECT_GE(j["coverage_of_planned"].get<double>(), 0.95);
   EXPECT_GT(j["max_contact_force"].get<double>(), 1.0);  // it did touch the wall
   EXPECT_LE(j["max_contact_force"].get<double>(), 21.0);
+  EXPECT_TRUE(j["force_limit_kept"].get<bool>());  // the summary's own check of the same bound
   // the brush goes into the mug from its pre-contact pose above it: no contact is expected on
   // that first segment (it was: a contact_lost 0.5 s in, which doubled the stiffness)
   for (const auto& d : j["detections"]) {
@@ -386,6 +394,7 @@ TEST(Mission, OutcomesDoNotDependOnThePlannerSeed) {
   const json j = json::parse(r.out);
   EXPECT_GE(j["coverage"].get<double>(), 0.95);
   EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
+  EXPECT_TRUE(j["force_limit_kept"].get<bool>());  // the summary's own check of the same bound
   ASSERT_TRUE(j["d_min_self"].is_number());
   EXPECT_GT(j["d_min_self"].get<double>(), 0.0);
   EXPECT_EQ(j["replans"].get<int>(), 0);

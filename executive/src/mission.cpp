@@ -1875,6 +1875,8 @@ json Mission::run() {
   out["max_contact_force"] = max_force_;
   out["max_contact_force_at"] = {{"t", max_force_t_}, {"phase", max_force_phase_}};
   out["force_limit"] = std::isfinite(force_limit_) ? json(force_limit_) : json(nullptr);
+  // the bound: the normal contact force within the chore's limit + 5 %
+  out["force_limit_kept"] = std::isfinite(force_limit_) ? json(max_force_ <= 1.05 * force_limit_) : json(nullptr);
   out["d_min_self"] = std::isfinite(d_min_self_) ? json(d_min_self_) : json(nullptr);  // over the mission [m]
   const double sim = t_ - t_start_;
   out["sim_time_s"] = sim;
@@ -1970,8 +1972,14 @@ void printMissionSummary(FILE* out, const json& r) {
   }
   for (const auto& d : r["detections"])
     std::fprintf(out, "    detection at %7.2f s: %s %s\n", d["t"].get<double>(), d["type"].get<std::string>().c_str(), d["detail"].dump().c_str());
-  std::fprintf(out, "  coverage %.1f %%, max contact force %.2f N, sim time %.1f s, wall time %.1f s (%.0fx real time)%s\n",
-              100 * r["coverage"].get<double>(), r["max_contact_force"].get<double>(), r["sim_time_s"].get<double>(),
+  std::string limit;
+  if (r.contains("force_limit") && r["force_limit"].is_number() && r.contains("force_limit_kept") && r["force_limit_kept"].is_boolean()) {
+    char buf[80];
+    std::snprintf(buf, sizeof buf, " (limit %g N + 5 %%: %s)", r["force_limit"].get<double>(), r["force_limit_kept"].get<bool>() ? "kept" : "EXCEEDED");
+    limit = buf;
+  }
+  std::fprintf(out, "  coverage %.1f %%, max contact force %.2f N%s, sim time %.1f s, wall time %.1f s (%.0fx real time)%s\n",
+              100 * r["coverage"].get<double>(), r["max_contact_force"].get<double>(), limit.c_str(), r["sim_time_s"].get<double>(),
               r["wall_time_s"].get<double>(), r["real_time_factor"].get<double>(),
               r.contains("plant_integrator") ? (", plant " + r["plant_integrator"].get<std::string>()).c_str() : "");
 }
