@@ -6,15 +6,22 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
+#include <string>
 
 #include <lcm/lcm-cpp.hpp>
 #include <nlohmann/json.hpp>
 
+#include "chore_msgs/contact_sensor_t.hpp"
 #include "chore_msgs/controller_config_t.hpp"
 #include "chore_msgs/controller_status_t.hpp"
+#include "chore_msgs/joint_command_t.hpp"
+#include "chore_msgs/mission_command_t.hpp"
 #include "chore_msgs/mission_event_t.hpp"
 #include "chore_msgs/plan_request_t.hpp"
-#include "chore_msgs/contact_sensor_t.hpp"
+#include "chore_msgs/plan_response_t.hpp"
+#include "chore_msgs/plant_disturbance_t.hpp"
+#include "chore_msgs/plant_tool_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
 #include "test_util.hpp"
 
@@ -41,6 +48,43 @@ std::string windowKbWith(const std::string& file, const std::string& key, const 
   EXPECT_EQ(chore("kb --kb " + kb + " set wipe_window." + key + " " + bad).code, 2) << key << " " << bad;
   EXPECT_EQ(chore("kb --kb " + kb + " set wipe_window." + key + " " + value).code, 0) << key << " " << value;
   return kb;
+}
+
+// Every message of an LCM log decoded with the generated type of its channel: how many there
+// were per channel; a message that does not decode to its full length, or a channel no type is
+// known for, is a failure.
+template <class T>
+bool decodesWhole(const lcm::LogEvent* e) {
+  T m;
+  return m.decode(e->data, 0, e->datalen) == e->datalen;
+}
+std::map<std::string, long> decodeEveryMessage(const std::string& path) {
+  using Decoder = bool (*)(const lcm::LogEvent*);
+  const std::map<std::string, Decoder> types = {
+      {"CHORE_ROBOT_STATE", &decodesWhole<chore_msgs::robot_state_t>},
+      {"CHORE_JOINT_COMMAND", &decodesWhole<chore_msgs::joint_command_t>},
+      {"CHORE_CONTROLLER_CONFIG", &decodesWhole<chore_msgs::controller_config_t>},
+      {"CHORE_CONTROLLER_STATUS", &decodesWhole<chore_msgs::controller_status_t>},
+      {"CHORE_PLANT_CONTACTS", &decodesWhole<chore_msgs::contact_sensor_t>},
+      {"CHORE_PLANT_TOOL", &decodesWhole<chore_msgs::plant_tool_t>},
+      {"CHORE_PLANT_DISTURBANCE", &decodesWhole<chore_msgs::plant_disturbance_t>},
+      {"CHORE_PLAN_REQUEST", &decodesWhole<chore_msgs::plan_request_t>},
+      {"CHORE_PLAN_RESPONSE", &decodesWhole<chore_msgs::plan_response_t>},
+      {"CHORE_MISSION_EVENT", &decodesWhole<chore_msgs::mission_event_t>},
+      {"CHORE_MISSION_COMMAND", &decodesWhole<chore_msgs::mission_command_t>},
+  };
+  std::map<std::string, long> n;
+  lcm::LogFile f(path, "r");
+  EXPECT_TRUE(f.good()) << path;
+  if (!f.good()) return n;
+  for (const lcm::LogEvent* e = f.readNextEvent(); e; e = f.readNextEvent()) {
+    const auto it = types.find(e->channel);
+    EXPECT_NE(it, types.end()) << "no type for channel " << e->channel;
+    if (it == types.end()) continue;
+    EXPECT_TRUE(it->second(e)) << e->channel << " message " << e->eventnum << " does not decode";
+    ++n[e->channel];
+  }
+  return n;
 }
 
 }  // namespace
@@ -171,6 +215,37 @@ TEST(Mission, WipeTheWindowEndToEnd) {
   EXPECT_GT(statuses, 5000);
   EXPECT_GE(events, 14);  // start and end of every phase at least
   EXPECT_NEAR(last * 1e-6, j["sim_time_s"].get<double>(), 0.01);
+  // every message of every channel decodes with its generated type
+  const std::map<std::string, long> n = decodeEveryMessage(log);
+  EXPECT_EQ(n.count("CHORE_PLAN_RESPONSE"), 1u);
+  EXPECT_EQ(n.count("CHORE_JOINT_COMMAND"), 1u);
+  EXPECT_EQ(n.count("CHORE_CONTROLLER_CONFIG"), 1u);
+  // the log plays with lcm-logplayer: played onto LCM's file provider (a log written by LCM
+  // itself, no network), every message comes out as recorded, in order, and decodes
+  const std::string played = std::string(CHORE_TEST_TMP) + "/mission_window_played.lcmlog";
+  std::remove(played.c_str());
+  const CmdResult lp = sh("lcm-logplayer --speed 100000 --lcm-url 'file://" + played + "?mode=w' " + log);
+  ASSERT_EQ(lp.code, 0) << lp.err << lp.out;
+  {
+    lcm::LogFile a(log, "r"), b(played, "r");
+    ASSERT_TRUE(a.good() && b.good());
+    long same = 0, differ = 0;
+    const lcm::LogEvent* ea = a.readNextEvent();
+    const lcm::LogEvent* eb = b.readNextEvent();
+    for (; ea && eb; ea = a.readNextEvent(), eb = b.readNextEvent()) {
+      const bool eq = ea->channel == eb->channel && ea->datalen == eb->datalen && std::equal(static_cast<const char*>(ea->data),
+                                                                                            static_cast<const char*>(ea->data) + ea->datalen,
+                                                                                            static_cast<const char*>(eb->data));
+      (eq ? same : differ) += 1;
+    }
+    EXPECT_EQ(ea, nullptr);  // both ended together
+    EXPECT_EQ(eb, nullptr);
+    EXPECT_EQ(differ, 0);
+    EXPECT_GT(same, 100000);
+    std::printf("lcm-logplayer played %ld messages as recorded\n", same);
+  }
+  EXPECT_EQ(decodeEveryMessage(played), n);
+  std::remove(played.c_str());
   std::remove(log.c_str());  // about 120 MB
 }
 
