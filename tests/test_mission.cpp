@@ -564,7 +564,9 @@ TEST(Mission, ControllerSilentIsDetectedWithinTheWatchdog) {
 // torso and presses the chest into the kitchen table (peaks 1398 N and 547 N, posture lost). With
 // the stop at 100 N the drive holds, backs off, learns the chair and plans the rest around it.
 TEST(Mission, ProtectiveStopBacksOffAndPlansTheDriveAroundTheObject) {
+  // the drive-in's contacts with the chair not remembered: the stow drive meets it again
   const std::string kb = windowKbWith("mission_stop_kb.sqlite", "monitor.drive_force_max", "-5", "100");
+  ASSERT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.remember_drive_contacts 0").code, 0);
   const CmdResult r = chore("run \"wipe the window\" --scene-variant blocked --seed 7 --quiet --json - --kb " + kb);
   ASSERT_EQ(r.code, 0) << r.err << r.out;
   const json j = json::parse(r.out);
@@ -607,14 +609,17 @@ TEST(Mission, ProtectiveStopBacksOffAndPlansTheDriveAroundTheObject) {
 
 // The posture's protective stop (monitor.drive_posture_stop, 0.1 s by default): a joint held at
 // its end stop while an object the map does not hold presses the body stops the drive. Seed 7
-// of the blocked variant, force stop off: with it off the stow drive drags the left arm along the
-// chair and presses the chest into the table (peaks above 1000 N); on, the drive stops once the
-// torso is forced to its end stop, backs off, learns the chair and plans the rest around it.
+// of the blocked variant, force stop off, the drive-in's contacts with the chair not remembered
+// (monitor.remember_drive_contacts 0): with the posture stop off the stow drive drags the left
+// arm along the chair and presses the chest into the table (peaks above 1000 N); on, the drive
+// stops once the torso is forced to its end stop, backs off, learns the chair and plans the rest
+// around it.
 TEST(Mission, PostureStopEndsTheDragAlongAnUnknownObject) {
   double peak[2] = {0, 0};
   for (int on = 0; on < 2; ++on) {
     const std::string kb = windowKbWith(on ? "mission_posture_on.sqlite" : "mission_posture_off.sqlite", "monitor.drive_posture_stop", "-1",
                                         on ? "0.1" : "0");
+    ASSERT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.remember_drive_contacts 0").code, 0);
     const CmdResult r = chore("run \"wipe the window\" --scene-variant blocked --seed 7 --quiet --json - --kb " + kb);
     ASSERT_EQ(r.code, 0) << r.err << r.out;
     const json j = json::parse(r.out);
@@ -639,6 +644,39 @@ TEST(Mission, PostureStopEndsTheDragAlongAnUnknownObject) {
   std::printf("stow drive's largest contact: %.0f N without the posture stop, %.0f N with it\n", peak[0], peak[1]);
   EXPECT_GT(peak[0], 1000.0);
   EXPECT_LT(peak[1], 600.0);
+}
+
+// A drive remembers the objects the map does not hold that pressed the body (the default,
+// monitor.remember_drive_contacts 1): the blocked variant's seed 7 meets the unmapped chair on
+// the drive-in (75 N on the right arm) and its wipe never touches it, so no stall learns it; the
+// stow drive then goes round it (no contact, no protective stop), where without the memory it
+// drags the left arm along the chair until the posture stop ends the drive (the test above).
+TEST(Mission, LaterDrivesGoRoundWhatADriveMet) {
+  const CmdResult r = chore("run \"wipe the window\" --scene-variant blocked --seed 7 --quiet --json -" + kbArg());
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_GE(j["coverage"].get<double>(), 0.95);
+  int met = 0;
+  for (const auto& d : j["decisions"])
+    if (d["detail"]["action"] == "keep later drives off the objects this drive met") {
+      EXPECT_EQ(d["phase"], "drive");
+      met += d["detail"]["obstacles"].get<int>();
+    }
+  EXPECT_GE(met, 1) << j["decisions"].dump();
+  bool drive_in_contact = false;
+  for (const auto& d : j["detections"]) {
+    EXPECT_NE(d["type"], "drive_posture_forced") << d.dump();
+    EXPECT_NE(d["type"], "posture_lost") << d.dump();
+    drive_in_contact |= d["type"] == "drive_contact" && d["phase"] == "drive" && !d["detail"]["mapped"].get<bool>();
+  }
+  EXPECT_TRUE(drive_in_contact);  // the scenario: the drive-in did meet the chair
+  EXPECT_EQ(j["replan_list"].size(), 0u) << j["replan_list"].dump();
+  for (const auto& p : j["phases"]) {
+    if (p["name"] == "stow_tool") {
+      EXPECT_FALSE(p.contains("contact_peaks_N")) << p.dump();
+    }
+  }
 }
 
 // Self-collision: the closest pair of the robot's volumes (the controller's status) nearer than

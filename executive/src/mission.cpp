@@ -298,6 +298,7 @@ class Mission {
     self_min_ = rc_.params.count("monitor.self_collision_min") ? P("monitor.self_collision_min") : 0.0;
     drive_force_max_ = rc_.params.count("monitor.drive_force_max") ? P("monitor.drive_force_max") : 0.0;
     drive_posture_stop_ = rc_.params.count("monitor.drive_posture_stop") ? P("monitor.drive_posture_stop") : 0.0;
+    remember_drive_contacts_ = !rc_.params.count("monitor.remember_drive_contacts") || P("monitor.remember_drive_contacts") > 0.5;
     // the force-limited translational axis of the tool frame (Table 7.1: window x, floor z)
     for (int i = 0; i < 3 && press_axis_ < 0; ++i)
       if (std::isfinite(rc_.params.at("cartesian.force_limit.upper").vec[i]) || std::isfinite(rc_.params.at("cartesian.force_limit.lower").vec[i]))
@@ -541,6 +542,11 @@ class Mission {
       }
       // the latest unknown object pressing the body, for the posture's protective stop
       if (driving && !mapped && f.norm() > 10.0) {
+        if (drive_unmapped_.size() < 30) {
+          bool dup = false;
+          for (const auto& o : drive_unmapped_) dup |= (o - obj).cwiseAbs().maxCoeff() < 0.1;
+          if (!dup) drive_unmapped_.push_back(obj);
+        }
         unmapped_t_ = c.utime * 1e-6;
         unmapped_detail_ = {{"volume", c.volume[k]}, {"force_N", f.norm()}, {"at", {p.x(), p.y(), p.z()}}};
       }
@@ -592,6 +598,25 @@ class Mission {
     if (added > 0) map_cache_.reset();  // the planner hears of them with every request (obstacles)
     return added;
   }
+  // the unmapped objects a drive met (drive_unmapped_) as boxes for the base planner's map
+  int learnDriveContacts() {
+    int added = 0;
+    if (!remember_drive_contacts_) drive_unmapped_.clear();
+    for (const Vector3d& p : drive_unmapped_) {
+      bool dup = false;
+      for (const auto* list : {&learned_, &drive_learned_})
+        for (const auto& b : *list) dup |= (b.center - p).cwiseAbs().maxCoeff() < 0.1;
+      if (dup) continue;
+      planner::SceneBox b;
+      b.name = "met_" + std::to_string(drive_learned_.size());
+      b.center = p;
+      b.size = Vector3d::Constant(0.2);
+      drive_learned_.push_back(b);
+      ++added;
+    }
+    drive_unmapped_.clear();
+    return added;
+  }
   // the planner's map as the executive knows it (the scene, or the user's, plus what it learned)
   MapSpec mapSpec() const {
     MapSpec m(req_.map_path);
@@ -604,9 +629,11 @@ class Mission {
   }
   void setMap(chore_msgs::plan_request_t& r) const {
     r.map = req_.map_path;
-    r.n_obstacles = static_cast<int32_t>(learned_.size());
     r.obstacles.clear();
     for (const auto& b : learned_) r.obstacles.push_back({b.center.x(), b.center.y(), b.center.z(), b.size.x(), b.size.y(), b.size.z()});
+    if (r.kind == "base")
+      for (const auto& b : drive_learned_) r.obstacles.push_back({b.center.x(), b.center.y(), b.center.z(), b.size.x(), b.size.y(), b.size.z()});
+    r.n_obstacles = static_cast<int32_t>(r.obstacles.size());
   }
   void onPlan(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::plan_response_t r;
@@ -651,7 +678,7 @@ class Mission {
     r.version = chore_msgs::plan_request_t::VERSION;
     r.utime = now_us_;
     r.request_id = ++request_id_;
-    r.seed = req_.seed;
+    if (r.seed == 0) r.seed = req_.seed;  // a retry asks with a seed of its own
     setMap(r);
     r.n_avoid = static_cast<int32_t>(r.avoid.size());
     pending_id_ = r.request_id;
@@ -957,6 +984,9 @@ class Mission {
   bool holding_ = false;
   std::vector<planner::SceneBox> obstacles_;  // the map near the base, for environment collision
   std::deque<std::pair<double, Vector3d>> recent_contacts_;
+  std::vector<Vector3d> drive_unmapped_;  // objects the map does not hold that pressed the body on this drive
+  std::vector<planner::SceneBox> drive_learned_;  // and those of the drives before, for the base planner
+  bool remember_drive_contacts_ = true;  // monitor.remember_drive_contacts
   std::map<std::string, double> contact_volumes_;  // robot volume -> last time it touched something unmapped
   std::map<std::string, double> contact_reported_;  // robot volume -> 1 + start of the phase it was reported in
   std::map<std::string, double> contact_peaks_;  // robot volume -> its largest contact force above 10 N in this phase
@@ -1433,6 +1463,11 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
   drive_moving_ = false;
   Vector3d e = qMeas().head<3>() - goal;
   e.z() = std::remainder(e.z(), 2 * M_PI);
+  // objects the map does not hold that pressed the body on the way: later drives go round them
+  // (the base planner's map holds them; the placement and the work keep to what a stall
+  // learns, since a drive's contacts lie where the carrying posture went, not the work's)
+  const int met = learnDriveContacts();
+  if (met > 0) event("decision", {{"action", "keep later drives off the objects this drive met"}, {"obstacles", met}});
   phaseEnd(true, {{"path_length_m", p["length"]}, {"final_error_m", e.head<2>().norm()}, {"final_heading_error_rad", std::abs(e.z())}});
   return true;
 }

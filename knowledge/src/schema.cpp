@@ -244,6 +244,8 @@ const std::vector<ParamSpec>& schema() {
        "self-collision: the controller's closest pair of robot volumes nearer than this (0: they overlap) holds the robot and ends the mission"},
       {"chore", "monitor.drive_force_max", V::Number, 0, "N", mkNum(0), 0, 1000, false, "",
        "protective stop (0: off): a drive whose body is pressed harder than this by an object the map does not hold stops, backs off and plans around it"},
+      {"chore", "monitor.remember_drive_contacts", V::Number, 0, "-", mkNum(1), 0, 1, false, "integer",
+       "1: an object the map does not hold that pressed the body on a drive (over 10 N) goes into the base planner's map, so later drives go round it; 0: only a stall or a protective stop learns it"},
       {"chore", "monitor.drive_posture_stop", V::Number, 0, "s", mkNum(0.1), 0, 10, false, "",
        "protective stop (0: off): a drive in which a joint is held at its end stop this long while an object the map does not hold presses the body (within 1 s) stops, backs off and plans around it"},
   };
