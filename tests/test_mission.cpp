@@ -652,11 +652,8 @@ TEST(Mission, PostureStopEndsTheDragAlongAnUnknownObject) {
 // stow drive then goes round it (no contact, no protective stop), where without the memory it
 // drags the left arm along the chair until the posture stop ends the drive (the test above).
 TEST(Mission, LaterDrivesGoRoundWhatADriveMet) {
-  const CmdResult r = chore("run \"wipe the window\" --scene-variant blocked --seed 7 --quiet --json -" + kbArg());
-  ASSERT_EQ(r.code, 0) << r.err << r.out;
-  const json j = json::parse(r.out);
-  EXPECT_TRUE(j["success"].get<bool>());
-  EXPECT_GE(j["coverage"].get<double>(), 0.95);
+  const json j = windowDone("\"wipe the window\" --scene-variant blocked --seed 7");
+  if (j.empty()) return;
   int met = 0;
   for (const auto& d : j["decisions"])
     if (d["detail"]["action"] == "keep later drives off the objects this drive met") {

@@ -18,6 +18,7 @@
 #include <lcm/lcm-cpp.hpp>
 #include <deque>
 #include <functional>
+#include <initializer_list>
 #include <map>
 #include <set>
 #include <sstream>
@@ -557,20 +558,25 @@ class Mission {
       // sensed at once: the controller's environment collision avoidance keeps the body off it
       // (while working; a contact at a mapped object is explained)
       if (monitoring_ && sensed_.size() < 30 && !mapped) {
-        bool dup = false;
-        for (const auto* list : {&learned_, &sensed_})
-          for (const auto& b : *list) dup |= (b.center - obj).cwiseAbs().maxCoeff() < 0.1;
-        if (!dup) {
-          planner::SceneBox b;
-          b.name = "sensed_" + std::to_string(sensed_.size());
-          b.center = obj;
-          b.size = Vector3d::Constant(0.2);
-          sensed_.push_back(b);
+        if (addObstacleBox(sensed_, {&learned_, &sensed_}, obj, "sensed_"))
           event("obstacle_sensed", {{"volume", c.volume[k]}, {"at", {obj.x(), obj.y(), obj.z()}}});
-        }
       }
     }
     while (!recent_contacts_.empty() && recent_contacts_.front().first < c.utime * 1e-6 - 1.0) recent_contacts_.pop_front();
+  }
+  // a 0.2 m box round an object's point p, named prefix + its index, into `into`, unless a box of
+  // those in `near` lies within 0.1 m of it (one box an object's patch)
+  static bool addObstacleBox(std::vector<planner::SceneBox>& into, std::initializer_list<const std::vector<planner::SceneBox>*> near,
+                             const Vector3d& p, const char* prefix) {
+    for (const auto* list : near)
+      for (const auto& b : *list)
+        if ((b.center - p).cwiseAbs().maxCoeff() < 0.1) return false;
+    planner::SceneBox b;
+    b.name = prefix + std::to_string(into.size());
+    b.center = p;
+    b.size = Vector3d::Constant(0.2);
+    into.push_back(b);
+    return true;
   }
   // unexplained contacts near the stall become obstacles in the executive's map (written as an
   // OctoMap file the planner reads): the next placement keeps the arm clear of them
@@ -585,15 +591,7 @@ class Mission {
     sensed_.clear();
     for (const auto& [t, p] : recent_contacts_) {
       if (current.columnOccupied(p.x(), p.y(), p.z() - 0.05, p.z() + 0.05)) continue;  // a known object
-      bool dup = false;
-      for (const auto& b : learned_) dup |= (b.center - p).cwiseAbs().maxCoeff() < 0.1;
-      if (dup) continue;
-      planner::SceneBox b;
-      b.name = "learned_" + std::to_string(learned_.size());
-      b.center = p;
-      b.size = Vector3d::Constant(0.2);
-      learned_.push_back(b);
-      ++added;
+      added += addObstacleBox(learned_, {&learned_}, p, "learned_");
     }
     if (added > 0) map_cache_.reset();  // the planner hears of them with every request (obstacles)
     return added;
@@ -602,18 +600,7 @@ class Mission {
   int learnDriveContacts() {
     int added = 0;
     if (!remember_drive_contacts_) drive_unmapped_.clear();
-    for (const Vector3d& p : drive_unmapped_) {
-      bool dup = false;
-      for (const auto* list : {&learned_, &drive_learned_})
-        for (const auto& b : *list) dup |= (b.center - p).cwiseAbs().maxCoeff() < 0.1;
-      if (dup) continue;
-      planner::SceneBox b;
-      b.name = "met_" + std::to_string(drive_learned_.size());
-      b.center = p;
-      b.size = Vector3d::Constant(0.2);
-      drive_learned_.push_back(b);
-      ++added;
-    }
+    for (const Vector3d& p : drive_unmapped_) added += addObstacleBox(drive_learned_, {&learned_, &drive_learned_}, p, "met_");
     drive_unmapped_.clear();
     return added;
   }
