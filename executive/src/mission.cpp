@@ -995,11 +995,11 @@ class Mission {
   double tol_, stall_T_, conflict_ratio_, force_sat_T_, contact_loss_T_, contact_min_, watchdog_, force_limit_;
   int max_retries_;
   bool monitoring_ = false, in_contact_expected_ = false, stroke_ = false;
-  double last_fn_ = 0;   // the last status's normal contact force [N]
-  int holds_ = 0;          // streamed waypoints the path waited at
-  double hold_time_ = 0;   // and the time it waited [s]
-  double last_err_ = 0;  // the last status's tracking error of the tool (tangential on a surface) [m]
-  double hold_err_ = 0;  // monitor.hold_error
+  double last_fn_ = 0;    // the last status's normal contact force [N]
+  double last_err_ = 0;   // the last status's tracking error of the tool (tangential on a surface) [m]
+  double hold_err_ = 0;   // monitor.hold_error
+  int holds_ = 0;         // streamed waypoints the path waited at
+  double hold_time_ = 0;  // and the time it waited [s]
   double stall_since_ = -1, conflict_since_ = -1, no_contact_since_ = -1, over_force_since_ = -1;
   double S_at_stall_start_ = 0, stall_S_min_ = INFINITY;
   std::string stall_cause_;  // the detection that stopped the last Cartesian phase
