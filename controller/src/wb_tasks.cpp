@@ -499,7 +499,7 @@ struct Contact {
 class CollisionTaskBase : public Task {
  public:
   CollisionTaskBase(const TaskSpec& s, const Model& m, int max_rows)
-      : Task(s.name, s.type, s.level, max_rows, m.nq), Ja_(3, m.nq), Jb_(3, m.nq), row_(m.nq), y_(m.nq) {
+      : Task(s.name, s.type, s.level, max_rows, m.nq), row_(m.nq), y_(m.nq) {
     f_ = param(s, "f_max");
     d0_ = param(s, "d0");
     d1_ = param(s, "d1");
@@ -516,17 +516,12 @@ class CollisionTaskBase : public Task {
     const Data& d = *c.d;
     d_min = std::min(d_min, p.d);
     if (p.d >= d0_) return;
-    if (p.body_a >= 0)
-      pointJacobian(m, d, p.body_a, d.oR[p.body_a].transpose() * (p.pa - d.op[p.body_a]), Ja_);
-    else
-      Ja_.setZero();
-    if (p.body_b >= 0)
-      pointJacobian(m, d, p.body_b, d.oR[p.body_b].transpose() * (p.pb - d.op[p.body_b]), Jb_);
-    else
-      Jb_.setZero();
-    if (!c.base && c.nb > 0) Ja_.leftCols(c.nb).setZero(), Jb_.leftCols(c.nb).setZero();
-    Jb_ -= Ja_;
-    row_.noalias() = Jb_.transpose() * p.e;  // d(distance)/dq
+    // d(distance)/dq = (J_b - J_a)^T e: the generalized forces of +e at b and -e at a, one row
+    // along each chain instead of two 3 x n point Jacobians
+    row_.setZero();
+    if (p.body_b >= 0) addPointForce(m, d, p.body_b, p.pb, p.e, row_);
+    if (p.body_a >= 0) addPointForce(m, d, p.body_a, p.pa, -p.e, row_);
+    if (!c.base && c.nb > 0) row_.head(c.nb).setZero();
     const double F = f_ / (d0_ * d0_) * (p.d - d0_) * (p.d - d0_);  // (3.10)
     V += f_ / (3 * d0_ * d0_) * std::pow(d0_ - p.d, 3);             // (3.8)
     tau.noalias() += F * row_;
@@ -579,7 +574,6 @@ class CollisionTaskBase : public Task {
   }
   double f_, d0_, d1_, xi_;
   bool disc_;
-  MatrixX Ja_, Jb_;
   VectorX row_, y_;
   std::vector<Contact> best_;
   int nbest_ = 0;
