@@ -337,19 +337,23 @@ TEST(Dynamics, PlantConservesTheEnergyOfTheUnactuatedRobot) {
 // larger than RK4's but small (below 1e-4 of the scale), and it falls with the step between h^2
 // (the error that oscillates) and h^3 (the drift: on an oscillation of frequency w a step scales
 // the amplitude by 1 + (w h)^4 / 8, the rate is w^4 h^3 / 8): to between an eighth and a quarter
-// at half the step. RK4 falls faster (h^4 to h^5).
+// at half the step. RK4 falls faster (h^4 to h^5). The order is read off the first second: the
+// free robot is chaotic, so over 10 s the two steps' trajectories part, and the last second's
+// errors belong to different motions (a block solver tried for M, rounding differently, moved the
+// ratio of the largest errors over 10 s from 6.6 to 2.2; the first second's stayed at 4.0).
 TEST(Dynamics, HeunPlantIsSecondOrderInTheEnergyError) {
   const EnergyError h1 = plantEnergyError(PlantParams::Integrator::Heun, 1e-3, 10.0);
   const EnergyError h2 = plantEnergyError(PlantParams::Integrator::Heun, 5e-4, 10.0);
   EXPECT_LT(std::max(h1.first, h1.last), 1e-4);
   EXPECT_GT(h1.moved, 0.1);
-  const double ratio = std::max(h1.first, h1.last) / std::max(h2.first, h2.last);
+  const double ratio = h1.first / h2.first;
   EXPECT_GT(ratio, 3.5);
   EXPECT_LT(ratio, 8.5);
   const EnergyError r1 = plantEnergyError(PlantParams::Integrator::RK4, 2e-3, 4.0);
   const EnergyError r2 = plantEnergyError(PlantParams::Integrator::RK4, 1e-3, 4.0);
   const double ratio4 = std::max(r1.first, r1.last) / std::max(r2.first, r2.last);
   EXPECT_GT(ratio4, 10.0);
-  std::printf("plant Heun: energy error %.2e at 1 ms, %.2e at 0.5 ms (ratio %.2f; RK4 at 2 ms / 1 ms: %.1f)\n",
-              std::max(h1.first, h1.last), std::max(h2.first, h2.last), ratio, ratio4);
+  std::printf("plant Heun: energy error %.2e at 1 ms, %.2e at 0.5 ms over 10 s; in the first second %.2e and %.2e "
+              "(ratio %.2f; RK4 at 2 ms / 1 ms: %.1f)\n",
+              std::max(h1.first, h1.last), std::max(h2.first, h2.last), h1.first, h2.first, ratio, ratio4);
 }
