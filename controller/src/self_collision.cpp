@@ -127,7 +127,18 @@ void SelfCollision::Impl::compute(const Data& data, double cutoff, double* far_m
   int index = 0;
   for (const auto& [i, j] : I.pairs) {
     const Vector3d dm = I.mid[j] - I.mid[i];
-    const double dn = dm.norm();
+    const double d2 = dm.squaredNorm(), rr = I.reach[i] + I.reach[j];
+    // most pairs are far and only lower *far_min: without the square root where the centres lie
+    // beyond both the cutoff and the smallest bound so far (by a margin over the rounding, so
+    // that *far_min and the list come out as with every root taken)
+    if (far_min) {
+      const double beyond = std::max(cutoff, std::min(*far_min, 1e3)) + rr;
+      if (beyond > 0 && d2 > beyond * beyond * (1 + 1e-12)) {
+        ++index;
+        continue;
+      }
+    }
+    const double dn = std::sqrt(d2);
     const double lb = dn - I.reach[i] - I.reach[j];
     if (lb > cutoff) {  // the bounding spheres' distance, a lower bound of the pair's
       if (far_min) {
