@@ -259,7 +259,9 @@ struct RowBasis {
     y = VectorX::Zero(n);
     clear();
   }
-  void append(const Eigen::Ref<const Eigen::RowVectorXd, 0, Eigen::InnerStride<>>& row, double a, int from, bool dynamic, const wb::Ctx& c) {
+  // y_row: Mbar^-1 row^T where the task has it (a Cartesian task's rows), else null
+  void append(const Eigen::Ref<const Eigen::RowVectorXd, 0, Eigen::InnerStride<>>& row, double a, int from, bool dynamic, const wb::Ctx& c,
+              const double* y_row = nullptr) {
     if (a <= 0 || count >= U.rows()) return;
     const bool track = U.cols() <= 64;
     uint64_t rs = 0;
@@ -268,7 +270,9 @@ struct RowBasis {
         if (row[i] != 0.0) rs |= uint64_t(1) << i;
     if (track && from == 0 && all_full && count > 0 && count == __builtin_popcountll(support) && (rs & ~support) == 0) return;
     u = row.transpose();
-    if (dynamic) {
+    if (dynamic && y_row) {
+      y = Eigen::Map<const VectorX>(y_row, u.size());
+    } else if (dynamic) {
       // a joint task's row is a unit vector e_i: Mbar^-1 e_i is a column of Mbar^-1, the same
       // numbers the product gives (the other terms are exact zeros), without its n^2 work
       Eigen::Index one = -1;
@@ -773,13 +777,17 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
     if (l < last && !none && !full_level)
       for (int k = I.level_first[l]; k < I.level_first[l + 1]; ++k) {
         const wb::Task& tk = *I.tasks[k];
-        for (int row = 0; row < tk.rows; ++row) I.basis.append(tk.J.row(row), tk.a * tk.row_act[row], lb, dyn, cx);
+        const MatrixX* Y = tk.minvRows();
+        for (int row = 0; row < tk.rows; ++row)
+          I.basis.append(tk.J.row(row), tk.a * tk.row_act[row], lb, dyn, cx, Y ? Y->col(row).data() : nullptr);
       }
     I.row_end[l] = I.basis.count;
     if (sep_energy && l < last)
       for (int k = I.level_first[l]; k < I.level_first[l + 1]; ++k) {
         const wb::Task& tk = *I.tasks[k];
-        for (int row = 0; row < tk.rows; ++row) I.ebasis.append(tk.J.row(row), tk.a * tk.row_act[row], 0, true, cx);
+        const MatrixX* Y = tk.minvRows();
+        for (int row = 0; row < tk.rows; ++row)
+          I.ebasis.append(tk.J.row(row), tk.a * tk.row_act[row], 0, true, cx, Y ? Y->col(row).data() : nullptr);
       }
     I.erow_end[l] = I.ebasis.count;
   }

@@ -49,6 +49,8 @@ class Task {
   // compute J, row_act, tau, V, err for the current cycle
   virtual void update(const Ctx& c) = 0;
   virtual bool unilateral() const { return false; }
+  // Mbar^-1 J^T of this cycle's rows (n x rows) where update() computed it, else null
+  virtual const MatrixX* minvRows() const { return nullptr; }
 
   // online activation: C1 ramp from the current value to target over T seconds
   void rampTo(double target, double t, double T);
@@ -79,6 +81,7 @@ class CartesianTask : public Task {
   // the reference's twist (linear, angular; world) at t: zero at rest
   Vector6d referenceTwist(double t) const;
   void update(const Ctx& c) override;
+  const MatrixX* minvRows() const override { return &X_; }
 
   CartesianTaskConfig cfg;
   int frame;
