@@ -499,7 +499,7 @@ struct Contact {
 class CollisionTaskBase : public Task {
  public:
   CollisionTaskBase(const TaskSpec& s, const Model& m, int max_rows)
-      : Task(s.name, s.type, s.level, max_rows, m.nq), row_(m.nq), y_(m.nq) {
+      : Task(s.name, s.type, s.level, max_rows, m.nq), row_(m.nq), y_(m.nq), Yb_(MatrixX::Zero(m.nq, std::max(max_rows, 1))) {
     f_ = param(s, "f_max");
     d0_ = param(s, "d0");
     d1_ = param(s, "d1");
@@ -508,6 +508,7 @@ class CollisionTaskBase : public Task {
     best_.assign(max_rows, {});
   }
   bool unilateral() const override { return true; }
+  const MatrixX* minvRows() const override { return &Yb_; }
 
  protected:
   // one pair: add its force and damping to tau, keep it if it is among the K closest
@@ -547,9 +548,11 @@ class CollisionTaskBase : public Task {
     for (int k = last; k > pos; --k) {
       best_[k] = best_[k - 1];
       J.row(k) = J.row(k - 1);
+      Yb_.col(k) = Yb_.col(k - 1);
     }
     best_[pos] = p;
     J.row(pos) = row_.transpose() / nrm;
+    Yb_.col(pos) = y_ / nrm;  // Mbar^-1 of the row, for the projector basis
     nbest_ = std::min(nbest_ + 1, max_rows);
   }
   void begin() {
@@ -569,12 +572,14 @@ class CollisionTaskBase : public Task {
         row_.noalias() = J.row(k - 1).transpose();
         J.row(k - 1) = J.row(k);
         J.row(k) = row_.transpose();
+        Yb_.col(k - 1).swap(Yb_.col(k));
       }
     for (int k = 0; k < rows; ++k) row_act[k] = unilateralActivation(best_[k].d, d1_, d0_, disc_);
   }
   double f_, d0_, d1_, xi_;
   bool disc_;
   VectorX row_, y_;
+  MatrixX Yb_;  // Mbar^-1 J^T of the kept rows
   std::vector<Contact> best_;
   int nbest_ = 0;
 };
