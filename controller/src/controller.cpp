@@ -386,9 +386,34 @@ void inverseFromCholesky(const MatrixX& L, MatrixX& Linv, MatrixX& Minv) {
       for (Eigen::Index i = k + 1; i < n; ++i) x[i] -= xk * lk[i];
     }
   }
+  // M^-1(i, j) = sum over k >= i of L^-1(k, i) L^-1(k, j), i >= j: four rows i at a time, each
+  // sum in its own order (the same bits as one at a time), the four chains pipelined
   for (Eigen::Index j = 0; j < n; ++j) {
     const double* cj = w + j * n;
-    for (Eigen::Index i = j; i < n; ++i) {
+    Eigen::Index i = j;
+    for (; i + 4 <= n; i += 4) {
+      const double* c0 = w + i * n;
+      const double *c1 = c0 + n, *c2 = c1 + n, *c3 = c2 + n;
+      double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+      s0 += c0[i] * cj[i];
+      s0 += c0[i + 1] * cj[i + 1];
+      s1 += c1[i + 1] * cj[i + 1];
+      s0 += c0[i + 2] * cj[i + 2];
+      s1 += c1[i + 2] * cj[i + 2];
+      s2 += c2[i + 2] * cj[i + 2];
+      for (Eigen::Index k = i + 3; k < n; ++k) {
+        const double x = cj[k];
+        s0 += c0[k] * x;
+        s1 += c1[k] * x;
+        s2 += c2[k] * x;
+        s3 += c3[k] * x;
+      }
+      Minv(i, j) = Minv(j, i) = s0;
+      Minv(i + 1, j) = Minv(j, i + 1) = s1;
+      Minv(i + 2, j) = Minv(j, i + 2) = s2;
+      Minv(i + 3, j) = Minv(j, i + 3) = s3;
+    }
+    for (; i < n; ++i) {
       const double* ci = w + i * n;
       double sum = 0.0;
       for (Eigen::Index k = i; k < n; ++k) sum += ci[k] * cj[k];
