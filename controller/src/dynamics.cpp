@@ -262,8 +262,7 @@ namespace {
 // Body inertias and joint motion subspaces in world coordinates (transforms current).
 void worldQuantities(const Model& model, Data& data) {
   for (int i = 0; i < model.nu; ++i) {
-    data.Iw[i] = Inertia{};
-    addInertiaToWorld(data.oR[i], data.op[i], model.inertia[i], data.Iw[i]);
+    setInertiaToWorld(data.oR[i], data.op[i], model.inertia[i], data.Iw[i]);
     const Vector3d a = data.oR[i] * model.axis[i];
     Vector6d& S = data.Sw[i];
     if (model.joint_type[i] == JointType::Revolute) {
@@ -280,19 +279,42 @@ void worldQuantities(const Model& model, Data& data) {
 // with qdd = 0 (its only use: the bias): no transforms in the passes, the backward pass is a plain
 // sum. Gives data.tau = C(q, qd) qd (+ g(q) with gravity).
 void rneaBiasWorld(const Model& model, Data& data, bool with_gravity) {
-  Vector6d a0 = Vector6d::Zero();
-  if (with_gravity) a0.tail<3>() = -model.gravity;
+  const Vector3d g0 = with_gravity ? Vector3d(-model.gravity) : Vector3d::Zero();
+  // in 3-vectors (angular, linear): Eigen computes those without packets, and a packet load of
+  // a 6-vector temporary just written in scalar halves (the cross products) stalls on the store
+  // forwarding; the operations and their order are those of crossMotion, inertiaTimes and
+  // crossForce, so the bits are too
   for (int i = 0; i < model.nu; ++i) {
     const int p = model.parent[i];
-    const Vector6d vJ = data.Sw[i] * data.vu[i];
+    const double qd = data.vu[i];
+    const Vector3d Sa = data.Sw[i].head<3>(), Sl = data.Sw[i].tail<3>();
+    const Vector3d vJa = Sa * qd, vJl = Sl * qd;
+    Vector3d va, vl, aa, al;
     if (p < 0) {
-      data.v[i] = vJ;
-      data.a[i] = a0;
+      va = vJa;
+      vl = vJl;
+      aa.setZero();
+      al = g0;
     } else {
-      data.v[i] = data.v[p] + vJ;
-      data.a[i] = data.a[p] + crossMotion(data.v[i], vJ);
+      va = data.v[p].head<3>() + vJa;
+      vl = data.v[p].tail<3>() + vJl;
+      aa = data.a[p].head<3>() + va.cross(vJa);
+      al = data.a[p].tail<3>() + (va.cross(vJl) + vl.cross(vJa));
     }
-    data.f[i] = inertiaTimes(data.Iw[i], data.a[i]) + crossForce(data.v[i], inertiaTimes(data.Iw[i], data.v[i]));
+    const Inertia& I = data.Iw[i];
+    Vector3d Iva = I.Io * va;
+    Iva += I.h.cross(vl);
+    const Vector3d Ivl = I.m * vl - I.h.cross(va);
+    Vector3d Iaa = I.Io * aa;
+    Iaa += I.h.cross(al);
+    const Vector3d Ial = I.m * al - I.h.cross(aa);
+    const Vector3d cfa = va.cross(Iva) + vl.cross(Ivl), cfl = va.cross(Ivl);
+    data.v[i].head<3>() = va;
+    data.v[i].tail<3>() = vl;
+    data.a[i].head<3>() = aa;
+    data.a[i].tail<3>() = al;
+    data.f[i].head<3>() = Iaa + cfa;
+    data.f[i].tail<3>() = Ial + cfl;
   }
   for (int i = model.nu - 1; i >= 0; --i) {
     data.tau_u[i] = data.Sw[i].dot(data.f[i]);

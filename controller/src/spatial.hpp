@@ -72,16 +72,22 @@ inline void addInertiaToParent(const Transform& X, const Inertia& I, Inertia& ou
   out.Io.noalias() -= I.m * r * r.transpose() + ht * r.transpose() + r * ht.transpose();
 }
 
-// The same for a body at world pose (R, r) (R = X.E^T, r = X.r: no transposed copies), the
-// same operations in the same order, so the same bits.
-inline void addInertiaToWorld(const Matrix3d& R, const Vector3d& r, const Inertia& I, Inertia& out) {
-  if (I.m == 0.0 && I.Io.isZero(0.0)) return;
+// The inertia of a body at world pose (R, r) (R = X.E^T, r = X.r: no transposed copies) in world
+// coordinates, into out: the operations of addInertiaToParent on a zero out, so the same bits
+// (0 + x = x). Written, not added: a packet load of out just after zeroing it in scalar stores
+// would stall on the store forwarding; so would the diagonal's scalar update before the packet
+// subtraction, hence the identity's multiple (x + 0 = x off the diagonal).
+inline void setInertiaToWorld(const Matrix3d& R, const Vector3d& r, const Inertia& I, Inertia& out) {
+  if (I.m == 0.0 && I.Io.isZero(0.0)) {
+    out = Inertia{};
+    return;
+  }
   const Vector3d ht = R * I.h;
-  out.m += I.m;
-  out.h += I.m * r + ht;
-  out.Io.noalias() += R * I.Io * R.transpose();
+  out.m = I.m;
+  out.h = I.m * r + ht;
+  out.Io.noalias() = R * I.Io * R.transpose();
   const double diag = I.m * r.squaredNorm() + 2.0 * r.dot(ht);
-  out.Io.diagonal().array() += diag;
+  out.Io += diag * Matrix3d::Identity();
   out.Io.noalias() -= I.m * r * r.transpose() + ht * r.transpose() + r * ht.transpose();
 }
 
