@@ -330,10 +330,21 @@ void crbaWorld(const Model& model, Data& data) {
   for (int i = 0; i < model.nu; ++i) data.Ic[i] = data.Iw[i];
   // only ancestor-descendant pairs of Mu's lower triangle are written, and only those are read below
   for (int i = model.nu - 1; i >= 0; --i) {
-    const Vector6d F = inertiaTimes(data.Ic[i], data.Sw[i]);
+    // F = Ic_i S_i in 3-vectors (angular, linear), as inertiaTimes computes it: as a 6-vector,
+    // its halves written as 3-vectors were read back in packets straddling them, which stalls on
+    // the store forwarding. The dot products S_j . F then in the order of Eigen's 6-vector packet
+    // dot, (p0 + (p2 + p4)) + (p1 + (p3 + p5)) (checked bit for bit), so the bits stay those
+    const Inertia& Ic = data.Ic[i];
+    const Vector3d Sa = data.Sw[i].head<3>(), Sl = data.Sw[i].tail<3>();
+    Vector3d Fa = Ic.Io * Sa;
+    Fa += Ic.h.cross(Sl);
+    const Vector3d Fl = Ic.m * Sl - Ic.h.cross(Sa);
     double* row = data.Mu.data() + i;  // Mu(i, j) for i and its ancestors j < i: the lower triangle
     const Eigen::Index ld = data.Mu.outerStride();
-    for (int j = i; j >= 0; j = model.parent[j]) row[j * ld] = data.Sw[j].dot(F);
+    for (int j = i; j >= 0; j = model.parent[j]) {
+      const double* S = data.Sw[j].data();
+      row[j * ld] = (S[0] * Fa[0] + (S[2] * Fa[2] + S[4] * Fl[1])) + (S[1] * Fa[1] + (S[3] * Fl[0] + S[5] * Fl[2]));
+    }
     const int p = model.parent[i];
     if (p >= 0) {
       Inertia& P = data.Ic[p];
