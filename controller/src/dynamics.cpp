@@ -36,6 +36,16 @@ inline void fromUrdfForces(const Model& model, const VectorX& tu, VectorX& t) {
 
 void jointTransform(const Model& model, Data& data, int i);
 
+// a's chain within the block from off: its runs, clipped to [off, ...) and shifted by -off
+using Runs = Data::Runs;
+inline void clipChain(const Data& data, int a, int off, Runs& out) {
+  out.n = 0;
+  for (int k = data.run_begin[a]; k < data.run_begin[a + 1]; ++k) {
+    const int lo = std::max(data.runs[k][0], off) - off, hi = data.runs[k][1] - off;
+    if (lo < hi) out.r[out.n++] = {lo, hi};
+  }
+}
+
 void jointTransforms(const Model& model, Data& data) {
   for (int i = 0; i < model.nu; ++i) jointTransform(model, data, i);
 }
@@ -172,6 +182,16 @@ Data::Data(const Model& model)
   run_begin[nq] = static_cast<int>(runs.size());
   for (int a = 0; a < nq; ++a)
     if (run_begin[a + 1] - run_begin[a] > kMaxRuns) tree = false;
+  if (tree) {
+    int slot = 0;
+    for (int off : {0, model.n_base}) {
+      if (slot == 1 && off == 0) break;
+      chain_off[slot] = off;
+      chains[slot].resize(nq);
+      for (int a = 0; a < nq; ++a) clipChain(*this, a, off, chains[slot][a]);
+      ++slot;
+    }
+  }
   std::vector<int> depth(nq, 0);
   for (int a = 0; a < nq; ++a) depth[a] = lambda[a] < 0 ? 0 : depth[lambda[a]] + 1;
   leaves_first.resize(nq);
@@ -523,30 +543,25 @@ void biasAndInertia(const Model& model, Data& data, const VectorX& q, const Vect
 }  // namespace
 
 namespace {
-// a's chain within the block from off: its runs, clipped to [off, ...) and shifted by -off
-struct Runs {
-  int n = 0;
-  std::array<int, 2> r[Data::kMaxRuns];
-};
-inline void chainFrom(const Data& data, int a, int off, Runs& out) {
-  out.n = 0;
-  for (int k = data.run_begin[a]; k < data.run_begin[a + 1]; ++k) {
-    const int lo = std::max(data.runs[k][0], off) - off, hi = data.runs[k][1] - off;
-    if (lo < hi) out.r[out.n++] = {lo, hi};
-  }
+// a's chain within the block from off, precomputed for off = 0 and n_base (else computed into scratch)
+inline const Runs& chainFrom(const Data& data, int a, int off, Runs& scratch) {
+  for (int s = 0; s < 2; ++s)
+    if (data.chain_off[s] == off) return data.chains[s][a];
+  clipChain(data, a, off, scratch);
+  return scratch;
 }
 }  // namespace
 
 bool treeFactor(const Data& data, int off, int m, double* A, Eigen::Index ld) {
   bool ok = true;
-  Runs ch;
+  Runs scratch;
   // H = L^T D L, L unit lower triangular (Featherstone 2005, the L^T D L variant: no square
   // roots). k from the leaves: every pair j <= i on k's chain loses H_ki H_kj / D_k (i's own
   // chain is k's below i), then H_ki becomes L_ki = H_ki / D_k
   for (const int kc : data.leaves_first) {
     if (kc < off) continue;
     const int k = kc - off;
-    chainFrom(data, kc, off, ch);
+    const Runs& ch = chainFrom(data, kc, off, scratch);
     double* rk = A + k * ld;
     if (!(rk[k] > 0.0)) ok = false;  // then NaNs or infinities follow (no silent result)
     const double inv = 1.0 / rk[k];
@@ -566,12 +581,12 @@ bool treeFactor(const Data& data, int off, int m, double* A, Eigen::Index ld) {
 }
 
 void treeSolve(const Data& data, int off, int m, const double* A, Eigen::Index ld, double* b) {
-  Runs ch;
+  Runs scratch;
   // L^T y = b from the leaves, then x = D^-1 y - (L - I) x from the root
   for (const int ic : data.leaves_first) {
     if (ic < off) continue;
     const int i = ic - off;
-    chainFrom(data, ic, off, ch);
+    const Runs& ch = chainFrom(data, ic, off, scratch);
     const double* ri = A + i * ld;
     const double bi = b[i];
     for (int p = 0; p < ch.n; ++p)
@@ -580,7 +595,7 @@ void treeSolve(const Data& data, int off, int m, const double* A, Eigen::Index l
   for (auto it = data.leaves_first.rbegin(); it != data.leaves_first.rend(); ++it) {
     if (*it < off) continue;
     const int i = *it - off;
-    chainFrom(data, *it, off, ch);
+    const Runs& ch = chainFrom(data, *it, off, scratch);
     const double* ri = A + i * ld;
     double s = b[i] * ri[i];
     for (int p = 0; p < ch.n; ++p)

@@ -166,6 +166,14 @@ struct Data {
   static constexpr int kMaxRuns = 8;
   std::vector<std::array<int, 2>> runs;
   std::vector<int> run_begin;
+  // every coordinate's chain within M[off:, off:] (clipped to [off, ...), shifted by -off), for
+  // off = 0 and off = n_base, as the factorization's loops read them
+  struct Runs {
+    int n = 0;
+    std::array<int, 2> r[kMaxRuns];
+  };
+  std::array<int, 2> chain_off = {-1, -1};
+  std::array<std::vector<Runs>, 2> chains;
   // the coordinates by their chain's length, longest first (ties: the larger first): a valid
   // order to eliminate them from the leaves, in which the branches take turns (their pivots'
   // square roots do not wait on each other)
