@@ -115,6 +115,39 @@ TEST(Impedance, DoubleDiagonalizationGivesModalDampingRatio) {
   }
 }
 
+// The controller's call starts Jacobi from the last cycle's eigenvectors. Along a moving
+// sequence (a rotating reference, an inertia that changes, a stiffness of zero along one axis,
+// repeated ones) the warm-started damping is the cold one's to rounding, and the basis it
+// carries stays orthogonal over many calls; a jump (the basis of an unrelated problem) costs
+// sweeps, not accuracy.
+TEST(Impedance, DoubleDiagonalizationWarmStartMatchesColdStart) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  Matrix6d A0, A1;
+  for (int i = 0; i < 36; ++i) A0(i) = u(rng), A1(i) = u(rng);
+  DdBasis basis;
+  double worst = 0;
+  for (int k = 0; k < 5000; ++k) {
+    const double t = k * 1e-3;
+    const Matrix6d A = A0 + std::sin(3 * t) * A1;
+    const Matrix6d Lambda_inv = A * A.transpose() + 0.1 * Matrix6d::Identity();
+    const Eigen::Matrix3d Rd = rotExp(Eigen::Vector3d(0.3, 0.6, 0.9) * t);
+    Matrix6d K = Matrix6d::Zero();
+    K.topLeftCorner<3, 3>() = Rd * Eigen::Vector3d(800, 800, 0).asDiagonal() * Rd.transpose();
+    K.bottomRightCorner<3, 3>() = Rd * Eigen::Vector3d(60, 60, 60).asDiagonal() * Rd.transpose();
+    if (k == 2500) {  // an unrelated start
+      for (int i = 0; i < 36; ++i) basis.V(i) = u(rng);
+      basis.V = Eigen::HouseholderQR<Matrix6d>(basis.V).householderQ();
+    }
+    const Matrix6d cold = doubleDiagonalizationDamping(Lambda_inv, K, 0.7, 4.0);
+    const Matrix6d warm = doubleDiagonalizationDamping(Lambda_inv, K, 0.7, 4.0, &basis);
+    worst = std::max(worst, (warm - cold).norm() / cold.norm());
+    ASSERT_LT((warm - cold).norm(), 1e-12 * cold.norm()) << "call " << k;
+    ASSERT_LT((basis.V.transpose() * basis.V - Matrix6d::Identity()).norm(), 1e-13) << "call " << k;
+  }
+  EXPECT_GT(worst, 0.0);  // they are computed differently (else this test would test nothing)
+}
+
 TEST(Impedance, DampingFloorCoversZeroStiffness) {
   const Matrix6d Lambda = Matrix6d::Identity() * 2.0;
   Matrix6d K = Matrix6d::Zero();

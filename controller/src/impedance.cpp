@@ -1,6 +1,6 @@
 #include "impedance.hpp"
 
-#include <Eigen/Eigenvalues>
+#include <Eigen/Cholesky>
 #include <cmath>
 
 namespace chore {
@@ -62,23 +62,101 @@ SpringWrench cartesianSpring(const Eigen::Matrix3d& Rd, const Eigen::Vector3d& p
   return w;
 }
 
-Matrix6d doubleDiagonalizationDamping(const Matrix6d& Lambda_inv, const Matrix6d& K, double xi, double k0_floor) {
+namespace {
+
+// Cyclic Jacobi on the symmetric B (Golub & Van Loan, Alg. 8.5.3), its rotations accumulated in
+// V: B becomes diagonal, V^T (old V B old V^T) V. A pair is rotated while its off-diagonal entry
+// is above 1e-15 of its diagonal ones (relative accuracy: Demmel & Veselic 1992). Convergence is
+// quadratic: a sweep that met no entry above 1e-8 of its diagonal leaves them ~1e-16, and is the
+// last. Bounded: at most max_sweeps sweeps of the 15 pairs.
+void jacobiDiagonalize(Matrix6d& B, Matrix6d& V, int max_sweeps) {
+  for (int sweep = 0; sweep < max_sweeps; ++sweep) {
+    double worst = 0.0;  // the largest off-diagonal entry met, relative to its diagonal ones
+    for (int p = 0; p < 5; ++p)
+      for (int q = p + 1; q < 6; ++q) {
+        const double bpq = B(p, q), scale = std::abs(B(p, p)) + std::abs(B(q, q));
+        if (!(std::abs(bpq) > 1e-15 * scale)) continue;
+        worst = std::max(worst, scale > 0 ? std::abs(bpq) / scale : 1.0);
+        // the rotation that zeroes B(p, q): t = tan(phi), cot(2 phi) = theta = (B_qq - B_pp) / (2 B_pq)
+        const double gap = B(q, q) - B(p, p);
+        double t, c;
+        if (std::abs(gap) > 2e4 * std::abs(bpq)) {
+          // a small angle (|t| < 5e-5): t = tau - tau^3 + O(tau^5), tau = 1 / (2 theta), and
+          // c = 1 - t^2 / 2 + O(t^4), both exact to below 1e-17
+          const double tau = bpq / gap;
+          t = tau - tau * tau * tau;
+          c = 1.0 - 0.5 * t * t;
+        } else {
+          const double theta = gap / (2.0 * bpq);
+          t = (theta >= 0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1.0));
+          c = 1.0 / std::sqrt(t * t + 1.0);
+        }
+        const double s = t * c;
+        for (int r = 0; r < 6; ++r) {
+          if (r == p || r == q) continue;
+          const double brp = B(r, p), brq = B(r, q);
+          B(r, p) = B(p, r) = c * brp - s * brq;
+          B(r, q) = B(q, r) = s * brp + c * brq;
+        }
+        B(p, p) -= t * bpq;
+        B(q, q) += t * bpq;
+        B(p, q) = B(q, p) = 0.0;
+        for (int r = 0; r < 6; ++r) {
+          const double vrp = V(r, p), vrq = V(r, q);
+          V(r, p) = c * vrp - s * vrq;
+          V(r, q) = s * vrp + c * vrq;
+        }
+      }
+    if (worst < 1e-8) return;
+  }
+}
+
+}  // namespace
+
+Matrix6d doubleDiagonalizationDamping(const Matrix6d& Lambda_inv, const Matrix6d& K, double xi, double k0_floor,
+                                      DdBasis* basis) {
   // Lambda = (J Mbar^-1 J^T)^-1; near singular configurations regularize its inverse. With
   // Lambda^-1 = R R^T (Cholesky, R lower), L = R^-T is a factor of Lambda (L L^T = Lambda), so
-  // C = L^-1 K L^-T = R^T K R needs no inverse of Lambda^-1, and Q = L V = R^-T V is one
-  // triangular solve: Lambda = Q Q^T, K = Q diag(k0) Q^T.
+  // C = L^-1 K L^-T = R^T K R needs no inverse of Lambda^-1. With C = V diag(k0) V^T (V
+  // orthogonal), Q = L V = R^-T V: Lambda = Q Q^T, K = Q diag(k0) Q^T.
   Eigen::LLT<Matrix6d> llt(0.5 * (Lambda_inv + Lambda_inv.transpose()) + 1e-9 * Matrix6d::Identity());
   const Matrix6d R = llt.matrixL();
-  Matrix6d KR;
-  KR.noalias() = K * R;
-  Matrix6d C;
-  C.noalias() = R.transpose() * KR;
-  C = 0.5 * (C + C.transpose()).eval();
-  Eigen::SelfAdjointEigenSolver<Matrix6d> es(C);
-  const Matrix6d Q = R.transpose().triangularView<Eigen::Upper>().solve(es.eigenvectors());
+  // V from the last cycle's (C moves little in a millisecond, so V^T C V is nearly diagonal and
+  // a sweep or two of Jacobi finish it), else from the identity. The rotations keep V orthogonal
+  // to rounding; every 64 calls Gram-Schmidt removes what rounding accumulated (~1 ulp a call).
+  Matrix6d V = Matrix6d::Identity();
+  if (basis) {
+    if (++basis->calls % 64 == 0)
+      for (int j = 0; j < 6; ++j) {
+        for (int i = 0; i < j; ++i) basis->V.col(j) -= basis->V.col(i).dot(basis->V.col(j)) * basis->V.col(i);
+        basis->V.col(j).normalize();
+      }
+    V = basis->V;
+  }
+  // B = V^T C V = W^T K W, W = R V
+  Matrix6d W, KW, B;
+  W.noalias() = R * V;
+  KW.noalias() = K * W;
+  B.noalias() = W.transpose() * KW;
+  B = 0.5 * (B + B.transpose()).eval();
+  jacobiDiagonalize(B, V, 12);
+  if (basis) basis->V = V;
+  // Q = R^-T V by back substitution (R^T upper triangular)
+  Vector6d rinv;
+  for (int i = 0; i < 6; ++i) rinv[i] = 1.0 / R(i, i);
+  Matrix6d Q;
+  for (int j = 0; j < 6; ++j)
+    for (int i = 5; i >= 0; --i) {
+      double s = V(i, j);
+      for (int k = i + 1; k < 6; ++k) s -= R(k, i) * Q(k, j);
+      Q(i, j) = s * rinv[i];
+    }
   Vector6d dk;
-  for (int i = 0; i < 6; ++i) dk[i] = 2.0 * xi * std::sqrt(std::max(es.eigenvalues()[i], k0_floor));
-  return Q * dk.asDiagonal() * Q.transpose();
+  for (int i = 0; i < 6; ++i) dk[i] = 2.0 * xi * std::sqrt(std::max(B(i, i), k0_floor));
+  const Matrix6d Qd = Q * dk.asDiagonal();
+  Matrix6d D;
+  D.noalias() = Qd * Q.transpose();
+  return D;
 }
 
 }  // namespace chore

@@ -27,6 +27,13 @@ SpringWrench cartesianSpring(const Eigen::Matrix3d& Rd, const Eigen::Vector3d& p
 
 // D = 2 Q diag(xi sqrt(k0_i)) Q^T with Lambda = Q Q^T, K = Q diag(k0) Q^T, Lambda = Linv^-1.
 // Modal stiffnesses below k0_floor are raised to it so that no direction is left undamped.
-Matrix6d doubleDiagonalizationDamping(const Matrix6d& Lambda_inv, const Matrix6d& K, double xi, double k0_floor);
+// basis (optional, in and out): the eigenvectors of L^-1 K L^-T (L L^T = Lambda) of the last
+// call, the start of this one's Jacobi sweeps (a sweep or two where the matrices moved little).
+struct DdBasis {
+  Matrix6d V = Matrix6d::Identity();  // orthogonal
+  long calls = 0;
+};
+Matrix6d doubleDiagonalizationDamping(const Matrix6d& Lambda_inv, const Matrix6d& K, double xi, double k0_floor,
+                                      DdBasis* basis = nullptr);
 
 }  // namespace chore

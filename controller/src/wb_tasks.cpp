@@ -245,7 +245,7 @@ void CartesianTask::update(const Ctx& c) {
   Matrix6d Kw = Matrix6d::Zero();
   Kw.topLeftCorner<3, 3>() = Rd * cfg.k_tra.asDiagonal() * Rd.transpose();
   Kw.bottomRightCorner<3, 3>() = Rd * cfg.k_rot.asDiagonal() * Rd.transpose();
-  const Matrix6d D = doubleDiagonalizationDamping(Linv, Kw, cfg.damping_ratio, c.damping_floor);
+  const Matrix6d D = doubleDiagonalizationDamping(Linv, Kw, cfg.damping_ratio, c.damping_floor, &dd_basis_);
   // (5.11): damping on the upper body only; the platform is damped by its admittance. While a
   // streamed (constant-velocity) reference moves, on the velocity error (the base's share of
   // the TCP velocity included): a path at 0.15 m/s otherwise drags the tool with D v, and the

@@ -96,6 +96,7 @@ class CartesianTask : public Task {
 
  private:
   MatrixX J6_, X_;
+  DdBasis dd_basis_;  // the Double Diagonalization's last eigenvectors (warm start)
 };
 
 std::unique_ptr<Task> makeTask(const TaskSpec& spec, const Model& model, const VectorX& q, SelfCollision* sca);
