@@ -160,7 +160,7 @@ void Task::stepActivation(double t) {
 
 // ---- Cartesian impedance (3.54), (5.9), damping by Double Diagonalization, (5.11) ----------
 CartesianTask::CartesianTask(const CartesianTaskConfig& c, int f, int n)
-    : Task(c.name, "cartesian", c.level, 6, n), cfg(c), frame(f), J6_(6, n), X_(n, 6) {
+    : Task(c.name, "cartesian", c.level, 6, n), cfg(c), frame(f), J6_(6, n), X_(n, 6), moved_(n) {
   p1 = c.ref_pos;
   q1 = c.ref_quat.normalized();
   traj_T = c.traj_duration;
@@ -234,14 +234,31 @@ void CartesianTask::update(const Ctx& c) {
   tau.noalias() = J6_.transpose() * W;
   // reflected inertia of the closed loop, Mbar = blkdiag(M_adm, M_qq) (5.17)
   for (int k = 0; k < c.nb; ++k) X_.row(k) = J6_.col(k).transpose() / c.adm_mass[k];
-  if (c.minv_qq) {  // coefficient-wise: too small for the blocked kernels
-    X_.bottomRows(c.nu).noalias() = c.minv_qq->lazyProduct(J6_.rightCols(c.nu).transpose());
+  // the coordinates the frame moves (J6_'s other columns are zeros: the other arm, the neck)
+  int n_moved = 0;
+  for (int k = 0; k < c.nb + c.nu; ++k)
+    if (!J6_.col(k).isZero(0.0)) moved_[n_moved++] = k;
+  if (c.minv_qq) {
+    // as sums of M_qq^-1's columns, six independent ones (the lazy product's one chain of adds per
+    // packet was bound by their latency), over the coordinates moved only
+    auto X = X_.bottomRows(c.nu);
+    X.setZero();
+    for (int i = 0; i < n_moved; ++i) {
+      const int k = moved_[i] - c.nb;
+      if (k < 0) continue;
+      const auto mk = c.minv_qq->col(k);
+      for (int j = 0; j < 6; ++j) X.col(j) += J6_(j, c.nb + k) * mk;
+    }
   } else {
     X_.bottomRows(c.nu) = J6_.rightCols(c.nu).transpose();
     c.llt_qq->solveInPlace(X_.bottomRows(c.nu));
   }
-  Matrix6d Linv;
-  Linv.noalias() = J6_.lazyProduct(X_);
+  // Lambda^-1 = J X, over the same coordinates
+  Matrix6d Linv = Matrix6d::Zero();
+  for (int i = 0; i < n_moved; ++i) {
+    const int k = moved_[i];
+    for (int j = 0; j < 6; ++j) Linv.col(j) += X_(k, j) * J6_.col(k);
+  }
   Matrix6d Kw = Matrix6d::Zero();
   Kw.topLeftCorner<3, 3>() = Rd * cfg.k_tra.asDiagonal() * Rd.transpose();
   Kw.bottomRightCorner<3, 3>() = Rd * cfg.k_rot.asDiagonal() * Rd.transpose();

@@ -96,6 +96,7 @@ class CartesianTask : public Task {
 
  private:
   MatrixX J6_, X_;
+  std::vector<int> moved_;  // the coordinates the frame moves this cycle (J6_'s nonzero columns)
   DdBasis dd_basis_;  // the Double Diagonalization's last eigenvectors (warm start)
 };
 
