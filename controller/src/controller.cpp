@@ -298,10 +298,14 @@ struct RowBasis {
     // not orthonormal to each other, so the order matters (a classical one would differ)
     gramSchmidtKernel(U.data(), Y.data(), act.data(), from, count, u.size(), u.data(), y.data());
     const double n2 = u.dot(y);
-    const double rho = std::sqrt(std::max(0.0, n2 / orig));
+    // the residual's share rho = sqrt(n2 / orig), compared squared: the division and the root
+    // only where the row fades (rho0 < rho < 2 rho0), not on the chain of every row
     const double rho0 = 1e-2;
-    if (rho <= rho0) return;
-    const double s = rho >= 2 * rho0 ? 1.0 : [&] { const double x = (rho - rho0) / rho0; return x * x * (3 - 2 * x); }();
+    if (!(n2 > rho0 * rho0 * orig)) return;
+    const double s = n2 >= 4 * rho0 * rho0 * orig ? 1.0 : [&] {
+      const double x = (std::sqrt(n2 / orig) - rho0) / rho0;
+      return x * x * (3 - 2 * x);
+    }();
     const double inv = 1.0 / std::sqrt(n2);
     U.row(count) = inv * u.transpose();
     Y.row(count) = inv * y.transpose();
