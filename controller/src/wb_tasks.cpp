@@ -438,16 +438,17 @@ class SingularityTask : public Task {
     Eigen::Matrix<double, 6, 7> Ja;
     for (int j = 0; j < na && j < 7; ++j) Ja.col(j) = J6_.col(coords_[j]);
     const Eigen::Matrix<double, 6, 6> G = Ja * Ja.transpose();
-    Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(G);
-    const double det = ldlt.vectorD().prod();  // G = P^T L D L^T P
-    manip = std::sqrt(std::max(0.0, det));
+    // G = L L^T (no pivoting: G is positive definite away from a singularity, and at one the
+    // factor fails and m counts as 0): m = sqrt(det G) = prod(L_ii)
+    const Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(G);
+    manip = llt.info() == Eigen::Success ? std::abs(llt.matrixLLT().diagonal().prod()) : 0.0;
     tau.setZero();
     V = 0;
     rows = 0;
     err = std::max(0.0, m0_ - manip);
     if (manip >= m0_ || manip <= 1e-12) return;
     // dm/dq_k = m tr(G^-1 Ja dJa/dq_k^T) for the arm joints
-    Eigen::Matrix<double, 7, 6> B = ldlt.solve(Ja).transpose();  // Ja^T G^-1 (7 x 6)
+    Eigen::Matrix<double, 7, 6> B = llt.solve(Ja).transpose();  // Ja^T G^-1 (7 x 6)
     Vector3d pe;
     Eigen::Matrix3d Re;
     framePose(m, d, frame_, Re, pe);
