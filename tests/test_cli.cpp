@@ -136,6 +136,9 @@ TEST(Cli, BadInputExitsTwoWithOneLineReason) {
       {"model dump --q 1,2,3", "expects 22 values"},
       {"bench nosuch", "unknown benchmark"},
       {"run \"wipe the window\" --integrator euler", "known: heun, rk4"},
+      {"run \"wipe the window\" --cpu 4000", "is not one this process may use"},
+      {"run \"wipe the window\" --cpu first", "expects a CPU number"},
+      {"bench controller --cpu any", "--cpu is for chore bench mission"},
       {"node plant --integrator rk5", "known: heun, rk4"},
   };
   for (const auto& [args, expect] : cases) {

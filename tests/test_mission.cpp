@@ -1,11 +1,12 @@
 // `chore run`: household commands against the knowledge base, a whole window mission on the
 // embedded defaults, its JSON contract and its LCM log.
-#include <fstream>
 #include <gtest/gtest.h>
+#include <sched.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <map>
 #include <string>
 
@@ -450,6 +451,25 @@ TEST(Mission, CleanTheMugEndToEnd) {
   std::printf("mug: coverage %.3f of the inner wall (%.3f of the planned), max force %.2f N, sim %.1f s\n",
               j["coverage"].get<double>(), j["coverage_of_planned"].get<double>(), j["max_contact_force"].get<double>(),
               j["sim_time_s"].get<double>());
+}
+
+// chore run --cpu N (chore bench mission pins each run so) pins the 1 kHz loop and leaves
+// planning every CPU: the mission is the same as where the kernel places it, to the bit.
+TEST(Mission, PinnedLoopRunsTheSameMission) {
+  cpu_set_t mine;
+  CPU_ZERO(&mine);
+  ASSERT_EQ(sched_getaffinity(0, sizeof(mine), &mine), 0);
+  int cpu = 0;
+  while (!CPU_ISSET(cpu, &mine)) ++cpu;
+  const CmdResult a = chore("run \"clean the mug\" --seed 3 --quiet --json -" + kbArg());
+  const CmdResult b = chore("run \"clean the mug\" --seed 3 --quiet --json - --cpu " + std::to_string(cpu) + kbArg());
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  const json ja = json::parse(a.out), jb = json::parse(b.out);
+  EXPECT_TRUE(ja["cpu"].is_null());
+  EXPECT_EQ(jb["cpu"], cpu);
+  for (const char* k : {"coverage", "max_contact_force", "sim_time_s", "replans", "d_min_self"}) EXPECT_EQ(ja[k], jb[k]) << k;
+  EXPECT_EQ(ja["phases"].size(), jb["phases"].size());
 }
 
 // Other planner seeds, other paths: with the arms outside the old driving footprint the mug

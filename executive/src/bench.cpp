@@ -34,7 +34,7 @@ const char* kBenchHelp =
     "usage: chore bench controller [--json FILE|-] [--cycles N]\n"
     "       chore bench controller-core [--json FILE|-] [--cycles N] [--gbench]\n"
     "       chore bench planner [--map FILE] [--seed N] [--log FILE] [--json FILE|-]\n"
-    "       chore bench mission [--json FILE|-]\n"
+    "       chore bench mission [--cpu fastest|any|N] [--json FILE|-]\n"
     "       chore bench logs [--json FILE|-]\n"
     "\n"
     "mission: \"wipe the kitchen window\" and \"clean the mug\", five runs each, and \"sweep the\n"
@@ -43,6 +43,9 @@ const char* kBenchHelp =
     "planning time and peak resident memory. Also each CPU's\n"
     "speed (a plant step pinned to it, before and after the runs: plant_step_us_per_cpu) and the\n"
     "CPU each run's simulation ran on (runs[].cpu_share): vCPUs of one machine can differ.\n"
+    "--cpu: where each run's 1 kHz loop runs (chore run --cpu): fastest (default), the CPU whose\n"
+    "plant step measured fastest just before the run (runs[].plant_step_us_per_cpu,\n"
+    "runs[].cpu_pinned; planning keeps every CPU); any, where the kernel places it; or CPU N.\n"
     "\n"
     "logs: a ~10 minute window mission recorded, then inspected and replayed three times each:\n"
     "median wall time of chore inspect, median speed of chore replay (and whether identical).\n"
@@ -329,6 +332,7 @@ int cmdBench(int argc, char** argv) {
   unsigned seed = 1;
   long cycles = 20000;
   bool gbench = false;
+  std::string cpu_mode = "fastest";
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
@@ -343,6 +347,8 @@ int cmdBench(int argc, char** argv) {
       if (v.empty() || *end != '\0' || cycles < 100 || cycles > 10000000) throw UsageError("--cycles: expects 100 .. 1e7");
     } else if (a == "--gbench") {
       gbench = true;
+    } else if (a == "--cpu") {
+      cpu_mode = needValue(i, argc, argv);
     } else if (a == "--map" || a == "--log" || a == "--seed") {
       const std::string v = needValue(i, argc, argv);
       if (a == "--map") map_path = v;
@@ -364,12 +370,13 @@ int cmdBench(int argc, char** argv) {
     std::cerr << kBenchHelp;
     return 2;
   }
+  if (cpu_mode != "fastest" && name != "mission") throw UsageError("chore bench: --cpu is for chore bench mission");
   if (name != "planner" && name != "controller" && name != "mission" && name != "logs" && name != "controller-core")
     throw UsageError("chore bench: unknown benchmark '" + name + "' (known: controller, controller-core, mission, logs, planner)");
   const auto run = [&](const std::string& json) {
     if (name == "planner") return benchPlanner(map_path, seed, log_path, json);
     if (name == "controller") return benchController(cycles, json);
-    if (name == "mission") return benchMission(json);
+    if (name == "mission") return benchMission(json, cpu_mode);
     if (name == "logs") return benchLogs(json);
     return benchControllerCore(cycles, gbench, argv[0], json);
   };

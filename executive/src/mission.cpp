@@ -1959,7 +1959,7 @@ namespace {
 const char* kRunHelp =
     "usage: chore run \"COMMAND\" [--seed N] [--log FILE] [--json FILE|-] [--kb FILE] [--map FILE]\n"
     "                 [--scene-variant blocked] [--quiet] [--kill-controller-at S] [--pull-tool-at S]\n"
-    "                 [--snag-tool-at S] [--integrator heun|rk4]\n"
+    "                 [--snag-tool-at S] [--integrator heun|rk4] [--cpu N]\n"
     "\n"
     "Runs a whole mission in one process on the embedded defaults: in-process LCM (memq://), the\n"
     "SQLite knowledge base, the built-in home, the simulated robot. COMMAND is a household phrase:\n"
@@ -1976,6 +1976,9 @@ const char* kRunHelp =
     "6 s (fault injection: the path waits for the lagging tool, a local minimum, the base re-placed).\n"
     "--integrator: the simulated robot's integration method, Heun's (default, two dynamics\n"
     "evaluations a step) or classic RK4 (four; the reference the default was checked against).\n"
+    "--cpu N pins the 1 kHz loop (executive, controller and plant nodes) to CPU N, as a real-time\n"
+    "deployment gives its control loop a core; planning keeps every CPU (chore bench mission\n"
+    "pins each run to the CPU that measured fastest just before it).\n"
     "Exit: 0 done, 1 mission failed (with the reason), 2 bad command or input.\n";
 }  // namespace
 
@@ -2064,6 +2067,12 @@ std::map<int, double> plantStepUsPerCpu() {
   return out;
 }
 
+std::string fmt1(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f", v);
+  return b;
+}
+
 json cpuJson(const std::map<int, double>& m) {
   json j = json::object();
   for (const auto& [c, v] : m) j[std::to_string(c)] = v;
@@ -2087,7 +2096,7 @@ std::string cpuLine(const std::map<int, double>& m) {
 }
 }  // namespace
 
-int benchMission(const std::string& json_path) {
+int benchMission(const std::string& json_path, const std::string& cpu_mode) {
   // each mission five times, the sweep (870 s simulated, ~45 s a run) three (this machine's speed
   // varies from run to run: now and then a run takes 30 % longer, seen with every build): the
   // median run counts; the real-time factor is simulated over wall time, planning included
@@ -2115,6 +2124,18 @@ int benchMission(const std::string& json_path) {
   // each CPU's speed now, and the CPU each run's simulation ran on, tell runs apart
   const std::map<int, double> speed_before = plantStepUsPerCpu();
   std::printf("chore bench mission: a plant step takes %s\n", cpuLine(speed_before).c_str());
+  // where each run's loop runs (chore run --cpu): "fastest", the CPU whose plant step measured
+  // fastest just before the run (a real-time deployment gives its loop a core; this machine's
+  // vCPUs differ by up to 1.5x for minutes at a time); "any", where the kernel places it; or one
+  int fixed_cpu = -1;
+  if (cpu_mode != "fastest" && cpu_mode != "any") {
+    char* end = nullptr;
+    const long c = std::strtol(cpu_mode.c_str(), &end, 10);
+    if (cpu_mode.empty() || *end != '\0' || !speed_before.count(static_cast<int>(c)))
+      throw UsageError("--cpu: expects fastest, any or one of the CPUs this process may use (" + cpuLine(speed_before) + ")");
+    fixed_cpu = static_cast<int>(c);
+  }
+  if (cpu_mode == "fastest") std::printf("  each run's 1 kHz loop pinned to the CPU fastest just before it (--cpu any: the kernel places it)\n");
   std::fflush(stdout);  // before the runs' lines on stderr
   for (const Bench& bm : missions) {
     const char* cmd = bm.cmd;
@@ -2122,6 +2143,14 @@ int benchMission(const std::string& json_path) {
     std::vector<json> reps;
     for (int k = 0; k < kReps; ++k) {
       // in a process of its own, as `chore run`: its peak resident memory is the mission's
+      std::map<int, double> probe;
+      int pin = fixed_cpu;
+      if (cpu_mode == "fastest") {
+        probe = plantStepUsPerCpu();
+        for (const auto& [c, us] : probe)
+          if (pin < 0 || us < probe[pin]) pin = c;
+      }
+      const std::string pin_arg = std::to_string(pin);
       char tmpl[] = "/tmp/chore_bench_XXXXXX";
       const int fd = mkstemp(tmpl);
       if (fd < 0) throw std::runtime_error("chore bench mission: cannot create a temporary file");
@@ -2130,7 +2159,11 @@ int benchMission(const std::string& json_path) {
       if (pid == 0) {
         const int devnull = open("/dev/null", O_WRONLY);
         if (devnull >= 0) dup2(devnull, 1), dup2(devnull, 2);
-        execl("/proc/self/exe", "chore", "run", cmd, "--quiet", "--kb", kb_path.c_str(), "--json", tmpl, static_cast<char*>(nullptr));
+        if (pin >= 0)
+          execl("/proc/self/exe", "chore", "run", cmd, "--quiet", "--kb", kb_path.c_str(), "--json", tmpl, "--cpu", pin_arg.c_str(),
+                static_cast<char*>(nullptr));
+        else
+          execl("/proc/self/exe", "chore", "run", cmd, "--quiet", "--kb", kb_path.c_str(), "--json", tmpl, static_cast<char*>(nullptr));
         _exit(127);
       }
       int status = 0;
@@ -2179,11 +2212,17 @@ int benchMission(const std::string& json_path) {
       const json run = {{"command", cmd}, {"success", r["success"]}, {"sim_time_s", r["sim_time_s"]}, {"wall_time_s", r["wall_time_s"]},
                         {"real_time_factor", r["real_time_factor"]}, {"planning_wall_time_s", r["planning_wall_time_s"]},
                         {"simulation_real_time_factor", r["simulation_real_time_factor"]}, {"peak_rss_mb", r["peak_rss_mb"]},
-                        {"reason", r.value("reason", "")}, {"coverage", r["coverage"]}, {"cpu_share", share}};
+                        {"reason", r.value("reason", "")}, {"coverage", r["coverage"]}, {"cpu_share", share},
+                        {"cpu_pinned", pin >= 0 ? json(pin) : json(nullptr)}, {"plant_step_us_per_cpu", cpuJson(probe)}};
       runs.push_back(run);
       reps.push_back(run);
       rss = std::max(rss, r["peak_rss_mb"].get<double>());
-      if (main_cpu >= 0)
+      if (pin >= 0) {
+        std::string speeds;  // the probe's figures, if any
+        for (const auto& [c, us] : probe) speeds += (speeds.empty() ? "; a plant step just before: cpu" : ", cpu") + std::to_string(c) + " " + fmt1(us) + " us";
+        std::fprintf(stderr, "  %s, run %d: %.1f s wall, %.1fx, pinned to cpu%d%s\n", cmd, k + 1, r["wall_time_s"].get<double>(),
+                     r["real_time_factor"].get<double>(), pin, speeds.c_str());
+      } else if (main_cpu >= 0)
         std::fprintf(stderr, "  %s, run %d: %.1f s wall, %.1fx, on cpu%d %.0f %% of the time\n", cmd, k + 1, r["wall_time_s"].get<double>(),
                      r["real_time_factor"].get<double>(), main_cpu, 100.0 * main_n / samples);
       else
@@ -2204,7 +2243,7 @@ int benchMission(const std::string& json_path) {
   std::printf("  a plant step now takes %s\n", cpuLine(speed_after).c_str());
   json repetitions = json::object();
   for (const Bench& bm : missions) repetitions[bm.cmd] = bm.reps;
-  const json out = {{"benchmark", "mission"}, {"repetitions", repetitions}, {"runs", runs}, {"medians", medians}, {"real_time_factor_min", worst_rtf},
+  const json out = {{"benchmark", "mission"}, {"cpu", cpu_mode}, {"repetitions", repetitions}, {"runs", runs}, {"medians", medians}, {"real_time_factor_min", worst_rtf},
                     {"peak_rss_mb", rss}, {"plant_step_us_per_cpu", {{"before", cpuJson(speed_before)}, {"after", cpuJson(speed_after)}}},
                     {"targets", {{"real_time_factor_min", 20}, {"peak_rss_mb", 500}}}};
   if (!json_path.empty()) writeJson(json_path, out);
@@ -2214,6 +2253,7 @@ int benchMission(const std::string& json_path) {
 int cmdRun(int argc, char** argv) {
   MissionRequest req;
   std::string json_path;
+  int cpu = -1;  // --cpu: the loop's CPU, -1: where the kernel places it
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
@@ -2255,6 +2295,12 @@ int cmdRun(int argc, char** argv) {
       char* end = nullptr;
       req.kill_controller_at = std::strtod(v.c_str(), &end);
       if (v.empty() || *end != '\0' || !(req.kill_controller_at > 0)) throw UsageError("--kill-controller-at: expects a time > 0 [s]");
+    } else if (a == "--cpu") {
+      const std::string v = needValue(i, argc, argv);
+      char* end = nullptr;
+      const long c = std::strtol(v.c_str(), &end, 10);
+      if (v.empty() || *end != '\0' || c < 0 || c > 4095) throw UsageError("--cpu: expects a CPU number");
+      cpu = static_cast<int>(c);
     } else if (!a.empty() && a[0] == '-') {
       throw UsageError("chore run: unknown option '" + a + "' (see chore run --help)");
     } else if (req.command.empty()) {
@@ -2277,7 +2323,9 @@ int cmdRun(int argc, char** argv) {
       throw UsageError(std::string("--map: ") + e.what());
     }
   }
-  const json r = runMission(req);
+  if (cpu >= 0) pinLoopToCpu(cpu);
+  json r = runMission(req);
+  r["cpu"] = cpu >= 0 ? json(cpu) : json(nullptr);  // the CPU the loop was pinned to
   FILE* out = json_path == "-" ? stderr : stdout;  // stdout carries the JSON then
   printMissionSummary(out, r);
   if (!req.log_path.empty()) std::fprintf(out, "  LCM log: %s\n", req.log_path.c_str());

@@ -75,6 +75,6 @@ void printMissionSummary(FILE* out, const nlohmann::json& result);
 int cmdRun(int argc, char** argv);
 int cmdServe(int argc, char** argv);
 int cmdSend(int argc, char** argv);
-int benchMission(const std::string& json_path);
+int benchMission(const std::string& json_path, const std::string& cpu_mode = "fastest");
 
 }  // namespace chore::cli

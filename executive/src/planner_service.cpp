@@ -63,6 +63,7 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
       // planned beside the 1 kHz loop: at the lowest priority, it takes (with the thread it may
       // start) only the CPU time the loop leaves; the plan is the same whenever it finishes
       setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 19);
+      const ScopedAllCpus any_cpu;  // not on the loop's CPU when chore run --cpu pinned it
       try {
         prepared_ = answer(req);
       } catch (...) {  // answer() reports what it knows; anything else is a failed plan
@@ -78,6 +79,7 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
   if (!prepared_key_.empty() && key == prepared_key_) {
     res = prepared_;  // planned while the client did other things
   } else {
+    const ScopedAllCpus any_cpu;  // the loop waits for the plan: planning (two threads) may use every CPU
     res = answer(req);
   }
   prepared_key_.clear();
