@@ -63,7 +63,7 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
       // planned beside the 1 kHz loop: at the lowest priority, it takes (with the thread it may
       // start) only the CPU time the loop leaves; the plan is the same whenever it finishes
       setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 19);
-      const ScopedAllCpus any_cpu;  // not on the loop's CPU when chore run --cpu pinned it
+      const ScopedAllCpus any_cpu;  // every CPU the process has, not only the one chore run --cpu gave the loop
       try {
         prepared_ = answer(req);
       } catch (...) {  // answer() reports what it knows; anything else is a failed plan
