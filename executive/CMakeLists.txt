@@ -1,7 +1,7 @@
 # The `chore` command. The executive proper (missions, replanning) lands here too.
 find_package(yaml-cpp REQUIRED)
 add_library(chore_cli STATIC src/params.cpp src/sim.cpp src/sim_thesis.cpp src/mission.cpp src/cli_util.cpp src/kb_cmd.cpp src/plan_cmd.cpp src/planner_service.cpp
-  src/home_world.cpp src/nodes_cmd.cpp src/log_reader.cpp src/inspect.cpp src/replay.cpp)
+  src/home_world.cpp src/home_cmd.cpp src/nodes_cmd.cpp src/log_reader.cpp src/inspect.cpp src/replay.cpp)
 target_include_directories(chore_cli PUBLIC src)
 target_link_libraries(chore_cli PUBLIC chore_control chore_knowledge chore_planner nlohmann_json::nlohmann_json yaml-cpp)
 

@@ -64,7 +64,7 @@ add_dependencies(test_scenarios chore)
 add_test(NAME scenarios COMMAND test_scenarios)
 
 add_executable(test_mission test_mission.cpp)
-target_compile_definitions(test_mission PRIVATE CHORE_BIN="$<TARGET_FILE:chore>" CHORE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
+target_compile_definitions(test_mission PRIVATE CHORE_BIN="$<TARGET_FILE:chore>" CHORE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}" CHORE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_link_libraries(test_mission chore_msgs nlohmann_json::nlohmann_json PkgConfig::LCM GTest::gtest_main)
 add_dependencies(test_mission chore)
 add_test(NAME mission COMMAND test_mission)

@@ -134,7 +134,8 @@ TEST(Knowledge, InvalidEditsExitTwoAndChangeNothing) {
       {"set sweep_floor.work_posture 0,0,0,0,0,0,0,0,0,nan", "NaN"},
       {"set sweep_floor.path.hand_clearance -0.01", "outside"},
       {"remove window_wiper", "does not exist"},
-      {"rename mug kitchen_table", "exists already"},
+      {"rename window_wiper broom", "exists already"},
+      {"set wipe_window.target_class shelf", "no tool-path pattern"},
       {"add Bad-Name --kind tool --class wiper", "name must match"},
       {"import " + dir + "/broken.json", "neither JSON nor YAML"},
       {"import " + dir + "/half.json", "damping_ratio"},
@@ -268,7 +269,7 @@ TEST(Knowledge, ConcurrentEditorsAndReader) {
 
 TEST(Knowledge, ExportImportRoundTripsToAnIdenticalDatabase) {
   const std::string dir = tmpDir("roundtrip"), a = dir + "/a.sqlite", b = dir + "/b.sqlite", c = dir + "/c.sqlite";
-  ASSERT_EQ(kbCmd(a, "set mug.position 2.3,5.4,0.8 wipe_window.cartesian.force_limit.upper 12,inf,inf").code, 0);
+  ASSERT_EQ(kbCmd(a, "set broom.pickup_distance 1.1 wipe_window.cartesian.force_limit.upper 12,inf,inf").code, 0);
   ASSERT_EQ(kbCmd(a, "add bathroom_window --kind target --class window --set position=5,0.05,1.5 --set surface_normal=0,1,0").code, 0);
   for (const auto& [db, fmt] : std::vector<std::pair<std::string, std::string>>{{b, "json"}, {c, "yaml"}}) {
     const std::string file = dir + "/export." + fmt;
@@ -345,7 +346,7 @@ TEST(Knowledge, ResolvesAChoreIntoAValidControllerConfiguration) {
   KnowledgeBase kb(db);
   const ResolvedChore r = kb.resolve("wipe_window");
   EXPECT_EQ(r.tool, "window_wiper");
-  EXPECT_EQ(r.targets, (std::vector<std::string>{"kitchen_window", "living_window"}));
+  EXPECT_TRUE(r.targets.empty());  // the objects are the home's (data/homes), not the knowledge base's
   EXPECT_EQ(r.steps.front(), "fetch_tool");
   const ControllerConfig c = r.controllerConfig();
   ASSERT_EQ(c.cartesian.size(), 1u);  // one arm
@@ -378,8 +379,7 @@ TEST(Knowledge, ResolvesAChoreIntoAValidControllerConfiguration) {
   EXPECT_FALSE(kb.resolve("clean_mug").controllerConfig().base_active);
   EXPECT_THROW(kb.resolve("mug"), KbError);  // not a chore
   // by tool and target
-  EXPECT_EQ(kb.resolveFor("window_wiper", "kitchen_window").chore, "wipe_window");
-  EXPECT_EQ(kb.resolveFor("window_wiper", "kitchen_window").targets, std::vector<std::string>{"kitchen_window"});
+  EXPECT_EQ(kb.resolveFor("window_wiper", "window").chore, "wipe_window");
   EXPECT_EQ(kb.resolveFor("", "floor").chore, "sweep_floor");
   EXPECT_THROW(kb.resolveFor("broom", "mug"), KbError);
   EXPECT_THROW(kb.resolveFor("", "window_wiper"), KbError);  // a tool, not a target

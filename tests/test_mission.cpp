@@ -129,14 +129,16 @@ TEST(Mission, CommandsAreResolvedAgainstTheKnowledgeBase) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--json: cannot write"), std::string::npos) << r.err;
   EXPECT_EQ(r.out.find("mission \"wipe the window\""), std::string::npos) << "the mission ran: " << r.out;
-  // a knowledge base that has the mug where an older home had it: exit 2 with the fix, before
-  // the robot moves
-  const std::string old_kb = std::string(CHORE_TEST_TMP) + "/mission_old_mug_kb.sqlite";
-  std::remove(old_kb.c_str());
-  ASSERT_EQ(chore("kb --kb " + old_kb + " set mug.position 2.2,5.8,0.80").code, 0);
-  r = chore("run \"clean the mug\" --quiet --kb " + old_kb);
+  // a home without a mug: the chore that needs one exits 2 naming the home and what it lacks
+  r = chore("run \"clean the mug\" --quiet --home " + std::string(CHORE_SOURCE_DIR) + "/tests/homes/west_window.json" + kbArg());
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("chore kb set mug.position 2.2,5.5,0.8"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("home 'west_window' has no mug"), std::string::npos) << r.err;
+  // a home file that is not one: exit 2 with the loader's reason
+  const std::string bad_home = std::string(CHORE_TEST_TMP) + "/mission_bad_home.json";
+  std::ofstream(bad_home) << "{\"format\": \"chore-home\", \"version\": 9}";
+  r = chore("run \"wipe the window\" --quiet --home " + bad_home + kbArg());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("format version 9 is not supported"), std::string::npos) << r.err;
 }
 
 TEST(Mission, WipeTheWindowEndToEnd) {

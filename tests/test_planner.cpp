@@ -241,9 +241,9 @@ TEST(Planner, CliIsDeterministicAndRejectsBadInput) {
       {"plan base --goal 12,3,0", "outside the map"},
       {"plan base --goal 1,2", "expects x,y,theta"},
       {"plan base --goal 6.5,6.5,0 --planner astar", "unknown planner"},
-      {"plan base --to nosuch_window --kb " + dir + "/planner_bad_kb.sqlite", "unknown object"},
+      {"plan base --to nosuch_window --kb " + dir + "/planner_bad_kb.sqlite", "has no object 'nosuch_window'"},
       {"plan base --goal 3.5,3.0,0.1 --carrying nosuch --kb " + dir + "/planner_bad_kb.sqlite", "unknown chore"},
-      {"scene build --scene " + dir + "/missing.json", "cannot read"},
+      {"scene build --home " + dir + "/missing.json", "does not exist"},
   };
   for (const auto& [args, expect] : bad) {
     const CmdResult r = sh(bin + " " + args);

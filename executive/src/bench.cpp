@@ -17,6 +17,7 @@
 #include "chore/plant.hpp"
 #include "params.hpp"
 #include "mission.hpp"
+#include "home_cmd.hpp"
 #include "replay.hpp"
 #include "sim.hpp"
 #include "chore/planner.hpp"
@@ -36,6 +37,7 @@ const char* kBenchHelp =
     "       chore bench planner [--map FILE] [--seed N] [--log FILE] [--json FILE|-]\n"
     "       chore bench mission [--cpu fastest|any|N] [--json FILE|-]\n"
     "       chore bench logs [--json FILE|-]\n"
+    "       chore bench homes [--seeds A-B] [--homes FILE,...] [--chores A,B] [--jobs N] (chore bench homes --help)\n"
     "\n"
     "mission: \"wipe the kitchen window\" and \"clean the mug\", five runs each, and \"sweep the\n"
     "floor\" (about 45 s a run), three; each a chore run process of its own; per mission the\n"
@@ -328,6 +330,7 @@ int benchControllerCore(long cycles, bool gbench, char* argv0, const std::string
 }  // namespace
 
 int cmdBench(int argc, char** argv) {
+  if (argc > 2 && std::string(argv[2]) == "homes") return cmdBenchHomes(argc, argv);
   std::string name, json_path, map_path, log_path;
   unsigned seed = 1;
   long cycles = 20000;

@@ -1,16 +1,23 @@
 #include "home_world.hpp"
 
-#include <cmath>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
-#include "chore/knowledge.hpp"
-#include "chore/planner.hpp"
-#include "mission.hpp"
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <map>
+#include <memory>
+#include <mutex>
+
 #include "params.hpp"
-#include "plan_api.hpp"
 #include "sim.hpp"
 
 namespace chore::cli {
 
+using Eigen::Vector2d;
 using Eigen::Vector3d;
 
 PlantParams missionPlantParams(PlantParams::Integrator integrator) {
@@ -31,67 +38,249 @@ const char* integratorName(PlantParams::Integrator integrator) {
   return integrator == PlantParams::Integrator::Heun ? "heun" : "rk4";
 }
 
-void checkSceneVariant(const std::string& variant) {
-  if (!variant.empty() && variant != "blocked") throw UsageError("unknown scene variant '" + variant + "' (known: blocked)");
+const home::Home& loadHomeFile(const std::string& path0) {
+  const std::string path = path0.empty() ? home::defaultHomePath() : path0;
+  static std::mutex mu;  // the planner's prepared plan reads it on its own thread
+  static std::map<std::string, std::pair<std::string, std::unique_ptr<home::Home>>> cache;
+  struct stat st {};
+  std::string stamp;
+  if (stat(path.c_str(), &st) == 0)
+    stamp = std::to_string(st.st_mtim.tv_sec) + "." + std::to_string(st.st_mtim.tv_nsec) + "|" + std::to_string(st.st_size);
+  const std::lock_guard<std::mutex> lock(mu);
+  auto& slot = cache[path];
+  if (!slot.second || slot.first != stamp || stamp.empty()) {
+    try {
+      slot.second = std::make_unique<home::Home>(home::loadHome(path));
+    } catch (const home::HomeError& e) {
+      throw UsageError(e.what());
+    }
+    slot.first = stamp;
+  }
+  return *slot.second;
 }
 
-Eigen::Vector3d chairCenter(const std::string& kb_path) {
-  const kb::KnowledgeBase kb(kb_path);
-  const ParsedCommand pc = parseCommand("wipe the window", kb);
-  const kb::Entity w = kb.get(pc.target);
-  const auto& pv = w.at("position").vec;
-  const auto& nv = w.at("surface_normal").vec;
-  const Vector3d p(pv[0], pv[1], pv[2]), n = Vector3d(nv[0], nv[1], nv[2]).normalized();
-  const Vector3d u = Vector3d::UnitZ().cross(n).normalized();
-  return p + 0.7 * n + 0.2 * u + Vector3d(0, 0, 0.65 - p.z());
+void checkVariant(const home::Home& h, const std::string& variant) {
+  try {
+    h.worldSolids(variant);
+  } catch (const home::HomeError& e) {
+    throw UsageError(e.what());
+  }
 }
 
-void buildHome(Plant& plant, const Model& model, const std::string& kb_path, const std::string& variant) {
-  checkSceneVariant(variant);
-  const auto scene = planner::loadSceneDescription(planner::defaultScenePath());
+planner::SceneDescription sceneOf(const home::Home& h) {
+  planner::SceneDescription s;
+  s.name = h.name;
+  s.min = h.min;
+  s.max = h.max;
+  s.resolution = h.resolution;
+  for (const auto& b : h.solids) s.boxes.push_back({b.name, b.center, b.size, b.yaw});
+  return s;
+}
+
+kb::Entity targetEntity(const home::Object& o) {
+  kb::Entity e;
+  e.name = o.name;
+  e.kind = "target";
+  e.cls = o.cls;
+  e.description = o.description;
+  auto vec = [](const Vector3d& v) {
+    kb::Value x;
+    x.type = kb::Value::Vector;
+    x.vec = {v.x(), v.y(), v.z()};
+    return x;
+  };
+  kb::Value yaw;
+  yaw.num = o.yaw;
+  e.params["position"] = vec(o.position);
+  e.params["size"] = vec(o.size);
+  e.params["surface_normal"] = vec(o.normal);
+  e.params["yaw"] = yaw;
+  return e;
+}
+
+std::vector<std::string> targetsOf(const home::Home& h, const std::string& cls) {
+  std::vector<std::string> v;
+  for (const auto* o : h.ofClass(cls)) v.push_back(o->name);
+  return v;
+}
+
+namespace {
+std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s.empty() ? "none" : s;
+}
+}  // namespace
+
+const home::Object& targetIn(const home::Home& h, const std::string& name, const std::string& cls) {
+  const home::Object* o = h.object(name);
+  if (!o || o->cls != cls)
+    throw UsageError("home '" + h.name + "' has no " + cls + " named '" + name + "' (its " + cls + "s: " + joined(targetsOf(h, cls)) + ")");
+  return *o;
+}
+
+const home::Object& storageFor(const home::Home& h, const std::string& tool) {
+  const home::Object* s = h.storageOf(tool);
+  if (!s) throw UsageError("home '" + h.name + "' has no storage that holds the " + tool + " (a storage object lists its tools)");
+  return *s;
+}
+
+void buildHome(Plant& plant, const Model& model, const home::Home& h, const std::string& variant) {
+  checkVariant(h, variant);
   Surface floor;
   floor.name = "floor";
   plant.addSurface(floor);
-  const Vector3d mid = 0.5 * (scene.min + scene.max);
-  for (const auto& b : scene.boxes) {
+  std::map<std::string, bool> cups;  // the bodies of mugs: the brush works inside them
+  for (const auto& o : h.objects)
+    if (o.cls == "mug" && !o.solid.empty()) cups[o.solid] = true;
+  const Vector3d mid = 0.5 * (h.min + h.max);
+  for (const auto& b : h.worldSolids(variant)) {
     Surface s;
-    if (b.name == "mug") {  // the brush works inside it: its inner wall and bottom
+    s.name = b.name;
+    s.point = b.center;
+    s.half = 0.5 * b.size;
+    if (cups.count(b.name)) {  // its inner wall and bottom
       s.type = Surface::Cup;
-      s.name = b.name;
-      s.point = b.center;
-      s.half = 0.5 * b.size;
       plant.addSurface(s);
       continue;
     }
     s.type = Surface::Box;
-    s.name = b.name;
-    s.point = b.center;
     s.R = Eigen::AngleAxisd(b.yaw, Vector3d::UnitZ()).toRotationMatrix();
-    s.half = 0.5 * b.size;
     // outer walls thickened outward (the inner faces stay): the penalty contact of a thin box
     // pushes a volume that got past its middle out through the far side
-    for (int ax = 0; ax < 2; ++ax)
-      if (s.half[ax] < 0.1 && std::abs(b.center[ax] - mid[ax]) > 0.45 * (scene.max[ax] - scene.min[ax])) {
-        const double sgn = b.center[ax] > mid[ax] ? 1 : -1;
-        s.point[ax] += sgn * 0.25;
-        s.half[ax] += 0.25;
-      }
+    if (b.kind == "wall" && b.yaw == 0)
+      for (int ax = 0; ax < 2; ++ax)
+        if (s.half[ax] < 0.1 && std::abs(b.center[ax] - mid[ax]) > 0.45 * (h.max[ax] - h.min[ax])) {
+          const double sgn = b.center[ax] > mid[ax] ? 1 : -1;
+          s.point[ax] += sgn * 0.25;
+          s.half[ax] += 0.25;
+        }
     plant.addSurface(s);
   }
-  if (variant == "blocked") {
-    // a high-backed chair (1.3 m), not in the map, 0.55-0.85 m before the window's right half:
-    // the drive to the first placement ends with the right wrist against it, and the approach
-    // from there stalls (a 1.1 m one the arm, sensing it, slid over)
-    Surface chair;
-    chair.type = Surface::Box;
-    chair.name = "chair";
-    chair.point = chairCenter(kb_path);
-    chair.half = Vector3d(0.2, 0.15, 0.65);
-    plant.addSurface(chair);
-  }
   VectorX q = homePosture(model);
-  q.head<3>() = homeDockPose();
+  q.head<3>() = h.dock;
   plant.setState(q, VectorX::Zero(model.nq));
+}
+
+Vector3d standPose(const planner::Map& map, const Vector3d& p, const Vector2d* dir0, double dist) {
+  const planner::CollisionChecker checker(map, planner::Footprint::justinDriving(0.03));
+  auto at = [&](const Vector2d& d, double r) { return Vector3d(p.x() + r * d.x(), p.y() + r * d.y(), std::atan2(-d.y(), -d.x())); };
+  std::vector<Vector2d> dirs;
+  if (dir0) {
+    dirs.push_back(dir0->normalized());
+  } else {
+    for (int k = 0; k < 16; ++k) dirs.emplace_back(std::cos(k * M_PI / 8), std::sin(k * M_PI / 8));
+  }
+  Vector3d best = at(dirs.front(), dist);
+  double best_r = INFINITY, best_clear = -1;
+  for (const Vector2d& d : dirs) {
+    for (double r = dist; r <= dist + 1.0 + 1e-9; r += 0.05) {
+      const Vector3d x = at(d, r);
+      if (!checker.inBounds(x) || !checker.free(x)) continue;
+      // the nearest free distance first, then the most clearance
+      const double c = dirs.size() > 1 ? checker.clearance(x, 0.5) : 0.0;
+      if (r < best_r - 1e-9 || (std::abs(r - best_r) < 1e-9 && c > best_clear + 1e-9)) best = x, best_r = r, best_clear = c;
+      break;
+    }
+  }
+  return best;
+}
+
+Vector3d pickupPose(const home::Home& h, const kb::Entity& tool, const planner::Map& map) {
+  const home::Object& s = storageFor(h, tool.name);
+  const double dist = tool.params.count("pickup_distance") ? tool.at("pickup_distance").num : 1.0;
+  const Vector2d* access = s.access ? &*s.access : nullptr;
+  Vector3d pose = standPose(map, s.position, access, dist);
+  // turned by the tool's pickup_turn (the broom: room for the elbow as the hand turns it)
+  const double turn = tool.params.count("pickup_turn") ? tool.at("pickup_turn").num : 0.0;
+  pose.z() += turn;
+  return pose;
+}
+
+namespace {
+std::string esc(const std::string& s) {
+  std::string o;
+  for (char c : s) o += c == '<' ? "&lt;" : c == '>' ? "&gt;" : c == '&' ? "&amp;" : c == '"' ? "&quot;" : std::string(1, c);
+  return o;
+}
+std::string num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f", v);
+  return b;
+}
+}  // namespace
+
+TopView::TopView(const home::Home* h, Eigen::Vector2d lo_, Eigen::Vector2d hi_, double width_px) : home(h), lo(lo_), hi(hi_), width(width_px) {
+  scale = (width - 2 * pad) / std::max(hi.x() - lo.x(), hi.y() - lo.y());
+  height = (hi.y() - lo.y()) * scale + 2 * pad + 18;
+}
+
+std::string TopView::open(const std::string& highlight) const {
+  std::ostringstream o;
+  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << height << "\" viewBox=\"0 0 " << width << " "
+    << height << "\" font-family=\"sans-serif\">\n";
+  o << "<rect width=\"" << width << "\" height=\"" << height << "\" fill=\"#ffffff\"/>\n";
+  if (!home) return o.str();
+  for (const auto& b : home->solids)
+    o << "<rect x=\"" << num(X(b.center.x() - b.size.x() / 2)) << "\" y=\"" << num(Y(b.center.y() + b.size.y() / 2)) << "\" width=\""
+      << num(b.size.x() * scale) << "\" height=\"" << num(b.size.y() * scale) << "\" fill=\"" << (b.kind == "wall" ? "#707070" : "#b0b0b0")
+      << "\" transform=\"rotate(" << num(-b.yaw * 180 / M_PI) << " " << num(X(b.center.x())) << " " << num(Y(b.center.y())) << ")\"><title>"
+      << esc(b.name) << "</title></rect>\n";
+  for (const auto& ob : home->objects) {
+    const bool hl = ob.name == highlight;
+    if (ob.cls == "floor")  // the area to sweep
+      o << "<rect x=\"" << num(X(ob.position.x() - ob.size.x() / 2)) << "\" y=\"" << num(Y(ob.position.y() + ob.size.y() / 2)) << "\" width=\""
+        << num(ob.size.x() * scale) << "\" height=\"" << num(ob.size.y() * scale) << "\" fill=\"none\" stroke=\"" << (hl ? "#ff8000" : "#60a060")
+        << "\" stroke-dasharray=\"6 4\"/>\n";
+    if (ob.cls == "window") {  // the pane along its wall
+      const Vector2d t(-ob.normal.y(), ob.normal.x()), a = ob.position.head<2>() - 0.5 * ob.size.x() * t, b = ob.position.head<2>() + 0.5 * ob.size.x() * t;
+      o << "<line x1=\"" << num(X(a.x())) << "\" y1=\"" << num(Y(a.y())) << "\" x2=\"" << num(X(b.x())) << "\" y2=\"" << num(Y(b.y()))
+        << "\" stroke=\"" << (hl ? "#ff8000" : "#3090ff") << "\" stroke-width=\"5\"/>\n";
+    }
+    o << "<circle class=\"object\" cx=\"" << num(X(ob.position.x())) << "\" cy=\"" << num(Y(ob.position.y())) << "\" r=\"" << (hl ? 6 : 3)
+      << "\" fill=\"" << (hl ? "#ff8000" : "#202020") << "\"/><text class=\"label\" x=\"" << num(X(ob.position.x()) + 6) << "\" y=\""
+      << num(Y(ob.position.y()) - 5) << "\" font-size=\"11\" fill=\"" << (hl ? "#b05000" : "#202020") << "\">" << esc(ob.name) << "</text>\n";
+  }
+  const Vector3d& d = home->dock;
+  o << "<circle cx=\"" << num(X(d.x())) << "\" cy=\"" << num(Y(d.y())) << "\" r=\"5\" fill=\"none\" stroke=\"#00a050\" stroke-width=\"2\"/>"
+    << "<text class=\"label\" x=\"" << num(X(d.x()) + 7) << "\" y=\"" << num(Y(d.y()) + 4) << "\" font-size=\"11\" fill=\"#00a050\">dock</text>\n";
+  return o.str();
+}
+
+std::string TopView::close() const {
+  std::ostringstream o;
+  const double y0 = height - 14;
+  o << "<line class=\"scalebar\" x1=\"" << num(pad) << "\" y1=\"" << num(y0) << "\" x2=\"" << num(pad + scale) << "\" y2=\"" << num(y0)
+    << "\" stroke=\"#000\" stroke-width=\"2\"/><text x=\"" << num(pad + scale + 4) << "\" y=\"" << num(y0 + 4)
+    << "\" font-size=\"11\">1 m</text>\n";
+  o << "<text x=\"" << num(width - pad) << "\" y=\"" << num(y0 + 4) << "\" font-size=\"11\" text-anchor=\"end\">x " << num(lo.x()) << " to "
+    << num(hi.x()) << " m (east), y " << num(lo.y()) << " to " << num(hi.y()) << " m (north)</text>\n";
+  o << "</svg>\n";
+  return o.str();
+}
+
+void writeHomeSvg(const home::Home& h, const std::string& path) {
+  const TopView v(&h, h.min.head<2>(), h.max.head<2>());
+  std::ofstream f(path, std::ios::trunc);
+  if (!f) throw UsageError("cannot write '" + path + "'");
+  f << v.open() << v.close();
+  if (!f.good()) throw UsageError("cannot write '" + path + "'");
+}
+
+void writeHomePng(const home::Home& h, const std::string& path) {
+  const std::string svg = path + ".tmp.svg";
+  writeHomeSvg(h, svg);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    execlp("rsvg-convert", "rsvg-convert", "-o", path.c_str(), svg.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  int status = 0;
+  if (pid > 0) waitpid(pid, &status, 0);
+  std::remove(svg.c_str());
+  if (pid < 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    throw UsageError(WIFEXITED(status) && WEXITSTATUS(status) == 127 ? "--png needs rsvg-convert (scripts/bootstrap installs librsvg2-bin)"
+                                                                      : "rsvg-convert could not write '" + path + "'");
 }
 
 }  // namespace chore::cli

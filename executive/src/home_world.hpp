@@ -1,12 +1,17 @@
-// The simulated home the missions run in: the plant's contact surfaces from the built-in scene
-// (plus a scene variant's extra objects that the map does not know), the robot docked. Shared by
-// `chore run` (in process) and `chore node plant` (its own process).
+// The home the commands work in (--home FILE, default the built-in home): its file read once,
+// the plant's world built from it, the planner's scene taken from it, its objects as the targets
+// of the knowledge base's chores, and the stand poses found by a search over its geometry.
+// Shared by `chore run` (in process), `chore node plant`, the planner service and `chore plan`.
 #pragma once
 
 #include <Eigen/Dense>
 #include <string>
+#include <vector>
 
+#include "chore/home.hpp"
+#include "chore/knowledge.hpp"
 #include "chore/model.hpp"
+#include "chore/planner.hpp"
 #include "chore/plant.hpp"
 
 namespace chore::cli {
@@ -20,15 +25,52 @@ PlantParams missionPlantParams(PlantParams::Integrator integrator = PlantParams:
 PlantParams::Integrator parseIntegrator(const std::string& name);
 const char* integratorName(PlantParams::Integrator integrator);
 
-// Scene variants: "" (the home as mapped) or "blocked" (a chair by the window the map does not
-// know). UsageError for anything else.
-void checkSceneVariant(const std::string& variant);
+// The home of a path ("" the built-in home), read once per path and modification time;
+// UsageError with the loader's reason for a bad file.
+const home::Home& loadHomeFile(const std::string& path);
+// A variant of the home ("" none); UsageError naming the known ones for anything else.
+void checkVariant(const home::Home& h, const std::string& variant);
+// The planner's scene: the home's solids (not the unmapped ones, not a variant's).
+planner::SceneDescription sceneOf(const home::Home& h);
+// A home object as a knowledge-base target entity (position, yaw, size, surface_normal), the
+// form the tool-path planner and the executive read.
+kb::Entity targetEntity(const home::Object& o);
+// The names of the home's objects of a class, in the file's order.
+std::vector<std::string> targetsOf(const home::Home& h, const std::string& cls);
+// The home's object `name` as a target of `cls`; UsageError naming the home and the candidates.
+const home::Object& targetIn(const home::Home& h, const std::string& name, const std::string& cls);
+// The storage that holds `tool`; UsageError naming the home when none does.
+const home::Object& storageFor(const home::Home& h, const std::string& tool);
 
-// Where the blocked variant's chair stands: 0.5 m in front of the window that "wipe the window"
-// names, 0.45 m right of its centre (the KB gives the window).
-Eigen::Vector3d chairCenter(const std::string& kb_path);
+// Adds the world's surfaces (the solids, the unmapped ones, the variant's; an object of class
+// mug is a cup the brush works in) and docks the robot in its home posture at the home's dock.
+void buildHome(Plant& plant, const Model& model, const home::Home& h, const std::string& variant);
 
-// Adds the home's surfaces to the plant and docks the robot in its home posture.
-void buildHome(Plant& plant, const Model& model, const std::string& kb_path, const std::string& variant);
+// A base pose facing the point p from `dist` (or the nearest farther one, 5 cm steps up to
+// dist + 1 m) where the driving footprint is free in the map: along the horizontal direction
+// dir when given, else the one of 16 around p that leaves the footprint the largest clearance.
+// Falls back to dist along the best direction (the planner then says why it cannot go there).
+Eigen::Vector3d standPose(const planner::Map& map, const Eigen::Vector3d& p, const Eigen::Vector2d* dir, double dist);
+// Where the robot stands to take `tool` from its storage: the tool's pickup_distance from the
+// storage on its access side (or the searched one), facing it, turned by the tool's pickup_turn.
+Eigen::Vector3d pickupPose(const home::Home& h, const kb::Entity& tool, const planner::Map& map);
+
+// A top view of a home in SVG: the solids in grey, each object marked and labelled (the
+// highlighted one in orange), a 1 m scale bar and the axes' extent in metres. X and Y map metres
+// to the picture; open() writes the header and the home, close() the scale bar and the end, and
+// whatever a caller draws goes between them.
+struct TopView {
+  TopView(const home::Home* h, Eigen::Vector2d lo, Eigen::Vector2d hi, double width_px = 640);
+  double X(double x) const { return pad + (x - lo.x()) * scale; }
+  double Y(double y) const { return height - pad - 18 - (y - lo.y()) * scale; }
+  std::string open(const std::string& highlight = "") const;
+  std::string close() const;
+  const home::Home* home;
+  Eigen::Vector2d lo, hi;
+  double width, height, scale, pad = 28;
+};
+// The home's top view as a standalone SVG file, and as PNG (rendered by rsvg-convert).
+void writeHomeSvg(const home::Home& h, const std::string& path);
+void writeHomePng(const home::Home& h, const std::string& path);
 
 }  // namespace chore::cli

@@ -1,5 +1,7 @@
 #include "inspect.hpp"
 
+#include "home_world.hpp"
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
@@ -179,24 +181,40 @@ std::string timePlot(const std::string& id, const std::string& title, const std:
 
 const char* kLevelColors[] = {"#0050d0", "#00a050", "#a000c0", "#c08000", "#008080", "#804000", "#606060", "#d04080"};
 
-std::string topView(const MissionData& md) {
-  const auto scene = planner::loadSceneDescription(planner::defaultScenePath());
-  const double W = 640, pad = 20;
-  const double sx = scene.max.x() - scene.min.x(), sy = scene.max.y() - scene.min.y();
-  const double s = (W - 2 * pad) / std::max(sx, sy);
-  const double H = sy * s + 2 * pad;
-  auto X = [&](double x) { return pad + (x - scene.min.x()) * s; };
-  auto Yp = [&](double y) { return H - pad - (y - scene.min.y()) * s; };
-  std::ostringstream o;
-  o << "<figure id=\"topview\"><figcaption>Base path over a top view of the home (grey: the map; red: objects learned "
-       "from contact; blue: the base path, dots at the work placements)</figcaption>\n";
-  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H << "\" viewBox=\"0 0 " << W << " " << H << "\">\n";
-  o << "<rect width=\"" << W << "\" height=\"" << H << "\" fill=\"#ffffff\"/>\n";
-  for (const auto& b : scene.boxes) {
-    o << "<rect x=\"" << X(b.center.x() - b.size.x() / 2) << "\" y=\"" << Yp(b.center.y() + b.size.y() / 2) << "\" width=\""
-      << b.size.x() * s << "\" height=\"" << b.size.y() * s << "\" fill=\"#9a9a9a\" transform=\"rotate(" << -b.yaw * 180 / M_PI << " "
-      << X(b.center.x()) << " " << Yp(b.center.y()) << ")\"><title>" << esc(b.name) << "</title></rect>\n";
+// The home the log's summary names, when its file is there with the same digest (else null:
+// the top view then draws the path alone and says why).
+const home::Home* recordedHome(const MissionData& md, std::string* why) {
+  const json rec = md.summary.is_object() ? md.summary.value("home", json::object()) : json::object();
+  const std::string path = rec.value("path", std::string());
+  try {
+    const home::Home& h = loadHomeFile(path);
+    const std::string digest = rec.value("digest", std::string());
+    if (!digest.empty() && digest != h.digest) {
+      *why = "the home the mission ran in (" + rec.value("name", std::string("?")) + ") is not at " + (path.empty() ? "the built-in home" : path) + " any more";
+      return nullptr;
+    }
+    return &h;
+  } catch (const std::exception& e) {
+    *why = e.what();
+    return nullptr;
   }
+}
+
+std::string topView(const MissionData& md) {
+  std::string why;
+  const home::Home* home = recordedHome(md, &why);
+  Eigen::Vector2d lo = home ? Eigen::Vector2d(home->min.head<2>()) : Eigen::Vector2d(0, 0), hi = home ? Eigen::Vector2d(home->max.head<2>()) : Eigen::Vector2d(8, 8);
+  if (!home)
+    for (const auto& b : md.base) lo = lo.cwiseMin(Eigen::Vector2d(b.x() - 1, b.y() - 1)), hi = hi.cwiseMax(Eigen::Vector2d(b.x() + 1, b.y() + 1));
+  const TopView v(home, lo, hi);
+  auto X = [&](double x) { return v.X(x); };
+  auto Yp = [&](double y) { return v.Y(y); };
+  const double s = v.scale;
+  std::ostringstream o;
+  o << "<figure id=\"topview\"><figcaption>Base path over a top view of the home" << (home ? " '" + esc(home->name) + "'" : "")
+    << " (grey: the map; red: objects learned from contact; blue: the base path, dots at the work placements; orange: the "
+       "chore's target)" << (home ? "" : "; the home is not drawn: " + esc(why)) << "</figcaption>\n";
+  o << v.open(md.summary.is_object() ? md.summary.value("target", std::string()) : std::string());
   for (const auto& e : md.events)
     if (e.type == "decision" && e.detail.contains("learned_at"))
       for (const auto& p : e.detail["learned_at"])
@@ -212,7 +230,7 @@ std::string topView(const MissionData& md) {
     if (e.type == "phase" && e.detail.value("name", "") == "place_base" && e.detail.contains("base"))
       o << "<circle cx=\"" << X(e.detail["base"][0].get<double>()) << "\" cy=\"" << Yp(e.detail["base"][1].get<double>())
         << "\" r=\"6\" fill=\"#1060ff\"><title>placement</title></circle>\n";
-  o << "</svg></figure>\n";
+  o << v.close() << "</figure>\n";
   return o.str();
 }
 

@@ -15,6 +15,7 @@
 #include "cli_util.hpp"
 #include "chore/model.hpp"
 #include "params.hpp"
+#include "home_cmd.hpp"
 #include "inspect.hpp"
 #include "mission.hpp"
 #include "replay.hpp"
@@ -37,6 +38,7 @@ const char* kTopHelp =
     "  model dump       dynamics of the robot model at a configuration, as JSON\n"
     "  bench NAME       benchmarks (chore bench --help)\n"
     "  kb COMMAND       the object knowledge base (chore kb --help)\n"
+    "  home generate|check|show  home descriptions: make one, check chore can work there, draw it\n"
     "  scene build|show the home as an OctoMap (chore scene --help)\n"
     "  plan base|place|tool  platform paths, base placement, tool paths (chore plan --help)\n"
     "  inspect LOG      a mission's timeline, key figures, HTML report (chore inspect --help)\n"
@@ -262,6 +264,7 @@ int main(int argc, char** argv) {
     if (cmd == "bench") return cmdBench(argc, argv);
     if (cmd == "kb") return cmdKb(argc, argv);
     if (cmd == "scene") return cmdScene(argc, argv);
+    if (cmd == "home") return cmdHome(argc, argv);
     if (cmd == "plan") return cmdPlan(argc, argv);
     if (cmd == "node") return cmdNode(argc, argv);
     if (cmd == "serve") return cmdServe(argc, argv);

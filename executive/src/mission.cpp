@@ -89,7 +89,7 @@ std::string joinList(const std::vector<std::string>& v) {
 
 }  // namespace
 
-ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb) {
+ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb, const home::Home& home) {
   const auto w = words(text);
   if (w.empty()) throw UsageError("empty command (try \"wipe the window\")");
   if (w.size() == 1 && (w[0] == "stop" || w[0] == "status")) return {w[0], "", ""};
@@ -97,13 +97,21 @@ ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb)
   // verbs -> the chores' activity classes
   static const std::map<std::string, std::string> verbs = {{"wipe", "wiping"},   {"wash", "wiping"},   {"sweep", "sweeping"},
                                                           {"clean", ""},         {"scrub", "cleaning"}, {"brush", "cleaning"}};
-  std::vector<kb::Entity> chores, targets, tools;
-  for (const auto& e : kb.list()) {
+  std::vector<kb::Entity> chores, targets;
+  for (const auto& e : kb.list())
     if (e.kind == "chore") chores.push_back(e);
-    if (e.kind == "target") targets.push_back(e);
-    if (e.kind == "tool") tools.push_back(e);
-  }
+  for (const auto& o : home.objects) targets.push_back(targetEntity(o));
+  // a chore by its name, as scripts give it ("sweep_floor", "wipe_window kitchen_window")
+  for (const auto& c : chores)
+    if (!w.empty() && w.size() <= 2 && w[0] == c.name) {
+      const std::vector<std::string> ts = targetsOf(home, c.at("target_class").str);
+      if (ts.empty()) throw UsageError("home '" + home.name + "' has no " + c.at("target_class").str + " for " + c.name);
+      if (w.size() == 2 && std::find(ts.begin(), ts.end(), w[1]) == ts.end())
+        throw UsageError("home '" + home.name + "' has no " + c.at("target_class").str + " named '" + w[1] + "' (its " + c.at("target_class").str + "s: " + joinList(ts) + ")");
+      return {"chore", c.name, w.size() == 2 ? w[1] : ts.front()};
+    }
   std::set<std::string> target_words, classes;
+  for (const auto& c : chores) classes.insert(c.at("target_class").str);  // a class this home may lack
   for (const auto& t : targets) {
     classes.insert(t.cls);
     for (const auto& x : split(t.name, '_')) target_words.insert(x);
@@ -117,10 +125,6 @@ ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb)
     if (verbs.count(x)) {
       have_verb = true;
       verb_class = verbs.at(x);
-      continue;
-    }
-    if (x == "living") {  // "living room window"
-      objs.push_back(x);
       continue;
     }
     std::string s = x;
@@ -159,8 +163,11 @@ ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb)
     throw UsageError("\"" + text + "\" is ambiguous: " + joinList(kc) + " (name the object)");
   }
   const kb::Entity& chore = *cand.front();
-  const kb::ResolvedChore rc = kb.resolve(chore.name);
-  if (rc.targets.empty()) throw UsageError("chore " + chore.name + " has no target of class " + rc.target_class);
+  kb::ResolvedChore rc = kb.resolve(chore.name);
+  rc.targets = targetsOf(home, rc.target_class);
+  if (rc.targets.empty())
+    throw UsageError("home '" + home.name + "' has no " + rc.target_class + " for " + chore.name + " (\"" + text + "\"; its objects: " +
+                     [&] { std::vector<std::string> v; for (const auto& o : home.objects) v.push_back(o.name + " (" + o.cls + ")"); return joinList(v); }() + ")");
   // a target whose name words (other than the class) are all in the command; else the first
   std::string target = rc.targets.front();
   int best = 0;
@@ -273,27 +280,19 @@ class Mission {
   Mission(const MissionRequest& req, const ParsedCommand& pc)
       : req_(req),
         kbp_(req.kb_path.empty() ? kb::KnowledgeBase::defaultPath() : req.kb_path),
+        home_(loadHomeFile(req.home_path)),
         model_(loadUrdf(defaultUrdfPath())),
         own_lcm_(req.lcm ? nullptr : std::make_unique<lcm::LCM>("memq://")),
         lcm_(req.lcm ? *req.lcm : *own_lcm_) {
     if (!lcm_.good()) throw std::runtime_error("cannot create the in-process LCM (memq://)");
     kb::KnowledgeBase kb(kbp_);
     rc_ = kb.resolve(pc.chore);
+    rc_.targets = targetsOf(home_, rc_.target_class);
     target_name_ = pc.target;
-    target_ = kb.get(pc.target);
+    target_ = targetEntity(targetIn(home_, pc.target, rc_.target_class));
     tool_ = kb.get(rc_.tool);
+    storageFor(home_, rc_.tool);  // the home says where the tool hangs
     chore_ = pc.chore;
-    // the built-in home has the target as an object of its own (the mug, the kitchen table): a
-    // knowledge base seeded by an older version may still have it where the home had it then
-    if (req.map_path.empty()) {
-      const auto scene = planner::loadSceneDescription(planner::defaultScenePath());
-      const Vector3d p = v3(target_.at("position"));
-      for (const auto& b : scene.boxes)
-        if (b.name == pc.target && (b.center - p).head<2>().norm() > 0.05)
-          throw UsageError("the knowledge base has " + pc.target + " at " + fmtVec(p) + ", the built-in home at " +
-                           fmtVec(Vector3d(b.center.x(), b.center.y(), p.z())) + " (a database seeded by an older chore): " +
-                           "chore kb set " + pc.target + ".position " + fmtVec(Vector3d(b.center.x(), b.center.y(), p.z()), ","));
-    }
     auto P = [&](const char* k) { return rc_.params.at(k).num; };
     tol_ = P("monitor.position_tolerance");
     stall_T_ = P("monitor.stall_time");
@@ -318,7 +317,7 @@ class Mission {
     if (req.replay && !req.lcm) throw std::logic_error("a replay needs its LCM");
     if (!req.lcm) {
       plant_ = std::make_unique<Plant>(model_, missionPlantParams(parseIntegrator(req.integrator)));
-      buildHome(*plant_, model_, kbp_, req_.variant);
+      buildHome(*plant_, model_, home_, req_.variant);
     }
     if (!req.log_path.empty()) {
       log_ = std::make_unique<lcm::LogFile>(req.log_path, "w");
@@ -352,20 +351,27 @@ class Mission {
   json run();
 
  private:
-  // where the robot stands to take the tool from its storage: 1.0 m from it toward the middle
-  // of the home, facing it (turned by the tool's pickup_turn)
-  Vector3d pickupPose() const {
-    kb::KnowledgeBase kb(kbp_);
-    const std::string storage = tool_.at("storage").str.empty() ? "tool_corner" : tool_.at("storage").str;
-    const Vector3d p = v3(kb.get(storage).at("position"));
-    const auto scene = planner::loadSceneDescription(planner::defaultScenePath());
-    Eigen::Vector2d dir = (0.5 * (scene.min + scene.max)).head<2>() - p.head<2>();
-    dir.normalize();
-    const Eigen::Vector2d xy = p.head<2>() + 1.0 * dir;
-    // facing the storage, turned by the tool's pickup_turn (the broom: its turned hand swings the
-    // right elbow out toward the corner's west wall, 82 N facing the stand squarely)
-    const double turn = tool_.params.count("pickup_turn") ? tool_.at("pickup_turn").num : 0.0;
-    return Vector3d(xy.x(), xy.y(), std::atan2(-dir.y(), -dir.x()) + turn);
+  // where the robot stands to take the tool from its storage (home_world's pickupPose)
+  Vector3d pickupPose() { return cli::pickupPose(home_, tool_, currentMap()); }
+  // The hand that takes the tool is near where it hangs (within the tool's grasp_tolerance),
+  // or the fetch fails with the distance.
+  bool graspReached() {
+    const Vector3d hang = storageFor(home_, rc_.tool).tools.at(rc_.tool);
+    Data d(model_);
+    forwardKinematics(model_, d, qMeas());
+    Eigen::Matrix3d R;
+    Vector3d p;
+    const std::string grasp = tool_.at("grasp").str;
+    framePose(model_, d, model_.frameId(grasp == "left" ? "left_tcp" : "right_tcp"), R, p);
+    const double dist = (p - hang).norm(), tol = tool_.params.count("grasp_tolerance") ? tool_.at("grasp_tolerance").num : 0.8;
+    if (dist <= tol) {
+      grasp_distance_ = dist;
+      return true;
+    }
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "the hand is %.2f m from where the %s hangs (grasp_tolerance %.2f m)", dist, rc_.tool.c_str(), tol);
+    event("decision", {{"action", "hold and stop"}, {"reason", buf}});
+    return failed(buf);
   }
   // ---- LCM
   // one received message, as LCM would hand it to the subscription of its channel
@@ -615,6 +621,7 @@ class Mission {
   // the planner's map as the executive knows it (the scene, or the user's, plus what it learned)
   MapSpec mapSpec() const {
     MapSpec m(req_.map_path);
+    m.home = req_.home_path;
     m.learned = learned_;
     return m;
   }
@@ -624,6 +631,7 @@ class Mission {
   }
   void setMap(chore_msgs::plan_request_t& r) const {
     r.map = req_.map_path;
+    r.home = req_.home_path;
     r.obstacles.clear();
     for (const auto& b : learned_) r.obstacles.push_back({b.center.x(), b.center.y(), b.center.z(), b.size.x(), b.size.y(), b.size.z()});
     if (r.kind == "base")
@@ -938,6 +946,8 @@ class Mission {
 
   const MissionRequest& req_;
   std::string kbp_;
+  const home::Home& home_;
+  double grasp_distance_ = NAN;  // the hand from where the tool hung as it took it [m]
   Model model_;
   std::unique_ptr<lcm::LCM> own_lcm_;
   lcm::LCM& lcm_;
@@ -1718,12 +1728,13 @@ json Mission::run() {
       const Vector3d at = pickupPose();
       ok = drivePhase("fetch_tool", at);
       if (ok) ok = carryPose(at);
+      if (ok) ok = graspReached();
       if (ok) {
         toolMessage(true);
         holding_ = true;
         sendDrive(at, 0.0);
         ok = settle(1.0);
-        event("decision", {{"action", "grasped the tool"}, {"tool", rc_.tool}});
+        event("decision", {{"action", "grasped the tool"}, {"tool", rc_.tool}, {"hand_from_hang_point_m", grasp_distance_}});
       }
     } else if (step_name == "drive") {
       ok = planTool(false);
@@ -1928,6 +1939,7 @@ json Mission::run() {
   if (plant_ || req_.replay) out["plant_integrator"] = req_.integrator;
   out["kb"] = kbp_;
   out["map"] = req_.map_path;
+  out["home"] = {{"name", home_.name}, {"path", req_.home_path}, {"digest", home_.digest}};
   // the end of the mission on the bus and in the log (chore send, chore inspect and replay read
   // it): the outcome, a function of command, seed and inputs. This machine's wall-clock figures
   // stay out of it, so that the same command and seed give the same log to the byte.
@@ -1943,9 +1955,10 @@ json Mission::run() {
 }  // namespace
 
 json runMission(const MissionRequest& req) {
-  checkSceneVariant(req.variant);
+  const home::Home& home = loadHomeFile(req.home_path);
+  checkVariant(home, req.variant);
   kb::KnowledgeBase kb(req.kb_path.empty() ? kb::KnowledgeBase::defaultPath() : req.kb_path);
-  const ParsedCommand pc = parseCommand(req.command, kb);
+  const ParsedCommand pc = parseCommand(req.command, kb, home);
   if (pc.kind != "chore") throw UsageError("\"" + req.command + "\" needs a running mission: use chore send with chore serve");
   Mission m(req, pc);
   return m.run();
@@ -1957,18 +1970,21 @@ namespace chore::cli {
 
 namespace {
 const char* kRunHelp =
-    "usage: chore run \"COMMAND\" [--seed N] [--log FILE] [--json FILE|-] [--kb FILE] [--map FILE]\n"
-    "                 [--scene-variant blocked] [--quiet] [--kill-controller-at S] [--pull-tool-at S]\n"
+    "usage: chore run \"COMMAND\" [--seed N] [--log FILE] [--json FILE|-] [--kb FILE] [--home FILE] [--map FILE]\n"
+    "                 [--variant NAME] [--quiet] [--kill-controller-at S] [--pull-tool-at S]\n"
     "                 [--snag-tool-at S] [--integrator heun|rk4] [--cpu N]\n"
     "\n"
     "Runs a whole mission in one process on the embedded defaults: in-process LCM (memq://), the\n"
-    "SQLite knowledge base, the built-in home, the simulated robot. COMMAND is a household phrase:\n"
+    "SQLite knowledge base, the built-in home (--home FILE: another home description; its objects\n"
+    "are the targets, its solids the simulated world and, unless it names a belief or --map is\n"
+    "given, the planner's map), the simulated robot. COMMAND is a household phrase:\n"
     "\"wipe the window\", \"wipe the kitchen window\", \"sweep the floor\", \"clean the mug\".\n"
     "The chore's plan template (fetch tool, drive, place base, approach, execute, retreat, stow\n"
     "tool) runs on simulated time; progress goes to stderr, a summary to stdout, --json writes\n"
     "success, phases, detections, replans, coverage, max_contact_force, sim_time_s, wall_time_s.\n"
-    "--log records every LCM message, stamped with sim time. --scene-variant blocked puts a chair\n"
-    "by the window that the map does not know. --kill-controller-at S stops the controller node\n"
+    "--log records every LCM message, stamped with sim time. --variant NAME adds a variant of the\n"
+    "home (--scene-variant is the same): the built-in home's blocked puts a chair by the kitchen\n"
+    "window that the map does not know. --kill-controller-at S stops the controller node\n"
     "at sim time S (fault injection: the executive must report \"controller silent\").\n"
     "--pull-tool-at S pulls the tool off its surface at sim time S, 15 N for 3 s (fault injection:\n"
     "contact lost, the stiffness raised to its bound, then the base re-placed).\n"
@@ -2273,7 +2289,9 @@ int cmdRun(int argc, char** argv) {
       req.kb_path = needValue(i, argc, argv);
     } else if (a == "--map") {
       req.map_path = needValue(i, argc, argv);
-    } else if (a == "--scene-variant") {
+    } else if (a == "--home") {
+      req.home_path = needValue(i, argc, argv);
+    } else if (a == "--scene-variant" || a == "--variant") {
       req.variant = needValue(i, argc, argv);
     } else if (a == "--quiet") {
       req.progress = false;
@@ -2321,6 +2339,17 @@ int cmdRun(int argc, char** argv) {
       planner::Map::load(req.map_path);
     } catch (const planner::PlannerError& e) {
       throw UsageError(std::string("--map: ") + e.what());
+    }
+  }
+  {  // a bad home (or its belief) is bad input before the robot moves
+    const home::Home& h = loadHomeFile(req.home_path);
+    checkVariant(h, req.variant);
+    if (req.map_path.empty() && !h.belief.empty()) {
+      try {
+        planner::Map::load(h.beliefPath());
+      } catch (const planner::PlannerError& e) {
+        throw UsageError("home '" + h.name + "' belief: " + e.what());
+      }
     }
   }
   if (cpu >= 0) pinLoopToCpu(cpu);

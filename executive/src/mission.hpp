@@ -16,6 +16,9 @@ class LCM;
 namespace chore::kb {
 class KnowledgeBase;
 }
+namespace chore::home {
+struct Home;
+}
 
 namespace chore::cli {
 
@@ -29,7 +32,8 @@ struct ParsedCommand {
 // "wipe the window", "wipe the kitchen window", "sweep the floor", "clean the mug", "stop",
 // "status". UsageError for an unknown word (listing the known chores and objects) or an
 // ambiguous phrase (naming the candidates).
-ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb);
+// The chores come from the knowledge base, the objects from the home.
+ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb, const home::Home& home);
 
 // Replay: recorded controller, plant and planner messages fed to the executive in their logged
 // order (chore replay). The mission calls step() once per 1 kHz cycle and untilPlanResponse()
@@ -48,7 +52,8 @@ class ReplaySource {
 struct MissionRequest {
   std::string command;
   unsigned seed = 1;
-  std::string log_path, kb_path, map_path, variant;  // variant: "" or "blocked"
+  std::string log_path, kb_path, map_path, variant;  // variant: "" or one of the home's
+  std::string home_path;                             // "" the built-in home
   bool progress = true;
   double time_limit = 900;  // sim seconds
   double kill_controller_at = 0;  // > 0: fault injection, the controller node stops then [s]

@@ -57,9 +57,9 @@ double number(int& i, int argc, char** argv, double lo, double hi) {
 
 const char* kNodeHelp =
     "usage: chore node controller [--lcm URL] [--json FILE|-]\n"
-    "       chore node plant [--lcm URL] [--kb FILE] [--scene-variant blocked] [--speed X]\n"
+    "       chore node plant [--lcm URL] [--home FILE] [--variant NAME] [--speed X]\n"
     "                        [--step-timeout-ms MS] [--duration S] [--integrator heun|rk4] [--json FILE|-]\n"
-    "       chore node planner [--lcm URL] [--kb FILE] [--json FILE|-]\n"
+    "       chore node planner [--lcm URL] [--kb FILE] [--home FILE] [--json FILE|-]\n"
     "\n"
     "Runs one component as its own process until SIGINT/SIGTERM (a deployment spreads them over\n"
     "machines on one LAN; chore serve is the executive). Default URL: " "udpm://239.255.76.67:7667?ttl=0\n"
@@ -67,14 +67,16 @@ const char* kNodeHelp =
     "  controller  the whole-body controller: CHORE_ROBOT_STATE -> CHORE_JOINT_COMMAND, status at\n"
     "              the configured rate on CHORE_CONTROLLER_STATUS, configurations on\n"
     "              CHORE_CONTROLLER_CONFIG.\n"
-    "  plant       the simulated robot in the built-in home; it sets the clock: each 1 ms step\n"
+    "  plant       the simulated robot in the home (--home FILE, default the built-in home; --variant\n"
+    "              NAME adds one of its variants' unmapped objects); it sets the clock: each 1 ms step\n"
     "              publishes the state and waits for the controller's command to it (lockstep) for\n"
     "              at most --step-timeout-ms (20) of wall time, then steps anyway; 10 steps without a\n"
     "              command and it brakes (gravity compensation and joint damping, base stopped).\n"
     "              --speed X paces simulated time at X times wall time (0: as fast as lockstep goes;\n"
     "              default 1). --duration S stops after S simulated seconds. --integrator: Heun's\n"
     "              method (default) or classic RK4, as for chore run.\n"
-    "  planner     answers plan requests (CHORE_PLAN_REQUEST -> CHORE_PLAN_RESPONSE).\n"
+    "  planner     answers plan requests (CHORE_PLAN_REQUEST -> CHORE_PLAN_RESPONSE) in the home each\n"
+    "              request names (--home FILE: the one for requests that name none).\n"
     "--json writes what the node did (cycles, steps, requests) when it stops.\n";
 
 // what a node did, written at its end (--json)
@@ -91,18 +93,19 @@ int runControllerNode(const std::string& url) {
   return 0;
 }
 
-int runPlantNode(const std::string& url, const std::string& kb_path, const std::string& variant, double speed,
+int runPlantNode(const std::string& url, const std::string& home_path, const std::string& variant, double speed,
                  double step_timeout_ms, double duration, PlantParams::Integrator integrator) {
-  checkSceneVariant(variant);
+  const home::Home& home = loadHomeFile(home_path);
+  checkVariant(home, variant);
   auto lcm = openLcm(url, "chore node plant");
   const Model model = loadUrdf(defaultUrdfPath());
   Plant plant(model, missionPlantParams(integrator));
-  buildHome(plant, model, kb_path, variant);
+  buildHome(plant, model, home, variant);
   PlantNode node(*lcm, plant);
   Data data(model);
   VectorX brake = VectorX::Zero(model.nq);
-  std::fprintf(stderr, "chore node plant: the home%s on %s, %s integrator, lockstep timeout %.0f ms, speed %s\n",
-               variant.empty() ? "" : (" (" + variant + ")").c_str(), url.c_str(), integratorName(integrator), step_timeout_ms,
+  std::fprintf(stderr, "chore node plant: home '%s'%s on %s, %s integrator, lockstep timeout %.0f ms, speed %s\n",
+               home.name.c_str(), variant.empty() ? "" : (" (" + variant + ")").c_str(), url.c_str(), integratorName(integrator), step_timeout_ms,
                speed > 0 ? (std::to_string(speed) + "x").c_str() : "unpaced");
   const auto wall0 = Clock::now();
   const double t0 = plant.time();
@@ -150,9 +153,10 @@ int runPlantNode(const std::string& url, const std::string& kb_path, const std::
   return 0;
 }
 
-int runPlannerNode(const std::string& url, const std::string& kb_path) {
+int runPlannerNode(const std::string& url, const std::string& kb_path, const std::string& home_path) {
+  if (!home_path.empty()) loadHomeFile(home_path);  // a bad file fails now, not per request
   auto lcm = openLcm(url, "chore node planner");
-  PlannerService svc(*lcm, kb_path);
+  PlannerService svc(*lcm, kb_path, home_path);
   std::fprintf(stderr, "chore node planner: serving on %s\n", url.c_str());
   while (!g_stop) lcm->handleTimeout(100);
   std::fprintf(stderr, "chore node planner: stopped after %ld requests\n", svc.served());
@@ -181,7 +185,7 @@ std::string normalized(std::string t) {
 }  // namespace
 
 int cmdNode(int argc, char** argv) {
-  std::string url = kDefaultUrl, kb_path = kb::KnowledgeBase::defaultPath(), which, variant, json_path;
+  std::string url = kDefaultUrl, kb_path = kb::KnowledgeBase::defaultPath(), which, variant, json_path, home_path;
   double speed = 1, step_timeout_ms = 20, duration = 0;
   PlantParams::Integrator integrator = PlantParams::Integrator::Heun;
   for (int i = 2; i < argc; ++i) {
@@ -193,7 +197,9 @@ int cmdNode(int argc, char** argv) {
       url = needValue(i, argc, argv);
     } else if (a == "--kb") {
       kb_path = needValue(i, argc, argv);
-    } else if (a == "--scene-variant") {
+    } else if (a == "--home") {
+      home_path = needValue(i, argc, argv);
+    } else if (a == "--scene-variant" || a == "--variant") {
       variant = needValue(i, argc, argv);
     } else if (a == "--speed") {
       speed = number(i, argc, argv, 0, 1e6);
@@ -216,8 +222,8 @@ int cmdNode(int argc, char** argv) {
   installSignals();
   int rc = 0;
   if (which == "controller") rc = runControllerNode(url);
-  if (which == "plant") rc = runPlantNode(url, kb_path, variant, speed, step_timeout_ms, duration, integrator);
-  if (which == "planner") rc = runPlannerNode(url, kb_path);
+  if (which == "plant") rc = runPlantNode(url, home_path, variant, speed, step_timeout_ms, duration, integrator);
+  if (which == "planner") rc = runPlannerNode(url, kb_path, home_path);
   if (!json_path.empty()) writeJson(json_path, g_summary);
   return rc;
 }
@@ -226,7 +232,7 @@ int cmdNode(int argc, char** argv) {
 namespace {
 
 const char* kServeHelp =
-    "usage: chore serve [--lcm URL] [--kb FILE] [--quiet] [--json FILE|-]\n"
+    "usage: chore serve [--lcm URL] [--kb FILE] [--home FILE] [--quiet] [--json FILE|-]\n"
     "\n"
     "The mission executive as a long-lived LCM service: takes household commands from chore send\n"
     "(CHORE_MISSION_COMMAND), runs each mission against the plant, controller and planner nodes\n"
@@ -276,7 +282,7 @@ struct Server {
 }  // namespace
 
 int cmdServe(int argc, char** argv) {
-  std::string url = kDefaultUrl, kb_path, json_path;
+  std::string url = kDefaultUrl, kb_path, json_path, home_path;
   bool quiet = false;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
@@ -287,6 +293,8 @@ int cmdServe(int argc, char** argv) {
       url = needValue(i, argc, argv);
     } else if (a == "--kb") {
       kb_path = needValue(i, argc, argv);
+    } else if (a == "--home") {
+      home_path = needValue(i, argc, argv);
     } else if (a == "--quiet") {
       quiet = true;
     } else if (a == "--json") {
@@ -298,6 +306,7 @@ int cmdServe(int argc, char** argv) {
   installSignals();
   auto lcm = openLcm(url, "chore serve");
   { kb::KnowledgeBase check(kb_path.empty() ? kb::KnowledgeBase::defaultPath() : kb_path); }  // fail now, not per mission
+  loadHomeFile(home_path);
   Server srv(*lcm);
   lcm->subscribe(kMissionCommandChannel, &Server::onCommand, &srv);
   std::fprintf(stderr, "chore serve: the executive on %s, waiting for commands (chore send \"wipe the window\")\n", url.c_str());
@@ -319,6 +328,7 @@ int cmdServe(int argc, char** argv) {
       req.seed = static_cast<unsigned>(c.seed);
       req.log_path = c.log_path;
       req.kb_path = kb_path;
+      req.home_path = home_path;
       req.lcm = lcm.get();
       req.mission_id = c.mission_id;
       req.progress = !quiet;

@@ -9,11 +9,12 @@
 
 namespace chore::cli {
 
-// The map a plan is made on: a file (empty: the built-in home) and the boxes a client learned
-// (from contact), occupied on top of it. Sent over LCM as such (plan_request_t map, obstacles):
-// a planner on another machine plans on what the executive knows, without a shared file.
+// The map a plan is made on: a map file, else the home's belief, else the home's solids; the
+// home (empty: the built-in one) gives the targets too; and the boxes a client learned (from
+// contact), occupied on top of it. Sent over LCM as such (plan_request_t home, map, obstacles).
 struct MapSpec {
   std::string path;
+  std::string home;  // a home file, "" the built-in home
   std::vector<planner::SceneBox> learned;
   MapSpec(std::string p = "") : path(std::move(p)) {}  // NOLINT: a path is a map with nothing learned
   MapSpec(const char* p) : path(p) {}                  // NOLINT
@@ -25,8 +26,9 @@ nlohmann::json planBaseJson(const planner::BasePlanRequest& req, const MapSpec& 
 nlohmann::json planToolJson(const std::string& chore, std::string target, const MapSpec& map,
                             const std::string& kb_path, bool place_only,
                             const std::vector<Eigen::Vector3d>& avoid_bases = {}, unsigned seed = 1);
-Eigen::Vector3d homeDockPose();                                                       // the robot's waiting pose
-Eigen::Vector3d standoffPose(const std::string& target, const std::string& kb_path, const MapSpec& map);  // in front of a target
-planner::Map loadMapOrScene(const MapSpec& map, double occupancy_threshold = 0.5);  // empty path: the built-in home
+// A base pose facing a target of the home: along a vertical surface's normal, a horizontal one's
+// from the side that leaves the robot the most room; 0.9 m, or the nearest farther one it fits.
+Eigen::Vector3d standoffPose(const std::string& target, const MapSpec& map);
+planner::Map loadMapOrScene(const MapSpec& map, double occupancy_threshold = 0.5);
 
 }  // namespace chore::cli

@@ -10,6 +10,7 @@
 #include "chore/tool_paths.hpp"
 #include <chrono>
 #include "cli_util.hpp"
+#include "home_world.hpp"
 #include "plan_api.hpp"
 
 namespace chore::cli {
@@ -37,29 +38,31 @@ bool commonOption(int& i, int argc, char** argv) {
 }
 
 const char* kSceneHelp =
-    "usage: chore scene build [--scene FILE.json] [--out FILE.bt] [--json FILE|-]\n"
-    "       chore scene show [--map FILE.bt|.ot] [--svg FILE] [--png FILE] [--occupancy P] [--json FILE|-]\n"
+    "usage: chore scene build [--home FILE] [--out FILE.bt] [--json FILE|-]\n"
+    "       chore scene show [--home FILE] [--map FILE.bt|.ot] [--svg FILE] [--png FILE] [--occupancy P] [--json FILE|-]\n"
     "\n"
-    "build turns a scene description (default: the built-in home, data/scenes/home.json) into an\n"
-    "OctoMap at its resolution (5 cm); show draws the map from above.\n";
+    "build turns a home's solids (default: the built-in home, data/homes/home.json) into an\n"
+    "OctoMap at its resolution (5 cm); show draws the map (--map, else the home's belief, else its\n"
+    "solids) from above.\n";
 
 const char* kPlanHelp =
-    "usage: chore plan base (--goal x,y,theta | --to TARGET) [--from x,y,theta] [--map FILE]\n"
+    "usage: chore plan base (--goal x,y,theta | --to TARGET) [--from x,y,theta] [--home FILE] [--map FILE]\n"
     "                       [--planner rrtconnect|prmstar|bitstar|informedrrtstar] [--seed N]\n"
     "                       [--time-limit S] [--margin M] [--occupancy P] [--svg FILE] [--kb FILE]\n"
     "                       [--carrying CHORE] [--json FILE|-]\n"
     "\n"
-    "Plans a collision-free platform path in SE(2) with OMPL in the map (default: the built-in\n"
-    "home), simplifies it, and time-parameterizes it within the base limits (0.5 m/s, 1 rad/s,\n"
-    "0.5 m/s^2, 1 rad/s^2). --to TARGET drives to a stand-off pose in front of a target of the\n"
-    "knowledge base: 0.9 m, or the nearest farther one the robot fits. The robot is the driving\n"
+    "Plans a collision-free platform path in SE(2) with OMPL in the map (--map, else the home's\n"
+    "belief, else its solids; --home FILE, default the built-in home), from the home's dock unless\n"
+    "--from is given, simplifies it, and time-parameterizes it within the base limits (0.5 m/s,\n"
+    "1 rad/s, 0.5 m/s^2, 1 rad/s^2). --to TARGET drives to a stand-off pose in front of an object\n"
+    "of the home: 0.9 m, or the nearest farther one the robot fits. The robot is the driving\n"
     "footprint: platform, torso and the arms in the carrying posture; --carrying CHORE adds the\n"
     "chore's tool as it is carried (a broom head down), and the right arm as the hand's turn to\n"
     "carry it leaves it (the elbow swung out ahead). JSON: success, reason, path, length,\n"
     "rotation, time_ms, duration, trajectory. Exit 0 with a path, 1 when none was found, 2 for\n"
     "bad input.\n"
     "\n"
-    "usage: chore plan tool --chore CHORE [--target T] [--map FILE] [--seed N] [--occupancy P] [--kb FILE]\n"
+    "usage: chore plan tool --chore CHORE [--target T] [--home FILE] [--map FILE] [--seed N] [--occupancy P] [--kb FILE]\n"
     "                       [--json FILE|-]\n"
     "       chore plan place (the same options)\n"
     "\n"
@@ -80,30 +83,35 @@ json poseJson(const Eigen::Vector3d& p) { return json::array({p.x(), p.y(), p.z(
 }  // namespace
 
 
-// Where the robot waits in the built-in home.
-Eigen::Vector3d homeDockPose() { return Eigen::Vector3d(3.5, 3.0, 0.0); }
+// the map file a spec reads: the user's map, else the home's belief, else the home file (its solids)
+std::string mapFileOf(const MapSpec& map) {
+  if (!map.path.empty()) return map.path;
+  const home::Home& h = loadHomeFile(map.home);
+  return h.belief.empty() ? h.path : h.beliefPath();
+}
 
 Map loadMapOrScene(const MapSpec& map, double occupancy_threshold) {
-  Map m = map.path.empty() ? Map::fromScene(loadSceneDescription(defaultScenePath()), occupancy_threshold)
-                           : Map::load(map.path, occupancy_threshold);
+  const home::Home& h = loadHomeFile(map.home);
+  const std::string file = map.path.empty() ? h.beliefPath() : map.path;
+  Map m = file.empty() ? Map::fromScene(sceneOf(h), occupancy_threshold) : Map::load(file, occupancy_threshold);
   m.addBoxes(map.learned);
   return m;
 }
 
 namespace {
-// The last map a plan request loaded, kept while its file (or the built-in scene's) is unchanged:
-// a mission asks for a dozen plans on the same map, and building the octree is most of a
-// small request's time.
+// The last map a plan request loaded, kept while its file (the map, the belief or the home) is
+// unchanged: a mission asks for a dozen plans on the same map, and building the octree is most
+// of a small request's time.
 std::shared_ptr<const Map> sharedMapOrScene(const MapSpec& map, double occupancy_threshold) {
   static std::string last_key;
   static std::shared_ptr<const Map> last;
-  const std::string file = map.path.empty() ? defaultScenePath() : map.path;
+  const std::string file = mapFileOf(map);
   struct stat st {};
   if (stat(file.c_str(), &st) != 0) return std::make_shared<const Map>(loadMapOrScene(map, occupancy_threshold));  // its error
   char key[64];
   std::snprintf(key, sizeof key, "|%lld.%09ld|%lld|%.17g", static_cast<long long>(st.st_mtim.tv_sec), st.st_mtim.tv_nsec,
                 static_cast<long long>(st.st_size), occupancy_threshold);
-  std::string k = map.path + "|" + file + key;
+  std::string k = map.path + "|" + map.home + "|" + file + key;
   for (const auto& b : map.learned) {
     char bk[256];
     std::snprintf(bk, sizeof bk, "|%.17g %.17g %.17g %.17g %.17g %.17g %.17g", b.center.x(), b.center.y(), b.center.z(), b.size.x(),
@@ -118,28 +126,15 @@ std::shared_ptr<const Map> sharedMapOrScene(const MapSpec& map, double occupancy
 }
 }  // namespace
 
-// A base pose in front of a target of the knowledge base (a horizontal one: on the side of the
-// home's middle), facing it: 0.9 m from its position,
-// or the nearest farther one (5 cm steps, up to 2 m) the driving footprint fits in the map.
-Eigen::Vector3d standoffPose(const std::string& target, const std::string& kb_path, const MapSpec& map) {
-  kb::KnowledgeBase kb(kb_path);
-  const kb::Entity e = kb.get(target);
-  if (e.kind != "target") throw UsageError("'" + target + "' is a " + e.kind + ", not a target");
-  const auto& p = e.at("position").vec;
-  const auto& n = e.at("surface_normal").vec;
-  Eigen::Vector2d dir(n[0], n[1]);
-  if (dir.norm() < 0.5) {  // horizontal surfaces: from the middle of the home
-    const auto scene = loadSceneDescription(defaultScenePath());
-    dir = (0.5 * (scene.min + scene.max)).head<2>() - Eigen::Vector2d(p[0], p[1]);
-    if (dir.norm() < 1e-6) dir = Eigen::Vector2d(1, 0);
-  }
-  dir.normalize();
-  auto at = [&](double d) { return Eigen::Vector3d(p[0] + d * dir.x(), p[1] + d * dir.y(), std::atan2(-dir.y(), -dir.x())); };
+Eigen::Vector3d standoffPose(const std::string& target, const MapSpec& map) {
+  const home::Home& h = loadHomeFile(map.home);
+  const home::Object* o = h.object(target);
+  if (!o) throw UsageError("home '" + h.name + "' has no object '" + target + "'");
+  const Eigen::Vector2d n = o->normal.head<2>();
   const std::shared_ptr<const Map> mp = sharedMapOrScene(map, g_occupancy);
-  const CollisionChecker checker(*mp, Footprint::justinDriving(0.03));
-  for (double d = 0.9; d <= 2.0 + 1e-9; d += 0.05)
-    if (checker.free(at(d))) return at(d);
-  return at(0.9);  // the planner says why it cannot go there
+  // a vertical surface is faced along its normal; a horizontal one from the roomiest side
+  const bool vertical = n.norm() >= 0.5;
+  return standPose(*mp, o->position, vertical ? &n : nullptr, 0.9);
 }
 
 int cmdScene(int argc, char** argv) {
@@ -148,15 +143,15 @@ int cmdScene(int argc, char** argv) {
     return argc < 3 ? 2 : 0;
   }
   const std::string sub = argv[2];
-  std::string scene = defaultScenePath(), out, map, svg, png, json_path;
+  std::string home_path, out, map, svg, png, json_path;
   for (int i = 3; i < argc; ++i) {
     const std::string a = argv[i];
     if (commonOption(i, argc, argv)) {
     } else if (a == "--help" || a == "-h") {
       std::cout << kSceneHelp;
       return 0;
-    } else if (a == "--scene") {
-      scene = needValue(i, argc, argv);
+    } else if (a == "--home" || a == "--scene") {
+      home_path = needValue(i, argc, argv);
     } else if (a == "--out") {
       out = needValue(i, argc, argv);
     } else if (a == "--map") {
@@ -172,7 +167,7 @@ int cmdScene(int argc, char** argv) {
     }
   }
   if (sub == "build") {
-    const SceneDescription d = loadSceneDescription(scene);
+    const SceneDescription d = sceneOf(loadHomeFile(home_path));
     const Map m = Map::fromScene(d, g_occupancy);
     if (out.empty()) out = d.name + ".bt";
     m.save(out);
@@ -185,7 +180,9 @@ int cmdScene(int argc, char** argv) {
     return 0;
   }
   if (sub == "show") {
-    const Map m = loadMapOrScene(map, g_occupancy);
+    MapSpec spec(map);
+    spec.home = home_path;
+    const Map m = loadMapOrScene(spec, g_occupancy);
     if (svg.empty() && png.empty()) throw UsageError("chore scene show: give --svg FILE and/or --png FILE");
     if (!svg.empty()) m.writeSvg(svg);
     if (!png.empty()) m.writePng(png);
@@ -251,16 +248,16 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
                   const std::string& kb_path, bool place_only, const std::vector<Eigen::Vector3d>& avoid, unsigned rng_seed) {
   kb::KnowledgeBase kb(kb_path);
   const kb::ResolvedChore rc = kb.resolve(chore);
+  const home::Home& home = loadHomeFile(map.home);
   if (target.empty()) {
-    if (rc.targets.empty()) throw UsageError("chore '" + chore + "' has no target of class '" + rc.target_class + "'");
-    target = rc.targets.front();
-  } else if (std::find(rc.targets.begin(), rc.targets.end(), target) == rc.targets.end()) {
-    throw UsageError("target '" + target + "' is not a " + rc.target_class + " (candidates for " + chore + ": " +
-                     [&] { std::string s; for (const auto& t : rc.targets) s += (s.empty() ? "" : ", ") + t; return s; }() + ")");
+    const std::vector<std::string> targets = targetsOf(home, rc.target_class);
+    if (targets.empty())
+      throw UsageError("home '" + home.name + "' has no " + rc.target_class + " for chore '" + chore + "'");
+    target = targets.front();
   }
-  const kb::Entity te = kb.get(target);
+  const kb::Entity te = targetEntity(targetIn(home, target, rc.target_class));
   auto v3 = [](const kb::Value& v) { return Eigen::Vector3d(v.vec[0], v.vec[1], v.vec[2]); };
-  Surface surf{v3(te.at("position")), v3(te.at("surface_normal")), v3(te.at("size")), te.at("yaw").num};
+  planner::Surface surf{v3(te.at("position")), v3(te.at("surface_normal")), v3(te.at("size")), te.at("yaw").num};
   PatternParams pp;
   pp.overlap = rc.params.at("path.overlap").num;
   pp.footprint = Eigen::Vector2d(rc.params.at("tool.footprint").vec[0], rc.params.at("tool.footprint").vec[1]);
@@ -503,7 +500,7 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
 namespace {
 
 int planTool(int argc, char** argv, bool place_only) {
-  std::string chore, target, map_path, json_path, kb_path = kb::KnowledgeBase::defaultPath();
+  std::string chore, target, map_path, home_path, json_path, kb_path = kb::KnowledgeBase::defaultPath();
   for (int i = 3; i < argc; ++i) {
     const std::string a = argv[i];
     if (commonOption(i, argc, argv)) continue;
@@ -516,6 +513,7 @@ int planTool(int argc, char** argv, bool place_only) {
     } else if (a == "--chore") chore = needValue(i, argc, argv);
     else if (a == "--target") target = needValue(i, argc, argv);
     else if (a == "--map") map_path = needValue(i, argc, argv);
+    else if (a == "--home") home_path = needValue(i, argc, argv);
     else if (a == "--kb") kb_path = needValue(i, argc, argv);
     else if (a == "--json") json_path = jsonOutPath(i, argc, argv);
     else if (a == "--help" || a == "-h") {
@@ -524,7 +522,9 @@ int planTool(int argc, char** argv, bool place_only) {
     } else throw UsageError(std::string("chore plan ") + argv[2] + ": unknown option '" + a + "'");
   }
   if (chore.empty()) throw UsageError(std::string("chore plan ") + argv[2] + ": --chore CHORE is required");
-  const json j = planToolJson(chore, target, map_path, kb_path, place_only, {}, g_seed);
+  MapSpec spec(map_path);
+  spec.home = home_path;
+  const json j = planToolJson(chore, target, spec, kb_path, place_only, {}, g_seed);
   if (!json_path.empty()) writeJson(json_path, j);
   std::ostream& o = json_path == "-" ? std::cerr : std::cout;
   char buf[400];
@@ -549,9 +549,8 @@ int cmdPlan(int argc, char** argv) {
   if (sub == "tool" || sub == "place") return planTool(argc, argv, sub == "place");
   if (sub != "base") throw UsageError("chore plan: unknown subcommand '" + sub + "' (base, place, tool)");
   BasePlanRequest req;
-  req.start = homeDockPose();
-  bool have_goal = false;
-  std::string map, json_path, target, svg, carrying, kb_path = kb::KnowledgeBase::defaultPath();
+  bool have_goal = false, have_start = false;
+  std::string home_path, map, json_path, target, svg, carrying, kb_path = kb::KnowledgeBase::defaultPath();
   unsigned seed = 1;
   double margin = 0.03;
   for (int i = 3; i < argc; ++i) {
@@ -573,6 +572,9 @@ int cmdPlan(int argc, char** argv) {
       have_goal = true;
     } else if (a == "--from") {
       req.start = parsePose(a, needValue(i, argc, argv));
+      have_start = true;
+    } else if (a == "--home") {
+      home_path = needValue(i, argc, argv);
     } else if (a == "--carrying") {
       carrying = needValue(i, argc, argv);
     } else if (a == "--to") {
@@ -598,13 +600,16 @@ int cmdPlan(int argc, char** argv) {
     }
   }
   if (have_goal == !target.empty()) throw UsageError("chore plan base: give exactly one of --goal x,y,theta and --to TARGET");
-  if (!target.empty()) req.goal = standoffPose(target, kb_path, map);
-  const json j = planBaseJson(req, map, seed, margin, carrying, kb_path);
+  MapSpec spec(map);
+  spec.home = home_path;
+  if (!have_start) req.start = loadHomeFile(home_path).dock;
+  if (!target.empty()) req.goal = standoffPose(target, spec);
+  const json j = planBaseJson(req, spec, seed, margin, carrying, kb_path);
   if (!json_path.empty()) writeJson(json_path, j);
   if (!svg.empty()) {
     std::vector<Eigen::Vector3d> path;
     for (const auto& p : j["path"]) path.emplace_back(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
-    loadMapOrScene(map, g_occupancy).writeSvg(svg, path);
+    loadMapOrScene(spec, g_occupancy).writeSvg(svg, path);
   }
   std::ostream& o = json_path == "-" ? std::cerr : std::cout;
   if (j["success"].get<bool>())

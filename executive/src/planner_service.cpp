@@ -10,6 +10,7 @@
 #include "chore/planner.hpp"
 #include "chore_msgs/plan_response_t.hpp"
 #include "cli_util.hpp"
+#include "home_world.hpp"
 #include "plan_api.hpp"
 
 namespace chore::cli {
@@ -17,7 +18,8 @@ namespace chore::cli {
 using nlohmann::json;
 
 
-PlannerService::PlannerService(lcm::LCM& lcm, std::string kb_path) : lcm_(lcm), kb_path_(std::move(kb_path)) {
+PlannerService::PlannerService(lcm::LCM& lcm, std::string kb_path, std::string default_home)
+    : lcm_(lcm), kb_path_(std::move(kb_path)), default_home_(std::move(default_home)) {
   sub_ = lcm_.subscribe(kPlanRequestChannel, &PlannerService::onRequest, this);
 }
 
@@ -98,6 +100,7 @@ chore_msgs::plan_response_t PlannerService::answer(const chore_msgs::plan_reques
   try {
     json j;
     MapSpec map(req.map);
+    map.home = req.home.empty() ? default_home_ : req.home;
     if (req.n_obstacles < 0 || req.n_obstacles > 1000) throw UsageError("n_obstacles must be in [0, 1000]");
     for (int k = 0; k < req.n_obstacles; ++k) {
       planner::SceneBox b;
@@ -108,11 +111,11 @@ chore_msgs::plan_response_t PlannerService::answer(const chore_msgs::plan_reques
     }
     if (req.kind == "base") {
       planner::BasePlanRequest b;
-      b.start = req.has_start ? Eigen::Vector3d(req.start[0], req.start[1], req.start[2]) : homeDockPose();
+      b.start = req.has_start ? Eigen::Vector3d(req.start[0], req.start[1], req.start[2]) : loadHomeFile(map.home).dock;
       if (req.has_goal)
         b.goal = Eigen::Vector3d(req.goal[0], req.goal[1], req.goal[2]);
       else if (!req.target.empty())
-        b.goal = standoffPose(req.target, kb_path_, map);
+        b.goal = standoffPose(req.target, map);
       else
         throw UsageError("base request needs a goal or a target");
       if (!b.start.allFinite() || !b.goal.allFinite()) throw UsageError("start and goal must be finite");

@@ -19,7 +19,8 @@ inline constexpr const char* kPlanResponseChannel = "CHORE_PLAN_RESPONSE";
 
 class PlannerService {
  public:
-  PlannerService(lcm::LCM& lcm, std::string kb_path);
+  // default_home: the home of requests that name none ("" the built-in home)
+  PlannerService(lcm::LCM& lcm, std::string kb_path, std::string default_home = "");
   ~PlannerService();
   long served() const { return served_; }
 
@@ -27,7 +28,7 @@ class PlannerService {
   void onRequest(const lcm::ReceiveBuffer* rb, const std::string& channel);
   chore_msgs::plan_response_t answer(const chore_msgs::plan_request_t& req) const;
   lcm::LCM& lcm_;
-  std::string kb_path_;
+  std::string kb_path_, default_home_;
   lcm::Subscription* sub_ = nullptr;
   long served_ = 0;
   // a prepared request (plan_request_t::prepare): its key (the encoded request without id, time

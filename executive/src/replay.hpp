@@ -12,6 +12,7 @@ namespace chore::cli {
 struct ReplayRequest {
   std::string log_path;
   std::string kb_path;            // empty: the one the mission used
+  std::string home_path;          // empty: the one the mission used (its digest must match)
   std::vector<std::string> sets;  // NAME.PARAM=VALUE edits on a copy of that knowledge base
   bool resimulate = false;        // also re-run the mission from its command and seed, compare outcomes
   bool progress = true;

@@ -151,7 +151,11 @@ std::vector<std::string> validateState(const State& st) {
           const auto t = st.find(v.str);
           if (t == st.end() || t->second.kind != "tool") errs.push_back(key + ": tool '" + v.str + "' does not exist");
         } else if (sp.ref == "target_class") {
-          if (!target_classes.count(v.str)) errs.push_back(key + ": no target of class '" + v.str + "' exists");
+          // the classes a chore can work on (a tool-path pattern each), and those of targets an
+          // older database still lists
+          static const std::set<std::string> patterned = {"window", "floor", "mug"};
+          if (!patterned.count(v.str) && !target_classes.count(v.str))
+            errs.push_back(key + ": no tool-path pattern for class '" + v.str + "' (window, floor, mug)");
         } else if (sp.ref == "target_or_empty") {
           if (!v.str.empty() && (!st.count(v.str) || st.at(v.str).kind != "target"))
             errs.push_back(key + ": target '" + v.str + "' does not exist");
@@ -415,31 +419,18 @@ void seed(State& st) {
     for (const auto& [k, v] : kv) setText(e, k, v);
     st[name] = e;
   };
-  // targets of the built-in home (8 m x 8 m; x east, y north, z up)
-  // windows: position on the wall face on the room side
-  add("living_window", "target", "window", "window in the east wall of the living room",
-      {{"position", "7.9,2.5,1.4"}, {"yaw", "3.14159265"}, {"size", "1.2,1.0,0.02"}, {"surface_normal", "-1,0,0"}});
-  add("kitchen_window", "target", "window", "window in the north wall of the kitchen",
-      {{"position", "2.0,7.9,1.4"}, {"yaw", "-1.57079633"}, {"size", "1.0,0.9,0.02"}, {"surface_normal", "0,-1,0"}});
-  add("living_floor", "target", "floor", "free floor of the living room",
-      {{"position", "5.0,2.3,0"}, {"size", "5.5,4.1,0"}, {"surface_normal", "0,0,1"}});
-  add("kitchen_table", "target", "table", "kitchen table",
-      {{"position", "2.0,5.7,0.75"}, {"size", "1.2,0.8,0.75"}, {"surface_normal", "0,0,1"}});
-  add("mug", "target", "mug", "a mug on the kitchen table",
-      {{"position", "2.2,5.5,0.80"}, {"size", "0.08,0.08,0.10"}, {"surface_normal", "0,0,1"}});
-  add("tool_corner", "target", "storage", "corner where the tools are kept",
-      {{"position", "0.4,0.4,0"}, {"size", "0.6,0.6,1.0"}, {"surface_normal", "0,0,1"}});
+  // the objects (windows, floors, mugs, the tool storage) are the home's: data/homes/*.json
   // tools
   add("window_wiper", "tool", "wiper", "squeegee with a 30 cm blade",
-      {{"mass", "0.4"}, {"com", "0.10,0,0"}, {"tcp_offset", "0.20,0,0"}, {"footprint", "0.30,0.02"}, {"grasp", "right"}, {"storage", "tool_corner"}});
+      {{"mass", "0.4"}, {"com", "0.10,0,0"}, {"tcp_offset", "0.20,0,0"}, {"footprint", "0.30,0.02"}, {"grasp", "right"}});
   // the broom's handle runs along the hand's x axis; the controlled frame is pitched 45 deg up
   // from it: with the handle 45 deg down, Table 7.1's frame (x along the stroke, z up: the force
   // limit on z bounds the downward force)
   add("broom", "tool", "broom", "broom with a 40 cm head, 1.1 m from the hand",
-      {{"mass", "1.2"}, {"com", "0.6,0,0"}, {"tcp_offset", "1.10,0,0"}, {"tcp_rpy", "0,-0.785398,0"}, {"footprint", "0.40,0.06"}, {"grasp", "both"}, {"storage", "tool_corner"},
+      {{"mass", "1.2"}, {"com", "0.6,0,0"}, {"tcp_offset", "1.10,0,0"}, {"tcp_rpy", "0,-0.785398,0"}, {"footprint", "0.40,0.06"}, {"grasp", "both"},
        {"carry_direction", "0,0,-1"}, {"pickup_turn", "0.4"}});
   add("mug_brush", "tool", "brush", "bottle brush for mugs",
-      {{"mass", "0.15"}, {"com", "0.08,0,0"}, {"tcp_offset", "0.18,0,0"}, {"footprint", "0.04,0.04"}, {"grasp", "right"}, {"storage", "tool_corner"}});
+      {{"mass", "0.15"}, {"com", "0.08,0,0"}, {"tcp_offset", "0.18,0,0"}, {"footprint", "0.04,0.04"}, {"grasp", "right"}});
   // chores, Table 7.1 (tool coordinates x, y, z)
   add("clean_mug", "chore", "cleaning", "clean the mug (Table 7.1)",
       {{"tool", "mug_brush"}, {"target_class", "mug"},

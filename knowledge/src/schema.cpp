@@ -155,13 +155,21 @@ const std::vector<ParamSpec>& schema() {
        "stiffnesses and force limits act along them)"},
       {"tool", "footprint", V::Vector, 2, "m", mkVec({0.1, 0.02}), 0.001, 2, false, "", "contact footprint: width, length"},
       {"tool", "grasp", V::String, 0, "-", mkStr("right"), 0, 0, false, "hand", "hand that holds it: right, left or both"},
-      {"tool", "storage", V::String, 0, "-", mkStr(""), 0, 0, false, "target_or_empty", "target where the tool is stowed"},
+      {"tool", "storage", V::String, 0, "-", mkStr(""), 0, 0, false, "target_or_empty",
+       "unused: the home description says which storage holds the tool and where it hangs"},
       {"tool", "carry_direction", V::Vector, 3, "-", mkVec({1, 0, 0}), -1, 1, false, "",
        "where the tool points (from the hand toward its working point) in the base frame when it is grasped "
        "and carried: 1,0,0 forward; a broom stands head down, 0,0,-1"},
       {"tool", "pickup_turn", V::Number, 0, "rad", mkNum(0), -3.15, 3.15, false, "",
        "the base's heading where it picks the tool up, turned this much counterclockwise from facing the "
        "storage: room for the arm as it turns the hand to carry the tool"},
+      {"tool", "pickup_distance", V::Number, 0, "m", mkNum(1.0), 0.3, 3, false, "",
+       "from the storage's position to where the base stands to take the tool: the platform's half length (0.4 m) "
+       "and the hand 0.65 m ahead in the carrying posture, less what the storage's own depth takes"},
+      {"tool", "grasp_tolerance", V::Number, 0, "m", mkNum(0.8), 0.01, 3, false, "",
+       "the grasping hand must be this near the point where the home hangs the tool, or the fetch fails; the "
+       "simulated hand does not reach out for the tool (it is attached where the hand turns to carry it), so this "
+       "bounds how far from its hang point the tool is taken"},
       // ---- targets
       {"target", "position", V::Vector, 3, "m", mkVec({0, 0, 0}), -100, 100, false, "", "position in the home (world)"},
       {"target", "yaw", V::Number, 0, "rad", mkNum(0), -7, 7, false, "", "heading about world z"},
@@ -171,7 +179,8 @@ const std::vector<ParamSpec>& schema() {
        "outward unit normal of the working surface (world)"},
       // ---- chores
       {"chore", "tool", V::String, 0, "-", mkStr(""), 0, 0, false, "tool", "the tool this chore uses"},
-      {"chore", "target_class", V::String, 0, "-", mkStr(""), 0, 0, false, "target_class", "class of targets it works on"},
+      {"chore", "target_class", V::String, 0, "-", mkStr(""), 0, 0, false, "target_class",
+       "class of the home's objects it works on (one with a tool-path pattern: window, floor, mug)"},
       {"chore", "steps", V::List, 0, "-", mkLst(knownSteps()), 0, 0, false, "step", "action template: ordered symbolic steps"},
       {"chore", "actuators", V::List, 0, "-", mkLst({"right_arm", "torso", "base"}), 0, 0, false, "actuator",
        "actuators used (Table 7.1)"},

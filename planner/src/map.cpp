@@ -21,7 +21,7 @@ namespace chore::planner {
 using Eigen::Vector3d;
 using nlohmann::json;
 
-std::string defaultScenePath() { return std::string(CHORE_SOURCE_DIR) + "/data/scenes/home.json"; }
+std::string defaultScenePath() { return std::string(CHORE_SOURCE_DIR) + "/data/homes/home.json"; }
 
 SceneDescription loadSceneDescription(const std::string& path) {
   std::ifstream f(path);

@@ -34,7 +34,7 @@ struct SceneDescription {
   std::vector<SceneBox> boxes;
 };
 SceneDescription loadSceneDescription(const std::string& path);  // JSON
-std::string defaultScenePath();                                    // data/scenes/home.json
+std::string defaultScenePath();                                    // data/homes/home.json (its boxes)
 
 // The map the planner works in: an OctoMap plus its bounds and a 2-D column summary (for each
 // x-y cell the lowest and highest occupied z), which is the broadphase of the checker.
