@@ -5,8 +5,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cctype>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
+#include <set>
 #include <map>
 #include <string>
 
@@ -883,4 +886,32 @@ TEST(Mission, CoverageGapIsWipedAgain) {
   EXPECT_GE(rewipes, 1);
   std::printf("coverage gap: %.3f after the path, %.3f after %zu pass(es) of %d rewipe runs, max force %.2f N\n", before.front(), after,
               before.size(), rewipes, j["max_contact_force"].get<double>());
+}
+
+// No home in the code: none of the built-in home's instance names (the compound ones: single
+// words such as "sofa" or the class "mug" are generic nouns) stands in the libraries' sources.
+// Read from the built-in home's file itself, so that a name added there is checked too.
+TEST(Mission, NoBuiltInHomeNameInTheLibraries) {
+  std::ifstream f(std::string(CHORE_SOURCE_DIR) + "/data/homes/home.json");
+  const json home = json::parse(f);
+  std::set<std::string> names;
+  for (const char* list : {"boxes", "objects"})
+    for (const auto& b : home[list])
+      if (b["name"].get<std::string>().find('_') != std::string::npos) names.insert(b["name"].get<std::string>());
+  ASSERT_GE(names.size(), 10u);  // kitchen_window, living_window, tool_corner, coffee_table, ...
+  std::string found;
+  for (const char* dir : {"controller", "planner", "knowledge", "executive"})
+    for (const auto& e : std::filesystem::recursive_directory_iterator(std::string(CHORE_SOURCE_DIR) + "/" + dir)) {
+      const std::string ext = e.path().extension().string();
+      if (ext != ".cpp" && ext != ".hpp" && ext != ".h") continue;
+      std::ifstream in(e.path());
+      const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      for (const auto& n : names)
+        for (size_t p = text.find(n); p != std::string::npos; p = text.find(n, p + 1)) {
+          const auto word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
+          if ((p == 0 || !word(text[p - 1])) && (p + n.size() >= text.size() || !word(text[p + n.size()])))
+            found += e.path().string() + ": " + n + "\n";
+        }
+    }
+  EXPECT_EQ(found, "") << "the built-in home named in the code";
 }

@@ -274,7 +274,8 @@ const char* kBenchHomesHelp =
     "the contact force within the chore's limit + 5 %; no self-collision; no body contact above\n"
     "20 N on a drive. Prints the feasible share of the homes, success per chore over the feasible\n"
     "ones, and every failure with its cause; --json writes every row. Homes, checks and mission\n"
-    "results stay in --out (default: a new folder in /tmp). Exit 0 (the table is the result).\n";
+    "results stay in --out (default: a new folder in /tmp); given an --out that holds results of\n"
+    "an earlier run, those are not run again (resumable). Exit 0 (the table is the result).\n";
 
 struct Job {
   std::vector<std::string> args;
@@ -351,7 +352,8 @@ std::string criteriaMiss(const json& r, const std::string& cls) {
   for (const auto& p : r.value("phases", json::array())) {
     const std::string n = p.value("name", "");
     if (n != "fetch_tool" && n != "drive" && n != "stow_tool") continue;
-    for (auto it = p.value("contact_peaks_N", json::object()).begin(); it != p.value("contact_peaks_N", json::object()).end(); ++it)
+    const json peaks = p.value("contact_peaks_N", json::object());
+    for (auto it = peaks.begin(); it != peaks.end(); ++it)
       if (it.value().is_number() && it.value().get<double>() > 20) {
         std::snprintf(b, sizeof b, "%s pressed %.0f N on the %s drive", it.key().c_str(), it.value().get<double>(), n.c_str());
         return b;
@@ -457,7 +459,10 @@ int benchHomes(int argc, char** argv) {
     j.err_file = base + ".err";
     const std::string h = homes[k], jf = j.out_json;
     j.done = [&checks, h, jf](int) { checks[h] = readJsonFile(jf); };
-    q.push_back(std::move(j));
+    // resumable: a check (or a mission below) whose result is in --out already is not run again
+    const json done = readJsonFile(j.out_json);
+    if (done.is_object() && done.contains("chores")) checks[h] = done;
+    else q.push_back(std::move(j));
   }
   o << "chore bench homes: " << homes.size() << " homes, chores " << chore_list << ", " << jobs << " at a time, in " << out << "\n";
   auto progress = [&](const char* what) {
@@ -482,7 +487,9 @@ int benchHomes(int argc, char** argv) {
       j.err_file = base + ".err";
       const std::string key = homes[k] + "|" + ch, jf = j.out_json;
       j.done = [&results, key, jf](int) { results[key] = readJsonFile(jf); };
-      mq.push_back(std::move(j));
+      const json done = readJsonFile(j.out_json);
+      if (done.is_object() && done.contains("success")) results[key] = done;
+      else mq.push_back(std::move(j));
     }
   }
   runJobs(std::move(mq), jobs, progress("missions"));

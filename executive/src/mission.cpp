@@ -101,7 +101,7 @@ ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb,
   for (const auto& e : kb.list())
     if (e.kind == "chore") chores.push_back(e);
   for (const auto& o : home.objects) targets.push_back(targetEntity(o));
-  // a chore by its name, as scripts give it ("sweep_floor", "wipe_window kitchen_window")
+  // a chore by its name, as scripts give it ("sweep_floor", "wipe_window bedroom_window")
   for (const auto& c : chores)
     if (!w.empty() && w.size() <= 2 && w[0] == c.name) {
       const std::vector<std::string> ts = targetsOf(home, c.at("target_class").str);

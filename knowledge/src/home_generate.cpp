@@ -78,8 +78,8 @@ Home generate(const GenerateOptions& opt) {
   // ---- rooms: split the largest room that can be split, across its longer side, with a doorway
   std::vector<Room> rooms = {{{kWall, kWall, W - kWall, D - kWall}, ""}};
   std::vector<Door> doors;
-  std::vector<Solid> walls = {box("wall_south", "wall", 0, 0, W, kWall, 0, Hc), box("wall_north", "wall", 0, D - kWall, W, D, 0, Hc),
-                              box("wall_west", "wall", 0, 0, kWall, D, 0, Hc), box("wall_east", "wall", W - kWall, 0, W, D, 0, Hc)};
+  std::vector<Solid> walls = {box("south_wall", "wall", 0, 0, W, kWall, 0, Hc), box("north_wall", "wall", 0, D - kWall, W, D, 0, Hc),
+                              box("west_wall", "wall", 0, 0, kWall, D, 0, Hc), box("east_wall", "wall", W - kWall, 0, W, D, 0, Hc)};
   // a split line must not end inside a doorway of a wall it meets
   auto endsInDoor = [&](bool vertical, double at, const Rect& r) {
     for (const Door& d : doors) {
@@ -109,7 +109,7 @@ Home generate(const GenerateOptions& opt) {
         if (span1 - span0 < dw + 0.4) continue;
         const double a = r2(rng.range(span0 + 0.2, span1 - 0.2 - dw)), b = a + dw;
         doors.push_back({vertical, at, a, b});
-        const std::string n = "wall_" + std::to_string(++wall_no);
+        const std::string n = "inner_wall_" + std::to_string(++wall_no);
         const double t0 = at - 0.5 * kWall, t1 = at + 0.5 * kWall;
         if (a - span0 > 0.05)
           walls.push_back(vertical ? box(n + "a", "wall", t0, span0, t1, a, 0, Hc) : box(n + "a", "wall", span0, t0, a, t1, 0, Hc));
@@ -212,7 +212,7 @@ Home generate(const GenerateOptions& opt) {
       bool clear = true;
       for (const Rect& k : keep_out) clear &= !reach.overlaps(k, 0);
       if (!clear) continue;
-      h.solids.push_back(box("tool_stand", "furniture", stand.x0, stand.y0, stand.x1, stand.y1, 0, 1.0));
+      h.solids.push_back(box("tool_rack", "furniture", stand.x0, stand.y0, stand.x1, stand.y1, 0, 1.0));
       placed.push_back(reach);
       Object o;
       o.name = "tool_storage";
@@ -252,29 +252,29 @@ Home generate(const GenerateOptions& opt) {
       bool clear = true;
       for (const Rect& p : placed) clear &= !work.overlaps(p, 0);
       if (!clear) continue;
-      h.solids.push_back(box("table", "furniture", t.x0, t.y0, t.x1, t.y1, 0, 0.75));
+      h.solids.push_back(box("dining_table", "furniture", t.x0, t.y0, t.x1, t.y1, 0, 0.75));
       placed.push_back(t);
       placed.push_back(work);
       const Vector2d mc = best == 0 ? Vector2d(0.5 * (t.x0 + t.x1) + r2(rng.range(-0.3, 0.3)), t.y0 + 0.2)
                         : best == 1 ? Vector2d(0.5 * (t.x0 + t.x1) + r2(rng.range(-0.3, 0.3)), t.y1 - 0.2)
                         : best == 2 ? Vector2d(t.x0 + 0.2, 0.5 * (t.y0 + t.y1) + r2(rng.range(-0.3, 0.3)))
                                     : Vector2d(t.x1 - 0.2, 0.5 * (t.y0 + t.y1) + r2(rng.range(-0.3, 0.3)));
-      h.solids.push_back(box("mug", "object", mc.x() - 0.04, mc.y() - 0.04, mc.x() + 0.04, mc.y() + 0.04, 0.75, 0.85));
+      h.solids.push_back(box("kitchen_mug", "object", mc.x() - 0.04, mc.y() - 0.04, mc.x() + 0.04, mc.y() + 0.04, 0.75, 0.85));
       Object tab;
-      tab.name = "table";
+      tab.name = "dining_table";
       tab.cls = "table";
       tab.description = "the kitchen table";
       tab.position = Vector3d(0.5 * (t.x0 + t.x1), 0.5 * (t.y0 + t.y1), 0.75);
       tab.size = Vector3d(a, b, 0.75);
-      tab.solid = "table";
+      tab.solid = "dining_table";
       h.objects.push_back(tab);
       Object m;
-      m.name = "mug";
+      m.name = "kitchen_mug";
       m.cls = "mug";
       m.description = "a mug on the kitchen table";
       m.position = Vector3d(mc.x(), mc.y(), 0.8);
       m.size = Vector3d(0.08, 0.08, 0.10);
-      m.solid = "mug";
+      m.solid = "kitchen_mug";
       h.objects.push_back(m);
       break;
     }
@@ -322,7 +322,7 @@ Home generate(const GenerateOptions& opt) {
     const double x0 = r2(rng.range(R.x0 + 1.2, std::max(R.x0 + 1.2, R.x1 - 2.2))), y0 = r2(rng.range(R.y0 + 1.2, std::max(R.y0 + 1.2, R.y1 - 1.8)));
     const Rect f{x0, y0, x0 + 1.0, y0 + 0.6};
     if (!free(f, R, 1.0)) continue;
-    h.solids.push_back(box("coffee_table", "furniture", f.x0, f.y0, f.x1, f.y1, 0, 0.45));
+    h.solids.push_back(box("low_table", "furniture", f.x0, f.y0, f.x1, f.y1, 0, 0.45));
     placed.push_back(f);
     break;
   }
@@ -330,7 +330,7 @@ Home generate(const GenerateOptions& opt) {
   // ---- the floor to sweep: the living room's, inside its walls
   {
     Object f;
-    f.name = "living_floor";
+    f.name = "living_room_floor";
     f.cls = "floor";
     f.description = "the floor of the living room";
     f.position = Vector3d(0.5 * (living.r.x0 + living.r.x1), 0.5 * (living.r.y0 + living.r.y1), 0);
