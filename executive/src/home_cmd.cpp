@@ -189,7 +189,8 @@ int check(int argc, char** argv) {
     if (!st) {
       why = "no storage holds the " + rc.tool;
     } else {
-      pickup = pickupPose(h, kb.get(rc.tool), map);
+      static const Model model = loadUrdf(defaultUrdfPath());
+      pickup = pickupPose(h, model, kb.get(rc.tool), map);
       c["pickup"] = {pickup.x(), pickup.y(), pickup.z()};
       planner::BasePlanRequest br;
       br.start = h.dock, br.goal = pickup;

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -186,15 +187,41 @@ Vector3d standPose(const planner::Map& map, const Vector3d& p, const Vector2d* d
   return best;
 }
 
-Vector3d pickupPose(const home::Home& h, const kb::Entity& tool, const planner::Map& map) {
+Vector3d pickupPose(const home::Home& h, const Model& model, const kb::Entity& tool, const planner::Map& map) {
   const home::Object& s = storageFor(h, tool.name);
+  const Vector3d hang = s.tools.at(tool.name);
   const double dist = tool.params.count("pickup_distance") ? tool.at("pickup_distance").num : 1.0;
-  const Vector2d* access = s.access ? &*s.access : nullptr;
-  Vector3d pose = standPose(map, s.position, access, dist);
-  // turned by the tool's pickup_turn (the broom: room for the elbow as the hand turns it)
   const double turn = tool.params.count("pickup_turn") ? tool.at("pickup_turn").num : 0.0;
-  pose.z() += turn;
-  return pose;
+  const Vector2d* access = s.access ? &*s.access : nullptr;
+  // the facing heading: from the access side, else from the roomiest side
+  const Vector3d stand = standPose(map, s.position, access, dist);
+  const double facing = stand.z() + turn;
+  // the grasping hand in the base frame, where the home posture holds it
+  Data d(model);
+  VectorX q = homePosture(model);
+  q.head<3>().setZero();
+  forwardKinematics(model, d, q);
+  Eigen::Matrix3d R;
+  Vector3d hand;
+  framePose(model, d, model.frameId(tool.params.count("grasp") && tool.at("grasp").str == "left" ? "left_tcp" : "right_tcp"), R, hand);
+  const planner::CollisionChecker checker(map, planner::Footprint::justinDriving(0.03));
+  // the hand over the hang point, else off it (the base shifted, nearest first) by up to what the
+  // grasp tolerance leaves over the height between them, at the nearest heading
+  const double tol = tool.params.count("grasp_tolerance") ? tool.at("grasp_tolerance").num : 0.3;
+  const double dz = std::abs(hand.z() - hang.z());
+  std::vector<Vector2d> shifts;
+  for (double x = -0.3; x <= 0.3 + 1e-9; x += 0.05)
+    for (double y = -0.3; y <= 0.3 + 1e-9; y += 0.05)
+      if (x * x + y * y + dz * dz <= tol * tol + 1e-12) shifts.emplace_back(x, y);
+  std::stable_sort(shifts.begin(), shifts.end(), [](const Vector2d& a, const Vector2d& b) { return a.norm() < b.norm() - 1e-9; });
+  for (const Vector2d& sh : shifts)
+    for (int k = 0; k <= 16; ++k) {
+      const double th = facing + (k % 2 ? 1 : -1) * ((k + 1) / 2) * M_PI / 16;
+      const Vector2d off = Eigen::Rotation2Dd(th) * hand.head<2>() - sh;
+      const Vector3d base(hang.x() - off.x(), hang.y() - off.y(), th);
+      if (checker.inBounds(base) && checker.free(base)) return base;
+    }
+  return Vector3d(stand.x(), stand.y(), facing);
 }
 
 namespace {

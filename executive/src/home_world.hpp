@@ -51,9 +51,13 @@ void buildHome(Plant& plant, const Model& model, const home::Home& h, const std:
 // dir when given, else the one of 16 around p that leaves the footprint the largest clearance.
 // Falls back to dist along the best direction (the planner then says why it cannot go there).
 Eigen::Vector3d standPose(const planner::Map& map, const Eigen::Vector3d& p, const Eigen::Vector2d* dir, double dist);
-// Where the robot stands to take `tool` from its storage: the tool's pickup_distance from the
-// storage on its access side (or the searched one), facing it, turned by the tool's pickup_turn.
-Eigen::Vector3d pickupPose(const home::Home& h, const kb::Entity& tool, const planner::Map& map);
+// Where the robot stands to take `tool` from its storage: the grasping hand, where the home
+// posture holds it, over the point where the tool hangs (or off it, the base shifted by as much as
+// the tool's grasp_tolerance leaves over the height between them, nearest first); the base facing the
+// storage from its access side (or the roomiest side), turned by the tool's pickup_turn, else the
+// nearest heading in 1/16 turns at which the driving footprint is free. None free: the tool's pickup_distance
+// from the storage, facing it (the grasp check then fails with the hand's distance).
+Eigen::Vector3d pickupPose(const home::Home& h, const Model& model, const kb::Entity& tool, const planner::Map& map);
 
 // A top view of a home in SVG: the solids in grey, each object marked and labelled (the
 // highlighted one in orange), a 1 m scale bar and the axes' extent in metres. X and Y map metres

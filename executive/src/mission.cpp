@@ -352,7 +352,7 @@ class Mission {
 
  private:
   // where the robot stands to take the tool from its storage (home_world's pickupPose)
-  Vector3d pickupPose() { return cli::pickupPose(home_, tool_, currentMap()); }
+  Vector3d pickupPose() { return cli::pickupPose(home_, model_, tool_, currentMap()); }
   // The hand that takes the tool is near where it hangs (within the tool's grasp_tolerance),
   // or the fetch fails with the distance.
   bool graspReached() {
@@ -363,7 +363,7 @@ class Mission {
     Vector3d p;
     const std::string grasp = tool_.at("grasp").str;
     framePose(model_, d, model_.frameId(grasp == "left" ? "left_tcp" : "right_tcp"), R, p);
-    const double dist = (p - hang).norm(), tol = tool_.params.count("grasp_tolerance") ? tool_.at("grasp_tolerance").num : 0.8;
+    const double dist = (p - hang).norm(), tol = tool_.params.count("grasp_tolerance") ? tool_.at("grasp_tolerance").num : 0.3;
     if (dist <= tol) {
       grasp_distance_ = dist;
       return true;
@@ -1556,15 +1556,20 @@ bool Mission::rewipe(const std::vector<Waypoint>& path) {
   for (int pass = 0; pass < max_retries_; ++pass) {
     const double cov = cov_.fraction();
     if (cov >= need) return true;
+    // the poses whose footprint missed 30 % of its cells or more; where the gaps are scattered
+    // thinner than that (a mug's wall: a cell here and there), those that missed any
     std::vector<char> miss(path.size(), 0);
     size_t n_miss = 0;
-    for (size_t k = 0; k < path.size(); ++k) {
-      if (!path[k].in_contact) continue;
-      std::unordered_set<long> cells;
-      cov_.stamp(cells, path[k].contact);
-      size_t missing = 0;
-      for (long c : cells) missing += !cov_.done.count(c);
-      if (missing >= 0.3 * cells.size()) miss[k] = 1, ++n_miss;
+    for (double share : {0.3, 1e-9}) {
+      for (size_t k = 0; k < path.size(); ++k) {
+        if (!path[k].in_contact) continue;
+        std::unordered_set<long> cells;
+        cov_.stamp(cells, path[k].contact);
+        size_t missing = 0;
+        for (long c : cells) missing += cov_.planned.count(c) && !cov_.done.count(c);
+        if (missing > 0 && missing >= share * cells.size()) miss[k] = 1, ++n_miss;
+      }
+      if (n_miss > 0) break;
     }
     // runs of missed poses (gaps of up to 3 poses bridged)
     std::vector<std::pair<size_t, size_t>> runs;

@@ -410,7 +410,11 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
         left_arm_clear = false;
       }
     }
-    for (auto& pz : tp.poses) pz.base = pl.base;
+    for (auto& pz : tp.poses) {
+      pz.base = pl.base;
+      // a path that turns with the side the robot stands on (a mug), turned to the placement's
+      if (std::isfinite(tp.facing)) pz.q = Eigen::Quaterniond(Eigen::AngleAxisd(pl.turn, Eigen::Vector3d::UnitZ()) * pz.q);
+    }
     success = pl.success;
     if (pl.success) {
       // approach from a ready point to just in front of the first contact, retreat from the

@@ -50,16 +50,18 @@ struct Room {
   std::string name;
 };
 
+double r2(double v) { return std::round(v * 100) / 100; }  // centimetres, for readable files
+double r3(double v) { return std::round(v * 1000) / 1000; }  // millimetres
+Vector3d r3(const Vector3d& v) { return Vector3d(r3(v.x()), r3(v.y()), r3(v.z())); }
+
 Solid box(const std::string& name, const std::string& kind, double x0, double y0, double x1, double y1, double z0, double z1) {
   Solid s;
   s.name = name;
   s.kind = kind;
-  s.center = Vector3d(0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1));
-  s.size = Vector3d(x1 - x0, y1 - y0, z1 - z0);
+  s.center = r3(Vector3d(0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1)));
+  s.size = r3(Vector3d(x1 - x0, y1 - y0, z1 - z0));
   return s;
 }
-
-double r2(double v) { return std::round(v * 100) / 100; }  // centimetres, for readable files
 
 }  // namespace
 
@@ -218,10 +220,12 @@ Home generate(const GenerateOptions& opt) {
       o.name = "tool_storage";
       o.cls = "storage";
       o.description = "the stand where the tools hang, in a corner of the living room";
-      o.position = Vector3d(c.x(), c.y(), 0);
+      o.position = r3(Vector3d(c.x(), c.y(), 0));
       o.size = Vector3d(0.6, 0.6, 1.0);
       o.access = access.normalized();
-      for (const char* t : {"window_wiper", "broom", "mug_brush"}) o.tools[t] = Vector3d(c.x(), c.y(), 1.0);
+      // hung at the stand's top, on its corner toward the room
+      const Vector2d hook = c + 0.15 * Vector2d(access.x() > 0 ? 1 : -1, access.y() > 0 ? 1 : -1);
+      for (const char* t : {"window_wiper", "broom", "mug_brush"}) o.tools[t] = r3(Vector3d(hook.x(), hook.y(), 1.05));
       h.objects.push_back(o);
       break;
     }
@@ -264,7 +268,7 @@ Home generate(const GenerateOptions& opt) {
       tab.name = "dining_table";
       tab.cls = "table";
       tab.description = "the kitchen table";
-      tab.position = Vector3d(0.5 * (t.x0 + t.x1), 0.5 * (t.y0 + t.y1), 0.75);
+      tab.position = r3(Vector3d(0.5 * (t.x0 + t.x1), 0.5 * (t.y0 + t.y1), 0.75));
       tab.size = Vector3d(a, b, 0.75);
       tab.solid = "dining_table";
       h.objects.push_back(tab);
@@ -272,7 +276,7 @@ Home generate(const GenerateOptions& opt) {
       m.name = "kitchen_mug";
       m.cls = "mug";
       m.description = "a mug on the kitchen table";
-      m.position = Vector3d(mc.x(), mc.y(), 0.8);
+      m.position = r3(Vector3d(mc.x(), mc.y(), 0.8));
       m.size = Vector3d(0.08, 0.08, 0.10);
       m.solid = "kitchen_mug";
       h.objects.push_back(m);
@@ -333,8 +337,8 @@ Home generate(const GenerateOptions& opt) {
     f.name = "living_room_floor";
     f.cls = "floor";
     f.description = "the floor of the living room";
-    f.position = Vector3d(0.5 * (living.r.x0 + living.r.x1), 0.5 * (living.r.y0 + living.r.y1), 0);
-    f.size = Vector3d(living.r.w() - 0.2, living.r.d() - 0.2, 0);
+    f.position = r3(Vector3d(0.5 * (living.r.x0 + living.r.x1), 0.5 * (living.r.y0 + living.r.y1), 0));
+    f.size = r3(Vector3d(living.r.w() - 0.2, living.r.d() - 0.2, 0));
     h.objects.push_back(f);
   }
   // ---- the dock: the free spot of the living room nearest its middle

@@ -164,12 +164,12 @@ const std::vector<ParamSpec>& schema() {
        "the base's heading where it picks the tool up, turned this much counterclockwise from facing the "
        "storage: room for the arm as it turns the hand to carry the tool"},
       {"tool", "pickup_distance", V::Number, 0, "m", mkNum(1.0), 0.3, 3, false, "",
-       "from the storage's position to where the base stands to take the tool: the platform's half length (0.4 m) "
-       "and the hand 0.65 m ahead in the carrying posture, less what the storage's own depth takes"},
-      {"tool", "grasp_tolerance", V::Number, 0, "m", mkNum(0.8), 0.01, 3, false, "",
-       "the grasping hand must be this near the point where the home hangs the tool, or the fetch fails; the "
-       "simulated hand does not reach out for the tool (it is attached where the hand turns to carry it), so this "
-       "bounds how far from its hang point the tool is taken"},
+       "where no heading puts the hand over the tool's hang point with the robot free, the base stands this far "
+       "from the storage (facing it) and the grasp check says how far the hand is"},
+      {"tool", "grasp_tolerance", V::Number, 0, "m", mkNum(0.3), 0.01, 3, false, "",
+       "the grasping hand must be this near the point where the home hangs the tool, or the fetch fails: the "
+       "base stands with the hand over the hang point, and the hand stays where the home posture holds it (1.25 m "
+       "up) as it turns to take the tool, so a tool hung at 1.0 m is 0.25 m below it"},
       // ---- targets
       {"target", "position", V::Vector, 3, "m", mkVec({0, 0, 0}), -100, 100, false, "", "position in the home (world)"},
       {"target", "yaw", V::Number, 0, "rad", mkNum(0), -7, 7, false, "", "heading about world z"},

@@ -207,7 +207,10 @@ ToolPath mugCircles(const Surface& mug, const PatternParams& p) {
   const double rb = p.footprint.x() / 2;             // brush radius
   const double rc = std::max(0.0, R - rb);           // brush centre circle
   const double top = mug.center.z() + mug.size.z() / 2 - rb, bottom = mug.center.z() - mug.size.z() / 2 + 0.01 + rb;
+  // the brush points down, its other axis to the right of a robot facing +y; placeBase turns it
+  // to the side the robot stands on
   const Quaterniond q = toolOrientation(-Vector3d::UnitZ(), Vector3d::UnitX());
+  tp.facing = M_PI / 2;
   const double circ = 2 * M_PI * R, depth = mug.size.z() - 0.01;
   Raster r(0, circ, 0, depth);  // the unrolled inner wall
   const double pitch = p.lane_spacing;               // descent per turn
@@ -727,8 +730,12 @@ double gravityShare(const Model& model, Data& data, const VectorX& q) {
   return share;
 }
 
-Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& ik, const CollisionChecker& platform,
-                    double min_margin, const VolumeChecker* volumes, const std::vector<Eigen::Vector3d>& avoid) {
+namespace {
+// placeBase with the path's orientations turned about z by `turn` (a path that turns: facing)
+// wide: the candidates farther out (to 1.35 m), farther aside (0.9 m) and turned further (0.8 rad)
+Placement placeBaseTurned(const ToolPath& path, const Surface& surface, const ArmIk& ik, const CollisionChecker& platform,
+                          double min_margin, const VolumeChecker* volumes, const std::vector<Eigen::Vector3d>& avoid, double turn,
+                          bool wide) {
   Placement pl;
   std::vector<int> contact;
   for (int i = 0; i < static_cast<int>(path.poses.size()); ++i)
@@ -749,12 +756,14 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
   struct Cand {
     Vector3d base;
     double score, margin;
+    double turn = 0;  // the path's orientations turned about z (ToolPath::facing)
   };
+  auto turned = [&](const Quaterniond& q, double t) { return t != 0 ? Quaterniond(Eigen::AngleAxisd(t, Vector3d::UnitZ()) * q) : q; };
   std::vector<Cand> cands;
   // the fraction of the sampled contact poses the arm reaches from base; only a candidate that
   // reaches all of them is ever used, so the first miss ends the count (quick) unless the full
   // figure is wanted for the failure's reason
-  auto score = [&](const ArmIk& ikw, const Vector3d& base, bool quick) {
+  auto score = [&](const ArmIk& ikw, const Vector3d& base, double turn, bool quick) {
     int ok = 0;
     double margin = INFINITY;
     VectorX seed = ikw.home();
@@ -762,22 +771,26 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
     const double n_sub = std::ceil(double(contact.size()) / stride);
     for (size_t k = 0; k < contact.size(); k += stride) {
       const ToolPose& tpz = path.poses[contact[k]];
-      const IkResult r = ikw.solve(base, tpz.contact, tpz.q, seed);
+      const IkResult r = ikw.solve(base, tpz.contact, turned(tpz.q, turn), seed);
       if (r.ok && r.limit_margin >= min_margin && gravityShare(ikw.model(), gd, r.q) <= kMaxGravityShare) {
         ++ok;
         seed = r.q;
         margin = std::min(margin, r.limit_margin);
       } else if (quick) {
-        return Cand{base, -1.0, 0.0};
+        return Cand{base, -1.0, 0.0, turn};
       }
     }
-    return Cand{base, ok / n_sub, std::isfinite(margin) ? margin : 0};
+    return Cand{base, ok / n_sub, std::isfinite(margin) ? margin : 0, turn};
   };
   for (const Vector2d& dir : dirs) {
     const Vector2d lat(-dir.y(), dir.x());
-    for (double dstand = 0.35; dstand <= 1.05 + 1e-9; dstand += 0.1)
-      for (double e = -0.6; e <= 0.6 + 1e-9; e += 0.1)
-        for (double dh : {-0.4, 0.0, 0.4}) {
+    const double d_max = wide ? 1.35 : 1.05, e_max = wide ? 0.9 : 0.6;
+    const std::vector<double> turns = wide ? std::vector<double>{-0.8, -0.4, 0.0, 0.4, 0.8} : std::vector<double>{-0.4, 0.0, 0.4};
+    for (double dstand = 0.35; dstand <= d_max + 1e-9; dstand += 0.1)
+      for (double e = -e_max; e <= e_max + 1e-9; e += 0.1)
+        for (double dh : turns) {
+          // the wide search adds only what the narrow one did not try
+          if (wide && dstand <= 1.05 + 1e-9 && std::abs(e) <= 0.6 + 1e-9 && std::abs(dh) < 0.5) continue;
           const Vector2d xy = surface.center.head<2>() + dstand * dir + e * lat;
           const Vector3d base(xy.x(), xy.y(), std::atan2(-dir.y(), -dir.x()) + dh);
           ++pl.candidates;
@@ -785,7 +798,7 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
           bool avoided = false;
           for (const auto& a : avoid) avoided |= (a.head<2>() - base.head<2>()).norm() < 0.25;
           if (avoided) continue;
-          cands.push_back({base, 0.0, 0.0});
+          cands.push_back({base, 0.0, 0.0, turn});
         }
   }
   // the candidates scored on two threads, each with an IK of its own (a candidate's score does
@@ -793,9 +806,9 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
   {
     const ArmIk ik2 = ik.clone();
     std::thread other([&] {
-      for (size_t c = 1; c < cands.size(); c += 2) cands[c] = score(ik2, cands[c].base, true);
+      for (size_t c = 1; c < cands.size(); c += 2) cands[c] = score(ik2, cands[c].base, cands[c].turn, true);
     });
-    for (size_t c = 0; c < cands.size(); c += 2) cands[c] = score(ik, cands[c].base, true);
+    for (size_t c = 0; c < cands.size(); c += 2) cands[c] = score(ik, cands[c].base, cands[c].turn, true);
     other.join();
   }
   const auto better = [](const Cand& a, const Cand& b) {
@@ -815,7 +828,7 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
     int ok = 0;
     double margin = INFINITY, err = 0, share = 0;
     for (int i : contact) {
-      const IkResult r = ik.solve(cands[c].base, path.poses[i].contact, path.poses[i].q, seed);
+      const IkResult r = ik.solve(cands[c].base, path.poses[i].contact, turned(path.poses[i].q, cands[c].turn), seed);
       if (!r.ok || r.limit_margin < min_margin) continue;
       const double gs = gravityShare(ik.model(), gd, r.q);
       if (gs <= kMaxGravityShare && (!volumes || volumes->free(r.q))) {
@@ -830,6 +843,7 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
       if (volumes) pl.reason_prefix = "arm and torso volumes free; ";
       pl.success = true;
       pl.base = cands[c].base;
+      pl.turn = cands[c].turn;
       pl.reachable = ok;
       pl.min_limit_margin = margin;
       pl.max_pos_err = err;
@@ -845,7 +859,7 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
   }
   // no candidate verified: the partial figures, for the reason and the best partial placement
   for (Cand& c : cands)
-    if (c.score < 0) c = score(ik, c.base, false);
+    if (c.score < 0) c = score(ik, c.base, c.turn, false);
   std::sort(cands.begin(), cands.end(), better);
   char buf[200];
   std::snprintf(buf, sizeof buf, "no base pose reaches every tool pose: best reaches %.0f %% of the sampled poses (%d candidates, %zu free)",
@@ -853,6 +867,26 @@ Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& i
   pl.reason = buf;
   if (!cands.empty()) pl.base = cands.front().base;
   return pl;
+}
+
+}  // namespace
+
+// A path that turns (a mug): its orientations as planned first (the brush's axes fixed in the
+// world), then turned by a quarter, three quarters and half a turn about z where no placement
+// reaches it: the arm holds the brush differently seen from another side of the table. Where
+// none of those reaches it either, the same again over a wider set of candidates (farther out,
+// farther aside, turned further: a wide window, a mug far in on its table).
+Placement placeBase(const ToolPath& path, const Surface& surface, const ArmIk& ik, const CollisionChecker& platform,
+                    double min_margin, const VolumeChecker* volumes, const std::vector<Eigen::Vector3d>& avoid) {
+  Placement first;
+  for (bool wide : {false, true})
+    for (double t : {0.0, M_PI / 2, -M_PI / 2, M_PI}) {
+      if (t != 0 && !std::isfinite(path.facing)) break;
+      Placement pl = placeBaseTurned(path, surface, ik, platform, min_margin, volumes, avoid, t, wide);
+      if (pl.success) return pl;
+      if (!wide && t == 0) first = pl;
+    }
+  return first;
 }
 
 bool carryHandPose(const Model& model, const VectorX& q_home, const Vector3d& tool_offset, const Vector3d& dir_in,

@@ -47,6 +47,10 @@ struct ToolPath {
   double coverage = 0;   // fraction of the surface (floor: free floor) swept by the footprint
   double overlap = 0;    // fraction of the covered area swept by two or more lanes
   double area = 0;       // area the coverage refers to [m^2]
+  // finite: the path's orientations are those for a robot facing this heading [rad], and turn
+  // with the side it stands on (a mug is the same from every side; placeBase chooses the side and
+  // turns them); NaN: fixed in the world (a window, a floor)
+  double facing = NAN;
 };
 
 // Vertical surface: horizontal lanes, top to bottom, alternating direction.
@@ -126,6 +130,7 @@ struct Placement {
   int candidates = 0, reachable = 0, poses = 0;
   double min_limit_margin = 0, max_pos_err = 0;
   double max_gravity_share = 0;  // largest |g_i(q)| / effort_i over the verified postures
+  double turn = 0;  // [rad] about z: the path's orientations turned so (ToolPath::facing); 0 else
 };
 
 // Static feasibility of a placement's postures: the gravity torque of every joint within this
