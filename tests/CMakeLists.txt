@@ -82,3 +82,9 @@ set_tests_properties(report PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 # chore replay --check and chore diff on mission logs
 add_test(NAME replay COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/replay.sh $<TARGET_FILE:chore> ${CMAKE_CURRENT_BINARY_DIR}/replay)
 set_tests_properties(replay PROPERTIES TIMEOUT 400)
+
+add_executable(test_homes test_homes.cpp)
+target_compile_definitions(test_homes PRIVATE CHORE_BIN="$<TARGET_FILE:chore>" CHORE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}" CHORE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_link_libraries(test_homes chore_knowledge nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(test_homes chore)
+add_test(NAME homes COMMAND test_homes)

@@ -35,12 +35,14 @@ const char* kBenchHelp =
     "usage: chore bench controller [--json FILE|-] [--cycles N]\n"
     "       chore bench controller-core [--json FILE|-] [--cycles N] [--gbench]\n"
     "       chore bench planner [--map FILE] [--seed N] [--log FILE] [--json FILE|-]\n"
-    "       chore bench mission [--cpu fastest|any|N] [--json FILE|-]\n"
+    "       chore bench mission [--cpu fastest|any|N] [--home FILE] [--json FILE|-]\n"
     "       chore bench logs [--json FILE|-]\n"
     "       chore bench homes [--seeds A-B] [--homes FILE,...] [--chores A,B] [--jobs N] (chore bench homes --help)\n"
     "\n"
     "mission: \"wipe the kitchen window\" and \"clean the mug\", five runs each, and \"sweep the\n"
-    "floor\" (about 45 s a run), three; each a chore run process of its own; per mission the\n"
+    "floor\" (about 45 s a run), three, in the built-in home (--home FILE: wipe_window, clean_mug and\n"
+    "sweep_floor on the first object of each class that home has); each a chore run process of its\n"
+    "own; per mission the\n"
     "median run's wall time, real-time factor (simulated over wall time, planning included),\n"
     "planning time and peak resident memory. Also each CPU's\n"
     "speed (a plant step pinned to it, before and after the runs: plant_step_us_per_cpu) and the\n"
@@ -331,7 +333,7 @@ int benchControllerCore(long cycles, bool gbench, char* argv0, const std::string
 
 int cmdBench(int argc, char** argv) {
   if (argc > 2 && std::string(argv[2]) == "homes") return cmdBenchHomes(argc, argv);
-  std::string name, json_path, map_path, log_path;
+  std::string name, json_path, map_path, log_path, home_path;
   unsigned seed = 1;
   long cycles = 20000;
   bool gbench = false;
@@ -352,6 +354,8 @@ int cmdBench(int argc, char** argv) {
       gbench = true;
     } else if (a == "--cpu") {
       cpu_mode = needValue(i, argc, argv);
+    } else if (a == "--home") {
+      home_path = needValue(i, argc, argv);
     } else if (a == "--map" || a == "--log" || a == "--seed") {
       const std::string v = needValue(i, argc, argv);
       if (a == "--map") map_path = v;
@@ -374,12 +378,13 @@ int cmdBench(int argc, char** argv) {
     return 2;
   }
   if (cpu_mode != "fastest" && name != "mission") throw UsageError("chore bench: --cpu is for chore bench mission");
+  if (!home_path.empty() && name != "mission") throw UsageError("chore bench: --home is for chore bench mission (and bench homes)");
   if (name != "planner" && name != "controller" && name != "mission" && name != "logs" && name != "controller-core")
     throw UsageError("chore bench: unknown benchmark '" + name + "' (known: controller, controller-core, mission, logs, planner)");
   const auto run = [&](const std::string& json) {
     if (name == "planner") return benchPlanner(map_path, seed, log_path, json);
     if (name == "controller") return benchController(cycles, json);
-    if (name == "mission") return benchMission(json, cpu_mode);
+    if (name == "mission") return benchMission(json, cpu_mode, home_path);
     if (name == "logs") return benchLogs(json);
     return benchControllerCore(cycles, gbench, argv[0], json);
   };

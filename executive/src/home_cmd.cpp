@@ -194,7 +194,9 @@ int check(int argc, char** argv) {
       c["pickup"] = {pickup.x(), pickup.y(), pickup.z()};
       planner::BasePlanRequest br;
       br.start = h.dock, br.goal = pickup;
-      const json bp = planOr([&] { return planBaseJson(br, spec, 1, 0.03); });
+      // as the executive asks: its seed, then two more (the planner's time limit is wall time)
+      json bp;
+      for (unsigned seed = 1; seed <= 3 && !bp.value("success", false); ++seed) bp = planOr([&] { return planBaseJson(br, spec, seed, 0.03); });
       if (!bp["success"].get<bool>()) why = "no base path from the dock to the " + rc.tool + "'s storage: " + bp.value("reason", "");
     }
     if (why.empty()) {
@@ -211,7 +213,9 @@ int check(int argc, char** argv) {
         planner::BasePlanRequest br;
         br.start = pickup, br.goal = place;
         br.start.z() = std::remainder(br.start.z(), 2 * M_PI), br.goal.z() = std::remainder(br.goal.z(), 2 * M_PI);
-        const json bp = planOr([&] { return planBaseJson(br, spec, 1, 0.03, e.name, kb_path); });
+        json bp;
+        for (unsigned seed = 1; seed <= 3 && !bp.value("success", false); ++seed)
+          bp = planOr([&] { return planBaseJson(br, spec, seed, 0.03, e.name, kb_path); });
         // a floor's first stroke stands nearer the furniture than the driving footprint allows:
         // the executive stops before it (a pose the planner reaches within 0.6 m is enough)
         if (!bp["success"].get<bool>() && rc.target_class != "floor")
@@ -265,7 +269,7 @@ int show(int argc, char** argv) {
 // ---- chore bench homes ----------------------------------------------------------------------
 
 const char* kBenchHomesHelp =
-    "usage: chore bench homes [--seeds A-B] [--homes FILE,FILE...] [--chores A,B,...] [--jobs N]\n"
+    "usage: chore bench homes [--seeds A-B | --no-generated] [--homes FILE,FILE...] [--chores A,B,...] [--jobs N]\n"
     "                         [--mission-seed N] [--out DIR] [--kb FILE] [--json FILE|-]\n"
     "\n"
     "Generates the homes of seeds A-B (default 1-30, chore home generate), adds the given home\n"

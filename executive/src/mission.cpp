@@ -22,6 +22,7 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <tuple>
 #include <unordered_set>
 
 #include "chore/controller.hpp"
@@ -273,6 +274,7 @@ struct Waypoint {
   Eigen::Quaterniond q;
   bool in_contact;
   bool rest = false;  // reached at rest (quintic), not streamed at constant velocity
+  int panel = 0;      // a window in panels: the placement it is wiped from
 };
 
 class Mission {
@@ -907,6 +909,23 @@ class Mission {
   bool cartesianPhase(const std::string& name, const std::vector<Waypoint>& wps, size_t start, size_t* stalled_at);
   bool settle(double T);
   bool rewipe(const std::vector<Waypoint>& path);
+  // A window in panels: the tool off the surface (15 cm out), the base driven to the placement of
+  // w's panel; the caller brings the tool onto the surface there.
+  bool movePanel(const Waypoint& w) {
+    event("decision", {{"action", "move the base to the next panel"}, {"panel", w.panel}, {"base", {w.base.x(), w.base.y(), w.base.z()}}});
+    monitoring_ = false;
+    in_contact_expected_ = stroke_ = false;
+    Data d(model_);
+    forwardKinematics(model_, d, qMeas());
+    Eigen::Matrix3d R;
+    Vector3d p;
+    framePose(model_, d, model_.frameId("right_tcp"), R, p);
+    sendWork(p + 0.15 * surface_n_, w.q, 1.0, qMeas().head<3>(), 1.0);
+    if (!settle(1.5)) return false;
+    if (!drivePhase("drive", w.base)) return false;
+    cur_panel_ = w.panel;
+    return true;
+  }
   void step();  // one 1 kHz cycle of the whole system
   bool waitForState();
   bool failed(const std::string& why) {
@@ -1022,6 +1041,8 @@ class Mission {
   double S_at_stall_start_ = 0, stall_S_min_ = INFINITY;
   std::string stall_cause_;  // the detection that stopped the last Cartesian phase
   bool stalled_ = false, silent_ = false, contact_lost_flag_ = false;
+  bool panel_switch_ = false;  // cartesianPhase stopped at the next panel of a window in panels
+  int cur_panel_ = 0;          // the panel the base stands at
   double max_force_ = 0, max_force_t_ = 0;
   std::string max_force_phase_;
   Coverage cov_;
@@ -1485,6 +1506,13 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
   stalled_ = false;
   stall_since_ = -1;
   for (size_t k = start; k < wps.size(); ++k) {
+    // the next panel of a window in panels: the caller moves the base first
+    if (k > start && wps[k].panel != wps[k - 1].panel) {
+      in_contact_expected_ = stroke_ = false;
+      panel_switch_ = true;
+      *stalled_at = k;
+      return false;
+    }
     // the time from the previous waypoint to this one
     const double T = k > 0 ? wps[k].t - wps[k - 1].t : 0.5;
     double seg = std::max(T, 1e-3);
@@ -1575,7 +1603,8 @@ bool Mission::rewipe(const std::vector<Waypoint>& path) {
     std::vector<std::pair<size_t, size_t>> runs;
     for (size_t k = 0; k < path.size(); ++k) {
       if (!miss[k]) continue;
-      if (!runs.empty() && k <= runs.back().second + 4 && path[k].in_contact) runs.back().second = k;
+      if (!runs.empty() && k <= runs.back().second + 4 && path[k].in_contact && path[k].panel == path[runs.back().second].panel)
+        runs.back().second = k;
       else runs.push_back({k, k});
     }
     if (runs.empty()) return true;
@@ -1584,6 +1613,7 @@ bool Mission::rewipe(const std::vector<Waypoint>& path) {
     event("decision", {{"action", "wipe the missed areas again"}, {"cause", "coverage_gap"}, {"coverage_of_planned", cov},
                        {"needed", need}, {"pass", pass + 1}, {"poses", n_miss}, {"runs", jr}});
     for (const auto& [a, b] : runs) {
+      if (path[a].panel != cur_panel_ && !movePanel(path[a])) return false;
       std::vector<Waypoint> wps;
       const Vector3d here(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]);
       const Vector3d lift = here + 0.05 * surface_n_, over = path[a].contact + 0.05 * surface_n_;
@@ -1651,7 +1681,8 @@ json Mission::run() {
     const auto& P = plan_tool["path"];
     auto quat = [](const json& a) { return Eigen::Quaterniond(a[0].get<double>(), a[1].get<double>(), a[2].get<double>(), a[3].get<double>()); };
     for (const auto& pz : P)
-      path.push_back({pz["t"].get<double>(), jv3(pz["reference"]), jv3(pz["contact"]), jv3(pz["base"]), quat(pz["quat"]), pz["in_contact"].get<bool>()});
+      path.push_back({pz["t"].get<double>(), jv3(pz["reference"]), jv3(pz["contact"]), jv3(pz["base"]), quat(pz["quat"]), pz["in_contact"].get<bool>(),
+                      false, pz.value("panel", 0)});
     if (plan_tool["placement"].contains("base")) place = jv3(plan_tool["placement"]["base"]);
     else if (!path.empty()) place = path.front().base;
     // the octree around the working place as boxes for the controller (environment collision)
@@ -1712,7 +1743,8 @@ json Mission::run() {
     cov_.radius = 0.5 * tool_.at("footprint").vec[0];
     if (rc_.target_class == "mug") cov_.cyl_radius = 0.5 * target_.at("size").vec[0];
     for (size_t k = 1; k < path.size(); ++k)
-      if (path[k].in_contact && path[k - 1].in_contact) cov_.plannedSegment(path[k - 1].contact, path[k].contact);
+      if (path[k].in_contact && path[k - 1].in_contact && path[k].panel == path[k - 1].panel)
+        cov_.plannedSegment(path[k - 1].contact, path[k].contact);
     const auto& sz = target_.at("size").vec;
     phaseEnd(true, {{"placement", plan_tool["placement"]},
                     {"poses", path.size()},
@@ -1776,6 +1808,21 @@ json Mission::run() {
           if (done) break;
         }
         need_replan = false;
+        if (panel_switch_ && failure_.empty()) {  // a window in panels: on to the next one
+          panel_switch_ = false;
+          const std::string exec_phase = phase_name_;
+          if (!movePanel(path[at])) { ok = false; break; }
+          place = path[at].base;
+          const Waypoint& w = path[at];
+          const Vector3d off = w.contact + 0.10 * surface_n_;
+          std::vector<Waypoint> to = {{0.0, off, off, place, w.q, false}, {5.0, w.contact, w.contact, place, w.q, false}};
+          size_t dummy = 0;
+          if (!cartesianPhase("approach", to, 0, &dummy)) { ok = false; break; }
+          phaseEnd(true);
+          phaseBegin(exec_phase);
+          start = at;
+          continue;
+        }
         if (!failure_.empty()) {
           ok = false;
           break;
@@ -1821,6 +1868,9 @@ json Mission::run() {
         sendWork(p + 0.15 * surface_n_, path[at].q, 1.0, place, 1.0);
         if (!settle(1.5)) { ok = false; break; }
         if (!planTool(true)) { ok = false; break; }
+        // the placement of the panel it resumes in (a window in panels; else the one placement)
+        start = at > 2 ? at - 2 : 0;
+        if (start < path.size()) place = path[start].base, cur_panel_ = path[start].panel;
         ++replans_;
         replan_list_.push_back({{"t", t_ - t_start_}, {"cause", cause}, {"new_base", {place.x(), place.y(), place.z()}}});
         // a placement the base cannot drive to (the driving footprint is larger than the
@@ -1831,12 +1881,12 @@ json Mission::run() {
           failed_bases.push_back(place);
           event("decision", {{"action", "try the next placement"}, {"reason", "no base path to it"}});
           if (!planTool(true)) break;
+          if (start < path.size()) place = path[start].base, cur_panel_ = path[start].panel;
           drove = drivePhase("drive", place);
         }
         if (!drove) { ok = false; break; }
         // approach the pose to resume at (a little before the one where it got stuck): 10 cm
         // off the surface, then slowly onto it
-        start = at > 2 ? at - 2 : 0;
         const Waypoint& w = path[start];
         const Vector3d off = w.contact + 0.10 * surface_n_;
         std::vector<Waypoint> to = {{0.0, off, off, place, w.q, false}, {5.0, w.contact, w.contact, place, w.q, false}};
@@ -2117,7 +2167,7 @@ std::string cpuLine(const std::map<int, double>& m) {
 }
 }  // namespace
 
-int benchMission(const std::string& json_path, const std::string& cpu_mode) {
+int benchMission(const std::string& json_path, const std::string& cpu_mode, const std::string& home_path) {
   // each mission five times, the sweep (870 s simulated, ~45 s a run) three (this machine's speed
   // varies from run to run: now and then a run takes 30 % longer, seen with every build): the
   // median run counts; the real-time factor is simulated over wall time, planning included
@@ -2125,7 +2175,17 @@ int benchMission(const std::string& json_path, const std::string& cpu_mode) {
     const char* cmd;
     int reps;
   };
-  const Bench missions[] = {{"wipe the kitchen window", 5}, {"clean the mug", 5}, {"sweep the floor", 3}};
+  // in another home (--home) the chores by name, each on the first object of its class there, and
+  // only those the home has an object for
+  std::vector<Bench> missions = {{"wipe the kitchen window", 5}, {"clean the mug", 5}, {"sweep the floor", 3}};
+  if (!home_path.empty()) {
+    const home::Home& h = loadHomeFile(home_path);
+    missions.clear();
+    for (const auto& [chore, cls, reps] : std::vector<std::tuple<const char*, const char*, int>>{
+             {"wipe_window", "window", 5}, {"clean_mug", "mug", 5}, {"sweep_floor", "floor", 3}})
+      if (!h.ofClass(cls).empty()) missions.push_back({chore, reps});
+    if (missions.empty()) throw UsageError("home '" + h.name + "' has no object any of the benchmark's chores works on");
+  }
   json runs = json::array(), medians = json::array();
   double worst_rtf = INFINITY, rss = 0;
   // on a knowledge base of its own, seeded with the embedded defaults: the user's edits (or a
@@ -2180,11 +2240,13 @@ int benchMission(const std::string& json_path, const std::string& cpu_mode) {
       if (pid == 0) {
         const int devnull = open("/dev/null", O_WRONLY);
         if (devnull >= 0) dup2(devnull, 1), dup2(devnull, 2);
-        if (pin >= 0)
-          execl("/proc/self/exe", "chore", "run", cmd, "--quiet", "--kb", kb_path.c_str(), "--json", tmpl, "--cpu", pin_arg.c_str(),
-                static_cast<char*>(nullptr));
-        else
-          execl("/proc/self/exe", "chore", "run", cmd, "--quiet", "--kb", kb_path.c_str(), "--json", tmpl, static_cast<char*>(nullptr));
+        std::vector<std::string> args = {"chore", "run", cmd, "--quiet", "--kb", kb_path, "--json", tmpl};
+        if (pin >= 0) args.insert(args.end(), {"--cpu", pin_arg});
+        if (!home_path.empty()) args.insert(args.end(), {"--home", home_path});
+        std::vector<char*> av;
+        for (auto& a : args) av.push_back(a.data());
+        av.push_back(nullptr);
+        execv("/proc/self/exe", av.data());
         _exit(127);
       }
       int status = 0;

@@ -80,6 +80,6 @@ void printMissionSummary(FILE* out, const nlohmann::json& result);
 int cmdRun(int argc, char** argv);
 int cmdServe(int argc, char** argv);
 int cmdSend(int argc, char** argv);
-int benchMission(const std::string& json_path, const std::string& cpu_mode = "fastest");
+int benchMission(const std::string& json_path, const std::string& cpu_mode = "fastest", const std::string& home_path = "");
 
 }  // namespace chore::cli

@@ -415,6 +415,41 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
       // a path that turns with the side the robot stands on (a mug), turned to the placement's
       if (std::isfinite(tp.facing)) pz.q = Eigen::Quaterniond(Eigen::AngleAxisd(pl.turn, Eigen::Vector3d::UnitZ()) * pz.q);
     }
+    // A window no one placement reaches (wider than the arm's reach across it): in 2 or 3 panels,
+    // each with a placement of its own; the executive moves the base between them.
+    json panels = json::array();
+    if (!pl.success && rc.target_class == "window") {
+      const Eigen::Vector3d U = Eigen::Vector3d::UnitZ().cross(surf.normal.normalized()).normalized();
+      for (int n = 2; n <= 3 && !pl.success; ++n) {
+        ToolPath tpn = windowPanels(surf, pp, n);
+        std::vector<Placement> pls;
+        for (int i = 0; i < n; ++i) {
+          ToolPath sub;
+          for (const auto& pz : tpn.poses)
+            if (pz.panel == i) sub.poses.push_back(pz);
+          planner::Surface si = surf;
+          Eigen::Vector3d c = Eigen::Vector3d::Zero();
+          for (const auto& pz : sub.poses) c += pz.contact;
+          si.center = surf.center + U.dot(c / std::max<size_t>(1, sub.poses.size()) - surf.center) * U;  // the panel's middle
+          const Placement pi = placeBase(sub, si, ik, driving, 0.05, &volumes, avoid);
+          if (!pi.success) break;
+          pls.push_back(pi);
+        }
+        if (static_cast<int>(pls.size()) != n) continue;
+        for (auto& pz : tpn.poses) pz.base = pls[static_cast<size_t>(pz.panel)].base;
+        tp = tpn;
+        pl = pls.front();
+        pl.poses = static_cast<int>(std::count_if(tp.poses.begin(), tp.poses.end(), [](const ToolPose& x) { return x.in_contact; }));
+        pl.reachable = pl.poses;
+        for (const auto& pi : pls) {
+          panels.push_back({{"base", poseJson(pi.base)}, {"reason", pi.reason}});
+          pl.min_limit_margin = std::min(pl.min_limit_margin, pi.min_limit_margin);
+          pl.max_pos_err = std::max(pl.max_pos_err, pi.max_pos_err);
+          pl.max_gravity_share = std::max(pl.max_gravity_share, pi.max_gravity_share);
+        }
+        pl.reason = "in " + std::to_string(n) + " panels, a placement each (no one placement reaches the whole window)";
+      }
+    }
     success = pl.success;
     if (pl.success) {
       // approach from a ready point to just in front of the first contact, retreat from the
@@ -423,7 +458,7 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
       VectorX first_q, last_q, follow = ik.home();
       for (const auto& pz : tp.poses) {
         if (!pz.in_contact) continue;
-        const IkResult r = ik.solve(pl.base, pz.contact, pz.q, follow);
+        const IkResult r = ik.solve(pz.base, pz.contact, pz.q, follow);
         if (!r.ok) continue;
         follow = r.q;
         if (first_q.size() == 0) first_q = r.q;
@@ -441,7 +476,7 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
         // reachable, and the arm and torso clear of the map there
         auto reach = [&](const Eigen::Vector3d& x) {
           for (const VectorX& s0 : {seed, ik.home()}) {
-            const IkResult r = ik.solve(pl.base, x, at.q, s0);
+            const IkResult r = ik.solve(at.base, x, at.q, s0);
             if (r.ok && vc->free(r.q)) return true;
           }
           return false;
@@ -468,6 +503,7 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
     placement = {{"mode", "fixed base"}, {"success", pl.success}, {"base", poseJson(pl.base)}, {"reason", pl.reason},
                  {"candidates", pl.candidates}, {"reachable", pl.reachable}, {"poses", pl.poses},
                  {"min_limit_margin", pl.min_limit_margin}, {"max_ik_error", pl.max_pos_err}, {"max_gravity_share", pl.max_gravity_share}, {"left_arm_clear", left_arm_clear}};
+    if (!panels.empty()) placement["panels"] = panels;
   }
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   json j = {{"success", success}, {"chore", chore}, {"target", target}, {"pattern", tp.pattern},
@@ -495,7 +531,7 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
     for (const auto& pz : tp.poses)
       path.push_back({{"t", pz.t}, {"contact", poseJson(pz.contact)}, {"reference", poseJson(pz.reference)},
                       {"quat", {pz.q.w(), pz.q.x(), pz.q.y(), pz.q.z()}}, {"in_contact", pz.in_contact},
-                      {"base", poseJson(pz.base)}, {"lane", pz.lane}});
+                      {"base", poseJson(pz.base)}, {"lane", pz.lane}, {"panel", pz.panel}});
     j["path"] = path;
   }
   return j;

@@ -258,7 +258,7 @@ Home parseHome(const json& j, const std::string& where) {
       if (!a.is_array() || a.size() != 2) r.fail(w + ".access must be [dx, dy]");
       const Vector2d d(r.num(a[0], w + ".access", -1, 1), r.num(a[1], w + ".access", -1, 1));
       if (d.norm() < 1e-3) r.fail(w + ".access must not be zero");
-      x.access = d.normalized();
+      x.access = d;  // as written (normalized where used: the canonical form and digest stay put)
     }
     if (!((x.position.array() >= h.min.array() - 0.5).all() && (x.position.array() <= h.max.array() + 0.5).all()))
       r.fail(w + ".position lies outside the bounds");

@@ -198,28 +198,28 @@ Home generate(const GenerateOptions& opt) {
     ++win_no;
   }
 
-  // ---- the tool storage: a stand in a corner of the living room, open toward the room
-  {
-    const Room& r = living;
-    for (int attempt = 0; attempt < 8; ++attempt) {
-      const int corner = (rng.irange(0, 3) + attempt) % 4;
+  // ---- the tool storage: a stand in a corner of a room (the living room's first), 10 cm from
+  // its walls, open toward the room, out of the doorways' and windows' ways
+  for (size_t ri = 0, placed_stand = 0; ri < rooms.size() && !placed_stand; ++ri) {
+    const Room& r = rooms[ri];
+    const int first = rng.irange(0, 3);
+    for (int attempt = 0; attempt < 4; ++attempt) {
+      const int corner = (first + attempt) % 4;
       const bool east = corner & 1, north = corner & 2;
-      const double x0 = east ? r.r.x1 - 0.35 : r.r.x0 + 0.05, y0 = north ? r.r.y1 - 0.35 : r.r.y0 + 0.05;
+      const double x0 = east ? r.r.x1 - 0.4 : r.r.x0 + 0.1, y0 = north ? r.r.y1 - 0.4 : r.r.y0 + 0.1;
       const Rect stand{x0, y0, x0 + 0.3, y0 + 0.3};
-      // the robot takes the tools 1 m from the corner, diagonally: that stretch stays free too
+      // the robot takes the tools standing diagonally before it: no furniture there
       const Vector2d access(east ? -1 : 1, north ? -1 : 1);
       const Vector2d c(x0 + 0.15, y0 + 0.15), s = c + 1.0 * access.normalized();
       const Rect reach{std::min(c.x(), s.x()) - 0.7, std::min(c.y(), s.y()) - 0.7, std::max(c.x(), s.x()) + 0.7, std::max(c.y(), s.y()) + 0.7};
       if (!free(stand, r.r, 0.05)) continue;
-      bool clear = true;
-      for (const Rect& k : keep_out) clear &= !reach.overlaps(k, 0);
-      if (!clear) continue;
+      placed_stand = 1;
       h.solids.push_back(box("tool_rack", "furniture", stand.x0, stand.y0, stand.x1, stand.y1, 0, 1.0));
       placed.push_back(reach);
       Object o;
       o.name = "tool_storage";
       o.cls = "storage";
-      o.description = "the stand where the tools hang, in a corner of the living room";
+      o.description = "the stand where the tools hang, in a corner of the " + r.name + " room";
       o.position = r3(Vector3d(c.x(), c.y(), 0));
       o.size = Vector3d(0.6, 0.6, 1.0);
       o.access = access.normalized();

@@ -200,6 +200,34 @@ ToolPath windowMeander(const Surface& win, const PatternParams& p) {
   return tp;
 }
 
+ToolPath windowPanels(const Surface& win, const PatternParams& p, int n) {
+  ToolPath all;
+  all.pattern = "meander in " + std::to_string(n) + " panels";
+  const Vector3d nrm = win.normal.normalized(), V = Vector3d::UnitZ(), U = V.cross(nrm).normalized();
+  const double W = win.size.x(), H = win.size.y(), w = p.footprint.x(), l = p.footprint.y();
+  const double ov = std::max(0.05, p.overlap * w);
+  const double Wp = (W + (n - 1) * ov) / n;
+  Raster r(-W / 2, W / 2, -H / 2, H / 2);
+  int lane0 = 0;
+  for (int i = 0; i < n; ++i) {
+    Surface s = win;
+    s.size.x() = Wp;
+    s.center = win.center + (-W / 2 + Wp / 2 + i * (Wp - ov)) * U;
+    ToolPath tp = windowMeander(s, p);
+    for (ToolPose& pz : tp.poses) {
+      pz.panel = i;
+      pz.lane += lane0;
+      const Vector3d d = pz.contact - win.center;
+      r.mark(d.dot(U), d.dot(V), l / 2, w / 2, pz.lane);
+      all.poses.push_back(pz);
+    }
+    lane0 = all.poses.empty() ? 0 : all.poses.back().lane + 1;
+  }
+  r.result(all);
+  finish(all, p.speed, p.acceleration);
+  return all;
+}
+
 ToolPath mugCircles(const Surface& mug, const PatternParams& p) {
   ToolPath tp;
   tp.pattern = "circles";

@@ -46,7 +46,7 @@ struct Object {
   // storage: the tools it holds, each with the point where it hangs (world)
   std::map<std::string, Eigen::Vector3d> tools;
   // storage: the horizontal direction from it toward where the robot stands to take a tool
-  // (its open side); absent: searched in the map
+  // (its open side; not necessarily of unit length); absent: searched in the map
   std::optional<Eigen::Vector2d> access;
 };
 

@@ -37,6 +37,7 @@ struct ToolPose {
   bool in_contact = true;      // false while the tool moves lifted between strokes
   Eigen::Vector3d base = Eigen::Vector3d::Zero();  // base pose (x, y, theta) while this pose is executed
   int lane = -1;
+  int panel = 0;  // a window wider than one placement reaches: the panel (placement) it belongs to
 };
 
 struct ToolPath {
@@ -55,6 +56,10 @@ struct ToolPath {
 
 // Vertical surface: horizontal lanes, top to bottom, alternating direction.
 ToolPath windowMeander(const Surface& window, const PatternParams& p);
+// The same in n panels side by side (each a meander of its own, the next overlapping it by the
+// footprint's overlap share of its width, at least 5 cm), for a window wider than the arm reaches
+// from one placement: poses carry their panel; coverage is the whole window's.
+ToolPath windowPanels(const Surface& window, const PatternParams& p, int n);
 // Floor: lanes along x, pull strokes toward the collection point (the area's centre), split
 // where furniture or walls are (from the map), executed with the base behind the stroke; base
 // poses must be free for the robot's platform.

@@ -1,0 +1,207 @@
+// Home descriptions: the loader refuses bad files with a short reason, the generator is
+// deterministic and makes homes that load and hold what the chores need, the top view is
+// labelled, and a mission runs in a home other than the built-in one.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <string>
+
+#include "chore/home.hpp"
+#include "test_util.hpp"
+
+using nlohmann::json;
+
+namespace {
+
+const std::string kBin = CHORE_BIN;
+const std::string kTmp = CHORE_TEST_TMP;
+const std::string kSrc = CHORE_SOURCE_DIR;
+
+CmdResult run(const std::string& args) { return sh("CHORE_HOME=" + kTmp + "/homes_home " + kBin + " " + args); }
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+json builtIn() { return json::parse(slurp(kSrc + "/data/homes/home.json")); }
+
+}  // namespace
+
+// Every kind of bad file: exit 2, one line naming what is wrong, never the file echoed.
+TEST(Homes, BadFilesExitTwoWithAShortReason) {
+  auto write = [](const std::string& name, const std::string& text) {
+    const std::string p = kTmp + "/home_bad_" + name + ".json";
+    std::ofstream(p) << text;
+    return p;
+  };
+  std::string deep;
+  for (int i = 0; i < 100000; ++i) deep += "[";
+  json dup = builtIn();
+  dup["boxes"].push_back(dup["boxes"][0]);
+  json outside = builtIn();
+  outside["objects"][0]["position"] = {30, 2, 1};
+  json normal = builtIn();
+  normal["objects"][0]["normal"] = {0.5, 0, 0};
+  json unknown = builtIn();
+  unknown["furniture"] = json::array();
+  json version = builtIn();
+  version["version"] = 2;
+  json nosolid = builtIn();
+  nosolid["objects"][4]["solid"] = "no_such_box";
+  json floor = builtIn();
+  floor["bounds"]["min"] = {0, 0, -0.3};
+  json variant = builtIn();
+  variant["variants"].push_back(variant["variants"][0]);
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {kTmp + "/no_such_home.json", "does not exist"},
+      {write("json", "{\"format\": \"chore-home\", "), "not valid JSON"},
+      {write("deep", deep), "nested deeper than 32"},
+      {write("type", "[1, 2, 3]"), "must be an object"},
+      {write("format", "{\"version\": 1}"), "not a chore home file"},
+      {write("version", version.dump()), "format version 2 is not supported"},
+      {write("dup", dup.dump()), "used twice"},
+      {write("outside", outside.dump()), "outside the bounds"},
+      {write("normal", normal.dump()), "unit vector"},
+      {write("unknown", unknown.dump()), "unknown field 'furniture'"},
+      {write("nosolid", nosolid.dump()), "names no box"},
+      {write("floor", floor.dump()), "must be 0"},
+      {write("variant", variant.dump()), "used twice"},
+  };
+  for (const auto& [file, expect] : cases) {
+    const CmdResult r = run("home check " + file);
+    EXPECT_EQ(r.code, 2) << file << ": " << r.err;
+    EXPECT_NE(r.err.find(expect), std::string::npos) << file << " said: " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_LT(r.err.size(), 400u) << r.err;
+  }
+  // the same refusals where a mission would start, before the robot moves
+  const CmdResult mission = run("run \"wipe the window\" --quiet --home " + kTmp + "/home_bad_dup.json");
+  EXPECT_EQ(mission.code, 2);
+  EXPECT_NE(mission.err.find("used twice"), std::string::npos) << mission.err;
+  const CmdResult var = run("run \"wipe the window\" --quiet --variant nosuch");
+  EXPECT_EQ(var.code, 2);
+  EXPECT_NE(var.err.find("known: blocked"), std::string::npos) << var.err;
+}
+
+// The built-in home reads back as it was written: canonical form and digest are stable.
+TEST(Homes, CanonicalFormRoundTrips) {
+  const chore::home::Home h = chore::home::loadHome(kSrc + "/data/homes/home.json");
+  const std::string copy = kTmp + "/home_roundtrip.json";
+  chore::home::saveHome(h, copy);
+  const chore::home::Home back = chore::home::loadHome(copy);
+  EXPECT_EQ(chore::home::toJson(back), chore::home::toJson(h));
+  EXPECT_EQ(back.digest, h.digest);
+  EXPECT_EQ(h.digest.size(), 16u);
+  ASSERT_NE(h.variant("blocked"), nullptr);
+  EXPECT_EQ(h.worldSolids("blocked").size(), h.solids.size() + 1);
+  EXPECT_TRUE(chore::home::geometryProblems(h).empty()) << chore::home::geometryProblems(h).front();
+  for (const auto* s : h.ofClass("storage"))
+    for (const char* tool : {"window_wiper", "broom", "mug_brush"}) EXPECT_EQ(s->tools.count(tool), 1u) << tool;
+}
+
+// Generated homes: the same seed gives the same file, and seeds 1-30 give homes that load with
+// no overlapping boxes, a window, a floor, a mug on a table, a storage with the three tools, and
+// doorways the robot passes in its carrying posture (1.42 m).
+TEST(Homes, GeneratedHomesAreDeterministicAndHoldWhatTheChoresNeed) {
+  ASSERT_EQ(run("home generate --seed 4 --out " + kTmp + "/gen4a.json").code, 0);
+  ASSERT_EQ(run("home generate --seed 4 --out " + kTmp + "/gen4b.json").code, 0);
+  ASSERT_EQ(run("home generate --seed 5 --out " + kTmp + "/gen5.json").code, 0);
+  EXPECT_EQ(slurp(kTmp + "/gen4a.json"), slurp(kTmp + "/gen4b.json"));
+  EXPECT_NE(slurp(kTmp + "/gen4a.json"), slurp(kTmp + "/gen5.json"));
+  std::set<int> room_counts;
+  for (unsigned long long seed = 1; seed <= 30; ++seed) {
+    chore::home::GenerateOptions o;
+    o.seed = seed;
+    const chore::home::Home h = chore::home::generate(o);
+    const auto problems = chore::home::geometryProblems(h);
+    EXPECT_TRUE(problems.empty()) << "seed " << seed << ": " << problems.front();
+    EXPECT_GE(h.ofClass("window").size(), 1u) << seed;
+    EXPECT_EQ(h.ofClass("floor").size(), 1u) << seed;
+    EXPECT_EQ(h.ofClass("mug").size(), 1u) << seed;
+    EXPECT_EQ(h.ofClass("table").size(), 1u) << seed;
+    ASSERT_EQ(h.ofClass("storage").size(), 1u) << seed;
+    for (const char* tool : {"window_wiper", "broom", "mug_brush"}) EXPECT_NE(h.storageOf(tool), nullptr) << seed << " " << tool;
+    for (const auto& d : h.doorways) EXPECT_GE(d.width, 1.6) << seed << " " << d.name;
+    room_counts.insert(static_cast<int>(h.doorways.size()) + 1);
+  }
+  EXPECT_GE(room_counts.size(), 3u);  // several shapes, not one
+  // bad options: exit 2
+  EXPECT_EQ(run("home generate --seed 1 --rooms 9 --out " + kTmp + "/x.json").code, 2);
+  EXPECT_EQ(run("home generate --seed -1 --out " + kTmp + "/x.json").code, 2);
+  EXPECT_EQ(run("home generate --seed 1 --size 3x3 --out " + kTmp + "/x.json").code, 2);
+  EXPECT_EQ(run("home generate --out " + kTmp + "/x.json").code, 2);
+}
+
+// The top view names every object as text a printout keeps, and has a scale bar.
+TEST(Homes, TopViewIsLabelled) {
+  const std::string svg = kTmp + "/home_view.svg";
+  ASSERT_EQ(run("home show " + kSrc + "/tests/homes/corridor.json --svg " + svg).code, 0);
+  const std::string s = slurp(svg);
+  const json h = json::parse(slurp(kSrc + "/tests/homes/corridor.json"));
+  for (const auto& o : h["objects"]) EXPECT_NE(s.find(">" + o["name"].get<std::string>() + "</text>"), std::string::npos) << o["name"];
+  EXPECT_NE(s.find("class=\"scalebar\""), std::string::npos);
+  EXPECT_NE(s.find(">1 m</text>"), std::string::npos);
+  EXPECT_NE(s.find("(east)"), std::string::npos);
+  EXPECT_EQ(run("home show " + kSrc + "/tests/homes/corridor.json").code, 2);  // nothing to write
+}
+
+// A home nobody tuned for: the studio with its window in the west wall. "wipe the window"
+// there fetches the wiper from its stand (the hand within the grasp tolerance of its hang
+// point), wipes the west window and stows the tool; the log's summary names the home.
+TEST(Homes, WindowMissionInTheStudio) {
+  const CmdResult r = run("run \"wipe the window\" --quiet --json - --home " + kSrc + "/tests/homes/west_window.json");
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["success"].get<bool>()) << j["reason"];
+  EXPECT_EQ(j["target"], "window");
+  EXPECT_GE(j["coverage"].get<double>(), 0.95);
+  EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
+  EXPECT_EQ(j["home"]["name"], "west_window");
+  double grasp = -1;
+  for (const auto& d : j["decisions"])
+    if (d["detail"].value("action", "") == "grasped the tool") grasp = d["detail"]["hand_from_hang_point_m"].get<double>();
+  EXPECT_GE(grasp, 0.0);
+  EXPECT_LE(grasp, 0.3);
+  for (const auto& p : j["phases"]) EXPECT_EQ(p["status"], "done") << p.dump();
+}
+
+// chore bench homes over one generated home and one chore: the table's contract fields, and a
+// second run over the same --out reuses the results instead of running them again.
+TEST(Homes, BenchHomesReportsSuccessPerChoreAndResumes) {
+  const std::string out = kTmp + "/bench_homes_out";
+  sh("rm -rf " + out);
+  const CmdResult r = run("bench homes --seeds 2-2 --chores wipe_window --jobs 1 --out " + out + " --json -");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j["benchmark"], "homes");
+  EXPECT_EQ(j["generated"], 1);
+  ASSERT_TRUE(j["table"].contains("wipe_window"));
+  for (const char* f : {"applicable", "feasible", "succeeded", "success_rate"}) EXPECT_TRUE(j["table"]["wipe_window"].contains(f)) << f;
+  ASSERT_EQ(j["rows"].size(), 1u);
+  const json& row = j["rows"][0];
+  EXPECT_EQ(row["chore"], "wipe_window");
+  if (row["feasible"].get<bool>()) {
+    EXPECT_TRUE(row.contains("success"));
+    EXPECT_EQ(row["success"].get<bool>(), row["cause"].get<std::string>().empty()) << row.dump();
+  } else {
+    EXPECT_FALSE(row["reason"].get<std::string>().empty());
+  }
+  EXPECT_NE(r.err.find("success (of feasible)"), std::string::npos) << r.err;
+  // resumed: the same figures, nothing run again
+  const CmdResult again = run("bench homes --seeds 2-2 --chores wipe_window --jobs 1 --out " + out + " --json -");
+  ASSERT_EQ(again.code, 0) << again.err;
+  const json j2 = json::parse(again.out);
+  EXPECT_EQ(j2["table"], j["table"]);
+  EXPECT_EQ(again.err.find("missions 1/1"), std::string::npos) << again.err;
+  EXPECT_EQ(run("bench homes --seeds 3-1").code, 2);
+  const CmdResult bad = run("bench homes --no-generated --chores nosuch");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("unknown chore"), std::string::npos) << bad.err;
+}
