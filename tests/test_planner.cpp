@@ -254,6 +254,12 @@ TEST(Planner, CliIsDeterministicAndRejectsBadInput) {
   const CmdResult slow = sh(bin + " plan base --goal 2.0,6.85,1.57 --time-limit 0.001");
   EXPECT_EQ(slow.code, 1);
   EXPECT_NE(slow.out.find("time limit"), std::string::npos) << slow.out << slow.err;
+  // a goal or start heading of exactly +pi (a base facing west) plans like -pi (OMPL's SO(2) is
+  // [-pi, pi): such a goal was never met, "no path within the time limit")
+  for (const char* args : {"--goal 6.5,6.5,3.141592653589793", "--from 6.5,6.5,3.141592653589793 --goal 3.5,3.0,0"}) {
+    const CmdResult west = sh(bin + " plan base " + args + " --json -");
+    EXPECT_EQ(west.code, 0) << args << ": " << west.err;
+  }
 }
 
 // `plan base --to TARGET` finds a stand-off pose the driving footprint (arms and tool included)

@@ -51,6 +51,18 @@ const char* kHomeHelp =
     "show      a top view: the boxes, every object labelled, the dock, a 1 m scale bar, the axes'\n"
     "          extent in metres (--png renders the SVG with rsvg-convert).\n";
 
+// "a,b,c" as its non-empty items
+std::vector<std::string> splitList(const std::string& v) {
+  std::vector<std::string> r;
+  size_t p = 0;
+  while (p <= v.size()) {
+    const size_t q = std::min(v.find(',', p), v.size());
+    if (q > p) r.push_back(v.substr(p, q - p));
+    p = q + 1;
+  }
+  return r;
+}
+
 std::string joined(const std::vector<std::string>& v) {
   std::string s;
   for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
@@ -135,13 +147,7 @@ int check(int argc, char** argv) {
     } else if (a == "--kb") {
       kb_path = needValue(i, argc, argv);
     } else if (a == "--chores") {
-      const std::string v = needValue(i, argc, argv);
-      size_t p = 0;
-      while (p <= v.size()) {
-        const size_t q = std::min(v.find(',', p), v.size());
-        if (q > p) only.push_back(v.substr(p, q - p));
-        p = q + 1;
-      }
+      only = splitList(needValue(i, argc, argv));
     } else if (a == "--json") {
       json_path = jsonOutPath(i, argc, argv);
     } else if (file.empty() && !a.empty() && a[0] != '-') {
@@ -195,7 +201,7 @@ int check(int argc, char** argv) {
       planner::BasePlanRequest br;
       br.start = h.dock, br.goal = pickup;
       // as the executive asks: its seed, then two more (the planner's time limit is wall time)
-      json bp;
+      json bp = json::object();
       for (unsigned seed = 1; seed <= 3 && !bp.value("success", false); ++seed) bp = planOr([&] { return planBaseJson(br, spec, seed, 0.03); });
       if (!bp["success"].get<bool>()) why = "no base path from the dock to the " + rc.tool + "'s storage: " + bp.value("reason", "");
     }
@@ -213,7 +219,7 @@ int check(int argc, char** argv) {
         planner::BasePlanRequest br;
         br.start = pickup, br.goal = place;
         br.start.z() = std::remainder(br.start.z(), 2 * M_PI), br.goal.z() = std::remainder(br.goal.z(), 2 * M_PI);
-        json bp;
+        json bp = json::object();
         for (unsigned seed = 1; seed <= 3 && !bp.value("success", false); ++seed)
           bp = planOr([&] { return planBaseJson(br, spec, seed, 0.03, e.name, kb_path); });
         // a floor's first stroke stands nearer the furniture than the driving footprint allows:
@@ -372,16 +378,6 @@ int benchHomes(int argc, char** argv) {
   unsigned mission_seed = 1;
   std::vector<std::string> files, only;
   std::string out, json_path, kb_path;
-  auto list = [](const std::string& v) {
-    std::vector<std::string> r;
-    size_t p = 0;
-    while (p <= v.size()) {
-      const size_t q = std::min(v.find(',', p), v.size());
-      if (q > p) r.push_back(v.substr(p, q - p));
-      p = q + 1;
-    }
-    return r;
-  };
   for (int i = 3; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
@@ -396,9 +392,9 @@ int benchHomes(int argc, char** argv) {
     } else if (a == "--no-generated") {
       seed_a = 1, seed_b = 0;
     } else if (a == "--homes") {
-      for (const auto& f : list(needValue(i, argc, argv))) files.push_back(f);
+      for (const auto& f : splitList(needValue(i, argc, argv))) files.push_back(f);
     } else if (a == "--chores") {
-      only = list(needValue(i, argc, argv));
+      only = splitList(needValue(i, argc, argv));
     } else if (a == "--jobs") {
       const std::vector<double> v = parseNumberList("--jobs", needValue(i, argc, argv));
       if (v.size() != 1 || v[0] < 1 || v[0] > 64 || v[0] != std::floor(v[0])) throw UsageError("--jobs: expects 1 to 64");

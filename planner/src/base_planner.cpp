@@ -244,10 +244,16 @@ std::shared_ptr<og::SimpleSetup> makeSetup(const CollisionChecker& checker, cons
   });
   si->setStateValidityCheckingResolution(req.check_resolution / space->getMaximumExtent());
   ob::ScopedState<ob::SE2StateSpace> start(space), goal(space);
+  // OMPL's SO(2) holds [-pi, pi): a heading of exactly +pi (a base facing west) lay outside it,
+  // and no sampled state ever met such a goal ("no path within the time limit")
+  auto so2 = [](double th) {
+    const double t = std::remainder(th, 2 * M_PI);
+    return t >= M_PI ? t - 2 * M_PI : t;
+  };
   start->setXY(req.start.x(), req.start.y());
-  start->setYaw(req.start.z());
+  start->setYaw(so2(req.start.z()));
   goal->setXY(req.goal.x(), req.goal.y());
-  goal->setYaw(req.goal.z());
+  goal->setYaw(so2(req.goal.z()));
   ss->setStartAndGoalStates(start, goal);
   ss->getProblemDefinition()->setOptimizationObjective(std::make_shared<ob::PathLengthOptimizationObjective>(si));
   return ss;
