@@ -638,8 +638,8 @@ TEST(Mission, ProtectiveStopBacksOffAndPlansTheDriveAroundTheObject) {
 // (monitor.remember_drive_contacts 0): the stow drive drags the left arm along the chair; with
 // the stop on, the drive stops once the torso is forced to its end stop, backs off, learns the
 // chair and plans the rest around it. What the stop does not do is bound the force: the body is
-// pressed hardest as the stop backs it off with the torso folded (the peak 690 N off, 583 N on;
-// seeds 8 and 9: 476/871 and 588/657 N), so the test prints the peaks and asserts no bound.
+// pressed hardest as the stop backs it off with the torso folded (the peak 582 N off, 1412 N on;
+// seeds 8 and 9: 1414/1170 and 845/663 N), so the test prints the peaks and asserts no bound.
 TEST(Mission, PostureStopEndsTheDragAlongAnUnknownObject) {
   double peak[2] = {0, 0};
   for (int on = 0; on < 2; ++on) {

@@ -281,7 +281,8 @@ const char* kBenchHomesHelp =
     "Generates the homes of seeds A-B (default 1-30, chore home generate), adds the given home\n"
     "files, checks each (chore home check), then runs each chore the home is feasible for as a\n"
     "chore run process of its own, N at a time (default: every core). A run succeeds by the\n"
-    "chore's criteria: the mission done; coverage at least 95 % (window), 90 % (floor), 90 % (mug);\n"
+    "chore's criteria: the mission done; coverage at least 95 % (window), 90 % (floor), 90 % of the\n"
+    "planned wall (mug);\n"
     "the contact force within the chore's limit + 5 %; no self-collision; no body contact above\n"
     "20 N on a drive. Prints the feasible share of the homes, success per chore over the feasible\n"
     "ones, and every failure with its cause; --json writes every row. Homes, checks and mission\n"
@@ -348,11 +349,13 @@ json readJsonFile(const std::string& path) {
 std::string criteriaMiss(const json& r, const std::string& cls) {
   if (!r.is_object()) return "no result (the process failed)";
   if (!r.value("success", false)) return "failed: " + r.value("reason", r.value("error", std::string("?")));
+  // the window's and the floor's coverage of the surface (the floor: of its free area), the mug's
+  // of the planned wall
   const double need = cls == "window" ? 0.95 : 0.90;
-  const double cov = r.value("coverage", 0.0);
+  const double cov = cls == "mug" ? r.value("coverage_of_planned", 0.0) : r.value("coverage", 0.0);
   char b[160];
   if (cov < need) {
-    std::snprintf(b, sizeof b, "coverage %.1f %% below %.0f %%", 100 * cov, 100 * need);
+    std::snprintf(b, sizeof b, "coverage %.1f %% below %.0f %%%s", 100 * cov, 100 * need, cls == "mug" ? " of the planned wall" : "");
     return b;
   }
   if (r.contains("force_limit_kept") && r["force_limit_kept"].is_boolean() && !r["force_limit_kept"].get<bool>()) {
@@ -497,6 +500,7 @@ int benchHomes(int argc, char** argv) {
   // the table
   const kb::KnowledgeBase kb(kb_path);
   std::map<std::string, std::array<int, 3>> per;  // chore -> applicable, feasible, succeeded
+  std::map<std::string, std::array<int, 3>> per_group[2];  // the same for the generated homes, the given files
   int feasible_all = 0, generated = 0;
   json failures = json::array();
   for (size_t k = 0; k < homes.size(); ++k) {
@@ -516,6 +520,9 @@ int benchHomes(int argc, char** argv) {
       else if (!applicable) row["reason"] = "no " + cls;
       else if (!row["feasible"].get<bool>()) row["reason"] = cc.value("reason", "");
       auto& p = per[ch];
+      auto& pg = per_group[gen ? 0 : 1][ch];
+      pg[0] += applicable;
+      pg[1] += row["feasible"].get<bool>();
       p[0] += applicable;
       p[1] += row["feasible"].get<bool>();
       if (row["feasible"].get<bool>()) {
@@ -527,6 +534,7 @@ int benchHomes(int argc, char** argv) {
           for (const char* f : {"coverage", "max_contact_force", "force_limit", "replans", "sim_time_s", "wall_time_s", "d_min_self"})
             if (r.contains(f)) row[f] = r[f];
         p[2] += miss.empty();
+        pg[2] += miss.empty();
         if (!miss.empty()) failures.push_back({{"home", homes[k]}, {"chore", ch}, {"cause", miss}});
       }
       rows.push_back(row);
@@ -540,12 +548,24 @@ int benchHomes(int argc, char** argv) {
                   feasible_all, generated, 100.0 * feasible_all / generated);
     o << b;
   }
-  o << "chore            homes with a target  feasible  succeeded  success (of feasible)\n";
+  auto tableOf = [&](const std::map<std::string, std::array<int, 3>>& m, const char* title) {
+    json t = json::object();
+    o << title << "\nchore            homes with a target  feasible  succeeded  success (of feasible)\n";
+    for (const auto& ch : chores) {
+      const auto it = m.find(ch);
+      const std::array<int, 3> p = it == m.end() ? std::array<int, 3>{0, 0, 0} : it->second;
+      std::snprintf(b, sizeof b, "%-16s %19d %9d %10d  %5.1f %%\n", ch.c_str(), p[0], p[1], p[2], p[1] ? 100.0 * p[2] / p[1] : 0.0);
+      o << b;
+      t[ch] = {{"applicable", p[0]}, {"feasible", p[1]}, {"succeeded", p[2]}, {"success_rate", p[1] ? double(p[2]) / p[1] : 0.0}};
+    }
+    return t;
+  };
+  json table_generated, table_files;
+  if (generated > 0) table_generated = tableOf(per_group[0], "generated homes:");
+  if (generated < static_cast<int>(homes.size())) table_files = tableOf(per_group[1], "home files:");
   json table = json::object();
   for (const auto& ch : chores) {
     const auto& p = per[ch];
-    std::snprintf(b, sizeof b, "%-16s %19d %9d %10d  %5.1f %%\n", ch.c_str(), p[0], p[1], p[2], p[1] ? 100.0 * p[2] / p[1] : 0.0);
-    o << b;
     table[ch] = {{"applicable", p[0]}, {"feasible", p[1]}, {"succeeded", p[2]}, {"success_rate", p[1] ? double(p[2]) / p[1] : 0.0}};
   }
   for (const auto& r : rows)
@@ -558,7 +578,8 @@ int benchHomes(int argc, char** argv) {
   std::snprintf(b, sizeof b, "wall time %.0f s, %d at a time\n", wall, jobs);
   o << b;
   const json j = {{"benchmark", "homes"}, {"seeds", {seed_a, seed_b}}, {"homes", homes}, {"chores", chores}, {"mission_seed", mission_seed},
-                  {"generated", generated}, {"generated_feasible_all", feasible_all}, {"table", table}, {"rows", rows},
+                  {"generated", generated}, {"generated_feasible_all", feasible_all}, {"table", table},
+                  {"table_generated", table_generated}, {"table_files", table_files}, {"rows", rows},
                   {"failures", failures}, {"out", out}, {"jobs", jobs}, {"wall_time_s", wall}};
   if (!json_path.empty()) writeJson(json_path, j);
   return 0;

@@ -220,11 +220,16 @@ Vector3d pickupPose(const home::Home& h, const Model& model, const kb::Entity& t
       const Vector2d off = Eigen::Rotation2Dd(th) * hand.head<2>() - sh;
       const Vector3d base(hang.x() - off.x(), hang.y() - off.y(), th);
       if (!checker.inBounds(base) || !checker.free(base)) continue;
-      // and reachable: the base drives in along its heading, so the way back out (0.6 m) is free
-      // too (a free pose in a pocket between the stand and the furniture is none to drive to)
-      bool way_out = true;
-      for (double d = 0.1; d <= 0.6 + 1e-9 && way_out; d += 0.1)
-        way_out = checker.free(base - Vector3d(d * std::cos(th), d * std::sin(th), 0));
+      // and reachable: a way out of it 0.6 m long is free, straight back or to a side (the base
+      // drives in any direction; a free pose in a pocket between the stand and the furniture is
+      // none to drive to)
+      bool way_out = false;
+      for (double a : {M_PI, M_PI / 2, -M_PI / 2, 3 * M_PI / 4, -3 * M_PI / 4}) {
+        bool clear = true;
+        for (double d = 0.1; d <= 0.6 + 1e-9 && clear; d += 0.1)
+          clear = checker.free(base + Vector3d(d * std::cos(th + a), d * std::sin(th + a), 0));
+        if ((way_out = clear)) break;
+      }
       if (way_out) return base;
     }
   return Vector3d(stand.x(), stand.y(), facing);

@@ -55,8 +55,8 @@ Eigen::Vector3d standPose(const planner::Map& map, const Eigen::Vector3d& p, con
 // posture holds it, over the point where the tool hangs (or off it, the base shifted by as much as
 // the tool's grasp_tolerance leaves over the height between them, nearest first); the base facing the
 // storage from its access side (or the roomiest side), turned by the tool's pickup_turn, else the
-// nearest heading in 1/16 turns at which the driving footprint is free there and on the way back out
-// along its heading (0.6 m: the way it drives in). None such: the tool's pickup_distance
+// nearest heading in 1/16 turns at which the driving footprint is free there and on a way out of it
+// (0.6 m straight back or to a side). None such: the tool's pickup_distance
 // from the storage, facing it (the grasp check then fails with the hand's distance).
 Eigen::Vector3d pickupPose(const home::Home& h, const Model& model, const kb::Entity& tool, const planner::Map& map);
 

@@ -438,7 +438,10 @@ void seed(State& st) {
        {"hierarchy", "cartesian_impedance,joint_impedance,end_stops,singularity_avoidance"},
        {"cartesian.stiffness.translational", "400,400,800"}, {"cartesian.stiffness.rotational", "30,30,60"},
        {"cartesian.force_limit.lower", "-20,-20,-20"}, {"cartesian.force_limit.upper", "20,20,20"},
-       {"reference_offset", "0.02"}, {"path.lane_spacing", "0.02"}, {"path.overlap", "0.5"}, {"path.speed", "0.05"}});
+       {"reference_offset", "0.02"}, {"path.lane_spacing", "0.02"}, {"path.overlap", "0.5"}, {"path.speed", "0.05"},
+       // a mug is done at 90 % of its planned wall: the brush's 1 cm cells along the rim and the
+       // bottom edge are touched below the contact threshold in most homes (92-96 % reached)
+       {"monitor.coverage_min", "0.90"}});
   add("wipe_window", "chore", "wiping", "wipe the window (Table 7.1)",
       {{"tool", "window_wiper"}, {"target_class", "window"},
        {"actuators", "right_arm,torso,base"},
