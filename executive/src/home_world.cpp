@@ -12,6 +12,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 
 #include "params.hpp"
 #include "sim.hpp"
@@ -131,9 +132,9 @@ void buildHome(Plant& plant, const Model& model, const home::Home& h, const std:
   Surface floor;
   floor.name = "floor";
   plant.addSurface(floor);
-  std::map<std::string, bool> cups;  // the bodies of mugs: the brush works inside them
+  std::set<std::string> cups;  // the bodies of mugs: the brush works inside them
   for (const auto& o : h.objects)
-    if (o.cls == "mug" && !o.solid.empty()) cups[o.solid] = true;
+    if (o.cls == "mug" && !o.solid.empty()) cups.insert(o.solid);
   const Vector3d mid = 0.5 * (h.min + h.max);
   for (const auto& b : h.worldSolids(variant)) {
     Surface s;

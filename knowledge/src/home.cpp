@@ -181,7 +181,7 @@ std::string defaultHomePath() { return std::string(CHORE_SOURCE_DIR) + "/data/ho
 Home parseHome(const json& j, const std::string& where) {
   Reader r{where};
   r.keys(j, "the home", {"format", "version", "name", "description", "bounds", "resolution", "dock", "belief",
-                         "unknown", "boxes", "objects", "unmapped", "doorways", "variants", "$schema"});
+                         "boxes", "objects", "unmapped", "doorways", "variants", "$schema"});
   if (!j.contains("format") || j["format"] != "chore-home") r.fail("not a chore home file (\"format\": \"chore-home\" missing)");
   if (!j.contains("version") || !j["version"].is_number_integer()) r.fail("\"version\" must be an integer");
   if (j["version"].get<long long>() != kFormatVersion)
@@ -203,10 +203,6 @@ Home parseHome(const json& j, const std::string& where) {
   h.dock = r.v3(j["dock"], "dock");
   if (std::abs(h.dock.z()) > M_PI + 1e-9) r.fail("dock: theta must be in [-pi, pi] rad");
   if (j.contains("belief")) h.belief = r.str(j["belief"], "belief");
-  if (j.contains("unknown")) {
-    h.unknown = r.str(j["unknown"], "unknown");
-    if (h.unknown != "free" && h.unknown != "occupied") r.fail("unknown must be free or occupied");
-  }
   std::set<std::string> solid_names, object_names;  // an object may share its name with its solid
   auto unique = [&](const std::string& n, const std::string& what) {
     if (!(what == "object" ? object_names : solid_names).insert(n).second) r.fail(what + " '" + n + "': the name is used twice");
@@ -337,7 +333,6 @@ json toJson(const Home& h) {
             {"resolution", h.resolution},
             {"dock", v3j(h.dock)}};
   if (!h.belief.empty()) j["belief"] = h.belief;
-  if (h.unknown != "free") j["unknown"] = h.unknown;
   j["boxes"] = json::array();
   for (const auto& s : h.solids) j["boxes"].push_back(solidJson(s));
   if (!h.unmapped.empty()) {

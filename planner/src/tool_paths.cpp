@@ -307,7 +307,21 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
   };
   auto toolFree = [&](const ToolPose& m) { return headFree(m.contact, m.q); };
   int relocations = 0;
-  constexpr double kHighLift = 0.55;  // [m] the head over low furniture (the coffee table is 0.45 m high)
+  // [m] the head over low furniture: 10 cm over the highest top of an obstacle on the floor area
+  // that ends below 0.75 m (a coffee table; what rises higher the head goes round); 0.3 m where
+  // there is none
+  const double kHighLift = [&] {
+    const double res = map.resolution();
+    double top = 0.2;
+    for (double x = lo.x() + 0.5 * res; x < hi.x(); x += res)
+      for (double y = lo.y() + 0.5 * res; y < hi.y(); y += res) {
+        if (!map.columnOccupied(x, y, 0.0, 0.75) || map.columnOccupied(x, y, 0.75, 0.75 + res)) continue;
+        double z = 0.75;  // the column's top: the highest occupied layer below 0.75 m
+        while (z > res && !map.columnOccupied(x, y, z - res, z)) z -= res;
+        top = std::max(top, z);
+      }
+    return top + 0.1;
+  }();
   // the straight move between two samples of a lifted move, as the controller follows it: its
   // points every 1 cm (the samples can lie 25 cm apart where the base turns, the tool 1-1.5 m
   // from it: such a move went through a 10 cm wall between two free samples)

@@ -70,7 +70,6 @@ struct Home {
   double resolution = 0.05;
   Eigen::Vector3d dock = Eigen::Vector3d::Zero();  // x, y, theta
   std::string belief;                              // an OctoMap file (relative to the home file), "": from the solids
-  std::string unknown = "free";                    // how the belief's unknown space counts: free or occupied
   std::vector<Solid> solids;
   std::vector<Solid> unmapped;
   std::vector<Object> objects;
