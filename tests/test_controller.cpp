@@ -9,6 +9,7 @@
 #include "chore/controller.hpp"
 #include "chore/nodes.hpp"
 #include "chore/plant.hpp"
+#include "chore/self_collision.hpp"
 #include "chore_msgs/plant_tool_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
 
@@ -361,4 +362,39 @@ TEST(Messages, DoublesSurviveAnEncodeDecodeRoundTrip) {
   EXPECT_EQ(m.mass, 0.4);
   EXPECT_EQ(m.tip[0], 0.2);
   EXPECT_EQ(m.tip_radius, 0.02);
+}
+
+// The status names the closest self-collision pair: at random postures, the controller's
+// self_pair is the pair SelfCollision::distances finds closest (the reference computed apart),
+// wherever that distance lies within the field's reach (exact there, a bound beyond).
+TEST(Controller, ReportsTheClosestSelfCollisionPair) {
+  const Model& m = robot();
+  std::mt19937 rng(7);
+  int checked = 0;
+  for (int trial = 0; trial < 200 && checked < 20; ++trial) {
+    VectorX q = home(m);
+    for (int j = m.n_base; j < m.nq; ++j) {
+      std::uniform_real_distribution<double> u(m.lower[j], m.upper[j]);
+      q[j] = u(rng);
+    }
+    ControllerConfig cfg = defaultHierarchy(m, {});
+    WholeBodyController ctrl(m);
+    std::string why;
+    if (!ctrl.configure(cfg, 0, q, &why)) continue;
+    const auto& o = ctrl.update(0, q, VectorX::Zero(m.nq));
+    Data d(m);
+    forwardKinematics(m, d, q);
+    SelfCollision sca(m);
+    const auto& all = sca.distances(d);
+    const PairDistance* best = nullptr;
+    for (const auto& pd : all)
+      if (!best || pd.d < best->d) best = &pd;
+    ASSERT_NE(best, nullptr);
+    if (best->d > 0.3) continue;  // beyond the fields' reach the status gives a bound, no pair
+    ++checked;
+    EXPECT_NEAR(o.d_min_self, best->d, 1e-9) << trial;
+    EXPECT_EQ(o.self_pair[0], best->a) << trial;
+    EXPECT_EQ(o.self_pair[1], best->b) << trial;
+  }
+  EXPECT_GE(checked, 10);
 }

@@ -728,6 +728,7 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
     o.wrench_spring[s].setZero();
   }
   o.d_min_self = o.d_min_env = INFINITY;
+  o.self_pair[0] = o.self_pair[1] = -1;
   o.manipulability = {0, 0};
   // ---- tasks
   for (size_t k = 0; k < I.tasks.size(); ++k) {
@@ -742,7 +743,10 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
     ts.V = tk.a * tk.V;
     ts.tau_norm = tk.a * tk.tau.norm();
     ts.rows = tk.rows;
-    if (tk.stage == 2) o.d_min_self = std::min(o.d_min_self, tk.d_min);
+    if (tk.stage == 2 && tk.d_min < o.d_min_self) {
+      o.d_min_self = tk.d_min;
+      o.self_pair[0] = tk.d_min_pair[0], o.self_pair[1] = tk.d_min_pair[1];
+    }
     if (tk.stage == 3) o.d_min_env = std::min(o.d_min_env, tk.d_min);
     if (tk.max_rows == 1 && tk.type == "singularity") {
       const double mm = wb::taskManipulability(tk);

@@ -217,6 +217,7 @@ struct ControllerNode::Impl {
     status.version = chore_msgs::controller_status_t::VERSION;
     status.message.reserve(256);
     status.d_min_self = status.d_min_env = status.d_icr = INFINITY;
+    status.self_pair[0] = status.self_pair[1] = -1;
     resizeStatus(0, 0);
     buf.resize(64 * 1024);
     q = qd = VectorX::Zero(n);
@@ -364,6 +365,7 @@ struct ControllerNode::Impl {
       status.task_rows[k] = o.tasks[k].rows;
     }
     status.d_min_self = o.d_min_self;
+    status.self_pair[0] = o.self_pair[0], status.self_pair[1] = o.self_pair[1];
     status.d_min_env = o.d_min_env;
     for (int s = 0; s < 2; ++s) status.manipulability[s] = o.manipulability[s];
     status.icr[0] = o.icr.x();

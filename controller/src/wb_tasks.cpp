@@ -614,7 +614,10 @@ class SelfCollisionTask : public CollisionTaskBase {
     double far_min;
     const auto& dist = sca_->nearDistances(*c.d, d0_ + 0.2, &far_min, d0_);
     d_min = std::min(d_min, far_min);
+    d_min_pair[0] = d_min_pair[1] = -1;
+    double closest = INFINITY;
     for (const auto& pd : dist) {
+      if (pd.d < closest && !pd.bound) closest = pd.d, d_min_pair[0] = pd.a, d_min_pair[1] = pd.b;
       if (pd.d >= d0_) {
         d_min = std::min(d_min, pd.d);
         continue;

@@ -67,6 +67,7 @@ class Task {
   double a = 1, a0 = 1, a1 = 1, t0 = 0, T = 0;  // task activation and its ramp
   bool fading_out = false;  // removed or moved: delete when a reaches 0
   double d_min = INFINITY;  // collision and workspace tasks: the smallest distance seen [m]
+  int d_min_pair[2] = {-1, -1};  // self-collision: its volumes, where d_min is an exact distance
   bool keep_target = false;
   int stage = 4;            // profiling stage (controllerStageNames) // joint tasks configured without a target keep the previous one
   // carry state over from the task of the same name in the previous configuration

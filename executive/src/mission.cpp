@@ -402,7 +402,13 @@ class Mission {
     // the knowledge base allows); nothing the executive can replan makes that safe to go on with
     if (!self_collided_ && std::isfinite(status_.d_min_self) && status_.d_min_self < self_min_) {
       self_collided_ = true;
-      event("self_collision", {{"d_min_m", status_.d_min_self}, {"limit_m", self_min_}});
+      // the pair, by the volumes' names (floor: the floor volume)
+      const int nv = static_cast<int>(model_.volumes.size()), pb = status_.self_pair[1];
+      auto vol = [&](int i) {
+        if (i >= 0 && i < nv) return json(model_.volumes[i].name);
+        return i == -1 && pb >= 0 && pb < nv ? json("floor") : json(nullptr);
+      };
+      event("self_collision", {{"d_min_m", status_.d_min_self}, {"limit_m", self_min_}, {"volumes", {vol(status_.self_pair[0]), vol(status_.self_pair[1])}}});
     }
     watchDrivePosture();
     monitor();

@@ -153,6 +153,7 @@ struct ControllerOutput {
   std::array<LevelStatus, kMaxLevels> levels;
   std::vector<TaskStatus> tasks;      // sized at configuration
   double d_min_self = INFINITY, d_min_env = INFINITY;  // [m], of the pairs the tasks looked at
+  int self_pair[2] = {-1, -1};  // the volumes (model.volumes indices) of d_min_self, -1: none
   std::array<double, 2> manipulability{0, 0};
   Eigen::Vector2d icr = Eigen::Vector2d::Zero();       // ICR in the base frame [m] (0 when not rotating)
   double d_icr = INFINITY;                             // ICR to the nearest wheel [m]
