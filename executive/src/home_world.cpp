@@ -13,6 +13,7 @@
 #include <memory>
 #include <mutex>
 #include <set>
+#include <vector>
 
 #include "params.hpp"
 #include "sim.hpp"
@@ -50,12 +51,18 @@ const home::Home& loadHomeFile(const std::string& path0) {
     stamp = std::to_string(st.st_mtim.tv_sec) + "." + std::to_string(st.st_mtim.tv_nsec) + "|" + std::to_string(st.st_size);
   const std::lock_guard<std::mutex> lock(mu);
   auto& slot = cache[path];
+  // a home read before stays alive when its file changes: a mission (or a plan on the planner's
+  // thread) holds it by reference while it runs
+  static std::vector<std::unique_ptr<home::Home>> retired;
   if (!slot.second || slot.first != stamp || stamp.empty()) {
+    std::unique_ptr<home::Home> fresh;
     try {
-      slot.second = std::make_unique<home::Home>(home::loadHome(path));
+      fresh = std::make_unique<home::Home>(home::loadHome(path));
     } catch (const home::HomeError& e) {
       throw UsageError(e.what());
     }
+    if (slot.second) retired.push_back(std::move(slot.second));
+    slot.second = std::move(fresh);
     slot.first = stamp;
   }
   return *slot.second;

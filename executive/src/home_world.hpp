@@ -25,7 +25,8 @@ PlantParams missionPlantParams(PlantParams::Integrator integrator = PlantParams:
 PlantParams::Integrator parseIntegrator(const std::string& name);
 const char* integratorName(PlantParams::Integrator integrator);
 
-// The home of a path ("" the built-in home), read once per path and modification time;
+// The home of a path ("" the built-in home), read once per path and modification time (a
+// reference stays valid for the process's life, also after the file changed and was read anew);
 // UsageError with the loader's reason for a bad file.
 const home::Home& loadHomeFile(const std::string& path);
 // A variant of the home ("" none); UsageError naming the known ones for anything else.
