@@ -26,6 +26,12 @@ void writeJson(const std::string& path, const nlohmann::json& j) {
   if (std::rename(tmp.c_str(), path.c_str()) != 0) throw UsageError("cannot write '" + path + "'");
 }
 
+std::string joinList(const std::vector<std::string>& v, const std::string& empty) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s.empty() ? empty : s;
+}
+
 std::string jsonOutPath(int& i, int argc, char** argv) {
   const std::string path = needValue(i, argc, argv);
   if (path == "-") return path;

@@ -16,6 +16,8 @@ std::string needValue(int& i, int argc, char** argv);
 // The value after --json (advancing i): "-" or a file writeJson() will be able to write (checked
 // now, so that a long run does not end in "cannot write"); UsageError else.
 std::string jsonOutPath(int& i, int argc, char** argv);
+// "a, b, c" for people; `empty` when there is nothing to list.
+std::string joinList(const std::vector<std::string>& v, const std::string& empty = "");
 // "1,2.5,-3" as finite numbers; UsageError naming the flag for anything else.
 std::vector<double> parseNumberList(const std::string& flag, const std::string& text);
 

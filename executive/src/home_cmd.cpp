@@ -63,12 +63,6 @@ std::vector<std::string> splitList(const std::string& v) {
   return r;
 }
 
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s;
-}
-
 int generate(int argc, char** argv) {
   home::GenerateOptions opt;
   std::string out, json_path;
@@ -121,7 +115,7 @@ int generate(int argc, char** argv) {
                   {"doorways", doors}, {"objects", classes}, {"digest", h.digest}};
   if (!json_path.empty()) writeJson(json_path, j);
   std::ostream& o = json_path == "-" ? std::cerr : std::cout;
-  o << "wrote " << out << ": " << h.description << "\n  objects: " << joined(classes) << "\n  doorways:";
+  o << "wrote " << out << ": " << h.description << "\n  objects: " << joinList(classes) << "\n  doorways:";
   char b[64];
   for (const auto& d : h.doorways) std::snprintf(b, sizeof b, " %s %.2f m", d.name.c_str(), d.width), o << b;
   o << (h.doorways.empty() ? " none\n" : " (the robot in its carrying posture: 1.42 m)\n");
@@ -499,8 +493,7 @@ int benchHomes(int argc, char** argv) {
   runJobs(std::move(mq), jobs, progress("missions"));
   // the table
   const kb::KnowledgeBase kb(kb_path);
-  std::map<std::string, std::array<int, 3>> per;  // chore -> applicable, feasible, succeeded
-  std::map<std::string, std::array<int, 3>> per_group[2];  // the same for the generated homes, the given files
+  std::map<std::string, std::array<int, 3>> per_group[2];  // generated homes, given files: chore -> applicable, feasible, succeeded
   int feasible_all = 0, generated = 0;
   json failures = json::array();
   for (size_t k = 0; k < homes.size(); ++k) {
@@ -519,12 +512,9 @@ int benchHomes(int argc, char** argv) {
       if (!c.is_object()) row["reason"] = "home check failed (see " + out + ")";
       else if (!applicable) row["reason"] = "no " + cls;
       else if (!row["feasible"].get<bool>()) row["reason"] = cc.value("reason", "");
-      auto& p = per[ch];
       auto& pg = per_group[gen ? 0 : 1][ch];
       pg[0] += applicable;
       pg[1] += row["feasible"].get<bool>();
-      p[0] += applicable;
-      p[1] += row["feasible"].get<bool>();
       if (row["feasible"].get<bool>()) {
         const json& r = results[homes[k] + "|" + ch];
         const std::string miss = criteriaMiss(r, cls);
@@ -533,7 +523,6 @@ int benchHomes(int argc, char** argv) {
         if (r.is_object())
           for (const char* f : {"coverage", "max_contact_force", "force_limit", "replans", "sim_time_s", "wall_time_s", "d_min_self"})
             if (r.contains(f)) row[f] = r[f];
-        p[2] += miss.empty();
         pg[2] += miss.empty();
         if (!miss.empty()) failures.push_back({{"home", homes[k]}, {"chore", ch}, {"cause", miss}});
       }
@@ -565,7 +554,10 @@ int benchHomes(int argc, char** argv) {
   if (generated < static_cast<int>(homes.size())) table_files = tableOf(per_group[1], "home files:");
   json table = json::object();
   for (const auto& ch : chores) {
-    const auto& p = per[ch];
+    std::array<int, 3> p{0, 0, 0};
+    for (const auto& g : per_group)
+      if (g.count(ch))
+        for (int i = 0; i < 3; ++i) p[i] += g.at(ch)[i];
     table[ch] = {{"applicable", p[0]}, {"feasible", p[1]}, {"succeeded", p[2]}, {"success_rate", p[1] ? double(p[2]) / p[1] : 0.0}};
   }
   for (const auto& r : rows)

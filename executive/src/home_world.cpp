@@ -15,6 +15,7 @@
 #include <set>
 #include <vector>
 
+#include "cli_util.hpp"
 #include "params.hpp"
 #include "sim.hpp"
 
@@ -68,6 +69,17 @@ const home::Home& loadHomeFile(const std::string& path0) {
   return *slot.second;
 }
 
+std::string recordedHomePath(const nlohmann::json& summary, const std::string& given, const std::string& hint) {
+  const nlohmann::json rec = summary.is_object() ? summary.value("home", nlohmann::json::object()) : nlohmann::json::object();
+  const std::string path = given.empty() ? rec.value("path", std::string()) : given;
+  const home::Home& h = loadHomeFile(path);
+  const std::string digest = rec.value("digest", std::string());
+  if (!digest.empty() && digest != h.digest)
+    throw UsageError("the mission ran in home '" + rec.value("name", std::string("?")) + "' (digest " + digest + "); '" +
+                     (path.empty() ? std::string("the built-in home") : path) + "' is another (digest " + h.digest + ")" + hint);
+  return path;
+}
+
 void checkVariant(const home::Home& h, const std::string& variant) {
   try {
     h.worldSolids(variant);
@@ -113,18 +125,10 @@ std::vector<std::string> targetsOf(const home::Home& h, const std::string& cls) 
   return v;
 }
 
-namespace {
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s.empty() ? "none" : s;
-}
-}  // namespace
-
 const home::Object& targetIn(const home::Home& h, const std::string& name, const std::string& cls) {
   const home::Object* o = h.object(name);
   if (!o || o->cls != cls)
-    throw UsageError("home '" + h.name + "' has no " + cls + " named '" + name + "' (its " + cls + "s: " + joined(targetsOf(h, cls)) + ")");
+    throw UsageError("home '" + h.name + "' has no " + cls + " named '" + name + "' (its " + cls + "s: " + joinList(targetsOf(h, cls), "none") + ")");
   return *o;
 }
 
@@ -171,8 +175,7 @@ void buildHome(Plant& plant, const Model& model, const home::Home& h, const std:
   plant.setState(q, VectorX::Zero(model.nq));
 }
 
-Vector3d standPose(const planner::Map& map, const Vector3d& p, const Vector2d* dir0, double dist) {
-  const planner::CollisionChecker checker(map, planner::Footprint::justinDriving(0.03));
+Vector3d standPose(const planner::CollisionChecker& checker, const Vector3d& p, const Vector2d* dir0, double dist) {
   auto at = [&](const Vector2d& d, double r) { return Vector3d(p.x() + r * d.x(), p.y() + r * d.y(), std::atan2(-d.y(), -d.x())); };
   std::vector<Vector2d> dirs;
   if (dir0) {
@@ -201,8 +204,9 @@ Vector3d pickupPose(const home::Home& h, const Model& model, const kb::Entity& t
   const double dist = tool.params.count("pickup_distance") ? tool.at("pickup_distance").num : 1.0;
   const double turn = tool.params.count("pickup_turn") ? tool.at("pickup_turn").num : 0.0;
   const Vector2d* access = s.access ? &*s.access : nullptr;
+  const planner::CollisionChecker checker(map, planner::Footprint::justinDriving(0.03));
   // the facing heading: from the access side, else from the roomiest side
-  const Vector3d stand = standPose(map, s.position, access, dist);
+  const Vector3d stand = standPose(checker, s.position, access, dist);
   const double facing = stand.z() + turn;
   // the grasping hand in the base frame, where the home posture holds it
   Data d(model);
@@ -212,7 +216,6 @@ Vector3d pickupPose(const home::Home& h, const Model& model, const kb::Entity& t
   Eigen::Matrix3d R;
   Vector3d hand;
   framePose(model, d, model.frameId(tool.params.count("grasp") && tool.at("grasp").str == "left" ? "left_tcp" : "right_tcp"), R, hand);
-  const planner::CollisionChecker checker(map, planner::Footprint::justinDriving(0.03));
   // the hand over the hang point, else off it (the base shifted, nearest first) by up to what the
   // grasp tolerance leaves over the height between them, at the nearest heading
   const double tol = tool.params.count("grasp_tolerance") ? tool.at("grasp_tolerance").num : 0.3;

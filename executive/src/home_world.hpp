@@ -29,6 +29,10 @@ const char* integratorName(PlantParams::Integrator integrator);
 // reference stays valid for the process's life, also after the file changed and was read anew);
 // UsageError with the loader's reason for a bad file.
 const home::Home& loadHomeFile(const std::string& path);
+// The home file a logged mission ran in: `given`, else the path its summary's "home" records ("":
+// the built-in home). UsageError when that file cannot be read or is another home than the
+// mission's (the digests differ); `hint` ends that message (how to give the right one).
+std::string recordedHomePath(const nlohmann::json& summary, const std::string& given, const std::string& hint = "");
 // A variant of the home ("" none); UsageError naming the known ones for anything else.
 void checkVariant(const home::Home& h, const std::string& variant);
 // The planner's scene: the home's solids (not the unmapped ones, not a variant's).
@@ -48,10 +52,10 @@ const home::Object& storageFor(const home::Home& h, const std::string& tool);
 void buildHome(Plant& plant, const Model& model, const home::Home& h, const std::string& variant);
 
 // A base pose facing the point p from `dist` (or the nearest farther one, 5 cm steps up to
-// dist + 1 m) where the driving footprint is free in the map: along the horizontal direction
+// dist + 1 m) where the checker (the driving footprint in the map) finds it free: along the horizontal direction
 // dir when given, else the one of 16 around p that leaves the footprint the largest clearance.
 // Falls back to dist along the best direction (the planner then says why it cannot go there).
-Eigen::Vector3d standPose(const planner::Map& map, const Eigen::Vector3d& p, const Eigen::Vector2d* dir, double dist);
+Eigen::Vector3d standPose(const planner::CollisionChecker& checker, const Eigen::Vector3d& p, const Eigen::Vector2d* dir, double dist);
 // Where the robot stands to take `tool` from its storage: the grasping hand, where the home
 // posture holds it, over the point where the tool hangs (or off it, the base shifted by as much as
 // the tool's grasp_tolerance leaves over the height between them, nearest first); the base facing the

@@ -184,16 +184,8 @@ const char* kLevelColors[] = {"#0050d0", "#00a050", "#a000c0", "#c08000", "#0080
 // The home the log's summary names, when its file is there with the same digest (else null:
 // the top view then draws the path alone and says why).
 const home::Home* recordedHome(const MissionData& md, std::string* why) {
-  const json rec = md.summary.is_object() ? md.summary.value("home", json::object()) : json::object();
-  const std::string path = rec.value("path", std::string());
   try {
-    const home::Home& h = loadHomeFile(path);
-    const std::string digest = rec.value("digest", std::string());
-    if (!digest.empty() && digest != h.digest) {
-      *why = "the home the mission ran in (" + rec.value("name", std::string("?")) + ") is not at " + (path.empty() ? "the built-in home" : path) + " any more";
-      return nullptr;
-    }
-    return &h;
+    return &loadHomeFile(recordedHomePath(md.summary, ""));
   } catch (const std::exception& e) {
     *why = e.what();
     return nullptr;

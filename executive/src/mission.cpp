@@ -82,12 +82,6 @@ std::vector<std::string> split(const std::string& s, char sep) {
   return out;
 }
 
-std::string joinList(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s;
-}
-
 }  // namespace
 
 ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb, const home::Home& home) {
@@ -199,12 +193,6 @@ ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb,
 namespace {
 
 Vector3d v3(const kb::Value& v) { return Vector3d(v.vec[0], v.vec[1], v.vec[2]); }
-// "2.2, 5.5, 0.8" (sep ", ") or "2.2,5.5,0.8" (sep ","): what chore kb set reads
-std::string fmtVec(const Vector3d& x, const char* sep = ", ") {
-  char b[96];
-  std::snprintf(b, sizeof b, "%g%s%g%s%g", x.x(), sep, x.y(), sep, x.z());
-  return b;
-}
 Vector3d jv3(const json& a) { return Vector3d(a[0].get<double>(), a[1].get<double>(), a[2].get<double>()); }
 
 double peakRssMb() {
@@ -919,6 +907,14 @@ class Mission {
   // w's panel; the caller brings the tool onto the surface there.
   bool movePanel(const Waypoint& w) {
     event("decision", {{"action", "move the base to the next panel"}, {"panel", w.panel}, {"base", {w.base.x(), w.base.y(), w.base.z()}}});
+    if (!backOff(w.q, qMeas().head<3>())) return false;
+    if (!drivePhase("drive", w.base)) return false;
+    cur_panel_ = w.panel;
+    return true;
+  }
+  // The tool 15 cm off the surface along its normal, held with orientation q, the base at base;
+  // monitoring off (a re-placement and a panel change start so)
+  bool backOff(const Eigen::Quaterniond& q, const Vector3d& base) {
     monitoring_ = false;
     in_contact_expected_ = stroke_ = false;
     Data d(model_);
@@ -926,10 +922,18 @@ class Mission {
     Eigen::Matrix3d R;
     Vector3d p;
     framePose(model_, d, model_.frameId("right_tcp"), R, p);
-    sendWork(p + 0.15 * surface_n_, w.q, 1.0, qMeas().head<3>(), 1.0);
-    if (!settle(1.5)) return false;
-    if (!drivePhase("drive", w.base)) return false;
-    cur_panel_ = w.panel;
+    sendWork(p + 0.15 * surface_n_, q, 1.0, base, 1.0);
+    return settle(1.5);
+  }
+  // Onto the surface at w from the base at place: 10 cm off it, then slowly onto it (an approach
+  // phase of its own); the execute phase `phase` goes on after it
+  bool approachAt(const Waypoint& w, const Vector3d& place, const std::string& phase) {
+    const Vector3d off = w.contact + 0.10 * surface_n_;
+    std::vector<Waypoint> to = {{0.0, off, off, place, w.q, false}, {5.0, w.contact, w.contact, place, w.q, false}};
+    size_t at = 0;
+    if (!cartesianPhase("approach", to, 0, &at)) return false;
+    phaseEnd(true);
+    phaseBegin(phase);
     return true;
   }
   void step();  // one 1 kHz cycle of the whole system
@@ -1819,13 +1823,7 @@ json Mission::run() {
           const std::string exec_phase = phase_name_;
           if (!movePanel(path[at])) { ok = false; break; }
           place = path[at].base;
-          const Waypoint& w = path[at];
-          const Vector3d off = w.contact + 0.10 * surface_n_;
-          std::vector<Waypoint> to = {{0.0, off, off, place, w.q, false}, {5.0, w.contact, w.contact, place, w.q, false}};
-          size_t dummy = 0;
-          if (!cartesianPhase("approach", to, 0, &dummy)) { ok = false; break; }
-          phaseEnd(true);
-          phaseBegin(exec_phase);
+          if (!approachAt(path[at], place, exec_phase)) { ok = false; break; }
           start = at;
           continue;
         }
@@ -1863,16 +1861,7 @@ json Mission::run() {
                            {"resume_at_pose", at}, {"obstacles_learned", learned}, {"learned_at", boxes}});
         // back off the surface, re-plan the placement avoiding this one, drive, approach, resume
         const std::string exec_phase = phase_name_;
-        Data d(model_);
-        forwardKinematics(model_, d, qMeas());
-        Eigen::Matrix3d R;
-        Vector3d p;
-        framePose(model_, d, model_.frameId("right_tcp"), R, p);
-        size_t dummy = 0;
-        monitoring_ = false;
-        in_contact_expected_ = stroke_ = false;
-        sendWork(p + 0.15 * surface_n_, path[at].q, 1.0, place, 1.0);
-        if (!settle(1.5)) { ok = false; break; }
+        if (!backOff(path[at].q, place)) { ok = false; break; }
         if (!planTool(true)) { ok = false; break; }
         // the placement of the panel it resumes in (a window in panels; else the one placement)
         start = at > 2 ? at - 2 : 0;
@@ -1891,14 +1880,8 @@ json Mission::run() {
           drove = drivePhase("drive", place);
         }
         if (!drove) { ok = false; break; }
-        // approach the pose to resume at (a little before the one where it got stuck): 10 cm
-        // off the surface, then slowly onto it
-        const Waypoint& w = path[start];
-        const Vector3d off = w.contact + 0.10 * surface_n_;
-        std::vector<Waypoint> to = {{0.0, off, off, place, w.q, false}, {5.0, w.contact, w.contact, place, w.q, false}};
-        if (!cartesianPhase("approach", to, 0, &dummy)) { ok = false; break; }
-        phaseEnd(true);
-        phaseBegin(exec_phase);
+        // approach the pose to resume at (a little before the one where it got stuck)
+        if (!approachAt(path[start], place, exec_phase)) { ok = false; break; }
       }
       if (ok) phaseEnd(true, {{"coverage", cov_.fraction() * plan_tool.value("coverage", 1.0)}});
       else phaseEnd(false);

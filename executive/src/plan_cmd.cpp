@@ -134,7 +134,7 @@ Eigen::Vector3d standoffPose(const std::string& target, const MapSpec& map) {
   const std::shared_ptr<const Map> mp = sharedMapOrScene(map, g_occupancy);
   // a vertical surface is faced along its normal; a horizontal one from the roomiest side
   const bool vertical = n.norm() >= 0.5;
-  return standPose(*mp, o->position, vertical ? &n : nullptr, 0.9);
+  return standPose(CollisionChecker(*mp, Footprint::justinDriving(0.03)), o->position, vertical ? &n : nullptr, 0.9);
 }
 
 int cmdScene(int argc, char** argv) {

@@ -376,22 +376,6 @@ json outcome(const json& s) {
 
 }  // namespace
 
-namespace {
-// The home a logged mission ran in (its summary's home: path and digest), or the one given: the
-// same home by digest, else UsageError saying which differs (a replay in another home would
-// diverge at its first plan).
-std::string recordedHome(const json& summary, const std::string& given) {
-  const json rec = summary.value("home", json::object());
-  const std::string path = given.empty() ? rec.value("path", std::string()) : given;
-  const home::Home& h = loadHomeFile(path);
-  const std::string digest = rec.value("digest", std::string());
-  if (!digest.empty() && digest != h.digest)
-    throw UsageError("the mission ran in home '" + rec.value("name", std::string("?")) + "' (digest " + digest + "); '" +
-                     (path.empty() ? std::string("the built-in home") : path) + "' is another (digest " + h.digest +
-                     ")" + (given.empty() ? ": give the home it ran in with --home FILE" : ""));
-  return path;
-}
-}  // namespace
 
 json replayLog(const ReplayRequest& req) {
   lcm::LCM lcm("memq://");
@@ -426,7 +410,7 @@ json replayLog(const ReplayRequest& req) {
   if (!req.sets.empty()) kb = temp_kb.path = tempKbWithEdits(kb, req.sets);
   mr.kb_path = kb;
   mr.map_path = s.value("map", "");
-  mr.home_path = recordedHome(s, req.home_path);
+  mr.home_path = recordedHomePath(s, req.home_path, req.home_path.empty() ? ": give the home it ran in with --home FILE" : "");
   mr.progress = false;
   mr.lcm = &lcm;
   mr.replay = &src;
