@@ -10,6 +10,8 @@
 #include <sstream>
 #include <string>
 
+#include <Eigen/Core>
+
 #include "chore/home.hpp"
 #include "test_util.hpp"
 
@@ -137,6 +139,55 @@ TEST(Homes, GeneratedHomesAreDeterministicAndHoldWhatTheChoresNeed) {
   EXPECT_EQ(run("home generate --seed -1 --out " + kTmp + "/x.json").code, 2);
   EXPECT_EQ(run("home generate --seed 1 --size 3x3 --out " + kTmp + "/x.json").code, 2);
   EXPECT_EQ(run("home generate --out " + kTmp + "/x.json").code, 2);
+}
+
+// The floor strokes in homes nobody tuned for.
+// - Seed 14's floor begins beside the end of an inner wall: with only the arm checked, the first
+//   lanes put the base in the next room and the broom's shaft through the wall (the wrist met it
+//   with 700 N). No base pose of the plan may see its head across a wall.
+// - Seed 13's first stroke ends beside the tool storage, where the head cannot be lifted and
+//   moved on; while every later move started from there the plan covered 4 % of the floor.
+// - The plan does not depend on what OMPL planned before it in the same process: a mission (which
+//   plans its fetch drive first) plans what `chore plan tool` plans with the same seed (seed 3's
+//   home: 69 % in the mission against 92 % from the command line before).
+TEST(Homes, SweepPlansInGeneratedHomes) {
+  auto crosses = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b, const json& box) {
+    const Eigen::Vector2d c(box["center"][0].get<double>(), box["center"][1].get<double>());
+    const Eigen::Vector2d h(0.5 * box["size"][0].get<double>(), 0.5 * box["size"][1].get<double>());
+    for (int i = 0; i <= 100; ++i) {
+      const Eigen::Vector2d p = a + (b - a) * (i / 100.0);
+      if (((p - c).cwiseAbs() - h).maxCoeff() < 0) return true;
+    }
+    return false;
+  };
+  for (int seed : {13, 14}) {
+    const std::string f = kTmp + "/sweep_gen" + std::to_string(seed) + ".json";
+    ASSERT_EQ(run("home generate --seed " + std::to_string(seed) + " --out " + f).code, 0);
+    const CmdResult r = run("plan tool --chore sweep_floor --home " + f + " --json -");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const json j = json::parse(r.out);
+    EXPECT_GE(j["coverage"].get<double>(), 0.9) << "seed " << seed;
+    const json h = json::parse(slurp(f));
+    int across = 0;
+    for (const auto& pz : j["path"]) {
+      const Eigen::Vector2d base(pz["base"][0].get<double>(), pz["base"][1].get<double>());
+      const Eigen::Vector2d head(pz["contact"][0].get<double>(), pz["contact"][1].get<double>());
+      for (const auto& b : h["boxes"])
+        if (b["kind"] == "wall" && crosses(base, head, b)) ++across;
+    }
+    EXPECT_EQ(across, 0) << "seed " << seed << ": poses with the head across a wall from the base";
+  }
+  const std::string f3 = kTmp + "/sweep_gen3.json";
+  ASSERT_EQ(run("home generate --seed 3 --out " + f3).code, 0);
+  const CmdResult p = run("plan tool --chore sweep_floor --home " + f3 + " --seed 1 --json -");
+  ASSERT_EQ(p.code, 0) << p.err;
+  const CmdResult m = run("run sweep_floor --home " + f3 + " --seed 1 --quiet --kill-controller-at 25 --json -");
+  ASSERT_FALSE(m.out.empty()) << m.err;
+  double planned = -1;
+  const json mj = json::parse(m.out);
+  for (const auto& ph : mj["phases"])
+    if (ph["name"] == "plan") planned = ph.value("planned_coverage", -1.0);
+  EXPECT_DOUBLE_EQ(planned, json::parse(p.out)["coverage"].get<double>());
 }
 
 // The top view names every object as text a printout keeps, and has a scale bar.

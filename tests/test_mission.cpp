@@ -354,12 +354,11 @@ TEST(Mission, SweepTheFloorEndToEnd) {
   // 196 N (seeds 3 and 6: 407 N) while the plan had it clear, then 31 N; the plan now also checks
   // the body with the work posture's torso (the controller's) beside the IK's: 20 N
   EXPECT_LT(work_peak, 40.0);
-  // the first stroke's base pose lies 0.7 m from the south wall, where the carrying posture's
-  // right elbow meets it (46 N at the end of the drive): the drive stops before it and the work
-  // phase takes the base on, in the working posture
-  bool stopped_before = false;
-  for (const auto& d : j["decisions"]) stopped_before |= d["detail"]["action"] == "stop before the first stroke's pose: the work phase takes the base on";
-  EXPECT_TRUE(stopped_before) << j["decisions"].dump();
+  // the drive to the first stroke: where its base pose is too near the furniture for the carrying
+  // posture (a pose 0.7 m from the south wall had the right elbow on it, 46 N), the drive goes to
+  // a pose before it and stops there, and the work phase takes the base on in the working
+  // posture; either way no contact on that drive
+  for (const auto& d : j["detections"]) EXPECT_FALSE(d["type"] == "drive_contact" && d["phase"] == "drive") << d.dump();
   // and the fetch: facing the tool stand squarely, the hand turning the broom head down swung
   // the right elbow into the west wall (82 N, every seed); the base now stands turned by the
   // broom's pickup_turn, backs out to where the planner's footprint (with the turned arm) is free

@@ -680,3 +680,30 @@ TEST(ToolPaths, VolumeCheckSeesACapsuleSideAndTheHandsClearance) {
     EXPECT_TRUE(VolumeChecker(model, in_map, o).free(q));
   }
 }
+
+// A tool's shaft against the map: a 10 cm wall between the hand and the head blocks it, the
+// same segment beside the wall (farther than its radius) or ending in the wall within end_free
+// does not, and the radius counts (a shaft passing 1.5 cm from the wall's face with 2 cm of it).
+TEST(ToolPaths, ShaftCheckSeesAWallBetweenHandAndHead) {
+  SceneDescription s;
+  s.name = "wall";
+  s.min = Eigen::Vector3d(0, 0, 0);
+  s.max = Eigen::Vector3d(4, 4, 2.5);
+  s.resolution = 0.01;
+  SceneBox w;
+  w.name = "wall";
+  w.center = Eigen::Vector3d(2.0, 1.0, 1.25);  // x 1.95-2.05, y 0-2
+  w.size = Eigen::Vector3d(0.1, 2.0, 2.5);
+  s.boxes.push_back(w);
+  const Map m = Map::fromScene(s);
+  // hand at x 1.6, head at x 2.4 on the floor: through the wall
+  EXPECT_FALSE(shaftFree(m, Eigen::Vector3d(1.6, 1.0, 0.9), Eigen::Vector3d(2.4, 1.0, 0.0), 0.02, 0.06));
+  // the same beside the wall's end (y 2.1: 10 cm past it)
+  EXPECT_TRUE(shaftFree(m, Eigen::Vector3d(1.6, 2.1, 0.9), Eigen::Vector3d(2.4, 2.1, 0.0), 0.02, 0.06));
+  // 1.5 cm past the wall's end: free as a line, blocked with a 2 cm radius
+  EXPECT_TRUE(shaftFree(m, Eigen::Vector3d(1.6, 2.015, 0.9), Eigen::Vector3d(2.4, 2.015, 0.0), 0.0, 0.06));
+  EXPECT_FALSE(shaftFree(m, Eigen::Vector3d(1.6, 2.015, 0.9), Eigen::Vector3d(2.4, 2.015, 0.0), 0.02, 0.06));
+  // ending in the wall: blocked, unless the part in it is the head's (end_free)
+  EXPECT_FALSE(shaftFree(m, Eigen::Vector3d(1.5, 1.0, 0.5), Eigen::Vector3d(2.0, 1.0, 0.5), 0.0, 0.02));
+  EXPECT_TRUE(shaftFree(m, Eigen::Vector3d(1.5, 1.0, 0.5), Eigen::Vector3d(2.0, 1.0, 0.5), 0.0, 0.06));
+}

@@ -270,6 +270,9 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
   const Eigen::Quaterniond tool_rot =
       rc.params.count("tool.tcp_rpy") ? kb::tcpRotation(rc.params.at("tool.tcp_rpy").vec) : Eigen::Quaterniond::Identity();
   pp.tool_reach = (tool_rot.conjugate() * tip).x();  // the working point ahead of the hand, in the tool's axes
+  // a lifted head: its shaft's radius and the chore's clearance for the tool hand
+  pp.head_clearance = (rc.params.count("tool.shaft_radius") ? rc.params.at("tool.shaft_radius").num : 0.02) +
+                      (rc.params.count("path.hand_clearance") ? rc.params.at("path.hand_clearance").num : 0.0);
 
   const auto t0 = std::chrono::steady_clock::now();
   const std::shared_ptr<const Map> mp = sharedMapOrScene(map, g_occupancy);
@@ -297,12 +300,14 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
   for (const char* n : {"torso_1", "torso_2", "torso_3"}) torso_coords.push_back(ik.model().coordId(n));
   // arm and torso against the map, the left arm at home (where the executive holds it)
   VolumeChecker::Options vo;
+  if (rc.target_class == "floor" && rc.params.count("path.body_clearance")) vo.body_pad = rc.params.at("path.body_clearance").num;
   const VolumeChecker volumes(ik.model(), m, vo);
   // at the contact poses, the tool hand with the chore's extra clearance
   vo.hand_pad = rc.params.at("path.hand_clearance").num;
   const VolumeChecker volumes_hand(ik.model(), m, vo);
   // the body without the tool arm (torso, head, the left arm)
   VolumeChecker::Options vb;
+  vb.body_pad = vo.body_pad;
   vb.right_arm = false;
   const VolumeChecker volumes_body(ik.model(), m, vb);
   ToolPath tp;
@@ -314,15 +319,27 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
     // holds at its end stops or with its elbow at the torso is one the controller's lower levels
     // fight over (whipping the broom into the furniture)
     VectorX seed = ik.home();
+    const CollisionChecker driving(m, carryingFootprint(rc, 0.03));
+    const double shaft_radius = rc.params.count("tool.shaft_radius") ? rc.params.at("tool.shaft_radius").num : 0.02;
+    // the head's part of the shaft is the pattern's to check (its ends and centre on the floor)
+    const double shaft_end_free = std::max(0.05, pp.footprint.y());
     SelfCollision self(ik.model());
     Data dd(ik.model());
     ToolPose prev;  // the last accepted pose
     bool have_prev = false;
+    // the pattern's base plans from the seed's own sequence, not from wherever the mission's
+    // drives left OMPL's (the same home planned 92 % from the command line and 69 % in a mission
+    // that had planned its fetch drive first)
+    restartRandomSequence(rng_seed);
     tp = floorStrokes(surf, pp, m, platform, [&](const Eigen::Vector3d& base, const ToolPose& pz) {
       IkResult r = ik.solve(base, pz.contact, pz.q, seed);
       if (!r.ok) r = ik.solve(base, pz.contact, pz.q, ik.home());
       if (!r.ok || r.limit_margin < 0.1 || !volumes.free(r.q)) return false;
       if (pz.in_contact && !volumes_hand.free(r.q)) return false;
+      // the broom's shaft from the hand to the head clear of the map, not only the arm (a base
+      // behind a wall with its head past the wall's end put the handle through the wall and the
+      // wrist into it: 700 N)
+      if (!shaftFree(m, ik.gripPoint(base, r.q), pz.contact, shaft_radius, shaft_end_free)) return false;
       forwardKinematics(ik.model(), dd, r.q);
       if (self.minDistance(dd) < 0.05) return false;
       // The IK's torso is one the controller may not take: its joint impedance holds the torso
@@ -365,6 +382,22 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
       prev.base = base;
       have_prev = true;
       return true;
+    }, [&](const Eigen::Vector3d& base) {
+      // The first stroke's base pose is one the drive reaches: free for the driving footprint
+      // (carrying the broom), or straight ahead of such a pose 0.15-0.6 m from it, as the
+      // executive drives there (the first stroke of a home's floor began 0.45 m from two walls,
+      // where neither was: "goal is in collision", and the mission failed before it began).
+      if (driving.free(base)) return true;
+      for (double dist : {0.15, 0.3, 0.45, 0.6})
+        for (int k = 0; k < 8; ++k) {
+          const double ang = base.z() + M_PI + (k % 2 ? 1 : -1) * ((k + 1) / 2) * M_PI / 4;
+          const Eigen::Vector3d at(base.x() + dist * std::cos(ang), base.y() + dist * std::sin(ang), base.z());
+          if (!driving.free(at)) continue;
+          bool straight = true;
+          for (double u = 0.05; u < 1.0 && straight; u += 0.05) straight = platform.free(at + u * (base - at));
+          if (straight) return true;
+        }
+      return false;
     });
     // the pattern's own base plans (round furniture between strokes) drew seeds from OMPL's
     // sequence: start it over, so that the drives planned after this do not depend on how many

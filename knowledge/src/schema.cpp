@@ -170,6 +170,9 @@ const std::vector<ParamSpec>& schema() {
        "the grasping hand must be this near the point where the home hangs the tool, or the fetch fails: the "
        "base stands with the hand over the hang point, and the hand stays where the home posture holds it (1.25 m "
        "up) as it turns to take the tool, so a tool hung at 1.0 m is 0.25 m below it"},
+      {"tool", "shaft_radius", V::Number, 0, "m", mkNum(0.02), 0, 0.2, false, "",
+       "radius of the tool's shaft, the straight line from the hand to the working point: the floor strokes' "
+       "planner keeps it clear of the map (a broom reaching past a wall end or over a table)"},
       // ---- targets
       {"target", "position", V::Vector, 3, "m", mkVec({0, 0, 0}), -100, 100, false, "", "position in the home (world)"},
       {"target", "yaw", V::Number, 0, "rad", mkNum(0), -7, 7, false, "", "heading about world z"},
@@ -208,6 +211,10 @@ const std::vector<ParamSpec>& schema() {
        "torso_1..3 and right_arm_1..7 while working: the joint impedance's target there, and the posture the "
        "planner's IK keeps to in the task's null space, so that its collision checks see the arm where the "
        "controller holds it (default: the home posture)"},
+      {"chore", "path.body_clearance", V::Number, 0, "m", mkNum(0.05), 0, 0.3, false, "",
+       "floor strokes: the robot's volumes (arms, torso, head) kept this far from the map at the planned postures; the "
+       "controller's torso and arms hold postures a few cm from the planner's IK, and a shoulder that passed a wall end "
+       "in the plan met it in the mission"},
       {"chore", "path.hand_clearance", V::Number, 0, "m", mkNum(0), 0, 0.2, false, "",
        "extra clearance of the tool hand and wrist from the map at the path's contact poses (floor): a broom pressed "
        "on the floor turns about its head, the hand sits lower than the plan's IK has it"},

@@ -264,7 +264,8 @@ ToolPath mugCircles(const Surface& mug, const PatternParams& p) {
 }
 
 ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& map, const CollisionChecker& platform,
-                      const std::function<bool(const Vector3d&, const ToolPose&)>& accept) {
+                      const std::function<bool(const Vector3d&, const ToolPose&)>& accept,
+                      const std::function<bool(const Vector3d&)>& start_ok) {
   ToolPath tp;
   tp.pattern = "strokes";
   const Vector2d lo = floor.center.head<2>() - floor.size.head<2>() / 2, hi = floor.center.head<2>() + floor.size.head<2>() / 2;
@@ -297,8 +298,16 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
   // fallback was what kept the first round's coverage (planned 86-92 % without it; with the
   // second round of passes and the OMPL round, the default plan 94.1 -> 92.6 %, seeds 1-7
   // 92.4-95.7 -> 92.6-95.5 %, and no head end in the map on any move, 77 points before).
+  // Above the low lift (10 cm) with the clearance sideways: the head lags its reference by a few
+  // cm on a lifted move, and one coming down beside a low table's edge from above its top set
+  // itself on the edge (11 N). Not at or below it: a stroke's poses on the floor come as near
+  // furniture as the free cells let them, and the head is lifted from there and lowered there
+  // (with the clearance at 10 cm, a stroke ending beside the tool storage could not be left, and
+  // every later transfer began from it: 3 % coverage).
+  const double hc = p.head_clearance;
   auto pointFree = [&](const Vector3d& c) {
-    return !map.columnOccupied(c.x(), c.y(), std::max(0.0, c.z() - 0.05), c.z() + 0.05);
+    const double m = c.z() > 0.15 ? hc : 0.0;
+    return !map.columnsOccupied(c.x() - m, c.y() - m, c.x() + m, c.y() + m, std::max(0.0, c.z() - 0.05), c.z() + 0.05);
   };
   auto headFree = [&](const Vector3d& c, const Quaterniond& q) {
     if (!pointFree(c)) return false;
@@ -443,21 +452,68 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
       if (staged(tool_first, 0.1)) return true;
     for (double d : {0.15, -0.15, 0.3, -0.3})
       if (detour(d)) return true;
+    // (up to three base paths: the platform's path does not know the broom ahead of it, and the
+    // next one OMPL finds may leave it room; one alone left 85-94 % of one home's floor planned,
+    // by the seed)
     BasePlanRequest req;
     req.start = from.base, req.goal = to.base;
     req.time_limit = 1.0;
     req.max_iterations = 20000;
-    const BasePlan bp = planBase(platform, req, 1000 + static_cast<unsigned>(relocations));
-    if (!bp.success) return out.clear(), false;
-    ++relocations;
-    std::vector<Vector3d> bases = bp.path;
-    bases.front() = from.base, bases.back() = to.base;
-    for (double lift : {0.1, kHighLift})
-      if (along(bases, lift)) return true;
+    for (int attempt = 0; attempt < 3; ++attempt) {
+      const BasePlan bp = planBase(platform, req, 1000 + static_cast<unsigned>(relocations));
+      if (!bp.success) break;
+      ++relocations;
+      std::vector<Vector3d> bases = bp.path;
+      bases.front() = from.base, bases.back() = to.base;
+      for (double lift : {0.1, kHighLift})
+        if (along(bases, lift)) return true;
+    }
     out.clear();
     return false;
   };
   std::vector<ToolPose> via;
+  // A stroke that ends where the head cannot be lifted and moved on (in a corner beside a tall
+  // piece of furniture, its ends against it) would hold every later transfer, which all start
+  // from its last pose (a first stroke ending beside the tool storage left the plan at 4 %
+  // coverage): its end is given up, 10, 25 and 50 cm back along it, and the move starts from
+  // there. The poses given up leave the coverage raster (the lane's cells are marked anew from
+  // the poses it keeps).
+  auto markPose = [&](const ToolPose& pz, int ln) {
+    const Vector3d x = pz.q * Vector3d::UnitX();
+    if (std::abs(x.x()) >= std::abs(x.y()))
+      r.mark(pz.contact.x(), pz.contact.y(), l / 2, w / 2, ln);
+    else
+      r.mark(pz.contact.x(), pz.contact.y(), w / 2, l / 2, ln);
+  };
+  // The path's first stroke, where no transfer leaves it at all (begun in a corner the base can
+  // leave only the way a drive would, the head behind furniture), is given up whole: the path
+  // then begins at the next stroke, which the drive takes the robot to.
+  auto leaveEarlier = [&](const ToolPose& to) {
+    if (tp.poses.empty() || !tp.poses.back().in_contact) return false;
+    const int ln = tp.poses.back().lane;
+    size_t first = tp.poses.size();  // the stroke's first pose in contact
+    while (first > 0 && tp.poses[first - 1].in_contact && tp.poses[first - 1].lane == ln) --first;
+    auto unmark = [&](size_t keep_to) {
+      for (auto& cell : r.lanes) cell.erase(ln);
+      for (size_t i = first; i < keep_to; ++i) markPose(tp.poses[i], ln);
+    };
+    size_t last_tried = tp.poses.size() - 1;
+    for (double back : {0.1, 0.25, 0.5, double(INFINITY)}) {
+      size_t k = tp.poses.size() - 1;
+      while (k > first && (tp.poses[k].contact - tp.poses.back().contact).norm() < back) --k;
+      if (k == last_tried) continue;
+      last_tried = k;
+      if (!transfer(tp.poses[k], to, via)) continue;
+      unmark(k + 1);
+      tp.poses.resize(k + 1);
+      return true;
+    }
+    if (first > 1) return false;
+    unmark(first);
+    tp.poses.clear();
+    via.clear();
+    return true;
+  };
   // Passes of parallel lanes, back and forth (boustrophedon) with the base always on the same
   // side of the broom and facing the same way, so between lanes it only steps sideways: along x
   // with the base west of the broom (it cannot reach the floor within a base length of the west
@@ -535,6 +591,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
                 const Vector2d bxy = head + sd * reach * ea + lat * eb;
                 const Vector3d base(bxy.x(), bxy.y(), heading);
                 if (!platform.free(base)) continue;
+                if (tp.poses.empty() && start_ok && !start_ok(base)) continue;
                 tpz.base = base;
                 if (accept && !accept(base, tpz)) continue;
                 found = true;
@@ -550,7 +607,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
                 lifted.contact.z() = lifted.reference.z() = 0.1;
                 // no way there from the last pose: the rest of this stroke is left out (later
                 // passes come from other sides)
-                if (!tp.poses.empty() && !transfer(tp.poses.back(), lifted, via)) break;
+                if (!tp.poses.empty() && !transfer(tp.poses.back(), lifted, via) && !leaveEarlier(lifted)) break;
                 tp.poses.insert(tp.poses.end(), via.begin(), via.end());
                 tp.poses.push_back(lifted);
                 first = false;
@@ -581,6 +638,7 @@ ArmIk::ArmIk(const Model& model, const Vector3d& tool_tip, const Quaterniond& to
   f.placement.E = tool_rot.normalized().toRotationMatrix().transpose() * f.placement.E;  // as the controller's tool frame
   model_.frames.push_back(f);
   frame_ = model_.frameId("right_tool");
+  tcp_ = tcp;
   for (const char* n : {"torso_1", "torso_2", "torso_3"}) coords_.push_back(model_.coordId(n));
   for (int i = 1; i <= 7; ++i) coords_.push_back(model_.coordId("right_arm_" + std::to_string(i)));
   for (int c : coords_)
@@ -612,6 +670,31 @@ Vector3d ArmIk::toolPoint(const Vector3d& base, const VectorX& q0) const {
   Vector3d x;
   framePose(model_, d, frame_, R, x);
   return x;
+}
+
+Vector3d ArmIk::gripPoint(const Vector3d& base, const VectorX& q0) const {
+  Data& d = *data_;
+  VectorX q = q0;
+  q.head<3>() = base;
+  forwardKinematics(model_, d, q);
+  Matrix3d R;
+  Vector3d x;
+  framePose(model_, d, tcp_, R, x);
+  return x;
+}
+
+bool shaftFree(const Map& map, const Vector3d& a, const Vector3d& b, double radius, double end_free) {
+  const double len = (b - a).norm();
+  if (len <= end_free) return true;
+  const Vector3d e = (b - a) / len;
+  const double step = std::max(0.01, std::min(radius, 0.5 * map.resolution()));
+  const int n = static_cast<int>(std::ceil((len - end_free) / step));
+  for (int i = 0; i <= n; ++i) {
+    const Vector3d c = a + std::min(len - end_free, i * step) * e;
+    if (map.columnsOccupied(c.x() - radius, c.y() - radius, c.x() + radius, c.y() + radius, std::max(0.0, c.z() - radius), c.z() + radius))
+      return false;
+  }
+  return true;
 }
 
 VectorX ArmIk::home() const {
@@ -721,7 +804,7 @@ struct VolumeChecker::Impl {
       if (!o.left_arm && m.body_name[v.body].rfind("left_", 0) == 0 && m.body_name[v.body] != "left_arm_mount") continue;
       if (!o.right_arm && m.body_name[v.body].rfind("right_", 0) == 0 && m.body_name[v.body] != "right_arm_mount") continue;
       std::shared_ptr<fcl::CollisionGeometry<double>> g;
-      const double pad = v.name == "right_hand" || v.name == "right_wrist" ? o.hand_pad : 0.0;
+      const double pad = o.body_pad + (v.name == "right_hand" || v.name == "right_wrist" ? o.hand_pad : 0.0);
       if (v.type == VolumeType::Sphere)
         g = std::make_shared<fcl::Sphere<double>>(v.radius + pad);
       else

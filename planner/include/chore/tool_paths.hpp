@@ -27,6 +27,7 @@ struct PatternParams {
   double reference_offset = 0.05;          // reference behind the surface [m]
   Eigen::Vector2d footprint{0.1, 0.02};    // tool contact patch: width (across lanes), length
   double tool_reach = 0.78;                // floor: working point ahead of the hand along the stroke [m]
+  double head_clearance = 0.0;             // floor: a lifted head kept this far from the map sideways [m]
 };
 
 struct ToolPose {
@@ -65,8 +66,11 @@ ToolPath windowPanels(const Surface& window, const PatternParams& p, int n);
 // poses must be free for the robot's platform.
 // accept(base, pose) may veto a base pose for a tool pose (reachability, arm collisions); the
 // next candidate base pose is tried then.
+// start_ok(base) may veto the path's first base pose (one the drive there cannot reach); the path
+// then begins at the first stroke pose it takes.
 ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& map, const CollisionChecker& platform,
-                      const std::function<bool(const Eigen::Vector3d& base, const ToolPose& pose)>& accept = {});
+                      const std::function<bool(const Eigen::Vector3d& base, const ToolPose& pose)>& accept = {},
+                      const std::function<bool(const Eigen::Vector3d& base)>& start_ok = {});
 // Mug: a helix of circles inside the mug, rim to bottom.
 ToolPath mugCircles(const Surface& mug, const PatternParams& p);
 
@@ -94,12 +98,15 @@ class ArmIk {
   void setRest(const VectorX& q);
   // world position of the tool's working point for a base pose and configuration
   Eigen::Vector3d toolPoint(const Eigen::Vector3d& base, const VectorX& q) const;
+  // world position of the hand's grip (the right TCP frame's origin, where the tool's shaft
+  // starts) for a base pose and configuration
+  Eigen::Vector3d gripPoint(const Eigen::Vector3d& base, const VectorX& q) const;
   const Model& model() const { return model_; }
 
  private:
   Model model_;
   mutable std::shared_ptr<Data> data_;  // workspace of solve() and toolPoint() (one thread)
-  int frame_;
+  int frame_, tcp_ = -1;
   std::vector<int> path_;    // the bodies from the root to the tool's
   int t2_ = -1, t3_ = -1;    // torso_2, torso_3
   std::vector<int> coords_;  // torso + right arm
@@ -107,12 +114,18 @@ class ArmIk {
   bool left_home_ = false;
 };
 
+// Whether a tool's shaft, the straight segment from the grip a to the working point b, is clear
+// of the map with a radius, leaving out its last end_free metres at b (the head, which touches
+// the surface it works on and is checked by the pattern).
+bool shaftFree(const Map& map, const Eigen::Vector3d& a, const Eigen::Vector3d& b, double radius, double end_free);
+
 // The robot's own swept-sphere volumes (arms, torso, head; not the platform) at a configuration
 // against the map: FCL spheres and capsules vs the octree, behind the column broadphase.
 class VolumeChecker {
  public:
   struct Options {
     double hand_pad = 0.0;  // extra radius of the right hand's and wrist's volumes [m]
+    double body_pad = 0.0;  // extra radius of every volume [m] (the hand's and wrist's: both)
     bool left_arm = true;   // false: the left arm's moving volumes are not checked
     bool right_arm = true;  // false: the right arm's (shoulder to hand) are not checked
   };
