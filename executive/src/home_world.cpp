@@ -225,24 +225,29 @@ Vector3d pickupPose(const home::Home& h, const Model& model, const kb::Entity& t
     for (double y = -0.3; y <= 0.3 + 1e-9; y += 0.05)
       if (x * x + y * y + dz * dz <= tol * tol + 1e-12) shifts.emplace_back(x, y);
   std::stable_sort(shifts.begin(), shifts.end(), [](const Vector2d& a, const Vector2d& b) { return a.norm() < b.norm() - 1e-9; });
-  for (const Vector2d& sh : shifts)
-    for (int k = 0; k <= 16; ++k) {
-      const double th = facing + (k % 2 ? 1 : -1) * ((k + 1) / 2) * M_PI / 16;
-      const Vector2d off = Eigen::Rotation2Dd(th) * hand.head<2>() - sh;
-      const Vector3d base(hang.x() - off.x(), hang.y() - off.y(), th);
-      if (!checker.inBounds(base) || !checker.free(base)) continue;
-      // and reachable: a way out of it 0.6 m long is free, straight back or to a side (the base
-      // drives in any direction; a free pose in a pocket between the stand and the furniture is
-      // none to drive to)
-      bool way_out = false;
-      for (double a : {M_PI, M_PI / 2, -M_PI / 2, 3 * M_PI / 4, -3 * M_PI / 4}) {
-        bool clear = true;
-        for (double d = 0.1; d <= 0.6 + 1e-9 && clear; d += 0.1)
-          clear = checker.free(base + Vector3d(d * std::cos(th + a), d * std::sin(th + a), 0));
-        if ((way_out = clear)) break;
+  // First with a roomier footprint (8 cm round the driving footprint's 3): the base ends a drive
+  // a few cm off its goal and the arms swing as it brakes, and a pickup pose 3 cm from a shelf
+  // beside the stand had the left elbow on the shelf, 38-71 N. Where none is that free, 3 cm.
+  const planner::CollisionChecker roomy(map, planner::Footprint::justinDriving(0.08));
+  for (const planner::CollisionChecker* ck : {&roomy, &checker})
+    for (const Vector2d& sh : shifts)
+      for (int k = 0; k <= 16; ++k) {
+        const double th = facing + (k % 2 ? 1 : -1) * ((k + 1) / 2) * M_PI / 16;
+        const Vector2d off = Eigen::Rotation2Dd(th) * hand.head<2>() - sh;
+        const Vector3d base(hang.x() - off.x(), hang.y() - off.y(), th);
+        if (!ck->inBounds(base) || !ck->free(base)) continue;
+        // and reachable: a way out of it 0.6 m long is free, straight back or to a side (the base
+        // drives in any direction; a free pose in a pocket between the stand and the furniture is
+        // none to drive to)
+        bool way_out = false;
+        for (double a : {M_PI, M_PI / 2, -M_PI / 2, 3 * M_PI / 4, -3 * M_PI / 4}) {
+          bool clear = true;
+          for (double d = 0.1; d <= 0.6 + 1e-9 && clear; d += 0.1)
+            clear = checker.free(base + Vector3d(d * std::cos(th + a), d * std::sin(th + a), 0));
+          if ((way_out = clear)) break;
+        }
+        if (way_out) return base;
       }
-      if (way_out) return base;
-    }
   return Vector3d(stand.x(), stand.y(), facing);
 }
 

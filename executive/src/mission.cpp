@@ -781,10 +781,15 @@ class Mission {
     if (!learned_.empty() || !sensed_.empty()) {
       for (const auto* list : {&learned_, &sensed_})
         for (const auto& b : *list) c.obstacles.push_back({b.name, b.center, 0.5 * b.size, b.yaw});
-      for (auto& t : c.tasks) t.level += t.level >= 2;
-      for (auto& t : c.cartesian) t.level += t.level >= 2;
+      // (below the self-collision avoidance where the chore has one: pushed off a wall end, the
+      // arm was driven into the body above it, a wrist into the base or the chest)
+      int lvl = 2;
+      for (const auto& t : c.tasks)
+        if (t.type == "self_collision") lvl = std::max(lvl, t.level + 1);
+      for (auto& t : c.tasks) t.level += t.level >= lvl;
+      for (auto& t : c.cartesian) t.level += t.level >= lvl;
       TaskSpec e;
-      e.name = "env_collision_learned", e.type = "env_collision", e.level = 2;
+      e.name = "env_collision_learned", e.type = "env_collision", e.level = lvl;
       const double d0 = rc_.params.at("environment_collision.d0").num;
       e.params = {{"f_max", rc_.params.at("environment_collision.force_max").num}, {"d0", d0}, {"d1", 0.5 * d0}};
       c.tasks.push_back(e);
@@ -1334,6 +1339,24 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
   json p = plan(r, &why);
   if (name == "fetch_tool" && !p.is_null() && std::find(rc_.steps.begin(), rc_.steps.end(), "drive") != rc_.steps.end())
     prepareToolPlan();
+  // A floor tool after its last stroke (the broom held forward, its head 10 cm up) where the drive
+  // starts free: the carrying posture is taken in place, the base still, before it drives. Taken
+  // while driving, the head swept sideways as the base set off, onto a low table's corner (46 N)
+  // or a wall; in place it comes back along its own shaft, which the strokes keep clear. (Not a
+  // window's wiper: swung in place it pressed its own pane, 22-48 N in four generated homes.)
+  // (Where the start is in collision and the broom cannot back out held as it is, below, the same
+  // in place before it backs out: swung while backing out, it met the furniture beside it, 38 N.)
+  auto carryInPlace = [&]() {
+    if (!(holding_ && rc_.target_class == "floor" && name == "stow_tool")) return true;
+    double off = 0;
+    for (int k = 3; k < model_.nq; ++k) off = std::max(off, std::abs(q0[k] - q_carry_[k]));
+    if (off <= 0.1) return true;
+    event("decision", {{"action", "take the carrying posture before driving"}, {"posture_off_rad", off}});
+    sendDrive(q0.head<3>(), 0.0);
+    return settle(2.5);
+  };
+  const bool start_blocked = p.is_null() && (why.find("start is in collision") != std::string::npos || why.find("no path") != std::string::npos);
+  if (!start_blocked && !carryInPlace()) return false;
   // the nearest pose around c (behind it first: 0.15-0.6 m, eight directions, same heading) that
   // gives a plan with it as the request's start or goal (xy); the request is left as it was
   // when none does
@@ -1403,6 +1426,7 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
     json pe = floor_tool ? planAround(s0, r.start, &esc, wayClear) : json();
     const bool held = !pe.is_null();
     if (pe.is_null()) pe = planAround(s0, r.start, &esc);
+    if (!pe.is_null() && !held && !carryInPlace()) return false;
     if (!pe.is_null()) {
       const double T = std::max(1.0, (esc - s0).head<2>().norm() / 0.15);
       event("decision", {{"action", "back out before driving"}, {"reason", why}, {"to", {esc.x(), esc.y(), esc.z()}},
