@@ -661,27 +661,19 @@ ArmIk ArmIk::clone() const {
   return c;
 }
 
-Vector3d ArmIk::toolPoint(const Vector3d& base, const VectorX& q0) const {
+Vector3d ArmIk::framePoint(int frame, const Vector3d& base, const VectorX& q0) const {
   Data& d = *data_;
   VectorX q = q0;
   q.head<3>() = base;
   forwardKinematics(model_, d, q);
   Matrix3d R;
   Vector3d x;
-  framePose(model_, d, frame_, R, x);
+  framePose(model_, d, frame, R, x);
   return x;
 }
 
-Vector3d ArmIk::gripPoint(const Vector3d& base, const VectorX& q0) const {
-  Data& d = *data_;
-  VectorX q = q0;
-  q.head<3>() = base;
-  forwardKinematics(model_, d, q);
-  Matrix3d R;
-  Vector3d x;
-  framePose(model_, d, tcp_, R, x);
-  return x;
-}
+Vector3d ArmIk::toolPoint(const Vector3d& base, const VectorX& q) const { return framePoint(frame_, base, q); }
+Vector3d ArmIk::gripPoint(const Vector3d& base, const VectorX& q) const { return framePoint(tcp_, base, q); }
 
 bool shaftFree(const Map& map, const Vector3d& a, const Vector3d& b, double radius, double end_free) {
   const double len = (b - a).norm();

@@ -104,6 +104,7 @@ class ArmIk {
   const Model& model() const { return model_; }
 
  private:
+  Eigen::Vector3d framePoint(int frame, const Eigen::Vector3d& base, const VectorX& q) const;
   Model model_;
   mutable std::shared_ptr<Data> data_;  // workspace of solve() and toolPoint() (one thread)
   int frame_, tcp_ = -1;
