@@ -145,6 +145,7 @@ TEST(Homes, GeneratedHomesAreDeterministicAndHoldWhatTheChoresNeed) {
 // - Seed 14's floor begins beside the end of an inner wall: with only the arm checked, the first
 //   lanes put the base in the next room and the broom's shaft through the wall (the wrist met it
 //   with 700 N). No base pose of the plan may see its head across a wall.
+// - No stroke is shorter than three poses on the floor.
 // - Seed 13's first stroke ends beside the tool storage, where the head cannot be lifted and
 //   moved on; while every later move started from there the plan covered 4 % of the floor.
 // - The plan does not depend on what OMPL planned before it in the same process: a mission (which
@@ -176,6 +177,18 @@ TEST(Homes, SweepPlansInGeneratedHomes) {
         if (b["kind"] == "wall" && crosses(base, head, b)) ++across;
     }
     EXPECT_EQ(across, 0) << "seed " << seed << ": poses with the head across a wall from the base";
+    // no stroke of fewer than three poses on the floor (seed 13 had 10 of one pose; lifting
+    // straight after such a touch-down held the head back and the wrist went to the floor)
+    int short_strokes = 0, run = 0;
+    for (const auto& pz : j["path"]) {
+      if (pz["in_contact"].get<bool>()) {
+        ++run;
+        continue;
+      }
+      short_strokes += run > 0 && run < 3;
+      run = 0;
+    }
+    EXPECT_EQ(short_strokes, 0) << "seed " << seed;
   }
   const std::string f3 = kTmp + "/sweep_gen3.json";
   ASSERT_EQ(run("home generate --seed 3 --out " + f3).code, 0);

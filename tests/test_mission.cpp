@@ -400,10 +400,10 @@ TEST(Mission, SweepTheFloorEndToEnd) {
               j["sim_time_s"].get<double>(), j["wall_time_s"].get<double>());
 }
 
-// Seed 3's last stroke ends facing south beside the east wall, the torso twisted over the broom
-// and closer to the wall than the driving footprint allows: the stow drive backs out with the
-// posture held, straight north, where the head's and the body's way is clear (north-east, the way
-// it took while only the head's way was checked, the left elbow met the wall with 77 N), and no
+// Seed 3: where its last stroke ends closer to a wall than the driving footprint allows, the stow
+// drive backs out with the posture held, where the head's and the body's way is clear (north-
+// east, the way it took while only the head's way was checked, the left elbow met the east wall
+// with 77 N); where the start is free, the broom takes the carrying posture in place first. No
 // body contact on the drives. The plan's checks of the body (the torso as the controller holds
 // it, the base's sideways steps) keep the work contacts low (seeds 4 and 7 had 77 N).
 TEST(Mission, SweepSeed3BacksOutClearOfTheEastWall) {
@@ -413,11 +413,16 @@ TEST(Mission, SweepSeed3BacksOutClearOfTheEastWall) {
   EXPECT_LE(j["max_contact_force"].get<double>(), 10.5);
   EXPECT_TRUE(j["force_limit_kept"].get<bool>());  // the summary's own check of the same bound
   for (const auto& d : j["detections"]) EXPECT_NE(d["type"], "obstacle_sensed") << d.dump();
-  bool stow_held = false;
-  for (const auto& d : j["decisions"])
-    if (d["detail"]["action"] == "back out before driving" && d["phase"] == "stow_tool")
-      stow_held = d["detail"]["posture"] == "held, then the carrying posture";
-  EXPECT_TRUE(stow_held) << j["decisions"].dump();
+  // the broom leaves its last stroke either backing out with the posture held (where the start is
+  // in collision) or taking the carrying posture in place first (where it is free); never swung
+  // while the base drives off
+  bool stow_held = false, stow_in_place = false;
+  for (const auto& d : j["decisions"]) {
+    if (d["phase"] != "stow_tool") continue;
+    if (d["detail"]["action"] == "back out before driving") stow_held = d["detail"]["posture"] == "held, then the carrying posture";
+    stow_in_place |= d["detail"]["action"] == "take the carrying posture before driving";
+  }
+  EXPECT_TRUE(stow_held || stow_in_place) << j["decisions"].dump();
   double work_peak = 0;
   for (const auto& p : j["phases"]) {
     if (p["name"] == "execute" && p.contains("contact_peaks_N"))

@@ -1,7 +1,9 @@
 // `chore scene build|show` and `chore plan base`.
 #include <sys/stat.h>
+#include <array>
 #include <cmath>
 #include <iostream>
+#include <map>
 #include <sstream>
 
 #include "chore/knowledge.hpp"
@@ -311,6 +313,13 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
   vb.right_arm = false;
   const VolumeChecker volumes_body(ik.model(), m, vb);
   ToolPath tp;
+  // the posture the floor pattern's check accepted for each stroke pose (by base and head): the
+  // reachability count below takes it (solved again from another seed, where the pattern left a
+  // stroke out, one pose's posture came out in the map)
+  std::map<std::array<long long, 4>, VectorX> accepted_q;
+  auto poseKey = [](const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+    return std::array<long long, 4>{std::llround(b.x() * 1e4), std::llround(b.y() * 1e4), std::llround(c.x() * 1e4), std::llround(c.y() * 1e4)};
+  };
   if (rc.target_class == "window") tp = windowMeander(surf, pp);
   else if (rc.target_class == "floor") {
     // a stroke pose counts only where the arm reaches it from its base pose with the arm and
@@ -319,6 +328,7 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
     // holds at its end stops or with its elbow at the torso is one the controller's lower levels
     // fight over (whipping the broom into the furniture)
     VectorX seed = ik.home();
+    accepted_q.clear();
     const CollisionChecker driving(m, carryingFootprint(rc, 0.03));
     const double shaft_radius = rc.params.count("tool.shaft_radius") ? rc.params.at("tool.shaft_radius").num : 0.02;
     // the head's part of the shaft is the pattern's to check (its ends and centre on the floor)
@@ -381,6 +391,7 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
       prev = pz;
       prev.base = base;
       have_prev = true;
+      if (pz.in_contact) accepted_q[poseKey(base, pz.contact)] = r.q;
       return true;
     }, [&](const Eigen::Vector3d& base) {
       // The first stroke's base pose is one the drive reaches: free for the driving footprint
@@ -415,6 +426,12 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
     for (const auto& pz : tp.poses) {
       if (!pz.in_contact) continue;
       ++contact;
+      const auto it = accepted_q.find(poseKey(pz.base, pz.contact));
+      if (it != accepted_q.end()) {
+        seed = it->second;
+        reachable += volumes.free(it->second);
+        continue;
+      }
       const IkResult r = ik.solve(pz.base, pz.contact, pz.q, seed);
       if (r.ok) seed = r.q;
       if (r.ok && volumes.free(r.q)) ++reachable;

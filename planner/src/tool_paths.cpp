@@ -501,7 +501,8 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
     for (double back : {0.1, 0.25, 0.5, double(INFINITY)}) {
       size_t k = tp.poses.size() - 1;
       while (k > first && (tp.poses[k].contact - tp.poses.back().contact).norm() < back) --k;
-      if (k == last_tried) continue;
+      if (k < first + 2) k = first + 2;  // three poses at least (below: no shorter strokes)
+      if (k >= last_tried) continue;
       last_tried = k;
       if (!transfer(tp.poses[k], to, via)) continue;
       unmark(k + 1);
@@ -568,11 +569,26 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
           for (const auto& [from, to] : runs) {
             const int n = std::max(1, static_cast<int>(std::ceil(std::abs(to - from) / step)));
             bool first = true;
+            // A stroke of fewer than three poses on the floor (under 4 cm) is left out with the
+            // move to it: it sweeps next to nothing, and lifting the broom again straight after
+            // touching down while the base stepped on held the head back; in two homes the right
+            // wrist then went down to the floor (self-collision). The cells it marked leave the
+            // raster (its lane's kept poses mark them anew), so a later pass may take them.
+            size_t stroke_begin = 0, stroke_first_contact = 0;
+            auto endStroke = [&]() {
+              if (!first && tp.poses.size() - stroke_first_contact < 3) {
+                tp.poses.resize(stroke_begin);
+                for (auto& cell : r.lanes) cell.erase(lane);
+                for (const auto& kept : tp.poses)
+                  if (kept.in_contact && kept.lane == lane) markPose(kept, lane);
+              }
+              first = true;
+            };
             for (int i = 0; i <= n; ++i) {
               const double u = from + (to - from) * i / n;
               const Vector2d head = u * ea + v * eb;
               if (extra && !r.anyUncovered(head.x(), head.y(), (a == 0 ? l : w) / 2, (a == 0 ? w : l) / 2)) {
-                first = true;
+                endStroke();
                 continue;
               }
               ToolPose tpz;
@@ -598,7 +614,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
                 break;
               }
               if (!found) {
-                first = true;
+                endStroke();
                 continue;
               }
               if (first) {  // lowered onto the floor at the start of a stroke
@@ -608,8 +624,10 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
                 // no way there from the last pose: the rest of this stroke is left out (later
                 // passes come from other sides)
                 if (!tp.poses.empty() && !transfer(tp.poses.back(), lifted, via) && !leaveEarlier(lifted)) break;
+                stroke_begin = tp.poses.size();
                 tp.poses.insert(tp.poses.end(), via.begin(), via.end());
                 tp.poses.push_back(lifted);
+                stroke_first_contact = tp.poses.size();
                 first = false;
               }
               tp.poses.push_back(tpz);
@@ -618,6 +636,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
               else
                 r.mark(head.x(), head.y(), w / 2, l / 2, lane);
             }
+            endStroke();
             ++lane;
           }
           if (tp.poses.size() > before) stroke_dir = -stroke_dir;
