@@ -273,8 +273,8 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
       rc.params.count("tool.tcp_rpy") ? kb::tcpRotation(rc.params.at("tool.tcp_rpy").vec) : Eigen::Quaterniond::Identity();
   pp.tool_reach = (tool_rot.conjugate() * tip).x();  // the working point ahead of the hand, in the tool's axes
   // a lifted head: its shaft's radius and the chore's clearance for the tool hand
-  pp.head_clearance = (rc.params.count("tool.shaft_radius") ? rc.params.at("tool.shaft_radius").num : 0.02) +
-                      (rc.params.count("path.hand_clearance") ? rc.params.at("path.hand_clearance").num : 0.0);
+  const double shaft_radius = rc.params.count("tool.shaft_radius") ? rc.params.at("tool.shaft_radius").num : 0.02;
+  pp.head_clearance = shaft_radius + (rc.params.count("path.hand_clearance") ? rc.params.at("path.hand_clearance").num : 0.0);
 
   const auto t0 = std::chrono::steady_clock::now();
   const std::shared_ptr<const Map> mp = sharedMapOrScene(map, g_occupancy);
@@ -328,9 +328,7 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
     // holds at its end stops or with its elbow at the torso is one the controller's lower levels
     // fight over (whipping the broom into the furniture)
     VectorX seed = ik.home();
-    accepted_q.clear();
     const CollisionChecker driving(m, carryingFootprint(rc, 0.03));
-    const double shaft_radius = rc.params.count("tool.shaft_radius") ? rc.params.at("tool.shaft_radius").num : 0.02;
     // the head's part of the shaft is the pattern's to check (its ends and centre on the floor)
     const double shaft_end_free = std::max(0.05, pp.footprint.y());
     SelfCollision self(ik.model());
