@@ -485,6 +485,13 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
     else
       r.mark(pz.contact.x(), pz.contact.y(), w / 2, l / 2, ln);
   };
+  // after poses of lane ln left the path: its cells are marked anew from the poses it keeps
+  // (all its strokes: a lane's run may hold several)
+  auto remarkLane = [&](int ln) {
+    for (auto& cell : r.lanes) cell.erase(ln);
+    for (const auto& kept : tp.poses)
+      if (kept.in_contact && kept.lane == ln) markPose(kept, ln);
+  };
   // The path's first stroke, where no transfer leaves it at all (begun in a corner the base can
   // leave only the way a drive would, the head behind furniture), is given up whole: the path
   // then begins at the next stroke, which the drive takes the robot to.
@@ -493,10 +500,6 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
     const int ln = tp.poses.back().lane;
     size_t first = tp.poses.size();  // the stroke's first pose in contact
     while (first > 0 && tp.poses[first - 1].in_contact && tp.poses[first - 1].lane == ln) --first;
-    auto unmark = [&](size_t keep_to) {
-      for (auto& cell : r.lanes) cell.erase(ln);
-      for (size_t i = first; i < keep_to; ++i) markPose(tp.poses[i], ln);
-    };
     size_t last_tried = tp.poses.size() - 1;
     for (double back : {0.1, 0.25, 0.5, double(INFINITY)}) {
       size_t k = tp.poses.size() - 1;
@@ -505,13 +508,13 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
       if (k >= last_tried) continue;
       last_tried = k;
       if (!transfer(tp.poses[k], to, via)) continue;
-      unmark(k + 1);
       tp.poses.resize(k + 1);
+      remarkLane(ln);
       return true;
     }
     if (first > 1) return false;
-    unmark(first);
     tp.poses.clear();
+    remarkLane(ln);
     via.clear();
     return true;
   };
@@ -578,9 +581,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
             auto endStroke = [&]() {
               if (!first && tp.poses.size() - stroke_first_contact < 3) {
                 tp.poses.resize(stroke_begin);
-                for (auto& cell : r.lanes) cell.erase(lane);
-                for (const auto& kept : tp.poses)
-                  if (kept.in_contact && kept.lane == lane) markPose(kept, lane);
+                remarkLane(lane);
               }
               first = true;
             };
