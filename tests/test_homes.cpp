@@ -203,6 +203,34 @@ TEST(Homes, SweepPlansInGeneratedHomes) {
   EXPECT_DOUBLE_EQ(planned, json::parse(p.out)["coverage"].get<double>());
 }
 
+// The broom in the L-shaped flat: its stand sits in a 1.3 m pocket between a shelf and the east
+// wall, the robot's elbows 5 cm from the shelf at the pickup pose. Turning the hand to hold the
+// broom head down moves the right arm alone (planner::carryPosture, the posture the carrying
+// footprint holds): the left elbow stays where the footprint has it. With the torso free to
+// twist (the IK's rest only, or the hierarchy's Cartesian target) the left elbow met the shelf,
+// 38-71 N, and again as the first drive set off.
+TEST(Homes, BroomPickupInTheLShapedFlatTouchesNothing) {
+  const CmdResult m = run("run sweep_floor --home " + kSrc + "/tests/homes/l_shaped.json --seed 1 --quiet --kill-controller-at 32 --json -");
+  ASSERT_FALSE(m.out.empty()) << m.err;
+  const json j = json::parse(m.out);
+  double grasp = -1;
+  for (const auto& d : j["decisions"])
+    if (d["detail"].value("action", "") == "grasped the tool") grasp = d["detail"]["hand_from_hang_point_m"].get<double>();
+  EXPECT_GE(grasp, 0.0);
+  EXPECT_LE(grasp, 0.3);
+  int fetches = 0;
+  for (const auto& p : j["phases"]) {
+    if (p["name"] != "fetch_tool") continue;
+    ++fetches;
+    const json peaks = p.value("contact_peaks_N", json::object());
+    for (auto it = peaks.begin(); it != peaks.end(); ++it)
+      ADD_FAILURE() << p["name"] << ": " << it.key() << " pressed " << it.value() << " N";
+  }
+  EXPECT_EQ(fetches, 1);
+  // nor on the first 4.6 s of the drive toward the first stroke, until the kill
+  for (const auto& d : j["detections"]) EXPECT_NE(d["type"], "drive_contact") << d.dump();
+}
+
 // The top view names every object as text a printout keeps, and has a scale bar.
 TEST(Homes, TopViewIsLabelled) {
   const std::string svg = kTmp + "/home_view.svg";

@@ -71,11 +71,11 @@ TEST(Planner, DrivingFootprintHoldsTheArmsAndTheCarriedTool) {
   EXPECT_FALSE(CollisionChecker(m, forward).free({2.0, 6.85, M_PI / 2}));
 }
 
-// A broom is carried head down: the hand turns where the home posture holds it, and that swings
-// the right elbow 0.83 m ahead and 0.6 m out, beyond the footprint's arm boxes. The turned arm's
-// volumes join the carrying footprint (chore plan base --carrying): facing the tool stand
-// squarely from 1 m, the elbow is in the west wall (82 N in the plant), which the boxes of the
-// home posture do not see; turned 0.4 rad (the broom's pickup_turn) the elbow is out of it.
+// A broom is carried head down: the hand turns where the home posture holds it, by the right arm
+// alone (carryPosture: torso, left arm and neck stay at home; an IK free to move the torso
+// twisted it 0.15 rad and took the left elbow 10 cm out, into a shelf beside a tool stand), and
+// that swings the right elbow ahead and out beyond the footprint's arm boxes. The turned arm's
+// volumes join the carrying footprint (chore plan base --carrying).
 TEST(Planner, CarryingFootprintHoldsTheTurnedArm) {
   const chore::Model model = chore::loadUrdf(chore::defaultUrdfPath());
   ArmIk ik(model, Eigen::Vector3d::Zero());
@@ -83,28 +83,35 @@ TEST(Planner, CarryingFootprintHoldsTheTurnedArm) {
   const chore::VectorX q0 = ik.home();
   Eigen::Matrix3d R;
   Eigen::Vector3d p;
+  chore::VectorX q;
   EXPECT_FALSE(carryHandPose(model, q0, {0.2, 0, 0}, {1, 0, 0}, &R, &p));  // the wiper: held as at home
+  EXPECT_FALSE(carryPosture(model, q0, {0.2, 0, 0}, {1, 0, 0}, &q));
+  EXPECT_EQ(q, q0);
   ASSERT_TRUE(carryHandPose(model, q0, {1.1, 0, 0}, {0, 0, -1}, &R, &p));   // the broom, head down
   EXPECT_NEAR((R * Eigen::Vector3d::UnitX()).z(), -1.0, 1e-9);             // the handle points down
-  const IkResult r = ik.solve(Eigen::Vector3d::Zero(), p, Eigen::Quaterniond(R), q0);
-  ASSERT_TRUE(r.ok);
+  ASSERT_TRUE(carryPosture(model, q0, {1.1, 0, 0}, {0, 0, -1}, &q));
+  int moved = 0;
+  for (int k = 0; k < model.nq; ++k) {
+    const bool right_arm = model.coord_name[k].rfind("right_arm_", 0) == 0;
+    if (!right_arm) EXPECT_EQ(q[k], q0[k]) << model.coord_name[k];
+    moved += right_arm && std::abs(q[k] - q0[k]) > 0.05;
+  }
+  EXPECT_GE(moved, 2);
+  chore::Data d(model);
+  chore::forwardKinematics(model, d, q);
+  Eigen::Matrix3d Rq;
+  Eigen::Vector3d pq;
+  chore::framePose(model, d, model.frameId("right_tcp"), Rq, pq);
+  EXPECT_LT((pq - p).norm(), 2e-3);                          // the hand where it was
+  EXPECT_LT((Rq * Eigen::Vector3d::UnitX()).z(), -0.99);     // the handle down
   Footprint held = Footprint::justinDriving(0.03);
   held.carrying({0, 0, -1}, 1.1, 0.4, 0.03);
   Footprint turned = held;
-  addVolumeBoxes(turned, model, r.q, "right", 0.03);
+  addVolumeBoxes(turned, model, q, "right", 0.03);
   ASSERT_GT(turned.boxes.size(), held.boxes.size());
   double ahead = 0;
-  for (size_t k = held.boxes.size(); k < turned.boxes.size(); ++k) ahead = std::max(ahead, turned.boxes[k].center.x());
-  EXPECT_GT(ahead, 0.75);  // the elbow's box (the home posture's upper arm ends at 0.66 m)
-  const Map& m = home();
-  const Eigen::Vector2d stand(0.4, 0.4), d = Eigen::Vector2d(1, 1).normalized();  // the tool corner
-  const Eigen::Vector2d at = stand + 1.0 * d;
-  const double facing = std::atan2(-d.y(), -d.x());
-  EXPECT_TRUE(CollisionChecker(m, held).free({at.x(), at.y(), facing}));
-  EXPECT_FALSE(CollisionChecker(m, turned).free({at.x(), at.y(), facing}));
-  // backed out 0.3 m from the turned pickup pose, the turned arm is clear
-  const double th = facing + 0.4;
-  EXPECT_TRUE(CollisionChecker(m, turned).free({at.x() - 0.3 * std::cos(th), at.y() - 0.3 * std::sin(th), th}));
+  for (size_t k = held.boxes.size(); k < turned.boxes.size(); ++k) ahead = std::max(ahead, turned.boxes[k].center.x() + 0.5 * turned.boxes[k].size.x());
+  EXPECT_GT(ahead, 0.7) << ahead;  // the turned elbow's box: 0.74 m ahead of the base
 }
 
 // The placement's static feasibility: the home posture's gravity torques are well within the

@@ -724,7 +724,8 @@ class Mission {
   }
   // (posture_override: the upper body's target in q's layout; null: the carrying posture, or
   // home without a tool)
-  void sendDrive(const Vector3d& base_target, double T, const VectorX* posture_override = nullptr) {
+  // (posture_T: the upper body reaches its target over that time; 0: at once)
+  void sendDrive(const Vector3d& base_target, double T, const VectorX* posture_override = nullptr, double posture_T = 0) {
     ControllerConfig c = baseConfig();
     c.cartesian.clear();
     c.tasks.clear();
@@ -735,6 +736,7 @@ class Mission {
     TaskSpec post;
     post.name = "posture", post.type = "joint_impedance", post.level = 2, post.group = "upper";
     post.params = {{"stiffness", 150}, {"damping_ratio", 0.7}};
+    if (posture_T > 0) post.params["traj_duration"] = posture_T;
     const VectorX& posture = posture_override ? *posture_override : holding_ ? q_carry_ : q_home_;
     for (int k = 3; k < model_.nq; ++k) post.target.push_back(posture[k]);
     TaskSpec d;
@@ -870,21 +872,20 @@ class Mission {
   }
 
   // Before grasping, the right hand turns from its home orientation so that the tool (hand to
-  // working point) will point along its carry_direction (base frame; a broom stands head down): the hand stays where
-  // the home posture has it and turns by the smallest rotation. The posture reached is the one
-  // the drives hold while the tool is carried (a broom held forward would sweep a 1.8 m circle
-  // when the base turns).
+  // working point) will point along its carry_direction (base frame; a broom stands head down):
+  // the hand stays where the home posture has it and turns by the smallest rotation, in the
+  // carrying posture the driving footprint holds (planner::carryPosture), reached as a joint
+  // target with the base held. The posture reached is the one the drives hold while the tool is
+  // carried (a broom held forward would sweep a 1.8 m circle when the base turns).
   bool carryPose(const Vector3d& base) {
     q_carry_ = q_home_;
     const Vector3d dir = tool_.params.count("carry_direction") ? v3(tool_.at("carry_direction")) : Vector3d::UnitX();
-    Eigen::Matrix3d Rc;
-    Vector3d p;
-    if (!planner::carryHandPose(model_, q_home_, v3(tool_.at("tcp_offset")), dir, &Rc, &p)) return true;  // the home orientation carries it
-    const Eigen::Matrix3d Rz = Eigen::AngleAxisd(base.z(), Vector3d::UnitZ()).toRotationMatrix();
-    const Vector3d pw = Vector3d(base.x(), base.y(), 0) + Rz * p;
+    VectorX q;
+    if (!planner::carryPosture(model_, q_home_, v3(tool_.at("tcp_offset")), dir, &q)) return true;  // the home orientation carries it
+    q.head<3>() = base;
     event("decision", {{"action", "turn the hand to grasp and carry the tool"}, {"tool", rc_.tool},
                        {"carry_direction", {dir.x(), dir.y(), dir.z()}}});
-    sendWork(pw, Eigen::Quaterniond(Rz * Rc), 3.0, base, 0.0);
+    sendDrive(base, 0.5, &q, 3.0);
     if (!settle(3.5)) return false;
     q_carry_ = qMeas();
     return true;

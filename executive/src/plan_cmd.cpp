@@ -14,6 +14,7 @@
 #include "cli_util.hpp"
 #include "home_world.hpp"
 #include "plan_api.hpp"
+#include "sim.hpp"
 
 namespace chore::cli {
 
@@ -68,10 +69,10 @@ const char* kPlanHelp =
     "                       [--json FILE|-]\n"
     "       chore plan place (the same options)\n"
     "\n"
-    "tool: the chore's tool path over its target (window: meander; floor: pull strokes toward a\n"
-    "collection point around the furniture; mug: circles), with the knowledge base's lane\n"
-    "spacing, overlap, speed, tool footprint and reference offset; coverage and overlap of the\n"
-    "surface, and the base pose from which every tool pose is reachable (window, mug) or the\n"
+    "tool: the chore's tool path over its target (window: meander; floor: passes of parallel\n"
+    "strokes along x and y, the base moving with them; mug: circles), with the knowledge base's\n"
+    "lane spacing, overlap, speed, tool footprint and reference offset; coverage and overlap of\n"
+    "the surface, and the base pose from which every tool pose is reachable (window, mug) or the\n"
     "base poses along the strokes (floor). place: the base placement alone, and why.\n";
 
 Eigen::Vector3d parsePose(const std::string& flag, const std::string& s) {
@@ -212,20 +213,14 @@ Footprint carryingFootprint(const kb::ResolvedChore& rc, double margin) {
   if (rc.params.count("tool.footprint")) head = std::max(rc.params.at("tool.footprint").vec[0], rc.params.at("tool.footprint").vec[1]);
   f.carrying(dir, length, head, margin);
   // A tool carried along another direction than the hand's at home (a broom, head down): the
-  // executive turns the hand where the home posture has it (carryHandPose), and that swings the
-  // right elbow forward and out, 0.83 m ahead and 0.6 m to the right. The arm's volumes in that
-  // posture (the IK of torso and arm resting at home, as the controller's null space does) join
-  // the footprint, a box around each: without them the planner drove the elbow through the south
-  // wall (101 N) with the base turned at the tool corner.
+  // executive turns the hand where the home posture has it into the carrying posture
+  // (planner::carryPosture), and that swings the right elbow forward and out, 0.6 m ahead and
+  // 0.6 m to the right. The arm's volumes in that posture join the footprint, a box around each:
+  // without them the planner drove the elbow through the south wall (101 N) with the base
+  // turned at the tool corner.
   static const Model model = loadUrdf(defaultUrdfPath());
-  ArmIk ik(model, Eigen::Vector3d::Zero());
-  ik.setLeftArmHome(true);
-  const VectorX q0 = ik.home();
-  Eigen::Matrix3d R;
-  Eigen::Vector3d p;
-  if (!carryHandPose(model, q0, Eigen::Vector3d(off[0], off[1], off[2]), dir, &R, &p)) return f;
-  const IkResult r = ik.solve(Eigen::Vector3d::Zero(), p, Eigen::Quaterniond(R), q0);
-  if (r.ok) addVolumeBoxes(f, model, r.q, "right", margin);
+  VectorX q;
+  if (carryPosture(model, homePosture(model), Eigen::Vector3d(off[0], off[1], off[2]), dir, &q)) addVolumeBoxes(f, model, q, "right", margin);
   return f;
 }
 

@@ -763,6 +763,7 @@ IkResult ArmIk::solve(const Vector3d& base, const Vector3d& p, const Quaterniond
     }
     frameJacobian(model_, d, frame_, J);
     for (int k = 0; k < 10; ++k) Js.col(k) = J.col(coords_[k]);
+    if (torso_fixed_) Js.leftCols<3>().setZero();
     const double lambda = 0.05;
     // (lazy: coefficient-wise products, these are too small for the blocked kernels)
     const Eigen::Matrix<double, 6, 6> A = Js.lazyProduct(Js.transpose()) + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
@@ -771,7 +772,7 @@ IkResult ArmIk::solve(const Vector3d& base, const Vector3d& p, const Quaterniond
     // in the null space of the task, drift toward the home posture: it keeps the joints away
     // from their limits, which is the reachability margin
     Eigen::Matrix<double, 10, 1> z;
-    for (int k = 0; k < 10; ++k) z[k] = 0.2 * (home_[k] - q[coords_[k]]);
+    for (int k = 0; k < 10; ++k) z[k] = torso_fixed_ && k < 3 ? 0.0 : 0.2 * (home_[k] - q[coords_[k]]);
     const Eigen::Matrix<double, 6, 1> Jz = Js.lazyProduct(z);
     dq += z - Js.transpose().lazyProduct(ldlt.solve(Jz));
     const double mx = dq.cwiseAbs().maxCoeff();
@@ -1040,6 +1041,21 @@ bool carryHandPose(const Model& model, const VectorX& q_home, const Vector3d& to
   *R = Rh;
   if (axis.dot(dir) > std::cos(0.05)) return false;
   *R = Eigen::Quaterniond::FromTwoVectors(axis, dir).toRotationMatrix() * Rh;
+  return true;
+}
+
+bool carryPosture(const Model& model, const VectorX& q_home, const Vector3d& tool_offset, const Vector3d& dir, VectorX* q) {
+  *q = q_home;
+  q->head(model.n_base).setZero();
+  Matrix3d R;
+  Vector3d p;
+  if (!carryHandPose(model, *q, tool_offset, dir, &R, &p)) return false;
+  ArmIk ik(model, Vector3d::Zero());
+  ik.setRest(*q);
+  ik.setTorsoFixed(true);
+  const IkResult r = ik.solve(Vector3d::Zero(), p, Quaterniond(R), *q);
+  if (!r.ok) return false;
+  *q = r.q;
   return true;
 }
 

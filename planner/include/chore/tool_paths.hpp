@@ -96,6 +96,8 @@ class ArmIk {
   // the posture solve() drifts toward in the task's null space (torso and right arm of q; by
   // default home())
   void setRest(const VectorX& q);
+  // the torso held where the seed has it: solve() moves the right arm only
+  void setTorsoFixed(bool on) { torso_fixed_ = on; }
   // world position of the tool's working point for a base pose and configuration
   Eigen::Vector3d toolPoint(const Eigen::Vector3d& base, const VectorX& q) const;
   // world position of the hand's grip (the right TCP frame's origin, where the tool's shaft
@@ -113,6 +115,7 @@ class ArmIk {
   std::vector<int> coords_;  // torso + right arm
   double home_[10];
   bool left_home_ = false;
+  bool torso_fixed_ = false;
 };
 
 // Whether a tool's shaft, the straight segment from the grip a to the working point b, is clear
@@ -192,6 +195,14 @@ ToolMotion planToolMotion(const Map& map, const Eigen::Vector3d& from, const Eig
 // the tool along dir already (within 0.05 rad: nothing to turn).
 bool carryHandPose(const Model& model, const VectorX& q_home, const Eigen::Vector3d& tool_offset, const Eigen::Vector3d& dir,
                    Eigen::Matrix3d* R, Eigen::Vector3d* p);
+
+// The posture the tool is carried in: q_home with the right hand turned where it is
+// (carryHandPose) by the right arm alone (the IK resting at q_home); torso, left arm and neck as
+// in q_home. The executive commands this posture as a joint target, and the driving footprint
+// holds the arm's volumes in it (carrying with a Cartesian target instead, or an IK free to
+// move the torso, it twisted by 0.15 rad and swung the left elbow 10 cm out into a shelf). False: the home
+// orientation carries the tool, or no IK solution (*q = q_home).
+bool carryPosture(const Model& model, const VectorX& q_home, const Eigen::Vector3d& tool_offset, const Eigen::Vector3d& dir, VectorX* q);
 
 // Adds to f a box (base frame, margin m) around each volume of the bodies whose name contains
 // part at configuration q (its base coordinates ignored): an arm held in a posture the
