@@ -93,7 +93,9 @@ TEST(Planner, CarryingFootprintHoldsTheTurnedArm) {
   int moved = 0;
   for (int k = 0; k < model.nq; ++k) {
     const bool right_arm = model.coord_name[k].rfind("right_arm_", 0) == 0;
-    if (!right_arm) EXPECT_EQ(q[k], q0[k]) << model.coord_name[k];
+    if (!right_arm) {
+      EXPECT_EQ(q[k], q0[k]) << model.coord_name[k];
+    }
     moved += right_arm && std::abs(q[k] - q0[k]) > 0.05;
   }
   EXPECT_GE(moved, 2);
