@@ -88,3 +88,8 @@ target_compile_definitions(test_homes PRIVATE CHORE_BIN="$<TARGET_FILE:chore>" C
 target_link_libraries(test_homes chore_knowledge nlohmann_json::nlohmann_json GTest::gtest_main)
 add_dependencies(test_homes chore)
 add_test(NAME homes COMMAND test_homes)
+
+add_executable(test_wire test_wire.cpp)
+target_compile_definitions(test_wire PRIVATE CHORE_MESSAGES_DIR="${CMAKE_SOURCE_DIR}/messages")
+target_link_libraries(test_wire chore_msgs GTest::gtest_main)
+add_test(NAME wire COMMAND test_wire)

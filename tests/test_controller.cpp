@@ -2,6 +2,9 @@
 // gradient of the storage function, real-time discipline, malformed LCM input.
 #include <gtest/gtest.h>
 
+#include <climits>
+#include <cstring>
+
 #include <lcm/lcm-cpp.hpp>
 #include <random>
 
@@ -182,8 +185,26 @@ TEST(ControllerNode, DropsMalformedMessagesAndKeepsRunning) {
   nan.q[4] = NAN;
   lcm.publish(channels::kState, &nan);
   lcm.publish(channels::kConfig, garbage, sizeof garbage);
+  // lengths that crashed LCM 1.3's generated decoders: n = 2^28 (2 GiB allocated, then a heap
+  // overflow), n = -1 (std::length_error out of the handler), a string length of INT_MIN
+  auto putInt32 = [](std::vector<uint8_t>& b, size_t at, int32_t v) {
+    for (int k = 0; k < 4; ++k) b[at + k] = static_cast<uint8_t>(static_cast<uint32_t>(v) >> (24 - 8 * k));
+  };
+  for (int32_t bad : {1 << 28, -1}) {
+    std::vector<uint8_t> b = buf;
+    putInt32(b, 28, bad);  // after the fingerprint, version, utime and seq
+    lcm.publish(channels::kState, b.data(), b.size());
+  }
+  chore_msgs::controller_config_t c{};
+  c.version = chore_msgs::controller_config_t::VERSION;
+  c.projector = "augmented-dynamic";
+  std::vector<uint8_t> cb(c.getEncodedSize());
+  c.encode(cb.data(), 0, cb.size());
+  for (size_t i = 4; i + 18 <= cb.size(); ++i)
+    if (std::memcmp(cb.data() + i, "augmented-dynamic", 18) == 0) putInt32(cb, i - 4, INT_MIN);
+  lcm.publish(channels::kConfig, cb.data(), cb.size());
   drain();
-  EXPECT_EQ(node.droppedMessages(), 5);
+  EXPECT_EQ(node.droppedMessages(), 8);
   EXPECT_EQ(node.cycles(), 1);
   s.utime = 2000;
   lcm.publish(channels::kState, &s);

@@ -1,3 +1,4 @@
+#include "chore/wire.hpp"
 #include "chore/nodes.hpp"
 
 #include <cmath>
@@ -260,7 +261,7 @@ struct ControllerNode::Impl {
 
   void onConfig(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::controller_config_t msg;
-    if (msg.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) {
+    if (!wire::decode(msg, rb->data, rb->data_size)) {
       ++dropped;
       return;
     }
@@ -282,7 +283,7 @@ struct ControllerNode::Impl {
 
   // The 1 kHz path: decode into preallocated storage, compute, encode into a preallocated buffer.
   void onState(const lcm::ReceiveBuffer* rb, const std::string&) {
-    if (state.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size) || state.n != n ||
+    if (!wire::decode(state, rb->data, rb->data_size) || state.n != n ||
         static_cast<int>(state.q.size()) != n || state.version != chore_msgs::robot_state_t::VERSION) {
       ++dropped;
       return;
@@ -423,7 +424,7 @@ struct PlantNode::Impl {
 
   void onTool(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::plant_tool_t m{};
-    if (m.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size) || (m.side != 0 && m.side != 1)) {
+    if (!wire::decode(m, rb->data, rb->data_size) || (m.side != 0 && m.side != 1)) {
       ++dropped;
       return;
     }
@@ -445,7 +446,7 @@ struct PlantNode::Impl {
   }
 
   void onCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
-    if (cmd.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size) || cmd.n != n ||
+    if (!wire::decode(cmd, rb->data, rb->data_size) || cmd.n != n ||
         static_cast<int>(cmd.tau.size()) != n || cmd.version != chore_msgs::joint_command_t::VERSION) {
       ++dropped;
       return;
@@ -464,7 +465,7 @@ struct PlantNode::Impl {
 
   void onDisturbance(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::plant_disturbance_t d;
-    if (d.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) {
+    if (!wire::decode(d, rb->data, rb->data_size)) {
       ++dropped;
       return;
     }

@@ -1,3 +1,4 @@
+#include "chore/wire.hpp"
 #include "inspect.hpp"
 
 #include "home_world.hpp"
@@ -327,7 +328,7 @@ json inspectLog(const InspectRequest& req) {
   while (lr.next(&r)) {
     ++channels[r.channelName()];
     if (!r.is(kEventChannel)) continue;
-    if (ev.decode(r.data, 0, r.data_len) != r.data_len) continue;
+    if (!wire::decode(ev, r.data, r.data_len)) continue;
     if (ev.type == "progress" || ev.type == "status" || ev.type == "rejected") continue;
     // the executive answers a repeated command of an ended mission with its summary again
     // (chore send --id, or a send whose end was lost): the first one is the mission's
@@ -393,7 +394,7 @@ json inspectLog(const InspectRequest& req) {
   long statuses = 0;
   while (lr.next(&r)) {
     if (r.is(channels::kStatus)) {
-      if (st.decode(r.data, 0, r.data_len) != r.data_len || st.utime < from_us || st.utime > to_us) continue;
+      if (!wire::decode(st, r.data, r.data_len) || st.utime < from_us || st.utime > to_us) continue;
       const double t = st.utime * 1e-6 - md.t0;
       ++statuses;
       if (md.levels == 0 && st.n_levels > 0) {
@@ -430,7 +431,7 @@ json inspectLog(const InspectRequest& req) {
       int64_t ut = 0;
       for (int k = 0; k < 8; ++k) ut = (ut << 8) | r.data[12 + k];
       if (ut < next_state_us || ut < from_us || ut > to_us) continue;
-      if (rs.decode(r.data, 0, r.data_len) != r.data_len || rs.q.size() < 3) continue;
+      if (!wire::decode(rs, r.data, r.data_len) || rs.q.size() < 3) continue;
       next_state_us = ut + 100'000;
       md.base.push_back(Vector3d(rs.q[0], rs.q[1], rs.q[2]));
     }

@@ -1,3 +1,4 @@
+#include "chore/wire.hpp"
 #include "mission.hpp"
 
 #include <fcntl.h>
@@ -381,7 +382,7 @@ class Mission {
   }
   void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) { logMessage(log_.get(), now_us_, rb, ch); }
   void onStatus(const lcm::ReceiveBuffer* rb, const std::string&) {
-    if (status_.decode(rb->data, 0, rb->data_size) < 0) return;
+    if (!wire::decode(status_, rb->data, rb->data_size)) return;
     last_status_t_ = status_.utime * 1e-6;
     last_heard_t_ = std::max(last_heard_t_, last_status_t_);
     have_status_ = true;
@@ -442,7 +443,7 @@ class Mission {
   void onState(const lcm::ReceiveBuffer* rb, const std::string&) {
     // decoded into a kept message (its arrays keep their storage), taken only when whole
     chore_msgs::robot_state_t& m = state_in_;
-    if (m.decode(rb->data, 0, rb->data_size) < 0 || m.n != model_.nq || static_cast<int>(m.q.size()) != model_.nq) return;
+    if (!wire::decode(m, rb->data, rb->data_size) || m.n != model_.nq || static_cast<int>(m.q.size()) != model_.nq) return;
     std::swap(state_, m);
     ++states_;
     if (!plant_ && !req_.replay) {  // another process's plant sets the clock
@@ -452,7 +453,7 @@ class Mission {
   }
   void onJointCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
     // the stamp is the utime of the state the controller answered
-    if (cmd_.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) return;
+    if (!wire::decode(cmd_, rb->data, rb->data_size)) return;
     const int64_t utime = cmd_.utime;
     last_heard_t_ = std::max(last_heard_t_, utime * 1e-6);
   }
@@ -472,7 +473,7 @@ class Mission {
   // chore send while the mission runs: stop or status
   void onCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::mission_command_t c;
-    if (c.decode(rb->data, 0, rb->data_size) < 0) return;
+    if (!wire::decode(c, rb->data, rb->data_size)) return;
     std::string t = c.text;
     std::transform(t.begin(), t.end(), t.begin(), [](unsigned char x) { return std::tolower(x); });
     t.erase(0, t.find_first_not_of(" \t"));
@@ -520,7 +521,7 @@ class Mission {
   // contacts of the arm and body (not the tool tip) that the map does not explain
   void onContacts(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::contact_sensor_t c;
-    if (c.decode(rb->data, 0, rb->data_size) < 0) return;
+    if (!wire::decode(c, rb->data, rb->data_size)) return;
     const bool driving = phase_name_ == "fetch_tool" || phase_name_ == "drive" || phase_name_ == "stow_tool";
     for (int k = 0; k < c.n; ++k) {
       const Vector3d p(c.point[k][0], c.point[k][1], c.point[k][2]);
@@ -636,7 +637,7 @@ class Mission {
   }
   void onPlan(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::plan_response_t r;
-    if (r.decode(rb->data, 0, rb->data_size) < 0) return;
+    if (!wire::decode(r, rb->data, rb->data_size)) return;
     if (r.request_id == pending_id_) plan_resp_ = r, have_plan_ = true;
   }
   void event(const std::string& type, const json& detail) {

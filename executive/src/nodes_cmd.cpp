@@ -1,5 +1,6 @@
 // `chore node controller|plant|planner`, `chore serve` and `chore send`: the components as their
 // own processes on one LCM network (a LAN in a deployment; a test's network namespace here).
+#include "chore/wire.hpp"
 #include <unistd.h>
 
 #include <chrono>
@@ -259,7 +260,7 @@ struct Server {
   }
   void onCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::mission_command_t c;
-    if (c.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) {
+    if (!wire::decode(c, rb->data, rb->data_size)) {
       std::fprintf(stderr, "chore serve: dropped a malformed mission command (%u bytes)\n", rb->data_size);
       return;
     }
@@ -391,7 +392,7 @@ struct Follower {
   json result;
   void onEvent(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::mission_event_t e;
-    if (e.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) return;
+    if (!wire::decode(e, rb->data, rb->data_size)) return;
     json d = json::parse(e.detail_json, nullptr, false);
     if (d.is_discarded()) d = json::object();
     const bool mine = e.mission_id == id || (d.is_object() && d.value("for", 0L) == id);

@@ -1,3 +1,4 @@
+#include "chore/wire.hpp"
 #include "planner_service.hpp"
 
 #include <sys/resource.h>
@@ -46,7 +47,7 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
   chore_msgs::plan_request_t req;
   chore_msgs::plan_response_t res{};
   res.version = chore_msgs::plan_response_t::VERSION;
-  if (req.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size) ||
+  if (!wire::decode(req, rb->data, rb->data_size) ||
       req.version != chore_msgs::plan_request_t::VERSION) {
     res.request_id = -1;
     res.status = chore_msgs::plan_response_t::STATUS_BAD_REQUEST;

@@ -1,3 +1,4 @@
+#include "chore/wire.hpp"
 #include "replay.hpp"
 
 #include <unistd.h>
@@ -108,24 +109,24 @@ json outputJson(const std::string& ch, const uint8_t* data, int len, bool* undec
   *undecodable = false;
   if (ch == kEventChannel) {
     chore_msgs::mission_event_t e;
-    if (e.decode(data, 0, len) != len) return *undecodable = true, json(nullptr);
+    if (!wire::decode(e, data, len)) return *undecodable = true, json(nullptr);
     if (e.type == "progress" || e.type == "status" || e.type == "rejected") return nullptr;
     json d = json::parse(e.detail_json, nullptr, false);
     return {{"utime", e.utime}, {"type", e.type}, {"phase", e.phase}, {"detail", d.is_discarded() ? json(e.detail_json) : masked(d)}};
   }
   if (ch == channels::kConfig) {
     chore_msgs::controller_config_t m;
-    if (m.decode(data, 0, len) != len) return *undecodable = true, json(nullptr);
+    if (!wire::decode(m, data, len)) return *undecodable = true, json(nullptr);
     return configJson(m);
   }
   if (ch == kPlanRequestChannel) {
     chore_msgs::plan_request_t m;
-    if (m.decode(data, 0, len) != len) return *undecodable = true, json(nullptr);
+    if (!wire::decode(m, data, len)) return *undecodable = true, json(nullptr);
     return planRequestJson(m);
   }
   if (ch == channels::kTool) {
     chore_msgs::plant_tool_t m;
-    if (m.decode(data, 0, len) != len) return *undecodable = true, json(nullptr);
+    if (!wire::decode(m, data, len)) return *undecodable = true, json(nullptr);
     return toolJson(m);
   }
   return nullptr;
@@ -201,7 +202,7 @@ class LogReplay : public ReplaySource {
       if (j.is_null()) continue;
       if (ch == kEventChannel && j["type"] == "summary") {  // unmasked: the run's settings
         chore_msgs::mission_event_t e;
-        e.decode(r.data, 0, r.data_len);
+        wire::decode(e, r.data, r.data_len);
         summary_ = json::parse(e.detail_json, nullptr, false);
       }
       recorded_.push_back({ch, j});
@@ -317,7 +318,7 @@ class LogReplay : public ReplaySource {
     if (!isOutputChannel(ch)) return false;
     if (ch != kEventChannel) return true;
     chore_msgs::mission_event_t e;
-    if (e.decode(r.data, 0, r.data_len) != r.data_len) return false;
+    if (!wire::decode(e, r.data, r.data_len)) return false;
     return !(e.type == "progress" || e.type == "status" || e.type == "rejected");
   }
 

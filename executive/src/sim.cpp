@@ -1,3 +1,4 @@
+#include "chore/wire.hpp"
 #include "sim.hpp"
 #include "lcm_log.hpp"
 
@@ -126,7 +127,7 @@ struct Recorder {
   void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) { logMessage(log, now_us, rb, ch); }
   long saturated_cycles = 0;
   void onState(const lcm::ReceiveBuffer* rb, const std::string&) {
-    if (state.decode(rb->data, 0, rb->data_size) < 0) return;
+    if (!wire::decode(state, rb->data, rb->data_size)) return;
     // the plant applies the last command; a difference is a torque limit at work
     if (have_cmd && cmd.tau.size() == state.tau_measured.size()) {
       for (size_t i = 3; i < cmd.tau.size(); ++i)
@@ -137,7 +138,7 @@ struct Recorder {
     }
   }
   void onCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
-    if (cmd.decode(rb->data, 0, rb->data_size) < 0) return;
+    if (!wire::decode(cmd, rb->data, rb->data_size)) return;
     if (have_cmd && cmd.utime > cmd_prev.utime && cmd.tau.size() == cmd_prev.tau.size()) {
       const double dt = (cmd.utime - cmd_prev.utime) * 1e-6;
       for (size_t i = 0; i < cmd.tau.size(); ++i)
@@ -148,7 +149,7 @@ struct Recorder {
   }
   void onStatus(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::controller_status_t s;
-    if (s.decode(rb->data, 0, rb->data_size) < 0) return;
+    if (!wire::decode(s, rb->data, rb->data_size)) return;
     ++status_count;
     last_health = s.health;
     last_message = s.message;

@@ -2,6 +2,7 @@
 // Planar benchmarks run the shared reference simulations; whole-robot scenarios run the
 // controller and plant nodes on memq:// like the other scenarios and record the controller's
 // status; `icr` drives the platform alone (Sec. 3.2.6 validates the platform kinematics).
+#include "chore/wire.hpp"
 #include "sim_thesis.hpp"
 
 #include <unistd.h>
@@ -229,7 +230,7 @@ struct WbRig {
   void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) { logMessage(log.get(), now_us, rb, ch); }
   void onCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::joint_command_t c;
-    if (c.decode(rb->data, 0, rb->data_size) < 0) return;
+    if (!wire::decode(c, rb->data, rb->data_size)) return;
     if (have_cmd && c.utime > cmd_prev.utime && c.tau.size() == cmd_prev.tau.size()) {
       const double dt = (c.utime - cmd_prev.utime) * 1e-6;
       double r = 0;
@@ -242,7 +243,7 @@ struct WbRig {
   }
   void onStatus(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::controller_status_t s;
-    if (s.decode(rb->data, 0, rb->data_size) < 0) return;
+    if (!wire::decode(s, rb->data, rb->data_size)) return;
     statuses.push_back(s);
     tau_rate_at_status.push_back(tau_rate_acc);
     tau_rate_acc = 0;
