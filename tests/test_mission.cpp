@@ -636,24 +636,25 @@ TEST(Mission, ProtectiveStopBacksOffAndPlansTheDriveAroundTheObject) {
   EXPECT_EQ(stopped, 1);
 }
 
-// The posture's protective stop (monitor.drive_posture_stop, 0.1 s by default): a joint held at
+// The drive's posture stop (monitor.drive_posture_stop, on by default): an upper-body joint at
 // its end stop while an object the map does not hold presses the body stops the drive. Seed 7
 // of the blocked variant, force stop off, the drive-in's contacts with the chair not remembered
 // (monitor.remember_drive_contacts 0): the stow drive drags the left arm along the chair; with
-// the stop on, the drive stops once the torso is forced to its end stop, backs off, learns the
-// chair and plans the rest around it. What the stop does not do is bound the force: the body is
-// pressed hardest as the stop backs it off with the torso folded (the peak 582 N off, 1412 N on;
-// seeds 8 and 9: 1414/1170 and 845/663 N), so the test prints the peaks and asserts no bound.
+// the stop on, the drive stops once the torso is forced to its end stop, backs off and learns
+// the chair. The folded torso then stays at its stop (torso_2's 230 Nm do not lift the upper
+// body from there), and no drive starts so: the robot holds and the mission fails with the
+// reason, exit 1 (driving on folded, the chest, head and arms met the kitchen table with up to
+// 1412 N). Without the stop the drag goes on to the storage.
 TEST(Mission, PostureStopEndsTheDragAlongAnUnknownObject) {
-  double peak[2] = {0, 0};
+  double peak = 0;
   for (int on = 0; on < 2; ++on) {
     const std::string kb = windowKbWith(on ? "mission_posture_on.sqlite" : "mission_posture_off.sqlite", "monitor.drive_posture_stop", "-1",
                                         on ? "0.1" : "0");
     ASSERT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.remember_drive_contacts 0").code, 0);
     const CmdResult r = chore("run \"wipe the window\" --scene-variant blocked --seed 7 --quiet --json - --kb " + kb);
-    ASSERT_EQ(r.code, 0) << r.err << r.out;
+    ASSERT_EQ(r.code, on ? 1 : 0) << r.err << r.out;
     const json j = json::parse(r.out);
-    EXPECT_TRUE(j["success"].get<bool>());
+    EXPECT_EQ(j["success"].get<bool>(), !on);
     EXPECT_GE(j["coverage"].get<double>(), 0.95);
     int forced = 0;
     for (const auto& d : j["detections"])
@@ -667,12 +668,42 @@ TEST(Mission, PostureStopEndsTheDragAlongAnUnknownObject) {
     int replans = 0;
     for (const auto& rp : j["replan_list"]) replans += rp["cause"] == "drive_posture_forced" && rp["obstacles_learned"].get<int>() >= 1;
     EXPECT_EQ(replans, on ? 1 : 0);
-    for (const auto& p : j["phases"])
-      if (p["name"] == "stow_tool" && p.contains("contact_peaks_N"))
-        for (const auto& [volume, f] : p["contact_peaks_N"].items()) peak[on] = std::max(peak[on], f.get<double>());
+    if (on) {
+      EXPECT_NE(j["reason"].get<std::string>().find("stays at its end stop"), std::string::npos) << j["reason"];
+      int recover = 0;
+      for (const auto& d : j["decisions"]) recover += d["detail"]["action"] == "recover the posture in place before driving";
+      EXPECT_EQ(recover, 1);
+    } else {
+      for (const auto& p : j["phases"])
+        if (p["name"] == "stow_tool" && p.contains("contact_peaks_N"))
+          for (const auto& [volume, f] : p["contact_peaks_N"].items()) peak = std::max(peak, f.get<double>());
+    }
   }
-  std::printf("stow drive's largest contact: %.0f N without the posture stop, %.0f N with it\n", peak[0], peak[1]);
-  EXPECT_GT(peak[0], 100.0);  // a drag, not a touch
+  std::printf("stow drive's largest contact without the posture stop: %.0f N\n", peak);
+  EXPECT_GT(peak, 100.0);  // a drag, not a touch
+}
+
+// No drive starts with an upper-body joint at its end stop. The blocked variant's seed 6 (every
+// default): its stow drive meets the unmapped chair, the posture stop halts it, the torso stays
+// folded at its stop; the robot holds, exit 1 with the reason. (Driving on folded, the chest,
+// head and arms met the kitchen table with up to 785 N, and the mission reported success.)
+TEST(Mission, NoDriveWithTheTorsoFolded) {
+  const CmdResult r = chore("run \"wipe the kitchen window\" --scene-variant blocked --seed 6 --quiet --json -" + kbArg());
+  ASSERT_EQ(r.code, 1) << r.err << r.out;
+  const json j = json::parse(r.out);
+  EXPECT_FALSE(j["success"].get<bool>());
+  EXPECT_NE(j["reason"].get<std::string>().find("torso_2 stays at its end stop"), std::string::npos) << j["reason"];
+  EXPECT_GE(j["coverage"].get<double>(), 0.95);  // the window was wiped
+  double after = 0;
+  bool stopped = false;
+  for (const auto& p : j["phases"]) {
+    if (p["name"] != "stow_tool") continue;
+    if (stopped && p.contains("contact_peaks_N"))
+      for (const auto& [volume, f] : p["contact_peaks_N"].items()) after = std::max(after, f.get<double>());
+    stopped |= p.contains("stopped");
+  }
+  EXPECT_TRUE(stopped);
+  EXPECT_LT(after, 100.0);  // held where the stop left it
 }
 
 // A drive remembers the objects the map does not hold that pressed the body (the default,

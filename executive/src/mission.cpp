@@ -411,9 +411,7 @@ class Mission {
       if (!driving) at_stop_since_ = -1;
       return;
     }
-    int at = -1;
-    for (int k = model_.n_base; k < model_.nq && at < 0; ++k)
-      if (state_.q[k] > model_.upper[k] - 0.02 || state_.q[k] < model_.lower[k] + 0.02) at = k;
+    const int at = jointAtStop();
     if (at < 0) {
       at_stop_since_ = -1;
       return;
@@ -440,6 +438,13 @@ class Mission {
                            {"for_s", t_ - at_stop_since_}});
   }
   double at_stop_since_ = -1, posture_reported_phase_ = -1;
+  // an upper-body joint within 0.02 rad of its end stop, -1: none
+  int jointAtStop() const {
+    if (static_cast<int>(state_.q.size()) != model_.nq) return -1;
+    for (int k = model_.n_base; k < model_.nq; ++k)
+      if (state_.q[k] > model_.upper[k] - 0.02 || state_.q[k] < model_.lower[k] + 0.02) return k;
+    return -1;
+  }
   void onState(const lcm::ReceiveBuffer* rb, const std::string&) {
     // decoded into a kept message (its arrays keep their storage), taken only when whole
     chore_msgs::robot_state_t& m = state_in_;
@@ -1328,6 +1333,23 @@ bool Mission::protectiveStop(const std::string& name, const Vector3d& goal, cons
 
 bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int attempt) {
   phaseBegin(name);
+  // No drive with an upper-body joint at its end stop: after a protective stop the torso can stay
+  // folded over (blocked seed 6: torso_2 at 1.60 rad against its 1.57 rad stop after the stow
+  // drive pushed the arms along the unmapped chair), and driving on so took the chest, head and
+  // arms into the kitchen table with up to 785 N. The posture gets 3 s in place to come back;
+  // where it does not, the robot holds and the mission fails.
+  if (const int at = jointAtStop(); at >= 0) {
+    event("decision", {{"action", "recover the posture in place before driving"}, {"joint", model_.coord_name[at]}, {"q_rad", state_.q[at]}});
+    sendDrive(qMeas().head<3>(), 0.0);
+    if (!settle(3.0)) return false;
+    if (const int still = jointAtStop(); still >= 0) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "%s stays at its end stop (%.2f rad) and the posture does not come back: the robot holds instead of driving",
+                    model_.coord_name[still].c_str(), state_.q[still]);
+      phaseEnd(false);
+      return failed(buf);
+    }
+  }
   chore_msgs::plan_request_t r{};
   r.kind = "base";
   r.chore = holding_ ? chore_ : std::string();  // the footprint carries the tool
