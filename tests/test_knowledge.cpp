@@ -119,6 +119,27 @@ TEST(Knowledge, InvalidEditsExitTwoAndChangeNothing) {
   std::ofstream(dir + "/units.json") << R"({"entities": {
       "wipe_window": {"kind": "chore", "class": "wiping", "params": {"path.speed": {"value": 30, "unit": "cm/s"}}}}})";
   std::ofstream(dir + "/bad.yaml") << "entities:\n  mug: [unclosed\n";
+  {  // 524 bytes of nested aliases: 9^9 strings when expanded
+    std::ofstream f(dir + "/bomb.yaml");
+    f << "a: &a [\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\"]\n";
+    for (char c = 'b'; c <= 'i'; ++c) {
+      f << c << ": &" << c << " [";
+      for (int k = 0; k < 9; ++k) f << (k ? "," : "") << "*" << static_cast<char>(c - 1);
+      f << "]\n";
+    }
+  }
+  std::ofstream(dir + "/deep.yaml") << "entities: " << std::string(100, '[') << std::string(100, ']') << "\n";
+  {  // an integer beyond 64 bits: a number out of the range, never a wrapped one
+    ASSERT_EQ(kbCmd(db, "export --format yaml " + dir + "/export.yaml").code, 0);
+    std::ifstream in(dir + "/export.yaml");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    std::string t = ss.str();
+    const size_t at = t.find("value: 0.4", t.find("pickup_turn:"));
+    ASSERT_NE(at, std::string::npos);
+    t.replace(at, 10, "value: 18446744073709551621");
+    std::ofstream(dir + "/huge.yaml") << t;
+  }
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"set wipe_window.cartesian.damping_ratio nan", "NaN"},
       {"set wipe_window.cartesian.stiffness.translational -100,500,1000", "outside"},
@@ -142,6 +163,9 @@ TEST(Knowledge, InvalidEditsExitTwoAndChangeNothing) {
       {"import " + dir + "/units.json", "cm/s"},
       {"import " + dir + "/bad.yaml", "neither JSON nor YAML"},
       {"import " + dir + "/missing.json", "cannot read"},
+      {"import " + dir + "/bomb.yaml", "nested aliases"},
+      {"import " + dir + "/deep.yaml", "nested deeper than 64"},
+      {"import " + dir + "/huge.yaml", "1.84467e+19 outside"},
       {"show nosuch", "unknown object"},
   };
   const std::string before = dump(db);
