@@ -66,9 +66,29 @@ TEST(Cli, CriticalAdmittanceNeedsCouplingCompensation) {
   const json with = sim("admittance-critical");
   EXPECT_LT(num(with["summary"], "V_ratio_5s"), 0.01);
   EXPECT_LT(num(with["summary"], "V_max_after_5s_ratio"), 0.01);
-  const json without = sim("admittance-critical --set controller.coupling_compensation=false");
+  // without it the run diverges: exit 1 with the reason, the JSON written all the same
+  const std::string f = tmpPath("sim_unstable.json");
+  const CmdResult r = run("sim admittance-critical --set controller.coupling_compensation=false --quiet --json " + f);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_NE(r.err.find("chore sim: the "), std::string::npos) << r.err;
+  std::ifstream in(f);
+  const json without = json::parse(in);
+  EXPECT_FALSE(without["success"].get<bool>());
   EXPECT_GT(num(without["summary"], "V_max_after_5s_ratio"), 0.01);
   EXPECT_FALSE(without["summary"]["converged"].get<bool>());
+  EXPECT_TRUE(with["success"].get<bool>());
+}
+
+// A run that diverged to non-finite output, or whose controller never ran (its states dropped),
+// has failed: exit 1 with the reason (both exited 0 and looked like results).
+TEST(Cli, RunsThatDivergeOrNeverRunExitOne) {
+  for (const auto& [args, expect] : std::vector<std::pair<std::string, std::string>>{
+           {"sim step --set controller.k_rot=1e-12,1e100,1e6", "diverged: non-finite"},
+           {"sim step --set plant.base_lag=5e-324", "the controller ran 1 of 4001 cycles"}}) {
+    const CmdResult r = run(args + " --quiet");
+    EXPECT_EQ(r.code, 1) << args << ": " << r.err;
+    EXPECT_NE(r.err.find(expect), std::string::npos) << args << " said: " << r.err;
+  }
 }
 
 TEST(Cli, PhysicalInteractionPushIsAbsorbedAndReleased) {
@@ -140,6 +160,12 @@ TEST(Cli, BadInputExitsTwoWithOneLineReason) {
       {"run \"wipe the window\" --cpu first", "expects a CPU number"},
       {"bench controller --cpu any", "--cpu is for chore bench mission"},
       {"node plant --integrator rk5", "known: heun, rk4"},
+      {"sim step --set plant.perturb_seed=0.5", "whole number"},
+      {"sim step --set plant.perturb_seed=1e300", "<= 4294967295"},
+      {"sim step --set plant.perturb_seed=4294967299", "<= 4294967295"},
+      {"sim step --set plant.mass_error=2", "<= 0.9"},
+      {"run \"wipe the window\" --kill-controller-at 1e308", "(0, 1000000]"},
+      {"run \"wipe the window\" --pull-tool-at -3", "(0, 1000000]"},
   };
   for (const auto& [args, expect] : cases) {
     const CmdResult r = run(args);

@@ -59,7 +59,9 @@ const char* kSimHelp =
     "\n"
     "Runs the controller and plant nodes in one process on memq:// at 1 kHz simulated time,\n"
     "prints progress and a summary; --json writes {scenario, params, series, summary},\n"
-    "--log records every LCM message stamped with simulation time (an LCM log file).\n";
+    "--log records every LCM message stamped with simulation time (an LCM log file).\n"
+    "Exit: 0 the run ran, 1 it diverged (non-finite control output) or its controller ran fewer\n"
+    "than 90 % of the cycles (the JSON's success and failure say so), 2 bad input.\n";
 
 const char* kModelHelp =
     "usage: chore model dump [--q v1,v2,...|--random SEED] [--qd v1,v2,...] [--urdf FILE] [--json FILE|-]\n"
@@ -143,6 +145,10 @@ int cmdSim(int argc, char** argv) {
   const json r = runSim(req);
   if (!json_path.empty()) writeJson(json_path, r);
   (json_path == "-" ? std::cerr : std::cout) << summaryTable(r);
+  if (r.contains("failure")) {
+    std::cerr << "chore sim: " << r["failure"].get<std::string>() << "\n";
+    return 1;
+  }
   return 0;
 }
 

@@ -2061,6 +2061,13 @@ json runMission(const MissionRequest& req) {
 namespace chore::cli {
 
 namespace {
+// A fault injection's sim time: a number of seconds in (0, 1e6] (1e308 was taken and never came)
+double faultTime(const std::string& flag, const std::string& v) {
+  char* end = nullptr;
+  const double t = std::strtod(v.c_str(), &end);
+  if (v.empty() || *end != '\0' || !(t > 0) || !(t <= 1e6)) throw UsageError(flag + ": expects a sim time in (0, 1000000] s");
+  return t;
+}
 const char* kRunHelp =
     "usage: chore run \"COMMAND\" [--seed N] [--log FILE] [--json FILE|-] [--kb FILE] [--home FILE] [--map FILE]\n"
     "                 [--variant NAME] [--quiet] [--kill-controller-at S] [--pull-tool-at S]\n"
@@ -2400,23 +2407,14 @@ int cmdRun(int argc, char** argv) {
     } else if (a == "--quiet") {
       req.progress = false;
     } else if (a == "--pull-tool-at") {
-      const std::string v = needValue(i, argc, argv);
-      char* end = nullptr;
-      req.pull_tool_at = std::strtod(v.c_str(), &end);
-      if (v.empty() || *end != '\0' || !(req.pull_tool_at > 0)) throw UsageError("--pull-tool-at: expects a time > 0 [s]");
+      req.pull_tool_at = faultTime("--pull-tool-at", needValue(i, argc, argv));
     } else if (a == "--snag-tool-at") {
-      const std::string v = needValue(i, argc, argv);
-      char* end = nullptr;
-      req.snag_tool_at = std::strtod(v.c_str(), &end);
-      if (v.empty() || *end != '\0' || !(req.snag_tool_at > 0)) throw UsageError("--snag-tool-at: expects a time > 0 [s]");
+      req.snag_tool_at = faultTime("--snag-tool-at", needValue(i, argc, argv));
     } else if (a == "--integrator") {
       req.integrator = needValue(i, argc, argv);
       parseIntegrator(req.integrator);
     } else if (a == "--kill-controller-at") {
-      const std::string v = needValue(i, argc, argv);
-      char* end = nullptr;
-      req.kill_controller_at = std::strtod(v.c_str(), &end);
-      if (v.empty() || *end != '\0' || !(req.kill_controller_at > 0)) throw UsageError("--kill-controller-at: expects a time > 0 [s]");
+      req.kill_controller_at = faultTime("--kill-controller-at", needValue(i, argc, argv));
     } else if (a == "--cpu") {
       const std::string v = needValue(i, argc, argv);
       char* end = nullptr;

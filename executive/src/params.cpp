@@ -1,6 +1,7 @@
 #include "params.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 namespace chore::cli {
@@ -40,6 +41,12 @@ double parseNumber(const ParamInfo& info, std::string s) {
   }
   if (std::isinf(v) && !info.allow_inf) throw UsageError("--set " + info.key + ": must be finite");
   if (info.nonneg && v < 0) throw UsageError("--set " + info.key + ": must be >= 0, got " + s);
+  if (info.integer && v != std::floor(v)) throw UsageError("--set " + info.key + ": must be a whole number, got " + s);
+  if (v > info.max) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.10g", info.max);
+    throw UsageError("--set " + info.key + ": must be <= " + b + ", got " + s);
+  }
   return v;
 }
 
@@ -68,8 +75,10 @@ const std::vector<ParamInfo>& paramRegistry() {
       {"plant.contact_damping", "N s/m", "normal contact damping", P::Scalar, F(&SimParams::contact_damping), true},
       {"plant.friction", "-", "Coulomb friction coefficient", P::Scalar, F(&SimParams::friction), true},
       {"plant.torque_limits", "-", "saturate joint torques at the URDF effort limits", P::Bool, F(&SimParams::torque_limits)},
-      {"plant.perturb_seed", "-", "if > 0: the plant gets a perturbed model (robustness run)", P::Scalar, F(&SimParams::perturb_seed), true},
-      {"plant.mass_error", "-", "relative link mass error of the perturbed plant", P::Scalar, F(&SimParams::mass_error), true},
+      {"plant.perturb_seed", "-", "if > 0: the plant gets a perturbed model (robustness run); a whole number up to 2^32 - 1", P::Scalar,
+       F(&SimParams::perturb_seed), true, false, true, 4294967295.0},
+      {"plant.mass_error", "-", "relative link mass error of the perturbed plant, in [0, 0.9] (1 and more: masses of zero or less)", P::Scalar,
+       F(&SimParams::mass_error), true, false, false, 0.9},
       {"plant.com_shift", "m", "centre-of-mass shift of the perturbed plant, per axis", P::Scalar, F(&SimParams::com_shift), true},
       {"scenario.step", "m", "step: reference jump along world x", P::Scalar, F(&SimParams::step)},
       {"scenario.traj_duration", "s", "step: 0 jumps, > 0 moves along a quintic in this time", P::Scalar, F(&SimParams::traj_duration), true},

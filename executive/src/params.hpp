@@ -1,6 +1,8 @@
 // Parameters of `chore sim`: one registry that --set, --list-params and the JSON share.
 #pragma once
 
+#include <cmath>
+
 #include <Eigen/Core>
 #include <functional>
 #include <string>
@@ -59,6 +61,8 @@ struct ParamInfo {
   std::function<void*(SimParams&)> field;
   bool nonneg = false;  // values must be >= 0
   bool allow_inf = false;
+  bool integer = false;   // whole numbers only
+  double max = INFINITY;  // values must be <= max
 };
 
 const std::vector<ParamInfo>& paramRegistry();

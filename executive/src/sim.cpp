@@ -503,6 +503,17 @@ json runSim(const SimRequest& req) {
   summary["final_health_message"] = rec.last_message;
   summary["peak_rss_mb"] = peakRssMb();
   out["summary"] = summary;
+  // A run that diverged or never ran has failed (exit 1): the controller's last word was
+  // non-finite output, or it ran fewer than 90 % of the cycles (its states dropped).
+  const long expected = static_cast<long>(std::floor(duration * 1000.0)) + 1;
+  std::string failure;
+  if (rec.last_health == chore_msgs::controller_status_t::HEALTH_NUMERIC)
+    failure = "the run diverged: " + (rec.last_message.empty() ? std::string("non-finite control output") : rec.last_message);
+  else if (ctrl_node.cycles() < 0.9 * expected)
+    failure = "the controller ran " + std::to_string(ctrl_node.cycles()) + " of " + std::to_string(expected) + " cycles (" +
+              std::to_string(ctrl_node.droppedMessages() + plant_node.droppedMessages()) + " messages dropped)";
+  out["success"] = failure.empty();
+  if (!failure.empty()) out["failure"] = failure;
   return out;
 }
 
