@@ -100,6 +100,16 @@ TEST(Mission, CommandsAreResolvedAgainstTheKnowledgeBase) {
   EXPECT_NE(r.err.find("unknown word 'ceiling'"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("wipe_window"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("kitchen_window"), std::string::npos) << r.err;
+  // the errors quote the command: a terminal escape or a newline in it, or 120 KB of it, is
+  // refused before it is echoed (both came back raw in the error)
+  r = chore("run \"$(printf 'wipe the \\033[31mred\\nwindow')\" --quiet" + kbArg());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("control character"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find('\033'), std::string::npos) << r.err;
+  r = chore("run \"$(head -c 120000 /dev/zero | tr '\\0' x)\" --quiet" + kbArg());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("at most 200 characters"), std::string::npos) << r.err;
+  EXPECT_LT(r.err.size(), 300u);
   // an ambiguous phrase names the candidates
   r = chore("run \"clean\" --quiet" + kbArg());
   EXPECT_EQ(r.code, 2);

@@ -86,6 +86,14 @@ std::vector<std::string> split(const std::string& s, char sep) {
 }  // namespace
 
 ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb, const home::Home& home) {
+  // a household command is a line of text: its errors quote it, so no control characters
+  // (newlines, terminal escapes) and no essay (a 120 KB one came back whole in the error)
+  constexpr size_t kMaxCommand = 200;
+  if (text.size() > kMaxCommand)
+    throw UsageError("a command is at most " + std::to_string(kMaxCommand) + " characters (this one has " + std::to_string(text.size()) + ")");
+  for (size_t i = 0; i < text.size(); ++i)
+    if (static_cast<unsigned char>(text[i]) < 0x20 || text[i] == 0x7f)
+      throw UsageError("a command is printable text on one line (character " + std::to_string(i + 1) + " is a control character)");
   const auto w = words(text);
   if (w.empty()) throw UsageError("empty command (try \"wipe the window\")");
   if (w.size() == 1 && (w[0] == "stop" || w[0] == "status")) return {w[0], "", ""};
