@@ -33,7 +33,7 @@ add_dependencies(test_planner chore)
 add_test(NAME planner COMMAND test_planner)
 
 add_executable(test_service test_service.cpp)
-target_compile_definitions(test_service PRIVATE CHORE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
+target_compile_definitions(test_service PRIVATE CHORE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}" CHORE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_link_libraries(test_service chore_cli GTest::gtest_main)
 add_test(NAME service COMMAND test_service)
 

@@ -10,6 +10,7 @@
 
 #include "chore_msgs/plan_response_t.hpp"
 #include "mission.hpp"
+#include "home_world.hpp"
 #include "planner_service.hpp"
 
 using namespace chore::cli;
@@ -221,4 +222,38 @@ TEST(PlannerService, FailedToolPlanSaysWhy) {
   EXPECT_EQ(r.reason.rfind("no base placement: ", 0), 0u) << r.reason;
   EXPECT_GT(r.reason.size(), std::string("no base placement: ").size()) << r.reason;
   EXPECT_FALSE(json::parse(r.result_json)["success"].get<bool>());
+}
+
+// The homes a long-lived node reads are cached by path and file stamp, at most 8: a planner node
+// asked for many homes, or for one whose file keeps changing, kept every one it ever read. A home
+// stays valid while it is held, also after the cache dropped it or its file changed.
+TEST(Service, HomeCacheIsBoundedAndHeldHomesStayValid) {
+  const std::string src = std::string(CHORE_SOURCE_DIR) + "/tests/homes/corridor.json";
+  std::ifstream in(src);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_FALSE(text.empty());
+  const std::string dir = std::string(CHORE_TEST_TMP) + "/home_cache";
+  std::system(("mkdir -p " + dir).c_str());
+  std::shared_ptr<const chore::home::Home> first;
+  for (int k = 0; k < 20; ++k) {
+    const std::string f = dir + "/h" + std::to_string(k) + ".json";
+    std::ofstream(f) << text;
+    const auto h = loadHomeFile(f);
+    if (k == 0) first = h;
+    EXPECT_EQ(loadHomeFile(f).get(), h.get());  // the same file again: the cached one
+    EXPECT_LE(cachedHomes(), 8u);
+  }
+  EXPECT_EQ(cachedHomes(), 8u);
+  EXPECT_EQ(first->name, "corridor");  // dropped from the cache, still held
+  // a file that changes is read anew; the old home stays with its holder
+  const std::string f = dir + "/changing.json";
+  std::ofstream(f) << text;
+  const auto v1 = loadHomeFile(f);
+  std::string renamed = text;
+  renamed.replace(renamed.find("\"corridor\""), 10, "\"hall\"");  // another size: a new stamp
+  std::ofstream(f) << renamed;
+  const auto v2 = loadHomeFile(f);
+  EXPECT_EQ(v1->name, "corridor");
+  EXPECT_EQ(v2->name, "hall");
+  EXPECT_LE(cachedHomes(), 8u);
 }

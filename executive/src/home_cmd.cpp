@@ -151,7 +151,8 @@ int check(int argc, char** argv) {
     }
   }
   if (file.empty()) throw UsageError("chore home check: which home file?");
-  const home::Home& h = loadHomeFile(file);
+  const std::shared_ptr<const home::Home> h_held = loadHomeFile(file);
+  const home::Home& h = *h_held;
   std::ostream& o = json_path == "-" ? std::cerr : std::cout;
   o << "home '" << h.name << "' (" << file << "): " << h.solids.size() << " boxes, " << h.objects.size() << " objects\n";
   const std::vector<std::string> problems = home::geometryProblems(h);
@@ -258,7 +259,8 @@ int show(int argc, char** argv) {
   }
   if (file.empty()) throw UsageError("chore home show: which home file?");
   if (svg.empty() && png.empty()) throw UsageError("chore home show: give --png FILE and/or --svg FILE");
-  const home::Home& h = loadHomeFile(file);
+  const std::shared_ptr<const home::Home> h_held = loadHomeFile(file);
+  const home::Home& h = *h_held;
   if (!svg.empty()) writeHomeSvg(h, svg);
   if (!png.empty()) writeHomePng(h, png);
   if (!json_path.empty()) writeJson(json_path, {{"home", h.name}, {"svg", svg}, {"png", png}});

@@ -42,37 +42,67 @@ const char* integratorName(PlantParams::Integrator integrator) {
   return integrator == PlantParams::Integrator::Heun ? "heun" : "rk4";
 }
 
-const home::Home& loadHomeFile(const std::string& path0) {
+namespace {
+// path -> (file stamp, home, last use): the few homes in use, not every file a long-lived planner
+// node or executive was ever asked for (it kept them all, and every older version of a file that
+// changed); a home in use stays alive with its holders
+struct HomeCache {
+  struct Slot {
+    std::string stamp;
+    std::shared_ptr<const home::Home> home;
+    unsigned long used = 0;
+  };
+  std::mutex mu;  // the planner's prepared plan reads it on its own thread
+  std::map<std::string, Slot> slots;
+  unsigned long clock = 0;
+  static constexpr size_t kCached = 8;
+};
+HomeCache& homeCache() {
+  static HomeCache c;
+  return c;
+}
+}  // namespace
+
+std::shared_ptr<const home::Home> loadHomeFile(const std::string& path0) {
   const std::string path = path0.empty() ? home::defaultHomePath() : path0;
-  static std::mutex mu;  // the planner's prepared plan reads it on its own thread
-  static std::map<std::string, std::pair<std::string, std::unique_ptr<home::Home>>> cache;
+  HomeCache& c = homeCache();
   struct stat st {};
   std::string stamp;
   if (stat(path.c_str(), &st) == 0)
     stamp = std::to_string(st.st_mtim.tv_sec) + "." + std::to_string(st.st_mtim.tv_nsec) + "|" + std::to_string(st.st_size);
-  const std::lock_guard<std::mutex> lock(mu);
-  auto& slot = cache[path];
-  // a home read before stays alive when its file changes: a mission (or a plan on the planner's
-  // thread) holds it by reference while it runs
-  static std::vector<std::unique_ptr<home::Home>> retired;
-  if (!slot.second || slot.first != stamp || stamp.empty()) {
-    std::unique_ptr<home::Home> fresh;
-    try {
-      fresh = std::make_unique<home::Home>(home::loadHome(path));
-    } catch (const home::HomeError& e) {
-      throw UsageError(e.what());
-    }
-    if (slot.second) retired.push_back(std::move(slot.second));
-    slot.second = std::move(fresh);
-    slot.first = stamp;
+  const std::lock_guard<std::mutex> lock(c.mu);
+  const auto it = c.slots.find(path);
+  if (it != c.slots.end() && it->second.stamp == stamp && !stamp.empty()) {
+    it->second.used = ++c.clock;
+    return it->second.home;
   }
-  return *slot.second;
+  std::shared_ptr<const home::Home> fresh;
+  try {
+    fresh = std::make_shared<const home::Home>(home::loadHome(path));
+  } catch (const home::HomeError& e) {
+    throw UsageError(e.what());
+  }
+  if (it == c.slots.end() && c.slots.size() >= HomeCache::kCached) {
+    auto oldest = c.slots.begin();
+    for (auto k = c.slots.begin(); k != c.slots.end(); ++k)
+      if (k->second.used < oldest->second.used) oldest = k;
+    c.slots.erase(oldest);
+  }
+  c.slots[path] = HomeCache::Slot{stamp, fresh, ++c.clock};
+  return fresh;
+}
+
+size_t cachedHomes() {
+  HomeCache& c = homeCache();
+  const std::lock_guard<std::mutex> lock(c.mu);
+  return c.slots.size();
 }
 
 std::string recordedHomePath(const nlohmann::json& summary, const std::string& given, const std::string& hint) {
   const nlohmann::json rec = summary.is_object() ? summary.value("home", nlohmann::json::object()) : nlohmann::json::object();
   const std::string path = given.empty() ? rec.value("path", std::string()) : given;
-  const home::Home& h = loadHomeFile(path);
+  const std::shared_ptr<const home::Home> h_held = loadHomeFile(path);
+  const home::Home& h = *h_held;
   const std::string digest = rec.value("digest", std::string());
   if (!digest.empty() && digest != h.digest)
     throw UsageError("the mission ran in home '" + rec.value("name", std::string("?")) + "' (digest " + digest + "); '" +

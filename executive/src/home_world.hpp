@@ -4,6 +4,8 @@
 // Shared by `chore run` (in process), `chore node plant`, the planner service and `chore plan`.
 #pragma once
 
+#include <memory>
+
 #include <Eigen/Dense>
 #include <string>
 #include <vector>
@@ -19,16 +21,18 @@ namespace chore::cli {
 // The mission's plant parameters: the tool tip is compliant like a wiper's rubber lip or
 // bristles (3 kN/m); the robot's own volumes meet the scene stiffly. Integrated with Heun's
 // method by default: every mission's outcome the same as with RK4 to the digits reported, at
-// half the dynamics evaluations (README, "Mission speed").
+// half the dynamics evaluations (docs/design.md, "Robot model and dynamics").
 PlantParams missionPlantParams(PlantParams::Integrator integrator = PlantParams::Integrator::Heun);
 // "heun" or "rk4" (UsageError naming both for anything else), and back.
 PlantParams::Integrator parseIntegrator(const std::string& name);
 const char* integratorName(PlantParams::Integrator integrator);
 
-// The home of a path ("" the built-in home), read once per path and modification time (a
-// reference stays valid for the process's life, also after the file changed and was read anew);
-// UsageError with the loader's reason for a bad file.
-const home::Home& loadHomeFile(const std::string& path);
+// The home of a path ("" the built-in home), read once per path and modification time and
+// shared with its holders (a home stays valid while held, also after the file changed and was
+// read anew); the last 8 paths are cached. UsageError with the loader's reason for a bad file.
+std::shared_ptr<const home::Home> loadHomeFile(const std::string& path);
+// how many homes the cache holds (at most 8)
+size_t cachedHomes();
 // The home file a logged mission ran in: `given`, else the path its summary's "home" records ("":
 // the built-in home). UsageError when that file cannot be read or is another home than the
 // mission's (the digests differ); `hint` ends that message (how to give the right one).

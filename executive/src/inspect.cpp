@@ -184,9 +184,9 @@ const char* kLevelColors[] = {"#0050d0", "#00a050", "#a000c0", "#c08000", "#0080
 
 // The home the log's summary names, when its file is there with the same digest (else null:
 // the top view then draws the path alone and says why).
-const home::Home* recordedHome(const MissionData& md, std::string* why) {
+std::shared_ptr<const home::Home> recordedHome(const MissionData& md, std::string* why) {
   try {
-    return &loadHomeFile(recordedHomePath(md.summary, ""));
+    return loadHomeFile(recordedHomePath(md.summary, ""));
   } catch (const std::exception& e) {
     *why = e.what();
     return nullptr;
@@ -195,7 +195,8 @@ const home::Home* recordedHome(const MissionData& md, std::string* why) {
 
 std::string topView(const MissionData& md) {
   std::string why;
-  const home::Home* home = recordedHome(md, &why);
+  const std::shared_ptr<const home::Home> home_held = recordedHome(md, &why);
+  const home::Home* home = home_held.get();
   Eigen::Vector2d lo = home ? Eigen::Vector2d(home->min.head<2>()) : Eigen::Vector2d(0, 0), hi = home ? Eigen::Vector2d(home->max.head<2>()) : Eigen::Vector2d(8, 8);
   if (!home)
     for (const auto& b : md.base) lo = lo.cwiseMin(Eigen::Vector2d(b.x() - 1, b.y() - 1)), hi = hi.cwiseMax(Eigen::Vector2d(b.x() + 1, b.y() + 1));

@@ -279,7 +279,8 @@ class Mission {
   Mission(const MissionRequest& req, const ParsedCommand& pc)
       : req_(req),
         kbp_(req.kb_path.empty() ? kb::KnowledgeBase::defaultPath() : req.kb_path),
-        home_(loadHomeFile(req.home_path)),
+        home_held_(loadHomeFile(req.home_path)),
+        home_(*home_held_),
         model_(loadUrdf(defaultUrdfPath())),
         own_lcm_(req.lcm ? nullptr : std::make_unique<lcm::LCM>("memq://")),
         lcm_(req.lcm ? *req.lcm : *own_lcm_) {
@@ -995,6 +996,7 @@ class Mission {
 
   const MissionRequest& req_;
   std::string kbp_;
+  const std::shared_ptr<const home::Home> home_held_;  // held for the mission's life
   const home::Home& home_;
   double grasp_distance_ = NAN;  // the hand from where the tool hung as it took it [m]
   Model model_;
@@ -2055,7 +2057,8 @@ json Mission::run() {
 }  // namespace
 
 json runMission(const MissionRequest& req) {
-  const home::Home& home = loadHomeFile(req.home_path);
+  const std::shared_ptr<const home::Home> home_held = loadHomeFile(req.home_path);
+  const home::Home& home = *home_held;
   checkVariant(home, req.variant);
   kb::KnowledgeBase kb(req.kb_path.empty() ? kb::KnowledgeBase::defaultPath() : req.kb_path);
   const ParsedCommand pc = parseCommand(req.command, kb, home);
@@ -2231,7 +2234,8 @@ int benchMission(const std::string& json_path, const std::string& cpu_mode, cons
   // only those the home has an object for
   std::vector<Bench> missions = {{"wipe the kitchen window", 5}, {"clean the mug", 5}, {"sweep the floor", 3}};
   if (!home_path.empty()) {
-    const home::Home& h = loadHomeFile(home_path);
+    const std::shared_ptr<const home::Home> h_held = loadHomeFile(home_path);
+  const home::Home& h = *h_held;
     missions.clear();
     for (const auto& [chore, cls, reps] : std::vector<std::tuple<const char*, const char*, int>>{
              {"wipe_window", "window", 5}, {"clean_mug", "mug", 5}, {"sweep_floor", "floor", 3}})
@@ -2452,7 +2456,8 @@ int cmdRun(int argc, char** argv) {
     }
   }
   {  // a bad home (or its belief) is bad input before the robot moves
-    const home::Home& h = loadHomeFile(req.home_path);
+    const std::shared_ptr<const home::Home> h_held = loadHomeFile(req.home_path);
+  const home::Home& h = *h_held;
     checkVariant(h, req.variant);
     if (req.map_path.empty() && !h.belief.empty()) {
       try {

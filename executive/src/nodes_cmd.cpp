@@ -96,7 +96,8 @@ int runControllerNode(const std::string& url) {
 
 int runPlantNode(const std::string& url, const std::string& home_path, const std::string& variant, double speed,
                  double step_timeout_ms, double duration, PlantParams::Integrator integrator) {
-  const home::Home& home = loadHomeFile(home_path);
+  const std::shared_ptr<const home::Home> home_held = loadHomeFile(home_path);
+  const home::Home& home = *home_held;
   checkVariant(home, variant);
   auto lcm = openLcm(url, "chore node plant");
   const Model model = loadUrdf(defaultUrdfPath());

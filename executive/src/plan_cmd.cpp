@@ -89,12 +89,14 @@ json poseJson(const Eigen::Vector3d& p) { return json::array({p.x(), p.y(), p.z(
 // the map file a spec reads: the user's map, else the home's belief, else the home file (its solids)
 std::string mapFileOf(const MapSpec& map) {
   if (!map.path.empty()) return map.path;
-  const home::Home& h = loadHomeFile(map.home);
+  const std::shared_ptr<const home::Home> h_held = loadHomeFile(map.home);
+  const home::Home& h = *h_held;
   return h.belief.empty() ? h.path : h.beliefPath();
 }
 
 Map loadMapOrScene(const MapSpec& map, double occupancy_threshold) {
-  const home::Home& h = loadHomeFile(map.home);
+  const std::shared_ptr<const home::Home> h_held = loadHomeFile(map.home);
+  const home::Home& h = *h_held;
   const std::string file = map.path.empty() ? h.beliefPath() : map.path;
   Map m = file.empty() ? Map::fromScene(sceneOf(h), occupancy_threshold) : Map::load(file, occupancy_threshold);
   m.addBoxes(map.learned);
@@ -130,7 +132,8 @@ std::shared_ptr<const Map> sharedMapOrScene(const MapSpec& map, double occupancy
 }  // namespace
 
 Eigen::Vector3d standoffPose(const std::string& target, const MapSpec& map) {
-  const home::Home& h = loadHomeFile(map.home);
+  const std::shared_ptr<const home::Home> h_held = loadHomeFile(map.home);
+  const home::Home& h = *h_held;
   const home::Object* o = h.object(target);
   if (!o) throw UsageError("home '" + h.name + "' has no object '" + target + "'");
   const Eigen::Vector2d n = o->normal.head<2>();
@@ -170,7 +173,7 @@ int cmdScene(int argc, char** argv) {
     }
   }
   if (sub == "build") {
-    const SceneDescription d = sceneOf(loadHomeFile(home_path));
+    const SceneDescription d = sceneOf(*loadHomeFile(home_path));
     const Map m = Map::fromScene(d, g_occupancy);
     if (out.empty()) out = d.name + ".bt";
     m.save(out);
@@ -245,7 +248,8 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
                   const std::string& kb_path, bool place_only, const std::vector<Eigen::Vector3d>& avoid, unsigned rng_seed) {
   kb::KnowledgeBase kb(kb_path);
   const kb::ResolvedChore rc = kb.resolve(chore);
-  const home::Home& home = loadHomeFile(map.home);
+  const std::shared_ptr<const home::Home> home_held = loadHomeFile(map.home);
+  const home::Home& home = *home_held;
   if (target.empty()) {
     const std::vector<std::string> targets = targetsOf(home, rc.target_class);
     if (targets.empty())
@@ -685,7 +689,7 @@ int cmdPlan(int argc, char** argv) {
   if (have_goal == !target.empty()) throw UsageError("chore plan base: give exactly one of --goal x,y,theta and --to TARGET");
   MapSpec spec(map);
   spec.home = home_path;
-  if (!have_start) req.start = loadHomeFile(home_path).dock;
+  if (!have_start) req.start = loadHomeFile(home_path)->dock;
   if (!target.empty()) req.goal = standoffPose(target, spec);
   const json j = planBaseJson(req, spec, seed, margin, carrying, kb_path);
   if (!json_path.empty()) writeJson(json_path, j);

@@ -112,7 +112,7 @@ chore_msgs::plan_response_t PlannerService::answer(const chore_msgs::plan_reques
     }
     if (req.kind == "base") {
       planner::BasePlanRequest b;
-      b.start = req.has_start ? Eigen::Vector3d(req.start[0], req.start[1], req.start[2]) : loadHomeFile(map.home).dock;
+      b.start = req.has_start ? Eigen::Vector3d(req.start[0], req.start[1], req.start[2]) : loadHomeFile(map.home)->dock;
       if (req.has_goal)
         b.goal = Eigen::Vector3d(req.goal[0], req.goal[1], req.goal[2]);
       else if (!req.target.empty())
