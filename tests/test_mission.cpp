@@ -971,3 +971,31 @@ TEST(Mission, NoBuiltInHomeNameInTheLibraries) {
     }
   EXPECT_EQ(found, "") << "the built-in home named in the code";
 }
+
+// A log's channel names are the recorder's bytes: one that is not UTF-8 comes out of
+// chore inspect --json as U+FFFD, the rest of the report intact (it was "failed: ... invalid
+// UTF-8 byte", exit 1, and nothing else).
+TEST(Mission, InspectTakesAChannelNameThatIsNotUtf8) {
+  const std::string log = std::string(CHORE_TEST_TMP) + "/mission_utf8.lcm", bad = std::string(CHORE_TEST_TMP) + "/mission_utf8_bad.lcm";
+  const CmdResult r = chore("run \"wipe the window\" --quiet --kill-controller-at 3 --log " + log + kbArg());
+  ASSERT_EQ(r.code, 1) << r.err;
+  {
+    lcm::LogFile in(log, "r"), out(bad, "w");
+    ASSERT_TRUE(in.good() && out.good());
+    bool added = false;
+    while (const lcm::LogEvent* e = in.readNextEvent()) {
+      out.writeEvent(const_cast<lcm::LogEvent*>(e));
+      if (!added) {
+        lcm::LogEvent x = *e;
+        x.channel = std::string("CHORE_\xff\xfe");
+        out.writeEvent(&x);
+        added = true;
+      }
+    }
+  }
+  const CmdResult i = chore("inspect " + bad + " --json -");
+  ASSERT_EQ(i.code, 0) << i.err;
+  const json j = json::parse(i.out);
+  EXPECT_EQ(j["mission"]["command"], "wipe the window") << i.out.substr(0, 300);
+  EXPECT_NE(i.out.find("CHORE_\xef\xbf\xbd"), std::string::npos);
+}

@@ -12,15 +12,18 @@
 namespace chore::cli {
 
 void writeJson(const std::string& path, const nlohmann::json& j) {
+  // text from the input (a log's channel names, a command) may hold invalid UTF-8: written as
+  // U+FFFD, not an exception that loses the whole output (inspect of such a log exited 1)
+  const auto text = [&] { return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace); };
   if (path == "-") {
-    std::cout << j.dump() << "\n";
+    std::cout << text() << "\n";
     return;
   }
   const std::string tmp = path + ".tmp";
   {
     std::ofstream f(tmp);
     if (!f) throw UsageError("cannot write '" + path + "'");
-    f << j.dump() << "\n";
+    f << text() << "\n";
     if (!f) throw UsageError("failed writing '" + path + "'");
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) throw UsageError("cannot write '" + path + "'");
