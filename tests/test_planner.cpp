@@ -716,3 +716,39 @@ TEST(ToolPaths, ShaftCheckSeesAWallBetweenHandAndHead) {
   EXPECT_FALSE(shaftFree(m, Eigen::Vector3d(1.5, 1.0, 0.5), Eigen::Vector3d(2.0, 1.0, 0.5), 0.0, 0.02));
   EXPECT_TRUE(shaftFree(m, Eigen::Vector3d(1.5, 1.0, 0.5), Eigen::Vector3d(2.0, 1.0, 0.5), 0.0, 0.06));
 }
+
+// A column keeps its occupied intervals, not the hull from its lowest to its highest voxel: the
+// built-in home as a scan sees it, with a floor (a 10 cm slab whose top lies 5 cm below the
+// robot's z = 0) and a ceiling (a 20 cm slab at 2.4 m), and with a table top standing on
+// nothing (a 5 cm slab at 0.70 m, as a scan of a table whose legs it missed), plans as the
+// built-in home does, and the space under the top is free. With one hull per column, floor and
+// ceiling made every column solid: no pose was free ("start is in collision").
+TEST(Planner, CeilingsAndOverhangsLeaveTheSpaceBelowThemFree) {
+  SceneDescription scene = loadSceneDescription(defaultScenePath());
+  const Eigen::Vector3d mid = 0.5 * (scene.min + scene.max), ext = scene.max - scene.min;
+  scene.max.z() = std::max(scene.max.z(), 2.6);
+  scene.boxes.push_back({"ceiling", Eigen::Vector3d(mid.x(), mid.y(), 2.5), Eigen::Vector3d(ext.x(), ext.y(), 0.2)});
+  scene.boxes.push_back({"floor", Eigen::Vector3d(mid.x(), mid.y(), -0.1), Eigen::Vector3d(ext.x(), ext.y(), 0.1)});
+  scene.min.z() = std::min(scene.min.z(), -0.15);
+  scene.boxes.push_back({"table_top", Eigen::Vector3d(5.5, 3.0, 0.725), Eigen::Vector3d(0.8, 0.6, 0.05)});
+  const Map m = Map::fromScene(scene);
+  // (a box's lower face at 2.4 m rounds to the voxel below it: the queries keep a voxel off)
+  EXPECT_FALSE(m.columnOccupied(4.0, 3.0, 0.0, 2.3));  // the living room, below the ceiling
+  EXPECT_TRUE(m.columnOccupied(4.0, 3.0, 2.45, 2.55));  // the ceiling
+  EXPECT_TRUE(m.columnOccupied(4.0, 3.0, -0.12, -0.08));  // the floor
+  EXPECT_FALSE(m.columnOccupied(5.5, 3.0, 0.0, 0.6));  // under the table top
+  EXPECT_TRUE(m.columnOccupied(5.5, 3.0, 0.6, 0.8));    // the top
+  EXPECT_TRUE(m.columnsOccupied(5.2, 2.8, 5.8, 3.2, 0.7, 0.75));
+  EXPECT_FALSE(m.columnTable(0.0, 0.6).any(5.2, 2.8, 5.8, 3.2));
+  EXPECT_TRUE(m.columnTable(0.0, 2.45).any(5.2, 2.8, 5.8, 3.2));
+  const CollisionChecker c(m, Footprint::justinDriving(0.03)), plain(home(), Footprint::justinDriving(0.03));
+  for (const Eigen::Vector3d& x : {Eigen::Vector3d(3.5, 3.0, 0.0), Eigen::Vector3d(2.65, 4.5, M_PI / 2), Eigen::Vector3d(1.5, 6.8, 0.3)})
+    EXPECT_EQ(c.free(x), plain.free(x)) << x.transpose();
+  EXPECT_TRUE(c.free({3.5, 3.0, 0.0}));
+  EXPECT_FALSE(c.free({5.5, 3.0, 0.0}));  // the torso meets the top
+  BasePlanRequest req;
+  req.start = {3.5, 3.0, 0.0};
+  req.goal = {2.0, 6.8, M_PI / 2};  // into the kitchen
+  const BasePlan p = planBase(c, req, 1);
+  EXPECT_TRUE(p.success) << p.reason;
+}

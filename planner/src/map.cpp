@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <tuple>
 #include <octomap/AbstractOcTree.h>
 #include <octomap/OcTree.h>
@@ -61,16 +62,32 @@ struct Map::Impl {
   std::shared_ptr<octomap::OcTree> tree;
   Vector3d lo, hi;
   double res = 0.05;
-  // column summary on the map's x-y grid
+  // column summary on the map's x-y grid: each column's occupied z intervals, merged and in
+  // ascending order (CSR: column k's are iv[begin[k] .. begin[k + 1])). Not one hull from the
+  // lowest to the highest voxel: a scanned map's column with a floor and a ceiling is free
+  // between them, and the space under a table top is free below it.
   int nx = 0, ny = 0;
-  std::vector<float> zlo, zhi;
+  std::vector<uint32_t> begin;
+  std::vector<std::pair<float, float>> iv;
   size_t leaves = 0;
+
+  bool occupied(size_t k, double z0, double z1) const {
+    for (uint32_t a = begin[k]; a < begin[k + 1]; ++a)
+      if (iv[a].first <= z1 && iv[a].second >= z0) return true;
+    return false;
+  }
+  // the column's highest occupied z (-inf: none)
+  float top(size_t k) const { return begin[k + 1] > begin[k] ? iv[begin[k + 1] - 1].second : -INFINITY; }
 
   void buildColumns() {
     nx = static_cast<int>(std::ceil((hi.x() - lo.x()) / res));
     ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / res));
-    zlo.assign(static_cast<size_t>(nx) * ny, INFINITY);
-    zhi.assign(static_cast<size_t>(nx) * ny, -INFINITY);
+    const size_t n = static_cast<size_t>(nx) * ny;
+    struct Piece {
+      uint32_t k;
+      float z0, z1;
+    };
+    std::vector<Piece> pieces;
     leaves = 0;
     for (auto it = tree->begin_leafs(), end = tree->end_leafs(); it != end; ++it) {
       if (!tree->isNodeOccupied(*it)) continue;
@@ -82,12 +99,25 @@ struct Map::Impl {
       const int j0 = std::max(0, static_cast<int>(std::floor((y - s - lo.y()) / res + 1e-9)));
       const int j1 = std::min(ny - 1, static_cast<int>(std::ceil((y + s - lo.y()) / res - 1e-9)) - 1);
       for (int i = i0; i <= i1; ++i)
-        for (int jj = j0; jj <= j1; ++jj) {
-          const size_t k = static_cast<size_t>(jj) * nx + i;
-          zlo[k] = std::min(zlo[k], static_cast<float>(z - s));
-          zhi[k] = std::max(zhi[k], static_cast<float>(z + s));
-        }
+        for (int jj = j0; jj <= j1; ++jj)
+          pieces.push_back({static_cast<uint32_t>(static_cast<size_t>(jj) * nx + i), static_cast<float>(z - s), static_cast<float>(z + s)});
     }
+    std::sort(pieces.begin(), pieces.end(), [](const Piece& a, const Piece& b) { return a.k != b.k ? a.k < b.k : a.z0 < b.z0; });
+    begin.assign(n + 1, 0);
+    iv.clear();
+    // voxels that touch (within a thousandth of the resolution) make one interval
+    const float touch = static_cast<float>(1e-3 * res);
+    size_t p = 0;
+    for (size_t k = 0; k < n; ++k) {
+      begin[k] = static_cast<uint32_t>(iv.size());
+      for (; p < pieces.size() && pieces[p].k == k; ++p) {
+        if (static_cast<uint32_t>(iv.size()) > begin[k] && pieces[p].z0 <= iv.back().second + touch)
+          iv.back().second = std::max(iv.back().second, pieces[p].z1);
+        else
+          iv.emplace_back(pieces[p].z0, pieces[p].z1);
+      }
+    }
+    begin[n] = static_cast<uint32_t>(iv.size());
   }
 };
 
@@ -313,8 +343,7 @@ bool Map::columnOccupied(double x, double y, double z0, double z1) const {
   const Impl& I = *impl_;
   const int i = static_cast<int>(std::floor((x - I.lo.x()) / I.res)), j = static_cast<int>(std::floor((y - I.lo.y()) / I.res));
   if (i < 0 || j < 0 || i >= I.nx || j >= I.ny) return false;
-  const size_t k = static_cast<size_t>(j) * I.nx + i;
-  return I.zlo[k] <= z1 && I.zhi[k] >= z0;
+  return I.occupied(static_cast<size_t>(j) * I.nx + i, z0, z1);
 }
 
 bool Map::columnsOccupied(double x0, double y0, double x1, double y1, double z0, double z1) const {
@@ -325,8 +354,7 @@ bool Map::columnsOccupied(double x0, double y0, double x1, double y1, double z0,
   const int j1 = std::min(I.ny - 1, static_cast<int>(std::floor((y1 - I.lo.y()) / I.res)));
   for (int j = j0; j <= j1; ++j)
     for (int i = i0; i <= i1; ++i) {
-      const size_t k = static_cast<size_t>(j) * I.nx + i;
-      if (I.zlo[k] <= z1 && I.zhi[k] >= z0) return true;
+      if (I.occupied(static_cast<size_t>(j) * I.nx + i, z0, z1)) return true;
     }
   return false;
 }
@@ -340,7 +368,7 @@ Map::ColumnTable Map::columnTable(double z0, double z1) const {
   for (int j = 0; j < I.ny; ++j)
     for (int i = 0; i < I.nx; ++i) {
       const size_t k = static_cast<size_t>(j) * I.nx + i;
-      const int occ = I.zlo[k] <= z1 && I.zhi[k] >= z0 ? 1 : 0;  // as columnOccupied
+      const int occ = I.occupied(k, z0, z1) ? 1 : 0;  // as columnOccupied
       t.sat[(j + 1) * w + i + 1] = occ + t.sat[j * w + i + 1] + t.sat[(j + 1) * w + i] - t.sat[j * w + i];
     }
   return t;
@@ -390,7 +418,7 @@ void Map::writeSvg(const std::string& path, const std::vector<Vector3d>& base_pa
   f << "<rect width='100%' height='100%' fill='white'/>\n";
   for (int j = 0; j < I.ny; ++j)
     for (int i = 0; i < I.nx; ++i) {
-      const float z = I.zhi[static_cast<size_t>(j) * I.nx + i];
+      const float z = I.top(static_cast<size_t>(j) * I.nx + i);
       if (!std::isfinite(z)) continue;
       const int g = shade(z);
       f << "<rect x='" << i * I.res * px << "' y='" << H - (j + 1) * I.res * px << "' width='" << I.res * px + 0.5
@@ -416,7 +444,7 @@ void Map::writePng(const std::string& path, const std::vector<Vector3d>& base_pa
   };
   for (int j = 0; j < I.ny; ++j)
     for (int i = 0; i < I.nx; ++i) {
-      const unsigned char g = shade(I.zhi[static_cast<size_t>(j) * I.nx + i]);
+      const unsigned char g = shade(I.top(static_cast<size_t>(j) * I.nx + i));
       for (int a = 0; a < s; ++a)
         for (int b = 0; b < s; ++b) put(i * s + a, (I.ny - 1 - j) * s + b, g, g, g);
     }
