@@ -879,9 +879,14 @@ TEST(Mission, SnaggedToolComesToRestAndIsALocalMinimum) {
   char at[32];
   std::snprintf(at, sizeof at, "%.3f", snag);
   const CmdResult r = chore("run \"wipe the window\" --snag-tool-at " + std::string(at) + " --quiet --json -" + kbArg());
-  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  // the snag's 60 N push takes the pane's force to 10.59 N, beyond the limit + 5 % (10.5 N): the
+  // mission goes to its end and fails for that, exit 1 (a chore that broke its safety limit has
+  // failed)
+  ASSERT_EQ(r.code, 1) << r.err << r.out;
   const json j = json::parse(r.out);
-  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_FALSE(j["success"].get<bool>());
+  EXPECT_NE(j["reason"].get<std::string>().find("the contact force reached"), std::string::npos) << j["reason"];
+  for (const auto& p : j["phases"]) EXPECT_EQ(p["status"], "done") << p.dump();
   EXPECT_GE(j["coverage"].get<double>(), 0.95);
   EXPECT_NEAR(j["snag_tool_at"].get<double>(), snag, 1e-3);
   const json* lm = nullptr;
@@ -902,7 +907,7 @@ TEST(Mission, SnaggedToolComesToRestAndIsALocalMinimum) {
   // the wait off: the tool is dragged along behind the reference, nothing is detected
   const std::string kb = windowKbWith("mission_nohold_kb.sqlite", "monitor.hold_error", "-0.01", "0");
   const CmdResult r0 = chore("run \"wipe the window\" --snag-tool-at " + std::string(at) + " --quiet --json - --kb " + kb);
-  ASSERT_EQ(r0.code, 0) << r0.err << r0.out;
+  ASSERT_FALSE(r0.out.empty()) << r0.err;
   const json j0 = json::parse(r0.out);
   for (const auto& d : j0["detections"]) EXPECT_NE(d["type"], "local_minimum") << d.dump();
   EXPECT_EQ(j0["replan_list"].size(), 0u);
@@ -998,4 +1003,20 @@ TEST(Mission, InspectTakesAChannelNameThatIsNotUtf8) {
   const json j = json::parse(i.out);
   EXPECT_EQ(j["mission"]["command"], "wipe the window") << i.out.substr(0, 300);
   EXPECT_NE(i.out.find("CHORE_\xef\xbf\xbd"), std::string::npos);
+}
+
+// A chore that broke its safety limit has failed: the window with its force limit lowered to
+// 8 N presses 8.42 N (beyond 8 N + 5 %); every step is done, the mission fails with the figure,
+// exit 1 (it reported "done", exit 0, beside a summary line that said EXCEEDED).
+TEST(Mission, BrokenForceLimitFailsTheMission) {
+  const std::string kb = windowKbWith("mission_force8_kb.sqlite", "cartesian.force_limit.upper", "-1,inf,inf", "8,inf,inf");
+  const CmdResult r = chore("run \"wipe the window\" --quiet --json - --kb " + kb);
+  ASSERT_EQ(r.code, 1) << r.err << r.out;
+  const json j = json::parse(r.out);
+  EXPECT_FALSE(j["success"].get<bool>());
+  EXPECT_FALSE(j["force_limit_kept"].get<bool>());
+  EXPECT_GT(j["max_contact_force"].get<double>(), 8.4);
+  EXPECT_NE(j["reason"].get<std::string>().find("beyond the chore's limit 8 N + 5 %"), std::string::npos) << j["reason"];
+  for (const auto& p : j["phases"]) EXPECT_EQ(p["status"], "done") << p.dump();
+  EXPECT_EQ(j["exit_code"], 1);
 }

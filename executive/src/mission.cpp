@@ -1989,6 +1989,15 @@ json Mission::run() {
       ok = failed(buf);
     }
   }
+  // a chore that broke its safety limit has failed, however the steps went: the contact force
+  // beyond the chore's limit + 5 % (the summary said "EXCEEDED" and the mission "done", exit 0)
+  if (ok && std::isfinite(force_limit_) && max_force_ > 1.05 * force_limit_) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "the contact force reached %.2f N at %.2f s (%s), beyond the chore's limit %g N + 5 %%", max_force_,
+                  max_force_t_, max_force_phase_.c_str(), force_limit_);
+    ok = false;
+    failure_ = buf;
+  }
   if (!ok && failure_.empty()) failure_ = "a phase failed";
   if (!ok) {
     // hold safely: stop the base where it is, upper body in its posture
