@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <regex>
 #include <cctype>
 #include <cstdio>
 #include <filesystem>
@@ -1019,4 +1020,38 @@ TEST(Mission, BrokenForceLimitFailsTheMission) {
   EXPECT_NE(j["reason"].get<std::string>().find("beyond the chore's limit 8 N + 5 %"), std::string::npos) << j["reason"];
   for (const auto& p : j["phases"]) EXPECT_EQ(p["status"], "done") << p.dump();
   EXPECT_EQ(j["exit_code"], 1);
+}
+
+// The progress people read: each phase starts once, numbers to 4 significant digits, headings
+// within (-pi, pi], no empty progress line and no line of the phase before (execute started
+// twice, an empty "init" line came twice, 23.008000000000003 and a heading of -4.31 rad).
+TEST(Mission, ProgressLinesAreReadable) {
+  const CmdResult r = chore("run \"wipe the window\" --kill-controller-at 46" + kbArg());
+  ASSERT_EQ(r.code, 1) << r.err;
+  size_t starts = 0;
+  for (size_t at = 0; (at = r.err.find("execute    phase {\"name\":\"execute\",\"status\":\"start\"}", at)) != std::string::npos; ++at) ++starts;
+  EXPECT_EQ(starts, 1u) << r.err;
+  EXPECT_EQ(r.err.find("] init"), std::string::npos) << r.err.substr(0, 400);
+  std::istringstream lines(r.err);
+  std::string line;
+  int n = 0;
+  while (std::getline(lines, line)) {
+    ++n;
+    // no number with more than 4 significant digits
+    static const std::regex number("\\d+\\.\\d+");
+    for (auto it = std::sregex_iterator(line.begin(), line.end(), number); it != std::sregex_iterator(); ++it) {
+      std::string digits;
+      for (char c : it->str())
+        if (c != '.') digits += c;
+      digits.erase(0, std::min(digits.find_first_not_of('0'), digits.size()));
+      EXPECT_LE(digits.size(), 4u) << it->str() << " in " << line;
+    }
+    const size_t b = line.find("\"base\":[");
+    if (b != std::string::npos) {
+      const std::string pose = line.substr(b + 8, line.find(']', b) - b - 8);
+      const double th = std::stod(pose.substr(pose.rfind(',') + 1));
+      EXPECT_LE(std::abs(th), M_PI + 1e-3) << line;
+    }
+  }
+  EXPECT_GT(n, 10);
 }

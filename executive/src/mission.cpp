@@ -83,6 +83,29 @@ std::vector<std::string> split(const std::string& s, char sep) {
   return out;
 }
 
+// An event's fields for people: numbers to 4 significant digits (23.008000000000003 -> 23.01),
+// a pose's heading wrapped to (-pi, pi] (-4.3127 -> 1.971). The JSON and the log keep the values.
+json readable(const json& j, const std::string& key = "") {
+  if (j.is_number_float()) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.4g", j.get<double>());
+    return std::strtod(b, nullptr);
+  }
+  if (j.is_object()) {
+    json o = json::object();
+    for (auto it = j.begin(); it != j.end(); ++it) o[it.key()] = readable(it.value(), it.key());
+    return o;
+  }
+  if (j.is_array()) {
+    json a = json::array();
+    const bool pose = (key == "base" || key == "to" || key == "goal" || key == "back_to" || key == "from") && j.size() == 3 && j[2].is_number();
+    for (size_t i = 0; i < j.size(); ++i)
+      a.push_back(readable(pose && i == 2 ? json(std::remainder(j[i].get<double>(), 2 * M_PI)) : j[i]));
+    return a;
+  }
+  return j;
+}
+
 }  // namespace
 
 ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb, const home::Home& home) {
@@ -662,7 +685,8 @@ class Mission {
       if (type == "decision") decisions_.push_back(e); else detections_.push_back(e);
     }
     if (req_.progress) {
-      std::fprintf(stderr, "%s[%7.2f s] %-10s %s %s\n", tty_ ? "\r" : "", t_ - t_start_, phase_name_.c_str(), type.c_str(), detail.dump().c_str());
+      std::fprintf(stderr, "%s[%7.2f s] %-10s %s %s\n", tty_ ? "\r" : "", t_ - t_start_, phase_name_.c_str(), type.c_str(),
+                   readable(detail).dump().c_str());
     }
   }
   // The chore's first tool plan, asked for ahead (plan_request_t::prepare): the planner works on
@@ -974,6 +998,8 @@ class Mission {
   void phaseBegin(const std::string& n) {
     mergePeaks();
     phase_name_ = n;
+    phase_open_ = true;
+    progress_line_.clear();  // the last phase's ("driving 99 %") is not this one's
     drive_stop_pending_ = false;
     contact_peaks_.clear();
     phase_t0_ = t_;
@@ -988,6 +1014,8 @@ class Mission {
     d["status"] = ok ? "done" : "failed";
     d["duration_s"] = t_ - phase_t0_;
     event("phase", d);
+    phase_open_ = false;
+    progress_line_.clear();
     json entry = {{"name", phase_name_}, {"status", ok ? "done" : "failed"}, {"start_s", phase_t0_ - t_start_}, {"end_s", t_ - t_start_}};
     for (auto it = d.begin(); it != d.end(); ++it)  // the phase's end figures
       if (!entry.contains(it.key()) && it.key() != "duration_s") entry[it.key()] = it.value();
@@ -1091,6 +1119,7 @@ class Mission {
   bool tty_ = isatty(STDERR_FILENO);
   double next_progress_ = 0, next_progress_event_ = 0, t_start_ = 0, next_line_t_ = 0;
   std::string progress_line_;
+  bool phase_open_ = false;  // between phaseBegin and phaseEnd
 };
 
 void Mission::step() {
@@ -1173,7 +1202,7 @@ void Mission::step() {
     next_progress_event_ = t_ + 0.5;
     publishOnly("progress", {{"t", t_ - t_start_}, {"phase", phase_name_}, {"line", progress_line_}});
   }
-  if (req_.progress && t_ >= next_progress_) {
+  if (req_.progress && t_ >= next_progress_ && !progress_line_.empty()) {
     next_progress_ = t_ + (tty_ ? 0.25 : 5.0);
     std::fprintf(stderr, "%s[%7.2f s] %-10s %s%s", tty_ ? "\r" : "", t_ - t_start_, phase_name_.c_str(), progress_line_.c_str(),
                  tty_ ? "      " : "\n");
@@ -1569,7 +1598,7 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
 // follows the waypoints with the Cartesian reference; stops early on a local minimum or
 // conflict and reports where
 bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint>& wps, size_t start, size_t* stalled_at) {
-  if (start == 0) phaseBegin(name);
+  if (start == 0 && !(phase_open_ && phase_name_ == name)) phaseBegin(name);  // (execute begins its phase itself)
   monitoring_ = true;
   stalled_ = false;
   stall_since_ = -1;
@@ -2139,7 +2168,7 @@ void printMissionSummary(FILE* out, const json& r) {
                 p["start_s"].get<double>(), p["end_s"].get<double>(), contacts.c_str());
   }
   for (const auto& d : r["detections"])
-    std::fprintf(out, "    detection at %7.2f s: %s %s\n", d["t"].get<double>(), d["type"].get<std::string>().c_str(), d["detail"].dump().c_str());
+    std::fprintf(out, "    detection at %7.2f s: %s %s\n", d["t"].get<double>(), d["type"].get<std::string>().c_str(), readable(d["detail"]).dump().c_str());
   std::string limit;
   if (r.contains("force_limit") && r["force_limit"].is_number() && r.contains("force_limit_kept") && r["force_limit_kept"].is_boolean()) {
     char buf[80];
