@@ -149,6 +149,8 @@ TEST(Knowledge, InvalidEditsExitTwoAndChangeNothing) {
       {"set wipe_window.hierarchy cartesian_impedance,warp_drive", "unknown task"},
       {"set wipe_window.hierarchy cartesian_impedance,end_stops,end_stops", "duplicate priority"},
       {"set wipe_window.cartesian.stiffness.translational '100 Nm/rad'", "not a number"},
+      {"set wipe_window.cartesian.stiffness.translational 300", "one per axis; for the same on every axis give '300, 300, 300'"},
+      {"set wipe_window.path.sped 0.2", "did you mean path.speed?"},
       {"set wipe_window.path.speed 0.3 wipe_window.cartesian.damping_ratio 5", "damping_ratio"},
       {"set wipe_window.tool no_such_tool", "does not exist"},
       {"set sweep_floor.work_posture 0.6,0.3,1.1", "expects 10 values"},
@@ -214,7 +216,8 @@ TEST(Knowledge, ConcurrentEditorsAndReader) {
       while (std::chrono::steady_clock::now() < until) {
         const std::string k = std::to_string(n + 1);
         try {
-          kb.set({{chore + ".cartesian.stiffness.translational", k}, {chore + ".cartesian.stiffness.rotational", std::to_string((n + 1) / 10.0)}});
+          const std::string r = std::to_string((n + 1) / 10.0);
+          kb.set({{chore + ".cartesian.stiffness.translational", k + "," + k + "," + k}, {chore + ".cartesian.stiffness.rotational", r + "," + r + "," + r}});
           ++n;  // committed
           usleep(1000);  // an editor, not a tight loop: SQLite's lock is not fair to spinning writers
         } catch (const KbError& e) {
@@ -407,4 +410,24 @@ TEST(Knowledge, ResolvesAChoreIntoAValidControllerConfiguration) {
   EXPECT_EQ(kb.resolveFor("", "floor").chore, "sweep_floor");
   EXPECT_THROW(kb.resolveFor("broom", "mug"), KbError);
   EXPECT_THROW(kb.resolveFor("", "window_wiper"), KbError);  // a tool, not a target
+}
+
+// A value may carry another unit of the key's kind: "18 cm/s" for a speed in m/s is 0.18 (it was
+// "'18 c' is not a number in m/s": the key's own unit matched the end of "cm/s").
+TEST(Knowledge, ValuesInOtherUnitsAreConverted) {
+  const std::string dir = tmpDir("units"), db = dir + "/kb.sqlite";
+  for (const auto& [args, value] : std::vector<std::pair<std::string, std::string>>{
+           {"set wipe_window.path.speed '18 cm/s'", "0.18"},
+           {"set wipe_window.path.speed '150 mm/s'", "0.15"},
+           {"set broom.pickup_turn '90 deg'", "1.5707963267948966"},
+           {"set wipe_window.cartesian.stiffness.translational '1, 5, 10 N/cm'", "[100.0,500.0,1000.0]"},
+           {"set wipe_window.path.speed '0.2 m/s'", "0.2"}}) {
+    const CmdResult r = kbCmd(db, args);
+    ASSERT_EQ(r.code, 0) << args << ": " << r.err;
+    const std::string key = args.substr(4, args.find(' ', 4) - 4);
+    const CmdResult g = kbCmd(db, "get " + key + " --json -");
+    ASSERT_EQ(g.code, 0) << g.err;
+    EXPECT_NE(g.out.find("\"value\":" + value), std::string::npos) << args << " -> " << g.out;
+  }
+  EXPECT_EQ(kbCmd(db, "set wipe_window.path.speed '18 cm'").code, 2);  // a length is not a speed
 }

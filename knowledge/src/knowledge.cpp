@@ -1,3 +1,4 @@
+#include <algorithm>
 #include "chore/knowledge.hpp"
 
 #include <sqlite3.h>
@@ -51,11 +52,32 @@ const ParamSpec* findSpec(const std::string& kind, const std::string& key) {
   return nullptr;
 }
 
-std::string keysOf(const std::string& kind) {
-  std::string k;
+// For an unknown key of a kind: the nearest known ones by edit distance (a typo), else where
+// to find them all (the 48 keys of a chore on one line were no help).
+std::string keysOf(const std::string& kind, const std::string& key = "") {
+  auto distance = [](const std::string& a, const std::string& b) {
+    std::vector<size_t> d(b.size() + 1);
+    for (size_t j = 0; j <= b.size(); ++j) d[j] = j;
+    for (size_t i = 1; i <= a.size(); ++i) {
+      size_t diag = d[0];
+      d[0] = i;
+      for (size_t j = 1; j <= b.size(); ++j) {
+        const size_t up = d[j];
+        d[j] = std::min({d[j] + 1, d[j - 1] + 1, diag + (a[i - 1] != b[j - 1])});
+        diag = up;
+      }
+    }
+    return d[b.size()];
+  };
+  size_t n = 0, best = SIZE_MAX;
   for (const auto& s : schema())
-    if (s.kind == kind) k += (k.empty() ? "" : ", ") + s.key;
-  return k;
+    if (s.kind == kind) ++n, best = std::min(best, distance(key, s.key));
+  std::string near;
+  if (!key.empty() && best <= std::max<size_t>(2, key.size() / 4))
+    for (const auto& s : schema())
+      if (s.kind == kind && distance(key, s.key) == best) near += (near.empty() ? "" : ", ") + s.key;
+  const std::string all = "chore kb keys lists the " + std::to_string(n) + " keys of a " + kind;
+  return near.empty() ? all : "did you mean " + near + "? " + all;
 }
 
 bool validName(const std::string& n) { return std::regex_match(n, std::regex("[a-z][a-z0-9_]{0,63}")); }
@@ -94,7 +116,7 @@ std::vector<std::string> validateState(const State& st) {
     }
     if (e.cls.empty() || !validName(e.cls)) errs.push_back(who + "class must match [a-z][a-z0-9_]*");
     for (const auto& [k, v] : e.params)
-      if (!findSpec(e.kind, k)) errs.push_back(who + "unknown key '" + k + "' (keys of a " + e.kind + ": " + keysOf(e.kind) + ")");
+      if (!findSpec(e.kind, k)) errs.push_back(who + "unknown key '" + k + "' (" + keysOf(e.kind, k) + ")");
     for (const auto& sp : schema()) {
       if (sp.kind != e.kind) continue;
       const std::string key = name + "." + sp.key;
@@ -407,7 +429,7 @@ Entity newEntity(const std::string& name, const std::string& kind, const std::st
 
 void setText(Entity& e, const std::string& key, const std::string& text) {
   const ParamSpec* sp = findSpec(e.kind, key);
-  if (!sp) throw KbError(KbError::Input, "unknown key '" + e.name + "." + key + "' (keys of a " + e.kind + ": " + keysOf(e.kind) + ")");
+  if (!sp) throw KbError(KbError::Input, "unknown key '" + e.name + "." + key + "' (" + keysOf(e.kind, key) + ")");
   e.params[key] = parseValue(*sp, text);
 }
 
@@ -643,7 +665,7 @@ std::pair<Value, std::string> KnowledgeBase::getKey(const std::string& dotted) c
   const Entity e = get(dotted.substr(0, dot));
   const std::string k = dotted.substr(dot + 1);
   const ParamSpec* s = findSpec(e.kind, k);
-  if (!s) throw KbError(KbError::Input, "unknown key '" + dotted + "' (keys of a " + e.kind + ": " + keysOf(e.kind) + ")");
+  if (!s) throw KbError(KbError::Input, "unknown key '" + dotted + "' (" + keysOf(e.kind, k) + ")");
   return {e.at(k), s->unit};
 }
 

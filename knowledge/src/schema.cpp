@@ -1,4 +1,6 @@
 // What every knowledge-base key means: type, unit, documented default, rule.
+#include <cctype>
+#include <cstring>
 #include <cmath>
 #include <sstream>
 
@@ -268,13 +270,36 @@ const std::vector<ParamSpec>& schema() {
   return s;
 }
 
+namespace {
+// Other units a value may carry, per the key's unit, with the factor to the key's ("18 cm/s" for
+// a speed in m/s). Tried before the key's own, longest first: "cm/s" also ends in "m/s".
+struct AltUnit {
+  const char *unit, *alt;
+  double mul, div;  // value in the key's unit = value * mul / div (18 cm/s: 18 / 100, exactly 0.18)
+};
+constexpr AltUnit kAltUnits[] = {
+    {"m/s", "cm/s", 1, 100},    {"m/s", "mm/s", 1, 1000}, {"m/s^2", "cm/s^2", 1, 100}, {"m", "cm", 1, 100},    {"m", "mm", 1, 1000},
+    {"rad", "deg", M_PI, 180}, {"s", "ms", 1, 1000},     {"N/m", "N/cm", 100, 1},    {"N/m", "N/mm", 1000, 1}, {"kg", "g", 1, 1000},
+};
+bool endsWith(const std::string& s, const std::string& t) { return s.size() > t.size() && s.compare(s.size() - t.size(), t.size(), t) == 0; }
+}  // namespace
+
 Value parseValue(const ParamSpec& spec, const std::string& text0) {
   std::string text = trim(text0);
   const std::string where = spec.key + ": ";
-  // strip the unit if given
-  if (spec.unit != "-" && text.size() > spec.unit.size() &&
-      text.compare(text.size() - spec.unit.size(), spec.unit.size(), spec.unit) == 0)
-    text = trim(text.substr(0, text.size() - spec.unit.size()));
+  // strip the unit if given (another unit of the same kind is converted)
+  double mul = 1, div = 1;
+  bool alt = false;
+  for (const AltUnit& a : kAltUnits)
+    if (spec.unit == a.unit && endsWith(text, a.alt)) {
+      const std::string rest = trim(text.substr(0, text.size() - std::strlen(a.alt)));
+      // the number before it, not a longer unit's tail ("mm" of "18mm" is not "m")
+      if (!rest.empty() && (std::isdigit(static_cast<unsigned char>(rest.back())) || rest.back() == 'f' || rest.back() == ']')) {
+        text = rest, mul = a.mul, div = a.div, alt = true;
+        break;
+      }
+    }
+  if (!alt && spec.unit != "-" && endsWith(text, spec.unit)) text = trim(text.substr(0, text.size() - spec.unit.size()));
   if (!text.empty() && text.front() == '[' && text.back() == ']') text = text.substr(1, text.size() - 2);
   std::vector<std::string> items;
   {
@@ -298,11 +323,18 @@ Value parseValue(const ParamSpec& spec, const std::string& text0) {
   switch (spec.type) {
     case Value::Number:
       if (items.size() != 1) throw KbError(KbError::Input, where + "expects one value, got '" + text0 + "'");
-      return mkNum(number(items[0]));
+      return mkNum(number(items[0]) * mul / div);
     case Value::Vector: {
       std::vector<double> v;
-      for (const auto& i : items) v.push_back(number(i));
-      if (v.size() == 1 && spec.dim > 1) v.assign(spec.dim, v[0]);
+      for (const auto& i : items) v.push_back(number(i) * mul / div);
+      // one value for a per-axis key is refused, not copied to every axis (300 for the
+      // stiffness (100, 500, 1000) lost its per-axis design without a word)
+      if (v.size() == 1 && spec.dim > 1) {
+        std::string all;
+        for (int k = 0; k < spec.dim; ++k) all += (k ? ", " : "") + items[0];
+        throw KbError(KbError::Input, where + "expects " + std::to_string(spec.dim) + " values, one per axis; for the same on every axis give '" +
+                                          all + "'");
+      }
       if (static_cast<int>(v.size()) != spec.dim)
         throw KbError(KbError::Input, where + "expects " + std::to_string(spec.dim) + " values, got " + std::to_string(v.size()));
       return mkVec(v);
