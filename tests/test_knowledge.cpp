@@ -100,13 +100,13 @@ TEST(Knowledge, EditsPersistAcrossProcessesAndSqliteReadsTheFile) {
   const CmdResult s = sh("sqlite3 " + db + " \"SELECT value, unit FROM params WHERE entity='wipe_window' AND key='path.speed'\"");
   EXPECT_EQ(s.out, "0.2|m/s\n");
   EXPECT_EQ(sh("sqlite3 " + db + " 'PRAGMA journal_mode'").out, "wal\n");
-  // the audit trail names the key, old and new
+  // the audit trail names the key, old and new (newest first)
   c = kbCmd(db, "history wipe_window --json -");
   const json h = json::parse(c.out);
   ASSERT_GE(h.size(), 2u);
-  EXPECT_EQ(h.back()["key"], "wipe_window.path.speed");
-  EXPECT_EQ(h.back()["old"], "0.15");
-  EXPECT_EQ(h.back()["new"], "0.2");
+  EXPECT_EQ(h.front()["key"], "wipe_window.path.speed");
+  EXPECT_EQ(h.front()["old"], "0.15");
+  EXPECT_EQ(h.front()["new"], "0.2");
 }
 
 TEST(Knowledge, InvalidEditsExitTwoAndChangeNothing) {
@@ -327,7 +327,7 @@ TEST(Knowledge, UndoRestoresExactly) {
   ASSERT_EQ(kbCmd(db, "undo").code, 0);  // the stiffness
   EXPECT_EQ(dataDump(db), d0);
   // history marks them undone
-  const json h = json::parse(kbCmd(db, "history --json -").out);
+  const json h = json::parse(kbCmd(db, "history --all --json -").out);
   int undone = 0;
   for (const auto& r : h) undone += r["undone"].get<bool>();
   EXPECT_GT(undone, 3);
@@ -430,4 +430,30 @@ TEST(Knowledge, ValuesInOtherUnitsAreConverted) {
     EXPECT_NE(g.out.find("\"value\":" + value), std::string::npos) << args << " -> " << g.out;
   }
   EXPECT_EQ(kbCmd(db, "set wipe_window.path.speed '18 cm'").code, 2);  // a length is not a speed
+}
+
+// history: one key's edits (it printed nothing, exit 0), newest first, the last 20 unless
+// --limit or --all (the ~230 seeding rows came first); undo N reverts the last N edits (it was a
+// usage error).
+TEST(Knowledge, HistoryOfAKeyNewestFirstAndUndoN) {
+  const std::string dir = tmpDir("history"), db = dir + "/kb.sqlite";
+  for (const char* v : {"0.2", "0.25"}) ASSERT_EQ(kbCmd(db, std::string("set wipe_window.path.speed ") + v).code, 0);
+  ASSERT_EQ(kbCmd(db, "set wipe_window.path.overlap 0.3").code, 0);
+  const CmdResult h = kbCmd(db, "history wipe_window.path.speed --json -");
+  ASSERT_EQ(h.code, 0) << h.err;
+  const json rows = json::parse(h.out);
+  ASSERT_EQ(rows.size(), 3u) << h.out;  // seeded, 0.2, 0.25
+  EXPECT_EQ(rows[0]["new"], "0.25");
+  EXPECT_EQ(rows[1]["new"], "0.2");
+  for (const auto& r : rows) EXPECT_EQ(r["key"], "wipe_window.path.speed");
+  const json all = json::parse(kbCmd(db, "history --json -").out);
+  EXPECT_EQ(all.size(), 20u);
+  EXPECT_EQ(all[0]["key"], "wipe_window.path.overlap");
+  EXPECT_GT(json::parse(kbCmd(db, "history --all --json -").out).size(), 150u);  // the seeding's rows too
+  EXPECT_EQ(json::parse(kbCmd(db, "history --limit 2 --json -").out).size(), 2u);
+  EXPECT_EQ(kbCmd(db, "history wipe_window.nosuch").code, 2);
+  ASSERT_EQ(kbCmd(db, "undo 2").code, 0);
+  EXPECT_NE(kbCmd(db, "get wipe_window.path.speed").out.find("0.2 m/s"), std::string::npos);
+  EXPECT_NE(kbCmd(db, "get wipe_window.path.overlap").out.find("0.2"), std::string::npos);
+  EXPECT_EQ(kbCmd(db, "undo two").code, 2);
 }

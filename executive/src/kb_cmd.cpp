@@ -1,4 +1,5 @@
 // `chore kb`: list, show, get, set, add, remove, rename, export, import, validate, history, undo.
+#include <algorithm>
 #include <yaml-cpp/yaml.h>
 
 #include <charconv>
@@ -30,7 +31,9 @@ const char* kKbHelp =
     "  export [--format json|yaml] FILE  (- for stdout)\n"
     "  import FILE [--dry-run]           replaces the entities the file lists, validated whole\n"
     "  validate                         exit 0 when valid, 1 with the problems\n"
-    "  history [NAME] | undo\n"
+    "  keys                             every key: type, unit, range, default, meaning\n"
+    "  history [NAME|NAME.PARAM] [--limit N|--all]   the edits, newest first (the last 20)\n"
+    "  undo [N]                         reverts the last N edits (1), exactly\n"
     "\n"
     "The database is $CHORE_HOME/kb.sqlite, else ~/.local/share/chore/kb.sqlite, created and\n"
     "seeded (Table 7.1's clean_mug, wipe_window, sweep_floor and the home's objects) on first use.\n"
@@ -332,21 +335,58 @@ int cmdKb(int argc, char** argv) {
     out({{"valid", problems.empty()}, {"problems", problems}}, t);
     return problems.empty() ? 0 : 1;
   } else if (cmd == "history") {
-    if (args.size() > 1) throw UsageError("usage: chore kb history [NAME]");
+    // newest first, the last 20 unless --limit N or --all (the ~230 seeding rows came first)
+    const bool all = takeFlag("--all");
+    const std::string lim = takeOption("--limit");
+    long limit = all ? -1 : 20;
+    if (!lim.empty()) {
+      char* end = nullptr;
+      limit = std::strtol(lim.c_str(), &end, 10);
+      if (*end != '\0' || limit < 1 || limit > 1000000) throw UsageError("--limit: expects a count from 1 to 1000000");
+    }
+    noMoreOptions();
+    if (args.size() > 1) throw UsageError("usage: chore kb history [NAME|NAME.PARAM] [--limit N|--all]");
+    std::vector<AuditRow> rows = kb.history(args.empty() ? "" : args[0]);
+    if (rows.empty() && !args.empty()) {
+      // nothing recorded: say so, and refuse what names nothing
+      const std::string n = args[0];
+      const auto dot = n.find('.');
+      if (dot == std::string::npos) kb.get(n);
+      else kb.getKey(n);
+    }
+    const size_t total = rows.size();
+    std::reverse(rows.begin(), rows.end());
+    if (limit > 0 && rows.size() > static_cast<size_t>(limit)) rows.resize(static_cast<size_t>(limit));
     json j = json::array();
     std::string t;
-    for (const auto& r : kb.history(args.empty() ? "" : args[0])) {
+    if (total == 0) t = "no edits recorded\n";
+    for (const auto& r : rows) {
       j.push_back({{"id", r.id}, {"txn", r.txn}, {"time", r.time}, {"user", r.user}, {"key", r.key},
                    {"old", r.old_value}, {"new", r.new_value}, {"unit", r.unit}, {"undone", r.undone}});
       t += std::to_string(r.txn) + "  " + r.time + "  " + r.user + "  " + r.key + ": " +
            (r.old_value.empty() ? "(none)" : r.old_value) + " -> " + (r.new_value.empty() ? "(none)" : r.new_value) +
            (r.unit == "-" || r.unit.empty() ? "" : " " + r.unit) + (r.undone ? "  [undone]" : "") + "\n";
     }
+    if (rows.size() < total) t += "(the newest " + std::to_string(rows.size()) + " of " + std::to_string(total) + "; --all for every one)\n";
     out(j, t);
   } else if (cmd == "undo") {
-    expectArgs(0, "");
-    const std::string what = kb.undo();
-    out({{"undo", what}}, what + "\n");
+    // undo [N]: the last N edits, newest first
+    long n = 1;
+    if (args.size() == 1) {
+      char* end = nullptr;
+      n = std::strtol(args[0].c_str(), &end, 10);
+      if (*end != '\0' || n < 1 || n > 1000) throw UsageError("usage: chore kb undo [N]  (N: how many edits, 1 to 1000)");
+      args.clear();
+    }
+    expectArgs(0, "[N]");
+    json done = json::array();
+    std::string t;
+    for (long k = 0; k < n; ++k) {
+      const std::string what = kb.undo();
+      done.push_back(what);
+      t += what + "\n";
+    }
+    out({{"undo", n == 1 ? json(done[0]) : done}}, t);
   } else {
     throw UsageError("chore kb: unknown command '" + cmd + "' (see chore kb --help)");
   }

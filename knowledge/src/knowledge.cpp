@@ -742,9 +742,10 @@ std::vector<std::string> KnowledgeBase::validate() const { return validateState(
 
 std::vector<AuditRow> KnowledgeBase::history(const std::string& name) const {
   std::vector<AuditRow> out;
+  // an object's rows (NAME.*), or one key's (NAME.PARAM)
   Stmt q(impl_->db, name.empty() ? "SELECT id, txn, time, user, key, old_value, new_value, unit, undone FROM audit ORDER BY id"
                                  : "SELECT id, txn, time, user, key, old_value, new_value, unit, undone FROM audit "
-                                   "WHERE key LIKE ? ESCAPE '\\' ORDER BY id");
+                                   "WHERE key LIKE ? ESCAPE '\\' OR key = ? ORDER BY id");
   if (!name.empty()) {
     std::string pat;
     for (char c : name) {
@@ -752,6 +753,7 @@ std::vector<AuditRow> KnowledgeBase::history(const std::string& name) const {
       pat += c;
     }
     q.bind(1, pat + ".%");
+    q.bind(2, name);
   }
   while (q.step())
     out.push_back({q.integer(0), q.integer(1), q.text(2), q.text(3), q.text(4), q.isNull(5) ? "" : q.text(5),
