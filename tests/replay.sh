@@ -63,6 +63,7 @@ r = json.load(open("diff.json"))
 f = r["first_difference"]
 assert f["what"] == "replans", f
 assert "local_minimum" in f["note"], f
+assert r["inputs_differ"] == {"variant": ["", "blocked"]}, r["inputs_differ"]
 print(f"ok: chore diff normal vs blocked: first difference: {f['what']}: {f['note']}")
 PY
 "$CHORE" diff normal.lcm normal.lcm --json same.json >/dev/null 2>&1 || fail "diff of a log with itself"

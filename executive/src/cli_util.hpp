@@ -18,6 +18,10 @@ std::string needValue(int& i, int argc, char** argv);
 std::string jsonOutPath(int& i, int argc, char** argv);
 // "a, b, c" for people; `empty` when there is nothing to list.
 std::string joinList(const std::vector<std::string>& v, const std::string& empty = "");
+// A value for people: numbers to 4 significant digits (23.008000000000003 -> 23.01), a pose's
+// heading (keys base, to, goal, back_to, from: [x, y, theta]) wrapped to (-pi, pi]. What
+// progress lines and summaries print; the JSON and the logs keep the values.
+nlohmann::json readable(const nlohmann::json& j, const std::string& key = "");
 // "1,2.5,-3" as finite numbers; UsageError naming the flag for anything else.
 std::vector<double> parseNumberList(const std::string& flag, const std::string& text);
 

@@ -83,29 +83,6 @@ std::vector<std::string> split(const std::string& s, char sep) {
   return out;
 }
 
-// An event's fields for people: numbers to 4 significant digits (23.008000000000003 -> 23.01),
-// a pose's heading wrapped to (-pi, pi] (-4.3127 -> 1.971). The JSON and the log keep the values.
-json readable(const json& j, const std::string& key = "") {
-  if (j.is_number_float()) {
-    char b[32];
-    std::snprintf(b, sizeof b, "%.4g", j.get<double>());
-    return std::strtod(b, nullptr);
-  }
-  if (j.is_object()) {
-    json o = json::object();
-    for (auto it = j.begin(); it != j.end(); ++it) o[it.key()] = readable(it.value(), it.key());
-    return o;
-  }
-  if (j.is_array()) {
-    json a = json::array();
-    const bool pose = (key == "base" || key == "to" || key == "goal" || key == "back_to" || key == "from") && j.size() == 3 && j[2].is_number();
-    for (size_t i = 0; i < j.size(); ++i)
-      a.push_back(readable(pose && i == 2 ? json(std::remainder(j[i].get<double>(), 2 * M_PI)) : j[i]));
-    return a;
-  }
-  return j;
-}
-
 }  // namespace
 
 ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb, const home::Home& home) {

@@ -470,6 +470,11 @@ json diffLogs(const std::string& pa, const std::string& pb) {
     return d;
   };
   const json da = decisions(sa), db = decisions(sb);
+  // the inputs that differ, apart from the outcome's differences (the seed of two otherwise equal
+  // runs is what explains the rest)
+  json inputs = json::object();
+  for (const char* k : {"command", "seed", "variant", "home"})
+    if (sa.value(k, json()) != sb.value(k, json())) inputs[k] = {sa.value(k, json()), sb.value(k, json())};
   if (sa["replans"] != sb["replans"]) {
     const json& more = sa["replans"].get<int>() > sb["replans"].get<int>() ? sa : sb;
     std::string note;
@@ -542,11 +547,20 @@ json diffLogs(const std::string& pa, const std::string& pb) {
       const double g = std::abs(ya[i].get<double>() - yb[j].get<double>());
       if (g > gap) gap = g, at = ta[i].get<double>();
     }
-    if (gap > 1e-3) add(8, "storage function " + k, nullptr, nullptr, "largest gap " + std::to_string(gap) + " J at " + std::to_string(at) + " s");
+    if (gap > 1e-3) {
+      // each log's value where they lie furthest apart
+      double a_at = NAN, b_at = NAN;
+      for (size_t i = 0; i < ta.size(); ++i)
+        if (ta[i].get<double>() == at) a_at = ya[i].get<double>();
+      for (size_t i = 0; i < tb.size() && tb[i].get<double>() <= at; ++i) b_at = yb[i].get<double>();
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "J at %.2f s, where they lie furthest apart (%.3g J)", at, gap);
+      add(8, "storage function " + k, a_at, b_at, buf);
+    }
   }
   std::stable_sort(diffs.begin(), diffs.end(), [](const json& x, const json& y) { return x["rank"].get<int>() < y["rank"].get<int>(); });
   return {{"a", pa}, {"b", pb}, {"a_command", sa["command"]}, {"b_command", sb["command"]}, {"a_variant", sa["variant"]},
-          {"b_variant", sb["variant"]}, {"identical_outcome", diffs.empty()},
+          {"b_variant", sb["variant"]}, {"inputs_differ", inputs}, {"identical_outcome", diffs.empty()},
           {"first_difference", diffs.empty() ? json(nullptr) : diffs[0]}, {"differences", diffs}};
 }
 
@@ -663,10 +677,12 @@ int cmdDiff(int argc, char** argv) {
                r["a_variant"].get<std::string>().empty() ? "" : (", " + r["a_variant"].get<std::string>()).c_str(), b.c_str(),
                r["b_command"].get<std::string>().c_str(),
                r["b_variant"].get<std::string>().empty() ? "" : (", " + r["b_variant"].get<std::string>()).c_str());
+  for (const auto& [k, v] : r["inputs_differ"].items())
+    std::fprintf(out, "input %-10s A %s | B %s\n", k.c_str(), readable(v[0]).dump().c_str(), readable(v[1]).dump().c_str());
   if (r["differences"].empty()) std::fprintf(out, "no differences in outcome, decisions, detections, coverage, force or phases\n");
   int k = 0;
   for (const auto& d : r["differences"]) {
-    std::string av = d["a"].dump(), bv = d["b"].dump();
+    std::string av = readable(d["a"]).dump(), bv = readable(d["b"]).dump();
     if (av.size() > 120) av = av.substr(0, 120) + "...";
     if (bv.size() > 120) bv = bv.substr(0, 120) + "...";
     std::fprintf(out, "%2d. %-34s A %s | B %s%s%s\n", ++k, d["what"].get<std::string>().c_str(), av.c_str(), bv.c_str(),
