@@ -1,4 +1,3 @@
-#include "chore/wire.hpp"
 #include "chore/nodes.hpp"
 
 #include <cmath>
@@ -9,6 +8,7 @@
 #include "chore_msgs/plant_tool_t.hpp"
 #include "chore_msgs/contact_sensor_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
+#include "chore/wire.hpp"
 
 namespace chore {
 

@@ -1,4 +1,3 @@
-#include "chore/wire.hpp"
 #include "inspect.hpp"
 
 #include "home_world.hpp"
@@ -22,6 +21,7 @@
 #include "cli_util.hpp"
 #include "log_reader.hpp"
 #include "mission.hpp"
+#include "chore/wire.hpp"
 
 namespace chore::cli {
 

@@ -1,4 +1,3 @@
-#include "chore/wire.hpp"
 #include "mission.hpp"
 
 #include <fcntl.h>
@@ -48,6 +47,7 @@
 #include "plan_api.hpp"
 #include "planner_service.hpp"
 #include "sim.hpp"
+#include "chore/wire.hpp"
 
 namespace chore::cli {
 
@@ -781,8 +781,8 @@ class Mission {
     c.cartesian = keep;
     // the joint impedance pulls the torso and the tool arm toward the chore's working posture
     // (the planner's IK keeps to it too, so its checks see the arm where this holds it), reached
-    // from the carrying posture over 2 s; the other joints keep the carrying posture (while
-    // the hand turns to grasp the tool, before it holds it, the posture at the start)
+    // from the carrying posture over 2 s; the other joints keep the carrying posture (without a
+    // tool in hand, the chore's own posture targets)
     if (holding_) {
       VectorX q = q_carry_;
       const std::vector<double>& wp = rc_.params.at("work_posture").vec;
@@ -2250,7 +2250,7 @@ int benchMission(const std::string& json_path, const std::string& cpu_mode, cons
   std::vector<Bench> missions = {{"wipe the kitchen window", 5}, {"clean the mug", 5}, {"sweep the floor", 3}};
   if (!home_path.empty()) {
     const std::shared_ptr<const home::Home> h_held = loadHomeFile(home_path);
-  const home::Home& h = *h_held;
+    const home::Home& h = *h_held;
     missions.clear();
     for (const auto& [chore, cls, reps] : std::vector<std::tuple<const char*, const char*, int>>{
              {"wipe_window", "window", 5}, {"clean_mug", "mug", 5}, {"sweep_floor", "floor", 3}})
@@ -2472,7 +2472,7 @@ int cmdRun(int argc, char** argv) {
   }
   {  // a bad home (or its belief) is bad input before the robot moves
     const std::shared_ptr<const home::Home> h_held = loadHomeFile(req.home_path);
-  const home::Home& h = *h_held;
+    const home::Home& h = *h_held;
     checkVariant(h, req.variant);
     if (req.map_path.empty() && !h.belief.empty()) {
       try {

@@ -1,4 +1,3 @@
-#include "chore/wire.hpp"
 #include "planner_service.hpp"
 
 #include <sys/resource.h>
@@ -13,6 +12,7 @@
 #include "cli_util.hpp"
 #include "home_world.hpp"
 #include "plan_api.hpp"
+#include "chore/wire.hpp"
 
 namespace chore::cli {
 

@@ -1,4 +1,3 @@
-#include "chore/wire.hpp"
 #include "replay.hpp"
 
 #include <unistd.h>
@@ -25,6 +24,7 @@
 #include "log_reader.hpp"
 #include "mission.hpp"
 #include "planner_service.hpp"
+#include "chore/wire.hpp"
 
 namespace chore::cli {
 

@@ -1,4 +1,3 @@
-#include "chore/wire.hpp"
 #include "sim.hpp"
 #include "lcm_log.hpp"
 
@@ -18,6 +17,7 @@
 #include "chore_msgs/joint_command_t.hpp"
 #include "chore_msgs/plant_disturbance_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
+#include "chore/wire.hpp"
 
 namespace chore::cli {
 
