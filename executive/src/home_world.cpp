@@ -228,6 +228,16 @@ Vector3d standPose(const planner::CollisionChecker& checker, const Vector3d& p, 
   return best;
 }
 
+std::vector<Vector3d> posesAround(const Vector3d& c) {
+  std::vector<Vector3d> v;
+  for (double dist : {0.15, 0.3, 0.45, 0.6})
+    for (int k = 0; k < 8; ++k) {
+      const double ang = c.z() + M_PI + (k % 2 ? 1 : -1) * ((k + 1) / 2) * M_PI / 4;
+      v.emplace_back(c.x() + dist * std::cos(ang), c.y() + dist * std::sin(ang), c.z());
+    }
+  return v;
+}
+
 Vector3d pickupPose(const home::Home& h, const Model& model, const kb::Entity& tool, const planner::Map& map) {
   const home::Object& s = storageFor(h, tool.name);
   const Vector3d hang = s.tools.at(tool.name);

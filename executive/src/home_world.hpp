@@ -60,6 +60,11 @@ void buildHome(Plant& plant, const Model& model, const home::Home& h, const std:
 // dir when given, else the one of 16 around p that leaves the footprint the largest clearance.
 // Falls back to dist along the best direction (the planner then says why it cannot go there).
 Eigen::Vector3d standPose(const planner::CollisionChecker& checker, const Eigen::Vector3d& p, const Eigen::Vector2d* dir, double dist);
+// The poses around c with its heading, nearest first, behind it first: 0.15, 0.3, 0.45 and 0.6 m
+// away in eight directions (behind, then alternately to either side). Where a drive backs out
+// of a pose it cannot leave, and where the floor plan asks whether such a way out exists.
+std::vector<Eigen::Vector3d> posesAround(const Eigen::Vector3d& c);
+
 // Where the robot stands to take `tool` from its storage: the grasping hand, where the home
 // posture holds it, over the point where the tool hangs (or off it, the base shifted by as much as
 // the tool's grasp_tolerance leaves over the height between them, nearest first); the base facing the

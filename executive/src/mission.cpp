@@ -1402,18 +1402,15 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
   // when none does
   auto planAround = [&](const Vector3d& c, double* xy, Vector3d* at, const std::function<bool(const Vector3d&)>& ok = nullptr) {
     json found;
-    for (double dist : {0.15, 0.3, 0.45, 0.6}) {
-      for (int k = 0; k < 8 && found.is_null(); ++k) {
-        const double ang = c.z() + M_PI + (k % 2 ? 1 : -1) * ((k + 1) / 2) * M_PI / 4;
-        *at = Vector3d(c.x() + dist * std::cos(ang), c.y() + dist * std::sin(ang), c.z());
-        if (ok && !ok(*at)) continue;
-        xy[0] = at->x(), xy[1] = at->y();
-        std::string w;
-        found = plan(r, &w);
-        // searching a start (xy is the request's start): one the planner takes, short of a goal
-        // it does not, will do (the goal's own pose is then staged below)
-        if (found.is_null() && xy == &r.start[0] && w.find("goal is in collision") != std::string::npos) found = {{"start_only", true}};
-      }
+    for (const Vector3d& x : posesAround(c)) {
+      *at = x;
+      if (ok && !ok(*at)) continue;
+      xy[0] = at->x(), xy[1] = at->y();
+      std::string w;
+      found = plan(r, &w);
+      // searching a start (xy is the request's start): one the planner takes, short of a goal
+      // it does not, will do (the goal's own pose is then staged below)
+      if (found.is_null() && xy == &r.start[0] && w.find("goal is in collision") != std::string::npos) found = {{"start_only", true}};
       if (!found.is_null()) break;
     }
     if (found.is_null()) xy[0] = c.x(), xy[1] = c.y();

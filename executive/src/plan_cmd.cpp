@@ -396,15 +396,12 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
       // executive drives there (the first stroke of a home's floor began 0.45 m from two walls,
       // where neither was: "goal is in collision", and the mission failed before it began).
       if (driving.free(base)) return true;
-      for (double dist : {0.15, 0.3, 0.45, 0.6})
-        for (int k = 0; k < 8; ++k) {
-          const double ang = base.z() + M_PI + (k % 2 ? 1 : -1) * ((k + 1) / 2) * M_PI / 4;
-          const Eigen::Vector3d at(base.x() + dist * std::cos(ang), base.y() + dist * std::sin(ang), base.z());
-          if (!driving.free(at)) continue;
-          bool straight = true;
-          for (double u = 0.05; u < 1.0 && straight; u += 0.05) straight = platform.free(at + u * (base - at));
-          if (straight) return true;
-        }
+      for (const Eigen::Vector3d& at : posesAround(base)) {
+        if (!driving.free(at)) continue;
+        bool straight = true;
+        for (double u = 0.05; u < 1.0 && straight; u += 0.05) straight = platform.free(at + u * (base - at));
+        if (straight) return true;
+      }
       return false;
     });
     // the pattern's own base plans (round furniture between strokes) drew seeds from OMPL's

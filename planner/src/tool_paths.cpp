@@ -632,10 +632,7 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
                 first = false;
               }
               tp.poses.push_back(tpz);
-              if (a == 0)
-                r.mark(head.x(), head.y(), l / 2, w / 2, lane);
-              else
-                r.mark(head.x(), head.y(), w / 2, l / 2, lane);
+              markPose(tpz, lane);  // (its x axis runs along the pass: the head's length across it)
             }
             endStroke();
             ++lane;
