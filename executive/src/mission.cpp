@@ -48,6 +48,8 @@
 #include "planner_service.hpp"
 #include "sim.hpp"
 #include "chore/wire.hpp"
+#include "chore/monitor.hpp"
+#include "chore/policy.hpp"
 
 namespace chore::cli {
 
@@ -314,6 +316,16 @@ class Mission {
     watchdog_ = P("monitor.watchdog");
     force_limit_ = rc_.params.at("cartesian.force_limit.upper").vec[0];
     if (rc_.target_class == "floor") force_limit_ = -rc_.params.at("cartesian.force_limit.lower").vec[2];
+    exec::MonitorParams mp;
+    mp.position_tolerance = tol_, mp.stall_time = stall_T_, mp.conflict_ratio = conflict_ratio_, mp.force_saturation_time = force_sat_T_;
+    mp.contact_loss_time = contact_loss_T_, mp.contact_force_min = contact_min_, mp.force_limit = force_limit_;
+    mp.self_collision_min = self_min_, mp.watchdog = watchdog_, mp.drive_force_max = drive_force_max_, mp.drive_posture_stop = drive_posture_stop_;
+    for (const auto& v : model_.volumes) robot_info_.volumes.push_back(v.name);
+    robot_info_.coords.assign(model_.coord_name.begin(), model_.coord_name.end());
+    robot_info_.lower.assign(model_.lower.data(), model_.lower.data() + model_.nq);
+    robot_info_.upper.assign(model_.upper.data(), model_.upper.data() + model_.nq);
+    robot_info_.first_joint = model_.n_base;
+    mon_ = std::make_unique<exec::Monitor>(mp, robot_info_);
     if (req.replay && !req.lcm) throw std::logic_error("a replay needs its LCM");
     if (!req.lcm) {
       plant_ = std::make_unique<Plant>(model_, missionPlantParams(parseIntegrator(req.integrator)));
@@ -392,68 +404,68 @@ class Mission {
   void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) { logMessage(log_.get(), now_us_, rb, ch); }
   void onStatus(const lcm::ReceiveBuffer* rb, const std::string&) {
     if (!wire::decode(status_, rb->data, rb->data_size)) return;
-    last_status_t_ = status_.utime * 1e-6;
-    last_heard_t_ = std::max(last_heard_t_, last_status_t_);
-    have_status_ = true;
-    if (std::isfinite(status_.d_min_self)) d_min_self_ = std::min(d_min_self_, status_.d_min_self);
-    // the self-collision avoidance lost: two of the robot's volumes overlap (or come nearer than
-    // the knowledge base allows); nothing the executive can replan makes that safe to go on with
-    if (!self_collided_ && std::isfinite(status_.d_min_self) && status_.d_min_self < self_min_) {
-      self_collided_ = true;
-      // the pair, by the volumes' names (floor: the floor volume)
-      const int nv = static_cast<int>(model_.volumes.size()), pb = status_.self_pair[1];
-      auto vol = [&](int i) {
-        if (i >= 0 && i < nv) return json(model_.volumes[i].name);
-        return i == -1 && pb >= 0 && pb < nv ? json("floor") : json(nullptr);
-      };
-      event("self_collision", {{"d_min_m", status_.d_min_self}, {"limit_m", self_min_}, {"volumes", {vol(status_.self_pair[0]), vol(status_.self_pair[1])}}});
-    }
-    watchDrivePosture();
-    monitor();
+    findings_.clear();
+    mon_->status(status_, state_.q, t_, expectation(), findings_);
+    handle(findings_);
+    if (!monitoring_) return;
+    // the surface's coverage, where the wrist sensor measures contact
+    const double t = status_.utime * 1e-6;
+    if (coverage_on_ && mon_->lastForce() >= contact_min_)
+      cov_.stamp(cov_.done, Vector3d(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]));
+    // the progress line at 4 Hz (the coverage fraction walks the raster)
+    if (t < next_line_t_) return;
+    next_line_t_ = t + 0.25;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "err %5.1f cm  F %5.1f N  S1 %7.3f J  coverage %5.1f %%", 100 * mon_->lastError(), mon_->lastForce(),
+                  mon_->lastS(), coverage_on_ ? 100 * cov_.fraction() : 0.0);
+    progress_line_ = buf;
   }
-  // While driving, the upper body holds its posture; a joint held at its end stop (the torso
-  // folded over by an arm dragging along furniture) is reported once a phase: the approach that
-  // follows would start from there (the driving footprint holds the arms, so it should not happen).
-  void watchDrivePosture() {
-    const bool driving = phase_name_ == "fetch_tool" || phase_name_ == "drive" || phase_name_ == "stow_tool";
-    if (!driving || posture_reported_phase_ == phase_t0_ || static_cast<int>(state_.q.size()) != model_.nq) {
-      if (!driving) at_stop_since_ = -1;
-      return;
-    }
-    const int at = jointAtStop();
-    if (at < 0) {
-      at_stop_since_ = -1;
-      return;
-    }
-    if (at_stop_since_ < 0) at_stop_since_ = t_;
-    // a joint forced to its end stop while an object the map does not hold presses the body:
-    // the drive drags the arm along it (the carrying posture holds otherwise), the protective
-    // stop takes over before the arm is wedged (a contact of this drive: one the back-off of
-    // the drive before left behind does not count)
-    if (drive_posture_stop_ > 0 && t_ - at_stop_since_ >= drive_posture_stop_ && t_ - unmapped_t_ < 1.0 && unmapped_t_ >= phase_t0_ &&
-        !drive_stop_pending_ && !drive_stopping_) {
-      drive_stop_pending_ = true;
-      drive_stop_cause_ = "drive_posture_forced";
-      drive_stop_detail_ = unmapped_detail_;
-      drive_stop_detail_["joint"] = model_.coord_name[at];
-      drive_stop_detail_["q_rad"] = state_.q[at];
-      drive_stop_detail_["at_stop_for_s"] = t_ - at_stop_since_;
-      event("drive_posture_forced", drive_stop_detail_);
-    }
-    if (t_ - at_stop_since_ < 1.0) return;
-    posture_reported_phase_ = phase_t0_;
-    const bool up = state_.q[at] > model_.upper[at] - 0.02;
-    event("posture_lost", {{"joint", model_.coord_name[at]}, {"q_rad", state_.q[at]}, {"limit_rad", up ? model_.upper[at] : model_.lower[at]},
-                           {"for_s", t_ - at_stop_since_}});
+  // what the step in progress expects, for the monitor
+  exec::Expectation expectation() const {
+    exec::Expectation e;
+    e.phase = phase_name_;
+    e.phase_t0 = phase_t0_;
+    e.driving = phase_name_ == "fetch_tool" || phase_name_ == "drive" || phase_name_ == "stow_tool";
+    e.cartesian = monitoring_;
+    e.in_contact = in_contact_expected_;
+    e.stroke = stroke_;
+    e.drive_stop_armed = !drive_stop_pending_ && !drive_stopping_;
+    e.task = chore_;
+    e.normal = surface_n_;
+    // a cup: the force its inner wall exerts on the tool points toward its axis
+    if (rc_.target_class == "mug") e.toward_axis = true, e.axis_point = v3(target_.at("position"));
+    return e;
   }
-  double at_stop_since_ = -1, posture_reported_phase_ = -1;
-  // an upper-body joint within 0.02 rad of its end stop, -1: none
-  int jointAtStop() const {
-    if (static_cast<int>(state_.q.size()) != model_.nq) return -1;
-    for (int k = model_.n_base; k < model_.nq; ++k)
-      if (state_.q[k] > model_.upper[k] - 0.02 || state_.q[k] < model_.lower[k] + 0.02) return k;
-    return -1;
+  // the monitor's findings, published in their order, with what each sets going
+  void handle(const std::vector<exec::Finding>& fs) {
+    using exec::Detection;
+    for (const exec::Finding& f : fs) {
+      switch (f.type) {
+        case Detection::DriveForceLimit:
+        case Detection::DrivePostureForced:
+          // the drive reacts (protectiveStop)
+          drive_stop_pending_ = true;
+          drive_stop_cause_ = exec::name(f.type);
+          drive_stop_detail_ = f.detail;
+          break;
+        case Detection::ContactLost:
+          press_pending_ = true;  // the Cartesian phase reacts (pressHarder)
+          break;
+        case Detection::PlantSilent:
+          plant_silent_ = true;
+          break;
+        case Detection::ObstacleSensed:
+          // the learned world takes it where it is new; reported only then
+          if (sensed_.size() >= 30 || !addObstacleBox(sensed_, {&learned_, &sensed_}, f.at, "sensed_")) continue;
+          break;
+        default:
+          break;
+      }
+      event(exec::name(f.type), f.detail);
+    }
   }
+  std::vector<exec::Finding> findings_;
+  int jointAtStop() const { return exec::jointAtStop(robot_info_, state_.q); }
   void onState(const lcm::ReceiveBuffer* rb, const std::string&) {
     // decoded into a kept message (its arrays keep their storage), taken only when whole
     chore_msgs::robot_state_t& m = state_in_;
@@ -468,15 +480,7 @@ class Mission {
   void onJointCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
     // the stamp is the utime of the state the controller answered
     if (!wire::decode(cmd_, rb->data, rb->data_size)) return;
-    const int64_t utime = cmd_.utime;
-    last_heard_t_ = std::max(last_heard_t_, utime * 1e-6);
-  }
-  // the robot's volumes that touched something the map does not explain in the last second
-  json touching(double t) const {
-    json a = json::array();
-    for (const auto& [v, tv] : contact_volumes_)
-      if (tv > t - 1.0) a.push_back(v);
-    return a;
+    mon_->heard(cmd_.utime * 1e-6);
   }
   // the robot's configuration as the plant last reported it
   VectorX qMeas() const {
@@ -518,76 +522,14 @@ class Mission {
     ++published_, lcm_.publish(kEventChannel, &m);
     sent();
   }
-  // A volume pressed with more than 10 N, reported once per volume and phase (drive_contact
-  // while driving, work_contact else) with the point and whether the map explains it, and its
-  // peak kept for the phase
-  void reportContact(const std::string& volume, const Vector3d& f, const Vector3d& p, const Vector3d& obj, bool driving) {
-    double& peak = contact_peaks_[volume];
-    peak = std::max(peak, f.norm());
-    double& reported = contact_reported_[volume];
-    if (reported != phase_t0_ + 1.0) {
-      reported = phase_t0_ + 1.0;  // (+1: a phase starting at t = 0 differs from "never")
-      event(driving ? "drive_contact" : "work_contact",
-            {{"volume", volume}, {"force_N", f.norm()}, {"at", {p.x(), p.y(), p.z()}},
-             {"mapped", currentMap().columnOccupied(obj.x(), obj.y(), obj.z() - 0.05, obj.z() + 0.05)}});
-    }
-  }
   // contacts of the arm and body (not the tool tip) that the map does not explain
   void onContacts(const lcm::ReceiveBuffer* rb, const std::string&) {
     chore_msgs::contact_sensor_t c;
     if (!wire::decode(c, rb->data, rb->data_size)) return;
-    const bool driving = phase_name_ == "fetch_tool" || phase_name_ == "drive" || phase_name_ == "stow_tool";
-    for (int k = 0; k < c.n; ++k) {
-      const Vector3d p(c.point[k][0], c.point[k][1], c.point[k][2]);
-      const Vector3d f(c.force[k][0], c.force[k][1], c.force[k][2]);
-      if (p.z() < 0.02 || f.norm() < 1e-6) continue;  // the floor
-      // the object lies behind the contact point, against the force it exerts on the robot
-      const Vector3d obj = p - 0.1 * f.normalized();
-      // the tool touches what it works on; while driving it, too, should touch nothing (the
-      // stow drive's first step swings the broom from its last stroke to the carrying posture)
-      if (c.volume[k].rfind("tool_", 0) == 0) {
-        if (driving && f.norm() > 10.0) reportContact(c.volume[k], f, p, obj, true);
-        continue;
-      }
-      recent_contacts_.push_back({c.utime * 1e-6, obj});
-      contact_volumes_[c.volume[k]] = c.utime * 1e-6;
-      // explained by the map: its surface lies between the contact point and 10 cm behind it
-      bool mapped = false;
-      for (double back : {0.0, 0.05, 0.1}) {
-        const Vector3d x = p - back * f.normalized();
-        mapped |= currentMap().columnOccupied(x.x(), x.y(), x.z() - 0.05, x.z() + 0.05);
-      }
-      // pressed by an object the planner did not know of, harder than the limit: the drive stops
-      // (a mapped one is the footprint's or the posture's fault: replanning in the same map would
-      // meet it again; it is reported below)
-      if (driving && drive_force_max_ > 0 && !mapped && !drive_stop_pending_ && !drive_stopping_ && f.norm() > drive_force_max_) {
-        drive_stop_pending_ = true;
-        drive_stop_cause_ = "drive_force_limit";
-        drive_stop_detail_ = {{"volume", c.volume[k]}, {"force_N", f.norm()}, {"limit_N", drive_force_max_}, {"at", {p.x(), p.y(), p.z()}}};
-        event("drive_force_limit", drive_stop_detail_);
-      }
-      // the latest unknown object pressing the body, for the posture's protective stop
-      if (driving && !mapped && f.norm() > 10.0) {
-        if (drive_unmapped_.size() < 30) {
-          bool dup = false;
-          for (const auto& o : drive_unmapped_) dup |= (o - obj).cwiseAbs().maxCoeff() < 0.1;
-          if (!dup) drive_unmapped_.push_back(obj);
-        }
-        unmapped_t_ = c.utime * 1e-6;
-        unmapped_detail_ = {{"volume", c.volume[k]}, {"force_N", f.norm()}, {"at", {p.x(), p.y(), p.z()}}};
-      }
-      // the robot's body should touch nothing, only its tool: while driving the footprint holds
-      // the carrying posture, while working the plan checks the arms at their IK postures (the
-      // drive goes on, unless the protective stop above is on and the object unknown)
-      if (f.norm() > 10.0) reportContact(c.volume[k], f, p, obj, driving);
-      // sensed at once: the controller's environment collision avoidance keeps the body off it
-      // (while working; a contact at a mapped object is explained)
-      if (monitoring_ && sensed_.size() < 30 && !mapped) {
-        if (addObstacleBox(sensed_, {&learned_, &sensed_}, obj, "sensed_"))
-          event("obstacle_sensed", {{"volume", c.volume[k]}, {"at", {obj.x(), obj.y(), obj.z()}}});
-      }
-    }
-    while (!recent_contacts_.empty() && recent_contacts_.front().first < c.utime * 1e-6 - 1.0) recent_contacts_.pop_front();
+    findings_.clear();
+    mon_->contacts(c, expectation(), [this](const Vector3d& x) { return currentMap().columnOccupied(x.x(), x.y(), x.z() - 0.05, x.z() + 0.05); },
+                   findings_);
+    handle(findings_);
   }
   // a 0.2 m box round an object's point p, named prefix + its index, into `into`, unless a box of
   // those in `near` lies within 0.1 m of it (one box an object's patch)
@@ -614,7 +556,7 @@ class Mission {
       if (!dup) learned_.push_back(b), learned_.back().name = "learned_" + std::to_string(learned_.size() - 1), ++added;
     }
     sensed_.clear();
-    for (const auto& [t, p] : recent_contacts_) {
+    for (const auto& [t, p] : mon_->recentContacts()) {
       if (current.columnOccupied(p.x(), p.y(), p.z() - 0.05, p.z() + 0.05)) continue;  // a known object
       added += addObstacleBox(learned_, {&learned_}, p, "learned_");
     }
@@ -624,9 +566,9 @@ class Mission {
   // the unmapped objects a drive met (drive_unmapped_) as boxes for the base planner's map
   int learnDriveContacts() {
     int added = 0;
-    if (!remember_drive_contacts_) drive_unmapped_.clear();
-    for (const Vector3d& p : drive_unmapped_) added += addObstacleBox(drive_learned_, {&learned_, &drive_learned_}, p, "met_");
-    drive_unmapped_.clear();
+    std::vector<Vector3d> met = mon_->takeDriveUnmapped();
+    if (!remember_drive_contacts_) met.clear();
+    for (const Vector3d& p : met) added += addObstacleBox(drive_learned_, {&learned_, &drive_learned_}, p, "met_");
     return added;
   }
   // the planner's map as the executive knows it (the scene, or the user's, plus what it learned)
@@ -840,13 +782,17 @@ class Mission {
     press_pending_ = false;
     if (press_axis_ < 0) return;
     const double k = rc_.params.at("cartesian.stiffness.translational").vec[press_axis_];
-    if (press_scale_ >= press_scale_max_) {
-      const double gap = surfaceGap();
-      const bool held_off = stroke_ && contact_lost_flag_ && gap > tol_;
-      event("decision", {{"action", held_off ? "stop the path: the tool is held off the surface" : "keep the stiffness"},
+    const double gap = surfaceGap();
+    exec::Situation sit{exec::Detection::ContactLost, stepOf(phase_name_)};
+    sit.at_bound = press_scale_ >= press_scale_max_;
+    sit.off_surface = stroke_ && mon_->contactLost() && gap > tol_;
+    const exec::Reaction r = exec::react(sit);
+    if (r != exec::Reaction::RaiseStiffness) {
+      const bool stop = r == exec::Reaction::StopPath;
+      event("decision", {{"action", stop ? "stop the path: the tool is held off the surface" : "keep the stiffness"},
                          {"cause", "contact_lost"}, {"reason", "at its bound"}, {"stiffness_N_per_m", k * press_scale_},
                          {"bound_factor", press_scale_max_}, {"off_surface_m", std::isfinite(gap) ? json(gap) : json(nullptr)}});
-      if (held_off && !stalled_) stalled_ = true, stall_cause_ = "contact_lost";
+      if (stop && !mon_->stalled()) mon_->stall("contact_lost");
       return;
     }
     const double from = press_scale_;
@@ -854,7 +800,7 @@ class Mission {
     event("decision", {{"action", "raise the stiffness along the force-limited axis"}, {"cause", "contact_lost"},
                        {"axis", std::string(1, "xyz"[press_axis_])}, {"from_N_per_m", k * from}, {"to_N_per_m", k * press_scale_},
                        {"bound_factor", press_scale_max_}});
-    no_contact_since_ = -1, contact_lost_flag_ = false;  // re-armed: the raise gets its own time
+    mon_->rearmContactLoss();  // the raise gets its own time
   }
   // the TCP's distance in front of a plane target (window, floor) along its normal [m]; NaN for a mug
   double surfaceGap() const {
@@ -907,17 +853,23 @@ class Mission {
     return true;
   }
 
-  // the surface's normal where the tool is (the force the surface exerts on the tool points
-  // along it): the target's, or for a mug the inner wall's, toward its axis
-  Vector3d contactNormal(const Vector3d& p) const {
-    if (rc_.target_class != "mug") return surface_n_;
-    const Vector3d d = v3(target_.at("position")) - p;
-    const Vector3d h(d.x(), d.y(), 0);
-    return h.norm() > 1e-6 ? Vector3d(h.normalized()) : surface_n_;
+  // the step a phase runs (the policy's)
+  static exec::Step stepOf(const std::string& phase) {
+    using exec::Step;
+    if (phase == "fetch_tool") return Step::Fetch;
+    if (phase == "stow_tool") return Step::Stow;
+    if (phase == "approach") return Step::Approach;
+    if (phase == "execute") return Step::Execute;
+    if (phase == "rewipe") return Step::Rewipe;
+    if (phase == "retreat") return Step::Retreat;
+    return Step::Drive;
   }
-
-  // ---- monitoring: typed detections from the controller's status
-  void monitor();
+  // the detection a stopped path names (monitor stallCause)
+  static exec::Detection stallDetection(const std::string& cause) {
+    if (cause == "conflict") return exec::Detection::Conflict;
+    if (cause == "contact_lost") return exec::Detection::ContactLost;
+    return exec::Detection::LocalMinimum;
+  }
 
   // ---- phases
   bool drivePhase(const std::string& name, const Vector3d& goal, int attempt = 0);
@@ -967,9 +919,9 @@ class Mission {
   // contacts after a drive's end but still in its phase (the hand turning the broom at the tool
   // corner, the tool set down after the stow drive) go into that phase's peaks in the summary
   void mergePeaks() {
-    if (contact_peaks_.empty() || phases_.empty() || phases_.back()["name"] != phase_name_) return;
+    if (mon_->peaks().empty() || phases_.empty() || phases_.back()["name"] != phase_name_) return;
     json& pk = phases_.back()["contact_peaks_N"];
-    for (const auto& [v, f] : contact_peaks_)
+    for (const auto& [v, f] : mon_->peaks())
       if (!pk.contains(v) || pk[v].get<double>() < f) pk[v] = f;
   }
   void phaseBegin(const std::string& n) {
@@ -978,7 +930,7 @@ class Mission {
     phase_open_ = true;
     progress_line_.clear();  // the last phase's ("driving 99 %") is not this one's
     drive_stop_pending_ = false;
-    contact_peaks_.clear();
+    mon_->phaseBegin();
     phase_t0_ = t_;
     event("phase", {{"name", n}, {"status", "start"}});
   }
@@ -986,7 +938,7 @@ class Mission {
     json d = detail;
     // the phase's body contacts (the drive_contact and work_contact events name each volume
     // once, at its first 10 N)
-    if (!contact_peaks_.empty()) d["contact_peaks_N"] = contact_peaks_;
+    if (!mon_->peaks().empty()) d["contact_peaks_N"] = mon_->peaks();
     d["name"] = phase_name_;
     d["status"] = ok ? "done" : "failed";
     d["duration_s"] = t_ - phase_t0_;
@@ -1030,13 +982,12 @@ class Mission {
   bool snagged_ = false;
   Vector3d seg_dir_ = Vector3d::Zero();  // the streamed reference's direction on the current segment
   double press_scale_ = 1, press_scale_max_ = 4, self_min_ = 0;
-  bool self_collided_ = false;
   int press_axis_ = -1;
   chore_msgs::controller_status_t status_;
   chore_msgs::robot_state_t state_, state_in_;
   chore_msgs::joint_command_t cmd_;
-  bool have_status_ = false;
-  double last_status_t_ = 0, last_heard_t_ = 0, d_min_self_ = INFINITY;  // last status; last status or joint command
+  exec::RobotInfo robot_info_;
+  std::unique_ptr<exec::Monitor> mon_;  // typed detections from the status, contact and state streams
   chore_msgs::plan_response_t plan_resp_;
   bool have_plan_ = false;
   int64_t pending_id_ = -1, request_id_ = 0;
@@ -1044,21 +995,14 @@ class Mission {
   ControllerConfig last_config_;
   bool holding_ = false;
   std::vector<planner::SceneBox> obstacles_;  // the map near the base, for environment collision
-  std::deque<std::pair<double, Vector3d>> recent_contacts_;
-  std::vector<Vector3d> drive_unmapped_;  // objects the map does not hold that pressed the body on this drive
   std::vector<planner::SceneBox> drive_learned_;  // and those of the drives before, for the base planner
   bool remember_drive_contacts_ = true;  // monitor.remember_drive_contacts
-  std::map<std::string, double> contact_volumes_;  // robot volume -> last time it touched something unmapped
-  std::map<std::string, double> contact_reported_;  // robot volume -> 1 + start of the phase it was reported in
-  std::map<std::string, double> contact_peaks_;  // robot volume -> its largest contact force above 10 N in this phase
   // protective stop of a drive: a body volume pressed by an object the map does not hold with
   // more than monitor.drive_force_max; set in onContacts, handled by the drive
   bool drive_stop_pending_ = false, drive_stopping_ = false, drive_moving_ = false;
   double drive_force_max_ = 0;  // 0: off
   double drive_posture_stop_ = 0;  // [s] 0: off
   std::string drive_stop_cause_ = "drive_force_limit";
-  double unmapped_t_ = -INFINITY;  // the latest unknown object pressing the body while driving
-  json unmapped_detail_;
   json drive_stop_detail_;
   std::vector<planner::SceneBox> learned_;
   std::vector<planner::SceneBox> sensed_;  // touched since the last replan, not yet in the map
@@ -1069,19 +1013,11 @@ class Mission {
   double tol_, stall_T_, conflict_ratio_, force_sat_T_, contact_loss_T_, contact_min_, watchdog_, force_limit_;
   int max_retries_;
   bool monitoring_ = false, in_contact_expected_ = false, stroke_ = false;
-  double last_fn_ = 0;    // the last status's normal contact force [N]
-  double last_err_ = 0;   // the last status's tracking error of the tool (tangential on a surface) [m]
   double hold_err_ = 0;   // monitor.hold_error
   int holds_ = 0;         // streamed waypoints the path waited at
   double hold_time_ = 0;  // and the time it waited [s]
-  double stall_since_ = -1, conflict_since_ = -1, no_contact_since_ = -1, over_force_since_ = -1;
-  double S_at_stall_start_ = 0, stall_S_min_ = INFINITY;
-  std::string stall_cause_;  // the detection that stopped the last Cartesian phase
-  bool stalled_ = false, silent_ = false, contact_lost_flag_ = false;
   bool panel_switch_ = false;  // cartesianPhase stopped at the next panel of a window in panels
   int cur_panel_ = 0;          // the panel the base stands at
-  double max_force_ = 0, max_force_t_ = 0;
-  std::string max_force_phase_;
   Coverage cov_;
   bool coverage_on_ = false;
   Vector3d surface_n_ = Vector3d::UnitZ();
@@ -1165,16 +1101,14 @@ void Mission::step() {
     ++steps_;
     t_ = steps_ * plant_->params().dt;
   } else if (!waitForState()) {
-    if (!plant_silent_) {
-      plant_silent_ = true;
-      event("plant_silent", {{"since_s", t_ - t_start_}, {"wall_timeout_s", 5}});
-    }
+    findings_.clear();
+    mon_->noState(t_ - t_start_, 5, findings_);
+    handle(findings_);
   }
   // the watchdog: nothing from the controller (1 kHz commands, status) for its time
-  if (have_status_ && t_ - last_heard_t_ >= watchdog_ - 1e-9 && !silent_) {
-    silent_ = true;
-    event("controller_silent", {{"since_s", last_heard_t_ - t_start_}, {"last_status_s", last_status_t_ - t_start_}, {"watchdog_s", watchdog_}});
-  }
+  findings_.clear();
+  mon_->clock(t_, t_start_, findings_);
+  handle(findings_);
   if (!plant_ && !req_.replay && t_ >= next_progress_event_) {  // for chore send
     next_progress_event_ = t_ + 0.5;
     publishOnly("progress", {{"t", t_ - t_start_}, {"phase", phase_name_}, {"line", progress_line_}});
@@ -1184,93 +1118,6 @@ void Mission::step() {
     std::fprintf(stderr, "%s[%7.2f s] %-10s %s%s", tty_ ? "\r" : "", t_ - t_start_, phase_name_.c_str(), progress_line_.c_str(),
                  tty_ ? "      " : "\n");
   }
-}
-
-void Mission::monitor() {
-  if (!monitoring_) return;
-  const chore_msgs::controller_status_t& s = status_;
-  const double t = s.utime * 1e-6;
-  // tangential error (the reference sits behind the surface on purpose) and contact force
-  Vector3d e(s.tcp_pose[0][0] - s.tcp_ref[0][0], s.tcp_pose[0][1] - s.tcp_ref[0][1], s.tcp_pose[0][2] - s.tcp_ref[0][2]);
-  const Vector3d n_here = contactNormal(Vector3d(s.tcp_pose[0][0], s.tcp_pose[0][1], s.tcp_pose[0][2]));
-  if (in_contact_expected_) e -= e.dot(n_here) * n_here;
-  const double err = e.norm();
-  // the normal contact force: the wrist sensor's force (TCP frame) along the surface normal
-  const Eigen::Quaterniond q_tcp(s.tcp_pose[0][3], s.tcp_pose[0][4], s.tcp_pose[0][5], s.tcp_pose[0][6]);
-  const Vector3d f_w = q_tcp.normalized() * Vector3d(s.wrench_estimate[0][0], s.wrench_estimate[0][1], s.wrench_estimate[0][2]);
-  const double fn = f_w.dot(n_here);
-  last_fn_ = fn;
-  last_err_ = err;
-  if (fn > max_force_) max_force_ = fn, max_force_t_ = t - t_start_, max_force_phase_ = phase_name_;
-  // the Cartesian task's level
-  int lvl = 0;
-  for (int k = 0; k < s.n_tasks; ++k)
-    if (s.task_name[k].rfind(chore_, 0) == 0) lvl = s.task_level[k];
-  const double S = lvl > 0 && lvl <= s.n_levels ? s.S[lvl - 1] : s.V;
-  // local minimum: error above tolerance, S of the task's level not falling, no motion
-  if (err > tol_ && s.E_kin < 0.05) {
-    if (stall_since_ < 0) stall_since_ = t, S_at_stall_start_ = S;
-    if (!stalled_ && t - stall_since_ >= stall_T_ && S >= 0.98 * S_at_stall_start_) {
-      stalled_ = true;
-      stall_cause_ = "local_minimum";
-      // what holds it: the tasks' torques, the closest distances, contacts the map does not explain
-      json tasks = json::object();
-      for (int k = 0; k < s.n_tasks; ++k)
-        if (s.task_tau[k] > 0.5) tasks[s.task_name[k]] = std::round(s.task_tau[k] * 10) / 10;
-      event("local_minimum", {{"error_m", err}, {"level", lvl}, {"S", S}, {"S_at_start", S_at_stall_start_}, {"E_kin", s.E_kin},
-                              {"for_s", t - stall_since_}, {"task_torque_Nm", tasks},
-                              {"d_min_self", std::isfinite(s.d_min_self) ? json(s.d_min_self) : json(nullptr)},
-                              {"d_min_env", std::isfinite(s.d_min_env) ? json(s.d_min_env) : json(nullptr)},
-                              {"unexplained_contacts", recent_contacts_.size()}, {"touching", touching(t)}, {"contact_force_N", fn}});
-    }
-  } else {
-    stall_since_ = -1;
-  }
-  // conflict: the task's level starved by the levels above
-  if (lvl > 1 && s.level_r[lvl - 1] < conflict_ratio_ && err > tol_) {
-    if (conflict_since_ < 0) conflict_since_ = t;
-    if (!stalled_ && t - conflict_since_ >= stall_T_) {
-      stalled_ = true;
-      stall_cause_ = "conflict";
-      event("conflict", {{"level", lvl}, {"r", s.level_r[lvl - 1]}, {"error_m", err}});
-    }
-  } else {
-    conflict_since_ = -1;
-  }
-  if (!stroke_) {
-    no_contact_since_ = -1;
-    contact_lost_flag_ = false;
-  }
-  if (in_contact_expected_) {
-    if (stroke_ && fn < contact_min_) {
-      if (no_contact_since_ < 0) no_contact_since_ = t;
-      if (!contact_lost_flag_ && t - no_contact_since_ >= contact_loss_T_) {
-        contact_lost_flag_ = true;
-        event("contact_lost", {{"force_N", fn}, {"for_s", t - no_contact_since_}});
-        press_pending_ = true;
-      }
-    } else {
-      no_contact_since_ = -1;
-      contact_lost_flag_ = false;
-    }
-    if (std::isfinite(force_limit_) && fn > 1.05 * force_limit_) {
-      if (over_force_since_ < 0) over_force_since_ = t;
-      if (t - over_force_since_ >= force_sat_T_) {
-        event("force_limit_exceeded", {{"force_N", fn}, {"limit_N", force_limit_}});
-        over_force_since_ = t;
-      }
-    } else {
-      over_force_since_ = -1;
-    }
-  }
-  if (coverage_on_ && fn >= contact_min_) cov_.stamp(cov_.done, Vector3d(s.tcp_pose[0][0], s.tcp_pose[0][1], s.tcp_pose[0][2]));
-  // the progress line at 4 Hz (the coverage fraction walks the raster)
-  if (t < next_line_t_) return;
-  next_line_t_ = t + 0.25;
-  char buf[160];
-  std::snprintf(buf, sizeof buf, "err %5.1f cm  F %5.1f N  S1 %7.3f J  coverage %5.1f %%", 100 * err, fn, S,
-                coverage_on_ ? 100 * cov_.fraction() : 0.0);
-  progress_line_ = buf;
 }
 
 // the next robot state from another process's plant (which runs on its own clock)
@@ -1288,12 +1135,13 @@ bool Mission::settle(double T) {
   const double t_end = t_ + T;
   while (t_ < t_end) {
     step();
-    if (silent_) return failed("controller silent");
+    if (mon_->silent()) return failed("controller silent");
     if (plant_silent_) return failed("plant silent (no robot state for 5 s of wall time)");
     if (stop_requested_) return failed("stopped by the user");
-    if (self_collided_) {
+    if (mon_->selfCollided()) {
       char buf[128];
-      std::snprintf(buf, sizeof buf, "self-collision: the robot's closest volumes %.1f cm apart (limit %.1f cm)", 100 * d_min_self_, 100 * self_min_);
+      std::snprintf(buf, sizeof buf, "self-collision: the robot's closest volumes %.1f cm apart (limit %.1f cm)", 100 * mon_->minSelfDistance(),
+                    100 * mon_->params().self_collision_min);
       return failed(buf);
     }
     if (req_.replay && req_.replay->aborted()) return failed("replay: diverged from the log");
@@ -1314,11 +1162,15 @@ bool Mission::protectiveStop(const std::string& name, const Vector3d& goal, cons
   sendDrive(here, 0.0);
   const size_t nback = static_cast<size_t>(std::ceil(0.5 / std::max(dt_seg, 1e-3)));
   const Vector3d back = jv3(traj[k > nback ? k - nback : 0]["pose"]);
-  json d = {{"action", attempt < max_retries_ ? "protective stop: back off along the path and plan the rest around the contact"
+  exec::Situation sit{drive_stop_cause_ == "drive_posture_forced" ? exec::Detection::DrivePostureForced : exec::Detection::DriveForceLimit,
+                      stepOf(name), exec::Path::Either};
+  sit.attempts = attempt, sit.max_retries = max_retries_;
+  const bool again = exec::react(sit) == exec::Reaction::ProtectiveStop;
+  json d = {{"action", again ? "protective stop: back off along the path and plan the rest around the contact"
                                               : "hold safely and stop"},
             {"contact", drive_stop_detail_}, {"attempt", attempt + 1}};
   bool ok = settle(0.2);
-  if (ok && attempt < max_retries_) {
+  if (ok && again) {
     d["back_to"] = {back.x(), back.y(), back.z()};
     event("decision", d);
     sendDrive(back, 1.0);
@@ -1337,7 +1189,7 @@ bool Mission::protectiveStop(const std::string& name, const Vector3d& goal, cons
   else
     std::snprintf(buf, sizeof buf, "protective stop: %s pressed with %.0f N (limit %.0f N) by an object the map does not hold",
                   drive_stop_detail_.value("volume", std::string("?")).c_str(), drive_stop_detail_.value("force_N", 0.0), drive_force_max_);
-  if (attempt >= max_retries_) {
+  if (!again) {
     phaseEnd(false);
     return failed(buf);
   }
@@ -1495,7 +1347,12 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
       staged = true;
     }
   }
-  for (int retry = 0; p.is_null() && retry < max_retries_; ++retry) {
+  auto retryPlan = [&](int retry) {
+    exec::Situation ps{exec::Detection::PlannerFailed, stepOf(name), exec::Path::Either};
+    ps.attempts = retry, ps.max_retries = max_retries_;
+    return exec::react(ps) == exec::Reaction::RetryPlan;
+  };
+  for (int retry = 0; p.is_null() && retryPlan(retry); ++retry) {
     event("planner_failed", {{"request", "base"}, {"reason", why}});
     event("decision", {{"action", "retry the base plan"}, {"attempt", retry + 2}});
     r.seed = req_.seed + retry + 1;
@@ -1574,8 +1431,7 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
 bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint>& wps, size_t start, size_t* stalled_at) {
   if (start == 0 && !(phase_open_ && phase_name_ == name)) phaseBegin(name);  // (execute begins its phase itself)
   monitoring_ = true;
-  stalled_ = false;
-  stall_since_ = -1;
+  mon_->rearmStall();
   for (size_t k = start; k < wps.size(); ++k) {
     // the next panel of a window in panels: the caller moves the base first
     if (k > start && wps[k].panel != wps[k - 1].panel) {
@@ -1598,7 +1454,7 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
     // surface: the descent from a lifted pose touches down somewhere along it, not from its start
     // (the first segment of the phase starts wherever the tool is: on the surface if in contact)
     in_contact_expected_ = wps[k].in_contact && (name == "execute" || name == "rewipe");
-    stroke_ = in_contact_expected_ && (k == start ? last_fn_ >= contact_min_ : wps[k - 1].in_contact);
+    stroke_ = in_contact_expected_ && (k == start ? mon_->lastForce() >= contact_min_ : wps[k - 1].in_contact);
     // the first segment from rest (quintic), then a streamed path at constant velocity
     seg_dir_ = k > start ? Vector3d(wps[k].ref - wps[k - 1].ref) : Vector3d::Zero();
     seg_dir_ = seg_dir_.norm() > 1e-6 ? Vector3d(seg_dir_.normalized()) : Vector3d::Zero();
@@ -1609,35 +1465,35 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
     // and the local-minimum watch (error above tolerance, S and E_kin not falling) sees it; the
     // wait ends when the tool catches up (below tolerance), on a detection, or after the stall
     // time and 2 s more
-    if (hold_err_ > 0 && k > start && last_err_ > hold_err_ && !stalled_) {
-      const double t0 = t_, e0 = last_err_;
-      while (last_err_ > tol_ && !stalled_ && t_ - t0 < stall_T_ + 2.0)
+    if (hold_err_ > 0 && k > start && mon_->lastError() > hold_err_ && !mon_->stalled()) {
+      const double t0 = t_, e0 = mon_->lastError();
+      while (mon_->lastError() > tol_ && !mon_->stalled() && t_ - t0 < stall_T_ + 2.0)
         if (!settle(0.01)) return false;
       ++holds_;
       hold_time_ += t_ - t0;
       if (t_ - t0 > 0.5)
-        event("path_hold", {{"waypoint", k}, {"error_m", e0}, {"for_s", t_ - t0}, {"stalled", stalled_}});
+        event("path_hold", {{"waypoint", k}, {"error_m", e0}, {"for_s", t_ - t0}, {"stalled", mon_->stalled()}});
     }
     if (name == "execute" || name == "rewipe") {
       char buf[64];
       std::snprintf(buf, sizeof buf, " | path %3.0f %%", 100.0 * (k + 1) / wps.size());
       progress_line_ += buf;
     }
-    if (press_pending_ && !stalled_) pressHarder();
-    if (stalled_) {
+    if (press_pending_ && !mon_->stalled()) pressHarder();
+    if (mon_->stalled()) {
       *stalled_at = k;
       return false;
     }
   }
   // converge at the last waypoint
-  for (int i = 0; i < 20 && !stalled_; ++i) {
+  for (int i = 0; i < 20 && !mon_->stalled(); ++i) {
     if (!settle(0.1)) return false;
     Vector3d e(status_.tcp_pose[0][0] - status_.tcp_ref[0][0], status_.tcp_pose[0][1] - status_.tcp_ref[0][1],
                status_.tcp_pose[0][2] - status_.tcp_ref[0][2]);
     if (in_contact_expected_) e -= e.dot(surface_n_) * surface_n_;
     if (e.norm() < tol_) break;
   }
-  if (stalled_) {
+  if (mon_->stalled()) {
     *stalled_at = wps.size() - 1;
     return false;
   }
@@ -1652,9 +1508,13 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
 // monitor.coverage_min. (The poses of the plan, not a new pattern from the planner.)
 bool Mission::rewipe(const std::vector<Waypoint>& path) {
   const double need = rc_.params.count("monitor.coverage_min") ? rc_.params.at("monitor.coverage_min").num : 0.95;
-  for (int pass = 0; pass < max_retries_; ++pass) {
+  for (int pass = 0;; ++pass) {
     const double cov = cov_.fraction();
-    if (cov >= need) return true;
+    std::vector<exec::Finding> gap;  // (the decision below reports it)
+    if (exec::Monitor::coverage(cov, need, gap)) return true;
+    exec::Situation sit{exec::Detection::CoverageGap, exec::Step::Rewipe, exec::Path::Either};
+    sit.attempts = pass, sit.max_retries = max_retries_;
+    if (exec::react(sit) != exec::Reaction::WipeAgain) break;
     // the poses whose footprint missed 30 % of its cells or more; where the gaps are scattered
     // thinner than that (a mug's wall: a cell here and there), those that missed any
     std::vector<char> miss(path.size(), 0);
@@ -1865,7 +1725,10 @@ json Mission::run() {
       ok = cartesianPhase("approach", approach, 0, &at);
       phaseEnd(ok);
       // stuck on the way to the surface: the execute step re-places the base first
-      if (!ok && failure_.empty()) approach_stalled = true, ok = true;
+      if (!ok && failure_.empty() &&
+          exec::react({stallDetection(mon_->stallCause()), exec::Step::Approach, exec::Path::Stopped, false, 0, 1}) ==
+              exec::Reaction::ReplaceBase)
+        approach_stalled = true, ok = true;
     } else if (step_name == "execute") {
       coverage_on_ = true;
       size_t at = 0;
@@ -1895,10 +1758,16 @@ json Mission::run() {
         // On the floor the base moves with the strokes, there is no placement to change: a stroke
         // that gets stuck is left and the sweep goes on at the next one (the coverage check
         // afterwards sweeps the missed floor again)
-        if (rc_.target_class == "floor" && !approach_stalled) {
+        // (a floor whose approach stalled has a placement to change)
+        exec::Situation sit{stallDetection(mon_->stallCause()), exec::Step::Execute, exec::Path::Stopped};
+        sit.floor = rc_.target_class == "floor" && !approach_stalled;
+        sit.attempts = retries;
+        sit.max_retries = max_retries_;
+        const exec::Reaction reaction = exec::react(sit);
+        if (reaction == exec::Reaction::SkipStroke) {
           size_t k = std::min(at + 1, path.size());
           while (k < path.size() && path[k].in_contact) ++k;
-          const std::string cause = stall_cause_.empty() ? "stalled" : stall_cause_;
+          const std::string cause = mon_->stallCause().empty() ? "stalled" : mon_->stallCause();
           event("decision", {{"action", "skip to the next stroke"}, {"cause", cause}, {"stuck_at_pose", at}, {"resume_at_pose", k}});
           ++replans_;
           replan_list_.push_back({{"t", t_ - t_start_}, {"cause", cause}, {"skipped_poses", k - at}});
@@ -1907,13 +1776,13 @@ json Mission::run() {
           continue;
         }
         // a local minimum or conflict at the TCP: re-place the base and replan
-        if (retries >= max_retries_) {
+        if (reaction != exec::Reaction::ReplaceBase) {
           event("decision", {{"action", "hold and stop"}, {"reason", "still stuck after " + std::to_string(retries) + " replans"}});
           ok = failed("stuck at path pose " + std::to_string(at) + " after " + std::to_string(retries) + " replans");
           break;
         }
         ++retries;
-        const std::string cause = stall_cause_.empty() ? "approach stalled" : stall_cause_;
+        const std::string cause = mon_->stallCause().empty() ? "approach stalled" : mon_->stallCause();
         failed_bases.push_back(place);
         const int learned = learnObstacles();
         json boxes = json::array();
@@ -1932,7 +1801,12 @@ json Mission::run() {
         // a placement the base cannot drive to (the driving footprint is larger than the
         // platform the placement checks): try the next one
         bool drove = drivePhase("drive", place);
-        for (int k = 0; !drove && k < max_retries_ && failure_.rfind("planner failed", 0) == 0; ++k) {
+        auto nextPlacement = [&](int k) {
+          exec::Situation ps{exec::Detection::PlannerFailed, exec::Step::Replace, exec::Path::Either};
+          ps.attempts = k, ps.max_retries = max_retries_;
+          return exec::react(ps) == exec::Reaction::NextPlacement;
+        };
+        for (int k = 0; !drove && nextPlacement(k) && failure_.rfind("planner failed", 0) == 0; ++k) {
           failure_.clear();
           failed_bases.push_back(place);
           event("decision", {{"action", "try the next placement"}, {"reason", "no base path to it"}});
@@ -1966,10 +1840,11 @@ json Mission::run() {
       monitoring_ = false;
       const Vector3d e(status_.tcp_pose[0][0] - status_.tcp_ref[0][0], status_.tcp_pose[0][1] - status_.tcp_ref[0][1],
                        status_.tcp_pose[0][2] - status_.tcp_ref[0][2]);
-      phaseEnd(ok, {{"final_error_m", e.norm()}, {"contact_force_N", last_fn_}});
+      phaseEnd(ok, {{"final_error_m", e.norm()}, {"contact_force_N", mon_->lastForce()}});
       // stuck while backing off: the chore is done; the drive to the storage takes the arm along
-      if (!ok && failure_.empty()) {
-        event("decision", {{"action", "leave the retreat unfinished and drive on"}, {"reason", stall_cause_}});
+      if (!ok && failure_.empty() &&
+          exec::react({stallDetection(mon_->stallCause()), exec::Step::Retreat, exec::Path::Stopped}) == exec::Reaction::LeaveUnfinished) {
+        event("decision", {{"action", "leave the retreat unfinished and drive on"}, {"reason", mon_->stallCause()}});
         ok = true;
       }
     } else if (step_name == "stow_tool") {
@@ -1994,10 +1869,12 @@ json Mission::run() {
   }
   // a chore that broke its safety limit has failed, however the steps went: the contact force
   // beyond the chore's limit + 5 % (the summary said "EXCEEDED" and the mission "done", exit 0)
-  if (ok && std::isfinite(force_limit_) && max_force_ > 1.05 * force_limit_) {
+  const double max_force = mon_->maxForce(), max_force_t = mon_->maxForceTime() - t_start_;
+  const std::string max_force_phase = mon_->maxForcePhase();
+  if (ok && std::isfinite(force_limit_) && max_force > 1.05 * force_limit_) {
     char buf[200];
-    std::snprintf(buf, sizeof buf, "the contact force reached %.2f N at %.2f s (%s), beyond the chore's limit %g N + 5 %%", max_force_,
-                  max_force_t_, max_force_phase_.c_str(), force_limit_);
+    std::snprintf(buf, sizeof buf, "the contact force reached %.2f N at %.2f s (%s), beyond the chore's limit %g N + 5 %%", max_force,
+                  max_force_t, max_force_phase.c_str(), force_limit_);
     ok = false;
     failure_ = buf;
   }
@@ -2027,12 +1904,12 @@ json Mission::run() {
   out["replan_list"] = replan_list_;
   out["coverage"] = cov_.fraction() * (plan_tool.is_null() ? 1.0 : plan_tool.value("coverage", 1.0));
   out["coverage_of_planned"] = cov_.fraction();
-  out["max_contact_force"] = max_force_;
-  out["max_contact_force_at"] = {{"t", max_force_t_}, {"phase", max_force_phase_}};
+  out["max_contact_force"] = max_force;
+  out["max_contact_force_at"] = {{"t", max_force_t}, {"phase", max_force_phase}};
   out["force_limit"] = std::isfinite(force_limit_) ? json(force_limit_) : json(nullptr);
   // the bound: the normal contact force within the chore's limit + 5 %
-  out["force_limit_kept"] = std::isfinite(force_limit_) ? json(max_force_ <= 1.05 * force_limit_) : json(nullptr);
-  out["d_min_self"] = std::isfinite(d_min_self_) ? json(d_min_self_) : json(nullptr);  // over the mission [m]
+  out["force_limit_kept"] = std::isfinite(force_limit_) ? json(max_force <= 1.05 * force_limit_) : json(nullptr);
+  out["d_min_self"] = std::isfinite(mon_->minSelfDistance()) ? json(mon_->minSelfDistance()) : json(nullptr);  // over the mission [m]
   const double sim = t_ - t_start_;
   out["sim_time_s"] = sim;
   out["sim_start_s"] = t_start_;
