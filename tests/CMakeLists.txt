@@ -12,6 +12,11 @@ target_include_directories(test_controller PRIVATE ${CMAKE_SOURCE_DIR}/executive
 target_link_libraries(test_controller chore_control GTest::gtest_main)
 add_test(NAME controller COMMAND test_controller)
 
+# the executive's monitor and reaction policy alone: no LCM, plant, controller or planner
+add_executable(test_monitor test_monitor.cpp)
+target_link_libraries(test_monitor chore_executive GTest::gtest_main)
+add_test(NAME monitor COMMAND test_monitor)
+
 add_executable(test_cli test_cli.cpp)
 target_compile_definitions(test_cli PRIVATE CHORE_BIN="$<TARGET_FILE:chore>" CHORE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
 target_link_libraries(test_cli nlohmann_json::nlohmann_json PkgConfig::LCM GTest::gtest_main)
