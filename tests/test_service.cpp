@@ -10,9 +10,12 @@
 
 #include "chore_msgs/plan_response_t.hpp"
 #include "mission.hpp"
-#include "home_world.hpp"
-#include "planner_service.hpp"
+#include "chore/home_world.hpp"
+#include "home_svg.hpp"
+#include "sim_world.hpp"
+#include "chore/planner_service.hpp"
 
+using namespace chore;
 using namespace chore::cli;
 using nlohmann::json;
 

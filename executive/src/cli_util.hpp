@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "chore/cpus.hpp"
 #include "params.hpp"
 
 namespace chore::cli {
@@ -16,8 +17,6 @@ std::string needValue(int& i, int argc, char** argv);
 // The value after --json (advancing i): "-" or a file writeJson() will be able to write (checked
 // now, so that a long run does not end in "cannot write"); UsageError else.
 std::string jsonOutPath(int& i, int argc, char** argv);
-// "a, b, c" for people; `empty` when there is nothing to list.
-std::string joinList(const std::vector<std::string>& v, const std::string& empty = "");
 // A value for people: numbers to 4 significant digits (23.008000000000003 -> 23.01), a pose's
 // heading (keys base, to, goal, back_to, from: [x, y, theta]) wrapped to (-pi, pi]. What
 // progress lines and summaries print; the JSON and the logs keep the values.
@@ -25,22 +24,6 @@ nlohmann::json readable(const nlohmann::json& j, const std::string& key = "");
 // "1,2.5,-3" as finite numbers; UsageError naming the flag for anything else.
 std::vector<double> parseNumberList(const std::string& flag, const std::string& text);
 
-// chore run --cpu N: the 1 kHz loop (the calling thread: executive, controller and plant nodes)
-// pinned to CPU N, as a real-time deployment gives its control loop a core of its own; planning
-// keeps every CPU the process was given (ScopedAllCpus). UsageError when N is not one of them.
-void pinLoopToCpu(int cpu);
-// While alive, the calling thread may run on every CPU the process had before pinLoopToCpu (a
-// planning thread, or the loop's thread while it waits for a plan); a no-op when nothing is pinned.
-class ScopedAllCpus {
- public:
-  ScopedAllCpus();
-  ~ScopedAllCpus();
-  ScopedAllCpus(const ScopedAllCpus&) = delete;
-  ScopedAllCpus& operator=(const ScopedAllCpus&) = delete;
-
- private:
-  int restore_ = -1;  // the CPU to pin this thread to again, -1: none
-};
 
 int cmdKb(int argc, char** argv);
 int cmdScene(int argc, char** argv);

@@ -19,8 +19,10 @@
 #include "chore/planner.hpp"
 #include "cli_util.hpp"
 #include "home_cmd.hpp"
-#include "home_world.hpp"
-#include "plan_api.hpp"
+#include "chore/home_world.hpp"
+#include "home_svg.hpp"
+#include "sim_world.hpp"
+#include "chore/plan_api.hpp"
 
 namespace chore::cli {
 

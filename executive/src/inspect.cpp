@@ -1,6 +1,8 @@
 #include "inspect.hpp"
 
-#include "home_world.hpp"
+#include "chore/home_world.hpp"
+#include "home_svg.hpp"
+#include "sim_world.hpp"
 
 #include <Eigen/Geometry>
 #include <algorithm>

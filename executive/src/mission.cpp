@@ -42,10 +42,12 @@
 #include "chore_msgs/plant_tool_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
 #include "cli_util.hpp"
-#include "home_world.hpp"
+#include "chore/home_world.hpp"
+#include "home_svg.hpp"
+#include "sim_world.hpp"
 #include "lcm_log.hpp"
-#include "plan_api.hpp"
-#include "planner_service.hpp"
+#include "chore/plan_api.hpp"
+#include "chore/planner_service.hpp"
 #include "sim.hpp"
 #include "chore/wire.hpp"
 #include "chore/monitor.hpp"
@@ -364,7 +366,7 @@ class Mission {
 
  private:
   // where the robot stands to take the tool from its storage (home_world's pickupPose)
-  Vector3d pickupPose() { return cli::pickupPose(home_, model_, tool_, currentMap()); }
+  Vector3d pickupPose() { return chore::pickupPose(home_, model_, tool_, currentMap()); }
   // The hand that takes the tool is near where it hangs (within the tool's grasp_tolerance),
   // or the fetch fails with the distance.
   bool graspReached() {

@@ -9,6 +9,8 @@
 #include <functional>
 #include <string>
 
+#include "chore/channels.hpp"
+
 namespace lcm {
 class LCM;
 }
@@ -22,8 +24,8 @@ struct Home;
 
 namespace chore::cli {
 
-inline constexpr const char* kEventChannel = "CHORE_MISSION_EVENT";
-inline constexpr const char* kMissionCommandChannel = "CHORE_MISSION_COMMAND";
+inline constexpr const char* kEventChannel = channels::kEvent;
+inline constexpr const char* kMissionCommandChannel = channels::kMissionCommand;
 
 struct ParsedCommand {
   std::string kind;  // "chore", "stop", "status"

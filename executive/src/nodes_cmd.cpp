@@ -19,9 +19,11 @@
 #include "chore_msgs/mission_command_t.hpp"
 #include "chore_msgs/mission_event_t.hpp"
 #include "cli_util.hpp"
-#include "home_world.hpp"
+#include "chore/home_world.hpp"
+#include "home_svg.hpp"
+#include "sim_world.hpp"
 #include "mission.hpp"
-#include "planner_service.hpp"
+#include "chore/planner_service.hpp"
 
 namespace chore::cli {
 

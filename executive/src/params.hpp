@@ -8,12 +8,11 @@
 #include <string>
 #include <vector>
 
+#include "chore/error.hpp"
+
 namespace chore::cli {
 
-// Thrown for bad user input; main() turns it into exit code 2 with its one-line message.
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using chore::UsageError;  // (chore/error.hpp)
 
 struct SimParams {
   // controller (Table 5.2 defaults unless a scenario says otherwise)

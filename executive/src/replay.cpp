@@ -20,10 +20,12 @@
 #include "chore_msgs/plant_tool_t.hpp"
 #include "cli_util.hpp"
 #include "inspect.hpp"
-#include "home_world.hpp"
+#include "chore/home_world.hpp"
+#include "home_svg.hpp"
+#include "sim_world.hpp"
 #include "log_reader.hpp"
 #include "mission.hpp"
-#include "planner_service.hpp"
+#include "chore/planner_service.hpp"
 #include "chore/wire.hpp"
 
 namespace chore::cli {

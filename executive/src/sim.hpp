@@ -11,10 +11,6 @@
 
 namespace chore::cli {
 
-// Home posture: torso leaning slightly forward, both hands 0.65 m in front at 1.25 m height with
-// the tool axis (TCP x) pointing forward. Found by damped least-squares IK on the model.
-VectorX homePosture(const Model& model);
-
 struct SimRequest {
   std::string scenario;
   double duration = -1;  // < 0: the scenario's default

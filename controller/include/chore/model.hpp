@@ -196,6 +196,11 @@ void treeSolve(const Data& data, int off, int m, const double* A, Eigen::Index l
 // nq - np; not data.M_sub, which it uses): by the tree's factor, else a dense Cholesky.
 void solveTrailingBlock(Data& data, int np, Eigen::Ref<VectorX> x);
 
+// The robot's home posture: torso leaning slightly forward, both hands 0.65 m in front at 1.25 m
+// height with the tool axis (TCP x) pointing forward (found by damped least-squares IK on the
+// model). Coordinates the model lacks stay 0.
+VectorX homePosture(const Model& model);
+
 // ---- algorithms: none allocates -------------------------------------------------------
 // Joint transforms and world poses of all bodies.
 void forwardKinematics(const Model& model, Data& data, const VectorX& q);

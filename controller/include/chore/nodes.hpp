@@ -6,6 +6,8 @@
 #include <memory>
 #include <string>
 
+#include "chore/channels.hpp"
+#include "chore/config_msg.hpp"
 #include "chore/controller.hpp"
 #include "chore/plant.hpp"
 #include "chore_msgs/controller_config_t.hpp"
@@ -13,19 +15,7 @@
 
 namespace chore {
 
-namespace channels {
-inline constexpr const char* kState = "CHORE_ROBOT_STATE";
-inline constexpr const char* kCommand = "CHORE_JOINT_COMMAND";
-inline constexpr const char* kConfig = "CHORE_CONTROLLER_CONFIG";
-inline constexpr const char* kStatus = "CHORE_CONTROLLER_STATUS";
-inline constexpr const char* kDisturbance = "CHORE_PLANT_DISTURBANCE";
-inline constexpr const char* kTool = "CHORE_PLANT_TOOL";
-inline constexpr const char* kContacts = "CHORE_PLANT_CONTACTS";
-}  // namespace channels
 
-chore_msgs::controller_config_t configToMsg(const ControllerConfig& cfg);
-// Converts without judging values (validateConfig does that); fails on structural errors.
-bool configFromMsg(const chore_msgs::controller_config_t& msg, ControllerConfig* cfg, std::string* why);
 
 class ControllerNode {
  public:

@@ -7,14 +7,15 @@
 #include <thread>
 #include <vector>
 
+#include "chore/channels.hpp"
 #include "chore_msgs/plan_response_t.hpp"
 
 #include "chore_msgs/plan_request_t.hpp"
 
-namespace chore::cli {
+namespace chore {
 
-inline constexpr const char* kPlanRequestChannel = "CHORE_PLAN_REQUEST";
-inline constexpr const char* kPlanResponseChannel = "CHORE_PLAN_RESPONSE";
+inline constexpr const char* kPlanRequestChannel = channels::kPlanRequest;
+inline constexpr const char* kPlanResponseChannel = channels::kPlanResponse;
 
 
 class PlannerService {
@@ -41,4 +42,4 @@ class PlannerService {
   }
 };
 
-}  // namespace chore::cli
+}  // namespace chore

@@ -7,7 +7,7 @@
 
 #include "chore/planner.hpp"
 
-namespace chore::cli {
+namespace chore {
 
 // The map a plan is made on: a map file, else the home's belief, else the home's solids; the
 // home (empty: the built-in one) gives the targets too; and the boxes a client learned (from
@@ -30,5 +30,10 @@ nlohmann::json planToolJson(const std::string& chore, std::string target, const 
 // from the side that leaves the robot the most room; 0.9 m, or the nearest farther one it fits.
 Eigen::Vector3d standoffPose(const std::string& target, const MapSpec& map);
 planner::Map loadMapOrScene(const MapSpec& map, double occupancy_threshold = 0.5);
+// The OctoMap/FCL occupancy threshold planBaseJson and planToolJson take the map with (0.5;
+// chore plan --occupancy sets it for its one request)
+double& occupancyThreshold();
+// [x, y, z] (a pose x, y, heading)
+nlohmann::json poseJson(const Eigen::Vector3d& p);
 
-}  // namespace chore::cli
+}  // namespace chore

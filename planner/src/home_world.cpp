@@ -1,7 +1,6 @@
-#include "home_world.hpp"
+#include "chore/home_world.hpp"
 
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -15,32 +14,12 @@
 #include <set>
 #include <vector>
 
-#include "cli_util.hpp"
-#include "params.hpp"
-#include "sim.hpp"
+#include "chore/error.hpp"
 
-namespace chore::cli {
+namespace chore {
 
 using Eigen::Vector2d;
 using Eigen::Vector3d;
-
-PlantParams missionPlantParams(PlantParams::Integrator integrator) {
-  PlantParams pp;
-  pp.tool_contact_stiffness = 3000;
-  pp.tool_contact_damping = 60;
-  pp.integrator = integrator;
-  return pp;
-}
-
-PlantParams::Integrator parseIntegrator(const std::string& name) {
-  if (name == "heun") return PlantParams::Integrator::Heun;
-  if (name == "rk4") return PlantParams::Integrator::RK4;
-  throw UsageError("--integrator: unknown integrator '" + name + "' (known: heun, rk4)");
-}
-
-const char* integratorName(PlantParams::Integrator integrator) {
-  return integrator == PlantParams::Integrator::Heun ? "heun" : "rk4";
-}
 
 namespace {
 // path -> (file stamp, home, last use): the few homes in use, not every file a long-lived planner
@@ -168,43 +147,6 @@ const home::Object& storageFor(const home::Home& h, const std::string& tool) {
   return *s;
 }
 
-void buildHome(Plant& plant, const Model& model, const home::Home& h, const std::string& variant) {
-  checkVariant(h, variant);
-  Surface floor;
-  floor.name = "floor";
-  plant.addSurface(floor);
-  std::set<std::string> cups;  // the bodies of mugs: the brush works inside them
-  for (const auto& o : h.objects)
-    if (o.cls == "mug" && !o.solid.empty()) cups.insert(o.solid);
-  const Vector3d mid = 0.5 * (h.min + h.max);
-  for (const auto& b : h.worldSolids(variant)) {
-    Surface s;
-    s.name = b.name;
-    s.point = b.center;
-    s.half = 0.5 * b.size;
-    if (cups.count(b.name)) {  // its inner wall and bottom
-      s.type = Surface::Cup;
-      plant.addSurface(s);
-      continue;
-    }
-    s.type = Surface::Box;
-    s.R = Eigen::AngleAxisd(b.yaw, Vector3d::UnitZ()).toRotationMatrix();
-    // outer walls thickened outward (the inner faces stay): the penalty contact of a thin box
-    // pushes a volume that got past its middle out through the far side
-    if (b.kind == "wall" && b.yaw == 0)
-      for (int ax = 0; ax < 2; ++ax)
-        if (s.half[ax] < 0.1 && std::abs(b.center[ax] - mid[ax]) > 0.45 * (h.max[ax] - h.min[ax])) {
-          const double sgn = b.center[ax] > mid[ax] ? 1 : -1;
-          s.point[ax] += sgn * 0.25;
-          s.half[ax] += 0.25;
-        }
-    plant.addSurface(s);
-  }
-  VectorX q = homePosture(model);
-  q.head<3>() = h.dock;
-  plant.setState(q, VectorX::Zero(model.nq));
-}
-
 Vector3d standPose(const planner::CollisionChecker& checker, const Vector3d& p, const Vector2d* dir0, double dist) {
   auto at = [&](const Vector2d& d, double r) { return Vector3d(p.x() + r * d.x(), p.y() + r * d.y(), std::atan2(-d.y(), -d.x())); };
   std::vector<Vector2d> dirs;
@@ -291,90 +233,4 @@ Vector3d pickupPose(const home::Home& h, const Model& model, const kb::Entity& t
   return Vector3d(stand.x(), stand.y(), facing);
 }
 
-namespace {
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) o += c == '<' ? "&lt;" : c == '>' ? "&gt;" : c == '&' ? "&amp;" : c == '"' ? "&quot;" : std::string(1, c);
-  return o;
-}
-std::string num(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.1f", v);
-  return b;
-}
-}  // namespace
-
-TopView::TopView(const home::Home* h, Eigen::Vector2d lo_, Eigen::Vector2d hi_, double width_px) : home(h), lo(lo_), hi(hi_), width(width_px) {
-  scale = (width - 2 * pad) / std::max(hi.x() - lo.x(), hi.y() - lo.y());
-  height = (hi.y() - lo.y()) * scale + 2 * pad + 18;
-}
-
-std::string TopView::open(const std::string& highlight) const {
-  std::ostringstream o;
-  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << height << "\" viewBox=\"0 0 " << width << " "
-    << height << "\" font-family=\"sans-serif\">\n";
-  o << "<rect width=\"" << width << "\" height=\"" << height << "\" fill=\"#ffffff\"/>\n";
-  if (!home) return o.str();
-  for (const auto& b : home->solids)
-    o << "<rect x=\"" << num(X(b.center.x() - b.size.x() / 2)) << "\" y=\"" << num(Y(b.center.y() + b.size.y() / 2)) << "\" width=\""
-      << num(b.size.x() * scale) << "\" height=\"" << num(b.size.y() * scale) << "\" fill=\"" << (b.kind == "wall" ? "#707070" : "#b0b0b0")
-      << "\" transform=\"rotate(" << num(-b.yaw * 180 / M_PI) << " " << num(X(b.center.x())) << " " << num(Y(b.center.y())) << ")\"><title>"
-      << esc(b.name) << "</title></rect>\n";
-  for (const auto& ob : home->objects) {
-    const bool hl = ob.name == highlight;
-    if (ob.cls == "floor")  // the area to sweep
-      o << "<rect x=\"" << num(X(ob.position.x() - ob.size.x() / 2)) << "\" y=\"" << num(Y(ob.position.y() + ob.size.y() / 2)) << "\" width=\""
-        << num(ob.size.x() * scale) << "\" height=\"" << num(ob.size.y() * scale) << "\" fill=\"none\" stroke=\"" << (hl ? "#ff8000" : "#60a060")
-        << "\" stroke-dasharray=\"6 4\"/>\n";
-    if (ob.cls == "window") {  // the pane along its wall
-      const Vector2d t(-ob.normal.y(), ob.normal.x()), a = ob.position.head<2>() - 0.5 * ob.size.x() * t, b = ob.position.head<2>() + 0.5 * ob.size.x() * t;
-      o << "<line x1=\"" << num(X(a.x())) << "\" y1=\"" << num(Y(a.y())) << "\" x2=\"" << num(X(b.x())) << "\" y2=\"" << num(Y(b.y()))
-        << "\" stroke=\"" << (hl ? "#ff8000" : "#3090ff") << "\" stroke-width=\"5\"/>\n";
-    }
-    o << "<circle class=\"object\" cx=\"" << num(X(ob.position.x())) << "\" cy=\"" << num(Y(ob.position.y())) << "\" r=\"" << (hl ? 6 : 3)
-      << "\" fill=\"" << (hl ? "#ff8000" : "#202020") << "\"/><text class=\"label\" x=\"" << num(X(ob.position.x()) + 6) << "\" y=\""
-      << num(Y(ob.position.y()) - 5) << "\" font-size=\"11\" fill=\"" << (hl ? "#b05000" : "#202020") << "\">" << esc(ob.name) << "</text>\n";
-  }
-  const Vector3d& d = home->dock;
-  o << "<circle cx=\"" << num(X(d.x())) << "\" cy=\"" << num(Y(d.y())) << "\" r=\"5\" fill=\"none\" stroke=\"#00a050\" stroke-width=\"2\"/>"
-    << "<text class=\"label\" x=\"" << num(X(d.x()) + 7) << "\" y=\"" << num(Y(d.y()) + 4) << "\" font-size=\"11\" fill=\"#00a050\">dock</text>\n";
-  return o.str();
-}
-
-std::string TopView::close() const {
-  std::ostringstream o;
-  const double y0 = height - 14;
-  o << "<line class=\"scalebar\" x1=\"" << num(pad) << "\" y1=\"" << num(y0) << "\" x2=\"" << num(pad + scale) << "\" y2=\"" << num(y0)
-    << "\" stroke=\"#000\" stroke-width=\"2\"/><text x=\"" << num(pad + scale + 4) << "\" y=\"" << num(y0 + 4)
-    << "\" font-size=\"11\">1 m</text>\n";
-  o << "<text x=\"" << num(width - pad) << "\" y=\"" << num(y0 + 4) << "\" font-size=\"11\" text-anchor=\"end\">x " << num(lo.x()) << " to "
-    << num(hi.x()) << " m (east), y " << num(lo.y()) << " to " << num(hi.y()) << " m (north)</text>\n";
-  o << "</svg>\n";
-  return o.str();
-}
-
-void writeHomeSvg(const home::Home& h, const std::string& path) {
-  const TopView v(&h, h.min.head<2>(), h.max.head<2>());
-  std::ofstream f(path, std::ios::trunc);
-  if (!f) throw UsageError("cannot write '" + path + "'");
-  f << v.open() << v.close();
-  if (!f.good()) throw UsageError("cannot write '" + path + "'");
-}
-
-void writeHomePng(const home::Home& h, const std::string& path) {
-  const std::string svg = path + ".tmp.svg";
-  writeHomeSvg(h, svg);
-  const pid_t pid = fork();
-  if (pid == 0) {
-    execlp("rsvg-convert", "rsvg-convert", "-o", path.c_str(), svg.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  int status = 0;
-  if (pid > 0) waitpid(pid, &status, 0);
-  std::remove(svg.c_str());
-  if (pid < 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0)
-    throw UsageError(WIFEXITED(status) && WEXITSTATUS(status) == 127 ? "--png needs rsvg-convert (scripts/bootstrap installs librsvg2-bin)"
-                                                                      : "rsvg-convert could not write '" + path + "'");
-}
-
-}  // namespace chore::cli
+}  // namespace chore

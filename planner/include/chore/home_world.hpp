@@ -1,12 +1,13 @@
-// The home the commands work in (--home FILE, default the built-in home): its file read once,
-// the plant's world built from it, the planner's scene taken from it, its objects as the targets
-// of the knowledge base's chores, and the stand poses found by a search over its geometry.
-// Shared by `chore run` (in process), `chore node plant`, the planner service and `chore plan`.
+// The home the commands work in (--home FILE, default the built-in home) as the planner and
+// the executive see it: its file read once, the planner's scene taken from it, its objects as
+// the targets of the knowledge base's chores, and the stand poses found by a search over its
+// geometry. (The simulated world built from it is the chore command's: apps/chore/sim_world.)
 #pragma once
 
 #include <memory>
 
 #include <Eigen/Dense>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -14,18 +15,8 @@
 #include "chore/knowledge.hpp"
 #include "chore/model.hpp"
 #include "chore/planner.hpp"
-#include "chore/plant.hpp"
 
-namespace chore::cli {
-
-// The mission's plant parameters: the tool tip is compliant like a wiper's rubber lip or
-// bristles (3 kN/m); the robot's own volumes meet the scene stiffly. Integrated with Heun's
-// method by default: every mission's outcome the same as with RK4 to the digits reported, at
-// half the dynamics evaluations (docs/design.md, "Robot model and dynamics").
-PlantParams missionPlantParams(PlantParams::Integrator integrator = PlantParams::Integrator::Heun);
-// "heun" or "rk4" (UsageError naming both for anything else), and back.
-PlantParams::Integrator parseIntegrator(const std::string& name);
-const char* integratorName(PlantParams::Integrator integrator);
+namespace chore {
 
 // The home of a path ("" the built-in home), read once per path and modification time and
 // shared with its holders (a home stays valid while held, also after the file changed and was
@@ -51,10 +42,6 @@ const home::Object& targetIn(const home::Home& h, const std::string& name, const
 // The storage that holds `tool`; UsageError naming the home when none does.
 const home::Object& storageFor(const home::Home& h, const std::string& tool);
 
-// Adds the world's surfaces (the solids, the unmapped ones, the variant's; an object of class
-// mug is a cup the brush works in) and docks the robot in its home posture at the home's dock.
-void buildHome(Plant& plant, const Model& model, const home::Home& h, const std::string& variant);
-
 // A base pose facing the point p from `dist` (or the nearest farther one, 5 cm steps up to
 // dist + 1 m) where the checker (the driving footprint in the map) finds it free: along the horizontal direction
 // dir when given, else the one of 16 around p that leaves the footprint the largest clearance.
@@ -74,22 +61,4 @@ std::vector<Eigen::Vector3d> posesAround(const Eigen::Vector3d& c);
 // from the storage, facing it (the grasp check then fails with the hand's distance).
 Eigen::Vector3d pickupPose(const home::Home& h, const Model& model, const kb::Entity& tool, const planner::Map& map);
 
-// A top view of a home in SVG: the solids in grey, each object marked and labelled (the
-// highlighted one in orange), a 1 m scale bar and the axes' extent in metres. X and Y map metres
-// to the picture; open() writes the header and the home, close() the scale bar and the end, and
-// whatever a caller draws goes between them.
-struct TopView {
-  TopView(const home::Home* h, Eigen::Vector2d lo, Eigen::Vector2d hi, double width_px = 640);
-  double X(double x) const { return pad + (x - lo.x()) * scale; }
-  double Y(double y) const { return height - pad - 18 - (y - lo.y()) * scale; }
-  std::string open(const std::string& highlight = "") const;
-  std::string close() const;
-  const home::Home* home;
-  Eigen::Vector2d lo, hi;
-  double width, height, scale, pad = 28;
-};
-// The home's top view as a standalone SVG file, and as PNG (rendered by rsvg-convert).
-void writeHomeSvg(const home::Home& h, const std::string& path);
-void writeHomePng(const home::Home& h, const std::string& path);
-
-}  // namespace chore::cli
+}  // namespace chore

@@ -1,4 +1,4 @@
-#include "planner_service.hpp"
+#include "chore/planner_service.hpp"
 
 #include <sys/resource.h>
 #include <unistd.h>
@@ -9,12 +9,13 @@
 #include "chore/knowledge.hpp"
 #include "chore/planner.hpp"
 #include "chore_msgs/plan_response_t.hpp"
-#include "cli_util.hpp"
-#include "home_world.hpp"
-#include "plan_api.hpp"
+#include "chore/cpus.hpp"
+#include "chore/error.hpp"
+#include "chore/home_world.hpp"
+#include "chore/plan_api.hpp"
 #include "chore/wire.hpp"
 
-namespace chore::cli {
+namespace chore {
 
 using nlohmann::json;
 
@@ -148,4 +149,4 @@ chore_msgs::plan_response_t PlannerService::answer(const chore_msgs::plan_reques
   return res;
 }
 
-}  // namespace chore::cli
+}  // namespace chore

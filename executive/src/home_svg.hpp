@@ -1,0 +1,29 @@
+// A home's top view as SVG and PNG (chore home show, the mission report).
+#pragma once
+
+#include <Eigen/Dense>
+#include <string>
+
+#include "chore/home.hpp"
+
+namespace chore::cli {
+
+// A top view of a home in SVG: the solids in grey, each object marked and labelled (the
+// highlighted one in orange), a 1 m scale bar and the axes' extent in metres. X and Y map metres
+// to the picture; open() writes the header and the home, close() the scale bar and the end, and
+// whatever a caller draws goes between them.
+struct TopView {
+  TopView(const home::Home* h, Eigen::Vector2d lo, Eigen::Vector2d hi, double width_px = 640);
+  double X(double x) const { return pad + (x - lo.x()) * scale; }
+  double Y(double y) const { return height - pad - 18 - (y - lo.y()) * scale; }
+  std::string open(const std::string& highlight = "") const;
+  std::string close() const;
+  const home::Home* home;
+  Eigen::Vector2d lo, hi;
+  double width, height, scale, pad = 28;
+};
+// The home's top view as a standalone SVG file, and as PNG (rendered by rsvg-convert).
+void writeHomeSvg(const home::Home& h, const std::string& path);
+void writeHomePng(const home::Home& h, const std::string& path);
+
+}  // namespace chore::cli
