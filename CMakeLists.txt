@@ -28,6 +28,7 @@ add_subdirectory(controller)
 add_subdirectory(knowledge)
 add_subdirectory(planner)
 add_subdirectory(executive)
+add_subdirectory(apps/chore)
 
 enable_testing()
 add_subdirectory(tests)

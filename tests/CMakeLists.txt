@@ -7,14 +7,14 @@ target_include_directories(test_impedance PRIVATE ${CMAKE_SOURCE_DIR}/controller
 target_link_libraries(test_impedance chore_control GTest::gtest_main)
 add_test(NAME impedance COMMAND test_impedance)
 
-add_executable(test_controller test_controller.cpp ${CMAKE_SOURCE_DIR}/executive/src/alloc_counter.cpp)
-target_include_directories(test_controller PRIVATE ${CMAKE_SOURCE_DIR}/executive/src)
+add_executable(test_controller test_controller.cpp ${CMAKE_SOURCE_DIR}/apps/chore/alloc_counter.cpp)
+target_include_directories(test_controller PRIVATE ${CMAKE_SOURCE_DIR}/apps/chore)
 target_link_libraries(test_controller chore_control GTest::gtest_main)
 add_test(NAME controller COMMAND test_controller)
 
 # the executive's monitor and reaction policy alone: no LCM, plant, controller or planner
 add_executable(test_monitor test_monitor.cpp)
-target_link_libraries(test_monitor chore_executive GTest::gtest_main)
+target_link_libraries(test_monitor chore_monitor GTest::gtest_main)
 add_test(NAME monitor COMMAND test_monitor)
 
 add_executable(test_cli test_cli.cpp)
@@ -57,8 +57,8 @@ add_test(NAME multilevel_planar COMMAND test_multilevel_planar)
 add_executable(test_tasks test_tasks.cpp)
 target_link_libraries(test_tasks chore_control GTest::gtest_main)
 add_test(NAME tasks COMMAND test_tasks)
-add_executable(test_wholebody test_wholebody.cpp ${CMAKE_SOURCE_DIR}/executive/src/alloc_counter.cpp)
-target_include_directories(test_wholebody PRIVATE ${CMAKE_SOURCE_DIR}/executive/src)
+add_executable(test_wholebody test_wholebody.cpp ${CMAKE_SOURCE_DIR}/apps/chore/alloc_counter.cpp)
+target_include_directories(test_wholebody PRIVATE ${CMAKE_SOURCE_DIR}/apps/chore)
 target_link_libraries(test_wholebody chore_control GTest::gtest_main)
 add_test(NAME wholebody COMMAND test_wholebody)
 

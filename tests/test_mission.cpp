@@ -962,7 +962,7 @@ TEST(Mission, NoBuiltInHomeNameInTheLibraries) {
       if (b["name"].get<std::string>().find('_') != std::string::npos) names.insert(b["name"].get<std::string>());
   ASSERT_GE(names.size(), 10u);  // kitchen_window, living_window, tool_corner, coffee_table, ...
   std::string found;
-  for (const char* dir : {"controller", "planner", "knowledge", "executive"})
+  for (const char* dir : {"controller", "planner", "knowledge", "executive", "apps"})
     for (const auto& e : std::filesystem::recursive_directory_iterator(std::string(CHORE_SOURCE_DIR) + "/" + dir)) {
       const std::string ext = e.path().extension().string();
       if (ext != ".cpp" && ext != ".hpp" && ext != ".h") continue;
@@ -981,6 +981,26 @@ TEST(Mission, NoBuiltInHomeNameInTheLibraries) {
 // A log's channel names are the recorder's bytes: one that is not UTF-8 comes out of
 // chore inspect --json as U+FFFD, the rest of the report intact (it was "failed: ... invalid
 // UTF-8 byte", exit 1, and nothing else).
+// The executive talks to the plant, controller and planner through messages: its sources include
+// no plant, no node, no planner service class and nothing of the chore command
+TEST(Mission, ExecutiveIncludesNoPlantNodesOrCommandLayer) {
+  const std::set<std::string> banned = {"chore/plant.hpp", "chore/nodes.hpp", "chore/planner_service.hpp"};
+  std::string found;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(std::string(CHORE_SOURCE_DIR) + "/executive")) {
+    const std::string ext = e.path().extension().string();
+    if (ext != ".cpp" && ext != ".hpp") continue;
+    std::ifstream in(e.path());
+    for (std::string line; std::getline(in, line);) {
+      if (line.rfind("#include \"", 0) != 0) continue;
+      const std::string inc = line.substr(10, line.find('"', 10) - 10);
+      // its own headers and the libraries' public ones (chore/..., chore_msgs/...) only
+      if (banned.count(inc) || (inc.rfind("chore/", 0) != 0 && inc.rfind("chore_msgs/", 0) != 0))
+        found += e.path().filename().string() + ": " + inc + "\n";
+    }
+  }
+  EXPECT_EQ(found, "");
+}
+
 TEST(Mission, InspectTakesAChannelNameThatIsNotUtf8) {
   const std::string log = std::string(CHORE_TEST_TMP) + "/mission_utf8.lcm", bad = std::string(CHORE_TEST_TMP) + "/mission_utf8_bad.lcm";
   const CmdResult r = chore("run \"wipe the window\" --quiet --kill-controller-at 3 --log " + log + kbArg());

@@ -9,7 +9,8 @@
 #include <nlohmann/json.hpp>
 
 #include "chore_msgs/plan_response_t.hpp"
-#include "mission.hpp"
+#include "mission_cmd.hpp"
+#include "sim_host.hpp"
 #include "chore/home_world.hpp"
 #include "home_svg.hpp"
 #include "sim_world.hpp"
@@ -195,7 +196,7 @@ TEST(PlannerService, SecondMissionInOneProcessRepeatsTheFirst) {
     req.kb_path = kb;
     req.log_path = log;
     req.progress = false;
-    const json r = runMission(req);
+    const json r = runInProcess(req);
     std::ifstream f(log, std::ios::binary);
     *bytes = std::string((std::istreambuf_iterator<char>(f)), {});
     return r;

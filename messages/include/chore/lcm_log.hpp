@@ -4,7 +4,7 @@
 #include <lcm/lcm-cpp.hpp>
 #include <string>
 
-namespace chore::cli {
+namespace chore {
 
 inline void logMessage(lcm::LogFile* log, int64_t sim_time_us, const lcm::ReceiveBuffer* rb, const std::string& channel) {
   if (!log) return;
@@ -17,4 +17,4 @@ inline void logMessage(lcm::LogFile* log, int64_t sim_time_us, const lcm::Receiv
   log->writeEvent(&ev);
 }
 
-}  // namespace chore::cli
+}  // namespace chore

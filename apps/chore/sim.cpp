@@ -1,5 +1,5 @@
 #include "sim.hpp"
-#include "lcm_log.hpp"
+#include "chore/lcm_log.hpp"
 
 #include <sys/resource.h>
 #include <unistd.h>

@@ -16,7 +16,7 @@
 #include "chore/self_collision.hpp"
 #include "chore/plant.hpp"
 #include "params.hpp"
-#include "mission.hpp"
+#include "mission_cmd.hpp"
 #include "home_cmd.hpp"
 #include "replay.hpp"
 #include "sim.hpp"

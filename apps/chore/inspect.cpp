@@ -22,7 +22,7 @@
 #include "chore_msgs/robot_state_t.hpp"
 #include "cli_util.hpp"
 #include "log_reader.hpp"
-#include "mission.hpp"
+#include "mission_cmd.hpp"
 #include "chore/wire.hpp"
 
 namespace chore::cli {

@@ -25,7 +25,7 @@
 #include "chore_msgs/plant_disturbance_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
 #include "cli_util.hpp"
-#include "lcm_log.hpp"
+#include "chore/lcm_log.hpp"
 #include "sim.hpp"
 
 namespace chore::cli {

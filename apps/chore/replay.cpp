@@ -24,7 +24,8 @@
 #include "home_svg.hpp"
 #include "sim_world.hpp"
 #include "log_reader.hpp"
-#include "mission.hpp"
+#include "mission_cmd.hpp"
+#include "sim_host.hpp"
 #include "chore/planner_service.hpp"
 #include "chore/wire.hpp"
 
@@ -187,7 +188,7 @@ struct Output {
 };
 
 // The log as the executive's recorded world: inputs fed in their logged order, outputs compared.
-class LogReplay : public ReplaySource {
+class LogReplay : public Lockstep {
  public:
   LogReplay(const std::string& path, lcm::LCM& lcm) : lr_(path) {
     for (const char* ch : {kEventChannel, channels::kConfig, kPlanRequestChannel, channels::kTool})
@@ -218,8 +219,10 @@ class LogReplay : public ReplaySource {
 
   void attach(std::function<void(const std::string&, const uint8_t*, int)> deliver) override { deliver_ = std::move(deliver); }
   void notePublished() override { ++pending_; }
+  bool delivers() const override { return true; }
   void step(lcm::LCM& lcm) override { walk(lcm, false); }
-  void untilPlanResponse(lcm::LCM& lcm) override { walk(lcm, true); }
+  double dt() const override { return missionPlantParams().dt; }  // the recorded mission's cycle
+  void untilPlanResponse(lcm::LCM& lcm, const std::function<bool()>&) override { walk(lcm, true); }
   bool aborted() const override { return !divergence_.is_null(); }
 
   void finish() {
@@ -416,7 +419,7 @@ json replayLog(const ReplayRequest& req) {
   mr.home_path = recordedHomePath(s, req.home_path, req.home_path.empty() ? ": give the home it ran in with --home FILE" : "");
   mr.progress = false;
   mr.lcm = &lcm;
-  mr.replay = &src;
+  mr.lockstep = &src;
   const auto w0 = std::chrono::steady_clock::now();
   const json replayed = runMission(mr);
   src.finish();
@@ -436,10 +439,8 @@ json replayLog(const ReplayRequest& req) {
   if (!src.damage().empty()) out["damage"] = src.damage();
   if (req.resimulate) {
     MissionRequest rr = mr;
-    rr.lcm = nullptr;
-    rr.replay = nullptr;
     rr.progress = req.progress;
-    const json again = runMission(rr);
+    const json again = runInProcess(rr);
     const json a = outcome(s), b = outcome(again);
     json ra, rb;
     const std::string d = firstDiff(a, b, "", &ra, &rb);
@@ -715,7 +716,7 @@ int benchLogs(const std::string& json_path) {
   mr.log_path = log;
   mr.progress = false;
   std::fprintf(stderr, "chore bench logs: running a ~10 minute mission (the window at 9 mm/s) ...\n");
-  const json m = runMission(mr);
+  const json m = runInProcess(mr);
   const double sim = m["sim_time_s"].get<double>();
   std::ifstream f(log, std::ios::binary | std::ios::ate);
   const double mb = f.tellg() / 1e6;

@@ -17,7 +17,7 @@
 #include "params.hpp"
 #include "home_cmd.hpp"
 #include "inspect.hpp"
-#include "mission.hpp"
+#include "mission_cmd.hpp"
 #include "replay.hpp"
 #include "sim.hpp"
 

@@ -22,7 +22,7 @@
 #include "chore/home_world.hpp"
 #include "home_svg.hpp"
 #include "sim_world.hpp"
-#include "mission.hpp"
+#include "mission_cmd.hpp"
 #include "chore/planner_service.hpp"
 
 namespace chore::cli {

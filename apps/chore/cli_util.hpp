@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "chore/cpus.hpp"
+#include "chore/text.hpp"
 #include "params.hpp"
 
 namespace chore::cli {
@@ -17,10 +18,6 @@ std::string needValue(int& i, int argc, char** argv);
 // The value after --json (advancing i): "-" or a file writeJson() will be able to write (checked
 // now, so that a long run does not end in "cannot write"); UsageError else.
 std::string jsonOutPath(int& i, int argc, char** argv);
-// A value for people: numbers to 4 significant digits (23.008000000000003 -> 23.01), a pose's
-// heading (keys base, to, goal, back_to, from: [x, y, theta]) wrapped to (-pi, pi]. What
-// progress lines and summaries print; the JSON and the logs keep the values.
-nlohmann::json readable(const nlohmann::json& j, const std::string& key = "");
 // "1,2.5,-3" as finite numbers; UsageError naming the flag for anything else.
 std::vector<double> parseNumberList(const std::string& flag, const std::string& text);
 

@@ -1,0 +1,70 @@
+#include "sim_host.hpp"
+
+#include "chore/home_world.hpp"
+#include "chore/knowledge.hpp"
+#include "chore/nodes.hpp"
+#include "chore/plant.hpp"
+#include "chore/planner_service.hpp"
+#include "sim_world.hpp"
+
+namespace chore::cli {
+
+SimHost::SimHost(lcm::LCM& lcm, const home::Home& home, const std::string& variant, const std::string& integrator,
+                 const std::string& kb_path)
+    : model_(loadUrdf(defaultUrdfPath())) {
+  plant_ = std::make_unique<Plant>(model_, missionPlantParams(parseIntegrator(integrator)));
+  buildHome(*plant_, model_, home, variant);
+  ctrl_ = std::make_unique<ControllerNode>(lcm, model_);
+  pnode_ = std::make_unique<PlantNode>(lcm, *plant_);
+  planner_ = std::make_unique<PlannerService>(lcm, kb_path.empty() ? kb::KnowledgeBase::defaultPath() : kb_path);
+}
+
+SimHost::~SimHost() = default;
+
+double SimHost::dt() const { return plant_->params().dt; }
+
+void SimHost::step(lcm::LCM& lcm) {
+  // In process (memq) every handle() answers one queued message, and a select before each is a
+  // system call (an expensive one in this VM) that would find what is known. Queued are (memq
+  // keeps what has a subscriber; the executive subscribes to all four): the state and the
+  // contact message the plant sent with it, and what the controller sent while handling them
+  // (the command, the 100 Hz status). Those are handled one by one, counted. Anything else (the
+  // executive's own events, configurations, plans: it counts what it publishes) is drained with
+  // selects.
+  auto sent = [&] { return (ctrl_ ? ctrl_->commandsPublished() + ctrl_->statusPublished() : 0) + pnode_->contactsPublished(); };
+  long before = sent();
+  if (pnode_->publishState()) {
+    long queued = 1 + sent() - before;
+    while (queued > 0) {
+      before = sent();
+      lcm.handle();
+      queued += sent() - before - 1;
+    }
+  }
+  if (published_ != drained_) {
+    while (lcm.handleTimeout(0) > 0) {
+    }
+    drained_ = published_;
+  }
+  plant_->step();
+}
+
+void SimHost::untilPlanResponse(lcm::LCM& lcm, const std::function<bool()>& answered) {
+  // the service answers within the same dispatch
+  for (int k = 0; k < 1000 && !answered(); ++k) lcm.handleTimeout(0);
+}
+
+void SimHost::stopController() { ctrl_.reset(); }
+
+nlohmann::json runInProcess(MissionRequest req) {
+  const std::shared_ptr<const home::Home> home = loadHomeFile(req.home_path);
+  checkVariant(*home, req.variant);
+  lcm::LCM lcm("memq://");
+  if (!lcm.good()) throw std::runtime_error("cannot create the in-process LCM (memq://)");
+  SimHost host(lcm, *home, req.variant, req.integrator, req.kb_path);
+  req.lcm = &lcm;
+  req.lockstep = &host;
+  return runMission(req);
+}
+
+}  // namespace chore::cli

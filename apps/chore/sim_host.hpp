@@ -1,0 +1,51 @@
+// The in-process host of a mission: the simulated robot (plant), the controller and the
+// planner as LCM nodes on the executive's memq:// LCM, stepped in lockstep with it at 1 kHz.
+// chore run, chore bench and the tests run missions through it; chore serve and chore node
+// run the same nodes as processes of their own.
+#pragma once
+
+#include <lcm/lcm-cpp.hpp>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "chore/home.hpp"
+#include "chore/model.hpp"
+#include "chore/executive.hpp"
+
+namespace chore {
+class Plant;
+class ControllerNode;
+class PlantNode;
+class PlannerService;
+}  // namespace chore
+
+namespace chore::cli {
+
+class SimHost : public Lockstep {
+ public:
+  // the home's world (its solids, the variant's) with the robot docked; the plant integrated
+  // with `integrator` ("heun" or "rk4"); the planner reads the knowledge base at kb_path
+  SimHost(lcm::LCM& lcm, const home::Home& home, const std::string& variant, const std::string& integrator, const std::string& kb_path);
+  ~SimHost() override;
+
+  void step(lcm::LCM& lcm) override;
+  void notePublished() override { ++published_; }
+  double dt() const override;
+  void untilPlanResponse(lcm::LCM& lcm, const std::function<bool()>& answered) override;
+  void stopController() override;
+
+ private:
+  Model model_;
+  std::unique_ptr<Plant> plant_;
+  std::unique_ptr<ControllerNode> ctrl_;
+  std::unique_ptr<PlantNode> pnode_;
+  std::unique_ptr<PlannerService> planner_;
+  long published_ = 0, drained_ = -1;  // messages the executive published; at the last drain
+};
+
+// A whole mission in this process on memq:// with the simulated robot (req.lcm and
+// req.lockstep are this function's own).
+nlohmann::json runInProcess(MissionRequest req);
+
+}  // namespace chore::cli
