@@ -9,6 +9,8 @@
 
 #include "chore/monitor.hpp"
 #include "chore/policy.hpp"
+#include "chore/coverage.hpp"
+#include "chore/learned_world.hpp"
 
 using namespace chore::exec;
 using Eigen::Vector3d;
@@ -466,4 +468,65 @@ TEST(Policy, EveryDetectionHasARuleAndEveryRuleIsReachable) {
     for (size_t j = 0; j < i; ++j)
       EXPECT_FALSE(t[j].detection == t[i].detection && t[j].condition == t[i].condition && t[j].path == t[i].path && t[j].steps == t[i].steps)
           << "rule " << i << " (" << name(t[i].detection) << ") is shadowed by rule " << j;
+}
+
+// ---- coverage and the learned world
+
+TEST(Coverage, APlannedStrokeWipedHalfIsHalfCovered) {
+  Coverage c;
+  c.c = Vector3d(0, 0, 1), c.u = Vector3d::UnitY(), c.v = Vector3d::UnitZ(), c.n = Vector3d(-1, 0, 0);
+  c.radius = 0.05;
+  c.plannedSegment(Vector3d(0, 0, 1), Vector3d(0, 1.0, 1));  // a 1 m stroke, 10 cm footprint
+  EXPECT_EQ(c.fraction(), 0.0);
+  for (int k = 0; k <= 250; ++k) c.stamp(c.done, Vector3d(0, 0.002 * k, 1));  // wiped along its first half
+  EXPECT_NEAR(c.fraction(), 0.5, 0.06);
+  for (int k = 250; k <= 500; ++k) c.stamp(c.done, Vector3d(0, 0.002 * k, 1));
+  EXPECT_NEAR(c.fraction(), 1.0, 1e-12);
+  // wiping next to the path adds nothing
+  Coverage off = c;
+  off.done.clear(), off.hit = 0, off.counted_planned = 0, off.last_done = std::numeric_limits<long>::min();
+  for (int k = 0; k <= 500; ++k) off.stamp(off.done, Vector3d(0, 0.002 * k, 1.5));
+  EXPECT_EQ(off.fraction(), 0.0);
+}
+
+TEST(Coverage, ACupsWallUnrolled) {
+  Coverage c;
+  c.c = Vector3d(2, 0, 0.8), c.n = Vector3d::UnitZ(), c.u = Vector3d::UnitX(), c.v = Vector3d::UnitY();
+  c.radius = 0.01, c.cyl_radius = 0.04;
+  // a ring round the inner wall at one height, planned; wiped over half the turn
+  const int n = 200;
+  for (int k = 0; k < n; ++k) {
+    const double a0 = -M_PI + 2 * M_PI * k / n, a1 = -M_PI + 2 * M_PI * (k + 1) / n;
+    c.plannedSegment(c.c + Vector3d(0.04 * std::cos(a0), 0.04 * std::sin(a0), 0.02), c.c + Vector3d(0.04 * std::cos(a1), 0.04 * std::sin(a1), 0.02));
+  }
+  for (int k = 0; k <= n / 2; ++k) {
+    const double a = 2 * M_PI * k / n * 0.5 * 2 - M_PI;  // -pi .. 0
+    c.stamp(c.done, c.c + Vector3d(0.04 * std::cos(a), 0.04 * std::sin(a), 0.02));
+  }
+  EXPECT_NEAR(c.fraction(), 0.5, 0.08);
+}
+
+TEST(LearnedWorld, SensedBoxesOncePerPatchLearnedAtAStallMetOnDrives) {
+  LearnedWorld w;
+  EXPECT_TRUE(w.sense(Vector3d(1, 1, 1)));
+  EXPECT_FALSE(w.sense(Vector3d(1.05, 1, 1)));  // the same patch
+  EXPECT_TRUE(w.sense(Vector3d(1.3, 1, 1)));
+  ASSERT_EQ(w.sensed().size(), 2u);
+  EXPECT_EQ(w.sensed()[0].size, Vector3d::Constant(0.2));
+  // the stall: the sensed boxes and the recent contacts off the map join the learned ones
+  std::deque<std::pair<double, Vector3d>> recent = {{0.0, Vector3d(1.0, 1.02, 1)}, {0.0, Vector3d(3, 0, 1)}, {0.0, Vector3d(5, 0, 1)}};
+  const auto mapped = [](const Vector3d& p) { return p.x() > 4; };  // the wall at x > 4 is on the map
+  EXPECT_EQ(w.learn(recent, mapped), 3);  // two sensed, (3, 0, 1); (1, 1.02) is a sensed patch, (5, 0) mapped
+  EXPECT_TRUE(w.sensed().empty());
+  EXPECT_EQ(w.learned().size(), 3u);
+  EXPECT_EQ(w.learned()[2].name, "learned_2");
+  EXPECT_EQ(w.learn(recent, mapped), 0);  // nothing new
+  // a drive met two objects, one of them learned already
+  EXPECT_EQ(w.rememberDrive({Vector3d(3.05, 0, 1), Vector3d(7, 7, 0.5)}), 1);
+  EXPECT_EQ(w.met().size(), 1u);
+  // at most 30 sensed
+  LearnedWorld many;
+  int kept = 0;
+  for (int k = 0; k < 40; ++k) kept += many.sense(Vector3d(k * 0.5, 0, 1));
+  EXPECT_EQ(kept, 30);
 }

@@ -29,7 +29,9 @@
 #include "chore/config_msg.hpp"
 #include "chore/controller.hpp"
 #include "chore/error.hpp"
+#include "chore/coverage.hpp"
 #include "chore/home_world.hpp"
+#include "chore/learned_world.hpp"
 #include "chore/knowledge.hpp"
 #include "chore/lcm_log.hpp"
 #include "chore/model.hpp"
@@ -212,61 +214,6 @@ double peakRssMb() {
   return ru.ru_maxrss / 1024.0;
 }
 
-// Coverage on a surface raster (1 cm): the cells the planned contact path sweeps with the
-// tool's footprint (a disk of the footprint's width), and those swept while the wrist sensor
-// measured contact.
-struct Coverage {
-  Vector3d c = Vector3d::Zero(), u = Vector3d::UnitX(), v = Vector3d::UnitY(), n = Vector3d::UnitZ();
-  double cell = 0.01, radius = 0.05;
-  double cyl_radius = 0;  // > 0: the inner wall of a cup about n through c, unrolled (arc length, height)
-  std::unordered_set<long> planned, done;
-  static long key(int i, int j) { return (static_cast<long>(i) << 32) ^ static_cast<unsigned>(j); }
-  // the footprint's cells depend only on the cell of p: a stamp into `done` from the cell of the
-  // previous one (most of them at 100 Hz) adds nothing and is skipped
-  // and of the footprint at the previous one, only the cells it did not hold are new: the
-  // others are in `done` already (a broom's footprint is ~700 cells, a step moves it by one)
-  long last_done = std::numeric_limits<long>::min();
-  int last_i = 0, last_j = 0;
-  bool inDisk(int i, int j) const { return (i * i + j * j) * cell * cell <= radius * radius; }
-  void stamp(std::unordered_set<long>& s, const Vector3d& p) {
-    const Vector3d d = p - c;
-    const double a = cyl_radius > 0 ? cyl_radius * std::atan2(d.dot(v), d.dot(u)) : d.dot(u);
-    const double b = cyl_radius > 0 ? d.dot(n) : d.dot(v);
-    const int r = static_cast<int>(std::ceil(radius / cell));
-    const int i0 = static_cast<int>(std::floor(a / cell)), j0 = static_cast<int>(std::floor(b / cell));
-    const bool into_done = &s == &done;
-    const bool had = into_done && last_done != std::numeric_limits<long>::min();
-    if (into_done) {
-      if (key(i0, j0) == last_done) return;
-      last_done = key(i0, j0);
-    }
-    const int di = i0 - last_i, dj = j0 - last_j;
-    for (int i = -r; i <= r; ++i)
-      for (int j = -r; j <= r; ++j)
-        if (inDisk(i, j) && !(had && inDisk(i + di, j + dj))) {
-          const long k = key(i0 + i, j0 + j);
-          if (s.insert(k).second && into_done && planned.count(k)) ++hit;  // a new cell, counted as it comes
-        }
-    if (into_done) last_i = i0, last_j = j0;
-  }
-  void plannedSegment(const Vector3d& a, const Vector3d& b) {
-    const int n = std::max(1, static_cast<int>((b - a).norm() / cell));
-    for (int k = 0; k <= n; ++k) stamp(planned, a + (b - a) * (double(k) / n));
-  }
-  // the sets only grow: `done` counts its planned cells as they come (stamp), all of them are
-  // counted again only when `planned` grew
-  mutable size_t counted_planned = 0, hit = 0;
-  double fraction() const {
-    if (planned.empty()) return 0;
-    if (planned.size() != counted_planned) {
-      hit = 0;
-      for (long k : done) hit += planned.count(k);
-      counted_planned = planned.size();
-    }
-    return double(hit) / planned.size();
-  }
-};
-
 struct Waypoint {
   double t;
   Vector3d ref, contact, base;
@@ -445,7 +392,7 @@ class Mission {
           break;
         case Detection::ObstacleSensed:
           // the learned world takes it where it is new; reported only then
-          if (sensed_.size() >= 30 || !addObstacleBox(sensed_, {&learned_, &sensed_}, f.at, "sensed_")) continue;
+          if (!world_.sense(f.at)) continue;
           break;
         default:
           break;
@@ -520,51 +467,26 @@ class Mission {
                    findings_);
     handle(findings_);
   }
-  // a 0.2 m box round an object's point p, named prefix + its index, into `into`, unless a box of
-  // those in `near` lies within 0.1 m of it (one box an object's patch)
-  static bool addObstacleBox(std::vector<planner::SceneBox>& into, std::initializer_list<const std::vector<planner::SceneBox>*> near,
-                             const Vector3d& p, const char* prefix) {
-    for (const auto* list : near)
-      for (const auto& b : *list)
-        if ((b.center - p).cwiseAbs().maxCoeff() < 0.1) return false;
-    planner::SceneBox b;
-    b.name = prefix + std::to_string(into.size());
-    b.center = p;
-    b.size = Vector3d::Constant(0.2);
-    into.push_back(b);
-    return true;
-  }
-  // unexplained contacts near the stall become obstacles in the executive's map (written as an
-  // OctoMap file the planner reads): the next placement keeps the arm clear of them
+  // unexplained contacts near the stall become obstacles in the executive's map (sent with every
+  // plan request): the next placement keeps the arm clear of them
   int learnObstacles() {
     const planner::Map& current = currentMap();
-    int added = 0;
-    for (const auto& b : sensed_) {
-      bool dup = false;
-      for (const auto& l : learned_) dup |= (l.center - b.center).cwiseAbs().maxCoeff() < 0.1;
-      if (!dup) learned_.push_back(b), learned_.back().name = "learned_" + std::to_string(learned_.size() - 1), ++added;
-    }
-    sensed_.clear();
-    for (const auto& [t, p] : mon_->recentContacts()) {
-      if (current.columnOccupied(p.x(), p.y(), p.z() - 0.05, p.z() + 0.05)) continue;  // a known object
-      added += addObstacleBox(learned_, {&learned_}, p, "learned_");
-    }
+    const int added =
+        world_.learn(mon_->recentContacts(), [&](const Vector3d& p) { return current.columnOccupied(p.x(), p.y(), p.z() - 0.05, p.z() + 0.05); });
     if (added > 0) map_cache_.reset();  // the planner hears of them with every request (obstacles)
     return added;
   }
-  // the unmapped objects a drive met (drive_unmapped_) as boxes for the base planner's map
+  // the unmapped objects a drive met, for the base planner's map
   int learnDriveContacts() {
-    int added = 0;
     std::vector<Vector3d> met = mon_->takeDriveUnmapped();
     if (!remember_drive_contacts_) met.clear();
-    for (const Vector3d& p : met) added += addObstacleBox(drive_learned_, {&learned_, &drive_learned_}, p, "met_");
-    return added;
+    return world_.rememberDrive(met);
   }
   // the planner's map as the executive knows it (the scene, or the user's, plus what it learned)
   MapSpec mapSpec() const {
     MapSpec m(req_.map_path);
     m.home = req_.home_path;
-    m.learned = learned_;
+    m.learned = world_.learned();
     return m;
   }
   const planner::Map& currentMap() {
@@ -575,9 +497,9 @@ class Mission {
     r.map = req_.map_path;
     r.home = req_.home_path;
     r.obstacles.clear();
-    for (const auto& b : learned_) r.obstacles.push_back({b.center.x(), b.center.y(), b.center.z(), b.size.x(), b.size.y(), b.size.z()});
+    for (const auto& b : world_.learned()) r.obstacles.push_back({b.center.x(), b.center.y(), b.center.z(), b.size.x(), b.size.y(), b.size.z()});
     if (r.kind == "base")
-      for (const auto& b : drive_learned_) r.obstacles.push_back({b.center.x(), b.center.y(), b.center.z(), b.size.x(), b.size.y(), b.size.z()});
+      for (const auto& b : world_.met()) r.obstacles.push_back({b.center.x(), b.center.y(), b.center.z(), b.size.x(), b.size.y(), b.size.z()});
     r.n_obstacles = static_cast<int32_t>(r.obstacles.size());
   }
   void onPlan(const lcm::ReceiveBuffer* rb, const std::string&) {
@@ -725,8 +647,8 @@ class Mission {
     for (const auto& b : obstacles_) c.obstacles.push_back({b.name, b.center, 0.5 * b.size, b.yaw});
     // objects the map did not have and the robot touched: environment collision avoidance right
     // below the task keeps the body off them (in the task's null space)
-    if (!learned_.empty() || !sensed_.empty()) {
-      for (const auto* list : {&learned_, &sensed_})
+    if (!world_.learned().empty() || !world_.sensed().empty()) {
+      for (const auto* list : {&world_.learned(), &world_.sensed()})
         for (const auto& b : *list) c.obstacles.push_back({b.name, b.center, 0.5 * b.size, b.yaw});
       // (below the self-collision avoidance where the chore has one: pushed off a wall end, the
       // arm was driven into the body above it, a wrist into the base or the chest)
@@ -978,7 +900,6 @@ class Mission {
   ControllerConfig last_config_;
   bool holding_ = false;
   std::vector<planner::SceneBox> obstacles_;  // the map near the base, for environment collision
-  std::vector<planner::SceneBox> drive_learned_;  // and those of the drives before, for the base planner
   bool remember_drive_contacts_ = true;  // monitor.remember_drive_contacts
   // protective stop of a drive: a body volume pressed by an object the map does not hold with
   // more than monitor.drive_force_max; set in onContacts, handled by the drive
@@ -987,8 +908,7 @@ class Mission {
   double drive_posture_stop_ = 0;  // [s] 0: off
   std::string drive_stop_cause_ = "drive_force_limit";
   json drive_stop_detail_;
-  std::vector<planner::SceneBox> learned_;
-  std::vector<planner::SceneBox> sensed_;  // touched since the last replan, not yet in the map
+  exec::LearnedWorld world_;  // what the map did not hold: sensed while working, learned at stalls, met by drives
   std::unique_ptr<planner::Map> map_cache_;  // mapSpec() built (reset when it changes)
   Vector3d left_hold_p_ = Vector3d::Zero();
   Eigen::Quaterniond left_hold_q_ = Eigen::Quaterniond::Identity();
@@ -1001,7 +921,7 @@ class Mission {
   double hold_time_ = 0;  // and the time it waited [s]
   bool panel_switch_ = false;  // cartesianPhase stopped at the next panel of a window in panels
   int cur_panel_ = 0;          // the panel the base stands at
-  Coverage cov_;
+  exec::Coverage cov_;
   bool coverage_on_ = false;
   Vector3d surface_n_ = Vector3d::UnitZ();
   // results
@@ -1621,7 +1541,7 @@ json Mission::run() {
       phaseEnd(true, {{"placement", plan_tool["placement"]}, {"poses", path.size()}});
       return true;
     }
-    cov_ = Coverage();
+    cov_ = exec::Coverage();
     cov_.n = surface_n_;
     cov_.c = v3(target_.at("position"));
     cov_.u = std::abs(surface_n_.z()) > 0.9 ? Vector3d::UnitX() : Vector3d(Vector3d::UnitZ().cross(surface_n_).normalized());
@@ -1741,7 +1661,7 @@ json Mission::run() {
         failed_bases.push_back(place);
         const int learned = learnObstacles();
         json boxes = json::array();
-        for (const auto& b : learned_) boxes.push_back({b.center.x(), b.center.y(), b.center.z()});
+        for (const auto& b : world_.learned()) boxes.push_back({b.center.x(), b.center.y(), b.center.z()});
         event("decision", {{"action", "re-place the base and replan"}, {"cause", cause}, {"failed_base", {place.x(), place.y(), place.z()}},
                            {"resume_at_pose", at}, {"obstacles_learned", learned}, {"learned_at", boxes}});
         // back off the surface, re-plan the placement avoiding this one, drive, approach, resume
