@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # The components as separate processes on UDP multicast inside a network namespace of this
 # test's own (only lo up, 224.0.0.0/4 routed to lo, ttl=0): nothing leaves the namespace.
+#   0. no plant yet: chore send hears the executive take the command at once, the mission ends
+#      "no robot state" (exit 1) after 5 s; a stop while it waits ends it at once
 #   1. a command naming an unknown object: chore send exits 2 and lists the known ones
 #   2. "stop" ends a running mission
 #   3. "wipe the window": the controller process is killed mid-mission; the executive reports
@@ -46,10 +48,33 @@ ip -n "$NS" route add 224.0.0.0/4 dev lo
 E=(ip netns exec "$NS")
 
 "${E[@]}" lcm-logger --quiet --lcm-url="$URL" --force "$WORK/multiprocess.lcm" >"$WORK/logger.err" 2>&1 & LOGGER=$!; PIDS+=($LOGGER)
-"${E[@]}" "$CHORE" node plant --lcm "$URL" --speed 0 2>"$WORK/plant.err" & PIDS+=($!)
 "${E[@]}" "$CHORE" node controller --lcm "$URL" 2>"$WORK/controller.err" & CTRL=$!; PIDS+=($CTRL)
 "${E[@]}" "$CHORE" node planner --lcm "$URL" 2>"$WORK/planner.err" & PIDS+=($!)
 "${E[@]}" "$CHORE" serve --lcm "$URL" 2>"$WORK/serve.err" & PIDS+=($!)
+sleep 1
+
+# 0. no plant: the executive answers at once (send's connect timeout is 2 s here) and the
+# mission ends for the missing robot state; a stop while it waits ends it at once
+"${E[@]}" "$CHORE" send "wipe the window" --lcm "$URL" --connect-timeout 2 --json "$WORK/noplant.json" >"$WORK/noplant.out" 2>"$WORK/noplant.err"
+rc=$?
+[ $rc = 1 ] || fail "no plant: exit $rc, expected 1"
+grep -q "the executive runs" "$WORK/noplant.err" || fail "no plant: chore send did not hear the executive take the command"
+python3 -c "import json,sys; r=json.load(open(sys.argv[1])); assert r['reason'].startswith('no robot state'), r['reason']" "$WORK/noplant.json" ||
+  fail "no plant: the mission's reason"
+echo "ok: no plant -> $(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['reason'])" "$WORK/noplant.json")"
+"${E[@]}" "$CHORE" send "wipe the window" --lcm "$URL" --json "$WORK/waitstop.json" >"$WORK/waitstop.out" 2>"$WORK/waitstop.err" &
+SEND=$!
+waitFor "the executive runs" "$WORK/waitstop.err" 10 || fail "no plant: no answer to the second command"
+T0=$(date +%s.%N)
+"${E[@]}" "$CHORE" send stop --lcm "$URL" --connect-timeout 10 >"$WORK/waitstop_stop.out" 2>&1 || fail "send stop while waiting"
+wait "$SEND"
+T1=$(date +%s.%N)
+python3 -c "import json,sys; r=json.load(open(sys.argv[1])); assert r['reason'] == 'stopped by the user', r['reason']" "$WORK/waitstop.json" ||
+  fail "a stop while waiting for the plant: the mission's reason"
+python3 -c "import sys; assert float(sys.argv[2]) - float(sys.argv[1]) < 3.0" "$T0" "$T1" || fail "a stop while waiting took more than 3 s"
+echo "ok: stop while waiting for the plant ends the mission \"stopped by the user\""
+
+"${E[@]}" "$CHORE" node plant --lcm "$URL" --speed 0 2>"$WORK/plant.err" & PIDS+=($!)
 sleep 1
 
 # 1. unknown object
@@ -124,9 +149,9 @@ types = [e["type"] for e in r["timeline"]]
 assert "controller_silent" in types, types
 assert r["mission"]["reason"] == "controller silent", r["mission"]
 assert r["key_figures"]["status_messages"] > 100
-# the stopped mission too, as a rule; lcm-logger's UDP socket may drop its few early events when
+# the stopped missions too, as a rule; lcm-logger's UDP socket may drop its few early events when
 # the machine is loaded (seen once with the mission test running alongside), so only this one is a must
-assert 1 <= len(r["missions"]) <= 2, r["missions"]
+assert 1 <= len(r["missions"]) <= 4, r["missions"]  # (with the two that waited for the plant)
 print(f"ok: chore inspect of lcm-logger's log: {r['records']} records, {len(r['missions'])} missions, the killed one's timeline has {len(types)} entries incl. controller_silent")
 EOF2
 rm -f "$WORK/multiprocess.lcm"

@@ -340,6 +340,10 @@ int cmdServe(int argc, char** argv) {
       srv.running_id = c.mission_id;
       try {
         std::fprintf(stderr, "chore serve: mission %ld \"%s\"\n", c.mission_id, c.text.c_str());
+        // the answer chore send waits for: the mission runs (its first event may come only once
+        // the plant's first state has, up to 5 s later)
+        checkMission(req);  // a bad command is rejected before it is taken
+        publishEvent(*lcm, c.mission_id, "accepted", {{"command", c.text}, {"for", c.mission_id}});
         const json r = runMission(req);  // it publishes its "summary" event itself
         json logged = r;  // as the mission published it: without this machine's wall-clock figures
         for (const char* k : {"wall_time_s", "real_time_factor", "planning_wall_time_s", "simulation_real_time_factor", "peak_rss_mb"})
@@ -419,6 +423,10 @@ struct Follower {
       exit_code = d.value("exit_code", 1);
       std::fprintf(stderr, "%schore send: %s\n", tty ? "\n" : "", d.value("error", "rejected").c_str());
       finished = true;
+      return;
+    }
+    if (e.type == "accepted") {
+      if (!quiet) std::fprintf(stderr, "chore send: the executive runs \"%s\" (mission %ld)\n", d.value("command", "").c_str(), id);
       return;
     }
     if (e.type == "status" || e.type == "stop_requested") {

@@ -975,7 +975,7 @@ void Mission::step() {
     lockstep_->step(lcm_);
     ++steps_;
     t_ = steps_ * lockstep_->dt();
-  } else if (!waitForState()) {
+  } else if (!waitForState() && !stop_requested_) {
     findings_.clear();
     mon_->noState(t_ - t_start_, 5, findings_);
     handle(findings_);
@@ -1001,6 +1001,7 @@ bool Mission::waitForState() {
   const auto w0 = std::chrono::steady_clock::now();
   while (states_ == n0) {
     if (lcm_.handleTimeout(100) < 0) return false;
+    if (stop_requested_) return false;  // chore send stop ends the wait at once
     if (std::chrono::steady_clock::now() - w0 > std::chrono::seconds(5)) return false;
   }
   return true;
@@ -1457,13 +1458,20 @@ json Mission::run() {
   if (lockstep_) {
     step();
   } else if (!waitForState()) {
-    failure_ = "no robot state on the LCM network within 5 s (is chore node plant running?)";
-    plant_silent_ = true;
+    if (stop_requested_) {
+      failure_ = "stopped by the user";
+    } else {
+      failure_ = "no robot state on the LCM network within 5 s (is chore node plant running?)";
+      findings_.clear();
+      mon_->noState(0, 5, findings_);
+      handle(findings_);
+    }
   }
   t_start_ = lockstep_ ? 0.0 : t_;
   next_progress_ = t_;
-  // hold where it stands until the first status arrives
-  sendDrive(qMeas().head<3>(), 0.0);
+  // hold where it stands until the first status arrives (where it stands: a state came; a hold
+  // at a pose never measured would drive the base to the origin once a plant comes up)
+  if (failure_.empty()) sendDrive(qMeas().head<3>(), 0.0);
   bool ok = failure_.empty() && settle(0.2);
   json plan_tool;
   std::vector<Waypoint> approach, path, retreat;
@@ -1757,8 +1765,12 @@ json Mission::run() {
   if (!ok) {
     // hold safely: stop the base where it is, upper body in its posture
     monitoring_ = false;
-    sendDrive(qMeas().head<3>(), 0.0);
-    settle(0.5);
+    // (no state heard: nothing to hold, and a hold at a pose never measured would send the base
+    // to the origin once a plant comes up)
+    if (states_ > 0) {
+      sendDrive(qMeas().head<3>(), 0.0);
+      if (!plant_silent_) settle(0.5);
+    }
     event("decision", {{"action", "hold safely"}, {"reason", failure_}});
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
@@ -1820,14 +1832,19 @@ json Mission::run() {
 
 }  // namespace
 
-json runMission(const MissionRequest& req) {
-  if (!req.lcm) throw std::logic_error("runMission: the executive needs its LCM (req.lcm)");
+ParsedCommand checkMission(const MissionRequest& req) {
   const std::shared_ptr<const home::Home> home_held = loadHomeFile(req.home_path);
   const home::Home& home = *home_held;
   checkVariant(home, req.variant);
   kb::KnowledgeBase kb(req.kb_path.empty() ? kb::KnowledgeBase::defaultPath() : req.kb_path);
   const ParsedCommand pc = parseCommand(req.command, kb, home);
   if (pc.kind != "chore") throw UsageError("\"" + req.command + "\" needs a running mission: use chore send with chore serve");
+  return pc;
+}
+
+json runMission(const MissionRequest& req) {
+  if (!req.lcm) throw std::logic_error("runMission: the executive needs its LCM (req.lcm)");
+  const ParsedCommand pc = checkMission(req);
   Mission m(req, pc);
   return m.run();
 }

@@ -87,4 +87,7 @@ struct MissionRequest {
 // detections, replans, coverage, max_contact_force, sim_time_s, wall_time_s, and exit_code
 // (0 done, 1 failed). UsageError for bad input.
 nlohmann::json runMission(const MissionRequest& req);
+// What runMission checks before it starts: the home, the variant, the knowledge base and the
+// command (UsageError naming what is wrong); the command as parsed.
+ParsedCommand checkMission(const MissionRequest& req);
 }  // namespace chore

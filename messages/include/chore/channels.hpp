@@ -4,7 +4,7 @@
 namespace chore::channels {
 // the plant
 inline constexpr const char* kState = "CHORE_ROBOT_STATE";            // robot_state_t, 1 kHz
-inline constexpr const char* kContacts = "CHORE_PLANT_CONTACTS";      // contact_sensor_t, 1 kHz
+inline constexpr const char* kContacts = "CHORE_PLANT_CONTACTS";      // contact_sensor_t, 100 Hz while in contact
 // the controller
 inline constexpr const char* kCommand = "CHORE_JOINT_COMMAND";        // joint_command_t, 1 kHz
 inline constexpr const char* kStatus = "CHORE_CONTROLLER_STATUS";     // controller_status_t, 100 Hz
