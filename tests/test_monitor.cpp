@@ -11,6 +11,8 @@
 #include "chore/policy.hpp"
 #include "chore/coverage.hpp"
 #include "chore/learned_world.hpp"
+#include "chore/mission_plan.hpp"
+#include "chore/error.hpp"
 
 using namespace chore::exec;
 using Eigen::Vector3d;
@@ -529,4 +531,31 @@ TEST(LearnedWorld, SensedBoxesOncePerPatchLearnedAtAStallMetOnDrives) {
   int kept = 0;
   for (int k = 0; k < 40; ++k) kept += many.sense(Vector3d(k * 0.5, 0, 1));
   EXPECT_EQ(kept, 30);
+}
+
+// ---- the mission plan
+
+TEST(MissionPlan, TheTemplateAsCheckedSteps) {
+  const MissionPlan p = planMission({"fetch_tool", "drive", "place_base", "approach", "execute", "retreat", "stow_tool"}, "wipe_window");
+  ASSERT_EQ(p.steps.size(), 7u);
+  EXPECT_EQ(p.steps.front(), StepKind::FetchTool);
+  EXPECT_EQ(std::string(name(p.steps[4])), "execute");
+  EXPECT_TRUE(p.uses_tool);
+  // a chore without a tool of its own
+  EXPECT_FALSE(planMission({"drive", "approach", "execute"}, "x").uses_tool);
+  auto refused = [](const std::vector<std::string>& steps) {
+    try {
+      planMission(steps, "wipe_window");
+    } catch (const chore::UsageError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(refused({"drive", "execute"}).find("execute before approach"), std::string::npos) << refused({"drive", "execute"});
+  EXPECT_NE(refused({"approach", "drive"}).find("approach before drive"), std::string::npos);
+  EXPECT_NE(refused({"drive", "stow_tool"}).find("stow_tool before fetch_tool"), std::string::npos);
+  EXPECT_NE(refused({"drive", "fetch_tool"}).find("fetch_tool after drive"), std::string::npos);
+  EXPECT_NE(refused({"drive", "drive"}).find("drive twice"), std::string::npos);
+  EXPECT_NE(refused({"drive", "dirve"}).find("unknown step 'dirve'"), std::string::npos);
+  EXPECT_NE(refused({}).find("empty"), std::string::npos);
 }

@@ -35,6 +35,7 @@
 #include "chore/knowledge.hpp"
 #include "chore/lcm_log.hpp"
 #include "chore/model.hpp"
+#include "chore/mission_plan.hpp"
 #include "chore/monitor.hpp"
 #include "chore/plan_api.hpp"
 #include "chore/planner.hpp"
@@ -236,6 +237,7 @@ class Mission {
     if (!lcm_.good()) throw std::runtime_error("the executive's LCM is not good");
     kb::KnowledgeBase kb(kbp_);
     rc_ = kb.resolve(pc.chore);
+    plan_ = exec::planMission(rc_.steps, pc.chore);
     rc_.targets = targetsOf(home_, rc_.target_class);
     target_name_ = pc.target;
     target_ = targetEntity(targetIn(home_, pc.target, rc_.target_class));
@@ -781,6 +783,23 @@ class Mission {
   }
 
   // ---- phases
+  // ---- the steps (the mission plan's; each returns whether the mission goes on)
+  bool fetchTool();
+  bool driveToWork();
+  bool placeBase();
+  bool approachSurface();
+  bool execute();
+  bool retreatFromSurface();
+  bool stowTool();
+  // the tool plan (placement, path, approach, retreat) from the planner; replan: the placement again
+  bool planTool(bool replan);
+  exec::MissionPlan plan_;
+  json plan_tool_;                                   // the planner's answer
+  std::vector<Waypoint> approach_, path_, retreat_;  // its motions as waypoints
+  Vector3d place_ = Vector3d::Zero();                // the base's placement
+  std::vector<Vector3d> failed_bases_;               // placements a stall left
+  bool approach_stalled_ = false;                    // the approach stopped: execute re-places first
+
   bool drivePhase(const std::string& name, const Vector3d& goal, int attempt = 0);
   bool protectiveStop(const std::string& name, const Vector3d& goal, const json& traj, size_t k, double dt_seg, int attempt);
   bool cartesianPhase(const std::string& name, const std::vector<Waypoint>& wps, size_t start, size_t* stalled_at);
@@ -1449,6 +1468,299 @@ bool Mission::rewipe(const std::vector<Waypoint>& path) {
   return true;
 }
 
+bool Mission::planTool(bool replan) {
+    phaseBegin(replan ? "replan" : "plan");
+    chore_msgs::plan_request_t r = toolRequest();
+    for (const auto& b : failed_bases_) r.avoid.push_back({b.x(), b.y(), b.z()});
+    std::string why;
+    plan_tool_ = plan(r, &why);
+    if (plan_tool_.is_null()) {
+      event("planner_failed", {{"request", "tool"}, {"reason", why}});
+      phaseEnd(false);
+      return failed("planner failed: " + why);
+    }
+    approach_.clear(), path_.clear(), retreat_.clear();
+    const auto& P = plan_tool_["path"];
+    auto quat = [](const json& a) { return Eigen::Quaterniond(a[0].get<double>(), a[1].get<double>(), a[2].get<double>(), a[3].get<double>()); };
+    for (const auto& pz : P)
+      path_.push_back({pz["t"].get<double>(), jv3(pz["reference"]), jv3(pz["contact"]), jv3(pz["base"]), quat(pz["quat"]), pz["in_contact"].get<bool>(),
+                      false, pz.value("panel", 0)});
+    if (plan_tool_["placement"].contains("base")) place_ = jv3(plan_tool_["placement"]["base"]);
+    else if (!path_.empty()) place_ = path_.front().base;
+    // the octree around the working place as boxes for the controller (environment collision)
+    obstacles_ = currentMap().obstacleBoxes(place_.head<2>(), 1.5);
+    // not the chore's own object: the brush works inside the mug, collision avoidance would keep
+    // it out (the octree's boxes lying within the target's extent are dropped)
+    if (rc_.target_class == "mug") {
+      const Vector3d tc = v3(target_.at("position")), ts = v3(target_.at("size"));
+      obstacles_.erase(std::remove_if(obstacles_.begin(), obstacles_.end(),
+                                      [&](const planner::SceneBox& b) {
+                                        return ((b.center - tc).cwiseAbs().array() <= (0.5 * ts.array() + 0.03)).all();
+                                      }),
+                       obstacles_.end());
+    }
+    const double speed = rc_.params.at("path.speed").num;
+    auto motion = [&](const json& m, std::vector<Waypoint>& out, bool approaching) {
+      if (m.is_null()) return;
+      double t = 0;
+      Vector3d prev = jv3(m["points"][0]);
+      const size_t npts = m["points"].size();
+      for (size_t i = 0; i < npts; ++i) {
+        const Vector3d p = jv3(m["points"][i]);
+        const Waypoint& ref = approaching ? path_.front() : path_.back();
+        const bool last = approaching && i + 1 == npts;
+        // before the last piece onto the surface the tool stops and settles for 1 s (the soft
+        // normal stiffness lets it lag centimetres behind a moving reference, then hit at
+        // speed), then goes on slowly (2 cm/s)
+        if (last) {
+          t += 1.0;
+          out.push_back({t, prev, prev, ref.base, ref.q, false});
+        }
+        t += (p - prev).norm() / (last ? std::min(speed, 0.02) : speed);
+        prev = p;
+        out.push_back({t, p, p, ref.base, ref.q, false});
+      }
+    };
+    if (plan_tool_.contains("approach")) motion(plan_tool_["approach"], approach_, true);
+    if (plan_tool_.contains("retreat")) motion(plan_tool_["retreat"], retreat_, false);
+    // a base that moves with the strokes (the floor) has no planned retreat: the tool comes up
+    // 10 cm off the surface where it is, at rest (without it the broom stayed pressed into the
+    // floor toward the last stroke's reference, 5 cm below, until the drive took it along)
+    if (!plan_tool_.contains("retreat") && !path_.empty() && path_.back().in_contact) {
+      const Waypoint& e = path_.back();
+      const Vector3d up = e.contact + 0.1 * surface_n_;
+      retreat_.push_back({0.0, e.contact, e.contact, e.base, e.q, false});
+      retreat_.push_back({1.0, up, up, e.base, e.q, false, true});
+    }
+    // coverage raster on the surface (kept across replans: what was wiped stays wiped)
+    if (replan) {
+      phaseEnd(true, {{"placement", plan_tool_["placement"]}, {"poses", path_.size()}});
+      return true;
+    }
+    cov_ = exec::Coverage();
+    cov_.n = surface_n_;
+    cov_.c = v3(target_.at("position"));
+    cov_.u = std::abs(surface_n_.z()) > 0.9 ? Vector3d::UnitX() : Vector3d(Vector3d::UnitZ().cross(surface_n_).normalized());
+    cov_.v = surface_n_.cross(cov_.u);
+    cov_.radius = 0.5 * tool_.at("footprint").vec[0];
+    if (rc_.target_class == "mug") cov_.cyl_radius = 0.5 * target_.at("size").vec[0];
+    for (size_t k = 1; k < path_.size(); ++k)
+      if (path_[k].in_contact && path_[k - 1].in_contact && path_[k].panel == path_[k - 1].panel)
+        cov_.plannedSegment(path_[k - 1].contact, path_[k].contact);
+    const auto& sz = target_.at("size").vec;
+    phaseEnd(true, {{"placement", plan_tool_["placement"]},
+                    {"poses", path_.size()},
+                    {"planned_coverage", plan_tool_["coverage"]},
+                    {"surface",
+                     {{"center", {cov_.c.x(), cov_.c.y(), cov_.c.z()}},
+                      {"normal", {cov_.n.x(), cov_.n.y(), cov_.n.z()}},
+                      {"u", {cov_.u.x(), cov_.u.y(), cov_.u.z()}},
+                      {"v", {cov_.v.x(), cov_.v.y(), cov_.v.z()}},
+                      {"size", sz.size() >= 2 ? json({sz[0], sz[1]}) : json(nullptr)},
+                      {"footprint_m", 2 * cov_.radius}}}});
+    return true;
+}
+
+// the step fetch_tool
+bool Mission::fetchTool() {
+  bool ok = true;
+  const Vector3d at = pickupPose();
+  ok = drivePhase("fetch_tool", at);
+  if (ok) ok = carryPose(at);
+  if (ok) ok = graspReached();
+  if (ok) {
+    toolMessage(true);
+    holding_ = true;
+    sendDrive(at, 0.0);
+    ok = settle(1.0);
+    event("decision", {{"action", "grasped the tool"}, {"tool", rc_.tool}, {"hand_from_hang_point_m", grasp_distance_}});
+  }
+  return ok;
+}
+
+// the step drive
+bool Mission::driveToWork() {
+  bool ok = true;
+  ok = planTool(false);
+  if (ok) ok = drivePhase("drive", place_);
+  return ok;
+}
+
+// the step place_base
+bool Mission::placeBase() {
+  bool ok = true;
+  // the drive ends on the placement; check it
+  phaseBegin("place_base");
+  Vector3d e = qMeas().head<3>() - place_;
+  e.z() = std::remainder(e.z(), 2 * M_PI);
+  phaseEnd(true, {{"base", {qMeas()[0], qMeas()[1], qMeas()[2]}}, {"error_m", e.head<2>().norm()}});
+  return ok;
+}
+
+// the step approach
+bool Mission::approachSurface() {
+  bool ok = true;
+  if (rc_.target_class == "mug") {
+    Eigen::Matrix3d R;
+    Data d(model_);
+    forwardKinematics(model_, d, qMeas());
+    framePose(model_, d, model_.frameId("left_tcp"), R, left_hold_p_);
+    left_hold_q_ = Eigen::Quaterniond(R);
+  }
+  size_t at = 0;
+  ok = cartesianPhase("approach", approach_, 0, &at);
+  phaseEnd(ok);
+  // stuck on the way to the surface: the execute step re-places the base first
+  if (!ok && failure_.empty() &&
+      exec::react({stallDetection(mon_->stallCause()), exec::Step::Approach, exec::Path::Stopped, false, 0, 1}) ==
+          exec::Reaction::ReplaceBase)
+    approach_stalled_ = true, ok = true;
+  return ok;
+}
+
+// the step execute
+bool Mission::execute() {
+  bool ok = true;
+  coverage_on_ = true;
+  size_t at = 0;
+  size_t start = 0;
+  int retries = 0;
+  phaseBegin("execute");
+  bool need_replan = approach_stalled_;
+  while (true) {
+    if (!need_replan) {
+      const bool done = cartesianPhase("execute", path_, start, &at);
+      if (done) break;
+    }
+    need_replan = false;
+    if (panel_switch_ && failure_.empty()) {  // a window in panels: on to the next one
+      panel_switch_ = false;
+      const std::string exec_phase = phase_name_;
+      if (!movePanel(path_[at])) { ok = false; break; }
+      place_ = path_[at].base;
+      if (!approachAt(path_[at], place_, exec_phase)) { ok = false; break; }
+      start = at;
+      continue;
+    }
+    if (!failure_.empty()) {
+      ok = false;
+      break;
+    }
+    // On the floor the base moves with the strokes, there is no placement to change: a stroke
+    // that gets stuck is left and the sweep goes on at the next one (the coverage check
+    // afterwards sweeps the missed floor again)
+    // (a floor whose approach stalled has a placement to change)
+    exec::Situation sit{stallDetection(mon_->stallCause()), exec::Step::Execute, exec::Path::Stopped};
+    sit.floor = rc_.target_class == "floor" && !approach_stalled_;
+    sit.attempts = retries;
+    sit.max_retries = max_retries_;
+    const exec::Reaction reaction = exec::react(sit);
+    if (reaction == exec::Reaction::SkipStroke) {
+      size_t k = std::min(at + 1, path_.size());
+      while (k < path_.size() && path_[k].in_contact) ++k;
+      const std::string cause = mon_->stallCause().empty() ? "stalled" : mon_->stallCause();
+      event("decision", {{"action", "skip to the next stroke"}, {"cause", cause}, {"stuck_at_pose", at}, {"resume_at_pose", k}});
+      ++replans_;
+      replan_list_.push_back({{"t", t_ - t_start_}, {"cause", cause}, {"skipped_poses", k - at}});
+      if (k >= path_.size()) break;
+      start = k;
+      continue;
+    }
+    // a local minimum or conflict at the TCP: re-place the base and replan
+    if (reaction != exec::Reaction::ReplaceBase) {
+      event("decision", {{"action", "hold and stop"}, {"reason", "still stuck after " + std::to_string(retries) + " replans"}});
+      ok = failed("stuck at path pose " + std::to_string(at) + " after " + std::to_string(retries) + " replans");
+      break;
+    }
+    ++retries;
+    const std::string cause = mon_->stallCause().empty() ? "approach stalled" : mon_->stallCause();
+    failed_bases_.push_back(place_);
+    const int learned = learnObstacles();
+    json boxes = json::array();
+    for (const auto& b : world_.learned()) boxes.push_back({b.center.x(), b.center.y(), b.center.z()});
+    event("decision", {{"action", "re-place the base and replan"}, {"cause", cause}, {"failed_base", {place_.x(), place_.y(), place_.z()}},
+                       {"resume_at_pose", at}, {"obstacles_learned", learned}, {"learned_at", boxes}});
+    // back off the surface, re-plan the placement avoiding this one, drive, approach, resume
+    const std::string exec_phase = phase_name_;
+    if (!backOff(path_[at].q, place_)) { ok = false; break; }
+    if (!planTool(true)) { ok = false; break; }
+    // the placement of the panel it resumes in (a window in panels; else the one placement)
+    start = at > 2 ? at - 2 : 0;
+    if (start < path_.size()) place_ = path_[start].base, cur_panel_ = path_[start].panel;
+    ++replans_;
+    replan_list_.push_back({{"t", t_ - t_start_}, {"cause", cause}, {"new_base", {place_.x(), place_.y(), place_.z()}}});
+    // a placement the base cannot drive to (the driving footprint is larger than the
+    // platform the placement checks): try the next one
+    bool drove = drivePhase("drive", place_);
+    auto nextPlacement = [&](int k) {
+      exec::Situation ps{exec::Detection::PlannerFailed, exec::Step::Replace, exec::Path::Either};
+      ps.attempts = k, ps.max_retries = max_retries_;
+      return exec::react(ps) == exec::Reaction::NextPlacement;
+    };
+    for (int k = 0; !drove && nextPlacement(k) && failure_.rfind("planner failed", 0) == 0; ++k) {
+      failure_.clear();
+      failed_bases_.push_back(place_);
+      event("decision", {{"action", "try the next placement"}, {"reason", "no base path to it"}});
+      if (!planTool(true)) break;
+      if (start < path_.size()) place_ = path_[start].base, cur_panel_ = path_[start].panel;
+      drove = drivePhase("drive", place_);
+    }
+    if (!drove) { ok = false; break; }
+    // approach the pose to resume at (a little before the one where it got stuck)
+    if (!approachAt(path_[start], place_, exec_phase)) { ok = false; break; }
+  }
+  if (ok) phaseEnd(true, {{"coverage", cov_.fraction() * plan_tool_.value("coverage", 1.0)}});
+  else phaseEnd(false);
+  if (ok) ok = rewipe(path_);
+  // a chore whose tool did not reach its surface is not done: below the minimum coverage of
+  // the planned footprint after the passes, the mission fails with the figure
+  if (ok) {
+    const double need = rc_.params.count("monitor.coverage_min") ? rc_.params.at("monitor.coverage_min").num : 0.95;
+    if (cov_.fraction() < need) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "coverage %.1f %% of the planned path, below the chore's minimum %.0f %% (monitor.coverage_min)",
+                    100 * cov_.fraction(), 100 * need);
+      event("decision", {{"action", "hold and stop"}, {"reason", buf}});
+      ok = failed(buf);
+    }
+  }
+  coverage_on_ = false;
+  return ok;
+}
+
+// the step retreat
+bool Mission::retreatFromSurface() {
+  bool ok = true;
+  size_t at = 0;
+  ok = cartesianPhase("retreat", retreat_, 0, &at);
+  monitoring_ = false;
+  const Vector3d e(status_.tcp_pose[0][0] - status_.tcp_ref[0][0], status_.tcp_pose[0][1] - status_.tcp_ref[0][1],
+                   status_.tcp_pose[0][2] - status_.tcp_ref[0][2]);
+  phaseEnd(ok, {{"final_error_m", e.norm()}, {"contact_force_N", mon_->lastForce()}});
+  // stuck while backing off: the chore is done; the drive to the storage takes the arm along
+  if (!ok && failure_.empty() &&
+      exec::react({stallDetection(mon_->stallCause()), exec::Step::Retreat, exec::Path::Stopped}) == exec::Reaction::LeaveUnfinished) {
+    event("decision", {{"action", "leave the retreat unfinished and drive on"}, {"reason", mon_->stallCause()}});
+    ok = true;
+  }
+  return ok;
+}
+
+// the step stow_tool
+bool Mission::stowTool() {
+  bool ok = true;
+  const Vector3d at = pickupPose();
+  ok = drivePhase("stow_tool", at);
+  if (ok) {
+    toolMessage(false);
+    holding_ = false;
+    sendDrive(at, 0.0);
+    ok = settle(1.0);
+    event("decision", {{"action", "stowed the tool"}, {"tool", rc_.tool}});
+  }
+  return ok;
+}
+
 json Mission::run() {
   const auto wall0 = std::chrono::steady_clock::now();
   q_home_ = homePosture(model_);
@@ -1473,276 +1785,22 @@ json Mission::run() {
   // at a pose never measured would drive the base to the origin once a plant comes up)
   if (failure_.empty()) sendDrive(qMeas().head<3>(), 0.0);
   bool ok = failure_.empty() && settle(0.2);
-  json plan_tool;
-  std::vector<Waypoint> approach, path, retreat;
-  Vector3d place = Vector3d::Zero();
-  std::vector<Vector3d> failed_bases;
-  bool approach_stalled = false;
   const Vector3d n = v3(target_.at("surface_normal"));
   surface_n_ = n.norm() > 0 ? Vector3d(n.normalized()) : Vector3d::UnitZ();
-  auto planTool = [&](bool replan) {
-    phaseBegin(replan ? "replan" : "plan");
-    chore_msgs::plan_request_t r = toolRequest();
-    for (const auto& b : failed_bases) r.avoid.push_back({b.x(), b.y(), b.z()});
-    std::string why;
-    plan_tool = plan(r, &why);
-    if (plan_tool.is_null()) {
-      event("planner_failed", {{"request", "tool"}, {"reason", why}});
-      phaseEnd(false);
-      return failed("planner failed: " + why);
-    }
-    approach.clear(), path.clear(), retreat.clear();
-    const auto& P = plan_tool["path"];
-    auto quat = [](const json& a) { return Eigen::Quaterniond(a[0].get<double>(), a[1].get<double>(), a[2].get<double>(), a[3].get<double>()); };
-    for (const auto& pz : P)
-      path.push_back({pz["t"].get<double>(), jv3(pz["reference"]), jv3(pz["contact"]), jv3(pz["base"]), quat(pz["quat"]), pz["in_contact"].get<bool>(),
-                      false, pz.value("panel", 0)});
-    if (plan_tool["placement"].contains("base")) place = jv3(plan_tool["placement"]["base"]);
-    else if (!path.empty()) place = path.front().base;
-    // the octree around the working place as boxes for the controller (environment collision)
-    obstacles_ = currentMap().obstacleBoxes(place.head<2>(), 1.5);
-    // not the chore's own object: the brush works inside the mug, collision avoidance would keep
-    // it out (the octree's boxes lying within the target's extent are dropped)
-    if (rc_.target_class == "mug") {
-      const Vector3d tc = v3(target_.at("position")), ts = v3(target_.at("size"));
-      obstacles_.erase(std::remove_if(obstacles_.begin(), obstacles_.end(),
-                                      [&](const planner::SceneBox& b) {
-                                        return ((b.center - tc).cwiseAbs().array() <= (0.5 * ts.array() + 0.03)).all();
-                                      }),
-                       obstacles_.end());
-    }
-    const double speed = rc_.params.at("path.speed").num;
-    auto motion = [&](const json& m, std::vector<Waypoint>& out, bool approaching) {
-      if (m.is_null()) return;
-      double t = 0;
-      Vector3d prev = jv3(m["points"][0]);
-      const size_t npts = m["points"].size();
-      for (size_t i = 0; i < npts; ++i) {
-        const Vector3d p = jv3(m["points"][i]);
-        const Waypoint& ref = approaching ? path.front() : path.back();
-        const bool last = approaching && i + 1 == npts;
-        // before the last piece onto the surface the tool stops and settles for 1 s (the soft
-        // normal stiffness lets it lag centimetres behind a moving reference, then hit at
-        // speed), then goes on slowly (2 cm/s)
-        if (last) {
-          t += 1.0;
-          out.push_back({t, prev, prev, ref.base, ref.q, false});
-        }
-        t += (p - prev).norm() / (last ? std::min(speed, 0.02) : speed);
-        prev = p;
-        out.push_back({t, p, p, ref.base, ref.q, false});
-      }
-    };
-    if (plan_tool.contains("approach")) motion(plan_tool["approach"], approach, true);
-    if (plan_tool.contains("retreat")) motion(plan_tool["retreat"], retreat, false);
-    // a base that moves with the strokes (the floor) has no planned retreat: the tool comes up
-    // 10 cm off the surface where it is, at rest (without it the broom stayed pressed into the
-    // floor toward the last stroke's reference, 5 cm below, until the drive took it along)
-    if (!plan_tool.contains("retreat") && !path.empty() && path.back().in_contact) {
-      const Waypoint& e = path.back();
-      const Vector3d up = e.contact + 0.1 * surface_n_;
-      retreat.push_back({0.0, e.contact, e.contact, e.base, e.q, false});
-      retreat.push_back({1.0, up, up, e.base, e.q, false, true});
-    }
-    // coverage raster on the surface (kept across replans: what was wiped stays wiped)
-    if (replan) {
-      phaseEnd(true, {{"placement", plan_tool["placement"]}, {"poses", path.size()}});
-      return true;
-    }
-    cov_ = exec::Coverage();
-    cov_.n = surface_n_;
-    cov_.c = v3(target_.at("position"));
-    cov_.u = std::abs(surface_n_.z()) > 0.9 ? Vector3d::UnitX() : Vector3d(Vector3d::UnitZ().cross(surface_n_).normalized());
-    cov_.v = surface_n_.cross(cov_.u);
-    cov_.radius = 0.5 * tool_.at("footprint").vec[0];
-    if (rc_.target_class == "mug") cov_.cyl_radius = 0.5 * target_.at("size").vec[0];
-    for (size_t k = 1; k < path.size(); ++k)
-      if (path[k].in_contact && path[k - 1].in_contact && path[k].panel == path[k - 1].panel)
-        cov_.plannedSegment(path[k - 1].contact, path[k].contact);
-    const auto& sz = target_.at("size").vec;
-    phaseEnd(true, {{"placement", plan_tool["placement"]},
-                    {"poses", path.size()},
-                    {"planned_coverage", plan_tool["coverage"]},
-                    {"surface",
-                     {{"center", {cov_.c.x(), cov_.c.y(), cov_.c.z()}},
-                      {"normal", {cov_.n.x(), cov_.n.y(), cov_.n.z()}},
-                      {"u", {cov_.u.x(), cov_.u.y(), cov_.u.z()}},
-                      {"v", {cov_.v.x(), cov_.v.y(), cov_.v.z()}},
-                      {"size", sz.size() >= 2 ? json({sz[0], sz[1]}) : json(nullptr)},
-                      {"footprint_m", 2 * cov_.radius}}}});
-    return true;
-  };
 
-  for (const auto& step_name : rc_.steps) {
+  for (const exec::StepKind k : plan_.steps) {
     if (!ok) break;
-    if (step_name == "fetch_tool") {
-      const Vector3d at = pickupPose();
-      ok = drivePhase("fetch_tool", at);
-      if (ok) ok = carryPose(at);
-      if (ok) ok = graspReached();
-      if (ok) {
-        toolMessage(true);
-        holding_ = true;
-        sendDrive(at, 0.0);
-        ok = settle(1.0);
-        event("decision", {{"action", "grasped the tool"}, {"tool", rc_.tool}, {"hand_from_hang_point_m", grasp_distance_}});
-      }
-    } else if (step_name == "drive") {
-      ok = planTool(false);
-      if (ok) ok = drivePhase("drive", place);
-    } else if (step_name == "place_base") {
-      // the drive ends on the placement; check it
-      phaseBegin("place_base");
-      Vector3d e = qMeas().head<3>() - place;
-      e.z() = std::remainder(e.z(), 2 * M_PI);
-      phaseEnd(true, {{"base", {qMeas()[0], qMeas()[1], qMeas()[2]}}, {"error_m", e.head<2>().norm()}});
-    } else if (step_name == "approach") {
-      if (rc_.target_class == "mug") {
-        Eigen::Matrix3d R;
-        Data d(model_);
-        forwardKinematics(model_, d, qMeas());
-        framePose(model_, d, model_.frameId("left_tcp"), R, left_hold_p_);
-        left_hold_q_ = Eigen::Quaterniond(R);
-      }
-      size_t at = 0;
-      ok = cartesianPhase("approach", approach, 0, &at);
-      phaseEnd(ok);
-      // stuck on the way to the surface: the execute step re-places the base first
-      if (!ok && failure_.empty() &&
-          exec::react({stallDetection(mon_->stallCause()), exec::Step::Approach, exec::Path::Stopped, false, 0, 1}) ==
-              exec::Reaction::ReplaceBase)
-        approach_stalled = true, ok = true;
-    } else if (step_name == "execute") {
-      coverage_on_ = true;
-      size_t at = 0;
-      size_t start = 0;
-      int retries = 0;
-      phaseBegin("execute");
-      bool need_replan = approach_stalled;
-      while (true) {
-        if (!need_replan) {
-          const bool done = cartesianPhase("execute", path, start, &at);
-          if (done) break;
-        }
-        need_replan = false;
-        if (panel_switch_ && failure_.empty()) {  // a window in panels: on to the next one
-          panel_switch_ = false;
-          const std::string exec_phase = phase_name_;
-          if (!movePanel(path[at])) { ok = false; break; }
-          place = path[at].base;
-          if (!approachAt(path[at], place, exec_phase)) { ok = false; break; }
-          start = at;
-          continue;
-        }
-        if (!failure_.empty()) {
-          ok = false;
-          break;
-        }
-        // On the floor the base moves with the strokes, there is no placement to change: a stroke
-        // that gets stuck is left and the sweep goes on at the next one (the coverage check
-        // afterwards sweeps the missed floor again)
-        // (a floor whose approach stalled has a placement to change)
-        exec::Situation sit{stallDetection(mon_->stallCause()), exec::Step::Execute, exec::Path::Stopped};
-        sit.floor = rc_.target_class == "floor" && !approach_stalled;
-        sit.attempts = retries;
-        sit.max_retries = max_retries_;
-        const exec::Reaction reaction = exec::react(sit);
-        if (reaction == exec::Reaction::SkipStroke) {
-          size_t k = std::min(at + 1, path.size());
-          while (k < path.size() && path[k].in_contact) ++k;
-          const std::string cause = mon_->stallCause().empty() ? "stalled" : mon_->stallCause();
-          event("decision", {{"action", "skip to the next stroke"}, {"cause", cause}, {"stuck_at_pose", at}, {"resume_at_pose", k}});
-          ++replans_;
-          replan_list_.push_back({{"t", t_ - t_start_}, {"cause", cause}, {"skipped_poses", k - at}});
-          if (k >= path.size()) break;
-          start = k;
-          continue;
-        }
-        // a local minimum or conflict at the TCP: re-place the base and replan
-        if (reaction != exec::Reaction::ReplaceBase) {
-          event("decision", {{"action", "hold and stop"}, {"reason", "still stuck after " + std::to_string(retries) + " replans"}});
-          ok = failed("stuck at path pose " + std::to_string(at) + " after " + std::to_string(retries) + " replans");
-          break;
-        }
-        ++retries;
-        const std::string cause = mon_->stallCause().empty() ? "approach stalled" : mon_->stallCause();
-        failed_bases.push_back(place);
-        const int learned = learnObstacles();
-        json boxes = json::array();
-        for (const auto& b : world_.learned()) boxes.push_back({b.center.x(), b.center.y(), b.center.z()});
-        event("decision", {{"action", "re-place the base and replan"}, {"cause", cause}, {"failed_base", {place.x(), place.y(), place.z()}},
-                           {"resume_at_pose", at}, {"obstacles_learned", learned}, {"learned_at", boxes}});
-        // back off the surface, re-plan the placement avoiding this one, drive, approach, resume
-        const std::string exec_phase = phase_name_;
-        if (!backOff(path[at].q, place)) { ok = false; break; }
-        if (!planTool(true)) { ok = false; break; }
-        // the placement of the panel it resumes in (a window in panels; else the one placement)
-        start = at > 2 ? at - 2 : 0;
-        if (start < path.size()) place = path[start].base, cur_panel_ = path[start].panel;
-        ++replans_;
-        replan_list_.push_back({{"t", t_ - t_start_}, {"cause", cause}, {"new_base", {place.x(), place.y(), place.z()}}});
-        // a placement the base cannot drive to (the driving footprint is larger than the
-        // platform the placement checks): try the next one
-        bool drove = drivePhase("drive", place);
-        auto nextPlacement = [&](int k) {
-          exec::Situation ps{exec::Detection::PlannerFailed, exec::Step::Replace, exec::Path::Either};
-          ps.attempts = k, ps.max_retries = max_retries_;
-          return exec::react(ps) == exec::Reaction::NextPlacement;
-        };
-        for (int k = 0; !drove && nextPlacement(k) && failure_.rfind("planner failed", 0) == 0; ++k) {
-          failure_.clear();
-          failed_bases.push_back(place);
-          event("decision", {{"action", "try the next placement"}, {"reason", "no base path to it"}});
-          if (!planTool(true)) break;
-          if (start < path.size()) place = path[start].base, cur_panel_ = path[start].panel;
-          drove = drivePhase("drive", place);
-        }
-        if (!drove) { ok = false; break; }
-        // approach the pose to resume at (a little before the one where it got stuck)
-        if (!approachAt(path[start], place, exec_phase)) { ok = false; break; }
-      }
-      if (ok) phaseEnd(true, {{"coverage", cov_.fraction() * plan_tool.value("coverage", 1.0)}});
-      else phaseEnd(false);
-      if (ok) ok = rewipe(path);
-      // a chore whose tool did not reach its surface is not done: below the minimum coverage of
-      // the planned footprint after the passes, the mission fails with the figure
-      if (ok) {
-        const double need = rc_.params.count("monitor.coverage_min") ? rc_.params.at("monitor.coverage_min").num : 0.95;
-        if (cov_.fraction() < need) {
-          char buf[160];
-          std::snprintf(buf, sizeof buf, "coverage %.1f %% of the planned path, below the chore's minimum %.0f %% (monitor.coverage_min)",
-                        100 * cov_.fraction(), 100 * need);
-          event("decision", {{"action", "hold and stop"}, {"reason", buf}});
-          ok = failed(buf);
-        }
-      }
-      coverage_on_ = false;
-    } else if (step_name == "retreat") {
-      size_t at = 0;
-      ok = cartesianPhase("retreat", retreat, 0, &at);
-      monitoring_ = false;
-      const Vector3d e(status_.tcp_pose[0][0] - status_.tcp_ref[0][0], status_.tcp_pose[0][1] - status_.tcp_ref[0][1],
-                       status_.tcp_pose[0][2] - status_.tcp_ref[0][2]);
-      phaseEnd(ok, {{"final_error_m", e.norm()}, {"contact_force_N", mon_->lastForce()}});
-      // stuck while backing off: the chore is done; the drive to the storage takes the arm along
-      if (!ok && failure_.empty() &&
-          exec::react({stallDetection(mon_->stallCause()), exec::Step::Retreat, exec::Path::Stopped}) == exec::Reaction::LeaveUnfinished) {
-        event("decision", {{"action", "leave the retreat unfinished and drive on"}, {"reason", mon_->stallCause()}});
-        ok = true;
-      }
-    } else if (step_name == "stow_tool") {
-      const Vector3d at = pickupPose();
-      ok = drivePhase("stow_tool", at);
-      if (ok) {
-        toolMessage(false);
-        holding_ = false;
-        sendDrive(at, 0.0);
-        ok = settle(1.0);
-        event("decision", {{"action", "stowed the tool"}, {"tool", rc_.tool}});
-      }
+    switch (k) {
+      case exec::StepKind::FetchTool: ok = fetchTool(); break;
+      case exec::StepKind::Drive: ok = driveToWork(); break;
+      case exec::StepKind::PlaceBase: ok = placeBase(); break;
+      case exec::StepKind::Approach: ok = approachSurface(); break;
+      case exec::StepKind::Execute: ok = execute(); break;
+      case exec::StepKind::Retreat: ok = retreatFromSurface(); break;
+      case exec::StepKind::StowTool: ok = stowTool(); break;
     }
     // the limit counts beyond the tool path's own duration (a floor takes longer than a window)
-    const double limit = req_.time_limit + (plan_tool.is_object() ? plan_tool.value("duration", 0.0) : 0.0);
+    const double limit = req_.time_limit + (plan_tool_.is_object() ? plan_tool_.value("duration", 0.0) : 0.0);
     if (t_ - t_start_ > limit) {
       char buf[128];
       std::snprintf(buf, sizeof buf, "mission time limit %.0f s exceeded (%.0f s + the tool path's %.0f s)", limit, req_.time_limit,
@@ -1789,7 +1847,7 @@ json Mission::run() {
   out["decisions"] = decisions_;
   out["replans"] = replans_;
   out["replan_list"] = replan_list_;
-  out["coverage"] = cov_.fraction() * (plan_tool.is_null() ? 1.0 : plan_tool.value("coverage", 1.0));
+  out["coverage"] = cov_.fraction() * (plan_tool_.is_null() ? 1.0 : plan_tool_.value("coverage", 1.0));
   out["coverage_of_planned"] = cov_.fraction();
   out["max_contact_force"] = max_force;
   out["max_contact_force_at"] = {{"t", max_force_t}, {"phase", max_force_phase}};
@@ -1839,6 +1897,7 @@ ParsedCommand checkMission(const MissionRequest& req) {
   kb::KnowledgeBase kb(req.kb_path.empty() ? kb::KnowledgeBase::defaultPath() : req.kb_path);
   const ParsedCommand pc = parseCommand(req.command, kb, home);
   if (pc.kind != "chore") throw UsageError("\"" + req.command + "\" needs a running mission: use chore send with chore serve");
+  exec::planMission(kb.resolve(pc.chore).steps, pc.chore);  // the chore's template makes a plan
   return pc;
 }
 
