@@ -12,6 +12,8 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+
+#include "chore/text.hpp"
 #include <sstream>
 
 #include "chore/knowledge.hpp"
@@ -456,4 +458,23 @@ TEST(Knowledge, HistoryOfAKeyNewestFirstAndUndoN) {
   EXPECT_NE(kbCmd(db, "get wipe_window.path.speed").out.find("0.2 m/s"), std::string::npos);
   EXPECT_NE(kbCmd(db, "get wipe_window.path.overlap").out.find("0.2"), std::string::npos);
   EXPECT_EQ(kbCmd(db, "undo two").code, 2);
+}
+
+// ---- figures for people (chore/text.hpp)
+
+TEST(Text, EventsInWords) {
+  using nlohmann::json;
+  EXPECT_EQ(chore::eventInWords("phase", {{"name", "drive"}, {"status", "start"}}), "phase start");
+  EXPECT_EQ(chore::eventInWords("phase", {{"name", "drive"}, {"status", "done"}, {"duration_s", 23.008000000000003}}),
+            "phase done; duration 23.01 s");
+  EXPECT_EQ(chore::eventInWords("decision", {{"action", "raise the stiffness"}, {"from_N_per_m", 500.0}, {"to_N_per_m", 1000.0}}),
+            "decision: raise the stiffness; from 500 N/m; to 1000 N/m");
+  // a pose's heading wrapped, a point, a nested object with its units, yes/no, none
+  EXPECT_EQ(chore::eventInWords("drive_contact", {{"at", {1.23456, 2.0, 0.5}}, {"mapped", false}, {"volume", "torso"}}),
+            "drive contact: at (1.235, 2, 0.5); mapped no; volume torso");
+  EXPECT_EQ(chore::inWords({{"base", {1.0, 2.0, -4.312692872615876}}}), "base (1, 2, 1.97)");
+  EXPECT_EQ(chore::inWords({{"contact_peaks_N", {{"torso", 20.0}}}, {"d_min_env", nullptr}}), "contact peaks (torso 20 N); d min env none");
+  EXPECT_EQ(chore::eventInWords("controller_silent", json::object()), "controller silent");
+  // no JSON in any of them
+  EXPECT_EQ(chore::inWords({{"a", {{"b", {{"c", 1}}}}}}).find("{\""), std::string::npos);
 }

@@ -1049,7 +1049,7 @@ TEST(Mission, ProgressLinesAreReadable) {
   const CmdResult r = chore("run \"wipe the window\" --kill-controller-at 46" + kbArg());
   ASSERT_EQ(r.code, 1) << r.err;
   size_t starts = 0;
-  for (size_t at = 0; (at = r.err.find("execute    phase {\"name\":\"execute\",\"status\":\"start\"}", at)) != std::string::npos; ++at) ++starts;
+  for (size_t at = 0; (at = r.err.find("execute    phase start", at)) != std::string::npos; ++at) ++starts;
   EXPECT_EQ(starts, 1u) << r.err;
   EXPECT_EQ(r.err.find("] init"), std::string::npos) << r.err.substr(0, 400);
   std::istringstream lines(r.err);
@@ -1066,9 +1066,11 @@ TEST(Mission, ProgressLinesAreReadable) {
       digits.erase(0, std::min(digits.find_first_not_of('0'), digits.size()));
       EXPECT_LE(digits.size(), 4u) << it->str() << " in " << line;
     }
-    const size_t b = line.find("\"base\":[");
+    // in words: no JSON
+    EXPECT_EQ(line.find("{\""), std::string::npos) << line;
+    const size_t b = line.find("base (");
     if (b != std::string::npos) {
-      const std::string pose = line.substr(b + 8, line.find(']', b) - b - 8);
+      const std::string pose = line.substr(b + 6, line.find(')', b) - b - 6);
       const double th = std::stod(pose.substr(pose.rfind(',') + 1));
       EXPECT_LE(std::abs(th), M_PI + 1e-3) << line;
     }

@@ -99,7 +99,7 @@ void printMissionSummary(FILE* out, const json& r) {
                 p["start_s"].get<double>(), p["end_s"].get<double>(), contacts.c_str());
   }
   for (const auto& d : r["detections"])
-    std::fprintf(out, "    detection at %7.2f s: %s %s\n", d["t"].get<double>(), d["type"].get<std::string>().c_str(), readable(d["detail"]).dump().c_str());
+    std::fprintf(out, "    detection at %7.2f s: %s\n", d["t"].get<double>(), eventInWords(d["type"].get<std::string>(), d["detail"]).c_str());
   std::string limit;
   if (r.contains("force_limit") && r["force_limit"].is_number() && r.contains("force_limit_kept") && r["force_limit_kept"].is_boolean()) {
     char buf[80];

@@ -439,7 +439,7 @@ struct Follower {
       return;
     }
     if (!quiet) {
-      std::fprintf(stderr, "%s%-10s %s %s\n", tty ? "\r" : "", e.phase.c_str(), e.type.c_str(), e.detail_json.c_str());
+      std::fprintf(stderr, "%s%-10s %s\n", tty ? "\r" : "", e.phase.c_str(), eventInWords(e.type, d).c_str());
     }
   }
 };

@@ -517,8 +517,7 @@ class Mission {
       if (type == "decision") decisions_.push_back(e); else detections_.push_back(e);
     }
     if (req_.progress) {
-      std::fprintf(stderr, "%s[%7.2f s] %-10s %s %s\n", tty_ ? "\r" : "", t_ - t_start_, phase_name_.c_str(), type.c_str(),
-                   readable(detail).dump().c_str());
+      std::fprintf(stderr, "%s[%7.2f s] %-10s %s\n", tty_ ? "\r" : "", t_ - t_start_, phase_name_.c_str(), eventInWords(type, detail).c_str());
     }
   }
   // The chore's first tool plan, asked for ahead (plan_request_t::prepare): the planner works on
@@ -840,6 +839,7 @@ class Mission {
   }
   void step();  // one 1 kHz cycle of the whole system
   bool waitForState();
+  bool warned_no_plant_ = false;
   bool failed(const std::string& why) {
     if (failure_.empty()) failure_ = why;
     return false;
@@ -1021,6 +1021,13 @@ bool Mission::waitForState() {
   while (states_ == n0) {
     if (lcm_.handleTimeout(100) < 0) return false;
     if (stop_requested_) return false;  // chore send stop ends the wait at once
+    // the first state: said after 2 s, on the terminal and to chore send
+    if (states_ == 0 && !warned_no_plant_ && std::chrono::steady_clock::now() - w0 > std::chrono::seconds(2)) {
+      warned_no_plant_ = true;
+      const char* line = "waiting for the plant's first state (is chore node plant running?)";
+      if (req_.progress) std::fprintf(stderr, "[%7.2f s] %-10s %s\n", 0.0, phase_name_.c_str(), line);
+      publishOnly("progress", {{"t", 0.0}, {"phase", phase_name_}, {"line", line}});
+    }
     if (std::chrono::steady_clock::now() - w0 > std::chrono::seconds(5)) return false;
   }
   return true;

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <string>
+#include <vector>
 
 namespace chore {
 
@@ -26,6 +28,81 @@ nlohmann::json readable(const nlohmann::json& j, const std::string& key) {
     return a;
   }
   return j;
+}
+
+namespace {
+
+// "duration_s" -> ("duration", "s"); "stiffness_N_per_m" -> ("stiffness", "N/m")
+std::pair<std::string, std::string> nameAndUnit(const std::string& key) {
+  static const std::vector<std::pair<std::string, std::string>> units = {
+      {"_N_per_m", "N/m"}, {"_Nm", "Nm"}, {"_rad", "rad"}, {"_m", "m"}, {"_s", "s"}, {"_N", "N"}, {"_J", "J"}, {"_W", "W"}};
+  std::string name = key, unit;
+  for (const auto& [suffix, u] : units)
+    if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
+      name.erase(name.size() - suffix.size());
+      unit = u;
+      break;
+    }
+  for (char& c : name)
+    if (c == '_') c = ' ';
+  return {name, unit};
+}
+
+std::string number(const nlohmann::json& v) {
+  char b[32];
+  if (v.is_number_integer() || v.is_number_unsigned()) return v.dump();
+  std::snprintf(b, sizeof b, "%.4g", v.get<double>());
+  return b;
+}
+
+std::string value(const nlohmann::json& v, const std::string& unit) {
+  const std::string u = unit.empty() ? "" : " " + unit;
+  if (v.is_null()) return "none";
+  if (v.is_boolean()) return v.get<bool>() ? "yes" : "no";
+  if (v.is_number()) return number(v) + u;
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_array()) {
+    bool numbers = !v.empty();
+    for (const auto& x : v) numbers &= x.is_number();
+    std::string s;
+    for (const auto& x : v) s += (s.empty() ? "" : ", ") + (x.is_number() ? number(x) : value(x, ""));
+    return numbers ? "(" + s + ")" + u : s.empty() ? "none" : s;
+  }
+  std::string s;  // an object: its fields
+  for (auto it = v.begin(); it != v.end(); ++it) {
+    const auto [n, un] = nameAndUnit(it.key());
+    s += (s.empty() ? "" : ", ") + n + " " + value(it.value(), un.empty() ? unit : un);
+  }
+  return "(" + s + ")";
+}
+
+}  // namespace
+
+std::string inWords(const nlohmann::json& detail0) {
+  if (!detail0.is_object()) return value(readable(detail0), "");
+  const nlohmann::json detail = readable(detail0);
+  std::string s;
+  for (const char* lead : {"action", "status"})
+    if (detail.contains(lead) && detail[lead].is_string()) s = detail[lead].get<std::string>();
+  for (auto it = detail.begin(); it != detail.end(); ++it) {
+    if ((it.key() == "action" || it.key() == "status") && it.value().is_string()) continue;
+    const auto [n, unit] = nameAndUnit(it.key());
+    s += (s.empty() ? "" : "; ") + n + " " + value(it.value(), unit);
+  }
+  return s;
+}
+
+std::string eventInWords(const std::string& type, const nlohmann::json& detail) {
+  std::string t = type;
+  for (char& c : t)
+    if (c == '_') c = ' ';
+  if (type == "phase" && detail.is_object()) {  // the line names the phase already
+    nlohmann::json d = detail;
+    d.erase("name");
+    return t + " " + inWords(d);
+  }
+  const std::string w = inWords(detail);
+  return w.empty() ? t : t + ": " + w;
 }
 
 }  // namespace chore

@@ -11,4 +11,14 @@ namespace chore {
 // progress lines and summaries print; the JSON and the logs keep the values.
 nlohmann::json readable(const nlohmann::json& j, const std::string& key = "");
 
+// An event's detail in words for a progress line: no JSON. The action (or a phase's status)
+// first, then "name value unit" for each field, numbers as readable() gives them, the unit
+// taken from the key's suffix (duration_s -> "duration 23.01 s", force_N -> "force 10.4 N",
+// stiffness_N_per_m -> "stiffness 500 N/m"), a pose or point in parentheses, a nested object's
+// fields in parentheses, true/false as yes/no.
+std::string inWords(const nlohmann::json& detail);
+// A mission event as a progress line's text: "decision: back out before driving; reason ...",
+// "phase start", "phase done; duration 21.5 s; path length 5.2 m" (type in words, then inWords)
+std::string eventInWords(const std::string& type, const nlohmann::json& detail);
+
 }  // namespace chore
