@@ -79,6 +79,9 @@ add_test(NAME multiprocess COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/multiprocess.sh $
 # alone: its processes talk UDP and race the wall clock (lcm-logger dropped early events, a
 # "stop" was answered idle) when the long mission test loaded the second core
 set_tests_properties(multiprocess PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+# chore up / chore send / chore down in a network namespace: a mission, nothing left behind
+add_test(NAME up COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/up.sh $<TARGET_FILE:chore> ${CMAKE_CURRENT_BINARY_DIR}/up)
+set_tests_properties(up PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
 
 # chore inspect on a mission log, damaged logs, the HTML report rendered in headless Chromium
 add_test(NAME report COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/report.sh $<TARGET_FILE:chore> ${CMAKE_CURRENT_BINARY_DIR}/report)

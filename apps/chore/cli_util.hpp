@@ -26,5 +26,7 @@ int cmdKb(int argc, char** argv);
 int cmdScene(int argc, char** argv);
 int cmdPlan(int argc, char** argv);
 int cmdNode(int argc, char** argv);
+int cmdUp(int argc, char** argv);    // up_cmd.cpp
+int cmdDown(int argc, char** argv);
 
 }  // namespace chore::cli

@@ -46,6 +46,7 @@ const char* kTopHelp =
     "  diff LOG_A LOG_B compare two missions, most important difference first (chore diff --help)\n"
     "  serve            the executive as a long-lived LCM service (chore serve --help)\n"
     "  send \"COMMAND\"   submit a command to chore serve and follow it (chore send --help)\n"
+    "  up, down         start plant, controller, planner and executive as processes; stop them\n"
     "  node controller|plant|planner  one component as its own process (chore node --help)\n"
     "\n"
     "Every command takes --help and --json FILE (- for stdout).\n"
@@ -278,6 +279,8 @@ int main(int argc, char** argv) {
     if (cmd == "replay") return cmdReplay(argc, argv);
     if (cmd == "diff") return cmdDiff(argc, argv);
     if (cmd == "send") return cmdSend(argc, argv);
+    if (cmd == "up") return cmdUp(argc, argv);
+    if (cmd == "down") return cmdDown(argc, argv);
     throw UsageError("unknown command '" + cmd + "' (see chore --help)");
   } catch (const UsageError& e) {
     return fail(argc, argv, e.what(), 2);
