@@ -1045,6 +1045,25 @@ TEST(Mission, BrokenForceLimitFailsTheMission) {
 // The progress people read: each phase starts once, numbers to 4 significant digits, headings
 // within (-pi, pi], no empty progress line and no line of the phase before (execute started
 // twice, an empty "init" line came twice, 23.008000000000003 and a heading of -4.31 rad).
+// On a terminal the progress line is rewritten in place (carriage returns); piped, plain lines
+// (none); in neither a line of JSON
+TEST(Mission, LiveLineOnATerminalPlainLinesWhenPiped) {
+  const std::string run = std::string(CHORE_BIN) + " run \"wipe the window\" --kill-controller-at 25" + kbArg();
+  // script(1) gives the command a pseudo-terminal; its output is the terminal's
+  const CmdResult tty = sh("script -qec '" + run + "' /dev/null");
+  ASSERT_EQ(tty.code, 1) << tty.out << tty.err;  // (the controller killed)
+  EXPECT_NE(tty.out.find("\r[ "), std::string::npos) << tty.out.substr(0, 600);
+  EXPECT_NE(tty.out.find("driving"), std::string::npos);
+  const CmdResult piped = sh(run);
+  ASSERT_EQ(piped.code, 1) << piped.err;
+  EXPECT_EQ(piped.err.find('\r'), std::string::npos) << piped.err.substr(0, 600);
+  EXPECT_NE(piped.err.find("] fetch_tool driving"), std::string::npos) << piped.err.substr(0, 600);
+  for (const std::string* text : {&tty.out, &piped.err}) {
+    std::istringstream lines(*text);
+    for (std::string line; std::getline(lines, line);) EXPECT_EQ(line.find("{\""), std::string::npos) << line;
+  }
+}
+
 TEST(Mission, ProgressLinesAreReadable) {
   const CmdResult r = chore("run \"wipe the window\" --kill-controller-at 46" + kbArg());
   ASSERT_EQ(r.code, 1) << r.err;
