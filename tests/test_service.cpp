@@ -36,11 +36,11 @@ struct Rig {
   explicit Rig(const std::string& kb_name) : kb(std::string(CHORE_TEST_TMP) + "/" + kb_name) {
     std::remove(kb.c_str());
     svc = std::make_unique<PlannerService>(lcm, kb);
-    lcm.subscribe(kPlanResponseChannel, &Client::on, &client);
+    lcm.subscribe(channels::kPlanResponse, &Client::on, &client);
   }
   void send(chore_msgs::plan_request_t r) {
     r.version = chore_msgs::plan_request_t::VERSION;
-    lcm.publish(kPlanRequestChannel, &r);
+    lcm.publish(channels::kPlanRequest, &r);
     while (lcm.handleTimeout(0) > 0) {
     }
   }
@@ -116,7 +116,7 @@ TEST(PlannerService, AnswersRequestsOverLcm) {
   base.obstacles.clear();
   // garbage on the request channel is answered, not fatal
   const uint8_t junk[5] = {1, 2, 3, 4, 5};
-  rig.lcm.publish(kPlanRequestChannel, junk, sizeof junk);
+  rig.lcm.publish(channels::kPlanRequest, junk, sizeof junk);
   while (rig.lcm.handleTimeout(0) > 0) {
   }
   EXPECT_EQ(rig.client.got.back().status, int(chore_msgs::plan_response_t::STATUS_BAD_REQUEST));

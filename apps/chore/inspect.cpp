@@ -330,7 +330,7 @@ json inspectLog(const InspectRequest& req) {
   // pass 1: the mission events (few)
   while (lr.next(&r)) {
     ++channels[r.channelName()];
-    if (!r.is(kEventChannel)) continue;
+    if (!r.is(channels::kEvent)) continue;
     if (!wire::decode(ev, r.data, r.data_len)) continue;
     if (ev.type == "progress" || ev.type == "status" || ev.type == "rejected") continue;
     // the executive answers a repeated command of an ended mission with its summary again

@@ -177,7 +177,7 @@ void publishEvent(lcm::LCM& lcm, long mission_id, const std::string& type, const
   m.type = type;
   m.phase = "";
   m.detail_json = detail.dump();
-  lcm.publish(kEventChannel, &m);
+  lcm.publish(channels::kEvent, &m);
 }
 
 std::string normalized(std::string t) {
@@ -312,7 +312,7 @@ int cmdServe(int argc, char** argv) {
   { kb::KnowledgeBase check(kb_path.empty() ? kb::KnowledgeBase::defaultPath() : kb_path); }  // fail now, not per mission
   loadHomeFile(home_path);
   Server srv(*lcm);
-  lcm->subscribe(kMissionCommandChannel, &Server::onCommand, &srv);
+  lcm->subscribe(channels::kMissionCommand, &Server::onCommand, &srv);
   std::fprintf(stderr, "chore serve: the executive on %s, waiting for commands (chore send \"wipe the window\")\n", url.c_str());
   long done = 0;
   json results = json::array();
@@ -489,7 +489,7 @@ int cmdSend(int argc, char** argv) {
   const long id = (static_cast<long>(getpid()) << 24) ^
                   std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
   Follower f(given_id > 0 ? given_id : id & 0x7fffffffffffL, quiet, isatty(STDERR_FILENO) != 0);
-  lcm->subscribe(kEventChannel, &Follower::onEvent, &f);
+  lcm->subscribe(channels::kEvent, &Follower::onEvent, &f);
   chore_msgs::mission_command_t c{};
   c.version = chore_msgs::mission_command_t::VERSION;
   c.utime = std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
@@ -498,7 +498,7 @@ int cmdSend(int argc, char** argv) {
   c.seed = static_cast<int32_t>(seed);
   c.log_path = log_path;
   installSignals();
-  lcm->publish(kMissionCommandChannel, &c);
+  lcm->publish(channels::kMissionCommand, &c);
   const auto w0 = Clock::now();
   double next_resend = 0.5;
   while (!f.finished && !g_stop) {
@@ -508,14 +508,14 @@ int cmdSend(int argc, char** argv) {
     // reaches every node): the command, or the executive's answer to it, may be lost; it is sent
     // again every 0.5 s until an answer comes (the executive ignores the repeats: same mission id)
     if (!f.answered && el >= next_resend && el <= connect_timeout) {
-      lcm->publish(kMissionCommandChannel, &c);
+      lcm->publish(channels::kMissionCommand, &c);
       next_resend += 0.5;
     }
     // nothing for 3 s while following (a running mission reports its progress every 0.5 s of sim
     // time): the end may have been lost; the command again gets it from the executive, which
     // ignores it while the mission runs
     if (f.answered && std::chrono::duration<double>(Clock::now() - f.last_heard).count() > 3.0) {
-      lcm->publish(kMissionCommandChannel, &c);
+      lcm->publish(channels::kMissionCommand, &c);
       f.last_heard = Clock::now();
     }
     if (!f.answered && el > connect_timeout) {

@@ -110,7 +110,7 @@ json toolJson(const chore_msgs::plant_tool_t& t) {
 // what an executive output says, comparable; null for records that are not outputs
 json outputJson(const std::string& ch, const uint8_t* data, int len, bool* undecodable) {
   *undecodable = false;
-  if (ch == kEventChannel) {
+  if (ch == channels::kEvent) {
     chore_msgs::mission_event_t e;
     if (!wire::decode(e, data, len)) return *undecodable = true, json(nullptr);
     if (e.type == "progress" || e.type == "status" || e.type == "rejected") return nullptr;
@@ -122,7 +122,7 @@ json outputJson(const std::string& ch, const uint8_t* data, int len, bool* undec
     if (!wire::decode(m, data, len)) return *undecodable = true, json(nullptr);
     return configJson(m);
   }
-  if (ch == kPlanRequestChannel) {
+  if (ch == channels::kPlanRequest) {
     chore_msgs::plan_request_t m;
     if (!wire::decode(m, data, len)) return *undecodable = true, json(nullptr);
     return planRequestJson(m);
@@ -136,11 +136,11 @@ json outputJson(const std::string& ch, const uint8_t* data, int len, bool* undec
 }
 
 bool isOutputChannel(const std::string& ch) {
-  return ch == kEventChannel || ch == channels::kConfig || ch == kPlanRequestChannel || ch == channels::kTool;
+  return ch == channels::kEvent || ch == channels::kConfig || ch == channels::kPlanRequest || ch == channels::kTool;
 }
 bool isInputChannel(const std::string& ch) {
   return ch == channels::kState || ch == channels::kStatus || ch == channels::kCommand || ch == channels::kContacts ||
-         ch == kPlanResponseChannel;
+         ch == channels::kPlanResponse;
 }
 
 // the first path where two JSON values differ ("" when equal)
@@ -191,7 +191,7 @@ struct Output {
 class LogReplay : public Lockstep {
  public:
   LogReplay(const std::string& path, lcm::LCM& lcm) : lr_(path) {
-    for (const char* ch : {kEventChannel, channels::kConfig, kPlanRequestChannel, channels::kTool})
+    for (const char* ch : {channels::kEvent, channels::kConfig, channels::kPlanRequest, channels::kTool})
       subs_.push_back(lcm.subscribe(ch, &LogReplay::onAny, this));
     lcm_ = &lcm;
     // the recorded outputs, in order
@@ -203,7 +203,7 @@ class LogReplay : public Lockstep {
       json j = outputJson(ch, r.data, r.data_len, &bad);
       if (bad) continue;
       if (j.is_null()) continue;
-      if (ch == kEventChannel && j["type"] == "summary") {  // unmasked: the run's settings
+      if (ch == channels::kEvent && j["type"] == "summary") {  // unmasked: the run's settings
         chore_msgs::mission_event_t e;
         wire::decode(e, r.data, r.data_len);
         summary_ = json::parse(e.detail_json, nullptr, false);
@@ -283,7 +283,7 @@ class LogReplay : public Lockstep {
       if (!have_peek_) {
         if (!lr_.next(&peek_)) {
           if (!state && !until_plan) diverge(0, "(log)", "(end)", "the log ends here", "the replayed mission goes on");
-          if (until_plan && !plan) diverge(0, kPlanResponseChannel, "(end)", "the log ends here", "waiting for a plan");
+          if (until_plan && !plan) diverge(0, channels::kPlanResponse, "(end)", "the log ends here", "waiting for a plan");
           return;
         }
         have_peek_ = true;
@@ -294,7 +294,7 @@ class LogReplay : public Lockstep {
         const bool is_state = ch == channels::kState;
         if (is_state && (state || (until_plan && plan))) return;
         if (until_plan && is_state && !plan) {
-          diverge(peek_.timestamp, kPlanResponseChannel, "(missing)", "no plan response recorded here", "a plan request");
+          diverge(peek_.timestamp, channels::kPlanResponse, "(missing)", "no plan response recorded here", "a plan request");
           return;
         }
         deliver_(ch, peek_.data, peek_.data_len);
@@ -302,7 +302,7 @@ class LogReplay : public Lockstep {
         have_peek_ = false;
         drain(lcm);  // what the executive published in turn, compared
         state |= is_state;
-        plan |= ch == kPlanResponseChannel;
+        plan |= ch == channels::kPlanResponse;
         if (until_plan && plan) return;
       } else if (isOutputRecord(peek_)) {
         if (out_pos_ <= produced_) {
@@ -321,7 +321,7 @@ class LogReplay : public Lockstep {
   bool isOutputRecord(const LogRecord& r) {
     const std::string ch = r.channelName();
     if (!isOutputChannel(ch)) return false;
-    if (ch != kEventChannel) return true;
+    if (ch != channels::kEvent) return true;
     chore_msgs::mission_event_t e;
     if (!wire::decode(e, r.data, r.data_len)) return false;
     return !(e.type == "progress" || e.type == "status" || e.type == "rejected");

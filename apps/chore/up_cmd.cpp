@@ -151,7 +151,6 @@ int cmdUp(int argc, char** argv) {
   }
   if (logs.empty()) logs = stateDir() + "/up";
   std::filesystem::create_directories(logs);
-  std::vector<std::string> common = {"--lcm", url};
   std::vector<Child> cs = {{"controller", {"node", "controller", "--lcm", url}, logs + "/controller.log"},
                            {"planner", {"node", "planner", "--lcm", url}, logs + "/planner.log"},
                            {"executive", {"serve", "--lcm", url}, logs + "/executive.log"},

@@ -282,7 +282,7 @@ class Mission {
       std::setvbuf(log_->getFilePtr(), nullptr, _IOFBF, size_t(1) << 20);
     }
     if (log_) subs_.push_back(lcm_.subscribe(".*", &Mission::onAny, this));
-    if (!lockstep_) subs_.push_back(lcm_.subscribe(kMissionCommandChannel, &Mission::onCommand, this));  // chore send
+    if (!lockstep_) subs_.push_back(lcm_.subscribe(channels::kMissionCommand, &Mission::onCommand, this));  // chore send
     if (lockstep_ && lockstep_->delivers()) {
       // the recorded inputs arrive through the executive's input port, in the log's order
       lockstep_->attach([this](const std::string& ch, const uint8_t* d, int n) { deliver(ch, d, n); });
@@ -457,7 +457,7 @@ class Mission {
     m.type = type;
     m.phase = phase_name_;
     m.detail_json = detail.dump();
-    lcm_.publish(kEventChannel, &m);
+    lcm_.publish(channels::kEvent, &m);
     sent();
   }
   // contacts of the arm and body (not the tool tip) that the map does not explain
@@ -1255,13 +1255,13 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
     return exec::react(ps) == exec::Reaction::RetryPlan;
   };
   for (int retry = 0; p.is_null() && retryPlan(retry); ++retry) {
-    event("planner_failed", {{"request", "base"}, {"reason", why}});
+    findings_.clear(), exec::Monitor::planned("base", why, findings_), handle(findings_);
     event("decision", {{"action", "retry the base plan"}, {"attempt", retry + 2}});
     r.seed = req_.seed + retry + 1;
     p = plan(r, &why);
   }
   if (p.is_null()) {
-    event("planner_failed", {{"request", "base"}, {"reason", why}});
+    findings_.clear(), exec::Monitor::planned("base", why, findings_), handle(findings_);
     phaseEnd(false);
     return failed("planner failed: " + why);
   }
@@ -1482,7 +1482,7 @@ bool Mission::planTool(bool replan) {
     std::string why;
     plan_tool_ = plan(r, &why);
     if (plan_tool_.is_null()) {
-      event("planner_failed", {{"request", "tool"}, {"reason", why}});
+      findings_.clear(), exec::Monitor::planned("tool", why, findings_), handle(findings_);
       phaseEnd(false);
       return failed("planner failed: " + why);
     }

@@ -22,7 +22,7 @@ using nlohmann::json;
 
 PlannerService::PlannerService(lcm::LCM& lcm, std::string kb_path, std::string default_home)
     : lcm_(lcm), kb_path_(std::move(kb_path)), default_home_(std::move(default_home)) {
-  sub_ = lcm_.subscribe(kPlanRequestChannel, &PlannerService::onRequest, this);
+  sub_ = lcm_.subscribe(channels::kPlanRequest, &PlannerService::onRequest, this);
 }
 
 PlannerService::~PlannerService() {
@@ -53,7 +53,7 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
     res.request_id = -1;
     res.status = chore_msgs::plan_response_t::STATUS_BAD_REQUEST;
     res.reason = "malformed plan request";
-    lcm_.publish(kPlanResponseChannel, &res);
+    lcm_.publish(channels::kPlanResponse, &res);
     return;
   }
   // an executive numbers its requests from 1 in every mission: a first request starts the
@@ -90,7 +90,7 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
   res.request_id = req.request_id;
   res.utime = req.utime;
   ++served_;
-  lcm_.publish(kPlanResponseChannel, &res);
+  lcm_.publish(channels::kPlanResponse, &res);
 }
 
 

@@ -27,9 +27,6 @@ struct Home;
 
 namespace chore {
 
-inline constexpr const char* kEventChannel = channels::kEvent;
-inline constexpr const char* kMissionCommandChannel = channels::kMissionCommand;
-
 struct ParsedCommand {
   std::string kind;  // "chore", "stop", "status"
   std::string chore, target;

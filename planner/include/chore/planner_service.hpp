@@ -14,8 +14,6 @@
 
 namespace chore {
 
-inline constexpr const char* kPlanRequestChannel = channels::kPlanRequest;
-inline constexpr const char* kPlanResponseChannel = channels::kPlanResponse;
 
 
 class PlannerService {
