@@ -57,8 +57,8 @@ void SimHost::untilPlanResponse(lcm::LCM& lcm, const std::function<bool()>& answ
 void SimHost::stopController() { ctrl_.reset(); }
 
 nlohmann::json runInProcess(MissionRequest req) {
+  checkMission(req);  // a bad command or input before the world is built
   const std::shared_ptr<const home::Home> home = loadHomeFile(req.home_path);
-  checkVariant(*home, req.variant);
   lcm::LCM lcm("memq://");
   if (!lcm.good()) throw std::runtime_error("cannot create the in-process LCM (memq://)");
   SimHost host(lcm, *home, req.variant, req.integrator, req.kb_path);

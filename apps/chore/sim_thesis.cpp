@@ -519,15 +519,18 @@ json tableUnilateral(const SimRequest& req) {
 }
 
 json torsoWorkspace(const SimRequest& req) {
-  Sets sets("torso-workspace", req.sets, {{"torso_workspace.enabled", "true"}, {"push_force", "40"}, {"torso_stiffness", "30"}});
+  Sets sets("torso-workspace", req.sets,
+            {{"torso_workspace.enabled", "true"}, {"push_force", "40"}, {"torso_stiffness", "30"}, {"torso_workspace.tau_limit", "140"}});
   const bool on = sets.flag("torso_workspace.enabled");
   const double F = sets.num("push_force", 0, 1000), kt = sets.num("torso_stiffness", 0, 5000);
+  // the torque-limit lines' bound for joint 2 (3.48): Sec. 3.3.5's 230 Nm drive with a 90 Nm margin
+  const double tau_limit = sets.num("torso_workspace.tau_limit", 1, 230);
   WbRig rig(PlantParams{}, req.log_path);
   const Model& m = rig.model;
   const VectorX q0 = startAtHome(rig);
   ControllerConfig c = fixedBaseConfig();
   int lvl = 1;
-  if (on) c.tasks.push_back(task("torso_workspace", "torso_workspace", lvl++));
+  if (on) c.tasks.push_back(task("torso_workspace", "torso_workspace", lvl++, {{"tau_limit", tau_limit}}));
   c.tasks.push_back(task("arms", "joint_impedance", lvl, {{"stiffness", 80}}, "arms"));
   c.tasks.push_back(task("torso", "torso_impedance", lvl + 1, {{"stiffness", kt}, {"damping_ratio", 0.7}}));
   c.tasks.push_back(task("damping", "joint_damping", lvl + 2, {{"damping", 2.0}}, "upper"));
@@ -551,7 +554,7 @@ json torsoWorkspace(const SimRequest& req) {
   s["push_force_N"] = F;
   s["torso_2_torque_max"] = tau2_max;
   s["torso_2_torque_saturated"] = tau2_max >= m.effort[t2] - 1e-6;  // the drive's limit
-  s["torso_2_torque_limit_used"] = 140.0;  // Sec. 3.3.5: 230 Nm with a 90 Nm margin
+  s["settings"] = {{"torso_workspace.tau_limit_Nm", tau_limit}};  // what the task was given (not a measurement)
   s["torso_2_max_rad"] = q2_max;
   s["torso_2_plus_3_max_rad"] = phi_max;
   s["field_penetration_max_m"] = err_max;
