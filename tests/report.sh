@@ -24,6 +24,8 @@ for p in ("fetch_tool", "drive", "approach", "execute", "retreat", "stow_tool"):
 kf = r["key_figures"]
 assert abs(kf["coverage"] - run["coverage"]) < 1e-12 and kf["replans"] == run["replans"]
 assert kf["status_messages"] > 5000 and kf["contact_cells_2cm"] > 50 and kf["base_path_m"] > 1
+# the coverage map draws the footprint: its share of the pane within 5 points of the mission's coverage
+assert abs(kf["coverage_map_share"] - run["coverage"]) < 0.05, (kf["coverage_map_share"], run["coverage"])
 print(f"ok: inspect: {len(r['timeline'])} timeline entries, {r['records']} records in {r['inspect_wall_time_s']:.2f} s")
 PY
 
@@ -73,6 +75,29 @@ shot() {
 }
 COLORS=("storage_S1=#0050d0:300" "force=#e0007f:200" "force_limit=#d00000:100" "base_path=#1060ff:300"
         "coverage=#c7e9c0,#74c476,#31a354,#006d2c:300")
+# from the report's DOM: the coverage map's wiped cells over the target's rectangle, the top view's
+# scale bar and visible object labels (text, not tooltips)
+python3 - <<'PY' || fail "the report's coverage map or top view"
+import json, re
+html = open("report.html").read()
+run = json.load(open("run.json"))
+cov = html[html.index('<figure id="coverage"'):]
+cov = cov[:cov.index("</figure>")]
+num = lambda a, tag: float(re.search(a + r'="([-0-9.e]+)"', tag).group(1))
+target = re.search(r'<rect x="[^"]*" y="[^"]*" width="[^"]*" height="[^"]*" fill="#fff4d0"[^>]*>', cov).group(0)
+tx, ty, tw, th = (num(k, target) for k in ("x", "y", "width", "height"))
+cells = re.findall(r'<rect class="wiped"[^>]*>', cov)
+px = num("width", cells[0])
+inside = sum(1 for c in cells if tx - 1e-6 <= num("x", c) and num("x", c) + px <= tx + tw + 1e-6 and ty - 1e-6 <= num("y", c) and num("y", c) + px <= ty + th + 1e-6)
+share = inside * px * px / (tw * th)
+assert abs(share - run["coverage"]) < 0.05, (share, run["coverage"])
+top = html[html.index('<figure id="topview"'):]
+top = top[:top.index("</figure>")]
+assert 'class="scalebar"' in top and ">1 m</text>" in top, "no scale bar"
+labels = re.findall(r'<text class="label"[^>]*>([^<]+)</text>', top)
+assert run["target"] in labels and "dock" in labels, labels
+print(f"ok: the coverage map covers {100 * share:.1f} % of the pane (mission coverage {100 * run['coverage']:.1f} %); the top view has a scale bar and {len(labels)} labels")
+PY
 shot report.html report.png
 python3 "$HERE/png_colors.py" report.png "${COLORS[@]}" || fail "the report's plots are not all drawn"
 # the check can fail: a page without the plots

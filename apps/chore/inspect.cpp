@@ -1,5 +1,6 @@
 #include "inspect.hpp"
 
+#include "chore/coverage.hpp"
 #include "chore/home_world.hpp"
 #include "home_svg.hpp"
 #include "sim_world.hpp"
@@ -56,6 +57,19 @@ struct MissionData {
   Vector3d sc, sn, su, sv;
   double sw = 1, sh = 1, footprint = 0.1;
   std::map<std::pair<int, int>, int> heat;  // 2 cm cells of the surface: samples in contact
+  // the tool's footprint stamped where the wrist sensor measured contact (2 cm cells, the
+  // mission's own coverage raster at a coarser cell)
+  exec::Coverage wiped;
+  bool cup = false;  // the surface is a cup's inner wall
+  // the share of the target's cells the stamped footprint covers
+  double wipedShare() const {
+    const int i0 = static_cast<int>(std::floor(-sw / 2 / wiped.cell)), i1 = static_cast<int>(std::ceil(sw / 2 / wiped.cell)) - 1;
+    const int j0 = static_cast<int>(std::floor(-sh / 2 / wiped.cell)), j1 = static_cast<int>(std::ceil(sh / 2 / wiped.cell)) - 1;
+    long in = 0, all = 0;
+    for (int i = i0; i <= i1; ++i)
+      for (int j = j0; j <= j1; ++j) ++all, in += wiped.done.count(exec::Coverage::key(i, j));
+    return all > 0 ? double(in) / all : 0.0;
+  }
   double force_limit = NAN, contact_min = 1.0;
 };
 
@@ -232,8 +246,12 @@ std::string topView(const MissionData& md) {
 
 std::string heatMap(const MissionData& md) {
   std::ostringstream o;
-  o << "<figure id=\"coverage\"><figcaption>Coverage of the surface: 2 cm cells where the wrist sensor measured contact "
-       "(darker: longer), seen from the robot</figcaption>\n";
+  o << "<figure id=\"coverage\" data-covered-share=\"" << fmt("%.4f", md.wipedShare())
+    << "\"><figcaption>Coverage of the surface, seen from the robot: "
+    << (md.cup ? std::string("the tool's centre line where the wrist sensor measured contact")
+               : "light green, the tool's footprint where the wrist sensor measured contact (" + fmt("%.1f", 100 * md.wipedShare()) +
+                     " % of the target); darker, the tool's centre line")
+    << " (darker: longer); 2 cm cells</figcaption>\n";
   if (!md.have_surface || md.heat.empty()) {
     o << "<p>no contact on the surface in this log</p></figure>\n";
     return o.str();
@@ -251,6 +269,13 @@ std::string heatMap(const MissionData& md) {
   o << "<rect width=\"" << W << "\" height=\"" << H << "\" fill=\"#ffffff\"/>\n";
   o << "<rect x=\"" << 20 + (std::floor(-md.sw / 2 / cell) - i0) * px << "\" y=\"" << 20 + (j1 - std::ceil(md.sh / 2 / cell)) * px
     << "\" width=\"" << md.sw / cell * px << "\" height=\"" << md.sh / cell * px << "\" fill=\"#fff4d0\" stroke=\"#888\"/>\n";
+  if (!md.cup)
+    for (long k : md.wiped.done) {
+      const int i = static_cast<int>(k >> 32), j = static_cast<int>(static_cast<int32_t>(k & 0xffffffffL));
+      if (i < i0 || i > i1 || j < j0 || j > j1) continue;
+      o << "<rect class=\"wiped\" x=\"" << 20 + (i - i0) * px << "\" y=\"" << 20 + (j1 - j) * px << "\" width=\"" << px << "\" height=\"" << px
+        << "\" fill=\"#e5f5e0\"/>\n";
+    }
   for (const auto& [k, n] : md.heat) {
     // four shades by the time in contact (log scale)
     static const char* shade[] = {"#c7e9c0", "#74c476", "#31a354", "#006d2c"};
@@ -370,6 +395,11 @@ json inspectLog(const InspectRequest& req) {
       md.sc = jv(s["center"]), md.sn = jv(s["normal"]), md.su = jv(s["u"]), md.sv = jv(s["v"]);
       if (s["size"].is_array()) md.sw = s["size"][0].get<double>(), md.sh = s["size"][1].get<double>();
       md.footprint = s.value("footprint_m", 0.1);
+      md.wiped = exec::Coverage();
+      md.wiped.c = md.sc, md.wiped.n = md.sn, md.wiped.u = md.su, md.wiped.v = md.sv;
+      md.wiped.cell = 0.02, md.wiped.radius = 0.5 * md.footprint;
+      // a cup's inner wall: the plane map does not draw it (its wiped band is not in the log)
+      md.cup = s.contains("cylinder_radius_m") && s["cylinder_radius_m"].is_number();
     }
   }
   if (md.summary.is_object()) {
@@ -427,6 +457,7 @@ json inspectLog(const InspectRequest& req) {
         const Vector3d p(st.tcp_pose[0][0], st.tcp_pose[0][1], st.tcp_pose[0][2]);
         const Vector3d d = p - md.sc;
         ++md.heat[{static_cast<int>(std::floor(d.dot(md.su) / 0.02)), static_cast<int>(std::floor(d.dot(md.sv) / 0.02))}];
+        md.wiped.stamp(md.wiped.done, p);
       }
     } else if (r.is(channels::kState)) {
       // the utime is the 13th byte on: hash (8), version (4), utime (8)
@@ -466,6 +497,8 @@ json inspectLog(const InspectRequest& req) {
   for (size_t i = 1; i < md.base.size(); ++i) len += (md.base[i] - md.base[i - 1]).head<2>().norm();
   kf["base_path_m"] = len;
   if (md.have_surface) kf["contact_cells_2cm"] = md.heat.size();
+  // of the target, as the coverage map draws it (a plane target; none for a cup's wall)
+  if (md.have_surface) kf["coverage_map_share"] = md.cup ? json(nullptr) : json(md.wipedShare());
   json mids = json::array();
   for (long m : order) mids.push_back(m);
   json out = {{"log", req.log_path},   {"bytes", lr.size()},   {"records", records}, {"channels", channels},
