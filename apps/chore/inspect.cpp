@@ -306,13 +306,19 @@ std::string renderHtml(const MissionData& md, const json& out) {
   if (!out["damage"].is_null())
     h << "<p class=\"fail\">log damaged: " << esc(out["damage"]["reason"].get<std::string>()) << "; read up to there</p>\n";
   h << "<h2>Key figures</h2><table>\n";
-  for (const auto& [k, v] : out["key_figures"].items()) h << "<tr><th>" << esc(k) << "</th><td>" << esc(v.dump()) << "</td></tr>\n";
+  // rounded for people (the JSON keeps every digit); an empty text as a dash
+  for (const auto& [k, v] : out["key_figures"].items())
+    h << "<tr><th>" << esc(k) << "</th><td>"
+      << esc(v.is_string() ? (v.get<std::string>().empty() ? "-" : v.get<std::string>()) : v.is_null() ? "none" : readable(v, k).dump()) << "</td></tr>\n";
   h << "</table>\n<h2>Timeline</h2><table><tr><th>sim time [s]</th><th>phase</th><th>event</th><th>detail</th></tr>\n";
   for (const auto& e : out["timeline"]) {
-    std::string d = e["detail"].dump();
-    if (d.size() > 300) d = d.substr(0, 300) + "…";
+    // in words (chore::eventInWords without the type: it has its column)
+    json detail = e["detail"];
+    if (e["type"] == "phase" && detail.is_object()) detail.erase("name");
+    std::string d = inWords(detail);
+    if (d.size() > 600) d = d.substr(0, 600) + " …";
     h << "<tr><td>" << fmt("%.2f", e["t"].get<double>()) << "</td><td>" << esc(e["phase"].get<std::string>()) << "</td><td>"
-      << esc(e["type"].get<std::string>()) << "</td><td><code>" << esc(d) << "</code></td></tr>\n";
+      << esc(e["type"].get<std::string>()) << "</td><td>" << esc(d) << "</td></tr>\n";
   }
   h << "</table>\n<h2>Plots</h2>\n";
   std::vector<double> dt, dy;
