@@ -246,10 +246,11 @@ std::string topView(const MissionData& md) {
 
 std::string heatMap(const MissionData& md) {
   std::ostringstream o;
-  o << "<figure id=\"coverage\" data-covered-share=\"" << fmt("%.4f", md.wipedShare())
-    << "\"><figcaption>Coverage of the surface, seen from the robot: "
+  const double share = md.cup ? NAN : md.wipedShare();
+  o << "<figure id=\"coverage\"" << (md.cup ? std::string() : " data-covered-share=\"" + fmt("%.4f", share) + "\"")
+    << "><figcaption>Coverage of the surface, seen from the robot: "
     << (md.cup ? std::string("the tool's centre line where the wrist sensor measured contact")
-               : "light green, the tool's footprint where the wrist sensor measured contact (" + fmt("%.1f", 100 * md.wipedShare()) +
+               : "light green, the tool's footprint where the wrist sensor measured contact (" + fmt("%.1f", 100 * share) +
                      " % of the target); darker, the tool's centre line")
     << " (darker: longer); 2 cm cells</figcaption>\n";
   if (!md.have_surface || md.heat.empty()) {
@@ -271,7 +272,7 @@ std::string heatMap(const MissionData& md) {
     << "\" width=\"" << md.sw / cell * px << "\" height=\"" << md.sh / cell * px << "\" fill=\"#fff4d0\" stroke=\"#888\"/>\n";
   if (!md.cup)
     for (long k : md.wiped.done) {
-      const int i = static_cast<int>(k >> 32), j = static_cast<int>(static_cast<int32_t>(k & 0xffffffffL));
+      const auto [i, j] = exec::Coverage::cellOf(k);
       if (i < i0 || i > i1 || j < j0 || j > j1) continue;
       o << "<rect class=\"wiped\" x=\"" << 20 + (i - i0) * px << "\" y=\"" << 20 + (j1 - j) * px << "\" width=\"" << px << "\" height=\"" << px
         << "\" fill=\"#e5f5e0\"/>\n";

@@ -1565,7 +1565,7 @@ bool Mission::planTool(bool replan) {
                       {"v", {cov_.v.x(), cov_.v.y(), cov_.v.z()}},
                       {"size", sz.size() >= 2 ? json({sz[0], sz[1]}) : json(nullptr)},
                       {"footprint_m", 2 * cov_.radius},
-                      // a cup's inner wall: the raster unrolled (arc length, height), for the report
+                      // a cup's inner wall (the raster unrolled round its axis): the report draws no plane map of it
                       {"cylinder_radius_m", cov_.cyl_radius > 0 ? json(cov_.cyl_radius) : json(nullptr)}}}});
     return true;
 }

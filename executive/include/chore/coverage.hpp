@@ -4,7 +4,9 @@
 #include <Eigen/Core>
 #include <cmath>
 #include <limits>
+#include <cstdint>
 #include <unordered_set>
+#include <utility>
 
 namespace chore::exec {
 
@@ -18,6 +20,8 @@ struct Coverage {
   double cyl_radius = 0;  // > 0: the inner wall of a cup about n through c, unrolled (arc length, height)
   std::unordered_set<long> planned, done;
   static long key(int i, int j) { return (static_cast<long>(i) << 32) ^ static_cast<unsigned>(j); }
+  // the cell (i, j) of a key
+  static std::pair<int, int> cellOf(long k) { return {static_cast<int>(k >> 32), static_cast<int>(static_cast<int32_t>(k & 0xffffffffL))}; }
   // the footprint's cells depend only on the cell of p: a stamp into `done` from the cell of the
   // previous one (most of them at 100 Hz) adds nothing and is skipped
   // and of the footprint at the previous one, only the cells it did not hold are new: the
