@@ -297,3 +297,50 @@ TEST(Homes, BenchHomesReportsSuccessPerChoreAndResumes) {
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.err.find("unknown chore"), std::string::npos) << bad.err;
 }
+
+// A scanned map as a home's belief: chore scene scan makes it, the home file names it, and the
+// planner and a mission work in it (the floor found, the ceiling above the robot); a frame that
+// puts the dock in a wall, bad options and bad scan options are input errors before the robot
+// moves.
+TEST(Homes, ScannedBeliefAndMapFrames) {
+  const std::string scan = kTmp + "/homes_scan.bt", home = kTmp + "/homes_scanned.json";
+  const CmdResult s = run("scene scan --out " + scan + " --step 0.02 --json -");
+  ASSERT_EQ(s.code, 0) << s.err;
+  const json sj = json::parse(s.out);
+  EXPECT_GT(sj["rays"].get<long>(), 10000);
+  EXPECT_GE(sj["poses"].size(), 6u);
+  json h = builtIn();
+  h["belief"] = {{"map", scan}};
+  std::ofstream(home) << h.dump(2);
+  const CmdResult p = run("plan base --home " + home + " --goal 2,6.8,1.57 --json -");
+  ASSERT_EQ(p.code, 0) << p.err << p.out;
+  const json pj = json::parse(p.out);
+  EXPECT_EQ(pj["map_read"]["floor"], "estimated");
+  EXPECT_NEAR(pj["map_read"]["floor_z"].get<double>(), 0.0, 0.025);
+  EXPECT_GT(pj["map_read"]["floor_voxels_cleared"].get<long>(), 1000);
+  const CmdResult m = run("run \"clean the mug\" --quiet --json - --home " + home);
+  ASSERT_EQ(m.code, 0) << m.err << m.out;
+  const json mj = json::parse(m.out);
+  EXPECT_TRUE(mj["success"].get<bool>()) << mj["reason"];
+  EXPECT_GE(mj["coverage"].get<double>(), 0.9);
+  EXPECT_LE(mj["max_contact_force"].get<double>(), 12.0);
+  // the map 3 m east of where it belongs: the dock lies in its west wall
+  const CmdResult off = run("run \"clean the mug\" --quiet --map " + scan + " --map-origin 3,0,0");
+  EXPECT_EQ(off.code, 2);
+  EXPECT_NE(off.err.find("dock"), std::string::npos) << off.err;
+  EXPECT_NE(off.err.find("map-origin"), std::string::npos) << off.err;
+  // the same in the home file's belief
+  h["belief"] = {{"map", scan}, {"origin", {3, 0, 0}}};
+  std::ofstream(kTmp + "/homes_scanned_off.json") << h.dump(2);
+  EXPECT_EQ(run("run \"clean the mug\" --quiet --home " + kTmp + "/homes_scanned_off.json").code, 2);
+  for (const char* bad : {"--map-origin 1,2", "--map-origin 0,0,7", "--unknown maybe", "--floor-clearance 2", "--speckle -1", "--floor-z x"})
+    EXPECT_EQ(run(std::string("plan base --goal 2,6.8,1.57 --map ") + scan + " " + bad).code, 2) << bad;
+  h["belief"] = {{"map", scan}, {"unknown", "sometimes"}};
+  std::ofstream(kTmp + "/homes_scanned_bad.json") << h.dump(2);
+  const CmdResult hb = run("home check " + kTmp + "/homes_scanned_bad.json");
+  EXPECT_EQ(hb.code, 2);
+  EXPECT_NE(hb.err.find("belief.unknown"), std::string::npos) << hb.err;
+  for (const char* bad : {"--fov 400,10", "--step 0", "--height 3", "--poses 50,50", "--noise -1"})
+    EXPECT_EQ(run(std::string("scene scan --out ") + kTmp + "/homes_x.bt " + bad).code, 2) << bad;
+  EXPECT_EQ(run("scene scan --out " + kTmp + "/homes_x.txt").code, 2);
+}

@@ -61,4 +61,59 @@ std::vector<double> parseNumberList(const std::string& flag, const std::string& 
   return v;
 }
 
+const char* kMapReadHelp =
+    "How a map file (--map, or the home's belief) is read into the home (the home file's belief\n"
+    "options, these over them):\n"
+    "  --map-origin x,y,z,yaw   the map's frame in the home [m, m, m, rad]: a map point p lands at\n"
+    "                           R(yaw) p + (x, y, z); x,y,yaw: z moves the map's floor to 0\n"
+    "  --floor-z Z              the floor's level in the map's frame [m] (default: estimated from the\n"
+    "                           map, the lowest layer of voxels covering 40 % of its extent; none in a\n"
+    "                           map drawn from boxes)\n"
+    "  --floor-clearance M      occupied voxels up to M above the floor are the floor [m] (default one\n"
+    "                           voxel + 4 cm)\n"
+    "  --unknown free|occupied  unknown space in the map's bounds above the floor (default free)\n"
+    "  --speckle N              occupied clusters of fewer than N voxels are noise (default 3; 0: keep)\n";
+
+bool mapReadOption(int& i, int argc, char** argv, home::BeliefOptions& o) {
+  const std::string a = argv[i];
+  if (a == "--map-origin") {
+    const std::vector<double> v = parseNumberList(a, needValue(i, argc, argv));
+    if (v.size() != 3 && v.size() != 4) throw UsageError("--map-origin: expects x,y,z,yaw or x,y,yaw (m, rad)");
+    const bool z = v.size() == 4;
+    const double yaw = v[z ? 3 : 2];
+    if (std::abs(yaw) > 2 * M_PI) throw UsageError("--map-origin: yaw is in radians, within [-2 pi, 2 pi]");
+    for (double x : v)
+      if (std::abs(x) > 1e4) throw UsageError("--map-origin: values within 10 km");
+    o.origin = Eigen::Vector4d(v[0], v[1], z ? v[2] : NAN, yaw);
+    return true;
+  }
+  if (a == "--floor-z" || a == "--floor-clearance") {
+    const std::vector<double> v = parseNumberList(a, needValue(i, argc, argv));
+    if (v.size() != 1) throw UsageError(a + ": expects one number [m]");
+    if (a == "--floor-z") {
+      if (std::abs(v[0]) > 1e4) throw UsageError("--floor-z: within 10 km");
+      o.floor_z = v[0];
+    } else {
+      if (!(v[0] >= 0 && v[0] <= 0.5)) throw UsageError("--floor-clearance: expects a height in [0, 0.5] m");
+      o.floor_clearance = v[0];
+    }
+    return true;
+  }
+  if (a == "--unknown") {
+    const std::string v = needValue(i, argc, argv);
+    if (v != "free" && v != "occupied") throw UsageError("--unknown: expects free or occupied");
+    o.unknown_occupied = v == "occupied";
+    return true;
+  }
+  if (a == "--speckle") {
+    const std::string v = needValue(i, argc, argv);
+    char* end = nullptr;
+    const long n = std::strtol(v.c_str(), &end, 10);
+    if (v.empty() || *end != '\0' || n < 0 || n > 1000) throw UsageError("--speckle: expects a voxel count in [0, 1000]");
+    o.speckle_voxels = static_cast<int>(n);
+    return true;
+  }
+  return false;
+}
+
 }  // namespace chore::cli

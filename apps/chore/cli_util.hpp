@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "chore/cpus.hpp"
+#include "chore/home.hpp"
 #include "chore/text.hpp"
 #include "params.hpp"
 
@@ -20,7 +21,13 @@ std::string needValue(int& i, int argc, char** argv);
 std::string jsonOutPath(int& i, int argc, char** argv);
 // "1,2.5,-3" as finite numbers; UsageError naming the flag for anything else.
 std::vector<double> parseNumberList(const std::string& flag, const std::string& text);
-
+// The options that say how a map file is read into the home, for every command that reads a
+// map: --map-origin x,y,z,yaw|x,y,yaw, --floor-z Z, --floor-clearance M, --unknown free|occupied,
+// --speckle N. True when argv[i] was one of them (advancing i past its value); UsageError for a
+// bad value.
+bool mapReadOption(int& i, int argc, char** argv, home::BeliefOptions& o);
+// Their lines for a command's --help.
+extern const char* kMapReadHelp;
 
 int cmdKb(int argc, char** argv);
 int cmdScene(int argc, char** argv);

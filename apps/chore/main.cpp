@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "bench.hpp"
+#include "chore/home.hpp"
 #include "chore/knowledge.hpp"
 #include "chore/planner.hpp"
 #include "cli_util.hpp"
@@ -289,6 +290,8 @@ int main(int argc, char** argv) {
   } catch (const kb::KbError& e) {
     return fail(argc, argv, e.what(), 2);
   } catch (const ModelError& e) {
+    return fail(argc, argv, e.what(), 2);
+  } catch (const home::HomeError& e) {
     return fail(argc, argv, e.what(), 2);
   } catch (const std::exception& e) {
     return fail(argc, argv, std::string("failed: ") + e.what(), 1);

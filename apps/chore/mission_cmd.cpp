@@ -29,6 +29,7 @@
 #include "chore/home_world.hpp"
 #include "chore/knowledge.hpp"
 #include "chore/model.hpp"
+#include "chore/plan_api.hpp"
 #include "chore/plant.hpp"
 #include "cli_util.hpp"
 #include "sim_host.hpp"
@@ -365,7 +366,7 @@ int cmdRun(int argc, char** argv) {
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
-      std::cout << kRunHelp;
+      std::cout << kRunHelp << "\n" << kMapReadHelp;
       return 0;
     } else if (a == "--seed") {
       const std::string v = needValue(i, argc, argv);
@@ -381,6 +382,7 @@ int cmdRun(int argc, char** argv) {
       req.kb_path = needValue(i, argc, argv);
     } else if (a == "--map") {
       req.map_path = needValue(i, argc, argv);
+    } else if (mapReadOption(i, argc, argv, req.map_options)) {
     } else if (a == "--home") {
       req.home_path = needValue(i, argc, argv);
     } else if (a == "--scene-variant" || a == "--variant") {
@@ -415,24 +417,26 @@ int cmdRun(int argc, char** argv) {
     return 2;
   }
   if (!req.map_path.empty() && access(req.map_path.c_str(), R_OK) != 0) throw UsageError("--map: cannot read '" + req.map_path + "'");
-  // a corrupt map is bad input too (exit 2 before the mission starts, as chore plan does), not a
-  // mission whose every base plan fails (it was: exit 1 after three tries of the fetch drive)
-  if (!req.map_path.empty()) {
-    try {
-      planner::Map::load(req.map_path);
-    } catch (const planner::PlannerError& e) {
-      throw UsageError(std::string("--map: ") + e.what());
-    }
-  }
-  {  // a bad home (or its belief) is bad input before the robot moves
+  {  // a bad home, map or belief is bad input before the robot moves (exit 2, as chore plan says),
+     // not a mission whose every base plan fails; so is a map whose frame puts the dock in a wall
     const std::shared_ptr<const home::Home> h_held = loadHomeFile(req.home_path);
     const home::Home& h = *h_held;
     checkVariant(h, req.variant);
-    if (req.map_path.empty() && !h.belief.empty()) {
+    const std::string what = req.map_path.empty() ? "home '" + h.name + "' belief: " : std::string("--map: ");
+    if (!req.map_path.empty() || !h.belief.empty()) {
+      MapSpec spec(req.map_path);
+      spec.home = req.home_path;
+      spec.read = req.map_options;
       try {
-        planner::Map::load(h.beliefPath());
+        const planner::Map m = loadMapOrScene(spec);
+        const planner::CollisionChecker c(m, planner::Footprint::justinDriving(0.03));
+        if (!c.free(h.dock)) {
+          char b[200];
+          std::snprintf(b, sizeof b, "the dock (%.2f, %.2f, %.2f) is in collision in the map as it lies in the home", h.dock.x(), h.dock.y(), h.dock.z());
+          throw UsageError(what + b + " (" + mapReportWords(m.report()) + "; its frame: --map-origin or the belief's origin)");
+        }
       } catch (const planner::PlannerError& e) {
-        throw UsageError("home '" + h.name + "' belief: " + e.what());
+        throw UsageError(what + e.what());
       }
     }
   }

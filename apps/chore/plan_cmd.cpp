@@ -2,12 +2,14 @@
 #include <sys/stat.h>
 #include <array>
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <sstream>
 
 #include "chore/knowledge.hpp"
 #include "chore/planner.hpp"
+#include "chore/scan.hpp"
 #include "chore/self_collision.hpp"
 #include "chore/tool_paths.hpp"
 #include <chrono>
@@ -26,9 +28,11 @@ using namespace chore::planner;
 namespace {
 
 unsigned g_seed = 1;       // --seed of place/tool (approach and retreat planning)
+home::BeliefOptions g_read;  // how the map is read (--map-origin, --floor-z, ...)
 
 // Options every map-using command takes; returns true when argv[i] was one of them.
 bool commonOption(int& i, int argc, char** argv) {
+  if (mapReadOption(i, argc, argv, g_read)) return true;
   const std::string a = argv[i];
   if (a == "--occupancy") {
     const std::string v = needValue(i, argc, argv);
@@ -44,10 +48,21 @@ bool commonOption(int& i, int argc, char** argv) {
 const char* kSceneHelp =
     "usage: chore scene build [--home FILE] [--out FILE.bt] [--json FILE|-]\n"
     "       chore scene show [--home FILE] [--map FILE.bt|.ot] [--svg FILE] [--png FILE] [--occupancy P] [--json FILE|-]\n"
+    "       chore scene scan [--home FILE] [--variant V] --out FILE.bt [--poses x,y;x,y;...] [--range R] [--noise SIGMA]\n"
+    "                        [--fov H,V] [--step RAD] [--height H] [--resolution M] [--seed N] [--json FILE|-]\n"
     "\n"
     "build turns a home's solids (default: the built-in home, data/homes/home.json) into an\n"
     "OctoMap at its resolution (5 cm); show draws the map (--map, else the home's belief, else its\n"
-    "solids) from above.\n";
+    "solids) from above.\n"
+    "\n"
+    "scan makes the map a depth sensor would: rays from each pose (default: a walk through the\n"
+    "home, every 1.5 m where the robot fits) through the home as it is (its solids, the unmapped\n"
+    "ones and the variant's), a floor at z = 0 and a ceiling at the bounds' top, inserted with\n"
+    "OctoMap's insertPointCloud: free space along each ray, the voxel it ends in occupied, space no\n"
+    "ray reaches unknown (behind and under furniture, inside walls). --range 8 m, --noise 0.01 m\n"
+    "(range, Gaussian, seeded by --seed), --fov 360,180 degrees around each pose's heading, --step\n"
+    "0.01 rad between rays, the sensor --height 1.5 m above the floor, --resolution the home's.\n"
+    "The map is the home's frame; give it as a belief or --map to any command.\n";
 
 const char* kPlanHelp =
     "usage: chore plan base (--goal x,y,theta | --to TARGET) [--from x,y,theta] [--home FILE] [--map FILE]\n"
@@ -76,6 +91,12 @@ const char* kPlanHelp =
     "the surface, and the base pose from which every tool pose is reachable (window, mug) or the\n"
     "base poses along the strokes (floor). place: the base placement alone, and why.\n";
 
+std::string fmtNum(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
 Eigen::Vector3d parsePose(const std::string& flag, const std::string& s) {
   const std::vector<double> v = parseNumberList(flag, s);
   if (v.size() != 3) throw UsageError(flag + ": expects x,y,theta");
@@ -89,16 +110,40 @@ Eigen::Vector3d parsePose(const std::string& flag, const std::string& s) {
 // the map file a spec reads: the user's map, else the home's belief, else the home file (its solids)
 int cmdScene(int argc, char** argv) {
   if (argc < 3 || std::string(argv[2]) == "--help" || std::string(argv[2]) == "-h") {
-    std::cout << kSceneHelp;
+    std::cout << kSceneHelp << "\n" << kMapReadHelp;
     return argc < 3 ? 2 : 0;
   }
   const std::string sub = argv[2];
-  std::string home_path, out, map, svg, png, json_path;
+  std::string home_path, out, map, svg, png, json_path, variant, poses;
+  planner::ScanOptions scan;
+  bool have_res = false;
   for (int i = 3; i < argc; ++i) {
     const std::string a = argv[i];
-    if (commonOption(i, argc, argv)) {
+    auto number = [&](double lo, double hi) {
+      const std::vector<double> v = parseNumberList(a, needValue(i, argc, argv));
+      if (v.size() != 1 || !(v[0] >= lo && v[0] <= hi))
+        throw UsageError(a + ": expects a number in [" + fmtNum(lo) + ", " + fmtNum(hi) + "]");
+      return v[0];
+    };
+    if (sub == "scan" && (a == "--range" || a == "--noise" || a == "--step" || a == "--height" || a == "--resolution" ||
+                          a == "--seed" || a == "--fov" || a == "--poses" || a == "--variant")) {
+      if (a == "--range") scan.range = number(0.1, 100);
+      if (a == "--noise") scan.noise = number(0, 0.5);
+      if (a == "--step") scan.step = number(0.001, 0.2);
+      if (a == "--height") scan.height = number(0.05, 100);
+      if (a == "--resolution") scan.resolution = number(0.01, 0.5), have_res = true;
+      if (a == "--seed") scan.seed = static_cast<unsigned>(number(0, 4294967295.0));
+      if (a == "--variant") variant = needValue(i, argc, argv);
+      if (a == "--poses") poses = needValue(i, argc, argv);
+      if (a == "--fov") {
+        const std::vector<double> v = parseNumberList(a, needValue(i, argc, argv));
+        if (v.size() != 2 || !(v[0] > 0 && v[0] <= 360) || !(v[1] > 0 && v[1] <= 180))
+          throw UsageError("--fov: expects H,V in degrees, H in (0, 360], V in (0, 180]");
+        scan.fov_h = v[0] * M_PI / 180, scan.fov_v = v[1] * M_PI / 180;
+      }
+    } else if (commonOption(i, argc, argv)) {
     } else if (a == "--help" || a == "-h") {
-      std::cout << kSceneHelp;
+      std::cout << kSceneHelp << "\n" << kMapReadHelp;
       return 0;
     } else if (a == "--home" || a == "--scene") {
       home_path = needValue(i, argc, argv);
@@ -129,9 +174,50 @@ int cmdScene(int argc, char** argv) {
                 << m.resolution() << " m\n";
     return 0;
   }
+  if (sub == "scan") {
+    const std::shared_ptr<const home::Home> h_held = loadHomeFile(home_path);
+    const home::Home& h = *h_held;
+    checkVariant(h, variant);
+    if (out.empty()) throw UsageError("chore scene scan: --out FILE.bt is required");
+    if (std::filesystem::path(out).extension() != ".bt") throw UsageError("chore scene scan: --out names a .bt file");
+    planner::SceneDescription world = sceneOf(h);
+    world.boxes.clear();
+    for (const auto& b : h.worldSolids(variant)) world.boxes.push_back({b.name, b.center, b.size, b.yaw});
+    if (!have_res) scan.resolution = h.resolution;
+    if (poses.empty()) {
+      scan.poses = planner::scanPoses(world);
+      if (scan.poses.empty()) throw UsageError("chore scene scan: the robot fits nowhere in home '" + h.name + "' (give --poses)");
+    } else {
+      std::stringstream ps(poses);
+      std::string one;
+      while (std::getline(ps, one, ';')) {
+        const std::vector<double> v = parseNumberList("--poses", one);
+        if (v.size() != 2 && v.size() != 3) throw UsageError("--poses: expects x,y or x,y,heading per pose, separated by ';'");
+        scan.poses.push_back({v[0], v[1], v.size() == 3 ? v[2] : 0.0});
+      }
+      if (scan.poses.empty()) throw UsageError("--poses: no pose given");
+    }
+    if (!(scan.height < h.max.z())) throw UsageError("--height: the sensor must be below the ceiling (" + fmtNum(h.max.z()) + " m)");
+    std::ostream& o = json_path == "-" ? std::cerr : std::cout;
+    o << "scanning home '" << h.name << "' from " << scan.poses.size() << " poses ...\n" << std::flush;
+    planner::ScanReport rep;
+    planner::scanScene(world, scan, out, &rep);
+    json pj = json::array();
+    for (const auto& p : scan.poses) pj.push_back(poseJson(p));
+    const json j = {{"home", h.name}, {"out", out}, {"poses", pj}, {"rays", rep.rays}, {"returns", rep.returns},
+                    {"occupied_leaves", rep.occupied}, {"free_leaves", rep.free}, {"resolution", scan.resolution},
+                    {"range", scan.range}, {"noise", scan.noise}, {"seed", scan.seed}, {"time_ms", rep.time_ms}};
+    if (!json_path.empty()) writeJson(json_path, j);
+    char b[300];
+    std::snprintf(b, sizeof b, "scanned %s: %zu poses, %ld rays (%ld returns), %zu occupied and %zu free leaves at %.2f m, in %.1f s\n",
+                  out.c_str(), scan.poses.size(), rep.rays, rep.returns, rep.occupied, rep.free, scan.resolution, rep.time_ms / 1000);
+    o << b;
+    return 0;
+  }
   if (sub == "show") {
     MapSpec spec(map);
     spec.home = home_path;
+    spec.read = g_read;
     const Map m = loadMapOrScene(spec, occupancyThreshold());
     if (svg.empty() && png.empty()) throw UsageError("chore scene show: give --svg FILE and/or --png FILE");
     if (!svg.empty()) m.writeSvg(svg);
@@ -141,7 +227,7 @@ int cmdScene(int argc, char** argv) {
     if (json_path != "-") std::cout << "wrote " << (svg.empty() ? "" : svg + " ") << png << "\n";
     return 0;
   }
-  throw UsageError("chore scene: unknown subcommand '" + sub + "' (build, show)");
+  throw UsageError("chore scene: unknown subcommand '" + sub + "' (build, scan, show)");
 }
 
 namespace {
@@ -164,13 +250,14 @@ int planTool(int argc, char** argv, bool place_only) {
     else if (a == "--kb") kb_path = needValue(i, argc, argv);
     else if (a == "--json") json_path = jsonOutPath(i, argc, argv);
     else if (a == "--help" || a == "-h") {
-      std::cout << kPlanHelp;
+      std::cout << kPlanHelp << "\n" << kMapReadHelp;
       return 0;
     } else throw UsageError(std::string("chore plan ") + argv[2] + ": unknown option '" + a + "'");
   }
   if (chore.empty()) throw UsageError(std::string("chore plan ") + argv[2] + ": --chore CHORE is required");
   MapSpec spec(map_path);
   spec.home = home_path;
+  spec.read = g_read;
   const json j = planToolJson(chore, target, spec, kb_path, place_only, {}, g_seed);
   if (!json_path.empty()) writeJson(json_path, j);
   std::ostream& o = json_path == "-" ? std::cerr : std::cout;
@@ -189,7 +276,7 @@ int planTool(int argc, char** argv, bool place_only) {
 
 int cmdPlan(int argc, char** argv) {
   if (argc < 3 || std::string(argv[2]) == "--help" || std::string(argv[2]) == "-h") {
-    std::cout << kPlanHelp;
+    std::cout << kPlanHelp << "\n" << kMapReadHelp;
     return argc < 3 ? 2 : 0;
   }
   const std::string sub = argv[2];
@@ -212,7 +299,7 @@ int cmdPlan(int argc, char** argv) {
     };
     if (commonOption(i, argc, argv)) {
     } else if (a == "--help" || a == "-h") {
-      std::cout << kPlanHelp;
+      std::cout << kPlanHelp << "\n" << kMapReadHelp;
       return 0;
     } else if (a == "--goal") {
       req.goal = parsePose(a, needValue(i, argc, argv));
@@ -249,6 +336,7 @@ int cmdPlan(int argc, char** argv) {
   if (have_goal == !target.empty()) throw UsageError("chore plan base: give exactly one of --goal x,y,theta and --to TARGET");
   MapSpec spec(map);
   spec.home = home_path;
+  spec.read = g_read;
   if (!have_start) req.start = loadHomeFile(home_path)->dock;
   if (!target.empty()) req.goal = standoffPose(target, spec);
   const json j = planBaseJson(req, spec, seed, margin, carrying, kb_path);

@@ -416,6 +416,7 @@ json replayLog(const ReplayRequest& req) {
   if (!req.sets.empty()) kb = temp_kb.path = tempKbWithEdits(kb, req.sets);
   mr.kb_path = kb;
   mr.map_path = s.value("map", "");
+  if (s.contains("map_options")) mr.map_options = home::parseBeliefOptions(s["map_options"], "the log's summary");
   mr.home_path = recordedHomePath(s, req.home_path, req.home_path.empty() ? ": give the home it ran in with --home FILE" : "");
   mr.progress = false;
   mr.lcm = &lcm;

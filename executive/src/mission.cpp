@@ -488,6 +488,7 @@ class Mission {
   MapSpec mapSpec() const {
     MapSpec m(req_.map_path);
     m.home = req_.home_path;
+    m.read = req_.map_options;
     m.learned = world_.learned();
     return m;
   }
@@ -498,6 +499,8 @@ class Mission {
   void setMap(chore_msgs::plan_request_t& r) const {
     r.map = req_.map_path;
     r.home = req_.home_path;
+    const json mo = home::beliefOptionsJson(req_.map_options);
+    r.map_options = mo.empty() ? "" : mo.dump();
     r.obstacles.clear();
     for (const auto& b : world_.learned()) r.obstacles.push_back({b.center.x(), b.center.y(), b.center.z(), b.size.x(), b.size.y(), b.size.z()});
     if (r.kind == "base")
@@ -1884,6 +1887,7 @@ json Mission::run() {
   if (lockstep_) out["plant_integrator"] = req_.integrator;
   out["kb"] = kbp_;
   out["map"] = req_.map_path;
+  if (const json mo = home::beliefOptionsJson(req_.map_options); !mo.empty()) out["map_options"] = mo;
   out["home"] = {{"name", home_.name}, {"path", req_.home_path}, {"digest", home_.digest}};
   // the end of the mission on the bus and in the log (chore send, chore inspect and replay read
   // it): the outcome, a function of command, seed and inputs. This machine's wall-clock figures

@@ -178,6 +178,51 @@ std::vector<Solid> Home::worldSolids(const std::string& v) const {
 
 std::string defaultHomePath() { return std::string(CHORE_SOURCE_DIR) + "/data/homes/home.json"; }
 
+BeliefOptions beliefOptions(const Reader& r, const json& b, const std::string& what) {
+  r.keys(b, what, {"map", "origin", "floor_z", "floor_clearance", "unknown", "speckle_voxels"});
+  BeliefOptions o;
+  if (b.contains("origin")) {
+    const json& a = b["origin"];
+    if (!a.is_array() || (a.size() != 4 && a.size() != 3))
+      r.fail(what + ".origin must be [x, y, z, yaw] (m, m, m, rad) or [x, y, yaw] (z: the floor's level moved to 0)");
+    const bool has_z = a.size() == 4;
+    Eigen::Vector4d v(r.num(a[0], what + ".origin x", -1e4, 1e4), r.num(a[1], what + ".origin y", -1e4, 1e4),
+                      has_z ? r.num(a[2], what + ".origin z", -1e4, 1e4) : NAN,
+                      r.num(a[has_z ? 3 : 2], what + ".origin yaw", -2 * M_PI, 2 * M_PI));
+    o.origin = v;
+  }
+  if (b.contains("floor_z")) o.floor_z = r.num(b["floor_z"], what + ".floor_z", -1e4, 1e4);
+  if (b.contains("floor_clearance")) o.floor_clearance = r.num(b["floor_clearance"], what + ".floor_clearance", 0, 0.5);
+  if (b.contains("unknown")) {
+    const std::string u = r.str(b["unknown"], what + ".unknown");
+    if (u != "free" && u != "occupied") r.fail(what + ".unknown must be \"free\" or \"occupied\"");
+    o.unknown_occupied = u == "occupied";
+  }
+  if (b.contains("speckle_voxels")) {
+    if (!b["speckle_voxels"].is_number_integer()) r.fail(what + ".speckle_voxels must be an integer");
+    o.speckle_voxels = static_cast<int>(r.num(b["speckle_voxels"], what + ".speckle_voxels", 0, 1000));
+  }
+  return o;
+}
+
+json beliefOptionsJson(const BeliefOptions& o) {
+  json b = json::object();
+  if (o.origin)
+    b["origin"] = std::isnan((*o.origin)[2]) ? json{(*o.origin)[0], (*o.origin)[1], (*o.origin)[3]}
+                                             : json{(*o.origin)[0], (*o.origin)[1], (*o.origin)[2], (*o.origin)[3]};
+  if (o.floor_z) b["floor_z"] = *o.floor_z;
+  if (o.floor_clearance) b["floor_clearance"] = *o.floor_clearance;
+  if (o.unknown_occupied) b["unknown"] = *o.unknown_occupied ? "occupied" : "free";
+  if (o.speckle_voxels) b["speckle_voxels"] = *o.speckle_voxels;
+  return b;
+}
+
+BeliefOptions parseBeliefOptions(const json& j, const std::string& where) {
+  Reader r{where};
+  if (!j.is_object()) r.fail("map options must be an object");
+  return beliefOptions(r, j, "map options");
+}
+
 Home parseHome(const json& j, const std::string& where) {
   Reader r{where};
   r.keys(j, "the home", {"format", "version", "name", "description", "bounds", "resolution", "dock", "belief",
@@ -202,7 +247,16 @@ Home parseHome(const json& j, const std::string& where) {
   if (!j.contains("dock")) r.fail("\"dock\": [x, y, theta] is required");
   h.dock = r.v3(j["dock"], "dock");
   if (std::abs(h.dock.z()) > M_PI + 1e-9) r.fail("dock: theta must be in [-pi, pi] rad");
-  if (j.contains("belief")) h.belief = r.str(j["belief"], "belief");
+  if (j.contains("belief")) {
+    const json& b = j["belief"];
+    if (b.is_object()) {
+      if (!b.contains("map")) r.fail("belief: \"map\": FILE (an OctoMap) is required");
+      h.belief = r.str(b["map"], "belief.map");
+      h.belief_options = beliefOptions(r, b, "belief");
+    } else {
+      h.belief = r.str(b, "belief");
+    }
+  }
   std::set<std::string> solid_names, object_names;  // an object may share its name with its solid
   auto unique = [&](const std::string& n, const std::string& what) {
     if (!(what == "object" ? object_names : solid_names).insert(n).second) r.fail(what + " '" + n + "': the name is used twice");
@@ -332,7 +386,15 @@ json toJson(const Home& h) {
             {"bounds", {{"min", v3j(h.min)}, {"max", v3j(h.max)}}},
             {"resolution", h.resolution},
             {"dock", v3j(h.dock)}};
-  if (!h.belief.empty()) j["belief"] = h.belief;
+  if (!h.belief.empty()) {
+    const json b = beliefOptionsJson(h.belief_options);
+    if (b.empty()) {
+      j["belief"] = h.belief;
+    } else {
+      j["belief"] = b;
+      j["belief"]["map"] = h.belief;
+    }
+  }
   j["boxes"] = json::array();
   for (const auto& s : h.solids) j["boxes"].push_back(solidJson(s));
   if (!h.unmapped.empty()) {

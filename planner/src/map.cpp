@@ -1,4 +1,6 @@
 #include <algorithm>
+#include <map>
+#include <unordered_set>
 #include <tuple>
 #include <octomap/AbstractOcTree.h>
 #include <octomap/OcTree.h>
@@ -70,14 +72,25 @@ struct Map::Impl {
   std::vector<uint32_t> begin;
   std::vector<std::pair<float, float>> iv;
   size_t leaves = 0;
+  MapReport report;
+  // a map with a floor: the columns where the floor was seen (a node, free or occupied, in the
+  // band [band_lo, band_hi] around it)
+  bool has_floor = false;
+  double band_lo = 0, band_hi = 0;
+  std::vector<uint8_t> floor_known;
 
   bool occupied(size_t k, double z0, double z1) const {
     for (uint32_t a = begin[k]; a < begin[k + 1]; ++a)
       if (iv[a].first <= z1 && iv[a].second >= z0) return true;
     return false;
   }
-  // the column's highest occupied z (-inf: none)
-  float top(size_t k) const { return begin[k + 1] > begin[k] ? iv[begin[k + 1] - 1].second : -INFINITY; }
+  // the top of the column's highest occupied interval that starts below z (-inf: none): what a
+  // top view shows of it; above the robot's height (a ceiling) nothing blocks the robot
+  float top(size_t k, float z = 2.0f) const {
+    for (uint32_t a = begin[k + 1]; a > begin[k]; --a)
+      if (iv[a - 1].first < z) return iv[a - 1].second;
+    return -INFINITY;
+  }
 
   void buildColumns() {
     nx = static_cast<int>(std::ceil((hi.x() - lo.x()) / res));
@@ -89,15 +102,21 @@ struct Map::Impl {
     };
     std::vector<Piece> pieces;
     leaves = 0;
+    floor_known.assign(has_floor ? n : 0, 0);
     for (auto it = tree->begin_leafs(), end = tree->end_leafs(); it != end; ++it) {
-      if (!tree->isNodeOccupied(*it)) continue;
-      ++leaves;
+      const bool occ = tree->isNodeOccupied(*it);
       const double s = it.getSize() / 2;
       const double x = it.getX(), y = it.getY(), z = it.getZ();
+      if (!occ && !(has_floor && z - s < band_hi && z + s > band_lo)) continue;
       const int i0 = std::max(0, static_cast<int>(std::floor((x - s - lo.x()) / res + 1e-9)));
       const int i1 = std::min(nx - 1, static_cast<int>(std::ceil((x + s - lo.x()) / res - 1e-9)) - 1);
       const int j0 = std::max(0, static_cast<int>(std::floor((y - s - lo.y()) / res + 1e-9)));
       const int j1 = std::min(ny - 1, static_cast<int>(std::ceil((y + s - lo.y()) / res - 1e-9)) - 1);
+      if (has_floor && z - s < band_hi && z + s > band_lo)
+        for (int i = i0; i <= i1; ++i)
+          for (int jj = j0; jj <= j1; ++jj) floor_known[static_cast<size_t>(jj) * nx + i] = 1;
+      if (!occ) continue;
+      ++leaves;
       for (int i = i0; i <= i1; ++i)
         for (int jj = j0; jj <= j1; ++jj)
           pieces.push_back({static_cast<uint32_t>(static_cast<size_t>(jj) * nx + i), static_cast<float>(z - s), static_cast<float>(z + s)});
@@ -232,7 +251,7 @@ void checkThreshold(double t) {
 namespace {
 // every voxel whose centre lies inside the (yawed) box marked occupied (lazily: the caller
 // updates the inner nodes)
-void markBox(octomap::OcTree& tree, double res, const SceneBox& b) {
+void markBox(octomap::OcTree& tree, double res, const SceneBox& b, bool occupied = true) {
   const double c = std::cos(b.yaw), s = std::sin(b.yaw);
   const double ex = 0.5 * (std::abs(c) * b.size.x() + std::abs(s) * b.size.y());
   const double ey = 0.5 * (std::abs(s) * b.size.x() + std::abs(c) * b.size.y());
@@ -244,7 +263,10 @@ void markBox(octomap::OcTree& tree, double res, const SceneBox& b) {
         const double dx = x - b.center.x(), dy = y - b.center.y();
         const double lx = c * dx + s * dy, ly = -s * dx + c * dy;
         if (std::abs(lx) > b.size.x() / 2 + 1e-9 || std::abs(ly) > b.size.y() / 2 + 1e-9) continue;
-        tree.updateNode(octomap::point3d(x, y, z), true, true);
+        if (occupied)
+          tree.updateNode(octomap::point3d(x, y, z), true, true);
+        else if (const octomap::OcTreeNode* n = tree.search(x, y, z); n && tree.isNodeOccupied(n))
+          tree.setNodeValue(octomap::point3d(x, y, z), tree.getClampingThresMinLog(), true);
       }
 }
 }  // namespace
@@ -278,8 +300,217 @@ void Map::addBoxes(const std::vector<SceneBox>& boxes) {
   I.buildColumns();
 }
 
+namespace {
+
+using TreePtr = std::shared_ptr<octomap::OcTree>;
+using KeySet = std::unordered_set<octomap::OcTreeKey, octomap::OcTreeKey::KeyHash>;
+
+void checkOptions(const MapOptions& o) {
+  checkThreshold(o.occupancy_threshold);
+  auto finite = [](double v, double lim) { return std::isfinite(v) && std::abs(v) <= lim; };
+  if (!finite(o.x, 1e4) || !finite(o.y, 1e4) || !finite(o.yaw, 100) || (o.z && !finite(*o.z, 1e4)))
+    throw PlannerError(PlannerError::Input, "map origin: x, y, z must be finite and within 10 km, yaw finite [rad]");
+  if (o.floor_z && !finite(*o.floor_z, 1e4)) throw PlannerError(PlannerError::Input, "floor z must be finite and within 10 km");
+  if (o.floor_clearance && !(*o.floor_clearance >= 0 && *o.floor_clearance <= 0.5))
+    throw PlannerError(PlannerError::Input, "floor clearance must be in [0, 0.5] m");
+  if (o.speckle_voxels < 0 || o.speckle_voxels > 1000) throw PlannerError(PlannerError::Input, "speckle size must be in [0, 1000] voxels");
+}
+
+// Stage 1: the floor's level. Per layer of voxels (the tree's z keys), the share of the x-y extent
+// its occupied voxels cover; the lowest pair of adjacent layers that together cover >= 40 % is the
+// floor (a noisy floor splits over two), its level their coverage-weighted mean centre.
+bool estimateFloor(const octomap::OcTree& t, double& z, double& share) {
+  double x0, y0, z0, x1, y1, z1;
+  t.getMetricMin(x0, y0, z0);
+  t.getMetricMax(x1, y1, z1);
+  const double res = t.getResolution();
+  const double extent = std::max(1.0, (x1 - x0) * (y1 - y0) / (res * res));
+  std::map<int, double> cover;  // z key -> voxels (x-y cells) in that layer
+  for (auto it = t.begin_leafs(), e = t.end_leafs(); it != e; ++it) {
+    if (!t.isNodeOccupied(*it)) continue;
+    const int n = static_cast<int>(std::lround(it.getSize() / res));
+    const int k0 = static_cast<int>(t.coordToKey(it.getZ() - it.getSize() / 2 + res / 2));
+    for (int k = 0; k < n; ++k) cover[k0 + k] += double(n) * n;
+  }
+  for (auto it = cover.begin(); it != cover.end(); ++it) {
+    auto nx = std::next(it);
+    const double up = nx != cover.end() && nx->first == it->first + 1 ? nx->second : 0;
+    if ((it->second + up) / extent < 0.4) continue;
+    const double c0 = t.keyToCoord(static_cast<octomap::key_type>(it->first)), c1 = c0 + res;
+    z = (it->second * c0 + up * c1) / (it->second + up);
+    share = std::min(1.0, (it->second + up) / extent);
+    return true;
+  }
+  return false;
+}
+
+bool hasFree(const octomap::OcTree& t) {
+  for (auto it = t.begin_leafs(), e = t.end_leafs(); it != e; ++it)
+    if (!t.isNodeOccupied(*it)) return true;
+  return false;
+}
+
+// Stage 2: the tree moved into the home's frame. Each occupied voxel (a larger leaf: each voxel it
+// holds) is re-inserted at its moved centre, with 8 samples of it when the yaw is not a quarter
+// turn (a rotated wall keeps no gaps); free voxels only when unknown space counts occupied (then
+// what was seen free must stay free).
+TreePtr moved(const octomap::OcTree& t, double x, double y, double z, double yaw, bool with_free) {
+  const double res = t.getResolution();
+  auto out = std::make_shared<octomap::OcTree>(res);
+  out->setOccupancyThres(t.getOccupancyThres());
+  const double q = yaw / (M_PI / 2);
+  const bool quarter = std::abs(q - std::round(q)) < 1e-9;
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  const float occ = out->getClampingThresMaxLog(), fr = out->getClampingThresMinLog();
+  for (int pass = 0; pass < 2; ++pass)  // free first, occupied over it
+    for (auto it = t.begin_leafs(), e = t.end_leafs(); it != e; ++it) {
+      const bool o = t.isNodeOccupied(*it);
+      if ((pass == 0) == o || (!o && !with_free)) continue;
+      const int n = static_cast<int>(std::lround(it.getSize() / res));
+      const double h = it.getSize() / 2;
+      const int sub = quarter || !o ? 1 : 2;
+      for (int i = 0; i < n * sub; ++i)
+        for (int j = 0; j < n * sub; ++j)
+          for (int k = 0; k < n * sub; ++k) {
+            const double d = res / sub;
+            const double px = it.getX() - h + (i + 0.5) * d, py = it.getY() - h + (j + 0.5) * d, pz = it.getZ() - h + (k + 0.5) * d;
+            const octomap::point3d p(static_cast<float>(x + c * px - s * py), static_cast<float>(y + s * px + c * py), static_cast<float>(z + pz));
+            out->setNodeValue(p, o ? occ : fr, true);
+          }
+    }
+  out->updateInnerOccupancy();
+  return out;
+}
+
+// Stage 3: occupied clusters (26-connected, at the finest level) of fewer than n voxels cleared.
+// A cluster that reaches a larger occupied leaf (a pruned solid) is no speckle.
+void clearSpeckles(octomap::OcTree& t, int n, MapReport& r) {
+  if (n <= 1) return;
+  KeySet fine;
+  for (auto it = t.begin_leafs(), e = t.end_leafs(); it != e; ++it)
+    if (t.isNodeOccupied(*it) && it.getDepth() == t.getTreeDepth()) fine.insert(it.getKey());
+  KeySet kept, dropped;
+  std::vector<octomap::OcTreeKey> cluster, queue;
+  auto occupiedBig = [&](const octomap::OcTreeKey& k) {
+    const octomap::OcTreeNode* nd = t.search(k);
+    return nd && t.isNodeOccupied(nd);
+  };
+  std::vector<octomap::OcTreeKey> clear;
+  for (const auto& k0 : fine) {
+    if (kept.count(k0) || dropped.count(k0)) continue;
+    cluster.assign(1, k0);
+    queue.assign(1, k0);
+    KeySet seen{k0};
+    bool big = false;
+    while (!queue.empty() && !big) {
+      const octomap::OcTreeKey k = queue.back();
+      queue.pop_back();
+      for (int dz = -1; dz <= 1 && !big; ++dz)
+        for (int dy = -1; dy <= 1 && !big; ++dy)
+          for (int dx = -1; dx <= 1 && !big; ++dx) {
+            if (!dx && !dy && !dz) continue;
+            const octomap::OcTreeKey m(static_cast<octomap::key_type>(k[0] + dx), static_cast<octomap::key_type>(k[1] + dy),
+                                       static_cast<octomap::key_type>(k[2] + dz));
+            if (seen.count(m)) continue;
+            if (kept.count(m)) {
+              big = true;
+            } else if (fine.count(m)) {
+              seen.insert(m);
+              cluster.push_back(m);
+              queue.push_back(m);
+              if (static_cast<int>(cluster.size()) >= n) big = true;
+            } else if (occupiedBig(m)) {
+              big = true;
+            }
+          }
+    }
+    if (big) {
+      kept.insert(cluster.begin(), cluster.end());
+    } else {
+      dropped.insert(cluster.begin(), cluster.end());
+      clear.insert(clear.end(), cluster.begin(), cluster.end());
+      ++r.speckle_clusters;
+    }
+  }
+  const float fr = t.getClampingThresMinLog();
+  for (const auto& k : clear) t.setNodeValue(k, fr, true);
+  r.speckle_voxels = clear.size();
+  if (!clear.empty()) t.updateInnerOccupancy();
+}
+
+// Stage 4: the occupied voxels whose top lies at most `top` (the floor plus its clearance) cleared.
+size_t clearFloor(octomap::OcTree& t, double top) {
+  double x0, y0, z0, x1, y1, z1;
+  t.getMetricMin(x0, y0, z0);
+  t.getMetricMax(x1, y1, z1);
+  if (z0 >= top) return 0;
+  const double res = t.getResolution();
+  std::vector<octomap::OcTreeKey> clear;
+  const octomap::point3d bmin(static_cast<float>(x0), static_cast<float>(y0), static_cast<float>(z0));
+  const octomap::point3d bmax(static_cast<float>(x1), static_cast<float>(y1), static_cast<float>(top));
+  for (auto it = t.begin_leafs_bbx(bmin, bmax), e = t.end_leafs_bbx(); it != e; ++it) {
+    if (!t.isNodeOccupied(*it)) continue;
+    const int n = static_cast<int>(std::lround(it.getSize() / res));
+    const double h = it.getSize() / 2;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+        for (int k = 0; k < n; ++k) {
+          const double zc = it.getZ() - h + (k + 0.5) * res;
+          if (zc + res / 2 > top + 1e-6) continue;
+          clear.push_back(t.coordToKey(it.getX() - h + (i + 0.5) * res, it.getY() - h + (j + 0.5) * res, zc));
+        }
+  }
+  const float fr = t.getClampingThresMinLog();
+  for (const auto& k : clear) t.setNodeValue(k, fr, true);
+  if (!clear.empty()) t.updateInnerOccupancy();
+  return clear.size();
+}
+
+// Stage 5: every voxel of the box without a node set occupied.
+size_t fillUnknown(octomap::OcTree& t, const Vector3d& lo, const Vector3d& hi) {
+  const double res = t.getResolution();
+  const float occ = t.getClampingThresMaxLog();
+  std::vector<octomap::OcTreeKey> fill;
+  const octomap::OcTreeKey a = t.coordToKey(lo.x() + res / 2, lo.y() + res / 2, lo.z() + res / 2);
+  const octomap::OcTreeKey b = t.coordToKey(hi.x() - res / 2, hi.y() - res / 2, hi.z() - res / 2);
+  for (unsigned kz = a[2]; kz <= b[2]; ++kz)
+    for (unsigned ky = a[1]; ky <= b[1]; ++ky)
+      for (unsigned kx = a[0]; kx <= b[0]; ++kx) {
+        const octomap::OcTreeKey k(static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky), static_cast<octomap::key_type>(kz));
+        if (!t.search(k)) fill.push_back(k);
+      }
+  for (const auto& k : fill) t.setNodeValue(k, occ, true);
+  if (!fill.empty()) t.updateInnerOccupancy();
+  return fill.size();
+}
+
+}  // namespace
+
+Map Map::withCleared(const std::vector<SceneBox>& boxes) const {
+  for (const auto& b : boxes)
+    if (!b.center.allFinite() || !b.size.allFinite() || !(b.size.minCoeff() > 0) || !std::isfinite(b.yaw) || b.size.maxCoeff() > 100)
+      throw PlannerError(PlannerError::Input, "box '" + b.name + "': centre, size and yaw must be finite, the size in (0, 100] m");
+  Map m;
+  Impl& I = *m.impl_;
+  const Impl& S = *impl_;
+  I.tree = std::make_shared<octomap::OcTree>(*S.tree);
+  I.lo = S.lo, I.hi = S.hi, I.res = S.res, I.report = S.report;
+  I.has_floor = S.has_floor, I.band_lo = S.band_lo, I.band_hi = S.band_hi;
+  for (const auto& b : boxes) markBox(*I.tree, I.res, b, false);
+  I.tree->updateInnerOccupancy();
+  I.tree->prune();
+  I.buildColumns();
+  return m;
+}
+
 Map Map::load(const std::string& path, double occupancy_threshold) {
-  checkThreshold(occupancy_threshold);
+  MapOptions o;
+  o.occupancy_threshold = occupancy_threshold;
+  return load(path, o);
+}
+
+Map Map::load(const std::string& path, const MapOptions& opt) {
+  checkOptions(opt);
   if (!std::filesystem::exists(path)) throw PlannerError(PlannerError::Input, "map file '" + path + "' does not exist");
   if (std::filesystem::file_size(path) == 0) throw PlannerError(PlannerError::Input, "map file '" + path + "' is empty");
   Map m;
@@ -310,17 +541,58 @@ Map Map::load(const std::string& path, double occupancy_threshold) {
     throw PlannerError(PlannerError::Input, "map file '" + path + "': expected .bt or .ot");
   }
   if (I.tree->size() == 0) throw PlannerError(PlannerError::Input, "map file '" + path + "' holds an empty octree");
-  I.tree->setOccupancyThres(occupancy_threshold);
+  I.tree->setOccupancyThres(opt.occupancy_threshold);
   I.res = I.tree->getResolution();
+  MapReport& r = I.report;
+  r.file = true;
+  // 1. the floor
+  bool floor = false;
+  if (opt.floor_z) {
+    floor = true;
+    r.floor = "given";
+    r.floor_z = *opt.floor_z;
+  } else if (estimateFloor(*I.tree, r.floor_z, r.floor_share)) {
+    floor = true;
+    r.floor = "estimated";
+  }
+  // 2. the frame
+  r.x = opt.x, r.y = opt.y, r.yaw = opt.yaw;
+  // (without a given z the floor moves to 0 by whole voxels: a voxel's key shifts exactly, and
+  // the half voxel or less left over is within the floor band)
+  r.z = opt.z ? *opt.z : (floor ? -std::round(r.floor_z / I.res) * I.res : 0.0);
+  if (r.z == 0) r.z = 0;  // not -0
+  const bool free_recorded = hasFree(*I.tree);
+  if (opt.unknown_occupied && !free_recorded)
+    throw PlannerError(PlannerError::Input, "map file '" + path + "' records no free space (a map drawn from boxes): unknown space cannot count as occupied");
+  if (r.x != 0 || r.y != 0 || r.z != 0 || r.yaw != 0) I.tree = moved(*I.tree, r.x, r.y, r.z, r.yaw, opt.unknown_occupied);
+  // 3. speckles
+  clearSpeckles(*I.tree, opt.speckle_voxels, r);
+  // 4. the floor band
+  r.floor_clearance = opt.floor_clearance ? *opt.floor_clearance : I.res + 0.04;
+  const double floor_home = r.floor_z + r.z;
+  if (floor) {
+    r.floor_voxels = clearFloor(*I.tree, floor_home + r.floor_clearance);
+    I.has_floor = true;
+    I.band_lo = floor_home - I.res, I.band_hi = floor_home + r.floor_clearance;
+  }
   double x0, y0, z0, x1, y1, z1;
   I.tree->getMetricMin(x0, y0, z0);
   I.tree->getMetricMax(x1, y1, z1);
   I.lo = Vector3d(x0, y0, std::min(0.0, z0));
   I.hi = Vector3d(x1, y1, z1);
+  // 5. unknown space
+  if (opt.unknown_occupied) {
+    r.unknown = "occupied";
+    const double band = floor ? floor_home + r.floor_clearance : I.lo.z();
+    r.unknown_voxels = fillUnknown(*I.tree, Vector3d(I.lo.x(), I.lo.y(), std::max(band, I.lo.z())), I.hi);
+  }
+  I.tree->prune();
   I.buildColumns();
   if (I.leaves == 0) throw PlannerError(PlannerError::Input, "map file '" + path + "' has no occupied cells");
   return m;
 }
+
+const MapReport& Map::report() const { return impl_->report; }
 
 void Map::save(const std::string& path) const {
   std::ostringstream sink;  // octomap reports on std::cout and std::cerr
@@ -344,6 +616,14 @@ bool Map::columnOccupied(double x, double y, double z0, double z1) const {
   const int i = static_cast<int>(std::floor((x - I.lo.x()) / I.res)), j = static_cast<int>(std::floor((y - I.lo.y()) / I.res));
   if (i < 0 || j < 0 || i >= I.nx || j >= I.ny) return false;
   return I.occupied(static_cast<size_t>(j) * I.nx + i, z0, z1);
+}
+
+bool Map::floorKnown(double x, double y) const {
+  const Impl& I = *impl_;
+  if (!I.has_floor) return true;
+  const int i = static_cast<int>(std::floor((x - I.lo.x()) / I.res)), j = static_cast<int>(std::floor((y - I.lo.y()) / I.res));
+  if (i < 0 || j < 0 || i >= I.nx || j >= I.ny) return false;
+  return I.floor_known[static_cast<size_t>(j) * I.nx + i] != 0;
 }
 
 bool Map::columnsOccupied(double x0, double y0, double x1, double y1, double z0, double z1) const {

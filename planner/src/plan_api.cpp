@@ -10,6 +10,7 @@
 #include <cmath>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <sstream>
 
 #include "chore/error.hpp"
@@ -31,6 +32,41 @@ double& occupancyThreshold() {
 
 json poseJson(const Eigen::Vector3d& p) { return json::array({p.x(), p.y(), p.z()}); }
 
+json mapReportJson(const planner::MapReport& r) {
+  return {{"floor", r.floor},
+          {"floor_z", r.floor_z},
+          {"floor_share", r.floor_share},
+          {"floor_clearance", r.floor_clearance},
+          {"origin", {r.x, r.y, r.z, r.yaw}},
+          {"floor_voxels_cleared", r.floor_voxels},
+          {"speckle_clusters", r.speckle_clusters},
+          {"speckle_voxels_cleared", r.speckle_voxels},
+          {"unknown", r.unknown},
+          {"unknown_voxels_occupied", r.unknown_voxels}};
+}
+
+std::string mapReportWords(const planner::MapReport& r) {
+  if (!r.file) return "";
+  char b[400];
+  std::string floor;
+  if (r.floor == "none") {
+    floor = "no floor in the map";
+  } else {
+    std::snprintf(b, sizeof b, "floor at %.2f m in the map (%s%s), moved to %.2f m, %zu voxels up to %.0f cm above it cleared", r.floor_z,
+                  r.floor.c_str(), r.floor == "estimated" ? (", " + std::to_string(static_cast<int>(std::lround(100 * r.floor_share))) + " % of the extent").c_str() : "",
+                  r.floor_z + r.z, r.floor_voxels, 100 * r.floor_clearance);
+    floor = b;
+  }
+  std::snprintf(b, sizeof b, "; %zu speckle clusters (%zu voxels) removed; unknown space %s", r.speckle_clusters, r.speckle_voxels,
+                r.unknown == "occupied" ? ("occupied (" + std::to_string(r.unknown_voxels) + " voxels)").c_str() : "free");
+  std::string out = "map: " + floor + b;
+  if (r.x != 0 || r.y != 0 || r.yaw != 0) {
+    std::snprintf(b, sizeof b, "; placed at x %.2f m, y %.2f m, yaw %.3f rad", r.x, r.y, r.yaw);
+    out += b;
+  }
+  return out;
+}
+
 std::string mapFileOf(const MapSpec& map) {
   if (!map.path.empty()) return map.path;
   const std::shared_ptr<const home::Home> h_held = loadHomeFile(map.home);
@@ -38,11 +74,33 @@ std::string mapFileOf(const MapSpec& map) {
   return h.belief.empty() ? h.path : h.beliefPath();
 }
 
+planner::MapOptions mapOptions(const MapSpec& map, double occupancy_threshold) {
+  home::BeliefOptions b;
+  if (map.path.empty()) b = loadHomeFile(map.home)->belief_options;
+  const home::BeliefOptions& o = map.read;
+  if (o.origin) b.origin = o.origin;
+  if (o.floor_z) b.floor_z = o.floor_z;
+  if (o.floor_clearance) b.floor_clearance = o.floor_clearance;
+  if (o.unknown_occupied) b.unknown_occupied = o.unknown_occupied;
+  if (o.speckle_voxels) b.speckle_voxels = o.speckle_voxels;
+  planner::MapOptions m;
+  m.occupancy_threshold = occupancy_threshold;
+  if (b.origin) {
+    m.x = (*b.origin)[0], m.y = (*b.origin)[1], m.yaw = (*b.origin)[3];
+    if (!std::isnan((*b.origin)[2])) m.z = (*b.origin)[2];
+  }
+  m.floor_z = b.floor_z;
+  m.floor_clearance = b.floor_clearance;
+  if (b.unknown_occupied) m.unknown_occupied = *b.unknown_occupied;
+  if (b.speckle_voxels) m.speckle_voxels = *b.speckle_voxels;
+  return m;
+}
+
 Map loadMapOrScene(const MapSpec& map, double occupancy_threshold) {
   const std::shared_ptr<const home::Home> h_held = loadHomeFile(map.home);
   const home::Home& h = *h_held;
   const std::string file = map.path.empty() ? h.beliefPath() : map.path;
-  Map m = file.empty() ? Map::fromScene(sceneOf(h), occupancy_threshold) : Map::load(file, occupancy_threshold);
+  Map m = file.empty() ? Map::fromScene(sceneOf(h), occupancy_threshold) : Map::load(file, mapOptions(map, occupancy_threshold));
   m.addBoxes(map.learned);
   return m;
 }
@@ -60,7 +118,7 @@ std::shared_ptr<const Map> sharedMapOrScene(const MapSpec& map, double occupancy
   char key[64];
   std::snprintf(key, sizeof key, "|%lld.%09ld|%lld|%.17g", static_cast<long long>(st.st_mtim.tv_sec), st.st_mtim.tv_nsec,
                 static_cast<long long>(st.st_size), occupancy_threshold);
-  std::string k = map.path + "|" + map.home + "|" + file + key;
+  std::string k = map.path + "|" + map.home + "|" + file + key + "|" + home::beliefOptionsJson(map.read).dump();
   for (const auto& b : map.learned) {
     char bk[256];
     std::snprintf(bk, sizeof bk, "|%.17g %.17g %.17g %.17g %.17g %.17g %.17g", b.center.x(), b.center.y(), b.center.z(), b.size.x(),
@@ -86,6 +144,22 @@ Eigen::Vector3d standoffPose(const std::string& target, const MapSpec& map) {
   const bool vertical = n.norm() >= 0.5;
   return standPose(CollisionChecker(*mp, Footprint::justinDriving(0.03)), o->position, vertical ? &n : nullptr, 0.9);
 }
+
+namespace {
+// The voxels on a target's outer side, one voxel deep (and one beyond its edges): a surface's
+// layer, or an object with a body (a mug) that body grown by one voxel.
+std::vector<planner::SceneBox> targetLayer(const home::Home& h, const home::Object& o, double res) {
+  if (!o.solid.empty())
+    if (const home::Solid* b = h.solid(o.solid)) return {{o.name, b->center, b->size + Eigen::Vector3d::Constant(2 * res), b->yaw}};
+  const Eigen::Vector3d n = o.normal.norm() > 1e-9 ? Eigen::Vector3d(o.normal.normalized()) : Eigen::Vector3d::UnitZ();
+  if (std::abs(n.z()) < 0.5) {  // vertical: width along the wall, height up
+    const double yaw = std::atan2(n.y(), n.x());
+    return {{o.name, o.position + 0.5 * res * n, Eigen::Vector3d(res, o.size.x() + 2 * res, o.size.y() + 2 * res), yaw}};
+  }
+  if (!(o.size.x() > 0 && o.size.y() > 0)) return {};
+  return {{o.name, o.position + 0.5 * res * n, Eigen::Vector3d(o.size.x() + 2 * res, o.size.y() + 2 * res, res), o.yaw}};
+}
+}  // namespace
 
 // The driving footprint, with the chore's tool in the hand as it is carried (a broom stands head
 // down, outside the platform's box) when a chore is named.
@@ -127,10 +201,12 @@ json planBaseJson(const BasePlanRequest& req, const MapSpec& map, unsigned seed,
   for (const auto& tp : plan.trajectory) traj.push_back({{"t", tp.t}, {"pose", poseJson(tp.pose)}, {"vel", poseJson(tp.vel)}});
   json path = json::array();
   for (const auto& p : plan.path) path.push_back(poseJson(p));
-  return {{"success", plan.success}, {"reason", plan.reason}, {"planner", req.planner}, {"seed", seed},
-          {"start", poseJson(req.start)}, {"goal", poseJson(req.goal)}, {"path", path},
-          {"length", plan.length}, {"rotation", plan.rotation}, {"duration", plan.duration},
-          {"time_ms", plan.time_ms}, {"trajectory", traj}};
+  json out = {{"success", plan.success}, {"reason", plan.reason}, {"planner", req.planner}, {"seed", seed},
+              {"start", poseJson(req.start)}, {"goal", poseJson(req.goal)}, {"path", path},
+              {"length", plan.length}, {"rotation", plan.rotation}, {"duration", plan.duration},
+              {"time_ms", plan.time_ms}, {"trajectory", traj}};
+  if (m.report().file) out["map_read"] = mapReportJson(m.report());
+  return out;
 }
 
 json planToolJson(const std::string& chore, std::string target, const MapSpec& map,
@@ -145,7 +221,8 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
       throw UsageError("home '" + home.name + "' has no " + rc.target_class + " for chore '" + chore + "'");
     target = targets.front();
   }
-  const kb::Entity te = targetEntity(targetIn(home, target, rc.target_class));
+  const home::Object& target_obj = targetIn(home, target, rc.target_class);
+  const kb::Entity te = targetEntity(target_obj);
   auto v3 = [](const kb::Value& v) { return Eigen::Vector3d(v.vec[0], v.vec[1], v.vec[2]); };
   planner::Surface surf{v3(te.at("position")), v3(te.at("surface_normal")), v3(te.at("size")), te.at("yaw").num};
   PatternParams pp;
@@ -167,6 +244,13 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
   const auto t0 = std::chrono::steady_clock::now();
   const std::shared_ptr<const Map> mp = sharedMapOrScene(map, occupancyThreshold());
   const Map& m = *mp;
+  // the tool's approach and retreat meet the target where they are meant to: a map read from a
+  // file (a scan) holds a surface as the voxels its returns fell in, up to one voxel out from it,
+  // where the pre-contact point lies (5 cm off a window); that layer is the target, not an
+  // obstacle. (A map drawn from boxes ends at the surface: nothing to clear.)
+  std::optional<Map> motion_map;
+  if (m.report().file) motion_map = m.withCleared(targetLayer(home, target_obj, m.resolution()));
+  const Map& mm = motion_map ? *motion_map : m;
   Footprint platform_only;
   platform_only.boxes.push_back(Footprint::justinDriving(0.03).boxes.front());
   const CollisionChecker platform(m, platform_only);
@@ -420,7 +504,7 @@ json planToolJson(const std::string& chore, std::string target, const MapSpec& m
             ready = pre + d * out;
             break;
           }
-        const ToolMotion tm = approach ? planToolMotion(m, ready, pre, 0.04, reach, rng_seed) : planToolMotion(m, pre, ready, 0.04, reach, rng_seed);
+        const ToolMotion tm = approach ? planToolMotion(mm, ready, pre, 0.04, reach, rng_seed) : planToolMotion(mm, pre, ready, 0.04, reach, rng_seed);
         json pts = json::array();
         for (const auto& x : tm.points) pts.push_back(poseJson(x));
         // the last (first) straight piece to the surface is in contact by design

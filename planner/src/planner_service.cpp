@@ -103,6 +103,15 @@ chore_msgs::plan_response_t PlannerService::answer(const chore_msgs::plan_reques
     json j;
     MapSpec map(req.map);
     map.home = req.home.empty() ? default_home_ : req.home;
+    if (!req.map_options.empty()) {
+      const json mo = json::parse(req.map_options, nullptr, false);
+      if (mo.is_discarded()) throw UsageError("map_options is not JSON");
+      try {
+        map.read = home::parseBeliefOptions(mo, "plan request");
+      } catch (const home::HomeError& e) {
+        throw UsageError(e.what());
+      }
+    }
     if (req.n_obstacles < 0 || req.n_obstacles > 1000) throw UsageError("n_obstacles must be in [0, 1000]");
     for (int k = 0; k < req.n_obstacles; ++k) {
       planner::SceneBox b;

@@ -271,7 +271,9 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
   const Vector2d lo = floor.center.head<2>() - floor.size.head<2>() / 2, hi = floor.center.head<2>() + floor.size.head<2>() / 2;
   const double w = p.footprint.x(), l = p.footprint.y(), step = 0.02;
   Raster r(lo.x(), hi.x(), lo.y(), hi.y());
-  auto freeCell = [&](const Vector2d& c) { return !map.columnOccupied(c.x(), c.y(), 0.0, 0.4); };
+  // free and seen: in a scanned map the floor inside a piece of furniture whose top the scan
+  // missed is unknown, and no floor to sweep
+  auto freeCell = [&](const Vector2d& c) { return !map.columnOccupied(c.x(), c.y(), 0.0, 0.4) && map.floorKnown(c.x(), c.y()); };
   for (int j = 0; j < r.nv; ++j)
     for (int i = 0; i < r.nu; ++i)
       r.valid[static_cast<size_t>(j) * r.nu + i] = freeCell(Vector2d(lo.x() + (i + 0.5) * r.cell, lo.y() + (j + 0.5) * r.cell));

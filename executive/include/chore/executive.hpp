@@ -12,6 +12,8 @@
 #include <functional>
 #include <string>
 
+#include "chore/home.hpp"
+
 #include "chore/channels.hpp"
 
 namespace lcm {
@@ -66,6 +68,7 @@ struct MissionRequest {
   unsigned seed = 1;
   std::string log_path, kb_path, map_path, variant;  // variant: "" or one of the home's
   std::string home_path;                             // "" the built-in home
+  home::BeliefOptions map_options;  // how the map (map_path, else the home's belief) is read
   bool progress = true;
   double time_limit = 900;  // sim seconds
   double kill_controller_at = 0;  // > 0: fault injection, the controller node stops then [s]

@@ -62,6 +62,16 @@ struct Variant {
   std::vector<Solid> unmapped;  // added to the world, not to the belief
 };
 
+// How the belief's map lies in the home and is read (chore::planner::MapOptions; absent: the
+// defaults there): its frame, the floor's level in it, the band above the floor that is the
+// floor, unknown space, the speckle filter.
+struct BeliefOptions {
+  std::optional<Eigen::Vector4d> origin;  // x, y, z, yaw: a map point p lands at R(yaw) p + (x, y, z); z NaN: from the floor
+  std::optional<double> floor_z, floor_clearance;
+  std::optional<bool> unknown_occupied;
+  std::optional<int> speckle_voxels;
+};
+
 struct Home {
   std::string name, description;
   std::string path;    // the file it was read from ("" for a generated one not yet written)
@@ -70,6 +80,7 @@ struct Home {
   double resolution = 0.05;
   Eigen::Vector3d dock = Eigen::Vector3d::Zero();  // x, y, theta
   std::string belief;                              // an OctoMap file (relative to the home file), "": from the solids
+  BeliefOptions belief_options;                    // "belief": {"map": FILE, "origin": ..., ...}
   std::vector<Solid> solids;
   std::vector<Solid> unmapped;
   std::vector<Object> objects;
@@ -88,6 +99,11 @@ struct Home {
   // unknown variant, naming the known ones)
   std::vector<Solid> worldSolids(const std::string& variant) const;
 };
+
+// The belief options as JSON (the keys of "belief" but "map"; empty: none given) and back (what
+// names the document in errors; HomeError for an invalid one).
+nlohmann::json beliefOptionsJson(const BeliefOptions& o);
+BeliefOptions parseBeliefOptions(const nlohmann::json& j, const std::string& what);
 
 // data/homes/home.json: the built-in home, the default everywhere
 std::string defaultHomePath();

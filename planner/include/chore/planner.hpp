@@ -5,6 +5,8 @@
 
 #include <Eigen/Core>
 #include <memory>
+#include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -36,18 +38,62 @@ struct SceneDescription {
 SceneDescription loadSceneDescription(const std::string& path);  // JSON
 std::string defaultScenePath();                                    // data/homes/home.json (its boxes)
 
+// How a map file is read into the home (a scanned map lives in its own frame, holds a floor, a
+// ceiling, unknown space and speckles). The stages, in order:
+//   1. the floor's level in the map's frame: floor_z, else estimated (the lowest horizontal layer
+//      of occupied voxels that covers at least 40 % of the map's x-y extent; noise split over two
+//      voxel layers counts as one), else none (a map drawn from boxes has no floor);
+//   2. the frame: a map point p lands in the home at R(yaw) p + (x, y, z); z absent: -floor
+//      level (the floor at the home's z = 0, where the robot stands), 0 without a floor;
+//   3. noise: clusters of fewer than speckle_voxels occupied voxels (26-connected) are cleared;
+//   4. the floor band: with a floor, occupied voxels whose top lies at most floor_clearance above
+//      it are the floor (its surface, its noise, what the wheels roll over) and are cleared;
+//   5. unknown space (no node in the octree) inside the map's bounds, above the floor band:
+//      free (the default) or occupied, for base planning, placement, tool paths and the approach
+//      alike (all of them ask this map).
+struct MapOptions {
+  double occupancy_threshold = 0.5;  // probability above which a voxel is occupied (OctoMap's, FCL's)
+  double x = 0, y = 0, yaw = 0;      // the map's frame in the home [m, rad]
+  std::optional<double> z;           // [m] absent: from the floor's level
+  std::optional<double> floor_z;     // [m] the floor's level in the map's frame; absent: estimated
+  std::optional<double> floor_clearance;  // [m] absent: one voxel + 4 cm (a voxel holding the
+                                          // floor's surface, range noise up to 1 cm at 4 sigma)
+  bool unknown_occupied = false;
+  int speckle_voxels = 3;  // 0 or 1: no filter
+};
+// What reading a map did (stage by stage, as above).
+struct MapReport {
+  bool file = false;           // read from a file (else built from boxes: nothing of this applied)
+  std::string floor = "none";  // "given", "estimated", "none"
+  double floor_z = 0;          // [m] in the map's frame
+  double floor_share = 0;      // of the map's x-y extent the floor's layers cover (estimated)
+  double floor_clearance = 0;  // [m] the band above the floor that was cleared
+  double x = 0, y = 0, z = 0, yaw = 0;  // the frame applied
+  size_t floor_voxels = 0;     // occupied voxels cleared as the floor
+  size_t speckle_clusters = 0, speckle_voxels = 0;  // clusters (their voxels) cleared as noise
+  std::string unknown = "free";
+  size_t unknown_voxels = 0;   // unknown voxels counted occupied
+};
+
 // The map the planner works in: an OctoMap plus its bounds and a 2-D column summary (for each
-// x-y cell the lowest and highest occupied z), which is the broadphase of the checker.
+// x-y cell its occupied z intervals), which is the broadphase of the checker.
 class Map {
  public:
   // occupancy_threshold: probability above which a voxel counts as occupied (OctoMap's and FCL's)
   static Map fromScene(const SceneDescription& scene, double occupancy_threshold = 0.5);
-  // .bt (binary) or .ot; PlannerError(Input) for a missing, corrupt or empty file
+  // .bt (binary) or .ot, read into the home as the options say; PlannerError(Input) for a
+  // missing, corrupt or empty file, invalid options, or unknown space counted occupied in a map
+  // that records no free space (one drawn from boxes: all of it would be solid)
+  static Map load(const std::string& path, const MapOptions& options);
   static Map load(const std::string& path, double occupancy_threshold = 0.5);
+  const MapReport& report() const;
   void save(const std::string& path) const;  // .bt
   // boxes marked occupied (what a client learned, from contact): every voxel whose centre lies
   // inside one; PlannerError(Input) for a box that is not finite or not of positive size
   void addBoxes(const std::vector<SceneBox>& boxes);
+  // a copy with every occupied voxel whose centre lies inside one of the boxes cleared (free);
+  // PlannerError(Input) for a box that is not finite or not of positive size
+  Map withCleared(const std::vector<SceneBox>& boxes) const;
   ~Map();
   Map(Map&&) noexcept;
   Map& operator=(Map&&) noexcept;
@@ -60,6 +106,10 @@ class Map {
   size_t occupiedLeaves() const;
   // broadphase: is any occupied voxel in the column of (x, y) between z0 and z1?
   bool columnOccupied(double x, double y, double z0, double z1) const;
+  // whether the floor at (x, y) was seen: a map with a floor (MapOptions) holds a node there at
+  // the floor's level, free or occupied; a map without one (drawn from boxes) knows it everywhere.
+  // (Inside a solid piece of furniture, or behind one from every sensor pose, it was not.)
+  bool floorKnown(double x, double y) const;
   // the same for any column whose cell meets the rectangle [x0, x1] x [y0, y1]
   bool columnsOccupied(double x0, double y0, double x1, double y1, double z0, double z1) const;
   // The same for every column of the x-y grid at once, as a summed-area table: any() answers
@@ -79,7 +129,8 @@ class Map {
   // boxes (z runs per column, then greedily along x and y): exactly the occupied space there,
   // for the controller's environment-collision task.
   std::vector<SceneBox> obstacleBoxes(const Eigen::Vector2d& center, double radius) const;
-  // top view as SVG or PNG (occupied cells, darker when taller; optional path overlay)
+  // top view as SVG or PNG (occupied cells, darker when taller, up to the robot's 2 m: a ceiling is not
+  // drawn; optional path overlay)
   void writeSvg(const std::string& path, const std::vector<Eigen::Vector3d>& base_path = {}) const;
   void writePng(const std::string& path, const std::vector<Eigen::Vector3d>& base_path = {}) const;
 

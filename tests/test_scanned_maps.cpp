@@ -1,0 +1,264 @@
+// Maps as a scanner makes them: a floor and a ceiling, a map in its own frame, unknown space,
+// speckles; and the simulated depth scan (chore scene scan) that makes such maps of any home.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+
+#include <Eigen/Geometry>
+#include <octomap/OcTree.h>
+
+#include "chore/planner.hpp"
+#include "chore/scan.hpp"
+
+using namespace chore::planner;
+using Eigen::Vector3d;
+
+namespace {
+
+std::string tmp(const std::string& name) { return std::string(CHORE_TEST_TMP) + "/" + name; }
+
+// A corridor as a scan records it, in the scanner's frame: the floor at -0.3 m (its returns
+// spread by 1 cm of noise over two voxel layers), a ceiling 2.6 m above the floor, walls 1.8 m
+// apart along x from 0 to 8 m (the robot is 1.42 m wide with its arms in the carrying posture),
+// and what a case adds (tops across it, speckles).
+struct Corridor {
+  double floor = -0.3, width = 1.8, length = 8.0;
+  std::vector<SceneBox> across;  // boxes (in the frame above the floor: z from the floor)
+  std::vector<Vector3d> speckles;  // single voxels (z from the floor)
+  std::string write(const std::string& name) const {
+    octomap::OcTree t(0.05);
+    std::mt19937 rng(7);
+    std::normal_distribution<double> n(0.0, 0.01);
+    for (double x = -0.5; x < length + 0.5; x += 0.025)
+      for (double y = -width / 2 - 0.3; y < width / 2 + 0.3; y += 0.025) {
+        t.updateNode(octomap::point3d(x, y, floor + n(rng)), true);        // the floor
+        t.updateNode(octomap::point3d(x, y, floor + 2.6 + n(rng)), true);  // the ceiling
+      }
+    for (double x = -0.5; x < length + 0.5; x += 0.025)
+      for (double z = floor; z < floor + 2.6; z += 0.025)
+        for (double s : {-1.0, 1.0}) t.updateNode(octomap::point3d(x, s * (width / 2 + 0.05), z), true);
+    for (const auto& b : across)
+      for (double x = b.center.x() - b.size.x() / 2; x < b.center.x() + b.size.x() / 2; x += 0.025)
+        for (double y = b.center.y() - b.size.y() / 2; y < b.center.y() + b.size.y() / 2; y += 0.025)
+          for (double z = b.center.z() - b.size.z() / 2; z < b.center.z() + b.size.z() / 2; z += 0.025)
+            t.updateNode(octomap::point3d(x, y, floor + z), true);
+    for (const auto& p : speckles) t.updateNode(octomap::point3d(p.x(), p.y(), floor + p.z()), true);
+    t.updateInnerOccupancy();
+    const std::string path = tmp(name);
+    t.writeBinary(path);
+    return path;
+  }
+};
+
+BasePlan planAlong(const Map& m, unsigned seed = 1) {
+  const CollisionChecker c(m, Footprint::justinDriving(0.03));
+  BasePlanRequest req;
+  req.start = {1.0, 0.0, 0.0};
+  req.goal = {7.0, 0.0, 0.0};
+  req.time_limit = 1.0;
+  return planBase(c, req, seed);
+}
+
+}  // namespace
+
+// The floor is found (-0.3 m, 1 cm noise over two layers) and moved to the robot's z = 0, its
+// voxels cleared; the ceiling and a shelf at 2.1 m are above the robot; a lone voxel at torso
+// height is noise. The robot passes. With a table top at 0.75 m across the corridor it does not
+// (the base would fit under it, the torso does not), nor with the speckle kept.
+TEST(ScannedMaps, FloorCeilingOverhangsAndSpeckles) {
+  Corridor open;
+  open.across.push_back({"shelf", Vector3d(4.0, 0.0, 2.125), Vector3d(0.6, 1.8, 0.05)});
+  open.speckles = {Vector3d(3.0, 0.0, 1.2), Vector3d(5.0, 0.2, 0.5)};
+  const std::string open_path = open.write("corridor_open.bt");
+  const Map m = Map::load(open_path, MapOptions{});
+  const MapReport& r = m.report();
+  EXPECT_TRUE(r.file);
+  EXPECT_EQ(r.floor, "estimated");
+  EXPECT_NEAR(r.floor_z, -0.3, 0.025);
+  EXPECT_NEAR(r.z, 0.3, 1e-9) << "moved by whole voxels to the robot's z = 0";
+  EXPECT_GT(r.floor_share, 0.9);
+  EXPECT_GT(r.floor_voxels, 5000u);
+  EXPECT_EQ(r.speckle_clusters, 2u);
+  EXPECT_FALSE(m.columnOccupied(4.0, 0.0, 0.0, 2.0)) << "floor cleared, the shelf above the robot's 1.9 m";
+  EXPECT_TRUE(m.columnOccupied(4.0, 0.0, 2.05, 2.2)) << "the shelf";
+  EXPECT_TRUE(m.columnOccupied(4.0, 0.0, 2.55, 2.65)) << "the ceiling";
+  EXPECT_TRUE(m.floorKnown(4.0, 0.0));
+  const BasePlan pass = planAlong(m);
+  EXPECT_TRUE(pass.success) << pass.reason;
+
+  Corridor table = open;
+  table.across.push_back({"table_top", Vector3d(4.0, 0.0, 0.725), Vector3d(0.8, 1.8, 0.05)});
+  const Map mt = Map::load(table.write("corridor_table.bt"), MapOptions{});
+  EXPECT_FALSE(mt.columnOccupied(4.0, 0.0, 0.0, 0.65)) << "the base's band under the top is free";
+  const CollisionChecker base_only(mt, [] {
+    Footprint f;
+    f.boxes.push_back(Footprint::justinDriving(0.03).boxes.front());
+    return f;
+  }());
+  EXPECT_TRUE(base_only.free({4.0, 0.0, 0.0})) << "the platform alone fits under the top";
+  const BasePlan refused = planAlong(mt);
+  EXPECT_FALSE(refused.success) << "the torso does not pass under a 0.75 m top";
+
+  MapOptions keep;
+  keep.speckle_voxels = 0;
+  const Map ms = Map::load(open_path, keep);
+  EXPECT_EQ(ms.report().speckle_clusters, 0u);
+  EXPECT_FALSE(planAlong(ms).success) << "the speckle at 1.2 m in the middle blocks the torso when kept";
+
+  // the floor where the scanner put it, given: the same map
+  MapOptions given;
+  given.floor_z = -0.3;
+  const Map mg = Map::load(open_path, given);
+  EXPECT_EQ(mg.report().floor, "given");
+  EXPECT_TRUE(planAlong(mg).success);
+  // without moving the floor to 0 (z given as 0), the robot stands 0.3 m below it: in the floor
+  MapOptions unmoved;
+  unmoved.z = 0;
+  unmoved.floor_z = 0.0;
+  const Map mu = Map::load(open_path, unmoved);
+  EXPECT_FALSE(planAlong(mu).success);
+}
+
+// A map in its own frame: the built-in home drawn a quarter turn and 2 m away from where it
+// lies, read back with that frame, answers as the home does at every pose.
+TEST(ScannedMaps, MapOriginPlacesTheMapInTheHome) {
+  const SceneDescription home = loadSceneDescription(defaultScenePath());
+  // map frame -> home: p_home = R(yaw) p_map + t, so the map holds R^T (p_home - t)
+  const double yaw = M_PI / 2;
+  const Vector3d t(2.0, -1.0, 0.0);
+  SceneDescription moved = home;
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw, Vector3d::UnitZ()).toRotationMatrix();
+  for (auto& b : moved.boxes) {
+    b.center = R.transpose() * (b.center - t);
+    b.yaw -= yaw;
+  }
+  const Vector3d c0 = R.transpose() * (home.min - t), c1 = R.transpose() * (home.max - t);
+  moved.min = c0.cwiseMin(c1), moved.max = c0.cwiseMax(c1);
+  moved.min.z() = home.min.z(), moved.max.z() = home.max.z();
+  const std::string path = tmp("home_moved.bt");
+  Map::fromScene(moved).save(path);
+  MapOptions o;
+  o.x = t.x(), o.y = t.y(), o.yaw = yaw;
+  const Map placed = Map::load(path, o), as_is = Map::load(path, MapOptions{}), truth = Map::fromScene(home);
+  EXPECT_EQ(placed.report().floor, "none") << "a drawn map has no floor";
+  const CollisionChecker cp(placed, Footprint::justinDriving(0.03)), ca(as_is, Footprint::justinDriving(0.03)),
+      ct(truth, Footprint::justinDriving(0.03));
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> ux(home.min.x(), home.max.x()), uy(home.min.y(), home.max.y()), ut(-M_PI, M_PI);
+  int same = 0, same_unplaced = 0, n = 400;
+  for (int k = 0; k < n; ++k) {
+    const Vector3d p(ux(rng), uy(rng), ut(rng));
+    same += cp.free(p) == ct.free(p);
+    same_unplaced += ca.free(p) == ct.free(p);
+  }
+  EXPECT_EQ(same, n);
+  EXPECT_LT(same_unplaced, 0.9 * n) << "the frame matters (else this test shows nothing)";
+}
+
+// The simulated scan of the built-in home: a floor and a ceiling, walls where the home has them,
+// the floor inside solid furniture unknown; base paths as in the drawn map; unknown space
+// counted occupied fills the furniture's insides; and it is deterministic.
+TEST(ScannedMaps, ScanOfTheHome) {
+  SceneDescription home = loadSceneDescription(defaultScenePath());
+  ScanOptions so;
+  so.poses = scanPoses(home);
+  ASSERT_GE(so.poses.size(), 6u);
+  so.step = 0.02;  // coarser than the default, for the test's time
+  const std::string path = tmp("home_scan.bt"), again = tmp("home_scan2.bt");
+  ScanReport rep;
+  scanScene(home, so, path, &rep);
+  EXPECT_GT(rep.returns, rep.rays * 9 / 10) << "a closed home returns nearly every ray";
+  const Map m = Map::load(path, MapOptions{});
+  EXPECT_EQ(m.report().floor, "estimated");
+  EXPECT_NEAR(m.report().floor_z, 0.0, 0.025);
+  EXPECT_FALSE(m.columnOccupied(3.5, 3.0, 0.0, 2.0)) << "the living room's middle";
+  EXPECT_TRUE(m.columnOccupied(3.5, 3.0, 2.3, 2.7)) << "the ceiling above it";
+  EXPECT_TRUE(m.floorKnown(3.5, 3.0));
+  EXPECT_TRUE(m.columnsOccupied(0.05, 3.9, 0.15, 4.1, 0.5, 1.5)) << "the west wall's face (x = 0.1 m; its inside unseen)";
+  // walls where they are: a point 10 cm off a wall's face is free at every height the robot has
+  EXPECT_FALSE(m.columnOccupied(0.25, 4.0, 0.1, 1.9));
+  // every pose the drawn map finds free with 10 cm to spare the scan finds free
+  const Map drawn = Map::fromScene(home);
+  const CollisionChecker cs(m, Footprint::justinDriving(0.03)), cd(drawn, Footprint::justinDriving(0.13));
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> ux(home.min.x(), home.max.x()), uy(home.min.y(), home.max.y()), ut(-M_PI, M_PI);
+  int roomy = 0, agree = 0;
+  for (int k = 0; k < 300; ++k) {
+    const Vector3d p(ux(rng), uy(rng), ut(rng));
+    if (!cd.free(p)) continue;
+    ++roomy;
+    agree += cs.free(p);
+  }
+  EXPECT_GT(roomy, 30);
+  EXPECT_EQ(agree, roomy);
+  BasePlanRequest req;
+  req.start = {3.5, 3.0, 0.0};
+  req.goal = {2.0, 6.8, M_PI / 2};  // into the kitchen
+  const BasePlan p = planBase(cs, req, 1);
+  EXPECT_TRUE(p.success) << p.reason;
+  // unknown space: inside the sofa (a solid box, 0 to 0.8 m) nothing was seen
+  const SceneBox* sofa = nullptr;
+  for (const auto& b : home.boxes)
+    if (b.name == "sofa") sofa = &b;
+  ASSERT_NE(sofa, nullptr);
+  const Vector3d in = sofa->center;
+  EXPECT_FALSE(m.floorKnown(in.x(), in.y()));
+  EXPECT_FALSE(m.columnOccupied(in.x(), in.y(), 0.1, 0.2)) << "unknown is free by default";
+  MapOptions occ;
+  occ.unknown_occupied = true;
+  const Map mo = Map::load(path, occ);
+  EXPECT_EQ(mo.report().unknown, "occupied");
+  EXPECT_GT(mo.report().unknown_voxels, 1000u);
+  EXPECT_TRUE(mo.columnOccupied(in.x(), in.y(), 0.1, 0.2));
+  EXPECT_FALSE(mo.columnOccupied(3.5, 3.0, 0.2, 1.9)) << "what the scan saw free stays free";
+  EXPECT_TRUE(CollisionChecker(mo, Footprint::justinDriving(0.03)).free({3.5, 3.0, 0.0}));
+  // a map drawn from boxes records no free space: all of it unknown, all of it solid
+  const std::string drawn_path = tmp("home_drawn.bt");
+  drawn.save(drawn_path);
+  EXPECT_THROW(Map::load(drawn_path, occ), PlannerError);
+  // the same scan again: the same file
+  scanScene(home, so, again, nullptr);
+  std::FILE* a = std::fopen(path.c_str(), "rb");
+  std::FILE* b = std::fopen(again.c_str(), "rb");
+  ASSERT_TRUE(a && b);
+  int ca = 0, cb = 0;
+  bool same = true;
+  while (ca != EOF) {
+    ca = std::fgetc(a), cb = std::fgetc(b);
+    if (ca != cb) same = false;
+  }
+  std::fclose(a), std::fclose(b);
+  EXPECT_TRUE(same);
+}
+
+TEST(ScannedMaps, BadOptionsAreInputErrors) {
+  SceneDescription home = loadSceneDescription(defaultScenePath());
+  const std::string path = tmp("home_drawn_opts.bt");
+  Map::fromScene(home).save(path);
+  auto loads = [&](auto set) {
+    MapOptions o;
+    set(o);
+    try {
+      Map::load(path, o);
+      return std::string();
+    } catch (const PlannerError& e) {
+      EXPECT_EQ(e.kind, PlannerError::Input);
+      return std::string(e.what());
+    }
+  };
+  EXPECT_NE(loads([](MapOptions& o) { o.x = NAN; }), "");
+  EXPECT_NE(loads([](MapOptions& o) { o.floor_clearance = -0.1; }), "");
+  EXPECT_NE(loads([](MapOptions& o) { o.speckle_voxels = -1; }), "");
+  EXPECT_NE(loads([](MapOptions& o) { o.floor_z = INFINITY; }), "");
+  EXPECT_EQ(loads([](MapOptions& o) { o.yaw = 0.3; }), "");
+  ScanOptions so;
+  EXPECT_THROW(scanScene(home, so, tmp("none.bt")), PlannerError) << "no poses";
+  so.poses = {Vector3d(100, 100, 0)};
+  EXPECT_THROW(scanScene(home, so, tmp("none.bt")), PlannerError) << "outside the bounds";
+  so.poses = {Vector3d(3.5, 3.0, 0)};
+  so.height = 5.0;
+  EXPECT_THROW(scanScene(home, so, tmp("none.bt")), PlannerError) << "above the ceiling";
+}
