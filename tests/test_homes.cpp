@@ -318,6 +318,28 @@ TEST(Homes, ScannedBeliefAndMapFrames) {
   EXPECT_EQ(pj["map_read"]["floor"], "estimated");
   EXPECT_NEAR(pj["map_read"]["floor_z"].get<double>(), 0.0, 0.025);
   EXPECT_GT(pj["map_read"]["floor_voxels_cleared"].get<long>(), 1000);
+  // base paths in the scan, re-checked against the home's solids: none collides
+  const CmdResult b = run("bench planner --map " + scan + " --home " + kSrc + "/data/homes/home.json --pairs 10 --log " + kTmp +
+                          "/homes_ompl.log --json -");
+  ASSERT_EQ(b.code, 0) << b.err;
+  const json bj = json::parse(b.out);
+  EXPECT_EQ(bj["success_rate"].get<double>(), 1.0);
+  EXPECT_EQ(bj["truth"]["paths_colliding"].get<long>(), 0);
+  EXPECT_GT(bj["truth"]["samples"].get<long>(), 1000);
+  EXPECT_EQ(bj["map_read"]["floor"], "estimated");
+  // ... and the check sees a collision where there is one: a map without the coffee table,
+  // in the middle of the living room, plans through it
+  json nt = builtIn();
+  json kept = json::array();
+  for (const auto& x : nt["boxes"])
+    if (x["name"] != "coffee_table") kept.push_back(x);
+  nt["boxes"] = kept;
+  std::ofstream(kTmp + "/homes_no_table.json") << nt.dump(2);
+  ASSERT_EQ(run("scene build --home " + kTmp + "/homes_no_table.json --out " + kTmp + "/homes_no_table.bt").code, 0);
+  const CmdResult bt = run("bench planner --map " + kTmp + "/homes_no_table.bt --home " + kSrc + "/data/homes/home.json --pairs 30 --log " +
+                           kTmp + "/homes_ompl.log --json -");
+  EXPECT_EQ(bt.code, 1) << bt.err;
+  EXPECT_GE(json::parse(bt.out)["truth"]["paths_colliding"].get<long>(), 1);
   const CmdResult m = run("run \"clean the mug\" --quiet --json - --home " + home);
   ASSERT_EQ(m.code, 0) << m.err << m.out;
   const json mj = json::parse(m.out);

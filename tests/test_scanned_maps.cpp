@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <fstream>
 #include <string>
 
 #include <Eigen/Geometry>
@@ -45,10 +46,17 @@ struct Corridor {
         for (double y = b.center.y() - b.size.y() / 2; y < b.center.y() + b.size.y() / 2; y += 0.025)
           for (double z = b.center.z() - b.size.z() / 2; z < b.center.z() + b.size.z() / 2; z += 0.025)
             t.updateNode(octomap::point3d(x, y, floor + z), true);
+    // the corridor's inside seen free, as rays through it record it (a speckle is a return in
+    // space seen free)
+    for (double x = -0.475; x < length + 0.5; x += 0.05)  // voxel centres
+      for (double y = -width / 2 + 0.025; y < width / 2; y += 0.05)
+        for (double z = floor + 0.075; z < floor + 2.55; z += 0.05)
+          if (!t.search(x, y, z)) t.updateNode(octomap::point3d(x, y, z), false);
     for (const auto& p : speckles) t.updateNode(octomap::point3d(p.x(), p.y(), floor + p.z()), true);
     t.updateInnerOccupancy();
     const std::string path = tmp(name);
-    t.writeBinary(path);
+    std::ofstream f(path, std::ios::binary);
+    t.writeBinary(f);
     return path;
   }
 };
@@ -71,7 +79,8 @@ BasePlan planAlong(const Map& m, unsigned seed = 1) {
 TEST(ScannedMaps, FloorCeilingOverhangsAndSpeckles) {
   Corridor open;
   open.across.push_back({"shelf", Vector3d(4.0, 0.0, 2.125), Vector3d(0.6, 1.8, 0.05)});
-  open.speckles = {Vector3d(3.0, 0.0, 1.2), Vector3d(5.0, 0.2, 0.5)};
+  // two returns in mid-air, and one beyond the wall, in unknown space: a surface seen sparsely
+  open.speckles = {Vector3d(3.0, 0.0, 1.2), Vector3d(5.0, 0.2, 0.5), Vector3d(3.0, 1.125, 1.2)};
   const std::string open_path = open.write("corridor_open.bt");
   const Map m = Map::load(open_path, MapOptions{});
   const MapReport& r = m.report();
@@ -82,6 +91,7 @@ TEST(ScannedMaps, FloorCeilingOverhangsAndSpeckles) {
   EXPECT_GT(r.floor_share, 0.9);
   EXPECT_GT(r.floor_voxels, 5000u);
   EXPECT_EQ(r.speckle_clusters, 2u);
+  EXPECT_TRUE(m.columnOccupied(3.0, 1.125, 1.1, 1.3)) << "a lone voxel next to unknown space is kept";
   EXPECT_FALSE(m.columnOccupied(4.0, 0.0, 0.0, 2.0)) << "floor cleared, the shelf above the robot's 1.9 m";
   EXPECT_TRUE(m.columnOccupied(4.0, 0.0, 2.05, 2.2)) << "the shelf";
   EXPECT_TRUE(m.columnOccupied(4.0, 0.0, 2.55, 2.65)) << "the ceiling";

@@ -8,5 +8,5 @@ add_library(chore_cli STATIC params.cpp sim.cpp sim_thesis.cpp mission_cmd.cpp c
 target_include_directories(chore_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(chore_cli PUBLIC chore_executive chore_planner_service chore_control chore_knowledge chore_planner nlohmann_json::nlohmann_json yaml-cpp)
 
-add_executable(chore main.cpp bench.cpp alloc_counter.cpp)
+add_executable(chore main.cpp bench.cpp bench_planner.cpp alloc_counter.cpp)
 target_link_libraries(chore PRIVATE chore_cli chore_planner benchmark::benchmark)

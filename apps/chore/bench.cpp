@@ -4,13 +4,16 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "bench_planner.hpp"
 #include "cli_util.hpp"
 #include "chore/controller.hpp"
 #include "chore/self_collision.hpp"
@@ -20,6 +23,7 @@
 #include "home_cmd.hpp"
 #include "replay.hpp"
 #include "sim.hpp"
+#include "chore/home_world.hpp"
 #include "chore/planner.hpp"
 #include <random>
 #include <sys/resource.h>
@@ -34,10 +38,22 @@ namespace {
 const char* kBenchHelp =
     "usage: chore bench controller [--json FILE|-] [--cycles N]\n"
     "       chore bench controller-core [--json FILE|-] [--cycles N] [--gbench]\n"
-    "       chore bench planner [--map FILE] [--seed N] [--log FILE] [--json FILE|-]\n"
+    "       chore bench planner [--map FILE] [--home FILE] [--pairs N] [map options] [--seed N] [--log FILE] [--json FILE|-]\n"
+    "       chore bench scanned [--homes FILE,...] [--seeds A-B] [--pairs N] [--step RAD] [--out DIR] [--json FILE|-]\n"
     "       chore bench mission [--cpu fastest|any|N] [--home FILE] [--json FILE|-]\n"
     "       chore bench logs [--json FILE|-]\n"
     "       chore bench homes [--seeds A-B] [--homes FILE,...] [--chores A,B] [--jobs N] (chore bench homes --help)\n"
+    "\n"
+    "planner: base paths between --pairs (20) pairs of seeded random free poses in a map: --map FILE,\n"
+    "read as the map options say (chore plan --help), else the home's belief or solids (--home FILE,\n"
+    "default the built-in home); the map's load time, memory and leaves, success, planning time\n"
+    "and state-check time. With the home known (no --map, or --home with it: the map is then that\n"
+    "home's) every path is re-checked against the home's solids every 1 cm with the robot's\n"
+    "footprint without margin (truth.paths_colliding). Exit 0 with >= 99 % success and none colliding.\n"
+    "\n"
+    "scanned: each home (--homes FILE,..., and one generated per --seeds; default: the built-in home\n"
+    "and generated homes 1-10) scanned as chore scene scan does (--step 0.01 rad, 1 cm noise, into\n"
+    "--out DIR), then planner on its scan with --pairs (100) pairs and the home as the truth.\n"
     "\n"
     "mission: \"wipe the kitchen window\" and \"clean the mug\", five runs each, and \"sweep the\n"
     "floor\" (about 45 s a run), three, in the built-in home (--home FILE: wipe_window, clean_mug and\n"
@@ -270,61 +286,11 @@ int benchController(long cycles, const std::string& json_path) {
   return 0;
 }
 
-int benchPlanner(const std::string& map_path, unsigned seed, const std::string& log_path, const std::string& json_path) {
-  using namespace chore::planner;
-  const Map map = map_path.empty() ? Map::fromScene(loadSceneDescription(defaultScenePath())) : Map::load(map_path);
-  const CollisionChecker checker(map, Footprint::justinDriving(0.03));
-  std::mt19937 rng(seed);
-  const Eigen::Vector3d lo = map.min(), hi = map.max();
-  std::uniform_real_distribution<double> ux(lo.x(), hi.x()), uy(lo.y(), hi.y()), ut(-M_PI, M_PI);
-  std::vector<Eigen::Vector3d> poses;
-  for (int tries = 0; poses.size() < 20 && tries < 100000; ++tries) {
-    const Eigen::Vector3d p(ux(rng), uy(rng), ut(rng));
-    if (checker.free(p)) poses.push_back(p);
-  }
-  if (poses.size() < 20) throw UsageError("bench planner: fewer than 20 free poses in the map");
-  // state checks
-  std::vector<double> tcheck;
-  using clk = std::chrono::steady_clock;
-  for (int k = 0; k < 20000; ++k) {
-    const Eigen::Vector3d p(ux(rng), uy(rng), ut(rng));
-    const auto t0 = clk::now();
-    volatile bool f = checker.free(p);
-    (void)f;
-    tcheck.push_back(std::chrono::duration<double, std::micro>(clk::now() - t0).count());
-  }
-  std::vector<double> tplan;
-  int ok = 0;
-  for (size_t i = 0; i < poses.size(); ++i) {
-    BasePlanRequest req;
-    req.start = poses[i];
-    req.goal = poses[(i + 1) % poses.size()];
-    const BasePlan plan = planBase(checker, req, seed);
-    ok += plan.success;
-    tplan.push_back(plan.time_ms);
-  }
-  const Stats sc = stats(tcheck), sp = stats(tplan);
-  const std::string log = log_path.empty() ? "planner_benchmark.log" : log_path;
-  BasePlanRequest q;
-  q.start = poses[0];
-  q.goal = poses[1];
-  writeOmplBenchmark(checker, q, {"rrtconnect", "prmstar", "bitstar", "informedrrtstar"}, 3, 0.5, seed, log);
-  struct rusage ru;
-  getrusage(RUSAGE_SELF, &ru);
-  json out = {{"benchmark", "planner"}, {"map", map_path.empty() ? "built-in home" : map_path}, {"seed", seed},
-              {"queries", tplan.size()}, {"success_rate", double(ok) / tplan.size()},
-              {"plan_ms", statsJson(sp)}, {"state_check_us", statsJson(sc)}, {"ompl_log", log},
-              {"peak_rss_mb", ru.ru_maxrss / 1024.0},
-              {"targets", {{"success_rate", 0.99}, {"plan_median_ms", 20}, {"state_check_median_us", 20}, {"peak_rss_mb", 300}}}};
-  std::printf("chore bench planner: %zu base paths between seeded random free poses (%s)\n", tplan.size(),
-              map_path.empty() ? "built-in home" : map_path.c_str());
-  std::printf("  success %d / %zu\n", ok, tplan.size());
-  std::printf("  %-30s %9s %9s %9s\n", "", "median", "p99", "max");
-  std::printf("  %-30s %9.2f %9.2f %9.2f\n", "plan incl. simplification [ms]", sp.median, sp.p99, sp.max);
-  std::printf("  %-30s %9.2f %9.2f %9.2f\n", "state check [us]", sc.median, sc.p99, sc.max);
-  std::printf("  peak memory %.1f MB; OMPL benchmark log: %s\n", ru.ru_maxrss / 1024.0, log.c_str());
+int benchPlanner(const PlannerBench& a, const std::string& json_path) {
+  const json out = benchPlannerRun(a, true);
   if (!json_path.empty()) writeJson(json_path, out);
-  return ok == static_cast<int>(tplan.size()) ? 0 : 1;
+  const bool truth_ok = !out.contains("truth") || out["truth"]["paths_colliding"].get<long>() == 0;
+  return out["success_rate"].get<double>() >= 0.99 && truth_ok ? 0 : 1;
 }
 
 namespace {
@@ -333,8 +299,13 @@ int benchControllerCore(long cycles, bool gbench, char* argv0, const std::string
 
 int cmdBench(int argc, char** argv) {
   if (argc > 2 && std::string(argv[2]) == "homes") return cmdBenchHomes(argc, argv);
-  std::string name, json_path, map_path, log_path, home_path;
+  std::string name, json_path, map_path, log_path, home_path, homes, out_dir = "bench_scanned";
   unsigned seed = 1;
+  long pairs = 0;  // 0: 20 (planner), 100 (scanned)
+  double step = 0.01;
+  home::BeliefOptions read;
+  std::vector<unsigned long long> seeds;
+  bool seeds_given = false;
   long cycles = 20000;
   bool gbench = false;
   std::string cpu_mode = "fastest";
@@ -356,6 +327,31 @@ int cmdBench(int argc, char** argv) {
       cpu_mode = needValue(i, argc, argv);
     } else if (a == "--home") {
       home_path = needValue(i, argc, argv);
+    } else if (mapReadOption(i, argc, argv, read)) {
+    } else if (a == "--pairs" || a == "--step") {
+      const std::vector<double> v = parseNumberList(a, needValue(i, argc, argv));
+      if (a == "--pairs") {
+        if (v.size() != 1 || !(v[0] >= 1 && v[0] <= 10000) || v[0] != std::floor(v[0])) throw UsageError("--pairs: expects a count in [1, 10000]");
+        pairs = static_cast<long>(v[0]);
+      } else {
+        if (v.size() != 1 || !(v[0] >= 0.001 && v[0] <= 0.2)) throw UsageError("--step: expects radians in [0.001, 0.2]");
+        step = v[0];
+      }
+    } else if (a == "--homes") {
+      homes = needValue(i, argc, argv);
+    } else if (a == "--out") {
+      out_dir = needValue(i, argc, argv);
+    } else if (a == "--seeds") {
+      const std::string v = needValue(i, argc, argv);
+      unsigned long long lo = 0, hi = 0;
+      char tail = 0;
+      const int n = std::sscanf(v.c_str(), "%llu-%llu%c", &lo, &hi, &tail);
+      if (v.empty() || v[0] == '-' || !(n == 2 || (n == 1 && v.find('-') == std::string::npos)) || (n == 2 && hi < lo) ||
+          (n == 2 ? hi : lo) - lo > 1000)
+        throw UsageError("--seeds: expects A-B (A <= B, at most 1000 seeds) or N, got '" + v + "'");
+      if (n == 1) hi = lo;
+      for (unsigned long long k = lo; k <= hi; ++k) seeds.push_back(k);
+      seeds_given = true;
     } else if (a == "--map" || a == "--log" || a == "--seed") {
       const std::string v = needValue(i, argc, argv);
       if (a == "--map") map_path = v;
@@ -378,11 +374,31 @@ int cmdBench(int argc, char** argv) {
     return 2;
   }
   if (cpu_mode != "fastest" && name != "mission") throw UsageError("chore bench: --cpu is for chore bench mission");
-  if (!home_path.empty() && name != "mission") throw UsageError("chore bench: --home is for chore bench mission (and bench homes)");
-  if (name != "planner" && name != "controller" && name != "mission" && name != "logs" && name != "controller-core")
-    throw UsageError("chore bench: unknown benchmark '" + name + "' (known: controller, controller-core, mission, logs, planner)");
+  if (!home_path.empty() && name != "mission" && name != "planner")
+    throw UsageError("chore bench: --home is for chore bench mission and planner (and bench homes)");
+  if (name != "planner" && name != "controller" && name != "mission" && name != "logs" && name != "controller-core" && name != "scanned")
+    throw UsageError("chore bench: unknown benchmark '" + name + "' (known: controller, controller-core, mission, logs, planner, scanned)");
+  if (name != "planner" && (read.origin || read.floor_z || read.floor_clearance || read.unknown_occupied || read.speckle_voxels))
+    throw UsageError("chore bench: the map options are for chore bench planner");
+  if (name != "scanned" && (seeds_given || !homes.empty())) throw UsageError("chore bench: --seeds and --homes are for chore bench scanned (and bench homes)");
+  PlannerBench pb;
+  pb.map_path = map_path, pb.home_path = home_path, pb.read = read, pb.pairs = pairs ? pairs : 20, pb.seed = seed;
+  pb.ompl_log = log_path.empty() ? "planner_benchmark.log" : log_path;
+  std::vector<std::string> home_files;
+  if (name == "scanned") {
+    std::stringstream hs(homes);
+    for (std::string f; std::getline(hs, f, ',');)
+      if (!f.empty()) home_files.push_back(f);
+    if (!seeds_given) {
+      home_files.insert(home_files.begin(), "");  // the built-in home, and ten generated ones
+      for (unsigned long long k = 1; k <= 10; ++k) seeds.push_back(k);
+    }
+    if (!seeds_given || !homes.empty())
+      for (const auto& f : home_files) loadHomeFile(f);  // a bad one now, not after the others' scans
+  }
   const auto run = [&](const std::string& json) {
-    if (name == "planner") return benchPlanner(map_path, seed, log_path, json);
+    if (name == "planner") return benchPlanner(pb, json);
+    if (name == "scanned") return benchScanned(home_files, seeds, pairs ? pairs : 100, step, out_dir, json);
     if (name == "controller") return benchController(cycles, json);
     if (name == "mission") return benchMission(json, cpu_mode, home_path);
     if (name == "logs") return benchLogs(json);

@@ -48,7 +48,7 @@ bool commonOption(int& i, int argc, char** argv) {
 const char* kSceneHelp =
     "usage: chore scene build [--home FILE] [--out FILE.bt] [--json FILE|-]\n"
     "       chore scene show [--home FILE] [--map FILE.bt|.ot] [--svg FILE] [--png FILE] [--occupancy P] [--json FILE|-]\n"
-    "       chore scene scan [--home FILE] [--variant V] --out FILE.bt [--poses x,y;x,y;...] [--range R] [--noise SIGMA]\n"
+    "       chore scene scan [--home FILE] [--variant V] --out FILE.bt [--poses x,y;x,y;... | --spacing M] [--range R] [--noise SIGMA]\n"
     "                        [--fov H,V] [--step RAD] [--height H] [--resolution M] [--seed N] [--json FILE|-]\n"
     "\n"
     "build turns a home's solids (default: the built-in home, data/homes/home.json) into an\n"
@@ -56,12 +56,13 @@ const char* kSceneHelp =
     "solids) from above.\n"
     "\n"
     "scan makes the map a depth sensor would: rays from each pose (default: a walk through the\n"
-    "home, every 1.5 m where the robot fits) through the home as it is (its solids, the unmapped\n"
-    "ones and the variant's), a floor at z = 0 and a ceiling at the bounds' top, inserted with\n"
-    "OctoMap's insertPointCloud: free space along each ray, the voxel it ends in occupied, space no\n"
-    "ray reaches unknown (behind and under furniture, inside walls). --range 8 m, --noise 0.01 m\n"
-    "(range, Gaussian, seeded by --seed), --fov 360,180 degrees around each pose's heading, --step\n"
-    "0.01 rad between rays, the sensor --height 1.5 m above the floor, --resolution the home's.\n"
+    "home, every --spacing 1.5 m where the robot fits) through the home as it is (its solids, the\n"
+    "unmapped ones and the variant's), a floor at z = 0 and a ceiling at the bounds' top, inserted\n"
+    "with OctoMap's insertPointCloud: free space along each ray, the voxel it ends in occupied,\n"
+    "space no ray reaches unknown (behind and under furniture, inside walls). --range 8 m,\n"
+    "--noise 0.01 m (range, Gaussian, seeded by --seed), --fov 360,180 degrees around each pose's\n"
+    "heading, --step 0.01 rad between rays, the sensor --height 1.5 m above the floor,\n"
+    "--resolution the home's.\n"
     "The map is the home's frame; give it as a belief or --map to any command.\n";
 
 const char* kPlanHelp =
@@ -117,6 +118,7 @@ int cmdScene(int argc, char** argv) {
   std::string home_path, out, map, svg, png, json_path, variant, poses;
   planner::ScanOptions scan;
   bool have_res = false;
+  double spacing = 1.5;
   for (int i = 3; i < argc; ++i) {
     const std::string a = argv[i];
     auto number = [&](double lo, double hi) {
@@ -126,7 +128,7 @@ int cmdScene(int argc, char** argv) {
       return v[0];
     };
     if (sub == "scan" && (a == "--range" || a == "--noise" || a == "--step" || a == "--height" || a == "--resolution" ||
-                          a == "--seed" || a == "--fov" || a == "--poses" || a == "--variant")) {
+                          a == "--seed" || a == "--fov" || a == "--poses" || a == "--variant" || a == "--spacing")) {
       if (a == "--range") scan.range = number(0.1, 100);
       if (a == "--noise") scan.noise = number(0, 0.5);
       if (a == "--step") scan.step = number(0.001, 0.2);
@@ -134,6 +136,7 @@ int cmdScene(int argc, char** argv) {
       if (a == "--resolution") scan.resolution = number(0.01, 0.5), have_res = true;
       if (a == "--seed") scan.seed = static_cast<unsigned>(number(0, 4294967295.0));
       if (a == "--variant") variant = needValue(i, argc, argv);
+      if (a == "--spacing") spacing = number(0.3, 20);
       if (a == "--poses") poses = needValue(i, argc, argv);
       if (a == "--fov") {
         const std::vector<double> v = parseNumberList(a, needValue(i, argc, argv));
@@ -185,7 +188,7 @@ int cmdScene(int argc, char** argv) {
     for (const auto& b : h.worldSolids(variant)) world.boxes.push_back({b.name, b.center, b.size, b.yaw});
     if (!have_res) scan.resolution = h.resolution;
     if (poses.empty()) {
-      scan.poses = planner::scanPoses(world);
+      scan.poses = planner::scanPoses(world, spacing);
       if (scan.poses.empty()) throw UsageError("chore scene scan: the robot fits nowhere in home '" + h.name + "' (give --poses)");
     } else {
       std::stringstream ps(poses);

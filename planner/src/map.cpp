@@ -1,10 +1,12 @@
 #include <algorithm>
+#include <functional>
 #include <map>
 #include <unordered_set>
 #include <tuple>
 #include <octomap/AbstractOcTree.h>
 #include <octomap/OcTree.h>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -14,6 +16,7 @@
 #include <zlib.h>
 
 #include "chore/planner.hpp"
+#include "quiet.hpp"
 
 #ifndef CHORE_SOURCE_DIR
 #define CHORE_SOURCE_DIR "."
@@ -60,6 +63,43 @@ SceneDescription loadSceneDescription(const std::string& path) {
   }
 }
 
+namespace {
+// Calls f(key, depth, size, x, y, z) for every occupied leaf, descending only into nodes whose
+// value (OctoMap keeps the largest of the children's in an inner node) is occupied: most leaves
+// of a scan are free space, and this visits none of them.
+template <class F>
+void forEachOccupiedLeaf(const octomap::OcTree& t, F&& f) {
+  const octomap::OcTreeNode* root = t.getRoot();
+  if (!root || !t.isNodeOccupied(root)) return;
+  const unsigned depth_max = t.getTreeDepth();
+  const auto max_val = static_cast<octomap::key_type>(1u << (depth_max - 1));
+  struct E {
+    const octomap::OcTreeNode* n;
+    octomap::OcTreeKey k;
+    unsigned d;
+  };
+  std::vector<E> st{{root, octomap::OcTreeKey(max_val, max_val, max_val), 0}};
+  while (!st.empty()) {
+    const E e = st.back();
+    st.pop_back();
+    if (!t.nodeHasChildren(e.n) || e.d == depth_max) {
+      const double size = t.getNodeSize(e.d);
+      f(e.k, e.d, size, t.keyToCoord(e.k[0], e.d), t.keyToCoord(e.k[1], e.d), t.keyToCoord(e.k[2], e.d));
+      continue;
+    }
+    const auto off = static_cast<octomap::key_type>(max_val >> (e.d + 1));
+    for (int i = 7; i >= 0; --i) {
+      if (!t.nodeChildExists(e.n, i)) continue;
+      const octomap::OcTreeNode* c = t.getNodeChild(e.n, i);
+      if (!t.isNodeOccupied(c)) continue;
+      E ch{c, octomap::OcTreeKey(), e.d + 1};
+      octomap::computeChildKey(i, off, e.k, ch.k);
+      st.push_back(ch);
+    }
+  }
+}
+}  // namespace
+
 struct Map::Impl {
   std::shared_ptr<octomap::OcTree> tree;
   Vector3d lo, hi;
@@ -103,23 +143,32 @@ struct Map::Impl {
     std::vector<Piece> pieces;
     leaves = 0;
     floor_known.assign(has_floor ? n : 0, 0);
-    for (auto it = tree->begin_leafs(), end = tree->end_leafs(); it != end; ++it) {
-      const bool occ = tree->isNodeOccupied(*it);
-      const double s = it.getSize() / 2;
-      const double x = it.getX(), y = it.getY(), z = it.getZ();
-      if (!occ && !(has_floor && z - s < band_hi && z + s > band_lo)) continue;
-      const int i0 = std::max(0, static_cast<int>(std::floor((x - s - lo.x()) / res + 1e-9)));
-      const int i1 = std::min(nx - 1, static_cast<int>(std::ceil((x + s - lo.x()) / res - 1e-9)) - 1);
-      const int j0 = std::max(0, static_cast<int>(std::floor((y - s - lo.y()) / res + 1e-9)));
-      const int j1 = std::min(ny - 1, static_cast<int>(std::ceil((y + s - lo.y()) / res - 1e-9)) - 1);
-      if (has_floor && z - s < band_hi && z + s > band_lo)
-        for (int i = i0; i <= i1; ++i)
-          for (int jj = j0; jj <= j1; ++jj) floor_known[static_cast<size_t>(jj) * nx + i] = 1;
-      if (!occ) continue;
+    auto cells = [&](double x, double y, double s, int& i0, int& i1, int& j0, int& j1) {
+      i0 = std::max(0, static_cast<int>(std::floor((x - s - lo.x()) / res + 1e-9)));
+      i1 = std::min(nx - 1, static_cast<int>(std::ceil((x + s - lo.x()) / res - 1e-9)) - 1);
+      j0 = std::max(0, static_cast<int>(std::floor((y - s - lo.y()) / res + 1e-9)));
+      j1 = std::min(ny - 1, static_cast<int>(std::ceil((y + s - lo.y()) / res - 1e-9)) - 1);
+    };
+    forEachOccupiedLeaf(*tree, [&](const octomap::OcTreeKey&, unsigned, double size, double x, double y, double z) {
       ++leaves;
+      const double s = size / 2;
+      int i0, i1, j0, j1;
+      cells(x, y, s, i0, i1, j0, j1);
       for (int i = i0; i <= i1; ++i)
         for (int jj = j0; jj <= j1; ++jj)
           pieces.push_back({static_cast<uint32_t>(static_cast<size_t>(jj) * nx + i), static_cast<float>(z - s), static_cast<float>(z + s)});
+    });
+    if (has_floor) {  // a node at the floor's level, free or occupied: the floor seen there
+      const octomap::point3d bmin(static_cast<float>(lo.x()), static_cast<float>(lo.y()), static_cast<float>(band_lo));
+      const octomap::point3d bmax(static_cast<float>(hi.x()), static_cast<float>(hi.y()), static_cast<float>(band_hi));
+      for (auto it = tree->begin_leafs_bbx(bmin, bmax), end = tree->end_leafs_bbx(); it != end; ++it) {
+        const double s = it.getSize() / 2, z = it.getZ();
+        if (!(z - s < band_hi && z + s > band_lo)) continue;
+        int i0, i1, j0, j1;
+        cells(it.getX(), it.getY(), s, i0, i1, j0, j1);
+        for (int i = i0; i <= i1; ++i)
+          for (int jj = j0; jj <= j1; ++jj) floor_known[static_cast<size_t>(jj) * nx + i] = 1;
+      }
     }
     std::sort(pieces.begin(), pieces.end(), [](const Piece& a, const Piece& b) { return a.k != b.k ? a.k < b.k : a.z0 < b.z0; });
     begin.assign(n + 1, 0);
@@ -325,20 +374,18 @@ bool estimateFloor(const octomap::OcTree& t, double& z, double& share) {
   t.getMetricMax(x1, y1, z1);
   const double res = t.getResolution();
   const double extent = std::max(1.0, (x1 - x0) * (y1 - y0) / (res * res));
-  std::map<int, double> cover;  // z key -> voxels (x-y cells) in that layer
-  for (auto it = t.begin_leafs(), e = t.end_leafs(); it != e; ++it) {
-    if (!t.isNodeOccupied(*it)) continue;
-    const int n = static_cast<int>(std::lround(it.getSize() / res));
-    const int k0 = static_cast<int>(t.coordToKey(it.getZ() - it.getSize() / 2 + res / 2));
-    for (int k = 0; k < n; ++k) cover[k0 + k] += double(n) * n;
-  }
-  for (auto it = cover.begin(); it != cover.end(); ++it) {
-    auto nx = std::next(it);
-    const double up = nx != cover.end() && nx->first == it->first + 1 ? nx->second : 0;
-    if ((it->second + up) / extent < 0.4) continue;
-    const double c0 = t.keyToCoord(static_cast<octomap::key_type>(it->first)), c1 = c0 + res;
-    z = (it->second * c0 + up * c1) / (it->second + up);
-    share = std::min(1.0, (it->second + up) / extent);
+  std::vector<double> cover(65537, 0.0);  // z key -> voxels (x-y cells) in that layer
+  forEachOccupiedLeaf(t, [&](const octomap::OcTreeKey&, unsigned, double size, double, double, double z) {
+    const int n = static_cast<int>(std::lround(size / res));
+    const int k0 = static_cast<int>(t.coordToKey(z - size / 2 + res / 2));
+    for (int k = 0; k < n && k0 + k < 65536; ++k) cover[k0 + k] += double(n) * n;
+  });
+  for (size_t k = 0; k + 1 < cover.size(); ++k) {
+    const double here = cover[k], up = cover[k + 1];
+    if (here == 0 || (here + up) / extent < 0.4) continue;
+    const double c0 = t.keyToCoord(static_cast<octomap::key_type>(k)), c1 = c0 + res;
+    z = (here * c0 + up * c1) / (here + up);
+    share = std::min(1.0, (here + up) / extent);
     return true;
   }
   return false;
@@ -350,7 +397,7 @@ bool hasFree(const octomap::OcTree& t) {
   return false;
 }
 
-// Stage 2: the tree moved into the home's frame. Each occupied voxel (a larger leaf: each voxel it
+// Stage 3: the tree moved into the home's frame. Each occupied voxel (a larger leaf: each voxel it
 // holds) is re-inserted at its moved centre, with 8 samples of it when the yaw is not a quarter
 // turn (a rotated wall keeps no gaps); free voxels only when unknown space counts occupied (then
 // what was seen free must stay free).
@@ -382,55 +429,88 @@ TreePtr moved(const octomap::OcTree& t, double x, double y, double z, double yaw
   return out;
 }
 
-// Stage 3: occupied clusters (26-connected, at the finest level) of fewer than n voxels cleared.
-// A cluster that reaches a larger occupied leaf (a pruned solid) is no speckle.
+// Stage 2: occupied clusters (26-connected, at the finest level) of fewer than n voxels, each
+// surrounded by space seen free, cleared: a return in mid-air. A cluster that reaches a larger
+// occupied leaf (a pruned solid) or unknown space is no speckle (a surface seen sparsely, far from
+// every sensor pose, is dots with unknown space between them; a map drawn from boxes records no
+// free space at all).
 void clearSpeckles(octomap::OcTree& t, int n, MapReport& r) {
   if (n <= 1) return;
-  KeySet fine;
-  for (auto it = t.begin_leafs(), e = t.end_leafs(); it != e; ++it)
-    if (t.isNodeOccupied(*it) && it.getDepth() == t.getTreeDepth()) fine.insert(it.getKey());
-  KeySet kept, dropped;
-  std::vector<octomap::OcTreeKey> cluster, queue;
-  auto occupiedBig = [&](const octomap::OcTreeKey& k) {
+  // the finest occupied voxels: a bit per voxel of their bounding box (a hash set where that box
+  // would take more than 64 MB)
+  std::vector<octomap::OcTreeKey> keys;
+  forEachOccupiedLeaf(t, [&](const octomap::OcTreeKey& k, unsigned d, double, double, double, double) {
+    if (d == t.getTreeDepth()) keys.push_back(k);
+  });
+  if (keys.empty()) return;
+  octomap::OcTreeKey kmin = keys.front(), kmax = keys.front();
+  for (const auto& k : keys)
+    for (int a = 0; a < 3; ++a) kmin[a] = std::min(kmin[a], k[a]), kmax[a] = std::max(kmax[a], k[a]);
+  const size_t nx = kmax[0] - kmin[0] + 3, ny = kmax[1] - kmin[1] + 3, nz = kmax[2] - kmin[2] + 3;  // a voxel of border
+  const bool dense = nx * ny * nz <= (size_t(64) << 23);
+  std::vector<uint64_t> bits(dense ? (nx * ny * nz + 63) / 64 : 0);
+  auto bit = [&](const octomap::OcTreeKey& k) { return ((k[2] - kmin[2] + 1) * ny + (k[1] - kmin[1] + 1)) * nx + (k[0] - kmin[0] + 1); };
+  KeySet sparse;
+  for (const auto& k : keys)
+    if (dense) bits[bit(k) / 64] |= uint64_t(1) << (bit(k) % 64);
+    else sparse.insert(k);
+  struct Fine {
+    const bool dense;
+    const std::vector<uint64_t>& bits;
+    const KeySet& sparse;
+    const octomap::OcTreeKey kmin, kmax;
+    const std::function<size_t(const octomap::OcTreeKey&)> index;
+    size_t count(const octomap::OcTreeKey& k) const {
+      if (!dense) return sparse.count(k);
+      for (int a = 0; a < 3; ++a)
+        if (k[a] + 1 < kmin[a] || k[a] > kmax[a] + 1) return 0;
+      const size_t b = index(k);
+      return (bits[b / 64] >> (b % 64)) & 1;
+    }
+  } fine{dense, bits, sparse, kmin, kmax, bit};
+  auto notFree = [&](const octomap::OcTreeKey& k) {  // occupied (a larger leaf) or unknown
     const octomap::OcTreeNode* nd = t.search(k);
-    return nd && t.isNodeOccupied(nd);
+    return !nd || t.isNodeOccupied(nd);
   };
-  std::vector<octomap::OcTreeKey> clear;
-  for (const auto& k0 : fine) {
-    if (kept.count(k0) || dropped.count(k0)) continue;
+  auto neighbour = [](const octomap::OcTreeKey& k, int dx, int dy, int dz) {
+    return octomap::OcTreeKey(static_cast<octomap::key_type>(k[0] + dx), static_cast<octomap::key_type>(k[1] + dy),
+                              static_cast<octomap::key_type>(k[2] + dz));
+  };
+  std::vector<octomap::OcTreeKey> clear, cluster;
+  for (const auto& k0 : keys) {
+    // most voxels lie on a surface: n - 1 occupied neighbours make the cluster large enough
+    int occ = 0;
+    for (int dz = -1; dz <= 1 && occ < n - 1; ++dz)
+      for (int dy = -1; dy <= 1 && occ < n - 1; ++dy)
+        for (int dx = -1; dx <= 1 && occ < n - 1; ++dx)
+          if ((dx || dy || dz) && fine.count(neighbour(k0, dx, dy, dz))) ++occ;
+    if (occ >= n - 1) continue;
+    // else its cluster, breadth first, until it is large enough or touches unknown space or a
+    // larger occupied leaf (then no speckle either)
     cluster.assign(1, k0);
-    queue.assign(1, k0);
-    KeySet seen{k0};
-    bool big = false;
-    while (!queue.empty() && !big) {
-      const octomap::OcTreeKey k = queue.back();
-      queue.pop_back();
-      for (int dz = -1; dz <= 1 && !big; ++dz)
-        for (int dy = -1; dy <= 1 && !big; ++dy)
-          for (int dx = -1; dx <= 1 && !big; ++dx) {
+    bool keep = false;
+    for (size_t q = 0; q < cluster.size() && !keep; ++q)
+      for (int dz = -1; dz <= 1 && !keep; ++dz)
+        for (int dy = -1; dy <= 1 && !keep; ++dy)
+          for (int dx = -1; dx <= 1 && !keep; ++dx) {
             if (!dx && !dy && !dz) continue;
-            const octomap::OcTreeKey m(static_cast<octomap::key_type>(k[0] + dx), static_cast<octomap::key_type>(k[1] + dy),
-                                       static_cast<octomap::key_type>(k[2] + dz));
-            if (seen.count(m)) continue;
-            if (kept.count(m)) {
-              big = true;
-            } else if (fine.count(m)) {
-              seen.insert(m);
+            const octomap::OcTreeKey m = neighbour(cluster[q], dx, dy, dz);
+            if (std::find(cluster.begin(), cluster.end(), m) != cluster.end()) continue;
+            if (fine.count(m)) {
               cluster.push_back(m);
-              queue.push_back(m);
-              if (static_cast<int>(cluster.size()) >= n) big = true;
-            } else if (occupiedBig(m)) {
-              big = true;
+              if (static_cast<int>(cluster.size()) >= n) keep = true;
+            } else if (notFree(m)) {
+              keep = true;
             }
           }
-    }
-    if (big) {
-      kept.insert(cluster.begin(), cluster.end());
-    } else {
-      dropped.insert(cluster.begin(), cluster.end());
-      clear.insert(clear.end(), cluster.begin(), cluster.end());
-      ++r.speckle_clusters;
-    }
+    if (keep) continue;
+    // (each of its voxels finds the same cluster: cleared once, by its first voxel)
+    if (std::find(clear.begin(), clear.end(), cluster.front()) != clear.end()) continue;
+    bool seen = false;
+    for (const auto& c : cluster) seen = seen || std::find(clear.begin(), clear.end(), c) != clear.end();
+    if (seen) continue;
+    clear.insert(clear.end(), cluster.begin(), cluster.end());
+    ++r.speckle_clusters;
   }
   const float fr = t.getClampingThresMinLog();
   for (const auto& k : clear) t.setNodeValue(k, fr, true);
@@ -510,11 +590,18 @@ Map Map::load(const std::string& path, double occupancy_threshold) {
 }
 
 Map Map::load(const std::string& path, const MapOptions& opt) {
+  const auto t_start = std::chrono::steady_clock::now();
   checkOptions(opt);
   if (!std::filesystem::exists(path)) throw PlannerError(PlannerError::Input, "map file '" + path + "' does not exist");
   if (std::filesystem::file_size(path) == 0) throw PlannerError(PlannerError::Input, "map file '" + path + "' is empty");
   Map m;
   Impl& I = *m.impl_;
+  MapReport& r = I.report;
+  auto lap = [&r, t = t_start](const char* stage) mutable {
+    const auto now = std::chrono::steady_clock::now();
+    r.stage_ms.emplace_back(stage, std::chrono::duration<double, std::milli>(now - t).count());
+    t = now;
+  };
   const std::string ext = std::filesystem::path(path).extension();
   if (ext == ".bt") {
     auto t = std::make_shared<octomap::OcTree>(0.05);
@@ -542,9 +629,11 @@ Map Map::load(const std::string& path, const MapOptions& opt) {
   }
   if (I.tree->size() == 0) throw PlannerError(PlannerError::Input, "map file '" + path + "' holds an empty octree");
   I.tree->setOccupancyThres(opt.occupancy_threshold);
+  lap("read");
+  I.tree->prune();  // a binary map may come unpruned: free space as millions of leaves
   I.res = I.tree->getResolution();
-  MapReport& r = I.report;
   r.file = true;
+  lap("prune");
   // 1. the floor
   bool floor = false;
   if (opt.floor_z) {
@@ -561,12 +650,15 @@ Map Map::load(const std::string& path, const MapOptions& opt) {
   // the half voxel or less left over is within the floor band)
   r.z = opt.z ? *opt.z : (floor ? -std::round(r.floor_z / I.res) * I.res : 0.0);
   if (r.z == 0) r.z = 0;  // not -0
+  lap("floor");
   const bool free_recorded = hasFree(*I.tree);
   if (opt.unknown_occupied && !free_recorded)
     throw PlannerError(PlannerError::Input, "map file '" + path + "' records no free space (a map drawn from boxes): unknown space cannot count as occupied");
-  if (r.x != 0 || r.y != 0 || r.z != 0 || r.yaw != 0) I.tree = moved(*I.tree, r.x, r.y, r.z, r.yaw, opt.unknown_occupied);
-  // 3. speckles
+  // 3. speckles (in the map's frame: moving it keeps the free space only when it is needed)
   clearSpeckles(*I.tree, opt.speckle_voxels, r);
+  lap("speckle");
+  if (r.x != 0 || r.y != 0 || r.z != 0 || r.yaw != 0) I.tree = moved(*I.tree, r.x, r.y, r.z, r.yaw, opt.unknown_occupied);
+  lap("frame");
   // 4. the floor band
   r.floor_clearance = opt.floor_clearance ? *opt.floor_clearance : I.res + 0.04;
   const double floor_home = r.floor_z + r.z;
@@ -575,6 +667,7 @@ Map Map::load(const std::string& path, const MapOptions& opt) {
     I.has_floor = true;
     I.band_lo = floor_home - I.res, I.band_hi = floor_home + r.floor_clearance;
   }
+  lap("floor band");
   double x0, y0, z0, x1, y1, z1;
   I.tree->getMetricMin(x0, y0, z0);
   I.tree->getMetricMax(x1, y1, z1);
@@ -586,8 +679,10 @@ Map Map::load(const std::string& path, const MapOptions& opt) {
     const double band = floor ? floor_home + r.floor_clearance : I.lo.z();
     r.unknown_voxels = fillUnknown(*I.tree, Vector3d(I.lo.x(), I.lo.y(), std::max(band, I.lo.z())), I.hi);
   }
+  lap("unknown");
   I.tree->prune();
   I.buildColumns();
+  lap("columns");
   if (I.leaves == 0) throw PlannerError(PlannerError::Input, "map file '" + path + "' has no occupied cells");
   return m;
 }
@@ -595,12 +690,12 @@ Map Map::load(const std::string& path, const MapOptions& opt) {
 const MapReport& Map::report() const { return impl_->report; }
 
 void Map::save(const std::string& path) const {
-  std::ostringstream sink;  // octomap reports on std::cout and std::cerr
-  std::streambuf* old = std::cout.rdbuf(sink.rdbuf());
-  std::streambuf* old_err = std::cerr.rdbuf(sink.rdbuf());
-  const bool ok = impl_->tree->writeBinary(path);
-  std::cout.rdbuf(old);
-  std::cerr.rdbuf(old_err);
+  bool ok;
+  {
+    const QuietOctomap quiet;
+    std::ofstream f(path, std::ios::binary);
+    ok = f && impl_->tree->writeBinary(f) && (f.close(), !f.fail());
+  }
   if (!ok) throw PlannerError(PlannerError::Input, "cannot write map '" + path + "'");
 }
 

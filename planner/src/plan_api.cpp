@@ -42,7 +42,12 @@ json mapReportJson(const planner::MapReport& r) {
           {"speckle_clusters", r.speckle_clusters},
           {"speckle_voxels_cleared", r.speckle_voxels},
           {"unknown", r.unknown},
-          {"unknown_voxels_occupied", r.unknown_voxels}};
+          {"unknown_voxels_occupied", r.unknown_voxels},
+          {"stage_ms", [&] {
+             json j = json::object();
+             for (const auto& [k, v] : r.stage_ms) j[k] = v;
+             return j;
+           }()}};
 }
 
 std::string mapReportWords(const planner::MapReport& r) {
@@ -52,9 +57,9 @@ std::string mapReportWords(const planner::MapReport& r) {
   if (r.floor == "none") {
     floor = "no floor in the map";
   } else {
-    std::snprintf(b, sizeof b, "floor at %.2f m in the map (%s%s), moved to %.2f m, %zu voxels up to %.0f cm above it cleared", r.floor_z,
+    std::snprintf(b, sizeof b, "floor at %.2f m in the map (%s%s), moved to %.2f m, %zu voxels up to %.0f cm above it cleared", std::abs(r.floor_z) < 0.005 ? 0.0 : r.floor_z,
                   r.floor.c_str(), r.floor == "estimated" ? (", " + std::to_string(static_cast<int>(std::lround(100 * r.floor_share))) + " % of the extent").c_str() : "",
-                  r.floor_z + r.z, r.floor_voxels, 100 * r.floor_clearance);
+                  std::abs(r.floor_z + r.z) < 0.005 ? 0.0 : r.floor_z + r.z, r.floor_voxels, 100 * r.floor_clearance);
     floor = b;
   }
   std::snprintf(b, sizeof b, "; %zu speckle clusters (%zu voxels) removed; unknown space %s", r.speckle_clusters, r.speckle_voxels,

@@ -1,11 +1,14 @@
 #include "chore/scan.hpp"
 
+#include "quiet.hpp"
+
 #include <octomap/OcTree.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <sstream>
 #include <random>
@@ -101,17 +104,19 @@ void scanScene(const SceneDescription& scene, const ScanOptions& opt, const std:
     }
   }
   tree.updateInnerOccupancy();
+  // as the binary file keeps it (occupied or free), and pruned: free space in large cubes
+  tree.toMaxLikelihood();
   tree.prune();
   for (auto it = tree.begin_leafs(), e = tree.end_leafs(); it != e; ++it) (tree.isNodeOccupied(*it) ? r.occupied : r.free)++;
   r.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   if (report) *report = r;
-  std::ostringstream sink;  // octomap reports on std::cout and std::cerr
-  std::streambuf* old = std::cout.rdbuf(sink.rdbuf());
-  std::streambuf* old_err = std::cerr.rdbuf(sink.rdbuf());
   const std::string tmp = out_path + ".part";
-  const bool ok = tree.writeBinary(tmp);
-  std::cout.rdbuf(old);
-  std::cerr.rdbuf(old_err);
+  bool ok;
+  {
+    const QuietOctomap quiet;
+    std::ofstream f(tmp, std::ios::binary);
+    ok = f && tree.writeBinary(f) && (f.close(), !f.fail());
+  }
   if (!ok || std::rename(tmp.c_str(), out_path.c_str()) != 0) {
     std::remove(tmp.c_str());
     throw PlannerError(PlannerError::Input, "scan: cannot write '" + out_path + "'");

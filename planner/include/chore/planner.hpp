@@ -43,9 +43,10 @@ std::string defaultScenePath();                                    // data/homes
 //   1. the floor's level in the map's frame: floor_z, else estimated (the lowest horizontal layer
 //      of occupied voxels that covers at least 40 % of the map's x-y extent; noise split over two
 //      voxel layers counts as one), else none (a map drawn from boxes has no floor);
-//   2. the frame: a map point p lands in the home at R(yaw) p + (x, y, z); z absent: -floor
+//   2. noise: clusters of fewer than speckle_voxels occupied voxels (26-connected) surrounded
+//      by space seen free (a return in mid-air) are cleared;
+//   3. the frame: a map point p lands in the home at R(yaw) p + (x, y, z); z absent: -floor
 //      level (the floor at the home's z = 0, where the robot stands), 0 without a floor;
-//   3. noise: clusters of fewer than speckle_voxels occupied voxels (26-connected) are cleared;
 //   4. the floor band: with a floor, occupied voxels whose top lies at most floor_clearance above
 //      it are the floor (its surface, its noise, what the wheels roll over) and are cleared;
 //   5. unknown space (no node in the octree) inside the map's bounds, above the floor band:
@@ -73,6 +74,7 @@ struct MapReport {
   size_t speckle_clusters = 0, speckle_voxels = 0;  // clusters (their voxels) cleared as noise
   std::string unknown = "free";
   size_t unknown_voxels = 0;   // unknown voxels counted occupied
+  std::vector<std::pair<std::string, double>> stage_ms;  // wall time of each stage (read, floor, ...)
 };
 
 // The map the planner works in: an OctoMap plus its bounds and a 2-D column summary (for each
