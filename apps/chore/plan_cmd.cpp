@@ -225,9 +225,12 @@ int cmdScene(int argc, char** argv) {
     if (svg.empty() && png.empty()) throw UsageError("chore scene show: give --svg FILE and/or --png FILE");
     if (!svg.empty()) m.writeSvg(svg);
     if (!png.empty()) m.writePng(png);
-    const json j = {{"svg", svg}, {"png", png}, {"occupied_leaves", m.occupiedLeaves()}};
+    json j = {{"svg", svg}, {"png", png}, {"occupied_leaves", m.occupiedLeaves()}};
+    if (m.report().file) j["map_read"] = mapReportJson(m.report());
     if (!json_path.empty()) writeJson(json_path, j);
-    if (json_path != "-") std::cout << "wrote " << (svg.empty() ? "" : svg + " ") << png << "\n";
+    std::ostream& o = json_path == "-" ? std::cerr : std::cout;
+    if (m.report().file) o << mapReportWords(m.report()) << "\n";
+    o << "wrote " << (svg.empty() ? "" : svg + " ") << png << "\n";
     return 0;
   }
   throw UsageError("chore scene: unknown subcommand '" + sub + "' (build, scan, show)");
@@ -350,6 +353,16 @@ int cmdPlan(int argc, char** argv) {
     loadMapOrScene(spec, occupancyThreshold()).writeSvg(svg, path);
   }
   std::ostream& o = json_path == "-" ? std::cerr : std::cout;
+  if (j.contains("map_read")) {
+    planner::MapReport r;  // the words from the JSON's figures (the map was read by the plan)
+    const json& mr = j["map_read"];
+    r.file = true;
+    r.floor = mr["floor"], r.floor_z = mr["floor_z"], r.floor_share = mr["floor_share"], r.floor_clearance = mr["floor_clearance"];
+    r.x = mr["origin"][0], r.y = mr["origin"][1], r.z = mr["origin"][2], r.yaw = mr["origin"][3];
+    r.floor_voxels = mr["floor_voxels_cleared"], r.speckle_clusters = mr["speckle_clusters"], r.speckle_voxels = mr["speckle_voxels_cleared"];
+    r.unknown = mr["unknown"], r.unknown_voxels = mr["unknown_voxels_occupied"];
+    o << mapReportWords(r) << "\n";
+  }
   if (j["success"].get<bool>())
     o << "base path " << req.planner << ": " << j["path"].size() << " waypoints, " << j["length"].get<double>() << " m, "
       << j["rotation"].get<double>() << " rad, " << j["duration"].get<double>() << " s to drive, planned in "
