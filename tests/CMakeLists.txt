@@ -92,6 +92,16 @@ set_tests_properties(up PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TR
 add_test(NAME report COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/report.sh $<TARGET_FILE:chore> ${CMAKE_CURRENT_BINARY_DIR}/report)
 set_tests_properties(report PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
+# the Python (and, where javac and lcm.jar are, Java) LCM types decode a mission log
+if(TARGET chore_msgs_java)
+  set(CHORE_MSG_JAR ${CMAKE_BINARY_DIR}/messages/chore_msgs.jar)
+else()
+  set(CHORE_MSG_JAR "")
+endif()
+add_test(NAME lcm_types COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lcm_types.sh $<TARGET_FILE:chore> ${CMAKE_BINARY_DIR}/messages/python
+         "${CHORE_MSG_JAR}" ${CMAKE_CURRENT_BINARY_DIR}/lcm_types)
+set_tests_properties(lcm_types PROPERTIES TIMEOUT 120)
+
 # chore replay --check and chore diff on mission logs
 add_test(NAME replay COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/replay.sh $<TARGET_FILE:chore> ${CMAKE_CURRENT_BINARY_DIR}/replay)
 set_tests_properties(replay PROPERTIES TIMEOUT 400)
