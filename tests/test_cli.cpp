@@ -166,6 +166,11 @@ TEST(Cli, BadInputExitsTwoWithOneLineReason) {
       {"sim step --set plant.mass_error=2", "<= 0.9"},
       {"run \"wipe the window\" --kill-controller-at 1e308", "(0, 1000000]"},
       {"run \"wipe the window\" --pull-tool-at -3", "(0, 1000000]"},
+      {"plan base --goal 2,6.8,90", "for degrees write 90deg"},
+      {"plan base --goal 2,6.8,400deg", "beyond 360deg"},
+      {"plan base --goal 2,6.8,north", "is not an angle"},
+      {"plan base --goal 2,6.8", "expects x,y,theta"},
+      {"plan base --goal 2,6.8,1.57 --map-origin 0,0,90", "for degrees write 90deg"},
   };
   for (const auto& [args, expect] : cases) {
     const CmdResult r = run(args);
@@ -173,6 +178,16 @@ TEST(Cli, BadInputExitsTwoWithOneLineReason) {
     EXPECT_NE(r.err.find(expect), std::string::npos) << args << " said: " << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << " said: " << r.err;
   }
+}
+
+// Angles are radians, or degrees with deg: the same goal either way.
+TEST(Cli, GoalHeadingInRadiansOrDegrees) {
+  const CmdResult rad = run("plan base --goal 2,6.8,1.5707963267948966 --json -"), deg = run("plan base --goal 2,6.8,90deg --json -");
+  ASSERT_EQ(rad.code, 0) << rad.err;
+  ASSERT_EQ(deg.code, 0) << deg.err;
+  const auto g = nlohmann::json::parse(deg.out)["goal"];
+  EXPECT_NEAR(g[2].get<double>(), M_PI / 2, 1e-12);
+  EXPECT_EQ(nlohmann::json::parse(rad.out)["path"], nlohmann::json::parse(deg.out)["path"]);
 }
 
 // --json - leaves stdout to the JSON alone: the benchmark's and the lists' text go to stderr,

@@ -61,10 +61,35 @@ std::vector<double> parseNumberList(const std::string& flag, const std::string& 
   return v;
 }
 
+double parseAngle(const std::string& flag, const std::string& item) {
+  const bool deg = item.size() > 3 && item.compare(item.size() - 3, 3, "deg") == 0;
+  const std::string num = deg ? item.substr(0, item.size() - 3) : item;
+  char* end = nullptr;
+  const double x = std::strtod(num.c_str(), &end);
+  if (num.empty() || *end != '\0' || !std::isfinite(x))
+    throw UsageError(flag + ": '" + item + "' is not an angle (radians, or degrees with deg: 1.57 or 90deg)");
+  if (deg) {
+    if (std::abs(x) > 360) throw UsageError(flag + ": " + item + " is beyond 360deg");
+    return std::remainder(x * M_PI / 180, 2 * M_PI);
+  }
+  if (std::abs(x) > 2 * M_PI + 1e-9)
+    throw UsageError(flag + ": the angle " + item + " is in radians and beyond 2 pi (6.28); for degrees write " + item + "deg");
+  return std::remainder(x, 2 * M_PI);
+}
+
+Eigen::Vector3d parsePose(const std::string& flag, const std::string& text) {
+  std::vector<std::string> items;
+  std::stringstream ss(text);
+  for (std::string item; std::getline(ss, item, ',');) items.push_back(item);
+  if (items.size() != 3) throw UsageError(flag + ": expects x,y,theta (m, m, rad; or degrees with deg: 2,6.8,90deg)");
+  const std::vector<double> xy = parseNumberList(flag, items[0] + "," + items[1]);
+  return Eigen::Vector3d(xy[0], xy[1], parseAngle(flag, items[2]));
+}
+
 const char* kMapReadHelp =
     "How a map file (--map, or the home's belief) is read into the home (the home file's belief\n"
     "options, these over them):\n"
-    "  --map-origin x,y,z,yaw   the map's frame in the home [m, m, m, rad]: a map point p lands at\n"
+    "  --map-origin x,y,z,yaw   the map's frame in the home [m, m, m, rad or 90deg]: a map point p lands at\n"
     "                           R(yaw) p + (x, y, z); x,y,yaw: z moves the map's floor to 0\n"
     "  --floor-z Z              the floor's level in the map's frame [m] (default: estimated from the\n"
     "                           map, the lowest layer of voxels covering 40 % of its extent; none in a\n"
@@ -77,11 +102,14 @@ const char* kMapReadHelp =
 bool mapReadOption(int& i, int argc, char** argv, home::BeliefOptions& o) {
   const std::string a = argv[i];
   if (a == "--map-origin") {
-    const std::vector<double> v = parseNumberList(a, needValue(i, argc, argv));
-    if (v.size() != 3 && v.size() != 4) throw UsageError("--map-origin: expects x,y,z,yaw or x,y,yaw (m, rad)");
+    const std::string text = needValue(i, argc, argv);
+    const size_t last = text.rfind(',');
+    std::vector<double> v = parseNumberList(a, last == std::string::npos ? text : text.substr(0, last));
+    if (last == std::string::npos || (v.size() != 2 && v.size() != 3))
+      throw UsageError("--map-origin: expects x,y,z,yaw or x,y,yaw (m, rad; or the yaw in degrees: 90deg)");
+    const double yaw = parseAngle(a, text.substr(last + 1));
+    v.push_back(yaw);
     const bool z = v.size() == 4;
-    const double yaw = v[z ? 3 : 2];
-    if (std::abs(yaw) > 2 * M_PI) throw UsageError("--map-origin: yaw is in radians, within [-2 pi, 2 pi]");
     for (double x : v)
       if (std::abs(x) > 1e4) throw UsageError("--map-origin: values within 10 km");
     o.origin = Eigen::Vector4d(v[0], v[1], z ? v[2] : NAN, yaw);

@@ -1,6 +1,7 @@
 // Small helpers shared by the `chore` subcommands.
 #pragma once
 
+#include <Eigen/Core>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -21,6 +22,11 @@ std::string needValue(int& i, int argc, char** argv);
 std::string jsonOutPath(int& i, int argc, char** argv);
 // "1,2.5,-3" as finite numbers; UsageError naming the flag for anything else.
 std::vector<double> parseNumberList(const std::string& flag, const std::string& text);
+// An angle in radians ("1.57", within 2 pi) or degrees ("90deg", within 360), in (-pi, pi];
+// UsageError naming the flag for anything else (a radian value beyond 2 pi suggests deg).
+double parseAngle(const std::string& flag, const std::string& item);
+// "x,y,theta": metres and parseAngle's angle.
+Eigen::Vector3d parsePose(const std::string& flag, const std::string& text);
 // The options that say how a map file is read into the home, for every command that reads a
 // map: --map-origin x,y,z,yaw|x,y,yaw, --floor-z Z, --floor-clearance M, --unknown free|occupied,
 // --speckle N. True when argv[i] was one of them (advancing i past its value); UsageError for a

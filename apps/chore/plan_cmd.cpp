@@ -80,7 +80,7 @@ const char* kPlanHelp =
     "chore's tool as it is carried (a broom head down), and the right arm as the hand's turn to\n"
     "carry it leaves it (the elbow swung out ahead). JSON: success, reason, path, length,\n"
     "rotation, time_ms, duration, trajectory. Exit 0 with a path, 1 when none was found, 2 for\n"
-    "bad input.\n"
+    "bad input. Headings are radians (within 2 pi), or degrees written so: --goal 2,6.8,90deg.\n"
     "\n"
     "usage: chore plan tool --chore CHORE [--target T] [--home FILE] [--map FILE] [--seed N] [--occupancy P] [--kb FILE]\n"
     "                       [--json FILE|-]\n"
@@ -98,11 +98,6 @@ std::string fmtNum(double v) {
   return b;
 }
 
-Eigen::Vector3d parsePose(const std::string& flag, const std::string& s) {
-  const std::vector<double> v = parseNumberList(flag, s);
-  if (v.size() != 3) throw UsageError(flag + ": expects x,y,theta");
-  return Eigen::Vector3d(v[0], v[1], v[2]);
-}
 
 
 }  // namespace
@@ -194,9 +189,12 @@ int cmdScene(int argc, char** argv) {
       std::stringstream ps(poses);
       std::string one;
       while (std::getline(ps, one, ';')) {
-        const std::vector<double> v = parseNumberList("--poses", one);
-        if (v.size() != 2 && v.size() != 3) throw UsageError("--poses: expects x,y or x,y,heading per pose, separated by ';'");
-        scan.poses.push_back({v[0], v[1], v.size() == 3 ? v[2] : 0.0});
+        const size_t commas = static_cast<size_t>(std::count(one.begin(), one.end(), ','));
+        if (commas != 1 && commas != 2) throw UsageError("--poses: expects x,y or x,y,heading per pose, separated by ';'");
+        scan.poses.push_back(commas == 2 ? parsePose("--poses", one) : [&] {
+          const std::vector<double> v = parseNumberList("--poses", one);
+          return Eigen::Vector3d(v[0], v[1], 0.0);
+        }());
       }
       if (scan.poses.empty()) throw UsageError("--poses: no pose given");
     }
