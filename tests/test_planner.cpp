@@ -238,6 +238,26 @@ TEST(Planner, CliIsDeterministicAndRejectsBadInput) {
   char sig[8] = {};
   png.read(sig, 8);
   EXPECT_EQ(std::string(sig + 1, 3), "PNG");
+  // the drawings: a scale bar, the axes in metres, the objects labelled; a base path with its
+  // start and goal marked and headings as arrows
+  auto slurp = [](const std::string& f) {
+    std::ifstream in(f);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  const std::string shown = slurp(dir + "/home.svg");
+  EXPECT_NE(shown.find("class=\"scalebar\""), std::string::npos);
+  EXPECT_NE(shown.find("m (east)"), std::string::npos);
+  EXPECT_NE(shown.find(">kitchen_window</text>"), std::string::npos);
+  ASSERT_EQ(sh(bin + " plan base --to kitchen_window --svg " + dir + "/path.svg --png " + dir + "/path.png").code, 0);
+  const std::string drawn = slurp(dir + "/path.svg");
+  for (const char* mark : {"class=\"start\"", "class=\"goal\"", "class=\"path\"", "class=\"scalebar\"", ">start</text>", ">goal</text>"})
+    EXPECT_NE(drawn.find(mark), std::string::npos) << mark;
+  size_t arrows = 0;
+  for (size_t at = drawn.find("class=\"heading\""); at != std::string::npos; at = drawn.find("class=\"heading\"", at + 1)) ++arrows;
+  EXPECT_GE(arrows, 2u) << "a heading at the start and at the goal";
+  EXPECT_EQ(sh("test -s " + dir + "/path.png").code, 0);
   EXPECT_EQ(sh(bin + " plan base --goal 6.5,6.5,0 --map " + dir + "/home.bt").code, 0);
   std::ofstream(dir + "/empty.bt").close();
   std::ofstream(dir + "/corrupt.bt") << "# Octomap OcTree binary file\nid OcTree\nsize 99\nres 0.05\ndata\ngarbage";

@@ -3,8 +3,10 @@
 
 #include <Eigen/Dense>
 #include <string>
+#include <vector>
 
 #include "chore/home.hpp"
+#include "chore/planner.hpp"
 
 namespace chore::cli {
 
@@ -16,7 +18,9 @@ struct TopView {
   TopView(const home::Home* h, Eigen::Vector2d lo, Eigen::Vector2d hi, double width_px = 640);
   double X(double x) const { return pad + (x - lo.x()) * scale; }
   double Y(double y) const { return height - pad - 18 - (y - lo.y()) * scale; }
-  std::string open(const std::string& highlight = "") const;
+  // the header, and the home: its solids (unless solids is false: a map drawn under it shows
+  // the geometry), each object marked and labelled, the dock
+  std::string open(const std::string& highlight = "", bool solids = true) const;
   std::string close() const;
   const home::Home* home;
   Eigen::Vector2d lo, hi;
@@ -25,5 +29,15 @@ struct TopView {
 // The home's top view as a standalone SVG file, and as PNG (rendered by rsvg-convert).
 void writeHomeSvg(const home::Home& h, const std::string& path);
 void writeHomePng(const home::Home& h, const std::string& path);
+
+// A map's top view (chore scene show, chore plan base): its occupied cells below the robot's 2 m,
+// darker when taller; the home's objects labelled and the dock; a base path with its start and
+// goal marked, an arrow for the heading at each and at the path's waypoints; the scale bar and the
+// axes' extent. As SVG, or PNG when the file name ends in .png (rsvg-convert).
+struct MapDrawing {
+  std::vector<Eigen::Vector3d> path;  // waypoints x, y, heading (none: the map alone)
+  std::string highlight;              // an object of the home drawn in orange
+};
+void writeMapView(const planner::Map& m, const home::Home* h, const MapDrawing& d, const std::string& file);
 
 }  // namespace chore::cli

@@ -68,7 +68,7 @@ const char* kSceneHelp =
 const char* kPlanHelp =
     "usage: chore plan base (--goal x,y,theta | --to TARGET) [--from x,y,theta] [--home FILE] [--map FILE]\n"
     "                       [--planner rrtconnect|prmstar|bitstar|informedrrtstar] [--seed N]\n"
-    "                       [--time-limit S] [--margin M] [--occupancy P] [--svg FILE] [--kb FILE]\n"
+    "                       [--time-limit S] [--margin M] [--occupancy P] [--svg FILE] [--png FILE] [--kb FILE]\n"
     "                       [--carrying CHORE] [--json FILE|-]\n"
     "\n"
     "Plans a collision-free platform path in SE(2) with OMPL in the map (--map, else the home's\n"
@@ -221,8 +221,9 @@ int cmdScene(int argc, char** argv) {
     spec.read = g_read;
     const Map m = loadMapOrScene(spec, occupancyThreshold());
     if (svg.empty() && png.empty()) throw UsageError("chore scene show: give --svg FILE and/or --png FILE");
-    if (!svg.empty()) m.writeSvg(svg);
-    if (!png.empty()) m.writePng(png);
+    const std::shared_ptr<const home::Home> h = loadHomeFile(home_path);
+    if (!svg.empty()) writeMapView(m, h.get(), {}, svg);
+    if (!png.empty()) writeMapView(m, h.get(), {}, png);
     json j = {{"svg", svg}, {"png", png}, {"occupied_leaves", m.occupiedLeaves()}};
     if (m.report().file) j["map_read"] = mapReportJson(m.report());
     if (!json_path.empty()) writeJson(json_path, j);
@@ -288,7 +289,7 @@ int cmdPlan(int argc, char** argv) {
   if (sub != "base") throw UsageError("chore plan: unknown subcommand '" + sub + "' (base, place, tool)");
   BasePlanRequest req;
   bool have_goal = false, have_start = false;
-  std::string home_path, map, json_path, target, svg, carrying, kb_path = kb::KnowledgeBase::defaultPath();
+  std::string home_path, map, json_path, target, svg, png, carrying, kb_path = kb::KnowledgeBase::defaultPath();
   unsigned seed = 1;
   double margin = 0.03;
   for (int i = 3; i < argc; ++i) {
@@ -329,6 +330,8 @@ int cmdPlan(int argc, char** argv) {
       margin = number(0, 0.5);
     } else if (a == "--svg") {
       svg = needValue(i, argc, argv);
+    } else if (a == "--png") {
+      png = needValue(i, argc, argv);
     } else if (a == "--kb") {
       kb_path = needValue(i, argc, argv);
     } else if (a == "--json") {
@@ -345,10 +348,15 @@ int cmdPlan(int argc, char** argv) {
   if (!target.empty()) req.goal = standoffPose(target, spec);
   const json j = planBaseJson(req, spec, seed, margin, carrying, kb_path);
   if (!json_path.empty()) writeJson(json_path, j);
-  if (!svg.empty()) {
-    std::vector<Eigen::Vector3d> path;
-    for (const auto& p : j["path"]) path.emplace_back(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
-    loadMapOrScene(spec, occupancyThreshold()).writeSvg(svg, path);
+  if (!svg.empty() || !png.empty()) {
+    MapDrawing d;
+    for (const auto& p : j["path"]) d.path.emplace_back(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+    if (d.path.empty()) d.path = {req.start, req.goal};  // no path: where it was to go
+    d.highlight = target;
+    const Map m = loadMapOrScene(spec, occupancyThreshold());
+    const std::shared_ptr<const home::Home> h = loadHomeFile(home_path);
+    if (!svg.empty()) writeMapView(m, h.get(), d, svg);
+    if (!png.empty()) writeMapView(m, h.get(), d, png);
   }
   std::ostream& o = json_path == "-" ? std::cerr : std::cout;
   if (j.contains("map_read")) {

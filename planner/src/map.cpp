@@ -13,7 +13,6 @@
 #include <iostream>
 #include <sstream>
 #include <nlohmann/json.hpp>
-#include <zlib.h>
 
 #include "chore/planner.hpp"
 #include "quiet.hpp"
@@ -759,102 +758,11 @@ bool Map::ColumnTable::any(double x0, double y0, double x1, double y1) const {
   return n > 0;
 }
 
-namespace {
-
-// grey level of a column by its height: taller is darker
-unsigned char shade(float zhi) {
-  if (!std::isfinite(zhi)) return 255;
-  const double f = std::clamp(zhi / 2.6, 0.0, 1.0);
-  return static_cast<unsigned char>(200 - 170 * f);
-}
-
-void pngChunk(std::ofstream& f, const char* type, const std::vector<unsigned char>& data) {
-  auto be32 = [&](uint32_t v) {
-    const unsigned char b[4] = {static_cast<unsigned char>(v >> 24), static_cast<unsigned char>(v >> 16),
-                                static_cast<unsigned char>(v >> 8), static_cast<unsigned char>(v)};
-    f.write(reinterpret_cast<const char*>(b), 4);
-  };
-  be32(static_cast<uint32_t>(data.size()));
-  std::vector<unsigned char> td(type, type + 4);
-  td.insert(td.end(), data.begin(), data.end());
-  f.write(reinterpret_cast<const char*>(td.data()), td.size());
-  be32(static_cast<uint32_t>(crc32(0, td.data(), td.size())));
-}
-
-}  // namespace
-
-void Map::writeSvg(const std::string& path, const std::vector<Vector3d>& base_path) const {
+float Map::columnTop(double x, double y, double below) const {
   const Impl& I = *impl_;
-  const double px = 80;  // pixels per metre
-  const double W = (I.hi.x() - I.lo.x()) * px, H = (I.hi.y() - I.lo.y()) * px;
-  std::ofstream f(path);
-  if (!f) throw PlannerError(PlannerError::Input, "cannot write '" + path + "'");
-  f << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H << "' viewBox='0 0 " << W << " " << H << "'>\n";
-  f << "<rect width='100%' height='100%' fill='white'/>\n";
-  for (int j = 0; j < I.ny; ++j)
-    for (int i = 0; i < I.nx; ++i) {
-      const float z = I.top(static_cast<size_t>(j) * I.nx + i);
-      if (!std::isfinite(z)) continue;
-      const int g = shade(z);
-      f << "<rect x='" << i * I.res * px << "' y='" << H - (j + 1) * I.res * px << "' width='" << I.res * px + 0.5
-        << "' height='" << I.res * px + 0.5 << "' fill='rgb(" << g << "," << g << "," << g << ")'/>\n";
-    }
-  if (!base_path.empty()) {
-    f << "<polyline fill='none' stroke='#d62728' stroke-width='3' points='";
-    for (const auto& p : base_path) f << (p.x() - I.lo.x()) * px << "," << H - (p.y() - I.lo.y()) * px << " ";
-    f << "'/>\n";
-  }
-  f << "</svg>\n";
-}
-
-void Map::writePng(const std::string& path, const std::vector<Vector3d>& base_path) const {
-  const Impl& I = *impl_;
-  const int s = 4;  // pixels per cell
-  const int W = I.nx * s, H = I.ny * s;
-  std::vector<unsigned char> rgb(static_cast<size_t>(W) * H * 3, 255);
-  auto put = [&](int x, int y, unsigned char r, unsigned char g, unsigned char b) {
-    if (x < 0 || y < 0 || x >= W || y >= H) return;
-    unsigned char* p = &rgb[(static_cast<size_t>(y) * W + x) * 3];
-    p[0] = r, p[1] = g, p[2] = b;
-  };
-  for (int j = 0; j < I.ny; ++j)
-    for (int i = 0; i < I.nx; ++i) {
-      const unsigned char g = shade(I.top(static_cast<size_t>(j) * I.nx + i));
-      for (int a = 0; a < s; ++a)
-        for (int b = 0; b < s; ++b) put(i * s + a, (I.ny - 1 - j) * s + b, g, g, g);
-    }
-  for (size_t k = 1; k < base_path.size(); ++k) {
-    const Vector3d a = base_path[k - 1], b = base_path[k];
-    const int n = static_cast<int>((b - a).head<2>().norm() / I.res * s) + 1;
-    for (int q = 0; q <= n; ++q) {
-      const Vector3d p = a + (b - a) * (double(q) / n);
-      const int x = static_cast<int>((p.x() - I.lo.x()) / I.res * s), y = H - 1 - static_cast<int>((p.y() - I.lo.y()) / I.res * s);
-      for (int dx = -1; dx <= 1; ++dx)
-        for (int dy = -1; dy <= 1; ++dy) put(x + dx, y + dy, 214, 39, 40);
-    }
-  }
-  std::vector<unsigned char> raw;
-  raw.reserve(static_cast<size_t>(H) * (W * 3 + 1));
-  for (int y = 0; y < H; ++y) {
-    raw.push_back(0);
-    raw.insert(raw.end(), rgb.begin() + static_cast<size_t>(y) * W * 3, rgb.begin() + static_cast<size_t>(y + 1) * W * 3);
-  }
-  uLongf clen = compressBound(raw.size());
-  std::vector<unsigned char> comp(clen);
-  compress2(comp.data(), &clen, raw.data(), raw.size(), 6);
-  comp.resize(clen);
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw PlannerError(PlannerError::Input, "cannot write '" + path + "'");
-  const unsigned char sig[8] = {137, 80, 78, 71, 13, 10, 26, 10};
-  f.write(reinterpret_cast<const char*>(sig), 8);
-  std::vector<unsigned char> ihdr = {static_cast<unsigned char>(W >> 24), static_cast<unsigned char>(W >> 16),
-                                     static_cast<unsigned char>(W >> 8),  static_cast<unsigned char>(W),
-                                     static_cast<unsigned char>(H >> 24), static_cast<unsigned char>(H >> 16),
-                                     static_cast<unsigned char>(H >> 8),  static_cast<unsigned char>(H),
-                                     8, 2, 0, 0, 0};
-  pngChunk(f, "IHDR", ihdr);
-  pngChunk(f, "IDAT", comp);
-  pngChunk(f, "IEND", {});
+  const int i = static_cast<int>(std::floor((x - I.lo.x()) / I.res)), j = static_cast<int>(std::floor((y - I.lo.y()) / I.res));
+  if (i < 0 || j < 0 || i >= I.nx || j >= I.ny) return -INFINITY;
+  return I.top(static_cast<size_t>(j) * I.nx + i, static_cast<float>(below));
 }
 
 }  // namespace chore::planner

@@ -131,10 +131,9 @@ class Map {
   // boxes (z runs per column, then greedily along x and y): exactly the occupied space there,
   // for the controller's environment-collision task.
   std::vector<SceneBox> obstacleBoxes(const Eigen::Vector2d& center, double radius) const;
-  // top view as SVG or PNG (occupied cells, darker when taller, up to the robot's 2 m: a ceiling is not
-  // drawn; optional path overlay)
-  void writeSvg(const std::string& path, const std::vector<Eigen::Vector3d>& base_path = {}) const;
-  void writePng(const std::string& path, const std::vector<Eigen::Vector3d>& base_path = {}) const;
+  // what a top view shows of the column of (x, y): the top of its highest occupied interval that
+  // starts below `below` (a ceiling above the robot's 2 m is not drawn); -inf: none, or outside
+  float columnTop(double x, double y, double below = 2.0) const;
 
  private:
   Map();
