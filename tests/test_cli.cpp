@@ -170,6 +170,9 @@ TEST(Cli, BadInputExitsTwoWithOneLineReason) {
       {"plan base --goal 2,6.8,400deg", "beyond 360deg"},
       {"plan base --goal 2,6.8,north", "is not an angle"},
       {"plan base --goal 2,6.8", "expects x,y,theta"},
+      {"plan base --goal 2,6.8,1.57 --time-limit 20min", "[0.001, 600] s"},
+      {"plan base --goal 2,6.8,1.57 --time-limit soon", "with a unit: 500ms"},
+      {"node plant --step-timeout 2h", "[0.001, 60] s"},
       {"plan base --goal 2,6.8,1.57 --map-origin 0,0,90", "for degrees write 90deg"},
   };
   for (const auto& [args, expect] : cases) {

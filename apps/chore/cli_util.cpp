@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <iostream>
@@ -59,6 +60,30 @@ std::vector<double> parseNumberList(const std::string& flag, const std::string& 
     v.push_back(x);
   }
   return v;
+}
+
+double parseSeconds(const std::string& flag, const std::string& text, double lo, double hi) {
+  double scale = 1;
+  std::string num = text;
+  for (const auto& [suffix, f] : {std::pair<const char*, double>{"ms", 1e-3}, {"min", 60.0}, {"s", 1.0}, {"h", 3600.0}}) {
+    const size_t n = std::strlen(suffix);
+    if (text.size() > n && text.compare(text.size() - n, n, suffix) == 0) {
+      num = text.substr(0, text.size() - n);
+      scale = f;
+      break;
+    }
+  }
+  char* end = nullptr;
+  const double x = std::strtod(num.c_str(), &end) * scale;
+  auto fmt = [](double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%g", v);
+    return std::string(b);
+  };
+  if (num.empty() || *end != '\0' || !std::isfinite(x) || !(x >= lo && x <= hi))
+    throw UsageError(flag + ": expects a time in [" + fmt(lo) + ", " + fmt(hi) + "] s (seconds, or with a unit: 500ms, 2s, 5min), got '" +
+                     text.substr(0, 40) + "'");
+  return x;
 }
 
 double parseAngle(const std::string& flag, const std::string& item) {

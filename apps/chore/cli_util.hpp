@@ -22,6 +22,9 @@ std::string needValue(int& i, int argc, char** argv);
 std::string jsonOutPath(int& i, int argc, char** argv);
 // "1,2.5,-3" as finite numbers; UsageError naming the flag for anything else.
 std::vector<double> parseNumberList(const std::string& flag, const std::string& text);
+// A time: seconds, or with a unit (500ms, 2s, 5min, 1h), within [lo, hi] s; UsageError naming
+// the flag and the range otherwise. Every option that takes a time reads it so.
+double parseSeconds(const std::string& flag, const std::string& text, double lo, double hi);
 // An angle in radians ("1.57", within 2 pi) or degrees ("90deg", within 360), in (-pi, pi];
 // UsageError naming the flag for anything else (a radian value beyond 2 pi suggests deg).
 double parseAngle(const std::string& flag, const std::string& item);

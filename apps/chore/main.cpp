@@ -98,11 +98,7 @@ int cmdSim(int argc, char** argv) {
     } else if (a == "--list-params") {
       list_params = true;
     } else if (a == "--duration") {
-      const std::string v = needValue(i, argc, argv);
-      char* end = nullptr;
-      req.duration = std::strtod(v.c_str(), &end);
-      if (v.empty() || *end != '\0' || !std::isfinite(req.duration) || req.duration <= 0)
-        throw UsageError("--duration: expects a positive number of seconds, got '" + v + "'");
+      req.duration = parseSeconds(a, needValue(i, argc, argv), 1e-3, 1e6);
     } else if (a == "--set") {
       req.sets.push_back(needValue(i, argc, argv));
     } else if (a.rfind("--set=", 0) == 0) {

@@ -44,9 +44,8 @@ using Eigen::Vector3d;
 namespace {
 // A fault injection's sim time: a number of seconds in (0, 1e6] (1e308 was taken and never came)
 double faultTime(const std::string& flag, const std::string& v) {
-  char* end = nullptr;
-  const double t = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end != '\0' || !(t > 0) || !(t <= 1e6)) throw UsageError(flag + ": expects a sim time in (0, 1000000] s");
+  const double t = parseSeconds(flag, v, -INFINITY, INFINITY);
+  if (!(t > 0 && t <= 1e6)) throw UsageError(flag + ": expects a sim time in (0, 1000000] s");
   return t;
 }
 const char* kRunHelp =

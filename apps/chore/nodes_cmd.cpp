@@ -61,7 +61,7 @@ double number(int& i, int argc, char** argv, double lo, double hi) {
 const char* kNodeHelp =
     "usage: chore node controller [--lcm URL] [--json FILE|-]\n"
     "       chore node plant [--lcm URL] [--home FILE] [--variant NAME] [--speed X]\n"
-    "                        [--step-timeout-ms MS] [--duration S] [--integrator heun|rk4] [--json FILE|-]\n"
+    "                        [--step-timeout T] [--duration T] [--integrator heun|rk4] [--json FILE|-]\n"
     "       chore node planner [--lcm URL] [--kb FILE] [--home FILE] [--json FILE|-]\n"
     "\n"
     "Runs one component as its own process until SIGINT/SIGTERM (a deployment spreads them over\n"
@@ -73,7 +73,7 @@ const char* kNodeHelp =
     "  plant       the simulated robot in the home (--home FILE, default the built-in home; --variant\n"
     "              NAME adds one of its variants' unmapped objects); it sets the clock: each 1 ms step\n"
     "              publishes the state and waits for the controller's command to it (lockstep) for\n"
-    "              at most --step-timeout-ms (20) of wall time, then steps anyway; 10 steps without a\n"
+    "              at most --step-timeout (20ms) of wall time, then steps anyway; 10 steps without a\n"
     "              command and it brakes (gravity compensation and joint damping, base stopped).\n"
     "              --speed X paces simulated time at X times wall time (0: as fast as lockstep goes;\n"
     "              default 1). --duration S stops after S simulated seconds. --integrator: Heun's\n"
@@ -207,10 +207,12 @@ int cmdNode(int argc, char** argv) {
       variant = needValue(i, argc, argv);
     } else if (a == "--speed") {
       speed = number(i, argc, argv, 0, 1e6);
-    } else if (a == "--step-timeout-ms") {
+    } else if (a == "--step-timeout") {
+      step_timeout_ms = 1000 * parseSeconds(a, needValue(i, argc, argv), 0.001, 60);
+    } else if (a == "--step-timeout-ms") {  // the older spelling, in milliseconds
       step_timeout_ms = number(i, argc, argv, 1, 60000);
     } else if (a == "--duration") {
-      duration = number(i, argc, argv, 0, 1e9);
+      duration = parseSeconds(a, needValue(i, argc, argv), 0, 1e9);
     } else if (a == "--integrator") {
       integrator = parseIntegrator(needValue(i, argc, argv));
     } else if (a == "--json") {
@@ -468,11 +470,11 @@ int cmdSend(int argc, char** argv) {
     } else if (a == "--quiet") {
       quiet = true;
     } else if (a == "--connect-timeout") {
-      connect_timeout = number(i, argc, argv, 0.1, 3600);
+      connect_timeout = parseSeconds(a, needValue(i, argc, argv), 0.1, 3600);
     } else if (a == "--id") {
       given_id = static_cast<long>(number(i, argc, argv, 1, 140737488355327.0));
     } else if (a == "--timeout") {
-      timeout = number(i, argc, argv, 1, 1e6);
+      timeout = parseSeconds(a, needValue(i, argc, argv), 1, 1e6);
     } else if (!a.empty() && a[0] == '-') {
       throw UsageError("chore send: unknown option '" + a + "' (see chore send --help)");
     } else if (text.empty()) {

@@ -325,7 +325,7 @@ int cmdPlan(int argc, char** argv) {
     } else if (a == "--seed") {
       seed = static_cast<unsigned>(number(0, 4294967295.0));
     } else if (a == "--time-limit") {
-      req.time_limit = number(0.001, 600);
+      req.time_limit = parseSeconds(a, needValue(i, argc, argv), 0.001, 600);
     } else if (a == "--margin") {
       margin = number(0, 0.5);
     } else if (a == "--svg") {
