@@ -71,4 +71,26 @@ python3 -c "import json,sys; r=json.load(open('same.json')); sys.exit(0 if r['id
   fail "a log differs from itself"
 echo "ok: a log does not differ from itself"
 rm -f normal.lcm blocked.lcm killed.lcm
+# chore run --set: the mission runs on an edited copy of the knowledge base (the base one keeps
+# its value), the result and the log record the edit, and the replay makes the same copy
+export CHORE_HOME="$WORK/set_home"
+"$CHORE" run "clean the mug" --quiet --json mug.json >/dev/null 2>&1 || fail "mug mission"
+"$CHORE" run "clean the mug" --set clean_mug.path.speed=0.025 --quiet --log set.lcm --json set.json >/dev/null 2>set.err || fail "run --set: $(cat set.err)"
+python3 - <<'PY' || fail "run --set JSON"
+import json
+a, b = json.load(open("mug.json")), json.load(open("set.json"))
+assert b["kb_edits"]["set"] == ["clean_mug.path.speed=0.025"], b["kb_edits"]
+assert b["sim_time_s"] > a["sim_time_s"] + 5, (a["sim_time_s"], b["sim_time_s"])  # the slower path took longer
+PY
+[ "$("$CHORE" kb get clean_mug.path.speed --json - | python3 -c 'import json,sys; print(json.load(sys.stdin)["value"])')" = "0.05" ] ||
+  fail "run --set changed the knowledge base itself"
+"$CHORE" replay set.lcm --check >set_replay.out 2>&1 || fail "replay of the --set mission: $(cat set_replay.out)"
+before=$(ls "${TMPDIR:-/tmp}" | grep -c chore_kb_ || true)
+"$CHORE" run "clean the mug" --set clean_mug.path.speed=fast --quiet >/dev/null 2>bad.err
+[ $? = 2 ] || fail "a bad --set should exit 2"
+grep -q "not a number in m/s" bad.err || fail "bad --set said: $(cat bad.err)"
+after=$(ls "${TMPDIR:-/tmp}" | grep -c chore_kb_ || true)
+[ "$before" = "$after" ] || fail "a refused --set left a copy behind"
+echo "ok: chore run --set runs on an edited copy, replays identically"
+
 exit 0

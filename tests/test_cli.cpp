@@ -183,6 +183,19 @@ TEST(Cli, BadInputExitsTwoWithOneLineReason) {
   }
 }
 
+// chore kb set takes KEY VALUE pairs and KEY=VALUE alike, in one transaction.
+TEST(Cli, KbSetTakesPairsAndKeyEqualsValue) {
+  const std::string kb = tmpPath("kv.sqlite");
+  std::remove(kb.c_str());
+  ASSERT_EQ(run("kb --kb " + kb + " set wipe_window.path.speed=18cm/s wipe_window.reference_offset 0.01").code, 0);
+  EXPECT_NE(run("kb --kb " + kb + " get wipe_window.path.speed").out.find("0.18 m/s"), std::string::npos);
+  EXPECT_NE(run("kb --kb " + kb + " get wipe_window.reference_offset").out.find("0.01 m"), std::string::npos);
+  const CmdResult bad = run("kb --kb " + kb + " set wipe_window.path.speed=0.1 wipe_window.reference_offset");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("has no value"), std::string::npos) << bad.err;
+  EXPECT_NE(run("kb --kb " + kb + " get wipe_window.path.speed").out.find("0.18 m/s"), std::string::npos) << "nothing half-written";
+}
+
 // Angles are radians, or degrees with deg: the same goal either way.
 TEST(Cli, GoalHeadingInRadiansOrDegrees) {
   const CmdResult rad = run("plan base --goal 2,6.8,1.5707963267948966 --json -"), deg = run("plan base --goal 2,6.8,90deg --json -");

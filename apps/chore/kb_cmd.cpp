@@ -25,7 +25,7 @@ const char* kKbHelp =
     "  list [--class C]                 objects and chores (C: a class or a kind)\n"
     "  show NAME                        every parameter of NAME with its unit\n"
     "  get KEY                          one value, KEY = NAME.PARAM (dotted)\n"
-    "  set KEY VALUE [KEY VALUE]...     one transaction; VALUE may carry its unit, inf allowed\n"
+    "  set KEY VALUE [KEY VALUE]...     one transaction; VALUE may carry its unit, inf allowed (KEY=VALUE too)\n"
     "  add NAME --kind tool|target|chore --class C [--set PARAM=VALUE]...\n"
     "  remove NAME | rename OLD NEW\n"
     "  export [--format json|yaml] FILE  (- for stdout)\n"
@@ -243,9 +243,21 @@ int cmdKb(int argc, char** argv) {
     const auto [v, unit] = kb.getKey(args[0]);
     out({{"key", args[0]}, {"value", v.toJson()}, {"unit", unit}}, v.text() + (unit == "-" ? "" : " " + unit) + "\n");
   } else if (cmd == "set") {
-    if (args.empty() || args.size() % 2) throw UsageError("usage: chore kb set KEY VALUE [KEY VALUE]...");
+    // KEY VALUE pairs, or KEY=VALUE (as --set elsewhere); each argument one or the other
     std::vector<std::pair<std::string, std::string>> edits;
-    for (size_t i = 0; i < args.size(); i += 2) edits.emplace_back(args[i], args[i + 1]);
+    for (size_t i = 0; i < args.size();) {
+      const size_t eq = args[i].find('=');
+      if (eq != std::string::npos && eq > 0 && args[i].find(' ') == std::string::npos) {
+        edits.emplace_back(args[i].substr(0, eq), args[i].substr(eq + 1));
+        i += 1;
+      } else if (i + 1 < args.size()) {
+        edits.emplace_back(args[i], args[i + 1]);
+        i += 2;
+      } else {
+        throw UsageError("usage: chore kb set KEY VALUE [KEY VALUE]... (or KEY=VALUE ...): '" + args[i] + "' has no value");
+      }
+    }
+    if (edits.empty()) throw UsageError("usage: chore kb set KEY VALUE [KEY VALUE]... (or KEY=VALUE ...)");
     std::vector<std::pair<std::string, std::string>> before;
     for (const auto& [k, _] : edits) before.emplace_back(k, kb.getKey(k).first.text());
     const auto changed = kb.set(edits);

@@ -32,6 +32,7 @@
 #include "chore/plan_api.hpp"
 #include "chore/plant.hpp"
 #include "cli_util.hpp"
+#include "replay.hpp"
 #include "sim_host.hpp"
 #include "sim_world.hpp"
 
@@ -51,7 +52,7 @@ double faultTime(const std::string& flag, const std::string& v) {
 const char* kRunHelp =
     "usage: chore run \"COMMAND\" [--seed N] [--log FILE] [--json FILE|-] [--kb FILE] [--home FILE] [--map FILE]\n"
     "                 [--variant NAME] [--quiet] [--kill-controller-at S] [--pull-tool-at S]\n"
-    "                 [--snag-tool-at S] [--integrator heun|rk4] [--cpu N]\n"
+    "                 [--snag-tool-at S] [--integrator heun|rk4] [--cpu N] [--set NAME.PARAM=VALUE]...\n"
     "\n"
     "Runs a whole mission in one process on the embedded defaults: in-process LCM (memq://), the\n"
     "SQLite knowledge base, the built-in home (--home FILE: another home description; its objects\n"
@@ -74,6 +75,9 @@ const char* kRunHelp =
     "--cpu N pins the 1 kHz loop (executive, controller and plant nodes) to CPU N, as a real-time\n"
     "deployment gives its control loop a core; planning keeps every CPU (chore bench mission\n"
     "pins each run to the CPU that measured fastest just before it).\n"
+    "--set NAME.PARAM=VALUE (repeatable) runs on a copy of the knowledge base with that edit, as\n"
+    "chore kb set would make it (its units and checks); the knowledge base itself is not changed,\n"
+    "and the result (kb_edits) and the log record the edits, so chore replay makes the same copy.\n"
     "Exit: 0 done, 1 mission failed (with the reason), 2 bad command or input.\n";
 }  // namespace
 
@@ -381,6 +385,8 @@ int cmdRun(int argc, char** argv) {
       req.kb_path = needValue(i, argc, argv);
     } else if (a == "--map") {
       req.map_path = needValue(i, argc, argv);
+    } else if (a == "--set") {
+      req.kb_edits.push_back(needValue(i, argc, argv));
     } else if (mapReadOption(i, argc, argv, req.map_options)) {
     } else if (a == "--home") {
       req.home_path = needValue(i, argc, argv);
@@ -438,6 +444,16 @@ int cmdRun(int argc, char** argv) {
         throw UsageError(what + e.what());
       }
     }
+  }
+  // --set: the mission runs on a copy of the knowledge base with the edits (the result records
+  // the base and the edits; the copy goes when the run ends)
+  struct TempKb {
+    std::string path;
+    ~TempKb() { removeTempKb(path); }
+  } temp_kb;
+  if (!req.kb_edits.empty()) {
+    req.kb_base = req.kb_path.empty() ? kb::KnowledgeBase::defaultPath() : req.kb_path;
+    req.kb_path = temp_kb.path = tempKbWithEdits(req.kb_base, req.kb_edits);
   }
   if (cpu >= 0) pinLoopToCpu(cpu);
   json r = runInProcess(req);

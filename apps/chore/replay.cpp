@@ -342,9 +342,20 @@ class LogReplay : public Lockstep {
   std::vector<lcm::Subscription*> subs_;
 };
 
+
+json outcome(const json& s) {
+  json phases = json::array(), det = json::array();
+  for (const auto& p : s["phases"]) phases.push_back(p["name"].get<std::string>() + ":" + p["status"].get<std::string>());
+  for (const auto& d : s["detections"]) det.push_back(d["type"]);
+  return {{"success", s["success"]}, {"reason", s["reason"]}, {"replans", s["replans"]}, {"coverage", s["coverage"]},
+          {"max_contact_force", s["max_contact_force"]}, {"phases", phases}, {"detections", det}, {"sim_time_s", s["sim_time_s"]}};
+}
+
+}  // namespace
+
 std::string tempKbWithEdits(const std::string& base, const std::vector<std::string>& sets) {
   // a unique name in TMPDIR (or /tmp)
-  std::string tmpl = (std::filesystem::temp_directory_path() / "chore_replay_kb_XXXXXX.sqlite").string();
+  std::string tmpl = (std::filesystem::temp_directory_path() / "chore_kb_XXXXXX.sqlite").string();
   const int fd = mkstemps(tmpl.data(), 7);
   if (fd < 0) throw UsageError("cannot create a temporary copy of the knowledge base in " + std::filesystem::temp_directory_path().string());
   close(fd);
@@ -372,15 +383,10 @@ std::string tempKbWithEdits(const std::string& base, const std::vector<std::stri
   return path;
 }
 
-json outcome(const json& s) {
-  json phases = json::array(), det = json::array();
-  for (const auto& p : s["phases"]) phases.push_back(p["name"].get<std::string>() + ":" + p["status"].get<std::string>());
-  for (const auto& d : s["detections"]) det.push_back(d["type"]);
-  return {{"success", s["success"]}, {"reason", s["reason"]}, {"replans", s["replans"]}, {"coverage", s["coverage"]},
-          {"max_contact_force", s["max_contact_force"]}, {"phases", phases}, {"detections", det}, {"sim_time_s", s["sim_time_s"]}};
+void removeTempKb(const std::string& path) {
+  if (path.empty()) return;
+  for (const char* suffix : {"", "-wal", "-shm", "-journal"}) std::remove((path + suffix).c_str());
 }
-
-}  // namespace
 
 
 json replayLog(const ReplayRequest& req) {
@@ -403,6 +409,16 @@ json replayLog(const ReplayRequest& req) {
   mr.integrator = s.value("plant_integrator", "rk4");  // logs from before the choice: RK4
   parseIntegrator(mr.integrator);
   std::string kb = req.kb_path;
+  std::vector<std::string> sets = req.sets;
+  if (kb.empty() && s.contains("kb_edits")) {
+    // a mission run with --set: the same copy of its knowledge base, then this replay's edits
+    kb = s["kb_edits"].value("base", "");
+    std::vector<std::string> recorded;
+    for (const auto& e : s["kb_edits"].value("set", json::array())) recorded.push_back(e.get<std::string>());
+    sets.insert(sets.begin(), recorded.begin(), recorded.end());
+    mr.kb_base = kb;
+    mr.kb_edits = recorded;
+  }
   if (kb.empty()) kb = s.value("kb", "");
   if (kb.empty() || access(kb.c_str(), R_OK) != 0) kb = kb::KnowledgeBase::defaultPath();
   // the edited copy goes when this returns or throws (a failed replay left them in /tmp)
@@ -413,7 +429,7 @@ json replayLog(const ReplayRequest& req) {
       for (const char* suffix : {"", "-wal", "-shm", "-journal"}) std::remove((path + suffix).c_str());
     }
   } temp_kb;
-  if (!req.sets.empty()) kb = temp_kb.path = tempKbWithEdits(kb, req.sets);
+  if (!sets.empty()) kb = temp_kb.path = tempKbWithEdits(kb, sets);
   mr.kb_path = kb;
   mr.map_path = s.value("map", "");
   if (s.contains("map_options")) mr.map_options = home::parseBeliefOptions(s["map_options"], "the log's summary");

@@ -25,6 +25,11 @@ nlohmann::json replayLog(const ReplayRequest& req);
 // {first_difference, differences: [...] most important first, a, b}
 nlohmann::json diffLogs(const std::string& a, const std::string& b);
 
+// A copy of the knowledge base `base` in the temporary directory with the edits NAME.PARAM=VALUE
+// applied (UsageError for a refused one, and then no copy is left); removeTempKb deletes it.
+std::string tempKbWithEdits(const std::string& base, const std::vector<std::string>& sets);
+void removeTempKb(const std::string& path);
+
 int cmdReplay(int argc, char** argv);
 int benchLogs(const std::string& json_path);  // chore bench logs
 int cmdDiff(int argc, char** argv);

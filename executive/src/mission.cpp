@@ -1886,6 +1886,7 @@ json Mission::run() {
   out["path_holds"] = {{"count", holds_}, {"time_s", hold_time_}};
   if (lockstep_) out["plant_integrator"] = req_.integrator;
   out["kb"] = kbp_;
+  if (!req_.kb_edits.empty()) out["kb_edits"] = {{"base", req_.kb_base}, {"set", req_.kb_edits}};
   out["map"] = req_.map_path;
   if (const json mo = home::beliefOptionsJson(req_.map_options); !mo.empty()) out["map_options"] = mo;
   out["home"] = {{"name", home_.name}, {"path", req_.home_path}, {"digest", home_.digest}};

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "chore/home.hpp"
 
@@ -69,6 +70,10 @@ struct MissionRequest {
   std::string log_path, kb_path, map_path, variant;  // variant: "" or one of the home's
   std::string home_path;                             // "" the built-in home
   home::BeliefOptions map_options;  // how the map (map_path, else the home's belief) is read
+  // kb_path is a copy of kb_base with these edits (chore run --set KEY=VALUE): the result records
+  // both, so that a replay can make the same copy
+  std::string kb_base;
+  std::vector<std::string> kb_edits;
   bool progress = true;
   double time_limit = 900;  // sim seconds
   double kill_controller_at = 0;  // > 0: fault injection, the controller node stops then [s]
