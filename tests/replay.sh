@@ -70,7 +70,19 @@ PY
 python3 -c "import json,sys; r=json.load(open('same.json')); sys.exit(0 if r['identical_outcome'] and not r['differences'] else 1)" ||
   fail "a log differs from itself"
 echo "ok: a log does not differ from itself"
+full=$(stat -c %s normal.lcm)
 rm -f normal.lcm blocked.lcm killed.lcm
+# --log-rate: the 1 kHz channels decimated, a smaller log that inspect reads and replay refuses
+"$CHORE" run "wipe the window" --quiet --log-rate 50 --log slim.lcm >/dev/null 2>&1 || fail "run --log-rate"
+slim=$(stat -c %s slim.lcm)
+[ $((slim * 4)) -lt "$full" ] || fail "a 50 Hz log ($slim bytes) should be under a quarter of the full one ($full)"
+"$CHORE" inspect slim.lcm >/dev/null 2>&1 || fail "inspect of a decimated log"
+"$CHORE" replay slim.lcm --check >slim_replay.out 2>&1
+[ $? = 2 ] || fail "replay of a decimated log should exit 2"
+grep -q "replay needs every message" slim_replay.out || fail "replay of a decimated log said: $(cat slim_replay.out)"
+echo "ok: --log-rate 50: $slim of $full bytes; inspect reads it, replay refuses it"
+rm -f slim.lcm
+
 # chore run --set: the mission runs on an edited copy of the knowledge base (the base one keeps
 # its value), the result and the log record the edit, and the replay makes the same copy
 export CHORE_HOME="$WORK/set_home"

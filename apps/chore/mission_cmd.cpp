@@ -53,6 +53,7 @@ const char* kRunHelp =
     "usage: chore run \"COMMAND\" [--seed N] [--log FILE] [--json FILE|-] [--kb FILE] [--home FILE] [--map FILE]\n"
     "                 [--variant NAME] [--quiet] [--kill-controller-at S] [--pull-tool-at S]\n"
     "                 [--snag-tool-at S] [--integrator heun|rk4] [--cpu N] [--set NAME.PARAM=VALUE]...\n"
+    "                 [--log-rate HZ]\n"
     "\n"
     "Runs a whole mission in one process on the embedded defaults: in-process LCM (memq://), the\n"
     "SQLite knowledge base, the built-in home (--home FILE: another home description; its objects\n"
@@ -62,8 +63,10 @@ const char* kRunHelp =
     "The chore's plan template (fetch tool, drive, place base, approach, execute, retreat, stow\n"
     "tool) runs on simulated time; progress goes to stderr, a summary to stdout, --json writes\n"
     "success, phases, detections, replans, coverage, max_contact_force, sim_time_s, wall_time_s.\n"
-    "--log records every LCM message, stamped with sim time. --variant NAME adds a variant of the\n"
-    "home (--scene-variant is the same): the built-in home's blocked puts a chair by the kitchen\n"
+    "--log records every LCM message, stamped with sim time (about 72 MB a simulated minute;\n"
+    "--log-rate HZ keeps the 1 kHz robot state and joint command at HZ, everything else whole:\n"
+    "at 50 Hz about 11 MB a minute, for chore inspect and the report; chore replay needs it\n"
+    "whole). --variant NAME adds a variant of the home (--scene-variant is the same): the built-in home's blocked puts a chair by the kitchen\n"
     "window that the map does not know. --kill-controller-at S stops the controller node\n"
     "at sim time S (fault injection: the executive must report \"controller silent\").\n"
     "--pull-tool-at S pulls the tool off its surface at sim time S, 15 N for 3 s (fault injection:\n"
@@ -387,6 +390,10 @@ int cmdRun(int argc, char** argv) {
       req.map_path = needValue(i, argc, argv);
     } else if (a == "--set") {
       req.kb_edits.push_back(needValue(i, argc, argv));
+    } else if (a == "--log-rate") {
+      const std::vector<double> v = parseNumberList(a, needValue(i, argc, argv));
+      if (v.size() != 1 || !(v[0] >= 1 && v[0] <= 1000)) throw UsageError("--log-rate: expects a rate in [1, 1000] Hz");
+      req.log_rate = v[0] >= 1000 ? 0 : v[0];
     } else if (mapReadOption(i, argc, argv, req.map_options)) {
     } else if (a == "--home") {
       req.home_path = needValue(i, argc, argv);

@@ -408,6 +408,12 @@ json replayLog(const ReplayRequest& req) {
   mr.snag_tool_at = s.value("snag_tool_at", 0.0);
   mr.integrator = s.value("plant_integrator", "rk4");  // logs from before the choice: RK4
   parseIntegrator(mr.integrator);
+  if (s.value("log_rate_hz", 0.0) > 0) {
+    char b[200];
+    std::snprintf(b, sizeof b, "the log keeps the robot state at %g Hz (chore run --log-rate): replay needs every message (chore inspect reads it)",
+                  s["log_rate_hz"].get<double>());
+    throw UsageError(b);
+  }
   std::string kb = req.kb_path;
   std::vector<std::string> sets = req.sets;
   if (kb.empty() && s.contains("kb_edits")) {

@@ -339,7 +339,15 @@ class Mission {
   void sent() {
     if (lockstep_) lockstep_->notePublished();
   }
-  void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) { logMessage(log_.get(), now_us_, rb, ch); }
+  void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) {
+    if (req_.log_rate > 0 && (ch == channels::kState || ch == channels::kCommand)) {  // decimated
+      int64_t& next = ch == channels::kState ? next_state_log_us_ : next_command_log_us_;
+      if (now_us_ < next) return;
+      next = now_us_ + static_cast<int64_t>(std::llround(1e6 / req_.log_rate)) - 500;  // (half a cycle of slack)
+    }
+    logMessage(log_.get(), now_us_, rb, ch);
+  }
+  int64_t next_state_log_us_ = 0, next_command_log_us_ = 0;
   void onStatus(const lcm::ReceiveBuffer* rb, const std::string&) {
     if (!wire::decode(status_, rb->data, rb->data_size)) return;
     findings_.clear();
@@ -1879,6 +1887,7 @@ json Mission::run() {
   out["peak_rss_mb"] = peakRssMb();
   out["exit_code"] = ok ? 0 : 1;
   out["log"] = req_.log_path;
+  if (req_.log_rate > 0) out["log_rate_hz"] = req_.log_rate;
   out["contact_force_min"] = contact_min_;
   out["kill_controller_at"] = req_.kill_controller_at;
   out["pull_tool_at"] = req_.pull_tool_at;

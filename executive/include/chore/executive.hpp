@@ -74,6 +74,9 @@ struct MissionRequest {
   // both, so that a replay can make the same copy
   std::string kb_base;
   std::vector<std::string> kb_edits;
+  // > 0: the log keeps the 1 kHz channels (robot state, joint command) at this rate [Hz], every
+  // other message whole: a log to look at (inspect, the report), not to replay
+  double log_rate = 0;
   bool progress = true;
   double time_limit = 900;  // sim seconds
   double kill_controller_at = 0;  // > 0: fault injection, the controller node stops then [s]
