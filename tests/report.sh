@@ -70,7 +70,7 @@ shot() {
   rm -rf chromium-profile
   "$CHROMIUM" --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking \
     --disable-component-update --disable-sync --user-data-dir="$WORK/chromium-profile" --hide-scrollbars \
-    --window-size=1100,3200 --screenshot="$WORK/$2" "file://$WORK/$1" >chromium.log 2>&1
+    --window-size=1100,4200 --screenshot="$WORK/$2" "file://$WORK/$1" >chromium.log 2>&1
   [ -s "$2" ] || fail "chromium wrote no screenshot of $1: $(tail -3 chromium.log)"
 }
 COLORS=("storage_S1=#0050d0:300" "force=#e0007f:200" "force_limit=#d00000:100" "base_path=#1060ff:300"
@@ -96,7 +96,34 @@ top = top[:top.index("</figure>")]
 assert 'class="scalebar"' in top and ">1 m</text>" in top, "no scale bar"
 labels = re.findall(r'<text class="label"[^>]*>([^<]+)</text>', top)
 assert run["target"] in labels and "dock" in labels, labels
+assert "start" in labels and "end" in labels, labels
+assert top.count('class="heading"') >= 2, "no heading arrows along the base path"
 print(f"ok: the coverage map covers {100 * share:.1f} % of the pane (mission coverage {100 * run['coverage']:.1f} %); the top view has a scale bar and {len(labels)} labels")
+# the plots: nice ticks (a 1, 2 or 5 step, labels at its multiples), one quantity per axis with
+# its unit, levels named by their tasks, phase names that do not overlap
+figs = dict(re.findall(r'<figure id="([a-z_]+)">(.*?)</figure>', html, re.S))
+for fid in ("storage_rate", "errors", "rot_errors", "force"):
+    ticks = [float(t) for t in re.findall(r'<text class="ytick"[^>]*>([-0-9.e]+)</text>', figs[fid])]
+    assert len(ticks) >= 3, (fid, ticks)
+    steps = {round(b - a, 9) for a, b in zip(ticks, ticks[1:])}
+    assert len(steps) == 1, (fid, ticks)
+    step = steps.pop()
+    mant = step / 10 ** __import__("math").floor(__import__("math").log10(step))
+    assert min(abs(mant - m) for m in (1, 2, 5, 10)) < 1e-6, (fid, step)
+    assert all(abs(t / step - round(t / step)) < 1e-6 for t in ticks), (fid, ticks)
+    assert re.search(r'<text class="xtick"', figs[fid]), fid
+for fid, unit in (("errors", "[m]"), ("rot_errors", "[rad]"), ("force", "[N]"), ("storage", "[J]")):
+    ylabel = re.findall(r'transform="rotate\(-90[^>]*>([^<]+)</text>', figs[fid])
+    assert ylabel and unit in ylabel[0], (fid, ylabel)
+legend = re.findall(r'<text x="[^"]*" y="[^"]*" font-size="10">(S[0-9][^<]*)</text>', figs["storage"])
+assert legend and any("cartesian" in l for l in legend), legend
+phases = [(float(x), float(y), t) for x, y, t in re.findall(r'<text class="phase" x="([-0-9.]+)" y="([-0-9.]+)"[^>]*>([^<]+)</text>', figs["force"])]
+assert len(phases) >= 5, phases
+for i, (x, y, t) in enumerate(phases):
+    for (x2, y2, t2) in phases[i + 1:]:
+        if y == y2:
+            assert x + 5.2 * len(t) <= x2 or x2 + 5.2 * len(t2) <= x, ("phase labels overlap", t, t2)
+print(f"ok: the plots have nice ticks, units on every axis, levels named ({legend[0]}), {len(phases)} phase labels apart")
 PY
 shot report.html report.png
 python3 "$HERE/png_colors.py" report.png "${COLORS[@]}" || fail "the report's plots are not all drawn"

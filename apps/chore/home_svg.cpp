@@ -105,8 +105,9 @@ void renderPng(const std::string& svg, const std::string& path) {
                                                                       : "rsvg-convert could not write '" + path + "'");
 }
 
-// an arrow from (x, y) along heading th, len pixels long
-std::string arrow(double x, double y, double th, double len, const char* colour) {
+}  // namespace
+
+std::string svgArrow(double x, double y, double th, double len, const char* colour) {
   const double ex = x + len * std::cos(th), ey = y - len * std::sin(th);
   const double a = 0.45, h = 0.35 * len;
   std::ostringstream o;
@@ -116,7 +117,6 @@ std::string arrow(double x, double y, double th, double len, const char* colour)
     << "\"/>\n";
   return o.str();
 }
-}  // namespace
 
 void writeHomePng(const home::Home& h, const std::string& path) {
   const std::string svg = path + ".tmp.svg";
@@ -157,13 +157,13 @@ void writeMapView(const planner::Map& m, const home::Home* h, const MapDrawing& 
     out << "<polyline class=\"path\" fill=\"none\" stroke=\"#d62728\" stroke-width=\"3\" points=\"";
     for (const auto& p : d.path) out << num(v.X(p.x())) << "," << num(v.Y(p.y())) << " ";
     out << "\"/>\n";
-    for (size_t k = 1; k + 1 < d.path.size(); ++k) out << arrow(v.X(d.path[k].x()), v.Y(d.path[k].y()), d.path[k].z(), 14, "#d62728");
+    for (size_t k = 1; k + 1 < d.path.size(); ++k) out << svgArrow(v.X(d.path[k].x()), v.Y(d.path[k].y()), d.path[k].z(), 14, "#d62728");
     const Vector3d s = d.path.front(), g = d.path.back();
     out << "<circle class=\"start\" cx=\"" << num(v.X(s.x())) << "\" cy=\"" << num(v.Y(s.y())) << "\" r=\"6\" fill=\"#00a050\"/>"
-        << arrow(v.X(s.x()), v.Y(s.y()), s.z(), 22, "#00a050") << "<text class=\"label\" x=\"" << num(v.X(s.x()) - 8) << "\" y=\""
+        << svgArrow(v.X(s.x()), v.Y(s.y()), s.z(), 22, "#00a050") << "<text class=\"label\" x=\"" << num(v.X(s.x()) - 8) << "\" y=\""
         << num(v.Y(s.y()) + 18) << "\" font-size=\"12\" text-anchor=\"end\" fill=\"#00a050\">start</text>\n";
     out << "<circle class=\"goal\" cx=\"" << num(v.X(g.x())) << "\" cy=\"" << num(v.Y(g.y())) << "\" r=\"6\" fill=\"#d62728\"/>"
-        << arrow(v.X(g.x()), v.Y(g.y()), g.z(), 22, "#d62728") << "<text class=\"label\" x=\"" << num(v.X(g.x()) + 8) << "\" y=\""
+        << svgArrow(v.X(g.x()), v.Y(g.y()), g.z(), 22, "#d62728") << "<text class=\"label\" x=\"" << num(v.X(g.x()) + 8) << "\" y=\""
         << num(v.Y(g.y()) + 16) << "\" font-size=\"12\" fill=\"#d62728\">goal</text>\n";
   }
   out << v.close();

@@ -26,6 +26,9 @@ struct TopView {
   Eigen::Vector2d lo, hi;
   double width, height, scale, pad = 28;
 };
+// An arrow (class "heading") from (x, y) [px] along the heading th [rad, world: counterclockwise
+// from east], len pixels long.
+std::string svgArrow(double x, double y, double th, double len, const char* colour);
 // The home's top view as a standalone SVG file, and as PNG (rendered by rsvg-convert).
 void writeHomeSvg(const home::Home& h, const std::string& path);
 void writeHomePng(const home::Home& h, const std::string& path);

@@ -18,6 +18,7 @@
 
 #include "chore/nodes.hpp"
 #include "chore/planner.hpp"
+#include "chore_msgs/controller_config_t.hpp"
 #include "chore_msgs/controller_status_t.hpp"
 #include "chore_msgs/mission_event_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
@@ -47,7 +48,20 @@ struct MissionData {
   double t0 = 0;  // sim time of the mission's start [s]
   int64_t first_us = -1, last_us = -1;
   // status series (100 Hz)
-  std::vector<double> t, fn, V, Ekin, tcp_err;
+  std::vector<double> t, fn, V, Ekin, tcp_err, tcp_rot;
+  // the hierarchy of each controller configuration (sim time, the tasks' names per level)
+  std::vector<std::pair<double, std::vector<std::string>>> hierarchies;
+  // the names of the levels as the chore's work (its execute phase) ran them
+  std::vector<std::string> levelNames() const {
+    double at = INFINITY;
+    for (const auto& e : events)
+      if (e.type == "phase" && e.detail.value("name", "") == "execute" && e.detail.value("status", "") != "start")
+        at = e.t - 0.5 * e.detail.value("duration_s", 0.0);
+    const std::vector<std::string>* best = nullptr;
+    for (const auto& [t, names] : hierarchies)
+      if (t <= at || !best) best = &names;
+    return best ? *best : std::vector<std::string>{};
+  }
   std::vector<std::vector<double>> S, Sdot, lerr;
   int levels = 0;
   // base path (10 Hz from the robot state)
@@ -123,10 +137,33 @@ struct Line {
   std::vector<double> t, y;
 };
 
+// Ticks at 1, 2 or 5 times a power of ten, about n of them over [lo, hi]; the label format with as
+// many decimals as the step needs.
+struct Ticks {
+  std::vector<double> at;
+  std::string format;
+};
+Ticks niceTicks(double lo, double hi, int n = 5) {
+  Ticks t;
+  const double span = hi - lo;
+  if (!(span > 0) || !std::isfinite(span)) return t;
+  const double raw = span / n, mag = std::pow(10, std::floor(std::log10(raw)));
+  double step = mag;
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (m * mag >= raw) {
+      step = m * mag;
+      break;
+    }
+  for (double v = std::ceil(lo / step - 1e-9) * step; v <= hi + 1e-9 * step; v += step) t.at.push_back(std::abs(v) < 1e-12 * step ? 0.0 : v);
+  const int decimals = std::max(0, -static_cast<int>(std::floor(std::log10(step) + 1e-9)));
+  t.format = "%." + std::to_string(decimals) + "f";
+  return t;
+}
+
 // A time plot as inline SVG: lines, horizontal limits, phase bands and detection markers.
 std::string timePlot(const std::string& id, const std::string& title, const std::string& ylabel, const std::vector<Line>& lines,
                      const MissionData& md, const std::vector<std::pair<double, std::string>>& hlines = {}, bool logy = false) {
-  const double W = 1000, H = 260, L = 70, R = 150, T = 28, B = 36;
+  const double W = 1000, H = 270, L = 70, R = 190, T = 38, B = 36;
   double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
   auto Y = [&](double y) { return logy ? std::log10(std::max(y, 1e-6)) : y; };
   for (const auto& l : lines)
@@ -149,27 +186,52 @@ std::string timePlot(const std::string& id, const std::string& title, const std:
   auto px = [&](double x) { return L + (x - x0) / (x1 - x0) * (W - L - R); };
   auto py = [&](double y) { return T + (1 - (Y(y) - y0) / (y1 - y0)) * (H - T - B); };
   auto pyr = [&](double yr) { return T + (1 - (yr - y0) / (y1 - y0)) * (H - T - B); };
-  // phases as bands
+  // phases as bands, each named above the plot where its name fits: in one of two rows, the
+  // first free one, else only as the band's tooltip (a short phase between long ones)
   const char* band[] = {"#f2f2f2", "#e6ecf5"};
   int bi = 0;
+  double row_end[2] = {-INFINITY, -INFINITY};
   for (const auto& e : md.events)
     if (e.type == "phase" && e.detail.value("status", "") != "start") {
       const double a = e.t - e.detail.value("duration_s", 0.0), b = e.t;
       if (b < x0 || a > x1) continue;
-      o << "<rect x=\"" << px(std::max(a, x0)) << "\" y=\"" << T << "\" width=\"" << std::max(0.0, px(std::min(b, x1)) - px(std::max(a, x0)))
-        << "\" height=\"" << H - T - B << "\" fill=\"" << band[bi++ % 2] << "\"><title>" << esc(e.detail.value("name", "")) << "</title></rect>\n";
-      o << "<text x=\"" << px(std::max(a, x0)) + 2 << "\" y=\"" << T + 10 << "\" font-size=\"9\" fill=\"#777\">"
-        << esc(e.detail.value("name", "")) << "</text>\n";
+      const std::string name = e.detail.value("name", "");
+      const double xa = px(std::max(a, x0)), xb = px(std::min(b, x1));
+      o << "<rect x=\"" << xa << "\" y=\"" << T << "\" width=\"" << std::max(0.0, xb - xa) << "\" height=\"" << H - T - B << "\" fill=\""
+        << band[bi++ % 2] << "\"><title>" << esc(name) << "</title></rect>\n";
+      const double w = 5.2 * name.size();  // 9 px sans-serif
+      for (int row = 0; row < 2; ++row)
+        if (xa + 2 >= row_end[row] && xa + 2 + w <= W - R) {
+          o << "<text class=\"phase\" x=\"" << xa + 2 << "\" y=\"" << T - 12 + 10 * row << "\" font-size=\"9\" fill=\"#666\">" << esc(name)
+            << "</text>\n";
+          row_end[row] = xa + 2 + w + 4;
+          break;
+        }
     }
   // axes and ticks
   o << "<rect x=\"" << L << "\" y=\"" << T << "\" width=\"" << W - L - R << "\" height=\"" << H - T - B
     << "\" fill=\"none\" stroke=\"#444\"/>\n";
-  for (int k = 0; k <= 5; ++k) {
-    const double yr = y0 + (y1 - y0) * k / 5, xv = x0 + (x1 - x0) * k / 5;
-    const double lab = logy ? std::pow(10, yr) : yr;
-    o << "<text x=\"" << L - 4 << "\" y=\"" << pyr(yr) + 3 << "\" font-size=\"10\" text-anchor=\"end\">" << fmt("%.3g", lab) << "</text>\n";
-    o << "<text x=\"" << px(xv) << "\" y=\"" << H - B + 14 << "\" font-size=\"10\" text-anchor=\"middle\">" << fmt("%.0f", xv) << "</text>\n";
+  // ticks: 1, 2, 5 times a power of ten; on a log axis the decades
+  if (logy) {
+    for (double d = std::ceil(y0 - 1e-9); d <= y1 + 1e-9; d += std::max(1.0, std::ceil((y1 - y0) / 6))) {
+      const double v = std::pow(10, d);
+      o << "<line x1=\"" << L - 4 << "\" x2=\"" << L << "\" y1=\"" << pyr(d) << "\" y2=\"" << pyr(d) << "\" stroke=\"#444\"/>"
+        << "<text class=\"ytick\" x=\"" << L - 6 << "\" y=\"" << pyr(d) + 3 << "\" font-size=\"10\" text-anchor=\"end\">"
+        << (d >= 0 && d <= 3 ? fmt("%.0f", v) : d >= -3 && d < 0 ? fmt(("%." + std::to_string(static_cast<int>(-d)) + "f").c_str(), v) : fmt("1e%.0f", d))
+        << "</text>\n";
+    }
+  } else {
+    const Ticks yt = niceTicks(y0, y1);
+    for (double v : yt.at)
+      o << "<line x1=\"" << L - 4 << "\" x2=\"" << L << "\" y1=\"" << pyr(v) << "\" y2=\"" << pyr(v) << "\" stroke=\"#444\"/>"
+        << "<text class=\"ytick\" x=\"" << L - 6 << "\" y=\"" << pyr(v) + 3 << "\" font-size=\"10\" text-anchor=\"end\">"
+        << fmt(yt.format.c_str(), v) << "</text>\n";
   }
+  const Ticks xt = niceTicks(x0, x1, 8);
+  for (double v : xt.at)
+    o << "<line x1=\"" << px(v) << "\" x2=\"" << px(v) << "\" y1=\"" << H - B << "\" y2=\"" << H - B + 4 << "\" stroke=\"#444\"/>"
+      << "<text class=\"xtick\" x=\"" << px(v) << "\" y=\"" << H - B + 15 << "\" font-size=\"10\" text-anchor=\"middle\">"
+      << fmt(xt.format.c_str(), v) << "</text>\n";
   o << "<text x=\"" << (L + W - R) / 2 << "\" y=\"" << H - 6 << "\" font-size=\"11\" text-anchor=\"middle\">sim time [s]</text>\n";
   o << "<text x=\"14\" y=\"" << (T + H - B) / 2 << "\" font-size=\"11\" text-anchor=\"middle\" transform=\"rotate(-90 14 "
     << (T + H - B) / 2 << ")\">" << esc(ylabel) << "</text>\n";
@@ -234,7 +296,19 @@ std::string topView(const MissionData& md) {
     o << "<polyline fill=\"none\" stroke=\"#1060ff\" stroke-width=\"2.5\" points=\"";
     for (const auto& b : md.base) o << fmt("%.1f", X(b.x())) << "," << fmt("%.1f", Yp(b.y())) << " ";
     o << "\"/>\n";
-    o << "<circle cx=\"" << X(md.base.front().x()) << "\" cy=\"" << Yp(md.base.front().y()) << "\" r=\"5\" fill=\"#00a050\"><title>start</title></circle>\n";
+    // the heading every 1.5 m of the way, the start and the end marked and labelled
+    double since = 0;
+    for (size_t k = 1; k < md.base.size(); ++k) {
+      since += (md.base[k] - md.base[k - 1]).head<2>().norm();
+      if (since < 1.5) continue;
+      since = 0;
+      o << svgArrow(X(md.base[k].x()), Yp(md.base[k].y()), md.base[k].z(), 14, "#1060ff");
+    }
+    const Vector3d a = md.base.front(), b = md.base.back();
+    o << "<circle class=\"start\" cx=\"" << X(a.x()) << "\" cy=\"" << Yp(a.y()) << "\" r=\"5\" fill=\"#00a050\"/>"
+      << "<text class=\"label\" x=\"" << X(a.x()) - 8 << "\" y=\"" << Yp(a.y()) + 18 << "\" font-size=\"11\" text-anchor=\"end\" fill=\"#00a050\">start</text>\n";
+    o << "<circle class=\"end\" cx=\"" << X(b.x()) << "\" cy=\"" << Yp(b.y()) << "\" r=\"5\" fill=\"none\" stroke=\"#1060ff\" stroke-width=\"2\"/>"
+      << "<text class=\"label\" x=\"" << X(b.x()) + 8 << "\" y=\"" << Yp(b.y()) + 18 << "\" font-size=\"11\" fill=\"#1060ff\">end</text>\n";
   }
   for (const auto& e : md.events)
     if (e.type == "phase" && e.detail.value("name", "") == "place_base" && e.detail.contains("base"))
@@ -323,20 +397,26 @@ std::string renderHtml(const MissionData& md, const json& out) {
   }
   h << "</table>\n<h2>Plots</h2>\n";
   std::vector<double> dt, dy;
-  std::vector<Line> S, Sd, E;
+  std::vector<Line> S, Sd;
+  // each level by its tasks (as the chore's execute phase ran them)
+  const std::vector<std::string> names = md.levelNames();
+  auto levelName = [&](int l) {
+    std::string n = l < static_cast<int>(names.size()) && !names[l].empty() ? names[l] : "";
+    if (n.size() > 28) n = n.substr(0, 27) + "…";
+    return "S" + std::to_string(l + 1) + (n.empty() ? "" : " " + n);
+  };
   for (int l = 0; l < md.levels; ++l) {
     decimate(md.t, md.S[l], 600, &dt, &dy);
-    S.push_back({"S" + std::to_string(l + 1), kLevelColors[l % 8], dt, dy});
+    S.push_back({levelName(l), kLevelColors[l % 8], dt, dy});
     decimate(md.t, md.Sdot[l], 600, &dt, &dy);
-    Sd.push_back({"dS" + std::to_string(l + 1) + "/dt", kLevelColors[l % 8], dt, dy});
-    decimate(md.t, md.lerr[l], 600, &dt, &dy);
-    E.push_back({"level " + std::to_string(l + 1), kLevelColors[l % 8], dt, dy});
+    Sd.push_back({"d" + levelName(l), kLevelColors[l % 8], dt, dy});
   }
-  decimate(md.t, md.tcp_err, 600, &dt, &dy);
-  E.push_back({"TCP position", "#e00000", dt, dy});
-  h << timePlot("storage", "Storage function per priority level S_i [J] (orange lines: detections)", "S_i [J]", S, md, {}, true);
+  h << timePlot("storage", "Storage function per priority level S_i [J], each level named by its tasks (orange lines: detections)", "S_i [J]", S, md, {}, true);
   h << timePlot("storage_rate", "Rate of the storage functions dS_i/dt [W]", "dS_i/dt [W]", Sd, md);
-  h << timePlot("errors", "Task errors per level and TCP position error [m]", "error", E, md);
+  decimate(md.t, md.tcp_err, 600, &dt, &dy);
+  h << timePlot("errors", "Tool (right TCP) position error [m]", "position error [m]", {{"TCP position", "#e00000", dt, dy}}, md);
+  decimate(md.t, md.tcp_rot, 600, &dt, &dy);
+  h << timePlot("rot_errors", "Tool (right TCP) orientation error [rad]", "orientation error [rad]", {{"TCP orientation", "#8000c0", dt, dy}}, md);
   decimate(md.t, md.fn, 1000, &dt, &dy);
   std::vector<std::pair<double, std::string>> lim;
   if (std::isfinite(md.force_limit)) lim.push_back({md.force_limit, "limit " + fmt("%.1f N", md.force_limit)}),
@@ -433,7 +513,25 @@ json inspectLog(const InspectRequest& req) {
   double max_fn = 0, max_fn_t = 0, d_min_self = INFINITY;
   long statuses = 0;
   while (lr.next(&r)) {
-    if (r.is(channels::kStatus)) {
+    if (r.is(channels::kConfig)) {
+      chore_msgs::controller_config_t cfg;
+      if (!wire::decode(cfg, r.data, r.data_len) || cfg.utime < from_us || cfg.utime > to_us) continue;
+      std::map<int, std::string> lv;
+      auto add = [&](int level, const std::string& name) {
+        if (level < 1 || level > 64) return;
+        std::string& n = lv[level];
+        if (n.find(name) == std::string::npos) n += (n.empty() ? "" : ", ") + name;
+      };
+      for (const auto& c : cfg.cartesian) add(c.level, "cartesian " + c.name);
+      for (const auto& k : cfg.tasks)
+        if (k.active) add(k.level, k.name);
+      std::vector<std::string> names;
+      for (const auto& [level, n] : lv) {
+        if (static_cast<int>(names.size()) < level - 1) names.resize(level - 1);
+        names.push_back(n);
+      }
+      md.hierarchies.push_back({cfg.utime * 1e-6 - md.t0, names});
+    } else if (r.is(channels::kStatus)) {
       if (!wire::decode(st, r.data, r.data_len) || st.utime < from_us || st.utime > to_us) continue;
       const double t = st.utime * 1e-6 - md.t0;
       ++statuses;
@@ -458,6 +556,7 @@ json inspectLog(const InspectRequest& req) {
       md.Ekin.push_back(st.E_kin);
       const double e = st.tcp_pos_err[0];
       md.tcp_err.push_back(e);
+      md.tcp_rot.push_back(st.tcp_rot_err[0]);
       if (fn > max_fn) max_fn = fn, max_fn_t = t;
       if (std::isfinite(st.d_min_self)) d_min_self = std::min(d_min_self, st.d_min_self);
       if (md.have_surface && fn >= md.contact_min && executing(t)) {
