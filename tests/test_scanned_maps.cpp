@@ -271,4 +271,25 @@ TEST(ScannedMaps, BadOptionsAreInputErrors) {
   so.poses = {Vector3d(3.5, 3.0, 0)};
   so.height = 5.0;
   EXPECT_THROW(scanScene(home, so, tmp("none.bt")), PlannerError) << "above the ceiling";
+  so.height = 1.5;
+  so.step = 0.001;
+  so.poses.assign(20, Vector3d(3.5, 3.0, 0));
+  EXPECT_THROW(scanScene(home, so, tmp("none.bt")), PlannerError) << "more than 50 million rays";
+  // a map two voxels 1.5 km apart: a column grid of 900 million cells is refused, not allocated
+  {
+    octomap::OcTree t(0.05);
+    t.updateNode(octomap::point3d(0, 0, 0.5), true);
+    t.updateNode(octomap::point3d(1500, 1500, 0.5), true);
+    std::ofstream f(tmp("far.bt"), std::ios::binary);
+    t.writeBinary(f);
+  }
+  try {
+    Map::load(tmp("far.bt"), MapOptions{});
+    ADD_FAILURE() << "a 1.5 km map loaded";
+  } catch (const PlannerError& e) {
+    EXPECT_NE(std::string(e.what()).find("at most 10 million"), std::string::npos) << e.what();
+  }
+  MapOptions occ;
+  occ.unknown_occupied = true;
+  EXPECT_THROW(Map::load(tmp("far.bt"), occ), PlannerError);
 }

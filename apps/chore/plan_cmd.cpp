@@ -201,6 +201,16 @@ int cmdScene(int argc, char** argv) {
     if (!(scan.height < h.max.z())) throw UsageError("--height: the sensor must be below the ceiling (" + fmtNum(h.max.z()) + " m)");
     std::ostream& o = json_path == "-" ? std::cerr : std::cout;
     o << "scanning home '" << h.name << "' from " << scan.poses.size() << " poses ...\n" << std::flush;
+    const auto t_scan = std::chrono::steady_clock::now();
+    double last_said = 0;
+    scan.progress = [&](size_t done, size_t total) {  // a line every 10 s of wall time
+      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_scan).count();
+      if (el - last_said < 10 || done == total) return;
+      last_said = el;
+      char b[160];
+      std::snprintf(b, sizeof b, "  %zu of %zu poses in %.0f s, about %.0f s left\n", done, total, el, el / done * (total - done));
+      o << b << std::flush;
+    };
     planner::ScanReport rep;
     planner::scanScene(world, scan, out, &rep);
     json pj = json::array();

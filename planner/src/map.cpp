@@ -132,6 +132,15 @@ struct Map::Impl {
   }
 
   void buildColumns() {
+    // at most 10 million columns (150 m square at 5 cm): the grid and each checker's tables of it
+    // are allocated whole
+    const double ncells = std::ceil((hi.x() - lo.x()) / res) * std::ceil((hi.y() - lo.y()) / res);
+    if (!(ncells <= 1e7)) {
+      char b[200];
+      std::snprintf(b, sizeof b, "the map spans %.0f x %.0f m: %.3g columns at %.3g m (at most 10 million)", hi.x() - lo.x(), hi.y() - lo.y(),
+                    ncells, res);
+      throw PlannerError(PlannerError::Input, b);
+    }
     nx = static_cast<int>(std::ceil((hi.x() - lo.x()) / res));
     ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / res));
     const size_t n = static_cast<size_t>(nx) * ny;
@@ -352,6 +361,8 @@ namespace {
 
 using TreePtr = std::shared_ptr<octomap::OcTree>;
 using KeySet = std::unordered_set<octomap::OcTreeKey, octomap::OcTreeKey::KeyHash>;
+
+constexpr double kMaxUnknownVoxels = 4e8;
 
 void checkOptions(const MapOptions& o) {
   checkThreshold(o.occupancy_threshold);
@@ -631,6 +642,15 @@ Map Map::load(const std::string& path, const MapOptions& opt) {
   lap("read");
   I.tree->prune();  // a binary map may come unpruned: free space as millions of leaves
   I.res = I.tree->getResolution();
+  {  // unknown space as occupied over a map's whole box is bounded work only for a bounded box
+    double x0, y0, z0, x1, y1, z1;
+    I.tree->getMetricMin(x0, y0, z0);
+    I.tree->getMetricMax(x1, y1, z1);
+    const double voxels = std::ceil((x1 - x0) / I.res) * std::ceil((y1 - y0) / I.res) * std::ceil((z1 - z0) / I.res);
+    if (opt.unknown_occupied && !(voxels <= kMaxUnknownVoxels))
+      throw PlannerError(PlannerError::Input, "map file '" + path + "': unknown space as occupied over " +
+                                                  std::to_string(static_cast<long long>(voxels)) + " voxels (at most 400 million): crop the map");
+  }
   r.file = true;
   lap("prune");
   // 1. the floor
@@ -680,7 +700,11 @@ Map Map::load(const std::string& path, const MapOptions& opt) {
   }
   lap("unknown");
   I.tree->prune();
-  I.buildColumns();
+  try {
+    I.buildColumns();
+  } catch (const PlannerError& e) {
+    throw PlannerError(PlannerError::Input, "map file '" + path + "': " + e.what());
+  }
   lap("columns");
   if (I.leaves == 0) throw PlannerError(PlannerError::Input, "map file '" + path + "' has no occupied cells");
   return m;

@@ -56,6 +56,16 @@ void scanScene(const SceneDescription& scene, const ScanOptions& opt, const std:
   for (const auto& p : opt.poses)
     if (!p.allFinite() || p.x() < scene.min.x() || p.x() > scene.max.x() || p.y() < scene.min.y() || p.y() > scene.max.y())
       bad("a sensor pose lies outside the home's bounds");
+  {
+    const double per_pose = std::ceil(opt.fov_h / opt.step) * (std::ceil(opt.fov_v / opt.step) + 1);
+    const double rays = per_pose * static_cast<double>(opt.poses.size());
+    if (rays > 5e7) {
+      char b[200];
+      std::snprintf(b, sizeof b, "%zu poses of %.0f rays are %.3g rays (at most 50 million): raise the step or scan from fewer poses",
+                    opt.poses.size(), per_pose, rays);
+      bad(b);
+    }
+  }
   const auto t0 = std::chrono::steady_clock::now();
   octomap::OcTree tree(opt.resolution);
   std::mt19937 rng(opt.seed);
@@ -102,6 +112,7 @@ void scanScene(const SceneDescription& scene, const ScanOptions& opt, const std:
       if (tree.computeRayKeys(so, octomap::point3d(static_cast<float>(e.x()), static_cast<float>(e.y()), static_cast<float>(e.z())), ray))
         for (const auto& key : ray) tree.updateNode(key, false, true);
     }
+    if (opt.progress) opt.progress(static_cast<size_t>(&pose - &opt.poses.front()) + 1, opt.poses.size());
   }
   tree.updateInnerOccupancy();
   // as the binary file keeps it (occupied or free), and pruned: free space in large cubes

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,8 @@ struct ScanOptions {
   double step = 0.01;                  // [rad] between rays
   unsigned seed = 1;                   // of the noise
   double resolution = 0.05;            // [m] the map's voxels
+  // called after each pose with how many are done (progress for a person; may be empty)
+  std::function<void(size_t done, size_t total)> progress;
 };
 
 struct ScanReport {
@@ -33,7 +36,8 @@ struct ScanReport {
 // Scans and writes the map (.bt, atomically: a temporary file renamed over out_path).
 // PlannerError(Input) for an empty pose list, a pose outside the scene's bounds, options out of
 // range (height in (0, ceiling), range in (0, 100], noise in [0, 0.5], fov in (0, 2 pi] x
-// (0, pi], step in [0.001, 0.2], resolution in [0.01, 0.5]) or a file it cannot write.
+// (0, pi], step in [0.001, 0.2], resolution in [0.01, 0.5]), more than 50 million rays in all
+// (a raise of step or a sparser walk then), or a file it cannot write.
 void scanScene(const SceneDescription& scene, const ScanOptions& opt, const std::string& out_path, ScanReport* report = nullptr);
 
 // Where a walk through a scene stands to scan it: a grid of `spacing` over the bounds, the points
