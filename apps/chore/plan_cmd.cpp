@@ -369,16 +369,7 @@ int cmdPlan(int argc, char** argv) {
     if (!png.empty()) writeMapView(m, h.get(), d, png);
   }
   std::ostream& o = json_path == "-" ? std::cerr : std::cout;
-  if (j.contains("map_read")) {
-    planner::MapReport r;  // the words from the JSON's figures (the map was read by the plan)
-    const json& mr = j["map_read"];
-    r.file = true;
-    r.floor = mr["floor"], r.floor_z = mr["floor_z"], r.floor_share = mr["floor_share"], r.floor_clearance = mr["floor_clearance"];
-    r.x = mr["origin"][0], r.y = mr["origin"][1], r.z = mr["origin"][2], r.yaw = mr["origin"][3];
-    r.floor_voxels = mr["floor_voxels_cleared"], r.speckle_clusters = mr["speckle_clusters"], r.speckle_voxels = mr["speckle_voxels_cleared"];
-    r.unknown = mr["unknown"], r.unknown_voxels = mr["unknown_voxels_occupied"];
-    o << mapReportWords(r) << "\n";
-  }
+  if (j.contains("map_read")) o << j["map_read"]["in_words"].get<std::string>() << "\n";
   if (j["success"].get<bool>())
     o << "base path " << req.planner << ": " << j["path"].size() << " waypoints, " << j["length"].get<double>() << " m, "
       << j["rotation"].get<double>() << " rad, " << j["duration"].get<double>() << " s to drive, planned in "

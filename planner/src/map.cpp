@@ -362,7 +362,7 @@ namespace {
 using TreePtr = std::shared_ptr<octomap::OcTree>;
 using KeySet = std::unordered_set<octomap::OcTreeKey, octomap::OcTreeKey::KeyHash>;
 
-constexpr double kMaxUnknownVoxels = 4e8;
+constexpr double kMaxUnknownVoxels = 1e8;
 
 void checkOptions(const MapOptions& o) {
   checkThreshold(o.occupancy_threshold);
@@ -464,20 +464,13 @@ void clearSpeckles(octomap::OcTree& t, int n, MapReport& r) {
   for (const auto& k : keys)
     if (dense) bits[bit(k) / 64] |= uint64_t(1) << (bit(k) % 64);
     else sparse.insert(k);
-  struct Fine {
-    const bool dense;
-    const std::vector<uint64_t>& bits;
-    const KeySet& sparse;
-    const octomap::OcTreeKey kmin, kmax;
-    const std::function<size_t(const octomap::OcTreeKey&)> index;
-    size_t count(const octomap::OcTreeKey& k) const {
-      if (!dense) return sparse.count(k);
-      for (int a = 0; a < 3; ++a)
-        if (k[a] + 1 < kmin[a] || k[a] > kmax[a] + 1) return 0;
-      const size_t b = index(k);
-      return (bits[b / 64] >> (b % 64)) & 1;
-    }
-  } fine{dense, bits, sparse, kmin, kmax, bit};
+  auto isFine = [&](const octomap::OcTreeKey& k) {
+    if (!dense) return sparse.count(k) > 0;
+    for (int a = 0; a < 3; ++a)
+      if (k[a] + 1 < kmin[a] || k[a] > kmax[a] + 1) return false;
+    const size_t b = bit(k);
+    return ((bits[b / 64] >> (b % 64)) & 1) != 0;
+  };
   auto notFree = [&](const octomap::OcTreeKey& k) {  // occupied (a larger leaf) or unknown
     const octomap::OcTreeNode* nd = t.search(k);
     return !nd || t.isNodeOccupied(nd);
@@ -487,13 +480,14 @@ void clearSpeckles(octomap::OcTree& t, int n, MapReport& r) {
                               static_cast<octomap::key_type>(k[2] + dz));
   };
   std::vector<octomap::OcTreeKey> clear, cluster;
+  KeySet cleared;
   for (const auto& k0 : keys) {
     // most voxels lie on a surface: n - 1 occupied neighbours make the cluster large enough
     int occ = 0;
     for (int dz = -1; dz <= 1 && occ < n - 1; ++dz)
       for (int dy = -1; dy <= 1 && occ < n - 1; ++dy)
         for (int dx = -1; dx <= 1 && occ < n - 1; ++dx)
-          if ((dx || dy || dz) && fine.count(neighbour(k0, dx, dy, dz))) ++occ;
+          if ((dx || dy || dz) && isFine(neighbour(k0, dx, dy, dz))) ++occ;
     if (occ >= n - 1) continue;
     // else its cluster, breadth first, until it is large enough or touches unknown space or a
     // larger occupied leaf (then no speckle either)
@@ -506,19 +500,16 @@ void clearSpeckles(octomap::OcTree& t, int n, MapReport& r) {
             if (!dx && !dy && !dz) continue;
             const octomap::OcTreeKey m = neighbour(cluster[q], dx, dy, dz);
             if (std::find(cluster.begin(), cluster.end(), m) != cluster.end()) continue;
-            if (fine.count(m)) {
+            if (isFine(m)) {
               cluster.push_back(m);
               if (static_cast<int>(cluster.size()) >= n) keep = true;
             } else if (notFree(m)) {
               keep = true;
             }
           }
-    if (keep) continue;
-    // (each of its voxels finds the same cluster: cleared once, by its first voxel)
-    if (std::find(clear.begin(), clear.end(), cluster.front()) != clear.end()) continue;
-    bool seen = false;
-    for (const auto& c : cluster) seen = seen || std::find(clear.begin(), clear.end(), c) != clear.end();
-    if (seen) continue;
+    // (each of its voxels finds the same cluster: counted and cleared once)
+    if (keep || cleared.count(k0)) continue;
+    cleared.insert(cluster.begin(), cluster.end());
     clear.insert(clear.end(), cluster.begin(), cluster.end());
     ++r.speckle_clusters;
   }
@@ -560,18 +551,19 @@ size_t clearFloor(octomap::OcTree& t, double top) {
 size_t fillUnknown(octomap::OcTree& t, const Vector3d& lo, const Vector3d& hi) {
   const double res = t.getResolution();
   const float occ = t.getClampingThresMaxLog();
-  std::vector<octomap::OcTreeKey> fill;
+  size_t filled = 0;
   const octomap::OcTreeKey a = t.coordToKey(lo.x() + res / 2, lo.y() + res / 2, lo.z() + res / 2);
   const octomap::OcTreeKey b = t.coordToKey(hi.x() - res / 2, hi.y() - res / 2, hi.z() - res / 2);
   for (unsigned kz = a[2]; kz <= b[2]; ++kz)
     for (unsigned ky = a[1]; ky <= b[1]; ++ky)
       for (unsigned kx = a[0]; kx <= b[0]; ++kx) {
         const octomap::OcTreeKey k(static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky), static_cast<octomap::key_type>(kz));
-        if (!t.search(k)) fill.push_back(k);
+        if (t.search(k)) continue;
+        t.setNodeValue(k, occ, true);  // (a key grid, not a tree iterator: setting as it goes is safe)
+        ++filled;
       }
-  for (const auto& k : fill) t.setNodeValue(k, occ, true);
-  if (!fill.empty()) t.updateInnerOccupancy();
-  return fill.size();
+  if (filled) t.updateInnerOccupancy();
+  return filled;
 }
 
 }  // namespace
@@ -649,7 +641,7 @@ Map Map::load(const std::string& path, const MapOptions& opt) {
     const double voxels = std::ceil((x1 - x0) / I.res) * std::ceil((y1 - y0) / I.res) * std::ceil((z1 - z0) / I.res);
     if (opt.unknown_occupied && !(voxels <= kMaxUnknownVoxels))
       throw PlannerError(PlannerError::Input, "map file '" + path + "': unknown space as occupied over " +
-                                                  std::to_string(static_cast<long long>(voxels)) + " voxels (at most 400 million): crop the map");
+                                                  std::to_string(static_cast<long long>(voxels)) + " voxels (at most 100 million): crop the map");
   }
   r.file = true;
   lap("prune");

@@ -43,6 +43,7 @@ json mapReportJson(const planner::MapReport& r) {
           {"speckle_voxels_cleared", r.speckle_voxels},
           {"unknown", r.unknown},
           {"unknown_voxels_occupied", r.unknown_voxels},
+          {"in_words", mapReportWords(r)},
           {"stage_ms", [&] {
              json j = json::object();
              for (const auto& [k, v] : r.stage_ms) j[k] = v;

@@ -104,8 +104,10 @@ chore_msgs::plan_response_t PlannerService::answer(const chore_msgs::plan_reques
     MapSpec map(req.map);
     map.home = req.home.empty() ? default_home_ : req.home;
     if (!req.map_options.empty()) {
-      const json mo = json::parse(req.map_options, nullptr, false);
-      if (mo.is_discarded()) throw UsageError("map_options is not JSON");
+      // a small object: bounded before it is parsed, its nesting while it is
+      if (req.map_options.size() > 4096) throw UsageError("map_options is longer than 4 KiB");
+      const json mo = json::parse(req.map_options, [](int depth, json::parse_event_t, json&) { return depth <= 4; }, false);
+      if (mo.is_discarded() || !mo.is_object()) throw UsageError("map_options is not a JSON object");
       try {
         map.read = home::parseBeliefOptions(mo, "plan request");
       } catch (const home::HomeError& e) {
@@ -146,6 +148,7 @@ chore_msgs::plan_response_t PlannerService::answer(const chore_msgs::plan_reques
     // a mission log is the same bytes for the same command and seed (the executive reports the
     // time it waited for plans as planning_wall_time_s)
     j.erase("time_ms");
+    if (j.contains("map_read")) j["map_read"].erase("stage_ms");  // the map's read times, too
     res.result_json = j.dump();
   } catch (const planner::PlannerError& e) {
     res.status = e.kind == planner::PlannerError::Input ? chore_msgs::plan_response_t::STATUS_BAD_REQUEST

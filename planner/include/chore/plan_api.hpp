@@ -40,7 +40,8 @@ planner::MapOptions mapOptions(const MapSpec& map, double occupancy_threshold = 
 // The OctoMap/FCL occupancy threshold planBaseJson and planToolJson take the map with (0.5;
 // chore plan --occupancy sets it for its one request)
 double& occupancyThreshold();
-// What reading the map did (planner::MapReport), as the commands' JSON gives it under "map_read".
+// What reading the map did (planner::MapReport), as the commands' JSON gives it under "map_read"
+// (with in_words, and stage_ms: wall time, which the planner service leaves out of its answers).
 nlohmann::json mapReportJson(const planner::MapReport& r);
 // ... and in words, one line (empty for a map built from boxes).
 std::string mapReportWords(const planner::MapReport& r);
