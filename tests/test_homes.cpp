@@ -340,8 +340,14 @@ TEST(Homes, ScannedBeliefAndMapFrames) {
                            kTmp + "/homes_ompl.log --json -");
   EXPECT_EQ(bt.code, 1) << bt.err;
   EXPECT_GE(json::parse(bt.out)["truth"]["paths_colliding"].get<long>(), 1);
-  const CmdResult m = run("run \"clean the mug\" --quiet --json - --home " + home);
+  const std::string log = kTmp + "/homes_scanned.lcm";
+  const CmdResult m = run("run \"clean the mug\" --quiet --json - --home " + home + " --log " + log);
   ASSERT_EQ(m.code, 0) << m.err << m.out;
+  // the same command, home and seed give the same log (the map's read times stay out of it)
+  ASSERT_EQ(sh("mv " + log + " " + log + ".1").code, 0);
+  ASSERT_EQ(run("run \"clean the mug\" --quiet --home " + home + " --log " + log).code, 0);
+  EXPECT_EQ(sh("cmp -s " + log + " " + log + ".1").code, 0) << "two runs with the scanned belief logged different bytes";
+  sh("rm -f " + log + " " + log + ".1");
   const json mj = json::parse(m.out);
   EXPECT_TRUE(mj["success"].get<bool>()) << mj["reason"];
   EXPECT_GE(mj["coverage"].get<double>(), 0.9);
