@@ -11,8 +11,10 @@ WORK=$4
 mkdir -p "$WORK"
 cd "$WORK" || exit 1
 fail() { echo "FAIL: $*"; exit 1; }
+export CHORE_HOME="$WORK/home"  # a knowledge base of its own (tests run in parallel)
 
 "$CHORE" run "clean the mug" --quiet --log mug.lcm >/dev/null 2>mug.err || fail "mission: $(tail -3 mug.err)"
+trap 'rm -f "$WORK/mug.lcm"' EXIT  # ~100 MB
 PYTHONPATH="$PYDIR" python3 - mug.lcm <<'PY' || fail "python decode"
 import struct, sys, collections, inspect
 import chore_msgs
@@ -48,7 +50,8 @@ print("ok: decoded %d records of %d types on %d channels" % (sum(counts.values()
 PY
 if [ -n "$JAR" ]; then
   [ -f "$JAR" ] || fail "no $JAR"
-  unzip -l "$JAR" | grep -q "chore_msgs/robot_state_t.class" || fail "the jar holds no robot_state_t"
+  jar tf "$JAR" >jar.txt || fail "jar tf $JAR"  # (a file: grep -q on a pipe would SIGPIPE it)
+  grep -q "chore_msgs/robot_state_t.class" jar.txt || fail "the jar holds no robot_state_t"
   cat > Load.java <<'JAVA'
 public class Load {
   public static void main(String[] a) throws Exception {
