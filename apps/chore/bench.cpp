@@ -33,6 +33,19 @@ namespace chore::cli {
 
 using nlohmann::json;
 
+Stats stats(std::vector<double> v) {
+  if (v.empty()) return {NAN, NAN, NAN, NAN, NAN};
+  std::sort(v.begin(), v.end());
+  auto at = [&](double f) { return v[std::min(v.size() - 1, static_cast<size_t>(f * (v.size() - 1)))]; };
+  double s = 0;
+  for (double x : v) s += x;
+  return {at(0.5), at(0.99), at(0.999), v.back(), s / v.size()};
+}
+
+json statsJson(const Stats& s) {
+  return {{"median", s.median}, {"p99", s.p99}, {"p99_9", s.p999}, {"max", s.max}, {"mean", s.mean}};
+}
+
 namespace {
 
 const char* kBenchHelp =
@@ -142,22 +155,6 @@ struct Rig {
     plant.step();
   }
 };
-
-struct Stats {
-  double median, p99, p999, max, mean;
-};
-
-Stats stats(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  auto at = [&](double f) { return v[std::min(v.size() - 1, static_cast<size_t>(f * (v.size() - 1)))]; };
-  double s = 0;
-  for (double x : v) s += x;
-  return {at(0.5), at(0.99), at(0.999), v.back(), s / v.size()};
-}
-
-json statsJson(const Stats& s) {
-  return {{"median", s.median}, {"p99", s.p99}, {"p99_9", s.p999}, {"max", s.max}, {"mean", s.mean}};
-}
 
 void BM_ControllerUpdate(benchmark::State& st) {
   Rig rig;
@@ -342,15 +339,9 @@ int cmdBench(int argc, char** argv) {
     } else if (a == "--out") {
       out_dir = needValue(i, argc, argv);
     } else if (a == "--seeds") {
-      const std::string v = needValue(i, argc, argv);
-      unsigned long long lo = 0, hi = 0;
-      char tail = 0;
-      const int n = std::sscanf(v.c_str(), "%llu-%llu%c", &lo, &hi, &tail);
-      if (v.empty() || v[0] == '-' || !(n == 2 || (n == 1 && v.find('-') == std::string::npos)) || (n == 2 && hi < lo) ||
-          (n == 2 ? hi : lo) - lo > 1000)
-        throw UsageError("--seeds: expects A-B (A <= B, at most 1000 seeds) or N, got '" + v + "'");
-      if (n == 1) hi = lo;
-      for (unsigned long long k = lo; k <= hi; ++k) seeds.push_back(k);
+      const auto [lo, hi] = parseSeedRange("--seeds", needValue(i, argc, argv));
+      if (hi - lo >= 1000) throw UsageError("--seeds: at most 1000 seeds");
+      for (long long k = lo; k <= hi; ++k) seeds.push_back(static_cast<unsigned long long>(k));
       seeds_given = true;
     } else if (a == "--map" || a == "--log" || a == "--seed") {
       const std::string v = needValue(i, argc, argv);
@@ -386,9 +377,7 @@ int cmdBench(int argc, char** argv) {
   pb.ompl_log = log_path.empty() ? "planner_benchmark.log" : log_path;
   std::vector<std::string> home_files;
   if (name == "scanned") {
-    std::stringstream hs(homes);
-    for (std::string f; std::getline(hs, f, ',');)
-      if (!f.empty()) home_files.push_back(f);
+    home_files = splitList(homes);
     if (!seeds_given) {
       home_files.insert(home_files.begin(), "");  // the built-in home, and ten generated ones
       for (unsigned long long k = 1; k <= 10; ++k) seeds.push_back(k);

@@ -3,6 +3,8 @@
 // where the home's true geometry is known, every path re-checked against it at 1 cm.
 #include "bench_planner.hpp"
 
+#include "bench.hpp"
+
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -36,17 +38,6 @@ double rssMb() {
   long pages = 0, resident = 0;
   f >> pages >> resident;
   return resident * (sysconf(_SC_PAGESIZE) / 1048576.0);
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-double percentile(std::vector<double> v, double f) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(f * (v.size() - 1)))];
 }
 
 // Does a box of the footprint at a base pose overlap a solid? Both are oriented about z only: the
@@ -110,10 +101,7 @@ json benchPlannerRun(const PlannerBench& a, bool print) {
   std::optional<Map> truth_map;
   std::optional<CollisionChecker> truth_checker;
   if (truth) {
-    SceneDescription world = sceneOf(*h);
-    world.boxes.clear();
-    for (const auto& b : solids) world.boxes.push_back({b.name, b.center, b.size, b.yaw});
-    truth_map.emplace(Map::fromScene(world));
+    truth_map.emplace(Map::fromScene(worldSceneOf(*h)));
     truth_checker.emplace(*truth_map, Footprint::justinDriving(0.03));
   }
   std::vector<Vector3d> poses;
@@ -182,6 +170,7 @@ json benchPlannerRun(const PlannerBench& a, bool print) {
     writeOmplBenchmark(checker, q, {"rrtconnect", "prmstar", "bitstar", "informedrrtstar"}, 3, 0.5, a.seed, a.ompl_log);
   }
   const double rate = double(ok) / a.pairs;
+  const Stats sp = stats(tplan), sc = stats(tcheck);
   const std::string what = a.map_path.empty() ? "home '" + h->name + "'" : a.map_path;
   json out = {{"benchmark", "planner"},
               {"map", a.map_path.empty() ? "" : a.map_path},
@@ -189,8 +178,8 @@ json benchPlannerRun(const PlannerBench& a, bool print) {
               {"seed", a.seed},
               {"pairs", a.pairs},
               {"success_rate", rate},
-              {"plan_ms", {{"median", median(tplan)}, {"p99", percentile(tplan, 0.99)}, {"max", percentile(tplan, 1.0)}}},
-              {"state_check_us", {{"median", median(tcheck)}, {"p99", percentile(tcheck, 0.99)}}},
+              {"plan_ms", {{"median", sp.median}, {"p99", sp.p99}, {"max", sp.max}}},
+              {"state_check_us", {{"median", sc.median}, {"p99", sc.p99}}},
               {"map_load_ms", load_ms},
               {"map_memory_mb", map_mb},
               {"occupied_leaves", map.occupiedLeaves()},
@@ -210,8 +199,8 @@ json benchPlannerRun(const PlannerBench& a, bool print) {
                 map_mb, map.report().file ? ("\n  " + mapReportWords(map.report())).c_str() : "");
     std::printf("  success %d / %ld (%.1f %%)\n", ok, a.pairs, 100 * rate);
     std::printf("  %-30s %9s %9s\n", "", "median", "p99");
-    std::printf("  %-30s %9.1f %9.1f\n", "plan incl. simplification [ms]", median(tplan), percentile(tplan, 0.99));
-    std::printf("  %-30s %9.2f %9.2f\n", "state check [us]", median(tcheck), percentile(tcheck, 0.99));
+    std::printf("  %-30s %9.1f %9.1f\n", "plan incl. simplification [ms]", sp.median, sp.p99);
+    std::printf("  %-30s %9.2f %9.2f\n", "state check [us]", sc.median, sc.p99);
     std::printf("  peak memory %.0f MB%s\n", out["peak_rss_mb"].get<double>(), a.ompl_log.empty() ? "" : ("; OMPL benchmark log: " + a.ompl_log).c_str());
     if (truth)
       std::printf("  re-checked against the home's solids every 1 cm without margin: %ld of %d paths collide (%ld poses)\n", collide_paths, ok,
@@ -241,9 +230,7 @@ int benchScanned(const std::vector<std::string>& homes, const std::vector<unsign
   std::fprintf(o, "  %-28s %7s %8s %8s %9s %10s %9s\n", "home", "poses", "leaves", "load ms", "success", "median ms", "collide");
   for (const std::string& f : files) {
     const std::shared_ptr<const home::Home> h = loadHomeFile(f);
-    planner::SceneDescription world = sceneOf(*h);
-    world.boxes.clear();
-    for (const auto& b : h->worldSolids("")) world.boxes.push_back({b.name, b.center, b.size, b.yaw});
+    const planner::SceneDescription world = worldSceneOf(*h);
     ScanOptions so;
     so.poses = scanPoses(world);
     so.step = step;
@@ -269,8 +256,8 @@ int benchScanned(const std::vector<std::string>& homes, const std::vector<unsign
   }
   const double rate = total ? double(ok) / total : 0;
   std::fprintf(o, "  all: %ld / %ld paths (%.1f %%), median of the medians %.1f ms, %ld colliding with the true geometry\n", ok, total,
-               100 * rate, median(medians), colliding);
-  const json out = {{"benchmark", "scanned"}, {"homes", rows}, {"success_rate", rate}, {"plan_median_ms", median(medians)},
+               100 * rate, stats(medians).median, colliding);
+  const json out = {{"benchmark", "scanned"}, {"homes", rows}, {"success_rate", rate}, {"plan_median_ms", stats(medians).median},
                     {"paths_colliding", colliding}, {"targets", {{"success_rate", 0.99}, {"plan_median_ms", 50}, {"paths_colliding", 0}}}};
   if (!json_path.empty()) writeJson(json_path, out);
   return rate >= 0.99 && colliding == 0 ? 0 : 1;

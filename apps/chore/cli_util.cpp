@@ -3,6 +3,7 @@
 
 #include <sched.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -62,6 +63,31 @@ std::vector<double> parseNumberList(const std::string& flag, const std::string& 
   return v;
 }
 
+std::vector<std::string> splitList(const std::string& v) {
+  std::vector<std::string> r;
+  size_t p = 0;
+  while (p <= v.size()) {
+    const size_t q = std::min(v.find(',', p), v.size());
+    if (q > p) r.push_back(v.substr(p, q - p));
+    p = q + 1;
+  }
+  return r;
+}
+
+std::pair<long long, long long> parseSeedRange(const std::string& flag, const std::string& v) {
+  const size_t dash = v.find('-');
+  const std::vector<double> ab = parseNumberList(flag, dash != std::string::npos ? v.substr(0, dash) + "," + v.substr(dash + 1) : v + "," + v);
+  if (ab.size() != 2 || ab[0] < 0 || ab[1] < ab[0] || ab[1] > 1e6 || ab[0] != std::floor(ab[0]) || ab[1] != std::floor(ab[1]))
+    throw UsageError(flag + ": expects A-B, whole numbers 0 <= A <= B <= 1000000 (or none: 1-0)");
+  return {static_cast<long long>(ab[0]), static_cast<long long>(ab[1])};
+}
+
+std::string shortNumber(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
 double parseSeconds(const std::string& flag, const std::string& text, double lo, double hi) {
   double scale = 1;
   std::string num = text;
@@ -75,13 +101,8 @@ double parseSeconds(const std::string& flag, const std::string& text, double lo,
   }
   char* end = nullptr;
   const double x = std::strtod(num.c_str(), &end) * scale;
-  auto fmt = [](double v) {
-    char b[32];
-    std::snprintf(b, sizeof b, "%g", v);
-    return std::string(b);
-  };
   if (num.empty() || *end != '\0' || !std::isfinite(x) || !(x >= lo && x <= hi))
-    throw UsageError(flag + ": expects a time in [" + fmt(lo) + ", " + fmt(hi) + "] s (seconds, or with a unit: 500ms, 2s, 5min), got '" +
+    throw UsageError(flag + ": expects a time in [" + shortNumber(lo) + ", " + shortNumber(hi) + "] s (seconds, or with a unit: 500ms, 2s, 5min), got '" +
                      text.substr(0, 40) + "'");
   return x;
 }

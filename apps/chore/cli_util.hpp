@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "chore/cpus.hpp"
@@ -22,6 +23,12 @@ std::string needValue(int& i, int argc, char** argv);
 std::string jsonOutPath(int& i, int argc, char** argv);
 // "1,2.5,-3" as finite numbers; UsageError naming the flag for anything else.
 std::vector<double> parseNumberList(const std::string& flag, const std::string& text);
+// "a,b,c" as its non-empty items.
+std::vector<std::string> splitList(const std::string& v);
+// "A-B" (or "N": N-N) as whole numbers 0 <= A <= B <= 1000000; UsageError naming the flag.
+std::pair<long long, long long> parseSeedRange(const std::string& flag, const std::string& text);
+// A number as %g writes it ("0.001", "1e+06"), for the ranges errors name.
+std::string shortNumber(double v);
 // A time: seconds, or with a unit (500ms, 2s, 5min, 1h), within [lo, hi] s; UsageError naming
 // the flag and the range otherwise. Every option that takes a time reads it so.
 double parseSeconds(const std::string& flag, const std::string& text, double lo, double hi);

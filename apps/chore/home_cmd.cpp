@@ -53,17 +53,6 @@ const char* kHomeHelp =
     "show      a top view: the boxes, every object labelled, the dock, a 1 m scale bar, the axes'\n"
     "          extent in metres (--png renders the SVG with rsvg-convert).\n";
 
-// "a,b,c" as its non-empty items
-std::vector<std::string> splitList(const std::string& v) {
-  std::vector<std::string> r;
-  size_t p = 0;
-  while (p <= v.size()) {
-    const size_t q = std::min(v.find(',', p), v.size());
-    if (q > p) r.push_back(v.substr(p, q - p));
-    p = q + 1;
-  }
-  return r;
-}
 
 int generate(int argc, char** argv) {
   home::GenerateOptions opt;
@@ -385,11 +374,8 @@ int benchHomes(int argc, char** argv) {
       std::cout << kBenchHomesHelp;
       return 0;
     } else if (a == "--seeds") {
-      const std::string v = needValue(i, argc, argv);
-      const std::vector<double> ab = parseNumberList("--seeds", v.find('-') != std::string::npos ? v.substr(0, v.find('-')) + "," + v.substr(v.find('-') + 1) : v + "," + v);
-      if (ab.size() != 2 || ab[0] < 0 || ab[1] < ab[0] || ab[1] > 1e6 || ab[0] != std::floor(ab[0]) || ab[1] != std::floor(ab[1]))
-        throw UsageError("--seeds: expects A-B, whole numbers 0 <= A <= B <= 1000000 (or none: 1-0)");
-      seed_a = static_cast<int>(ab[0]), seed_b = static_cast<int>(ab[1]);
+      const auto [lo, hi] = parseSeedRange("--seeds", needValue(i, argc, argv));
+      seed_a = static_cast<int>(lo), seed_b = static_cast<int>(hi);
     } else if (a == "--no-generated") {
       seed_a = 1, seed_b = 0;
     } else if (a == "--homes") {

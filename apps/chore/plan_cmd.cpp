@@ -92,11 +92,6 @@ const char* kPlanHelp =
     "the surface, and the base pose from which every tool pose is reachable (window, mug) or the\n"
     "base poses along the strokes (floor). place: the base placement alone, and why.\n";
 
-std::string fmtNum(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%g", v);
-  return b;
-}
 
 
 
@@ -119,7 +114,7 @@ int cmdScene(int argc, char** argv) {
     auto number = [&](double lo, double hi) {
       const std::vector<double> v = parseNumberList(a, needValue(i, argc, argv));
       if (v.size() != 1 || !(v[0] >= lo && v[0] <= hi))
-        throw UsageError(a + ": expects a number in [" + fmtNum(lo) + ", " + fmtNum(hi) + "]");
+        throw UsageError(a + ": expects a number in [" + shortNumber(lo) + ", " + shortNumber(hi) + "]");
       return v[0];
     };
     if (sub == "scan" && (a == "--range" || a == "--noise" || a == "--step" || a == "--height" || a == "--resolution" ||
@@ -178,9 +173,7 @@ int cmdScene(int argc, char** argv) {
     checkVariant(h, variant);
     if (out.empty()) throw UsageError("chore scene scan: --out FILE.bt is required");
     if (std::filesystem::path(out).extension() != ".bt") throw UsageError("chore scene scan: --out names a .bt file");
-    planner::SceneDescription world = sceneOf(h);
-    world.boxes.clear();
-    for (const auto& b : h.worldSolids(variant)) world.boxes.push_back({b.name, b.center, b.size, b.yaw});
+    const planner::SceneDescription world = worldSceneOf(h, variant);
     if (!have_res) scan.resolution = h.resolution;
     if (poses.empty()) {
       scan.poses = planner::scanPoses(world, spacing);
@@ -198,7 +191,7 @@ int cmdScene(int argc, char** argv) {
       }
       if (scan.poses.empty()) throw UsageError("--poses: no pose given");
     }
-    if (!(scan.height < h.max.z())) throw UsageError("--height: the sensor must be below the ceiling (" + fmtNum(h.max.z()) + " m)");
+    if (!(scan.height < h.max.z())) throw UsageError("--height: the sensor must be below the ceiling (" + shortNumber(h.max.z()) + " m)");
     std::ostream& o = json_path == "-" ? std::cerr : std::cout;
     o << "scanning home '" << h.name << "' from " << scan.poses.size() << " poses ...\n" << std::flush;
     const auto t_scan = std::chrono::steady_clock::now();

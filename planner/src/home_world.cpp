@@ -107,6 +107,13 @@ planner::SceneDescription sceneOf(const home::Home& h) {
   return s;
 }
 
+planner::SceneDescription worldSceneOf(const home::Home& h, const std::string& variant) {
+  planner::SceneDescription s = sceneOf(h);
+  s.boxes.clear();
+  for (const auto& b : h.worldSolids(variant)) s.boxes.push_back({b.name, b.center, b.size, b.yaw});
+  return s;
+}
+
 kb::Entity targetEntity(const home::Object& o) {
   kb::Entity e;
   e.name = o.name;

@@ -32,6 +32,9 @@ std::string recordedHomePath(const nlohmann::json& summary, const std::string& g
 void checkVariant(const home::Home& h, const std::string& variant);
 // The planner's scene: the home's solids (not the unmapped ones, not a variant's).
 planner::SceneDescription sceneOf(const home::Home& h);
+// The home as it is: its solids, the unmapped ones and the variant's (what a scan sees and what
+// paths are re-checked against); HomeError for an unknown variant.
+planner::SceneDescription worldSceneOf(const home::Home& h, const std::string& variant = "");
 // A home object as a knowledge-base target entity (position, yaw, size, surface_normal), the
 // form the tool-path planner and the executive read.
 kb::Entity targetEntity(const home::Object& o);
