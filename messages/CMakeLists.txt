@@ -29,7 +29,7 @@ string(APPEND body "nullptr};\nextern const int kLcmSourceCount = ${count};\n}\n
 file(WRITE ${LCM_SOURCES_CPP}.tmp "${body}")
 configure_file(${LCM_SOURCES_CPP}.tmp ${LCM_SOURCES_CPP} COPYONLY)
 
-add_library(chore_msgs STATIC src/wire.cpp ${LCM_SOURCES_CPP})
+add_library(chore_msgs STATIC src/wire.cpp src/bus.cpp ${LCM_SOURCES_CPP})
 add_dependencies(chore_msgs chore_msgs_gen)
 target_include_directories(chore_msgs PUBLIC ${GEN_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(chore_msgs PUBLIC PkgConfig::LCM)

@@ -116,3 +116,7 @@ add_executable(test_wire test_wire.cpp)
 target_compile_definitions(test_wire PRIVATE CHORE_MESSAGES_DIR="${CMAKE_SOURCE_DIR}/messages")
 target_link_libraries(test_wire chore_msgs GTest::gtest_main)
 add_test(NAME wire COMMAND test_wire)
+
+add_executable(test_bus test_bus.cpp)
+target_link_libraries(test_bus chore_msgs GTest::gtest_main)
+add_test(NAME bus COMMAND test_bus)

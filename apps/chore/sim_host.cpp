@@ -1,5 +1,6 @@
 #include "sim_host.hpp"
 
+#include "chore/bus.hpp"
 #include "chore/home_world.hpp"
 #include "chore/knowledge.hpp"
 #include "chore/nodes.hpp"
@@ -11,12 +12,12 @@ namespace chore::cli {
 
 SimHost::SimHost(lcm::LCM& lcm, const home::Home& home, const std::string& variant, const std::string& integrator,
                  const std::string& kb_path)
-    : model_(loadUrdf(defaultUrdfPath())) {
+    : model_(loadUrdf(defaultUrdfPath())), bus_(std::make_unique<Bus>(lcm)) {
   plant_ = std::make_unique<Plant>(model_, missionPlantParams(parseIntegrator(integrator)));
   buildHome(*plant_, model_, home, variant);
-  ctrl_ = std::make_unique<ControllerNode>(lcm, model_);
-  pnode_ = std::make_unique<PlantNode>(lcm, *plant_);
-  planner_ = std::make_unique<PlannerService>(lcm, kb_path.empty() ? kb::KnowledgeBase::defaultPath() : kb_path);
+  ctrl_ = std::make_unique<ControllerNode>(*bus_, model_);
+  pnode_ = std::make_unique<PlantNode>(*bus_, *plant_);
+  planner_ = std::make_unique<PlannerService>(*bus_, kb_path.empty() ? kb::KnowledgeBase::defaultPath() : kb_path);
 }
 
 SimHost::~SimHost() = default;
@@ -26,25 +27,30 @@ double SimHost::dt() const { return plant_->params().dt; }
 void SimHost::step(lcm::LCM& lcm) {
   // In process (memq) every handle() answers one queued message, and a select before each is a
   // system call (an expensive one in this VM) that would find what is known. Queued are (memq
-  // keeps what has a subscriber; the executive subscribes to all four): the state and the
-  // contact message the plant sent with it, and what the controller sent while handling them
-  // (the command, the 100 Hz status). Those are handled one by one, counted. Anything else (the
-  // executive's own events, configurations, plans: it counts what it publishes) is drained with
-  // selects.
-  auto sent = [&] { return (ctrl_ ? ctrl_->commandsPublished() + ctrl_->statusPublished() : 0) + pnode_->contactsPublished(); };
-  long before = sent();
-  if (pnode_->publishState()) {
-    long queued = 1 + sent() - before;
-    while (queued > 0) {
-      before = sent();
-      lcm.handle();
-      queued += sent() - before - 1;
-    }
+  // keeps what has a subscriber; the executive subscribes to all four) the messages the bus
+  // delivered on the world's channels: the state and the contact message the plant sent with
+  // it, what the controller sent while handling them (the command, the 100 Hz status), and what
+  // the bus held before and releases now. Those are handled one by one, counted. Anything else
+  // the bus delivered (the executive's events, configurations, plans) is drained with selects.
+  auto world = [&] {
+    return bus_->delivered(channels::kState) + bus_->delivered(channels::kContacts) + bus_->delivered(channels::kCommand) +
+           bus_->delivered(channels::kStatus);
+  };
+  long before = world();
+  bus_->advance(std::llround(plant_->time() * 1e6));
+  pnode_->publishState();
+  long queued = world() - before;
+  while (queued > 0) {
+    before = world();
+    lcm.handle();
+    queued += world() - before - 1;
   }
-  if (published_ != drained_) {
+  const long others = bus_->deliveredTotal() - world();
+  if (others != drained_ || published_ != notes_drained_) {
     while (lcm.handleTimeout(0) > 0) {
     }
-    drained_ = published_;
+    drained_ = bus_->deliveredTotal() - world();
+    notes_drained_ = published_;
   }
   plant_->step();
 }
@@ -63,6 +69,7 @@ nlohmann::json runInProcess(MissionRequest req) {
   if (!lcm.good()) throw std::runtime_error("cannot create the in-process LCM (memq://)");
   SimHost host(lcm, *home, req.variant, req.integrator, req.kb_path);
   req.lcm = &lcm;
+  req.bus = &host.bus();
   req.lockstep = &host;
   return runMission(req);
 }

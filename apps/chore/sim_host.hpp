@@ -18,6 +18,7 @@ class Plant;
 class ControllerNode;
 class PlantNode;
 class PlannerService;
+class Bus;
 }  // namespace chore
 
 namespace chore::cli {
@@ -34,14 +35,17 @@ class SimHost : public Lockstep {
   double dt() const override;
   void untilPlanResponse(lcm::LCM& lcm, const std::function<bool()>& answered) override;
   void stopController() override;
+  Bus& bus() { return *bus_; }  // what every node here publishes through (the faults live there)
 
  private:
   Model model_;
+  std::unique_ptr<Bus> bus_;
   std::unique_ptr<Plant> plant_;
   std::unique_ptr<ControllerNode> ctrl_;
   std::unique_ptr<PlantNode> pnode_;
   std::unique_ptr<PlannerService> planner_;
-  long published_ = 0, drained_ = -1;  // messages the executive published; at the last drain
+  long published_ = 0, notes_drained_ = -1;  // messages the executive published; at the last drain
+  long drained_ = -1;  // messages the bus delivered beside the world's four channels, at the last drain
 };
 
 // A whole mission in this process on memq:// with the simulated robot (req.lcm and

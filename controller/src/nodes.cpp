@@ -189,6 +189,8 @@ bool configFromMsg(const chore_msgs::controller_config_t& m, ControllerConfig* c
 
 // ---------------------------------------------------------------------------------------
 struct ControllerNode::Impl {
+  std::unique_ptr<Bus> own_bus;  // given an LCM: a fault-free bus of its own
+  Bus& bus;
   lcm::LCM& lcm;
   WholeBodyController ctrl;
   const int n;
@@ -208,7 +210,8 @@ struct ControllerNode::Impl {
   std::array<Vector6d, 2> ft;
   std::vector<lcm::Subscription*> subs;
 
-  Impl(lcm::LCM& l, const Model& model) : lcm(l), ctrl(model), n(model.nq) {
+  Impl(lcm::LCM* l, Bus* b, const Model& model)
+      : own_bus(b ? nullptr : std::make_unique<Bus>(*l)), bus(b ? *b : *own_bus), lcm(bus.lcm()), ctrl(model), n(model.nq) {
     state.q.reserve(n);
     state.qd.reserve(n);
     state.tau_measured.reserve(n);
@@ -316,7 +319,7 @@ struct ControllerNode::Impl {
       cmd.base_acc[i] = o.base_acc[i];
     }
     const int len = cmd.encode(buf.data(), 0, static_cast<int>(buf.size()));
-    if (len > 0 && lcm.publish(channels::kCommand, buf.data(), len) == 0) ++commands;
+    if (len > 0 && bus.publish(channels::kCommand, buf.data(), len) == 0) ++commands;
     if (have_V) V_inc_max = std::max(V_inc_max, o.V - V_last);
     V_last = o.V;
     have_V = true;
@@ -380,11 +383,12 @@ struct ControllerNode::Impl {
     status.E_kin = o.E_kin;
     for (int i = 0; i < 3; ++i) status.base_vel_des[i] = o.base_vel_des[i];
     const int len = status.encode(buf.data(), 0, static_cast<int>(buf.size()));
-    if (len > 0 && lcm.publish(channels::kStatus, buf.data(), len) == 0) ++statuses;
+    if (len > 0 && bus.publish(channels::kStatus, buf.data(), len) == 0) ++statuses;
   }
 };
 
-ControllerNode::ControllerNode(lcm::LCM& lcm, const Model& model) : impl_(std::make_unique<Impl>(lcm, model)) {}
+ControllerNode::ControllerNode(lcm::LCM& lcm, const Model& model) : impl_(std::make_unique<Impl>(&lcm, nullptr, model)) {}
+ControllerNode::ControllerNode(Bus& bus, const Model& model) : impl_(std::make_unique<Impl>(nullptr, &bus, model)) {}
 ControllerNode::~ControllerNode() {
   for (auto* s : impl_->subs) impl_->lcm.unsubscribe(s);
 }
@@ -396,6 +400,8 @@ const WholeBodyController& ControllerNode::controller() const { return impl_->ct
 
 // ---------------------------------------------------------------------------------------
 struct PlantNode::Impl {
+  std::unique_ptr<Bus> own_bus;
+  Bus& bus;
   lcm::LCM& lcm;
   Plant& plant;
   const int n;
@@ -408,7 +414,8 @@ struct PlantNode::Impl {
   bool have_cmd = false;
   std::vector<lcm::Subscription*> subs;
 
-  Impl(lcm::LCM& l, Plant& p) : lcm(l), plant(p), n(p.model().nq) {
+  Impl(lcm::LCM* l, Bus* b, Plant& p)
+      : own_bus(b ? nullptr : std::make_unique<Bus>(*l)), bus(b ? *b : *own_bus), lcm(bus.lcm()), plant(p), n(p.model().nq) {
     state.version = chore_msgs::robot_state_t::VERSION;
     state.n = n;
     state.q.assign(n, 0.0);
@@ -498,7 +505,7 @@ struct PlantNode::Impl {
       state.steer_rate[w] = plant.steerRate(w);
     }
     const int len = state.encode(buf.data(), 0, static_cast<int>(buf.size()));
-    const bool sent = len > 0 && lcm.publish(channels::kState, buf.data(), len) == 0;
+    const bool sent = len > 0 && bus.publish(channels::kState, buf.data(), len) == 0;
     // contact sensing at 100 Hz while there is contact
     if (seq % 10 == 0 && !plant.contacts().empty()) {
       chore_msgs::contact_sensor_t c{};
@@ -509,13 +516,14 @@ struct PlantNode::Impl {
         c.force.push_back({ci.force_w.x(), ci.force_w.y(), ci.force_w.z()});
       }
       c.n = static_cast<int32_t>(c.volume.size());
-      if (lcm.publish(channels::kContacts, &c) == 0) ++contacts_sent;
+      if (bus.publish(channels::kContacts, &c) == 0) ++contacts_sent;
     }
     return sent;
   }
 };
 
-PlantNode::PlantNode(lcm::LCM& lcm, Plant& plant) : impl_(std::make_unique<Impl>(lcm, plant)) {}
+PlantNode::PlantNode(lcm::LCM& lcm, Plant& plant) : impl_(std::make_unique<Impl>(&lcm, nullptr, plant)) {}
+PlantNode::PlantNode(Bus& bus, Plant& plant) : impl_(std::make_unique<Impl>(nullptr, &bus, plant)) {}
 PlantNode::~PlantNode() {
   for (auto* s : impl_->subs) impl_->lcm.unsubscribe(s);
 }

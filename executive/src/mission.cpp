@@ -233,6 +233,8 @@ class Mission {
         home_(*home_held_),
         model_(loadUrdf(defaultUrdfPath())),
         lcm_(*req.lcm),
+        own_bus_(req.bus ? nullptr : std::make_unique<Bus>(*req.lcm)),
+        bus_(req.bus ? *req.bus : *own_bus_),
         lockstep_(req.lockstep) {
     if (!lcm_.good()) throw std::runtime_error("the executive's LCM is not good");
     kb::KnowledgeBase kb(kbp_);
@@ -465,7 +467,7 @@ class Mission {
     m.type = type;
     m.phase = phase_name_;
     m.detail_json = detail.dump();
-    lcm_.publish(channels::kEvent, &m);
+    bus_.publish(channels::kEvent, &m);
     sent();
   }
   // contacts of the arm and body (not the tool tip) that the map does not explain
@@ -550,7 +552,7 @@ class Mission {
     setMap(r);
     r.n_avoid = 0;
     r.prepare = 1;
-    lcm_.publish(channels::kPlanRequest, &r);
+    bus_.publish(channels::kPlanRequest, &r);
     sent();
   }
   // planner request through LCM; the service answers within the same dispatch
@@ -564,7 +566,7 @@ class Mission {
     pending_id_ = r.request_id;
     have_plan_ = false;
     const auto w0 = std::chrono::steady_clock::now();
-    lcm_.publish(channels::kPlanRequest, &r);
+    bus_.publish(channels::kPlanRequest, &r);
     sent();
     if (lockstep_) {  // in process the service answers within the same dispatch; a replay has the recorded answer
       lockstep_->untilPlanResponse(lcm_, [this] { return have_plan_; });
@@ -733,7 +735,7 @@ class Mission {
   void publish(const ControllerConfig& c) {
     chore_msgs::controller_config_t m = configToMsg(c);
     m.utime = now_us_;
-    lcm_.publish(channels::kConfig, &m);
+    bus_.publish(channels::kConfig, &m);
     sent();
     last_config_ = c;
   }
@@ -749,7 +751,7 @@ class Mission {
       const Vector3d com = v3(tool_.at("com")), tip = v3(tool_.at("tcp_offset"));
       for (int i = 0; i < 3; ++i) m.com[i] = com[i], m.tip[i] = tip[i];
       m.tip_radius = side == kRight ? 0.02 : 0.0;
-      lcm_.publish(channels::kTool, &m);
+      bus_.publish(channels::kTool, &m);
     sent();
     }
   }
@@ -897,6 +899,8 @@ class Mission {
   double grasp_distance_ = NAN;  // the hand from where the tool hung as it took it [m]
   Model model_;
   lcm::LCM& lcm_;
+  std::unique_ptr<Bus> own_bus_;  // without req.bus: a fault-free bus of its own
+  Bus& bus_;                      // what the executive publishes goes through it
   Lockstep* lockstep_;  // the world in lockstep; null: the plant, controller and planner are other processes
   std::vector<lcm::Subscription*> subs_;
   std::unique_ptr<lcm::LogFile> log_;
@@ -982,7 +986,7 @@ void Mission::step() {
     dm.link = "right_tcp";
     for (int i = 0; i < 3; ++i) dm.force[i] = kPullForce * surface_n_[i];
     dm.duration = kPullTime;
-    lcm_.publish(channels::kDisturbance, &dm);
+    bus_.publish(channels::kDisturbance, &dm);
     sent();
     event("fault_injected", {{"what", "the tool pulled off its surface"}, {"force_N", kPullForce}, {"for_s", kPullTime}});
   }
@@ -995,7 +999,7 @@ void Mission::step() {
     dm.link = "right_tcp";
     for (int i = 0; i < 3; ++i) dm.force[i] = -kSnagForce * seg_dir_[i];
     dm.duration = kSnagTime;
-    lcm_.publish(channels::kDisturbance, &dm);
+    bus_.publish(channels::kDisturbance, &dm);
     sent();
     event("fault_injected", {{"what", "the tool snagged on its stroke"}, {"force_N", kSnagForce}, {"for_s", kSnagTime},
                              {"against", {seg_dir_.x(), seg_dir_.y(), seg_dir_.z()}}});
@@ -1045,6 +1049,8 @@ bool Mission::waitForState() {
 }
 
 bool Mission::settle(double T) {
+  // whole cycles: T / dt of them (a plain t < t_end took one more now and then, from rounding:
+  // a streamed segment then ended a cycle before the next began)
   const double t_end = t_ + T;
   while (t_ < t_end) {
     step();

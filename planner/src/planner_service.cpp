@@ -21,7 +21,12 @@ using nlohmann::json;
 
 
 PlannerService::PlannerService(lcm::LCM& lcm, std::string kb_path, std::string default_home)
-    : lcm_(lcm), kb_path_(std::move(kb_path)), default_home_(std::move(default_home)) {
+    : own_bus_(std::make_unique<Bus>(lcm)), bus_(*own_bus_), lcm_(lcm), kb_path_(std::move(kb_path)), default_home_(std::move(default_home)) {
+  sub_ = lcm_.subscribe(channels::kPlanRequest, &PlannerService::onRequest, this);
+}
+
+PlannerService::PlannerService(Bus& bus, std::string kb_path, std::string default_home)
+    : bus_(bus), lcm_(bus.lcm()), kb_path_(std::move(kb_path)), default_home_(std::move(default_home)) {
   sub_ = lcm_.subscribe(channels::kPlanRequest, &PlannerService::onRequest, this);
 }
 
@@ -53,7 +58,7 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
     res.request_id = -1;
     res.status = chore_msgs::plan_response_t::STATUS_BAD_REQUEST;
     res.reason = "malformed plan request";
-    lcm_.publish(channels::kPlanResponse, &res);
+    bus_.publish(channels::kPlanResponse, &res);
     return;
   }
   // an executive numbers its requests from 1 in every mission: a first request starts the
@@ -90,7 +95,7 @@ void PlannerService::onRequest(const lcm::ReceiveBuffer* rb, const std::string&)
   res.request_id = req.request_id;
   res.utime = req.utime;
   ++served_;
-  lcm_.publish(channels::kPlanResponse, &res);
+  bus_.publish(channels::kPlanResponse, &res);
 }
 
 

@@ -6,6 +6,7 @@
 #include <memory>
 #include <string>
 
+#include "chore/bus.hpp"
 #include "chore/channels.hpp"
 #include "chore/config_msg.hpp"
 #include "chore/controller.hpp"
@@ -17,9 +18,12 @@ namespace chore {
 
 
 
+// Each node subscribes on the bus's LCM and publishes through the bus (a node given an LCM
+// publishes through a fault-free bus of its own).
 class ControllerNode {
  public:
   ControllerNode(lcm::LCM& lcm, const Model& model);
+  ControllerNode(Bus& bus, const Model& model);
   ~ControllerNode();
   long droppedMessages() const;
   long cycles() const;
@@ -35,6 +39,7 @@ class ControllerNode {
 class PlantNode {
  public:
   PlantNode(lcm::LCM& lcm, Plant& plant);
+  PlantNode(Bus& bus, Plant& plant);
   ~PlantNode();
   bool publishState();  // false: the state could not be sent
   long contactsPublished() const;  // contact sensor messages sent (with the states)

@@ -15,6 +15,7 @@
 
 #include "chore/home.hpp"
 
+#include "chore/bus.hpp"
 #include "chore/channels.hpp"
 
 namespace lcm {
@@ -85,6 +86,7 @@ struct MissionRequest {
   std::string integrator = "heun";  // the in-process plant's: "heun" or "rk4" (missionPlantParams)
   // the LCM the executive talks on (memq:// in one process)
   lcm::LCM* lcm = nullptr;
+  Bus* bus = nullptr;  // publishes through it (on lcm); null: a fault-free bus of the executive's own
   long mission_id = 0;  // stamped on every mission_event_t
   // the world in lockstep (in process, or a replay); null: the plant, controller and planner
   // are other processes (chore node ...), the plant sets the clock
