@@ -419,3 +419,85 @@ TEST(Controller, ReportsTheClosestSelfCollisionPair) {
   }
   EXPECT_GE(checked, 10);
 }
+
+// A base path streamed as the executive streams it (a segment of 0.1 s a configuration, the
+// path's velocity at each waypoint as the end velocity) drives the torques smoothly: no joint's
+// commanded torque changes faster than libfranka's 1 Nm/ms across the switches (segments at
+// constant velocity, or started from the reference of the cycle before, stepped the torso by 88
+// and 8.6 Nm in a cycle).
+TEST(Controller, StreamedBasePathKeepsTorqueRatesBelowTheLimit) {
+  const Model& m = robot();
+  const VectorX q0 = home(m);
+  PlantParams pp;  // no rate limit: what the controller commands
+  Plant plant(m, pp);
+  plant.setState(q0, VectorX::Zero(m.nq));
+  WholeBodyController ctrl(m);
+  auto config = [&](const Eigen::Vector3d& target, const Eigen::Vector3d& v_end, double T) {
+    ControllerConfig c;
+    c.base_active = true;
+    c.transition_time = 0.5;
+    TaskSpec b;
+    b.name = "base", b.type = "joint_impedance", b.level = 1, b.group = "base";
+    b.params = {{"stiffness", 1500}, {"damping_ratio", 1.0}, {"traj_duration", T}};
+    b.target = {target.x(), target.y(), target.z(), v_end.x(), v_end.y(), v_end.z()};
+    TaskSpec post;
+    post.name = "posture", post.type = "joint_impedance", post.level = 2, post.group = "upper";
+    post.params = {{"stiffness", 150}, {"damping_ratio", 0.7}};
+    post.target.assign(q0.data() + 3, q0.data() + m.nq);
+    c.tasks = {b, post};
+    return c;
+  };
+  // a path from rest: 1 s at 0.3 m/s^2 and 1 rad/s^2, 1 s at constant velocity, 1 s braking
+  auto pose = [](double t) {
+    auto s = [](double t) { return t < 1 ? 0.5 * t * t : t < 2 ? 0.5 + (t - 1) : t < 3 ? 1.5 + (t - 2) - 0.5 * (t - 2) * (t - 2) : 2.0; };
+    return Eigen::Vector3d(0.3 * s(t), 0.0, 1.0 * s(t));
+  };
+  std::string why;
+  ASSERT_TRUE(ctrl.configure(config(pose(0), Eigen::Vector3d::Zero(), 0), 0, plant.q(), &why)) << why;
+  VectorX tau_prev;
+  double worst = 0;
+  const double dt_seg = 0.1;
+  for (int k = 0; k <= 32; ++k) {
+    if (k > 0) {
+      const double tk = k * dt_seg;
+      const Eigen::Vector3d v = k < 30 ? Eigen::Vector3d((pose(tk + dt_seg) - pose(tk - dt_seg)) / (2 * dt_seg)) : Eigen::Vector3d::Zero();
+      ASSERT_TRUE(ctrl.configure(config(pose(tk), v, dt_seg), plant.time() - plant.params().dt, plant.q(), &why)) << why;
+    }
+    for (int i = 0; i < 100; ++i) {
+      const auto& o = ctrl.update(plant.time(), plant.q(), plant.qd());
+      if (tau_prev.size()) worst = std::max(worst, (o.tau - tau_prev).tail(m.nq - 3).cwiseAbs().maxCoeff() / pp.dt);
+      tau_prev = o.tau;
+      plant.setCommand(o.tau, o.base_vel, o.base_acc);
+      plant.step();
+    }
+  }
+  EXPECT_LT(worst, 1000.0) << "fastest commanded torque change [Nm/s]";
+  EXPECT_NEAR(plant.q()[0], 0.6, 0.05);  // and it drove the path
+  EXPECT_NEAR(plant.q()[2], 2.0, 0.1);
+}
+
+// The plant clips a commanded torque change to its rate limit and counts it; without commands
+// for its timeout the base stops.
+TEST(Plant, ClipsTorqueRatesAndStopsTheBaseWithoutCommands) {
+  const Model& m = robot();
+  PlantParams pp;
+  pp.torque_rate_limit = 1000, pp.command_timeout = 0.05;
+  Plant plant(m, pp);
+  plant.setState(home(m), VectorX::Zero(m.nq));
+  const int j = m.coordId("right_arm_4");
+  VectorX tau = VectorX::Zero(m.nq);
+  plant.setCommand(tau, Eigen::Vector3d(0.2, 0, 0), Eigen::Vector3d::Zero());
+  plant.step();
+  tau[j] = 20;  // a 20 Nm step
+  for (int k = 0; k < 5; ++k) {
+    plant.setCommand(tau, Eigen::Vector3d(0.2, 0, 0), Eigen::Vector3d::Zero());
+    EXPECT_NEAR(plant.tauApplied()[j], 1.0 * (k + 1), 1e-9) << k;
+    plant.step();
+  }
+  EXPECT_EQ(plant.safety().tau_rate_count, 5);
+  EXPECT_NEAR(plant.safety().tau_rate_max, 20000.0, 1e-6);  // the first step: 20 Nm in 1 ms
+  EXPECT_EQ(plant.safety().command_timeouts, 0);
+  for (int k = 0; k < 300; ++k) plant.step();
+  EXPECT_EQ(plant.safety().command_timeouts, 1);
+  EXPECT_LT(std::abs(plant.qd()[0]), 0.01) << "the base drove on without commands";
+}

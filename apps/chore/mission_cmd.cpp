@@ -49,11 +49,11 @@ double faultTime(const std::string& flag, const std::string& v) {
   if (!(t > 0 && t <= 1e6)) throw UsageError(flag + ": expects a sim time in (0, 1000000] s");
   return t;
 }
-const char* kRunHelp =
+const std::string kRunHelp =
     "usage: chore run \"COMMAND\" [--seed N] [--log FILE] [--json FILE|-] [--kb FILE] [--home FILE] [--map FILE]\n"
     "                 [--variant NAME] [--quiet] [--kill-controller-at S] [--pull-tool-at S]\n"
     "                 [--snag-tool-at S] [--integrator heun|rk4] [--cpu N] [--set NAME.PARAM=VALUE]...\n"
-    "                 [--log-rate HZ]\n"
+    "                 [--log-rate HZ] [--faults PRESET|FILE|JSON]\n"
     "\n"
     "Runs a whole mission in one process on the embedded defaults: in-process LCM (memq://), the\n"
     "SQLite knowledge base, the built-in home (--home FILE: another home description; its objects\n"
@@ -81,6 +81,16 @@ const char* kRunHelp =
     "--set NAME.PARAM=VALUE (repeatable) runs on a copy of the knowledge base with that edit, as\n"
     "chore kb set would make it (its units and checks); the knowledge base itself is not changed,\n"
     "and the result (kb_edits) and the log record the edits, so chore replay makes the same copy.\n"
+    "--faults injects faults into the simulated world: a preset, a JSON file or a JSON object with\n"
+    "any of transport (per channel: drop, duplicate, corrupt, reorder probabilities, delay_ms [min,\n"
+    "max], after_s, until_s), sensors (q_noise, qd_noise, q_bias, ft_force_noise_N, ft_force_bias_N,\n"
+    "ft_torque_noise_Nm, ft_torque_bias_Nm), world ([{object (or target), offset_m [x,y,z] or\n"
+    "distance_m, yaw_rad}]: the world differs from the home description), masses ({error}: the\n"
+    "plant's link masses off by up to that fraction), planner ({no_answer, delay_s [min, max],\n"
+    "crash_at_s}) and seed (default 0: the mission's). The result and the log record them (faults,\n"
+    "and transport: what each channel lost). Presets:\n" + std::string(kFaultPresetHelp) +
+    "The plant counts its safety limits (plant_safety): torque-rate violations (1 Nm/ms), torque\n"
+    "limits, command timeouts (50 ms: the base stops).\n"
     "Exit: 0 done, 1 mission failed (with the reason), 2 bad command or input.\n";
 }  // namespace
 
@@ -369,6 +379,7 @@ int cmdRun(int argc, char** argv) {
   MissionRequest req;
   std::string json_path;
   int cpu = -1;  // --cpu: the loop's CPU, -1: where the kernel places it
+  FaultSpec faults;  // --faults (none: the world as the home describes it)
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
@@ -410,6 +421,8 @@ int cmdRun(int argc, char** argv) {
       parseIntegrator(req.integrator);
     } else if (a == "--kill-controller-at") {
       req.kill_controller_at = faultTime("--kill-controller-at", needValue(i, argc, argv));
+    } else if (a == "--faults") {
+      faults = parseFaults(needValue(i, argc, argv));
     } else if (a == "--cpu") {
       const std::string v = needValue(i, argc, argv);
       char* end = nullptr;
@@ -463,7 +476,7 @@ int cmdRun(int argc, char** argv) {
     req.kb_path = temp_kb.path = tempKbWithEdits(req.kb_base, req.kb_edits);
   }
   if (cpu >= 0) pinLoopToCpu(cpu);
-  json r = runInProcess(req);
+  json r = runInProcess(req, &faults);
   r["cpu"] = cpu >= 0 ? json(cpu) : json(nullptr);  // the CPU the loop was pinned to
   FILE* out = json_path == "-" ? stderr : stdout;  // stdout carries the JSON then
   printMissionSummary(out, r);

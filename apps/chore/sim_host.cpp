@@ -1,6 +1,7 @@
 #include "sim_host.hpp"
 
 #include "chore/bus.hpp"
+#include "chore/error.hpp"
 #include "chore/home_world.hpp"
 #include "chore/knowledge.hpp"
 #include "chore/nodes.hpp"
@@ -11,13 +12,29 @@
 namespace chore::cli {
 
 SimHost::SimHost(lcm::LCM& lcm, const home::Home& home, const std::string& variant, const std::string& integrator,
-                 const std::string& kb_path)
+                 const std::string& kb_path, const FaultSpec* faults, const std::string& target, unsigned mission_seed)
     : model_(loadUrdf(defaultUrdfPath())), bus_(std::make_unique<Bus>(lcm)) {
-  plant_ = std::make_unique<Plant>(model_, missionPlantParams(parseIntegrator(integrator)));
-  buildHome(*plant_, model_, home, variant);
+  const uint64_t seed = faults && faults->seed > 0 ? faults->seed : mission_seed;
+  home::Home truth = home;  // the world as it is: the home description, or what the faults made of it
+  if (faults && !faults->world.empty()) {
+    FaultSpec f = *faults;
+    f.seed = seed;
+    moved_ = applyWorldFaults(truth, f, target);
+  }
+  Model plant_model = model_;  // the plant's masses, the controller's model's or off by the faults
+  if (faults && faults->mass_error > 0) perturbModel(plant_model, static_cast<unsigned>(seed), faults->mass_error, 0.0);
+  plant_ = std::make_unique<Plant>(plant_model, missionPlantParams(parseIntegrator(integrator)));
+  buildHome(*plant_, model_, truth, variant);
   ctrl_ = std::make_unique<ControllerNode>(*bus_, model_);
   pnode_ = std::make_unique<PlantNode>(*bus_, *plant_);
   planner_ = std::make_unique<PlannerService>(*bus_, kb_path.empty() ? kb::KnowledgeBase::defaultPath() : kb_path);
+  if (faults) {
+    std::string why;
+    if (!bus_->setFaults(faults->transport, seed, &why)) throw UsageError("--faults: " + why);
+    SensorFaults sf = faults->sensors;
+    sf.seed = seed;
+    pnode_->setSensorFaults(sf);
+  }
 }
 
 SimHost::~SimHost() = default;
@@ -62,12 +79,16 @@ void SimHost::untilPlanResponse(lcm::LCM& lcm, const std::function<bool()>& answ
 
 void SimHost::stopController() { ctrl_.reset(); }
 
-nlohmann::json runInProcess(MissionRequest req) {
-  checkMission(req);  // a bad command or input before the world is built
+nlohmann::json runInProcess(MissionRequest req, const FaultSpec* faults) {
+  const ParsedCommand pc = checkMission(req);  // a bad command or input before the world is built
   const std::shared_ptr<const home::Home> home = loadHomeFile(req.home_path);
   lcm::LCM lcm("memq://");
   if (!lcm.good()) throw std::runtime_error("cannot create the in-process LCM (memq://)");
-  SimHost host(lcm, *home, req.variant, req.integrator, req.kb_path);
+  SimHost host(lcm, *home, req.variant, req.integrator, req.kb_path, faults && faults->any() ? faults : nullptr, pc.target, req.seed);
+  if (faults && faults->any()) {
+    req.faults = faultsJson(*faults);
+    if (!host.worldMoved().empty()) req.faults["world_moved"] = host.worldMoved();
+  }
   req.lcm = &lcm;
   req.bus = &host.bus();
   req.lockstep = &host;

@@ -12,6 +12,7 @@
 #include "chore/home.hpp"
 #include "chore/model.hpp"
 #include "chore/executive.hpp"
+#include "faults.hpp"
 
 namespace chore {
 class Plant;
@@ -27,7 +28,10 @@ class SimHost : public Lockstep {
  public:
   // the home's world (its solids, the variant's) with the robot docked; the plant integrated
   // with `integrator` ("heun" or "rk4"); the planner reads the knowledge base at kb_path
-  SimHost(lcm::LCM& lcm, const home::Home& home, const std::string& variant, const std::string& integrator, const std::string& kb_path);
+  // faults (null: none) change the world, the plant's masses, its sensors and the transport;
+  // `target` is the command's (a fault may move it)
+  SimHost(lcm::LCM& lcm, const home::Home& home, const std::string& variant, const std::string& integrator, const std::string& kb_path,
+          const FaultSpec* faults = nullptr, const std::string& target = "", unsigned mission_seed = 1);
   ~SimHost() override;
 
   void step(lcm::LCM& lcm) override;
@@ -36,6 +40,7 @@ class SimHost : public Lockstep {
   void untilPlanResponse(lcm::LCM& lcm, const std::function<bool()>& answered) override;
   void stopController() override;
   Bus& bus() { return *bus_; }  // what every node here publishes through (the faults live there)
+  const nlohmann::json& worldMoved() const { return moved_; }  // what the faults moved
 
  private:
   Model model_;
@@ -44,12 +49,14 @@ class SimHost : public Lockstep {
   std::unique_ptr<ControllerNode> ctrl_;
   std::unique_ptr<PlantNode> pnode_;
   std::unique_ptr<PlannerService> planner_;
+  nlohmann::json moved_ = nlohmann::json::array();
   long published_ = 0, notes_drained_ = -1;  // messages the executive published; at the last drain
   long drained_ = -1;  // messages the bus delivered beside the world's four channels, at the last drain
 };
 
 // A whole mission in this process on memq:// with the simulated robot (req.lcm and
 // req.lockstep are this function's own).
-nlohmann::json runInProcess(MissionRequest req);
+// With faults (null: none), recorded in the result (faults).
+nlohmann::json runInProcess(MissionRequest req, const FaultSpec* faults = nullptr);
 
 }  // namespace chore::cli

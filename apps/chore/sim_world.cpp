@@ -14,6 +14,10 @@ PlantParams missionPlantParams(PlantParams::Integrator integrator) {
   pp.tool_contact_stiffness = 3000;
   pp.tool_contact_damping = 60;
   pp.integrator = integrator;
+  // the drives' limits: libfranka's torque rate limit (1 Nm/ms), and a base that stops after
+  // 50 ms (50 cycles) without a command
+  pp.torque_rate_limit = 1000;
+  pp.command_timeout = 0.05;
   return pp;
 }
 

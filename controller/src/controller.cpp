@@ -104,9 +104,9 @@ std::string validateConfig(const ControllerConfig& c, const Model& model) {
         return tag + "unknown or empty joint group '" + g + "' (known: base, torso, right_arm, left_arm, arms, neck, upper, all)";
       if (!t.target.empty()) {
         if (t.type == "joint_damping" || t.type == "end_stops") return tag + "target is only for joint impedances";
-        if (t.target.size() != coords.size())
+        if (t.target.size() != coords.size() && t.target.size() != 2 * coords.size())
           return tag + "target has " + std::to_string(t.target.size()) + " values, group '" + g + "' has " +
-                 std::to_string(coords.size()) + " joints";
+                 std::to_string(coords.size()) + " joints (a target is one value per joint, then optionally one end velocity per joint)";
         for (double v : t.target)
           if (!std::isfinite(v)) return tag + "target must be finite";
       }
@@ -538,12 +538,15 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
   const bool first = !I.configured;
   // current references of the Cartesian tasks that run now, to start trajectories from
   std::vector<std::pair<int, std::pair<Eigen::Vector3d, Eigen::Quaterniond>>> current;
+  std::array<Vector6d, 2> twist_prev = {Vector6d::Zero(), Vector6d::Zero()};
+  std::array<bool, 2> streamed_prev = {false, false};
   std::array<Eigen::Vector3d, 2> f_int_prev = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   for (const auto* ct : I.cart) {
     Eigen::Vector3d p;
     Eigen::Quaterniond qq;
     ct->reference(t, p, qq);
     current.push_back({ct->cfg.side, {p, qq}});
+    streamed_prev[ct->cfg.side] = ct->streamedTwist(t, twist_prev[ct->cfg.side]);
     f_int_prev[ct->cfg.side] = ct->f_int;  // the force-limit feedback goes on where it was
   }
   std::vector<std::unique_ptr<wb::Task>> old = std::move(I.tasks);
@@ -580,7 +583,7 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
     auto ct = std::make_unique<wb::CartesianTask>(tc, I.model.frameId(std::string(sideName(tc.side)) + "_tool"), I.model.nq);
     bool found = false;
     for (const auto& c : current)
-      if (c.first == tc.side) ct->start(t, c.second.first, c.second.second), found = true;
+      if (c.first == tc.side) ct->start(t, c.second.first, c.second.second, streamed_prev[tc.side], twist_prev[tc.side]), found = true;
     if (!found) {
       Eigen::Matrix3d R;
       Eigen::Vector3d p;

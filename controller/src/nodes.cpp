@@ -1,6 +1,8 @@
 #include "chore/nodes.hpp"
 
+#include <climits>
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include "chore_msgs/joint_command_t.hpp"
@@ -412,6 +414,26 @@ struct PlantNode::Impl {
   long dropped = 0, seq = 0, contacts_sent = 0;
   int64_t cmd_seq = -1;
   bool have_cmd = false;
+  SensorFaults sf;
+  std::mt19937_64 rng;
+  std::normal_distribution<double> gauss{0.0, 1.0};
+  VectorX q_bias;
+  std::array<Eigen::Vector3d, 2> f_bias{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()}, m_bias{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+
+  void setSensorFaults(const SensorFaults& f) {
+    sf = f;
+    rng.seed(f.seed ^ 0x5e45035ull);
+    q_bias = VectorX::Zero(n);
+    std::uniform_int_distribution<int> sign(0, 1);
+    for (int i = 0; i < n; ++i) q_bias[i] = f.q_bias * (sign(rng) ? 1.0 : -1.0);
+    auto direction = [&] {
+      Eigen::Vector3d d;
+      do d = Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng));
+      while (d.norm() < 1e-6);
+      return Eigen::Vector3d(d.normalized());
+    };
+    for (int s = 0; s < 2; ++s) f_bias[s] = f.ft_force_bias * direction(), m_bias[s] = f.ft_torque_bias * direction();
+  }
   std::vector<lcm::Subscription*> subs;
 
   Impl(lcm::LCM* l, Bus* b, Plant& p)
@@ -500,10 +522,27 @@ struct PlantNode::Impl {
       const Vector6d w = plant.tcpWrench(s);
       for (int i = 0; i < 6; ++i) state.ft_wrench[s][i] = w[i];
     }
+    if (sf.any()) {  // what the sensors make of it
+      for (int i = 0; i < n; ++i) {
+        state.q[i] += q_bias[i] + sf.q_noise * gauss(rng);
+        state.qd[i] += sf.qd_noise * gauss(rng);
+      }
+      for (int s = 0; s < 2; ++s)
+        for (int i = 0; i < 3; ++i) {
+          state.ft_wrench[s][i] += f_bias[s][i] + sf.ft_force_noise * gauss(rng);
+          state.ft_wrench[s][3 + i] += m_bias[s][i] + sf.ft_torque_noise * gauss(rng);
+        }
+    }
     for (int w = 0; w < 4; ++w) {
       state.steer[w] = plant.steerAngle(w);
       state.steer_rate[w] = plant.steerRate(w);
     }
+    const PlantSafety& ps = plant.safety();
+    auto count = [](long v) { return static_cast<int32_t>(std::min<long>(v, INT32_MAX)); };
+    state.tau_limit_count = count(ps.tau_limit_count);
+    state.tau_rate_count = count(ps.tau_rate_count);
+    state.tau_rate_max = ps.tau_rate_max;
+    state.command_timeouts = count(ps.command_timeouts);
     const int len = state.encode(buf.data(), 0, static_cast<int>(buf.size()));
     const bool sent = len > 0 && bus.publish(channels::kState, buf.data(), len) == 0;
     // contact sensing at 100 Hz while there is contact
@@ -528,6 +567,7 @@ PlantNode::~PlantNode() {
   for (auto* s : impl_->subs) impl_->lcm.unsubscribe(s);
 }
 bool PlantNode::publishState() { return impl_->publish(); }
+void PlantNode::setSensorFaults(const SensorFaults& f) { impl_->setSensorFaults(f); }
 long PlantNode::contactsPublished() const { return impl_->contacts_sent; }
 long PlantNode::droppedMessages() const { return impl_->dropped; }
 bool PlantNode::haveCommand() const { return impl_->have_cmd; }

@@ -97,12 +97,33 @@ void Plant::setState(const VectorX& q, const VectorX& qd) {
 
 void Plant::setCommand(const VectorX& tau, const Vector3d& base_vel, const Vector3d& base_acc) {
   tau_cmd_ = tau;
+  // the rate over the time since the last command (at least a step): a command after a gap may
+  // change more
+  const double since = have_cmd_ ? std::max(t_ - t_tau_, params_.dt) : INFINITY;
+  bool clipped = false, rated = false;
   for (int i = 0; i < model_.nq; ++i) {
     double t = (i < model_.n_base && !params_.base_free) ? 0.0 : tau[i];
-    if (params_.torque_limits && std::isfinite(model_.effort[i])) t = std::clamp(t, -model_.effort[i], model_.effort[i]);
     if (!std::isfinite(t)) t = 0.0;
+    if (params_.torque_limits && std::isfinite(model_.effort[i]) && std::abs(t) > model_.effort[i]) {
+      t = std::clamp(t, -model_.effort[i], model_.effort[i]);
+      clipped = true;
+    }
+    if (std::isfinite(since) && i >= model_.n_base) {
+      const double rate = std::abs(t - tau_applied_[i]) / since;
+      safety_.tau_rate_max = std::max(safety_.tau_rate_max, rate);
+      const double step = params_.torque_rate_limit * since;
+      if (rate > params_.torque_rate_limit * (1 + 1e-9)) {
+        t = std::clamp(t, tau_applied_[i] - step, tau_applied_[i] + step);
+        rated = true;
+      }
+    }
     tau_applied_[i] = t;
   }
+  safety_.tau_limit_count += clipped;
+  safety_.tau_rate_count += rated;
+  have_cmd_ = true;
+  timed_out_ = false;
+  t_tau_ = t_;
   base_vel_ = base_vel.allFinite() ? base_vel : Vector3d::Zero();
   base_acc_ = base_acc.allFinite() ? base_acc : Vector3d::Zero();
   t_cmd_ = t_;
@@ -338,6 +359,15 @@ void Plant::updateNear() {
 void Plant::step() {
   const double h = params_.dt;
   const int nb = params_.base_free ? 0 : model_.n_base;
+  // the drives' watchdog: without commands the base does not drive on (its velocity loop would
+  // follow the last command's velocity and acceleration); the joints hold the last torques
+  if (have_cmd_ && !timed_out_ && t_ - t_tau_ > params_.command_timeout) {
+    timed_out_ = true;
+    ++safety_.command_timeouts;
+    base_vel_.setZero();
+    base_acc_.setZero();
+    t_cmd_ = t_;
+  }
   updateSteering();
   updateNear();
   if (nb == 3 && params_.base_lag <= 0) {

@@ -166,8 +166,11 @@ CartesianTask::CartesianTask(const CartesianTaskConfig& c, int f, int n)
   traj_T = c.traj_duration;
 }
 
-void CartesianTask::start(double t, const Vector3d& p_start, const Eigen::Quaterniond& q_start) {
+void CartesianTask::start(double t, const Vector3d& p_start, const Eigen::Quaterniond& q_start, bool streamed_before,
+                          const Vector6d& twist_before) {
   t_start = t;
+  from_streamed = streamed_before;
+  twist_from = twist_before;
   p0 = p_start;
   q0 = q_start;
   if (q0.dot(q1) < 0) q1.coeffs() *= -1.0;
@@ -185,10 +188,17 @@ void CartesianTask::reference(double t, Vector3d& p_out, Eigen::Quaterniond& q_o
   q_out = q0.slerp(s, q1);
 }
 
+bool CartesianTask::streamedTwist(double t, Vector6d& v) const {
+  v = cfg.traj_linear ? referenceTwist(t) : Vector6d::Zero();
+  return !v.isZero(0.0);
+}
+
 Vector6d CartesianTask::referenceTwist(double t) const {
   Vector6d v = Vector6d::Zero();
-  if (traj_T <= 0 || t < t_start || t >= t_start + traj_T) return v;
-  const double tau = (t - t_start) / traj_T;
+  // at the end itself still the segment's twist: a streamed path's next segment starts then (a
+  // zero twist for the one cycle stepped the damping force at every waypoint)
+  if (traj_T <= 0 || t < t_start || t > t_start + traj_T + 1e-9) return v;
+  const double tau = std::min(1.0, (t - t_start) / traj_T);
   const double sdot = (cfg.traj_linear ? 1.0 : 30 * tau * tau * (1 - tau) * (1 - tau)) / traj_T;
   v.head<3>() = sdot * (p1 - p0);
   const Eigen::AngleAxisd aa(q0.conjugate() * q1);  // slerp turns about this body axis
@@ -269,12 +279,16 @@ void CartesianTask::update(const Ctx& c) {
   // coupled D of the Double Diagonalization turns part of that drag into force along the
   // force-limited axis. A quintic move keeps damping the velocity: pressing the reference into
   // a surface at speed must not add D v to the contact force.
-  Vector6d xd = J6_.rightCols(c.nu) * c.yd->tail(c.nu);
-  const Vector6d vref = cfg.traj_linear ? referenceTwist(c.t) : Vector6d::Zero();
-  if (!vref.isZero(0.0)) {
-    if (c.nb > 0) xd.noalias() += J6_.leftCols(c.nb) * c.yd->head(c.nb);
-    xd -= vref;
-  }
+  // At a new segment the damping goes over from the previous one's in kDampingBlend (a corner
+  // of a streamed path, or its start from rest, stepped the damping force by D dv in a cycle).
+  const Vector6d xd_u = J6_.rightCols(c.nu) * c.yd->tail(c.nu);
+  Vector6d xd_b = Vector6d::Zero();
+  if (c.nb > 0) xd_b.noalias() = J6_.leftCols(c.nb) * c.yd->head(c.nb);
+  Vector6d vref;
+  const bool streamed = streamedTwist(c.t, vref);
+  Vector6d xd = streamed ? Vector6d(xd_u + xd_b - vref) : xd_u;
+  const double w = 1.0 - (c.t - t_start) / kDampingBlend;
+  if (w > 0) xd = (1 - w) * xd + w * (from_streamed ? Vector6d(xd_u + xd_b - twist_from) : xd_u);
   const Vector6d Fd = -D * xd;
   tau.tail(c.nu).noalias() += J6_.rightCols(c.nu).transpose() * Fd;
   P_diss = xd.dot(D * xd);
@@ -299,8 +313,12 @@ class JointTask : public Task {
     for (int r = 0; r < rows; ++r) J(r, coords_[r]) = 1.0;
     target1_.resize(rows);
     for (int r = 0; r < rows; ++r) target1_[r] = s.target.empty() ? q[coords_[r]] : s.target[r];
+    vel1_ = VectorX::Zero(rows);
+    if (static_cast<int>(s.target.size()) == 2 * rows)
+      for (int r = 0; r < rows; ++r) vel1_[r] = s.target[rows + r];
     target0_ = cur_ = target1_;
-    vel_ = VectorX::Zero(rows);
+    vel_ = vel0_ = VectorX::Zero(rows);
+    seg_.p0 = seg_.p1 = target1_, seg_.v0 = seg_.v1 = vel1_;
     keep_target = s.target.empty();
     if (spring) {
       k_ = param(s, "stiffness");
@@ -310,26 +328,39 @@ class JointTask : public Task {
       d_ = param(s, "damping");
     }
   }
-  // a new target moves there from the previous task's current target in traj_duration, at
-  // constant velocity (a segment of a path; the damping acts on the velocity error)
+  // A new target is reached in traj_duration on a cubic Hermite from where the previous task's
+  // reference is at this task's first cycle, at the velocity it has there, to the target at the
+  // end velocity: a streamed path's reference is C1 from segment to segment, so the damping
+  // force, the base's admittance acceleration and the torques that compensate it have no steps
+  // (straight lines at constant velocity stepped the torso's torque by 88 Nm in a cycle, and a
+  // segment started from the last one's reference of a cycle before by 8.6 Nm).
   void inherit(const Task& o) override {
     Task::inherit(o);
     auto* j = dynamic_cast<const JointTask*>(&o);
     if (!j || j->coords_ != coords_) return;
+    prev_ = j->seg_;
+    if (!(prev_.t0 >= 0)) prev_.t0 = j->t_last_;  // it never ran: from its target
+    have_prev_ = true;
     if (keep_target) target1_ = j->cur_;
     target0_ = cur_ = j->cur_;
   }
   void update(const Ctx& c) override {
-    if (t_start_ < 0) t_start_ = c.t;
-    const double s = T_ > 0 ? std::clamp((c.t - t_start_) / T_, 0.0, 1.0) : 1.0;
-    const bool moving = T_ > 0 && s < 1.0;
+    if (seg_.t0 < 0) {  // the first cycle
+      seg_.t0 = c.t;
+      if (have_prev_) {
+        prev_.at(c.t, c.dt, target0_, vel0_);
+        if (keep_target) target1_ = target0_;
+      }
+      seg_.p0 = target0_, seg_.v0 = vel0_, seg_.p1 = target1_, seg_.v1 = vel1_;
+      seg_.T = T_;
+    }
+    t_last_ = c.t;
+    seg_.at(c.t, 0.0, cur_, vel_);
     tau.setZero();
     V = 0;
     double e2 = 0, v2 = 0;
     for (int r = 0; r < rows; ++r) {
       const int k = coords_[r];
-      cur_[r] = target0_[r] + s * (target1_[r] - target0_[r]);
-      vel_[r] = moving ? (target1_[r] - target0_[r]) / T_ : 0.0;
       if (k < c.nb && !c.base) continue;
       const double qd = (*c.yd)[k];
       if (spring_) {
@@ -347,10 +378,34 @@ class JointTask : public Task {
   }
 
  private:
+  // p0 at t0 with velocity v0 to p1 at t0 + T with v1; at rest at p1 after (T = 0: at p1)
+  struct Segment {
+    double t0 = -1, T = 0;
+    VectorX p0, v0, p1, v1;
+    // the reference and its velocity at t; within `grace` after the end the end velocity
+    // (the next segment's first cycle comes then)
+    void at(double t, double grace, VectorX& p, VectorX& v) const {
+      if (!(T > 0) || p0.size() != p1.size()) {
+        p = p1, v.setZero();
+        return;
+      }
+      const double u = (t - t0) / T, s = std::clamp(u, 0.0, 1.0);
+      const double s2 = s * s, s3 = s2 * s;
+      const double h00 = 2 * s3 - 3 * s2 + 1, h10 = s3 - 2 * s2 + s, h01 = -2 * s3 + 3 * s2, h11 = s3 - s2;
+      const double d00 = 6 * s2 - 6 * s, d10 = 3 * s2 - 4 * s + 1, d01 = -d00, d11 = 3 * s2 - 2 * s;
+      const bool moving = u < 1.0 || (t - t0 - T) <= grace + 1e-9;
+      for (int r = 0; r < p1.size(); ++r) {
+        p[r] = u >= 1.0 ? p1[r] : h00 * p0[r] + h10 * T * v0[r] + h01 * p1[r] + h11 * T * v1[r];
+        v[r] = !moving ? 0.0 : u >= 1.0 ? v1[r] : (d00 * p0[r] + d10 * T * v0[r] + d01 * p1[r] + d11 * T * v1[r]) / T;
+      }
+    }
+  };
   std::vector<int> coords_;
   bool spring_;
-  VectorX target0_, target1_, cur_, vel_;
-  double k_ = 0, xi_ = 0, d_ = 0, T_ = 0, t_start_ = -1;
+  VectorX target0_, target1_, cur_, vel_, vel0_, vel1_;  // vel0_: the reference velocity at the start (zero: rest); vel1_ at the end
+  double k_ = 0, xi_ = 0, d_ = 0, T_ = 0, t_last_ = -1;
+  Segment seg_, prev_;  // this task's reference; the previous task's (inherit)
+  bool have_prev_ = false;
 };
 
 // ---- mechanical end stops (3.58), (3.59) ----------------------------------------------------

@@ -77,7 +77,13 @@ class Task {
 class CartesianTask : public Task {
  public:
   CartesianTask(const CartesianTaskConfig& cfg, int frame, int n);
-  void start(double t, const Eigen::Vector3d& p0, const Eigen::Quaterniond& q0);
+  // from p0, q0 at t; the damping goes over from what the previous task damped (the velocity
+  // error to its streamed twist, or the plain velocity) in kDampingBlend
+  void start(double t, const Eigen::Vector3d& p0, const Eigen::Quaterniond& q0, bool from_streamed = false,
+             const Vector6d& twist_from = Vector6d::Zero());
+  // the twist the damping works against at t (zero: it damps the velocity), and whether it does
+  bool streamedTwist(double t, Vector6d& v) const;
+  static constexpr double kDampingBlend = 0.02;  // [s]
   void reference(double t, Eigen::Vector3d& p, Eigen::Quaterniond& q) const;
   // the reference's twist (linear, angular; world) at t: zero at rest
   Vector6d referenceTwist(double t) const;
@@ -90,6 +96,8 @@ class CartesianTask : public Task {
   Eigen::Quaterniond q0, q1, qdes;
   Eigen::Matrix3d R;
   double t_start = 0, traj_T = 0;
+  bool from_streamed = false;
+  Vector6d twist_from = Vector6d::Zero();
   SpringWrench sw;
   double P_diss = 0;
   Eigen::Vector3d f_int = Eigen::Vector3d::Zero();  // force-limit feedback, integral part [N]

@@ -557,6 +557,7 @@ class Mission {
   }
   // planner request through LCM; the service answers within the same dispatch
   json plan(chore_msgs::plan_request_t r, std::string* why) {
+    why->clear();
     r.version = chore_msgs::plan_request_t::VERSION;
     r.utime = now_us_;
     r.request_id = ++request_id_;
@@ -570,12 +571,20 @@ class Mission {
     sent();
     if (lockstep_) {  // in process the service answers within the same dispatch; a replay has the recorded answer
       lockstep_->untilPlanResponse(lcm_, [this] { return have_plan_; });
+      // a late answer (the transport holds it): the world goes on, the robot holding under its
+      // configuration, until it comes or the plan timeout passes
+      const double t0 = t_;
+      while (!have_plan_ && t_ - t0 < req_.plan_timeout) {
+        if (!settle(0.01)) break;
+        lockstep_->untilPlanResponse(lcm_, [this] { return have_plan_; });
+      }
+      if (!have_plan_ && t_ - t0 >= req_.plan_timeout) *why = "no answer from the planner within " + std::to_string(static_cast<int>(req_.plan_timeout)) + " s";
     } else {  // another process: wait up to a minute of wall time
       while (!have_plan_ && std::chrono::steady_clock::now() - w0 < std::chrono::seconds(60)) lcm_.handleTimeout(100);
     }
     planning_wall_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
     if (!have_plan_) {
-      *why = "no answer from the planner";
+      if (why->empty()) *why = "no answer from the planner";
       return nullptr;
     }
     if (plan_resp_.status != chore_msgs::plan_response_t::STATUS_OK) {
@@ -606,7 +615,9 @@ class Mission {
   // (posture_override: the upper body's target in q's layout; null: the carrying posture, or
   // home without a tool)
   // (posture_T: the upper body reaches its target over that time; 0: at once)
-  void sendDrive(const Vector3d& base_target, double T, const VectorX* posture_override = nullptr, double posture_T = 0) {
+  // (end_vel: the base's velocity at base_target, a streamed path's; null: at rest there)
+  void sendDrive(const Vector3d& base_target, double T, const VectorX* posture_override = nullptr, double posture_T = 0,
+                 const Vector3d* end_vel = nullptr) {
     ControllerConfig c = baseConfig();
     c.cartesian.clear();
     c.tasks.clear();
@@ -614,6 +625,7 @@ class Mission {
     b.name = "base", b.type = "joint_impedance", b.level = 1, b.group = "base";
     b.params = {{"stiffness", 1500}, {"damping_ratio", 1.0}, {"traj_duration", T}};
     b.target = {base_target.x(), base_target.y(), unwrapHeading(base_target.z())};
+    if (end_vel && T > 0) b.target.insert(b.target.end(), {end_vel->x(), end_vel->y(), end_vel->z()});
     TaskSpec post;
     post.name = "posture", post.type = "joint_impedance", post.level = 2, post.group = "upper";
     post.params = {{"stiffness", 150}, {"damping_ratio", 0.7}};
@@ -626,7 +638,9 @@ class Mission {
     publish(c);
   }
   // work: the chore's hierarchy with the Cartesian reference, the base kept near its pose
-  void sendWork(const Vector3d& ref, const Eigen::Quaterniond& q, double T, const Vector3d& base, double base_T, bool linear = false) {
+  // (base_vel: the base's velocity at base, on a streamed path; zero: at rest there)
+  void sendWork(const Vector3d& ref, const Eigen::Quaterniond& q, double T, const Vector3d& base, double base_T, bool linear = false,
+                const Vector3d& base_vel = Vector3d::Zero()) {
     ControllerConfig c = baseConfig();
     std::vector<CartesianTaskConfig> keep;
     for (auto& ct : c.cartesian) {
@@ -687,6 +701,7 @@ class Mission {
     b.level = 1;
     b.params = {{"stiffness", 2000.0}, {"damping_ratio", 1.0}, {"traj_duration", base_moves ? base_T : 0.0}};
     b.target = {base.x(), base.y(), unwrapHeading(base.z())};
+    if (base_moves && base_T > 0) b.target.insert(b.target.end(), {base_vel.x(), base_vel.y(), base_vel.z()});
     c.tasks.push_back(b);
     if (!base_moves) {
       c.base_active = false;
@@ -1051,7 +1066,7 @@ bool Mission::waitForState() {
 bool Mission::settle(double T) {
   // whole cycles: T / dt of them (a plain t < t_end took one more now and then, from rounding:
   // a streamed segment then ended a cycle before the next began)
-  const double t_end = t_ + T;
+  const double t_end = t_ + T - 0.5 * (lockstep_ ? lockstep_->dt() : 1e-3);
   while (t_ < t_end) {
     step();
     if (mon_->silent()) return failed("controller silent");
@@ -1287,7 +1302,15 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
   drive_moving_ = true;
   for (size_t k = 1; k < traj.size(); ++k) {
     const Vector3d target = jv3(traj[k]["pose"]);
-    sendDrive(target, dt_seg);
+    // the path's velocity at the waypoint, from its neighbours (at rest at the last one): the
+    // segments join with one velocity
+    Vector3d v = Vector3d::Zero();
+    if (k + 1 < traj.size()) {
+      v = jv3(traj[k + 1]["pose"]) - jv3(traj[k - 1]["pose"]);
+      v.z() = std::remainder(v.z(), 2 * M_PI);
+      v /= traj[k + 1]["t"].get<double>() - traj[k - 1]["t"].get<double>();
+    }
+    sendDrive(target, dt_seg, nullptr, 0, &v);
     char buf[96];
     std::snprintf(buf, sizeof buf, "driving %3.0f %%", 100.0 * k / traj.size());
     progress_line_ = buf;
@@ -1361,13 +1384,15 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
     }
     // the time from the previous waypoint to this one
     const double T = k > 0 ? wps[k].t - wps[k - 1].t : 0.5;
-    double seg = std::max(T, 1e-3);
+    const double cycle = lockstep_ ? lockstep_->dt() : 1e-3;
+    double seg = std::max(T, cycle);
     if (k == start) {
       // from wherever the tool is now: at most 0.1 m/s and 0.4 rad/s
       const Vector3d p(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]);
       const Eigen::Quaterniond q(status_.tcp_pose[0][3], status_.tcp_pose[0][4], status_.tcp_pose[0][5], status_.tcp_pose[0][6]);
       seg = std::max({seg, 1.0, (p - wps[k].ref).norm() / 0.1, q.angularDistance(wps[k].q) / 0.4});
     }
+    seg = cycle * std::round(seg / cycle);  // whole cycles: the segment ends on the cycle the next begins
     // on the surface (the error along its normal is the press, the force limit holds) when the
     // waypoint is; in contact, for the contact-loss watch, only on a segment that runs on the
     // surface: the descent from a lifted pose touches down somewhere along it, not from its start
@@ -1377,7 +1402,16 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
     // the first segment from rest (quintic), then a streamed path at constant velocity
     seg_dir_ = k > start ? Vector3d(wps[k].ref - wps[k - 1].ref) : Vector3d::Zero();
     seg_dir_ = seg_dir_.norm() > 1e-6 ? Vector3d(seg_dir_.normalized()) : Vector3d::Zero();
-    sendWork(wps[k].ref, wps[k].q, seg, wps[k].base, seg, k > start && !wps[k].rest);
+    // a streamed path's base goes on through the waypoint at the path's velocity there (from the
+    // neighbours' poses and times), unless the path rests there or ends
+    const bool linear = k > start && !wps[k].rest;
+    Vector3d base_vel = Vector3d::Zero();
+    if (linear && k + 1 < wps.size() && !wps[k + 1].rest && wps[k + 1].panel == wps[k].panel && wps[k + 1].t > wps[k - 1].t) {
+      base_vel = wps[k + 1].base - wps[k - 1].base;
+      base_vel.z() = std::remainder(base_vel.z(), 2 * M_PI);
+      base_vel /= wps[k + 1].t - wps[k - 1].t;
+    }
+    sendWork(wps[k].ref, wps[k].q, seg, wps[k].base, seg, linear, base_vel);
     if (!settle(seg)) return false;
     // the streamed path waits while the tool lags its reference (held back by something): the
     // reference does not run on past a blocked tool, which comes to rest against what holds it,
@@ -1883,6 +1917,18 @@ json Mission::run() {
   out["d_min_self"] = std::isfinite(mon_->minSelfDistance()) ? json(mon_->minSelfDistance()) : json(nullptr);  // over the mission [m]
   const double sim = t_ - t_start_;
   out["sim_time_s"] = sim;
+  // the plant's limits, as its last state counted them
+  if (!req_.faults.is_null()) {
+    out["faults"] = req_.faults;
+    json tr = json::object();  // what the transport did, channel by channel
+    for (const auto& [ch, c] : bus_.counters())
+      if (c.dropped + c.duplicated + c.corrupted + c.delayed + c.reordered + c.overflow > 0)
+        tr[ch] = {{"sent", c.sent}, {"delivered", c.delivered}, {"dropped", c.dropped}, {"duplicated", c.duplicated},
+                  {"corrupted", c.corrupted}, {"delayed", c.delayed}, {"reordered", c.reordered}, {"overflow", c.overflow}};
+    if (!tr.empty()) out["transport"] = tr;
+  }
+  out["plant_safety"] = {{"torque_rate_violations", state_.tau_rate_count}, {"torque_limit_commands", state_.tau_limit_count},
+                         {"max_torque_rate_Nm_per_s", state_.tau_rate_max}, {"command_timeouts", state_.command_timeouts}};
   out["sim_start_s"] = t_start_;
   out["wall_time_s"] = wall;
   out["real_time_factor"] = sim / std::max(wall, 1e-9);

@@ -1,5 +1,6 @@
 // The home description: reading, validation, canonical form, atomic writing.
 #include "chore/home.hpp"
+#include "chore/text.hpp"
 
 #include <unistd.h>
 
@@ -29,20 +30,7 @@ constexpr int kMaxDepth = 32;
 constexpr size_t kMaxItems = 100000;
 
 // a short, printable rendering of a name for an error (never the whole input)
-std::string shown(const std::string& s) {
-  std::string o;
-  for (unsigned char c : s) {
-    if (o.size() >= 60) return o + "...";
-    if (c < 0x20 || c == 0x7f) {
-      char b[8];
-      std::snprintf(b, sizeof b, "\\x%02x", c);
-      o += b;
-    } else {
-      o += static_cast<char>(c);
-    }
-  }
-  return o;
-}
+std::string shown(const std::string& s) { return printable(s, 60); }
 
 struct Reader {
   std::string where;

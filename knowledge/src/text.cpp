@@ -105,4 +105,19 @@ std::string eventInWords(const std::string& type, const nlohmann::json& detail) 
   return w.empty() ? t : t + ": " + w;
 }
 
+std::string printable(const std::string& s, size_t max) {
+  std::string o;
+  for (unsigned char c : s) {
+    if (o.size() >= max) return o + "...";
+    if (c < 0x20 || c == 0x7f) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\x%02x", c);
+      o += b;
+    } else {
+      o += static_cast<char>(c);
+    }
+  }
+  return o;
+}
+
 }  // namespace chore

@@ -49,8 +49,11 @@ struct CartesianTaskConfig {
 // Types and their parameters (defaults in taskParamDefaults()):
 //   joint_impedance, torso_impedance  group; stiffness [Nm/rad], damping_ratio; target (rad, one
 //                                     per joint of the group; empty: the posture at configuration
-//                                     or the previous task's target); traj_duration [s]: reach a
-//                                     new target from the previous one at constant velocity
+//                                     or the previous task's target; then optionally one end
+//                                     velocity per joint [rad/s, m/s], 0 without); traj_duration
+//                                     [s]: reach a new target from the previous one on a cubic
+//                                     that starts at the previous task's reference velocity and
+//                                     ends at the end velocity (a streamed path is C1)
 //   joint_damping                     group; damping [Nm s/rad]
 //   end_stops                         group; stiffness, margin [rad], damping_ratio   (3.58)-(3.59)
 //   singularity                       side; m0, stiffness                             (3.55)-(3.57)

@@ -36,12 +36,28 @@ class ControllerNode {
   std::unique_ptr<Impl> impl_;
 };
 
+// What the plant's sensors add to the truth it publishes (fault injection; all zero: the truth):
+// Gaussian noise per reading, and biases fixed for the run (each coordinate's and each wrist's
+// of the given size, in a direction drawn from the seed).
+struct SensorFaults {
+  double q_noise = 0, qd_noise = 0;             // [rad or m, rad/s or m/s] standard deviation, every coordinate
+  double q_bias = 0;                            // [rad or m] each coordinate's bias is +-q_bias
+  double ft_force_noise = 0, ft_force_bias = 0; // [N] per axis; the bias's length
+  double ft_torque_noise = 0, ft_torque_bias = 0;  // [Nm]
+  uint64_t seed = 1;
+  bool any() const {
+    return q_noise > 0 || qd_noise > 0 || q_bias > 0 || ft_force_noise > 0 || ft_force_bias > 0 || ft_torque_noise > 0 ||
+           ft_torque_bias > 0;
+  }
+};
+
 class PlantNode {
  public:
   PlantNode(lcm::LCM& lcm, Plant& plant);
   PlantNode(Bus& bus, Plant& plant);
   ~PlantNode();
   bool publishState();  // false: the state could not be sent
+  void setSensorFaults(const SensorFaults& f);  // configuration time
   long contactsPublished() const;  // contact sensor messages sent (with the states)
   long droppedMessages() const;
   bool haveCommand() const;

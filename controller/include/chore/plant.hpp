@@ -23,6 +23,12 @@ struct PlantParams {
   double base_lag = 0.03;          // time constant of the base velocity loop [s]; 0: ideal
   bool base_free = false;          // base coordinates unactuated (energy checks only)
   bool torque_limits = true;
+  // a joint torque's commanded change is clipped to this rate and counted; infinite: no limit
+  // [Nm/s] (the missions' plant has libfranka's 1 Nm/ms: missionPlantParams)
+  double torque_rate_limit = INFINITY;
+  // no command for this long: the base's velocity command goes to zero (and it is counted);
+  // infinite: never [s]
+  double command_timeout = INFINITY;
   bool end_stops = true;
   double end_stop_stiffness = 3000;  // [Nm/rad]
   double end_stop_damping = 30;      // [Nm s/rad]
@@ -61,6 +67,15 @@ struct Tool {
   double tip_radius = 0;                              // 0: no contact volume
 };
 
+// What the plant's limits did, since it started (PlantParams: torque limits, rate limit,
+// command timeout).
+struct PlantSafety {
+  long tau_limit_count = 0;   // commands with a joint torque clipped at its limit
+  long tau_rate_count = 0;    // commands with a joint torque change clipped to the rate limit
+  double tau_rate_max = 0;    // the fastest change commanded [Nm/s]
+  long command_timeouts = 0;  // gaps without a command longer than the timeout
+};
+
 struct ContactInfo {
   int volume = -1;        // index into the plant's contact volumes
   std::string surface;
@@ -91,6 +106,7 @@ class Plant {
   const VectorX& tauApplied() const { return tau_applied_; }
   const Model& model() const { return model_; }
   const PlantParams& params() const { return params_; }
+  const PlantSafety& safety() const { return safety_; }
   // Force and torque the environment exerts on the tool/hand, in the TCP frame (wrist F/T).
   Vector6d tcpWrench(int side) const { return ft_[side]; }
   const std::vector<ContactInfo>& contacts() const { return contacts_; }
@@ -130,6 +146,9 @@ class Plant {
   VectorX q_, qd_, tau_cmd_, tau_applied_, tau_total_;
   Eigen::Vector3d base_vel_ = Eigen::Vector3d::Zero(), base_acc_ = Eigen::Vector3d::Zero();
   double t_cmd_ = 0;
+  bool have_cmd_ = false, timed_out_ = false;
+  double t_tau_ = 0;  // the last command's time
+  PlantSafety safety_;
   std::vector<Eigen::Vector2d> wheels_;
   std::vector<double> steer_, steer_rate_;
   Eigen::Vector3d base_vel_eff_ = Eigen::Vector3d::Zero();

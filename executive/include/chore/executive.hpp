@@ -87,6 +87,8 @@ struct MissionRequest {
   // the LCM the executive talks on (memq:// in one process)
   lcm::LCM* lcm = nullptr;
   Bus* bus = nullptr;  // publishes through it (on lcm); null: a fault-free bus of the executive's own
+  nlohmann::json faults;  // the faults the world was given (recorded in the result and the log); null: none
+  double plan_timeout = 30;  // in lockstep: sim seconds a plan may take (the robot holds meanwhile)
   long mission_id = 0;  // stamped on every mission_event_t
   // the world in lockstep (in process, or a replay); null: the plant, controller and planner
   // are other processes (chore node ...), the plant sets the clock

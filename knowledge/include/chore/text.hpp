@@ -21,4 +21,8 @@ std::string inWords(const nlohmann::json& detail);
 // "phase start", "phase done; duration 21.5 s; path length 5.2 m" (type in words, then inWords)
 std::string eventInWords(const std::string& type, const nlohmann::json& detail);
 
+// A name from input as an error may show it: control characters as \xNN, at most max
+// characters and then "..." (never the whole input).
+std::string printable(const std::string& s, size_t max = 60);
+
 }  // namespace chore
