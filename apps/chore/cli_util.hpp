@@ -50,6 +50,7 @@ int cmdScene(int argc, char** argv);
 int cmdPlan(int argc, char** argv);
 int cmdNode(int argc, char** argv);
 int cmdUp(int argc, char** argv);    // up_cmd.cpp
+int cmdCampaign(int argc, char** argv);  // campaign_cmd.cpp
 int cmdDown(int argc, char** argv);
 
 }  // namespace chore::cli

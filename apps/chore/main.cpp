@@ -38,6 +38,7 @@ const char* kTopHelp =
     "  sim SCENARIO     simulate plant + controller on simulated time (chore sim --help)\n"
     "  model dump       dynamics of the robot model at a configuration, as JSON\n"
     "  bench NAME       benchmarks (chore bench --help)\n"
+    "  campaign         missions over homes x chores x seeds x faults, on all cores or Slurm (--help)\n"
     "  kb COMMAND       the object knowledge base (chore kb --help)\n"
     "  home generate|check|show  home descriptions: make one, check chore can work there, draw it\n"
     "  scene build|show the home as an OctoMap (chore scene --help)\n"
@@ -266,6 +267,7 @@ int main(int argc, char** argv) {
     if (cmd == "sim") return cmdSim(argc, argv);
     if (cmd == "model") return cmdModel(argc, argv);
     if (cmd == "bench") return cmdBench(argc, argv);
+    if (cmd == "campaign") return cmdCampaign(argc, argv);
     if (cmd == "kb") return cmdKb(argc, argv);
     if (cmd == "scene") return cmdScene(argc, argv);
     if (cmd == "home") return cmdHome(argc, argv);

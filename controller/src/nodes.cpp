@@ -209,7 +209,10 @@ struct ControllerNode::Impl {
   bool have_V = false;
   int8_t health = chore_msgs::controller_status_t::HEALTH_NO_CONFIG;
   std::string health_msg = "no configuration received";
-  std::array<Vector6d, 2> ft;
+  std::array<Vector6d, 2> ft;  // the wrist F/T, low-passed (the status's)
+  bool have_ft = false;
+  double t_ft = 0;
+  static constexpr double kFtFilter = 0.01;  // [s] the F/T filter's time constant
   std::vector<lcm::Subscription*> subs;
 
   Impl(lcm::LCM* l, Bus* b, const Model& model)
@@ -307,10 +310,22 @@ struct ControllerNode::Impl {
       applyConfig(pending);
     }
     const double t = state.utime * 1e-6;
+    // the wrist F/T low-passed (first order, kFtFilter), as a force-torque sensor's own filter
+    // does, for the force feedback and the status: a sample's noise is the sensor's, not the
+    // contact's (raw, 0.5 N of noise through the feedback made 1870 commands of the window
+    // mission faster than 1 Nm/ms, against 48; the filter's lag raises the force peak ~0.2 N)
+    const double h = have_ft ? std::clamp(t - t_ft, 0.0, 0.1) : 0.0;
+    const double alpha = have_ft ? h / (kFtFilter + h) : 1.0;
     for (int s = 0; s < 2; ++s) {
-      for (int i = 0; i < 6; ++i) ft[s][i] = state.ft_wrench[s][i];
+      Vector6d raw;
+      for (int i = 0; i < 6; ++i) {
+        raw[i] = state.ft_wrench[s][i];
+        if (std::isfinite(raw[i])) ft[s][i] += alpha * (raw[i] - ft[s][i]);
+      }
       ctrl.setMeasuredWrench(s, ft[s]);
     }
+    have_ft = true;
+    t_ft = t;
     const ControllerOutput& o = ctrl.update(t, q, qd);
     ++cycles;
     cmd.utime = state.utime;
@@ -349,7 +364,7 @@ struct ControllerNode::Impl {
       status.tcp_rot_err[s] = o.rot_err[s];
       for (int i = 0; i < 6; ++i) {
         status.wrench_spring[s][i] = o.wrench_spring[s][i];
-        status.wrench_estimate[s][i] = state.ft_wrench[s][i];  // wrist F/T sensor
+        status.wrench_estimate[s][i] = ft[s][i];  // wrist F/T sensor, low-passed
       }
     }
     const int nl = std::min<int>(status.n_levels, o.n_levels);

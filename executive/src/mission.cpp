@@ -224,6 +224,9 @@ struct Waypoint {
   int panel = 0;      // a window in panels: the placement it is wiped from
 };
 
+// the working tool's contact sphere at its TCP (the plant's tool tip) [m]
+constexpr double kTipRadius = 0.02;
+
 class Mission {
  public:
   Mission(const MissionRequest& req, const ParsedCommand& pc)
@@ -741,6 +744,16 @@ class Mission {
     mon_->rearmContactLoss();  // the raise gets its own time
   }
   // the TCP's distance in front of a plane target (window, floor) along its normal [m]; NaN for a mug
+  // The surface `d` further along its normal than it was taken to be: its plane, and every
+  // waypoint of the approach, the path and the retreat
+  void shiftSurface(double d) {
+    const Vector3d dn = d * surface_n_;
+    kb::Value& pos = target_.params.at("position");
+    for (int i = 0; i < 3; ++i) pos.vec[i] += dn[i];
+    for (auto* list : {&approach_, &path_, &retreat_})
+      for (auto& w : *list) w.ref += dn, w.contact += dn;
+    mon_->rearmStall();
+  }
   double surfaceGap() const {
     if (rc_.target_class == "mug") return NAN;
     const Vector3d p(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]);
@@ -765,7 +778,7 @@ class Mission {
       m.mass = (grasp == "both" ? 0.5 : 1.0) * tool_.at("mass").num;
       const Vector3d com = v3(tool_.at("com")), tip = v3(tool_.at("tcp_offset"));
       for (int i = 0; i < 3; ++i) m.com[i] = com[i], m.tip[i] = tip[i];
-      m.tip_radius = side == kRight ? 0.02 : 0.0;
+      m.tip_radius = side == kRight ? kTipRadius : 0.0;
       bus_.publish(channels::kTool, &m);
     sent();
     }
@@ -1669,6 +1682,19 @@ bool Mission::approachSurface() {
   }
   size_t at = 0;
   ok = cartesianPhase("approach", approach_, 0, &at);
+  // Held on the way in by a contact in front of where the home puts the surface (a pane that
+  // stands proud, a table higher than drawn): the tool is on the surface, which is where it
+  // touched it. Its plane, the path and the retreat move there along the normal, and the
+  // approach is done.
+  // (the TCP, the tool tip's centre, rests a tip radius in front of the surface it touches)
+  const double gap = surfaceGap() - kTipRadius;
+  if (!ok && failure_.empty() && mon_->stalled() && std::isfinite(gap) && gap > tol_ && gap < 0.15 &&
+      mon_->lastForce() >= contact_min_) {
+    event("decision", {{"action", "register the surface where the tool touched it"}, {"in_front_of_map_m", gap},
+                       {"contact_force_N", mon_->lastForce()}});
+    shiftSurface(gap);
+    ok = true;
+  }
   phaseEnd(ok);
   // stuck on the way to the surface: the execute step re-places the base first
   if (!ok && failure_.empty() &&
@@ -1828,7 +1854,11 @@ json Mission::run() {
   for (const auto& j : kb::workPostureJoints()) work_coords_.push_back(model_.coordId(j));
   q_carry_ = q_home_;
   if (lockstep_) {
+    // until the first robot state (a transport that delays or drops it: a configuration sent
+    // before it would hold the robot at a pose never measured, the origin and a zero posture)
     step();
+    while (states_ == 0 && t_ < 1.0) step();
+    if (states_ == 0) failure_ = "no robot state within 1 s of simulated time";
   } else if (!waitForState()) {
     if (stop_requested_) {
       failure_ = "stopped by the user";

@@ -892,8 +892,11 @@ ControllerConfig ResolvedChore::controllerConfig() const {
     t.k_tra = v3("cartesian.stiffness.translational");
     t.k_rot = v3("cartesian.stiffness.rotational");
     t.damping_ratio = params.at("cartesian.damping_ratio").num;
-    t.wrench_lower << v3("cartesian.force_limit.lower"), v3("cartesian.torque_limit.lower");
-    t.wrench_upper << v3("cartesian.force_limit.upper"), v3("cartesian.torque_limit.upper");
+    // the controller's force limits: the chore's, less the headroom (the chore's limit is what a
+    // mission is judged by)
+    const double keep = 1.0 - (params.count("cartesian.force_headroom") ? params.at("cartesian.force_headroom").num : 0.0);
+    t.wrench_lower << keep * v3("cartesian.force_limit.lower"), v3("cartesian.torque_limit.lower");
+    t.wrench_upper << keep * v3("cartesian.force_limit.upper"), v3("cartesian.torque_limit.upper");
     if (params.count("cartesian.force_feedback")) t.force_feedback = params.at("cartesian.force_feedback").num;
     if (params.count("cartesian.force_feedback_i")) t.force_feedback_i = params.at("cartesian.force_feedback_i").num;
     c.cartesian.push_back(t);

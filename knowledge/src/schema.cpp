@@ -245,6 +245,8 @@ const std::vector<ParamSpec>& schema() {
        "a streamed path waits at its waypoint while the tool lags it by more than this (0: never), so that a blocked tool comes to rest and the local-minimum watch sees it"},
       {"chore", "monitor.conflict_ratio", V::Number, 0, "-", mkNum(0.2), 0, 1, false, "",
        "a level is starved when r_i = |tau_i^p| / |tau_i| stays below this for T"},
+      {"chore", "cartesian.force_headroom", V::Number, 0, "-", mkNum(0.1), 0, 0.5, false, "",
+       "the controller holds the contact force this fraction below cartesian.force_limit, the bound a chore may not pass (by more than 5 %): room for the contact's dynamics, the force sensor's noise and the transport's delays"},
       {"chore", "monitor.force_saturation_time", V::Number, 0, "s", mkNum(3), 0.01, 600, false, "",
        "force limit saturated longer than this is a detection"},
       {"chore", "monitor.max_retries", V::Number, 0, "-", mkNum(2), 0, 20, false, "integer", "replans before giving up"},
