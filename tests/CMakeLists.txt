@@ -120,3 +120,8 @@ add_test(NAME wire COMMAND test_wire)
 add_executable(test_bus test_bus.cpp)
 target_link_libraries(test_bus chore_msgs GTest::gtest_main)
 add_test(NAME bus COMMAND test_bus)
+
+# chore campaign --slurm through a one-node Slurm cluster the test starts (skipped without Slurm
+# or root)
+add_test(NAME slurm COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm.sh $<TARGET_FILE:chore> ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/slurm)
+set_tests_properties(slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

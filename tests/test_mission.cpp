@@ -1030,7 +1030,10 @@ TEST(Mission, InspectTakesAChannelNameThatIsNotUtf8) {
 // 8 N presses 8.42 N (beyond 8 N + 5 %); every step is done, the mission fails with the figure,
 // exit 1 (it reported "done", exit 0, beside a summary line that said EXCEEDED).
 TEST(Mission, BrokenForceLimitFailsTheMission) {
+  // without the headroom the controller holds the force at the limit, and the contact's dynamics
+  // take it past
   const std::string kb = windowKbWith("mission_force8_kb.sqlite", "cartesian.force_limit.upper", "-1,inf,inf", "8,inf,inf");
+  ASSERT_EQ(chore("kb --kb " + kb + " set wipe_window.cartesian.force_headroom 0").code, 0);
   const CmdResult r = chore("run \"wipe the window\" --quiet --json - --kb " + kb);
   ASSERT_EQ(r.code, 1) << r.err << r.out;
   const json j = json::parse(r.out);
@@ -1095,4 +1098,75 @@ TEST(Mission, ProgressLinesAreReadable) {
     }
   }
   EXPECT_GT(n, 10);
+}
+
+// Fault injection (chore run --faults): a lost share of the robot states and status messages is
+// recorded in the result (the setting, what the transport did on each channel) and the mission
+// still meets its criteria; the plant's safety counts are reported.
+TEST(Mission, TransportLossIsRecordedAndTheWindowIsStillWiped) {
+  const CmdResult r = chore("run \"wipe the window\" --quiet --faults loss10 --json -" + kbArg());
+  ASSERT_EQ(r.code, 0) << r.err << r.out.substr(0, 400);
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j["faults"]["name"], "loss10");
+  for (const char* ch : {"CHORE_ROBOT_STATE", "CHORE_CONTROLLER_STATUS"}) {
+    ASSERT_TRUE(j["transport"].contains(ch)) << j["transport"].dump();
+    const double lost = j["transport"][ch]["dropped"].get<double>() / j["transport"][ch]["sent"].get<double>();
+    EXPECT_NEAR(lost, 0.1, 0.02) << ch;
+  }
+  EXPECT_FALSE(j["transport"].contains("CHORE_JOINT_COMMAND"));
+  EXPECT_GT(j["coverage"].get<double>(), 0.95);
+  EXPECT_TRUE(j["force_limit_kept"].get<bool>());
+  EXPECT_TRUE(j["plant_safety"].contains("torque_rate_violations"));
+}
+
+// A robot state that arrives late: the executive waits for it before it configures the
+// controller (it sent its first configuration from a state never measured, the origin and a zero
+// posture: -21 kNm commanded, the robot thrown about, the mission failed).
+TEST(Mission, FirstStateLateDoesNotConfigureFromNothing) {
+  const CmdResult r = chore("run \"clean the mug\" --quiet --json - --faults "
+                            "'{\"transport\":[{\"channel\":\"CHORE_ROBOT_STATE\",\"delay_ms\":[1,1]}]}'" + kbArg());
+  ASSERT_EQ(r.code, 0) << r.err << r.out.substr(0, 400);
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j["plant_safety"]["torque_limit_commands"], 0);
+}
+
+// The window's pane 3 cm in front of where the home has it: the approach is held by the contact,
+// the surface is registered where the tool touched it and the path moves there.
+TEST(Mission, SurfaceInFrontOfTheMapIsRegisteredByTouch) {
+  const CmdResult r = chore("run \"wipe the window\" --quiet --faults offset3cm --json -" + kbArg());
+  ASSERT_EQ(r.code, 0) << r.err << r.out.substr(0, 400);
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j["faults"]["world_moved"][0]["moved"], "kitchen_window_pane");
+  EXPECT_NE(r.out.find("register the surface where the tool touched it"), std::string::npos);
+  EXPECT_GT(j["coverage"].get<double>(), 0.95);
+}
+
+// The planner gone after 20 s: the mission stops with the reason, the robot held.
+TEST(Mission, PlannerCrashStopsTheMissionWithTheReason) {
+  const CmdResult r = chore("run \"wipe the window\" --quiet --faults planner_crash --json -" + kbArg());
+  ASSERT_EQ(r.code, 1) << r.err;
+  const json j = json::parse(r.out);
+  EXPECT_NE(j["reason"].get<std::string>().find("no answer from the planner"), std::string::npos) << j["reason"];
+}
+
+// Bad fault settings: exit 2 at once with a short reason that names the key.
+TEST(Mission, BadFaultSettingsAreRefused) {
+  struct Case {
+    std::string arg, says;
+  } cases[] = {
+      {"'{\"transport\":[{\"channel\":\"CHORE_ROBOT_STATE\",\"drop\":1.5}]}'", "drop: expects a number in [0, 1]"},
+      {"'{\"sensors\":{\"ft_noise\":1}}'", "unknown key 'ft_noise'"},
+      {"'{\"masses\":{\"error\":-0.1}}'", "masses.error"},
+      {"'{\"planner\":{\"crash_at_s\":5,\"no_answer\":0.5}}'", "crash_at_s stands alone"},
+      {"'{\"transport\":[{\"channel\":\"A\"},{\"channel\":\"A\"}]}'", "two transport rules"},
+      {"'{\"transport\":" + std::string(20, '[') + std::string(20, ']') + "}'", "nested deeper"},
+      {"no_such_preset", "neither a preset"},
+      {"'{\"world\":[{\"object\":\"nowhere\",\"distance_m\":0.03}]}'", "no object 'nowhere'"},
+  };
+  for (const auto& c : cases) {
+    const CmdResult r = chore("run \"wipe the window\" --quiet --faults " + c.arg + kbArg());
+    EXPECT_EQ(r.code, 2) << c.arg << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.says), std::string::npos) << c.arg << "\n" << r.err;
+    EXPECT_LT(r.err.size(), 400u) << r.err;
+  }
 }
