@@ -381,7 +381,9 @@ TEST(Knowledge, ResolvesAChoreIntoAValidControllerConfiguration) {
   ASSERT_EQ(c.cartesian.size(), 1u);  // one arm
   EXPECT_EQ(c.cartesian[0].side, kRight);
   EXPECT_EQ(c.cartesian[0].k_tra, Eigen::Vector3d(100, 500, 1000));
-  EXPECT_EQ(c.cartesian[0].wrench_upper[0], 10.0);
+  // Table 7.1's 10 N, less the headroom the controller keeps below it (cartesian.force_headroom)
+  EXPECT_DOUBLE_EQ(c.cartesian[0].wrench_upper[0], 10.0 * (1 - r.params.at("cartesian.force_headroom").num));
+  EXPECT_DOUBLE_EQ(r.params.at("cartesian.force_limit.upper").vec[0], 10.0);
   EXPECT_TRUE(std::isinf(c.cartesian[0].wrench_upper[1]));
   EXPECT_TRUE(c.base_active);
   EXPECT_DOUBLE_EQ(c.tool_mass[kRight], 0.4);

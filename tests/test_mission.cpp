@@ -880,13 +880,12 @@ TEST(Mission, SnaggedToolComesToRestAndIsALocalMinimum) {
   char at[32];
   std::snprintf(at, sizeof at, "%.3f", snag);
   const CmdResult r = chore("run \"wipe the window\" --snag-tool-at " + std::string(at) + " --quiet --json -" + kbArg());
-  // the snag's 60 N push takes the pane's force to 10.59 N, beyond the limit + 5 % (10.5 N): the
-  // mission goes to its end and fails for that, exit 1 (a chore that broke its safety limit has
-  // failed)
-  ASSERT_EQ(r.code, 1) << r.err << r.out;
+  // the snag's 60 N push raises the pane's force (9.74 N), within the limit + 5 % (10.5 N) with
+  // the controller's headroom (it took 10.59 N with the force held at the limit): the base is
+  // re-placed and the mission is done
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
   const json j = json::parse(r.out);
-  EXPECT_FALSE(j["success"].get<bool>());
-  EXPECT_NE(j["reason"].get<std::string>().find("the contact force reached"), std::string::npos) << j["reason"];
+  EXPECT_TRUE(j["force_limit_kept"].get<bool>());
   for (const auto& p : j["phases"]) EXPECT_EQ(p["status"], "done") << p.dump();
   EXPECT_GE(j["coverage"].get<double>(), 0.95);
   EXPECT_NEAR(j["snag_tool_at"].get<double>(), snag, 1e-3);
@@ -921,13 +920,14 @@ TEST(Mission, SnaggedToolComesToRestAndIsALocalMinimum) {
   EXPECT_EQ(chore("run \"wipe the window\" --snag-tool-at 0").code, 2);
 }
 
-// A coverage gap (contact counted only above 9.8 N, so a fifth of the window is missed on the
-// first pass): the executive wipes the missed poses again, pass by pass, and the coverage rises
-// (the contact-loss reaction raises the stiffness on the way); the force limit holds.
+// A coverage gap (contact counted only above 8.8 N, just below the 9 N the controller holds, so
+// a fifth of the window is missed on the first pass): the executive wipes the missed poses
+// again, pass by pass, and the coverage rises (the contact-loss reaction raises the stiffness on
+// the way); the force limit holds.
 TEST(Mission, CoverageGapIsWipedAgain) {
   const std::string kb = std::string(CHORE_TEST_TMP) + "/mission_gap_kb.sqlite";
   std::remove(kb.c_str());
-  ASSERT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.contact_force_min 9.8").code, 0);
+  ASSERT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.contact_force_min 8.8").code, 0);
   const CmdResult r = chore("run \"wipe the window\" --quiet --json - --kb " + kb);
   ASSERT_EQ(r.code, 0) << r.err << r.out;
   const json j = json::parse(r.out);

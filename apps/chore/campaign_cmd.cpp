@@ -72,17 +72,7 @@ std::string csvField(const std::string& s) {
   return o + "\"";
 }
 
-std::string html(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '&') o += "&amp;";
-    else if (c == '"') o += "&quot;";
-    else o += c;
-  }
-  return o;
-}
+std::string html(const std::string& s) { return htmlEscape(s); }
 
 // a failure's cause without its figures, for grouping ("the contact force reached # N at # s ...")
 std::string causeClass(const std::string& cause) {

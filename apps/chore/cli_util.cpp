@@ -82,6 +82,18 @@ std::pair<long long, long long> parseSeedRange(const std::string& flag, const st
   return {static_cast<long long>(ab[0]), static_cast<long long>(ab[1])};
 }
 
+std::string htmlEscape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '<') o += "&lt;";
+    else if (c == '>') o += "&gt;";
+    else if (c == '&') o += "&amp;";
+    else if (c == '"') o += "&quot;";
+    else o += c;
+  }
+  return o;
+}
+
 std::string shortNumber(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%g", v);

@@ -27,6 +27,8 @@ std::vector<double> parseNumberList(const std::string& flag, const std::string& 
 std::vector<std::string> splitList(const std::string& v);
 // "A-B" (or "N": N-N) as whole numbers 0 <= A <= B <= 1000000; UsageError naming the flag.
 std::pair<long long, long long> parseSeedRange(const std::string& flag, const std::string& text);
+// Text for HTML and SVG: <, >, & and " as entities.
+std::string htmlEscape(const std::string& s);
 // A number as %g writes it ("0.001", "1e+06"), for the ranges errors name.
 std::string shortNumber(double v);
 // A time: seconds, or with a unit (500ms, 2s, 5min, 1h), within [lo, hi] s; UsageError naming

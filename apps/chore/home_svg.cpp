@@ -17,11 +17,7 @@ using Eigen::Vector2d;
 using Eigen::Vector3d;
 
 namespace {
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) o += c == '<' ? "&lt;" : c == '>' ? "&gt;" : c == '&' ? "&amp;" : c == '"' ? "&quot;" : std::string(1, c);
-  return o;
-}
+std::string esc(const std::string& s) { return htmlEscape(s); }
 std::string num(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.1f", v);

@@ -66,12 +66,7 @@ bool Bus::setFaults(const std::vector<ChannelFaults>& rules, uint64_t seed, std:
   }
   if (!rules_.empty() && scratch_.empty()) scratch_.resize(64 * 1024);
   for (auto& c : channels_) {
-    c.rule = -1;
-    for (size_t k = 0; k < rules_.size(); ++k)
-      if (rules_[k].channel == c.name) c.rule = static_cast<int>(k);
-    if (c.rule < 0)
-      for (size_t k = 0; k < rules_.size(); ++k)
-        if (rules_[k].channel == "*") c.rule = static_cast<int>(k);
+    c.rule = ruleFor(c.name);
     c.rng.seed(seed_ ^ fnv1a(c.name));
     c.last_due = 0;
     c.reorder_slot = -1;
@@ -79,16 +74,20 @@ bool Bus::setFaults(const std::vector<ChannelFaults>& rules, uint64_t seed, std:
   return true;
 }
 
+int Bus::ruleFor(const std::string& channel) const {
+  for (size_t k = 0; k < rules_.size(); ++k)
+    if (rules_[k].channel == channel) return static_cast<int>(k);
+  for (size_t k = 0; k < rules_.size(); ++k)
+    if (rules_[k].channel == "*") return static_cast<int>(k);
+  return -1;
+}
+
 int Bus::channelIndex(const char* name) {
   for (size_t k = 0; k < channels_.size(); ++k)
     if (channels_[k].name == name) return static_cast<int>(k);
   Channel c;
   c.name = name;
-  for (size_t k = 0; k < rules_.size(); ++k)
-    if (rules_[k].channel == c.name) c.rule = static_cast<int>(k);
-  if (c.rule < 0)
-    for (size_t k = 0; k < rules_.size(); ++k)
-      if (rules_[k].channel == "*") c.rule = static_cast<int>(k);
+  c.rule = ruleFor(c.name);
   c.rng.seed(seed_ ^ fnv1a(c.name));
   channels_.push_back(std::move(c));
   return static_cast<int>(channels_.size()) - 1;

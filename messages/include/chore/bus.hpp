@@ -88,6 +88,7 @@ class Bus {
     int len = 0;
   };
   int channelIndex(const char* name);
+  int ruleFor(const std::string& channel) const;  // its own rule, else "*"'s, else -1
   int deliver(int ch, const void* data, int len);
   int hold(int ch, const void* data, int len, int64_t due);
   void release(int slot);
