@@ -36,7 +36,7 @@ const std::string kCampaignHelp =
     std::string(
         "usage: chore campaign [--homes FILE,...|none] [--generated A-B|none] [--chores A,B] [--seeds A-B]\n"
         "                      [--faults F,...] [--jobs N] [--out DIR] [--html FILE] [--json FILE|-]\n"
-        "                      [--slurm] [--slurm-args \"...\"]\n"
+        "                      [--slurm] [--slurm-args \"...\"] [--logs] [--keep-logs]\n"
         "\n"
         "Runs every mission of a matrix, each as a chore run process of its own: the homes (--homes\n"
         "files, default the built-in home; and the homes chore home generate makes for the seeds\n"
@@ -54,6 +54,9 @@ const std::string kCampaignHelp =
         "peak force distributions, the plant's torque-rate violations; and checks that the knowledge\n"
         "base is unchanged. --slurm submits the missions as a Slurm job array (sbatch --wait, one\n"
         "mission a task; --slurm-args adds sbatch options) and collects them the same way.\n"
+        "--logs records each mission's log (chore run --log-rate 50) and reads it back with chore\n"
+        "inspect: a log that is damaged, or whose outcome differs from the mission's, is counted;\n"
+        "the logs are removed after (--keep-logs keeps them, about 20 MB a window mission).\n"
         "Presets:\n") +
     kFaultPresetHelp + "Exit: 0 the campaign ran (the table is the result), 2 bad input.\n";
 
@@ -144,7 +147,7 @@ int cmdCampaign(int argc, char** argv) {
   long long gen_a = 1, gen_b = 10, seed_a = 1, seed_b = 3;
   int jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   std::string out = "chore_campaign", json_path, html_path, slurm_args;
-  bool slurm = false;
+  bool slurm = false, logs = false, keep_logs = false;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
@@ -175,6 +178,10 @@ int cmdCampaign(int argc, char** argv) {
       json_path = jsonOutPath(i, argc, argv);
     } else if (a == "--slurm") {
       slurm = true;
+    } else if (a == "--logs") {
+      logs = true;
+    } else if (a == "--keep-logs") {
+      logs = keep_logs = true;
     } else if (a == "--slurm-args") {
       slurm_args = needValue(i, argc, argv);
     } else {
@@ -274,6 +281,7 @@ int cmdCampaign(int argc, char** argv) {
           x.id = x.home_label + "_" + ch + "_s" + std::to_string(s) + "_" + label;
           x.args = {"run", ch, "--home", x.home, "--kb", kb_path, "--seed", std::to_string(s), "--faults", spec, "--quiet",
                     "--json", out + "/runs/" + x.id + ".json"};
+          if (logs) x.args.insert(x.args.end(), {"--log", out + "/runs/" + x.id + ".lcm", "--log-rate", "50"});
           cells.push_back(std::move(x));
         }
     }
@@ -331,6 +339,38 @@ int cmdCampaign(int argc, char** argv) {
     });
   }
   const double run_wall = elapsed() - run0;
+  // the logs read back: intact (no damage) and telling the mission's outcome
+  long logs_checked = 0, logs_intact = 0;
+  json bad_logs = json::array();
+  if (logs) {
+    std::deque<Job> iq;
+    std::vector<json> inspected(cells.size());
+    for (size_t k = 0; k < cells.size(); ++k) {
+      const std::string base = out + "/runs/" + cells[k].id;
+      inspected[k] = readJsonFile(base + ".inspect.json");
+      if (inspected[k].is_object() || !std::filesystem::exists(base + ".lcm")) continue;
+      Job j;
+      j.args = {"inspect", base + ".lcm", "--json", base + ".inspect.json"};
+      j.out_json = base + ".inspect.json";
+      j.err_file = base + ".inspect.err";
+      j.done = [&inspected, k, f = j.out_json](int) { inspected[k] = readJsonFile(f); };
+      iq.push_back(std::move(j));
+    }
+    if (!iq.empty()) o << "  reading " << iq.size() << " logs back (chore inspect)\n";
+    runJobs(std::move(iq), jobs, [](size_t, size_t) {});
+    for (size_t k = 0; k < cells.size(); ++k) {
+      const std::string base = out + "/runs/" + cells[k].id;
+      if (!inspected[k].is_object() && !cells[k].result.is_object()) continue;
+      ++logs_checked;
+      const json& i = inspected[k];
+      const bool same = i.is_object() && i["damage"].is_null() && cells[k].result.is_object() &&
+                        i.value("mission", json::object()).value("success", !cells[k].result.value("success", false)) ==
+                            cells[k].result.value("success", false);
+      if (same) ++logs_intact;
+      else bad_logs.push_back({{"mission", cells[k].id}, {"inspect", i.is_object() ? i.value("damage", json()) : json("no result")}});
+      if (!keep_logs) std::filesystem::remove(base + ".lcm", ec);
+    }
+  }
   // the table
   struct Tally {
     int n = 0, ok = 0, stopped = 0, crashed = 0;
@@ -412,6 +452,7 @@ int cmdCampaign(int argc, char** argv) {
   std::snprintf(b, sizeof b, "%zu missions in %.0f s (%d at a time); %d crashed; torque-rate violations %ld in %ld missions; command timeouts %ld; knowledge base %s\n",
                 cells.size(), run_wall, slurm ? 0 : jobs, crashed_all, rate_violations, rate_missions, timeouts, kb_intact ? "unchanged" : "CHANGED");
   o << b;
+  if (logs) o << "logs: " << logs_intact << " of " << logs_checked << " read back intact, with the mission's outcome\n";
   std::vector<std::pair<int, std::string>> cs;
   for (const auto& [k, n] : causes) cs.push_back({n, k});
   std::sort(cs.rbegin(), cs.rend());
@@ -429,7 +470,9 @@ int cmdCampaign(int argc, char** argv) {
     h << "<h1>chore campaign</h1><p>" << cells.size() << " missions: " << homes.size() << " homes &times; chores " << html(chore_list)
       << " &times; seeds " << seed_a << "&ndash;" << seed_b << " &times; " << faults.size() << " fault settings. Ran in "
       << static_cast<int>(run_wall) << " s" << (slurm ? " as a Slurm job array" : " with " + std::to_string(jobs) + " at a time")
-      << ". Knowledge base " << (kb_intact ? "unchanged" : "<b>changed</b>") << ".</p>";
+      << ". Knowledge base " << (kb_intact ? "unchanged" : "<b>changed</b>") << ".";
+    if (logs) h << " Logs read back intact with the mission's outcome: " << logs_intact << " of " << logs_checked << ".";
+    h << "</p>";
     h << "<h2>Success by chore and fault</h2><table><tr><th class='l'>chore</th>";
     for (const auto& f : faults) h << "<th>" << html(f.second) << "</th>";
     h << "</tr>";
@@ -480,6 +523,7 @@ int cmdCampaign(int argc, char** argv) {
               {"torque_rate_violations", rate_violations}, {"missions_with_torque_rate_violations", rate_missions},
               {"command_timeouts", timeouts}, {"crashed", crashed_all}, {"knowledge_base_unchanged", kb_intact},
               {"run_wall_time_s", run_wall}, {"jobs", slurm ? json(nullptr) : json(jobs)}, {"slurm", slurm}};
+  if (logs) doc["logs"] = {{"checked", logs_checked}, {"intact", logs_intact}, {"bad", bad_logs}};
   for (const auto& f : faults) doc["faults"].push_back({{"setting", f.first}, {"label", f.second}});
   {
     std::ofstream f(out + "/results.json");
