@@ -14,6 +14,8 @@ namespace chore::cli {
 SimHost::SimHost(lcm::LCM& lcm, const home::Home& home, const std::string& variant, const std::string& integrator,
                  const std::string& kb_path, const FaultSpec* faults, const std::string& target, unsigned mission_seed)
     : model_(loadUrdf(defaultUrdfPath())), bus_(std::make_unique<Bus>(lcm)) {
+  world_channels_ = {bus_->channel(channels::kState), bus_->channel(channels::kContacts), bus_->channel(channels::kCommand),
+                     bus_->channel(channels::kStatus)};
   const uint64_t seed = faults && faults->seed > 0 ? faults->seed : mission_seed;
   home::Home truth = home;  // the world as it is: the home description, or what the faults made of it
   if (faults && !faults->world.empty()) {
@@ -50,8 +52,9 @@ void SimHost::step(lcm::LCM& lcm) {
   // the bus held before and releases now. Those are handled one by one, counted. Anything else
   // the bus delivered (the executive's events, configurations, plans) is drained with selects.
   auto world = [&] {
-    return bus_->delivered(channels::kState) + bus_->delivered(channels::kContacts) + bus_->delivered(channels::kCommand) +
-           bus_->delivered(channels::kStatus);
+    long n = 0;
+    for (int c : world_channels_) n += bus_->delivered(c);
+    return n;
   };
   long before = world();
   bus_->advance(std::llround(plant_->time() * 1e6));

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <lcm/lcm-cpp.hpp>
+#include <array>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -45,6 +46,7 @@ class SimHost : public Lockstep {
  private:
   Model model_;
   std::unique_ptr<Bus> bus_;
+  std::array<int, 4> world_channels_{};  // the bus's numbers of state, contacts, command, status
   std::unique_ptr<Plant> plant_;
   std::unique_ptr<ControllerNode> ctrl_;
   std::unique_ptr<PlantNode> pnode_;

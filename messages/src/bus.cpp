@@ -125,12 +125,6 @@ void Bus::release(int s) {
   deliver(sl.channel, sl.data.data(), sl.len);
 }
 
-long Bus::heldCount() const {
-  long n = 0;
-  for (const auto& s : slots_) n += s.used;
-  return n;
-}
-
 int Bus::publish(const char* channel, const void* data, int len) {
   const int ch = channelIndex(channel);
   Channel& c = channels_[ch];
@@ -208,12 +202,6 @@ void Bus::advance(int64_t now_us) {
     if (best < 0) return;
     release(best);
   }
-}
-
-long Bus::delivered(const char* channel) const {
-  for (const auto& c : channels_)
-    if (c.name == channel) return c.c.delivered;
-  return 0;
 }
 
 std::vector<std::pair<std::string, BusCounters>> Bus::counters() const {

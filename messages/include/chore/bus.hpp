@@ -62,10 +62,11 @@ class Bus {
   // The bus's clock [us]: releases what is due by now.
   void advance(int64_t now_us);
   int64_t now() const { return now_us_; }
-  long heldCount() const;
 
-  // Messages handed to LCM on a channel (any channel ever published on), and in all.
-  long delivered(const char* channel) const;
+  // A channel's number on this bus (registered now if it is new: configuration time), and the
+  // messages handed to LCM on it; in all.
+  int channel(const char* name) { return channelIndex(name); }
+  long delivered(int channel) const { return channels_[channel].c.delivered; }
   long deliveredTotal() const { return delivered_total_; }
   // Per channel, the channels published on, in order of their first message.
   std::vector<std::pair<std::string, BusCounters>> counters() const;
