@@ -227,6 +227,14 @@ struct Waypoint {
 // the working tool's contact sphere at its TCP (the plant's tool tip) [m]
 constexpr double kTipRadius = 0.02;
 
+// A base pose's rate from the poses dt apart around it (x, y, heading the short way): a streamed
+// path's velocity at a waypoint, from its neighbours
+Vector3d poseRate(const Vector3d& before, const Vector3d& after, double dt) {
+  Vector3d v = after - before;
+  v.z() = std::remainder(v.z(), 2 * M_PI);
+  return v / dt;
+}
+
 class Mission {
  public:
   Mission(const MissionRequest& req, const ParsedCommand& pc)
@@ -743,7 +751,6 @@ class Mission {
                        {"bound_factor", press_scale_max_}});
     mon_->rearmContactLoss();  // the raise gets its own time
   }
-  // the TCP's distance in front of a plane target (window, floor) along its normal [m]; NaN for a mug
   // The surface `d` further along its normal than it was taken to be: its plane, and every
   // waypoint of the approach, the path and the retreat
   void shiftSurface(double d) {
@@ -754,6 +761,7 @@ class Mission {
       for (auto& w : *list) w.ref += dn, w.contact += dn;
     mon_->rearmStall();
   }
+  // the TCP's distance in front of a plane target (window, floor) along its normal [m]; NaN for a mug
   double surfaceGap() const {
     if (rc_.target_class == "mug") return NAN;
     const Vector3d p(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]);
@@ -1317,12 +1325,9 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
     const Vector3d target = jv3(traj[k]["pose"]);
     // the path's velocity at the waypoint, from its neighbours (at rest at the last one): the
     // segments join with one velocity
-    Vector3d v = Vector3d::Zero();
-    if (k + 1 < traj.size()) {
-      v = jv3(traj[k + 1]["pose"]) - jv3(traj[k - 1]["pose"]);
-      v.z() = std::remainder(v.z(), 2 * M_PI);
-      v /= traj[k + 1]["t"].get<double>() - traj[k - 1]["t"].get<double>();
-    }
+    const Vector3d v = k + 1 < traj.size() ? poseRate(jv3(traj[k - 1]["pose"]), jv3(traj[k + 1]["pose"]),
+                                                      traj[k + 1]["t"].get<double>() - traj[k - 1]["t"].get<double>())
+                                           : Vector3d::Zero();
     sendDrive(target, dt_seg, nullptr, 0, &v);
     char buf[96];
     std::snprintf(buf, sizeof buf, "driving %3.0f %%", 100.0 * k / traj.size());
@@ -1419,11 +1424,8 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
     // neighbours' poses and times), unless the path rests there or ends
     const bool linear = k > start && !wps[k].rest;
     Vector3d base_vel = Vector3d::Zero();
-    if (linear && k + 1 < wps.size() && !wps[k + 1].rest && wps[k + 1].panel == wps[k].panel && wps[k + 1].t > wps[k - 1].t) {
-      base_vel = wps[k + 1].base - wps[k - 1].base;
-      base_vel.z() = std::remainder(base_vel.z(), 2 * M_PI);
-      base_vel /= wps[k + 1].t - wps[k - 1].t;
-    }
+    if (linear && k + 1 < wps.size() && !wps[k + 1].rest && wps[k + 1].panel == wps[k].panel && wps[k + 1].t > wps[k - 1].t)
+      base_vel = poseRate(wps[k - 1].base, wps[k + 1].base, wps[k + 1].t - wps[k - 1].t);
     sendWork(wps[k].ref, wps[k].q, seg, wps[k].base, seg, linear, base_vel);
     if (!settle(seg)) return false;
     // the streamed path waits while the tool lags its reference (held back by something): the
@@ -1947,7 +1949,6 @@ json Mission::run() {
   out["d_min_self"] = std::isfinite(mon_->minSelfDistance()) ? json(mon_->minSelfDistance()) : json(nullptr);  // over the mission [m]
   const double sim = t_ - t_start_;
   out["sim_time_s"] = sim;
-  // the plant's limits, as its last state counted them
   if (!req_.faults.is_null()) {
     out["faults"] = req_.faults;
     json tr = json::object();  // what the transport did, channel by channel
@@ -1957,6 +1958,7 @@ json Mission::run() {
                   {"corrupted", c.corrupted}, {"delayed", c.delayed}, {"reordered", c.reordered}, {"overflow", c.overflow}};
     if (!tr.empty()) out["transport"] = tr;
   }
+  // the plant's limits, as its last state counted them
   out["plant_safety"] = {{"torque_rate_violations", state_.tau_rate_count}, {"torque_limit_commands", state_.tau_limit_count},
                          {"max_torque_rate_Nm_per_s", state_.tau_rate_max}, {"command_timeouts", state_.command_timeouts}};
   out["sim_start_s"] = t_start_;
