@@ -149,7 +149,7 @@ FaultSpec faultsFromJson(const json& j, const std::string& where) {
   Obj o(j, where);
   FaultSpec f;
   f.name = o.has("name") ? o.str("name") : "custom";
-  f.seed = static_cast<uint64_t>(o.num("seed", 0, 4294967295.0, 1));
+  f.seed = static_cast<uint64_t>(o.num("seed", 0, 4294967295.0, 0));  // 0: the mission's
   if (o.has("seed") && j["seed"].get<double>() != std::floor(j["seed"].get<double>()))
     throw UsageError(where + ".seed: expects a whole number (0: the mission's seed)");
   const json& tr = o.list("transport");

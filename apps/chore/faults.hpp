@@ -25,7 +25,7 @@ struct WorldOffset {
 
 struct FaultSpec {
   std::string name = "none";
-  uint64_t seed = 1;  // 0: the mission's seed
+  uint64_t seed = 0;  // the faults' random sequences; 0: the mission's seed
   std::vector<ChannelFaults> transport;
   SensorFaults sensors;
   std::vector<WorldOffset> world;

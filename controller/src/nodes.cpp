@@ -209,7 +209,7 @@ struct ControllerNode::Impl {
   bool have_V = false;
   int8_t health = chore_msgs::controller_status_t::HEALTH_NO_CONFIG;
   std::string health_msg = "no configuration received";
-  std::array<Vector6d, 2> ft;  // the wrist F/T, low-passed (the status's)
+  std::array<Vector6d, 2> ft;  // the wrist F/T, low-passed (for the force feedback and the status)
   bool have_ft = false;
   double t_ft = 0;
   static constexpr double kFtFilter = 0.01;  // [s] the F/T filter's time constant
