@@ -200,14 +200,11 @@ FaultSpec faultsFromJson(const json& j, const std::string& where) {
       r.drop = 1;
     }
     p.done();
-    for (const auto& t : f.transport)
-      if (t.channel == r.channel) throw UsageError(where + ": a planner fault and a transport rule for " + r.channel + ", not both");
-    f.transport.push_back(r);
+    f.transport.push_back(r);  // a rule on the planner's answers
   }
   o.done();
-  std::set<std::string> chans;
-  for (const auto& t : f.transport)
-    if (!chans.insert(t.channel).second) throw UsageError(where + ": two transport rules for channel '" + printable(t.channel, 60) + "'");
+  std::string why;
+  if (!Bus::validate(f.transport, &why)) throw UsageError(where + ": " + printable(why, 120));
   return f;
 }
 

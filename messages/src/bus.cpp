@@ -30,7 +30,7 @@ Bus::Bus(lcm::LCM& lcm) : lcm_(lcm) {
     channelIndex(c);
 }
 
-bool Bus::setFaults(const std::vector<ChannelFaults>& rules, uint64_t seed, std::string* why) {
+bool Bus::validate(const std::vector<ChannelFaults>& rules, std::string* why) {
   for (const auto& r : rules) {
     const std::string tag = "fault rule for channel '" + r.channel + "': ";
     std::string w;
@@ -53,6 +53,11 @@ bool Bus::setFaults(const std::vector<ChannelFaults>& rules, uint64_t seed, std:
         if (why) *why = "two fault rules for channel '" + rules[i].channel + "'";
         return false;
       }
+  return true;
+}
+
+bool Bus::setFaults(const std::vector<ChannelFaults>& rules, uint64_t seed, std::string* why) {
+  if (!validate(rules, why)) return false;
   // what was held under the old rules goes out now
   for (int s = 0; s < static_cast<int>(slots_.size()); ++s)
     if (slots_[s].used) release(s);

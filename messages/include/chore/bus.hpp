@@ -46,6 +46,8 @@ class Bus {
   // probability outside [0, 1], delays negative or min > max, an empty channel, a window that
   // ends before it starts). Configuration time: it allocates.
   bool setFaults(const std::vector<ChannelFaults>& rules, uint64_t seed, std::string* why);
+  // What setFaults checks, without a bus.
+  static bool validate(const std::vector<ChannelFaults>& rules, std::string* why);
   bool faulty() const { return !rules_.empty(); }
 
   // LCM's publish through the faults: 0 when the message was taken (delivered, held or lost on
