@@ -406,13 +406,14 @@ int cmdCampaign(int argc, char** argv) {
       if (r.is_object() && r.contains(k)) row[k] = r[k];
     row["plant_safety"] = ps;
     rows.push_back(row);
-    char b[512];
-    std::snprintf(b, sizeof b, "%s,%s,%u,%s,%d,%s,%d,%s,%.4f,%.3f,%s,%ld,%.0f,%ld,%.3f,%.2f\n", csvField(c.home_label).c_str(), c.chore.c_str(), c.seed,
-                  c.fault_label.c_str(), ok ? 1 : 0, outcome.c_str(), c.code, csvField(miss).c_str(), cov, fmax,
+    // (the cause, as long as it is, in one field)
+    char figs[160];
+    std::snprintf(figs, sizeof figs, "%.4f,%.3f,%s,%ld,%.0f,%ld,%.3f,%.2f", cov, fmax,
                   r.is_object() && r.contains("force_limit") && r["force_limit"].is_number() ? shortNumber(r["force_limit"].get<double>()).c_str() : "",
                   rv, ps.value("max_torque_rate_Nm_per_s", 0.0), ps.value("command_timeouts", 0L),
                   r.is_object() ? r.value("sim_time_s", NAN) : NAN, r.is_object() ? r.value("wall_time_s", NAN) : NAN);
-    csv << b;
+    csv << csvField(c.home_label) << ',' << c.chore << ',' << c.seed << ',' << c.fault_label << ',' << (ok ? 1 : 0) << ',' << outcome << ','
+        << c.code << ',' << csvField(miss) << ',' << figs << '\n';
   }
   const bool kb_intact = kb::KnowledgeBase(kb_path).exportJson().dump() == kb_before;
   // the terminal table: success per chore and fault
