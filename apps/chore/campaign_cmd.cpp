@@ -94,7 +94,7 @@ std::string histogram(const std::vector<double>& v, double lo, double hi, int bi
     n[std::clamp(b, 0, bins - 1)]++;
   }
   const int top = std::max(1, *std::max_element(n.begin(), n.end()));
-  const double W = 360, H = 140, L = 36, B = 30;
+  const double W = 360, H = 140, L = 44, B = 30;
   std::ostringstream s;
   s << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W + L + 10 << "' height='" << H + B + 10 << "'>";
   for (int b = 0; b < bins; ++b) {
@@ -110,7 +110,9 @@ std::string histogram(const std::vector<double>& v, double lo, double hi, int bi
   }
   s << "<text x='" << L - 4 << "' y='14' font-size='11' text-anchor='end'>" << top << "</text>";
   s << "<text x='" << L - 4 << "' y='" << 5 + H << "' font-size='11' text-anchor='end'>0</text>";
-  s << "<text x='" << L + W / 2 << "' y='" << H + B + 6 << "' font-size='11' text-anchor='middle'>" << html(xlabel) << " (missions per bin)</text>";
+  s << "<text x='" << L + W / 2 << "' y='" << H + B + 6 << "' font-size='11' text-anchor='middle'>" << html(xlabel) << "</text>";
+  s << "<text x='10' y='" << 5 + H / 2 << "' font-size='11' text-anchor='middle' transform='rotate(-90 10 " << 5 + H / 2
+    << ")'>missions</text>";
   s << "</svg>";
   return s.str();
 }
