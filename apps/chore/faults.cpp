@@ -228,18 +228,9 @@ FaultSpec parseFaults(const std::string& text) {
   }
   if (body.size() > kMaxBytes) throw UsageError(where + ": larger than 64 KiB");
   json j;
-  try {
-    j = json::parse(body, [&](int depth, json::parse_event_t, json&) {
-      if (depth > kMaxDepth) throw UsageError(where + ": nested deeper than 8 levels");
-      return true;
-    });
-  } catch (const json::parse_error& e) {
-    throw UsageError(where + " is not valid JSON (byte " + std::to_string(e.byte) + ")");
-  } catch (const json::exception&) {
-    throw UsageError(where + " is not valid JSON");
-  }
-  FaultSpec f = faultsFromJson(j, where);
-  return f;
+  std::string why;
+  if (!parseJsonBounded(body, kMaxDepth, &j, &why)) throw UsageError(where + why);
+  return faultsFromJson(j, where);
 }
 
 json faultsJson(const FaultSpec& f) {

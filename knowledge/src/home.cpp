@@ -345,17 +345,8 @@ Home loadHome(const std::string& path) {
   ss << f.rdbuf();
   const std::string where = "home file '" + shown(path) + "'";
   json j;
-  try {
-    // nesting bounded before the parser recurses further (a home is 4 levels deep)
-    j = json::parse(ss.str(), [&](int depth, json::parse_event_t, json&) {
-      if (depth > kMaxDepth) throw HomeError(where + ": nested deeper than 32 levels");
-      return true;
-    });
-  } catch (const json::parse_error& e) {
-    throw HomeError(where + " is not valid JSON (byte " + std::to_string(e.byte) + ")");
-  } catch (const json::exception&) {
-    throw HomeError(where + " is not valid JSON");
-  }
+  std::string why;  // (a home is 4 levels deep)
+  if (!parseJsonBounded(ss.str(), kMaxDepth, &j, &why)) throw HomeError(where + why);
   Home h;
   try {
     h = parseHome(j, where);

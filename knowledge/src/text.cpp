@@ -105,6 +105,24 @@ std::string eventInWords(const std::string& type, const nlohmann::json& detail) 
   return w.empty() ? t : t + ": " + w;
 }
 
+bool parseJsonBounded(const std::string& text, int max_depth, nlohmann::json* out, std::string* why) {
+  struct TooDeep {};
+  try {
+    *out = nlohmann::json::parse(text, [&](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
+      if (depth > max_depth) throw TooDeep{};
+      return true;
+    });
+    return true;
+  } catch (const TooDeep&) {
+    *why = ": nested deeper than " + std::to_string(max_depth) + " levels";
+  } catch (const nlohmann::json::parse_error& e) {
+    *why = " is not valid JSON (byte " + std::to_string(e.byte) + ")";
+  } catch (const nlohmann::json::exception&) {
+    *why = " is not valid JSON";
+  }
+  return false;
+}
+
 std::string printable(const std::string& s, size_t max) {
   std::string o;
   for (unsigned char c : s) {

@@ -21,6 +21,11 @@ std::string inWords(const nlohmann::json& detail);
 // "phase start", "phase done; duration 21.5 s; path length 5.2 m" (type in words, then inWords)
 std::string eventInWords(const std::string& type, const nlohmann::json& detail);
 
+// JSON text read with its nesting bounded before the parser recurses further (a deeply nested
+// input would exhaust the stack): true and the document, or false and why ("nested deeper than
+// N levels", "is not valid JSON (byte B)", "is not valid JSON"), to follow the input's name.
+bool parseJsonBounded(const std::string& text, int max_depth, nlohmann::json* out, std::string* why);
+
 // A name from input as an error may show it: control characters as \xNN, at most max
 // characters and then "..." (never the whole input).
 std::string printable(const std::string& s, size_t max = 60);
