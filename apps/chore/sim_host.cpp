@@ -66,11 +66,10 @@ void SimHost::step(lcm::LCM& lcm) {
     queued += world() - before - 1;
   }
   const long others = bus_->deliveredTotal() - world();
-  if (others != drained_ || published_ != notes_drained_) {
+  if (others != drained_) {
     while (lcm.handleTimeout(0) > 0) {
     }
     drained_ = bus_->deliveredTotal() - world();
-    notes_drained_ = published_;
   }
   plant_->step();
 }

@@ -36,7 +36,6 @@ class SimHost : public Lockstep {
   ~SimHost() override;
 
   void step(lcm::LCM& lcm) override;
-  void notePublished() override { ++published_; }
   double dt() const override;
   void untilPlanResponse(lcm::LCM& lcm, const std::function<bool()>& answered) override;
   void stopController() override;
@@ -52,7 +51,6 @@ class SimHost : public Lockstep {
   std::unique_ptr<PlantNode> pnode_;
   std::unique_ptr<PlannerService> planner_;
   nlohmann::json moved_ = nlohmann::json::array();
-  long published_ = 0, notes_drained_ = -1;  // messages the executive published; at the last drain
   long drained_ = -1;  // messages the bus delivered beside the world's four channels, at the last drain
 };
 
