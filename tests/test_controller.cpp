@@ -10,7 +10,9 @@
 
 #include "alloc_counter.hpp"
 #include "chore/controller.hpp"
+#include "chore/config_msg.hpp"
 #include "chore/nodes.hpp"
+#include "chore_msgs/joint_command_t.hpp"
 #include "chore/plant.hpp"
 #include "chore/self_collision.hpp"
 #include "chore_msgs/plant_tool_t.hpp"
@@ -210,6 +212,58 @@ TEST(ControllerNode, DropsMalformedMessagesAndKeepsRunning) {
   lcm.publish(channels::kState, &s);
   drain();
   EXPECT_EQ(node.cycles(), 2);  // still running
+}
+
+// The output limiter (libfranka's limitRate): a configured controller whose state jumps asks for
+// a torque step far beyond 1 Nm/ms; each command it sends differs from the one before by at most
+// rate * period, also after states it never saw (a lost state must not let the next command
+// change twice as much: the plant that held the last command would see 2 Nm in 1 ms).
+TEST(ControllerNode, LimitsEachCommandsTorqueChange) {
+  const Model& m = robot();
+  for (const bool limit : {false, true}) {
+    lcm::LCM lcm("memq://");
+    ASSERT_TRUE(lcm.good());
+    ControllerNode node(lcm, m);
+    if (limit) node.setTorqueRateLimit(1000, 0.001);
+    std::vector<std::vector<double>> taus;
+    struct Sink {
+      std::vector<std::vector<double>>* taus;
+      void on(const lcm::ReceiveBuffer*, const std::string&, const chore_msgs::joint_command_t* c) { taus->push_back(c->tau); }
+    } sink{&taus};
+    lcm.subscribe(channels::kCommand, &Sink::on, &sink);
+    auto drain = [&] {
+      while (lcm.handleTimeout(0) > 0) {
+      }
+    };
+    const chore_msgs::controller_config_t cm = configToMsg(defaultHierarchy(m, {}));
+    lcm.publish(channels::kConfig, &cm);
+    chore_msgs::robot_state_t s{};
+    s.version = chore_msgs::robot_state_t::VERSION;
+    s.n = m.nq;
+    VectorX q = home(m);
+    s.qd.assign(m.nq, 0.0);
+    s.tau_measured.assign(m.nq, 0.0);
+    const int j = m.coordId("right_arm_2");
+    for (int k = 0; k < 60; ++k) {
+      if (k == 10) q[j] += 1.5;  // the posture jumps: the joint task pulls back with stiffness * 1.5 rad
+      s.q.assign(q.data(), q.data() + m.nq);
+      s.utime = 1000 * (k + 1 + (k >= 20 ? 5 : 0));  // five states lost after the 20th
+      s.seq = k;
+      lcm.publish(channels::kState, &s);
+      drain();
+    }
+    ASSERT_EQ(taus.size(), 60u);
+    double worst = 0;
+    for (size_t k = 1; k < taus.size(); ++k)
+      for (int i = m.n_base; i < m.nq; ++i) worst = std::max(worst, std::abs(taus[k][i] - taus[k - 1][i]));
+    if (!limit) {
+      EXPECT_GT(worst, 10.0) << "the jump must ask for a step, or the check below proves nothing";
+      EXPECT_EQ(node.rateLimited(), 0);
+    } else {
+      EXPECT_LE(worst, 1.0 + 1e-9);
+      EXPECT_GT(node.rateLimited(), 10);
+    }
+  }
 }
 
 // Both TCPs under Cartesian impedance at once, closed loop with the plant (no LCM).

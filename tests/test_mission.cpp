@@ -1116,7 +1116,24 @@ TEST(Mission, TransportLossIsRecordedAndTheWindowIsStillWiped) {
   EXPECT_FALSE(j["transport"].contains("CHORE_JOINT_COMMAND"));
   EXPECT_GT(j["coverage"].get<double>(), 0.95);
   EXPECT_TRUE(j["force_limit_kept"].get<bool>());
-  EXPECT_TRUE(j["plant_safety"].contains("torque_rate_violations"));
+  // the controller's output limiter keeps the plant's 1 Nm/ms, lost states included
+  EXPECT_EQ(j["plant_safety"]["torque_rate_violations"].get<long>(), 0) << j["plant_safety"].dump();
+  EXPECT_GT(j["plant_safety"]["rate_limited_commands"].get<long>(), 0) << j["plant_safety"].dump();
+}
+
+// Commands delayed 2-5 ms (kept in order: they arrive in bursts after gaps), or a tenth of them
+// lost: the plant holds what it has, and each command it gets changes no faster than its limit
+// over the time since the one before, so it counts no violation.
+TEST(Mission, LateOrLostCommandsKeepTheTorqueRateLimit) {
+  for (const char* fault : {"{\\\"transport\\\":[{\\\"channel\\\":\\\"CHORE_JOINT_COMMAND\\\",\\\"delay_ms\\\":[2,5]}]}", "command_loss"}) {
+    const CmdResult r = chore(std::string("run \"clean the mug\" --quiet --json - --faults \"") + fault + "\"" + kbArg());
+    ASSERT_LE(r.code, 1) << r.err << r.out.substr(0, 400);
+    const json j = json::parse(r.out);
+    const auto& c = j["transport"]["CHORE_JOINT_COMMAND"];
+    EXPECT_GT(c.value("delayed", 0L) + c.value("dropped", 0L), 5000) << j["transport"].dump();
+    EXPECT_EQ(j["plant_safety"]["torque_rate_violations"].get<long>(), 0) << fault << " " << j["plant_safety"].dump();
+    EXPECT_EQ(j["plant_safety"]["command_timeouts"].get<long>(), 0);
+  }
 }
 
 // A robot state that arrives late: the executive waits for it before it configures the

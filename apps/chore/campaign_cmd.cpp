@@ -381,10 +381,10 @@ int cmdCampaign(int argc, char** argv) {
   std::map<std::string, Tally> by_fault;
   std::map<std::string, int> causes;
   std::map<std::string, std::vector<double>> coverage, force;  // by chore
-  long rate_violations = 0, rate_missions = 0, timeouts = 0;
+  long rate_violations = 0, rate_missions = 0, timeouts = 0, rate_limited = 0;
   std::ofstream csv(out + "/results.csv");
   csv << "home,chore,seed,fault,success,outcome,exit_code,cause,coverage,max_contact_force_N,force_limit_N,torque_rate_violations,"
-         "max_torque_rate_Nm_per_s,command_timeouts,sim_time_s,wall_time_s\n";
+         "max_torque_rate_Nm_per_s,command_timeouts,rate_limited_commands,sim_time_s,wall_time_s\n";
   json rows = json::array();
   for (auto& c : cells) {
     const json& r = c.result;
@@ -399,6 +399,7 @@ int cmdCampaign(int argc, char** argv) {
     const json ps = r.is_object() ? r.value("plant_safety", json::object()) : json::object();
     const long rv = ps.value("torque_rate_violations", 0L);
     rate_violations += rv, rate_missions += rv > 0, timeouts += ps.value("command_timeouts", 0L);
+    rate_limited += ps.value("rate_limited_commands", 0L);
     const double cov = r.is_object() ? (c.target_class == "mug" ? r.value("coverage_of_planned", NAN) : r.value("coverage", NAN)) : NAN;
     const double fmax = r.is_object() ? r.value("max_contact_force", NAN) : NAN;
     coverage[c.chore].push_back(cov), force[c.chore].push_back(fmax);
@@ -409,10 +410,10 @@ int cmdCampaign(int argc, char** argv) {
     row["plant_safety"] = ps;
     rows.push_back(row);
     // (the cause, as long as it is, in one field)
-    char figs[160];
-    std::snprintf(figs, sizeof figs, "%.4f,%.3f,%s,%ld,%.0f,%ld,%.3f,%.2f", cov, fmax,
+    char figs[192];
+    std::snprintf(figs, sizeof figs, "%.4f,%.3f,%s,%ld,%.0f,%ld,%ld,%.3f,%.2f", cov, fmax,
                   r.is_object() && r.contains("force_limit") && r["force_limit"].is_number() ? shortNumber(r["force_limit"].get<double>()).c_str() : "",
-                  rv, ps.value("max_torque_rate_Nm_per_s", 0.0), ps.value("command_timeouts", 0L),
+                  rv, ps.value("max_torque_rate_Nm_per_s", 0.0), ps.value("command_timeouts", 0L), ps.value("rate_limited_commands", 0L),
                   r.is_object() ? r.value("sim_time_s", NAN) : NAN, r.is_object() ? r.value("wall_time_s", NAN) : NAN);
     csv << csvField(c.home_label) << ',' << c.chore << ',' << c.seed << ',' << c.fault_label << ',' << (ok ? 1 : 0) << ',' << outcome << ','
         << c.code << ',' << csvField(miss) << ',' << figs << '\n';
@@ -452,8 +453,9 @@ int cmdCampaign(int argc, char** argv) {
   o << "\n\n";
   int crashed_all = 0;
   for (const auto& [f, t] : by_fault) crashed_all += t.crashed;
-  std::snprintf(b, sizeof b, "%zu missions in %.0f s (%d at a time); %d crashed; torque-rate violations %ld in %ld missions; command timeouts %ld; knowledge base %s\n",
-                cells.size(), run_wall, slurm ? 0 : jobs, crashed_all, rate_violations, rate_missions, timeouts, kb_intact ? "unchanged" : "CHANGED");
+  std::snprintf(b, sizeof b, "%zu missions in %.0f s (%d at a time); %d crashed; torque-rate violations %ld in %ld missions "
+                "(commands the controller's limiter cut: %ld); command timeouts %ld; knowledge base %s\n",
+                cells.size(), run_wall, slurm ? 0 : jobs, crashed_all, rate_violations, rate_missions, rate_limited, timeouts, kb_intact ? "unchanged" : "CHANGED");
   o << b;
   if (logs) o << "logs: " << logs_intact << " of " << logs_checked << " read back intact, with the mission's outcome\n";
   std::vector<std::pair<int, std::string>> cs;
@@ -524,7 +526,7 @@ int cmdCampaign(int argc, char** argv) {
   json doc = {{"missions", cells.size()}, {"homes", homes.size()}, {"chores", chores}, {"seeds", {seed_a, seed_b}},
               {"faults", json::array()}, {"table", table}, {"per_fault", per_fault}, {"rows", rows}, {"not_feasible", not_feasible},
               {"torque_rate_violations", rate_violations}, {"missions_with_torque_rate_violations", rate_missions},
-              {"command_timeouts", timeouts}, {"crashed", crashed_all}, {"knowledge_base_unchanged", kb_intact},
+              {"command_timeouts", timeouts}, {"rate_limited_commands", rate_limited}, {"crashed", crashed_all}, {"knowledge_base_unchanged", kb_intact},
               {"run_wall_time_s", run_wall}, {"jobs", slurm ? json(nullptr) : json(jobs)}, {"slurm", slurm}};
   if (logs) doc["logs"] = {{"checked", logs_checked}, {"intact", logs_intact}, {"bad", bad_logs}};
   for (const auto& f : faults) doc["faults"].push_back({{"setting", f.first}, {"label", f.second}});

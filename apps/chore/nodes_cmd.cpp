@@ -89,10 +89,13 @@ int runControllerNode(const std::string& url) {
   auto lcm = openLcm(url, "chore node controller");
   const Model model = loadUrdf(defaultUrdfPath());
   ControllerNode node(*lcm, model);
+  const PlantParams robot = missionPlantParams();  // the robot's torque rate limit and cycle, as chore node plant's
+  node.setTorqueRateLimit(robot.torque_rate_limit, robot.dt);
   std::fprintf(stderr, "chore node controller: running on %s\n", url.c_str());
   while (!g_stop) lcm->handleTimeout(100);
   std::fprintf(stderr, "chore node controller: stopped after %ld cycles\n", node.cycles());
-  g_summary = {{"component", "controller"}, {"lcm", url}, {"cycles", node.cycles()}, {"dropped_messages", node.droppedMessages()}};
+  g_summary = {{"component", "controller"}, {"lcm", url}, {"cycles", node.cycles()}, {"dropped_messages", node.droppedMessages()},
+               {"rate_limited_commands", node.rateLimited()}};
   return 0;
 }
 

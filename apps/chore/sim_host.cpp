@@ -25,9 +25,11 @@ SimHost::SimHost(lcm::LCM& lcm, const home::Home& home, const std::string& varia
   }
   Model plant_model = model_;  // the plant's masses, the controller's model's or off by the faults
   if (faults && faults->mass_error > 0) perturbModel(plant_model, static_cast<unsigned>(seed), faults->mass_error, 0.0);
-  plant_ = std::make_unique<Plant>(plant_model, missionPlantParams(parseIntegrator(integrator)));
+  const PlantParams pp = missionPlantParams(parseIntegrator(integrator));
+  plant_ = std::make_unique<Plant>(plant_model, pp);
   buildHome(*plant_, model_, truth, variant);
   ctrl_ = std::make_unique<ControllerNode>(*bus_, model_);
+  ctrl_->setTorqueRateLimit(pp.torque_rate_limit, pp.dt);  // the robot's limit, kept by the controller's output
   pnode_ = std::make_unique<PlantNode>(*bus_, *plant_);
   planner_ = std::make_unique<PlannerService>(*bus_, kb_path.empty() ? kb::KnowledgeBase::defaultPath() : kb_path);
   if (faults) {

@@ -205,6 +205,12 @@ struct ControllerNode::Impl {
   bool pending_config = false;
   ControllerConfig pending;
   long dropped = 0, cycles = 0, commands = 0, statuses = 0;
+  // the output limiter: the largest change per command [Nm] (inf: none), the joints it applies to
+  double tau_step = INFINITY, rate_requested_max = 0;
+  const int n_base;
+  bool have_cmd = false;
+  long rate_limited = 0;
+  double t_cmd = 0;
   double next_status_t = 0, V_last = 0, V_inc_max = 0;
   bool have_V = false;
   int8_t health = chore_msgs::controller_status_t::HEALTH_NO_CONFIG;
@@ -216,7 +222,7 @@ struct ControllerNode::Impl {
   std::vector<lcm::Subscription*> subs;
 
   Impl(lcm::LCM* l, Bus* b, const Model& model)
-      : own_bus(b ? nullptr : std::make_unique<Bus>(*l)), bus(b ? *b : *own_bus), lcm(bus.lcm()), ctrl(model), n(model.nq) {
+      : own_bus(b ? nullptr : std::make_unique<Bus>(*l)), bus(b ? *b : *own_bus), lcm(bus.lcm()), ctrl(model), n(model.nq), n_base(model.n_base) {
     state.q.reserve(n);
     state.qd.reserve(n);
     state.tau_measured.reserve(n);
@@ -330,7 +336,7 @@ struct ControllerNode::Impl {
     ++cycles;
     cmd.utime = state.utime;
     cmd.state_seq = state.seq;
-    for (int i = 0; i < n; ++i) cmd.tau[i] = o.tau[i];
+    limitRate(o.tau, t);
     for (int i = 0; i < 3; ++i) {
       cmd.base_vel[i] = o.base_vel[i];
       cmd.base_acc[i] = o.base_acc[i];
@@ -348,6 +354,28 @@ struct ControllerNode::Impl {
     }
   }
 
+  // The command's torques from the control law's, each joint's change since the last command cut
+  // to tau_step (the base's coordinates are the admittance's, not torques).
+  void limitRate(const VectorX& tau, double t) {
+    bool limited = false;
+    for (int i = 0; i < n; ++i) {
+      double v = tau[i];
+      if (!std::isfinite(v)) v = have_cmd ? cmd.tau[i] : 0.0;  // (the law outputs zero on non-finite values)
+      if (have_cmd && i >= n_base) {
+        const double d = v - cmd.tau[i];
+        if (t > t_cmd) rate_requested_max = std::max(rate_requested_max, std::abs(d) / (t - t_cmd));
+        if (std::abs(d) > tau_step) {
+          v = cmd.tau[i] + std::copysign(tau_step, d);
+          limited = true;
+        }
+      }
+      cmd.tau[i] = v;
+    }
+    rate_limited += limited;
+    have_cmd = true;
+    t_cmd = t;
+  }
+
   void publishStatus(const ControllerOutput& o, double t) {
     status.utime = state.utime;
     status.config_id = ctrl.configured() ? ctrl.config().config_id : -1;
@@ -355,6 +383,8 @@ struct ControllerNode::Impl {
     status.message = o.finite ? health_msg : "non-finite control output: holding with gravity compensation";
     status.cycles = cycles;
     status.dropped_messages = dropped;
+    status.tau_rate_limited = rate_limited;
+    status.tau_rate_requested_max = rate_requested_max;
     for (int s = 0; s < 2; ++s) {
       for (int i = 0; i < 7; ++i) {
         status.tcp_pose[s][i] = o.tcp_pose[s][i];
@@ -409,6 +439,10 @@ ControllerNode::ControllerNode(Bus& bus, const Model& model) : impl_(std::make_u
 ControllerNode::~ControllerNode() {
   for (auto* s : impl_->subs) impl_->lcm.unsubscribe(s);
 }
+void ControllerNode::setTorqueRateLimit(double rate, double period) {
+  impl_->tau_step = rate > 0 && period > 0 ? rate * period : INFINITY;
+}
+long ControllerNode::rateLimited() const { return impl_->rate_limited; }
 long ControllerNode::droppedMessages() const { return impl_->dropped; }
 long ControllerNode::cycles() const { return impl_->cycles; }
 long ControllerNode::commandsPublished() const { return impl_->commands; }

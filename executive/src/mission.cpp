@@ -1960,7 +1960,10 @@ json Mission::run() {
   }
   // the plant's limits, as its last state counted them
   out["plant_safety"] = {{"torque_rate_violations", state_.tau_rate_count}, {"torque_limit_commands", state_.tau_limit_count},
-                         {"max_torque_rate_Nm_per_s", state_.tau_rate_max}, {"command_timeouts", state_.command_timeouts}};
+                         {"max_torque_rate_Nm_per_s", state_.tau_rate_max}, {"command_timeouts", state_.command_timeouts},
+                         // the controller's output limiter, as its last status counted it
+                         {"rate_limited_commands", status_.tau_rate_limited},
+                         {"max_requested_torque_rate_Nm_per_s", status_.tau_rate_requested_max}};
   out["sim_start_s"] = t_start_;
   out["wall_time_s"] = wall;
   out["real_time_factor"] = sim / std::max(wall, 1e-9);

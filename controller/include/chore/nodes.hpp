@@ -25,6 +25,12 @@ class ControllerNode {
   ControllerNode(lcm::LCM& lcm, const Model& model);
   ControllerNode(Bus& bus, const Model& model);
   ~ControllerNode();
+  // The output limiter (configuration time; none by default): each command's joint torques
+  // differ from the last command's by at most rate * period [Nm/s * s], whatever the time
+  // between states, so a plant that missed commands still sees no faster change. libfranka's
+  // limitRate does this for its 1 Nm/ms; the missions set their plant's limit and cycle.
+  void setTorqueRateLimit(double rate, double period);
+  long rateLimited() const;  // commands the limiter changed
   long droppedMessages() const;
   long cycles() const;
   long commandsPublished() const;  // joint commands sent (one per accepted state)
