@@ -640,8 +640,15 @@ class Mission {
     TaskSpec post;
     post.name = "posture", post.type = "joint_impedance", post.level = 2, post.group = "upper";
     post.params = {{"stiffness", 150}, {"damping_ratio", 0.7}};
-    if (posture_T > 0) post.params["traj_duration"] = posture_T;
     const VectorX& posture = posture_override ? *posture_override : holding_ ? q_carry_ : q_home_;
+    // (0: over a time from the largest joint's way at 1 rad/s, at most 2 s: a posture sent as a
+    // step asked for 43 Nm on torso_1 in one cycle as the stow drive began after the work)
+    if (posture_T <= 0 && state_.q.size() == static_cast<size_t>(model_.nq)) {
+      double far = 0;
+      for (int k = 3; k < model_.nq; ++k) far = std::max(far, std::abs(posture[k] - state_.q[k]));
+      if (far > 0.02) posture_T = std::min(2.0, far / 1.0);
+    }
+    if (posture_T > 0) post.params["traj_duration"] = posture_T;
     for (int k = 3; k < model_.nq; ++k) post.target.push_back(posture[k]);
     TaskSpec d;
     d.name = "joint_damping", d.type = "joint_damping", d.level = 3, d.group = "upper";
@@ -1842,8 +1849,10 @@ bool Mission::stowTool() {
   if (ok) {
     toolMessage(false);
     holding_ = false;
-    sendDrive(at, 0.0);
-    ok = settle(1.0);
+    // the upper body back to its home posture over 3 s, as it left it (carryPose): at once, the
+    // joint springs asked for 190 Nm in a cycle on the wrist after the broom's carrying posture
+    sendDrive(at, 0.0, nullptr, 3.0);
+    ok = settle(3.5);
     event("decision", {{"action", "stowed the tool"}, {"tool", rc_.tool}});
   }
   return ok;
