@@ -131,6 +131,10 @@ TEST(Knowledge, InvalidEditsExitTwoAndChangeNothing) {
     }
   }
   std::ofstream(dir + "/deep.yaml") << "entities: " << std::string(100, '[') << std::string(100, ']') << "\n";
+  // a byte that is not UTF-8 in a YAML key (the fuzzer's: JSON's dump threw out of the import,
+  // exit 1 with the raw library message), and in a value
+  std::ofstream(dir + "/latin1.yaml") << "entities:\n  mug:\n    kind: target\n    description: caf\xe9\n";
+  std::ofstream(dir + "/latin1_key.yaml") << "entities:\n  wipe_window:\n    params:\n      path.speed: {\xb5value: 1, unit: m/s}\n";
   {  // an integer beyond 64 bits: a number out of the range, never a wrapped one
     ASSERT_EQ(kbCmd(db, "export --format yaml " + dir + "/export.yaml").code, 0);
     std::ifstream in(dir + "/export.yaml");
@@ -170,6 +174,8 @@ TEST(Knowledge, InvalidEditsExitTwoAndChangeNothing) {
       {"import " + dir + "/bomb.yaml", "nested aliases"},
       {"import " + dir + "/deep.yaml", "nested deeper than 64"},
       {"import " + dir + "/huge.yaml", "1.84467e+19 outside"},
+      {"import " + dir + "/latin1.yaml", "'caf\\xe9' is not valid UTF-8"},
+      {"import " + dir + "/latin1_key.yaml", "'\\xb5value' is not valid UTF-8"},
       {"show nosuch", "unknown object"},
   };
   const std::string before = dump(db);

@@ -1,5 +1,6 @@
 #include <algorithm>
 #include "chore/knowledge.hpp"
+#include "chore/text.hpp"
 
 #include <sqlite3.h>
 #include <pwd.h>
@@ -108,15 +109,22 @@ std::vector<std::string> validateState(const State& st) {
   for (const auto& [n, e] : st)
     if (e.kind == "target") target_classes.insert(e.cls);
   for (const auto& [name, e] : st) {
-    const std::string who = e.kind + " '" + name + "': ";
+    const std::string who = printable(e.kind) + " '" + printable(name) + "': ";
     if (!validName(name)) errs.push_back(who + "name must match [a-z][a-z0-9_]* (at most 64 characters)");
+    // text goes into the audit table and JSON output as it is: UTF-8 only
+    if (!validUtf8(e.description)) errs.push_back(who + "description is not valid UTF-8");
+    for (const auto& [k, v] : e.params) {
+      bool ok = validUtf8(k) && (v.type != Value::String || validUtf8(v.str));
+      for (const auto& x : v.list) ok = ok && validUtf8(x);
+      if (!ok) errs.push_back(who + "'" + printable(k) + "' is not valid UTF-8");
+    }
     if (e.kind != "tool" && e.kind != "target" && e.kind != "chore") {
       errs.push_back(who + "kind must be tool, target or chore");
       continue;
     }
     if (e.cls.empty() || !validName(e.cls)) errs.push_back(who + "class must match [a-z][a-z0-9_]*");
     for (const auto& [k, v] : e.params)
-      if (!findSpec(e.kind, k)) errs.push_back(who + "unknown key '" + k + "' (" + keysOf(e.kind, k) + ")");
+      if (!findSpec(e.kind, k)) errs.push_back(who + "unknown key '" + printable(k) + "' (" + keysOf(e.kind, k) + ")");
     for (const auto& sp : schema()) {
       if (sp.kind != e.kind) continue;
       const std::string key = name + "." + sp.key;
@@ -728,6 +736,22 @@ std::vector<std::string> KnowledgeBase::importJson(const json& doc, bool dry_run
   if (!doc.is_object() || !doc.contains("entities") || !doc["entities"].is_object())
     throw KbError(KbError::Input, "import: expected an object with 'entities' (as chore kb export writes)");
   if (doc.contains("format") && doc["format"] != "chore-kb") throw KbError(KbError::Input, "import: not a chore-kb file");
+  // every key and string UTF-8 (the audit table and JSON output keep them as they are), walked
+  // without recursion
+  std::vector<const json*> todo = {&doc};
+  while (!todo.empty()) {
+    const json* j = todo.back();
+    todo.pop_back();
+    if (j->is_string() && !validUtf8(j->get_ref<const std::string&>()))
+      throw KbError(KbError::Input, "import: the text '" + printable(j->get_ref<const std::string&>()) + "' is not valid UTF-8");
+    if (j->is_object())
+      for (const auto& [k, v] : j->items()) {
+        if (!validUtf8(k)) throw KbError(KbError::Input, "import: the key '" + printable(k) + "' is not valid UTF-8");
+        todo.push_back(&v);
+      }
+    if (j->is_array())
+      for (const auto& v : *j) todo.push_back(&v);
+  }
   return impl_->mutate(
       [&](State& st) {
         for (const auto& [n, j] : doc["entities"].items()) {

@@ -26,8 +26,11 @@ std::string eventInWords(const std::string& type, const nlohmann::json& detail);
 // N levels", "is not valid JSON (byte B)", "is not valid JSON"), to follow the input's name.
 bool parseJsonBounded(const std::string& text, int max_depth, nlohmann::json* out, std::string* why);
 
-// A name from input as an error may show it: control characters as \xNN, at most max
-// characters and then "..." (never the whole input).
+// A name from input as an error may show it: control characters and bytes that are not UTF-8
+// as \xNN (so the text is valid UTF-8, as JSON output needs), at most max characters and then
+// "..." (never the whole input).
 std::string printable(const std::string& s, size_t max = 60);
+// Whether s is well-formed UTF-8 (no overlong forms, surrogates or code points beyond U+10FFFF).
+bool validUtf8(const std::string& s);
 
 }  // namespace chore
