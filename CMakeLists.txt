@@ -12,6 +12,22 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 # aliasing GCC 12 at -O2 keeps a value-initialized message's zeros (a ctest decodes one)
 add_compile_options(-fno-strict-aliasing)
 
+# Sanitizer builds (scripts/fuzz, scripts/sanitize), in a build folder of their own:
+# CHORE_SANITIZE: AddressSanitizer and UndefinedBehaviorSanitizer on everything (the tests run so);
+# CHORE_FUZZ: the same with libFuzzer's instrumentation (clang) and the harnesses of tests/fuzz.
+option(CHORE_SANITIZE "ASan and UBSan on every target" OFF)
+option(CHORE_FUZZ "libFuzzer harnesses (clang), with ASan and UBSan" OFF)
+if(CHORE_SANITIZE OR CHORE_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(CHORE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "CHORE_FUZZ needs clang (CXX=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 find_package(PkgConfig REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
@@ -32,3 +48,6 @@ add_subdirectory(apps/chore)
 
 enable_testing()
 add_subdirectory(tests)
+if(CHORE_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()

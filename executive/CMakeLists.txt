@@ -12,6 +12,6 @@ target_link_libraries(chore_monitor PUBLIC chore_msgs Eigen3::Eigen nlohmann_jso
 # world) on an LCM. It talks to the plant, controller and planner through messages only; it
 # reads the knowledge base, the home and the planner's map (chore_planner_service), and the
 # robot model for kinematics. The plant and the nodes are the chore command's (apps/chore).
-add_library(chore_executive STATIC src/mission.cpp)
+add_library(chore_executive STATIC src/mission.cpp src/command.cpp)
 target_include_directories(chore_executive PUBLIC include)
 target_link_libraries(chore_executive PUBLIC chore_monitor chore_planner_service chore_knowledge chore_model chore_msgs PkgConfig::LCM)
