@@ -293,3 +293,60 @@ TEST(ScannedMaps, BadOptionsAreInputErrors) {
   occ.unknown_occupied = true;
   EXPECT_THROW(Map::load(tmp("far.bt"), occ), PlannerError);
 }
+
+// A map file is checked before OctoMap reads it (OctoMap 1.9 trusts its stream): a tree cut
+// short, one deeper than 16 levels, a header size that disagrees, another tree type are input
+// errors in bounded time and memory; the same tree as .bt and as .ot reads the same.
+TEST(ScannedMaps, CorruptMapFilesAreRefusedBeforeOctomapReadsThem) {
+  octomap::OcTree t(0.05);
+  for (double x = 0; x < 2; x += 0.05) t.updateNode(octomap::point3d(x, 0.3, 0.5), true);
+  t.updateNode(octomap::point3d(1.0, 1.0, 1.0), false);
+  {
+    std::ofstream f(tmp("good.bt"), std::ios::binary);
+    ASSERT_TRUE(t.writeBinary(f));
+  }
+  ASSERT_TRUE(t.write(tmp("good.ot")));
+  const Map bt = Map::load(tmp("good.bt"), MapOptions{}), ot = Map::load(tmp("good.ot"), MapOptions{});
+  EXPECT_GT(bt.occupiedLeaves(), 20u);
+  EXPECT_EQ(bt.occupiedLeaves(), ot.occupiedLeaves());
+  EXPECT_TRUE(bt.columnOccupied(1.0, 0.3, 0.4, 0.6));
+  auto bytes = [](const std::string& p) {
+    std::ifstream f(p, std::ios::binary);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+  };
+  const std::string b = bytes(tmp("good.bt")), o = bytes(tmp("good.ot"));
+  const size_t data = b.find("data\n") + 5, odata = o.find("data\n") + 5;
+  auto withSize = [](std::string t, const std::string& n) {
+    const size_t a = t.find("size ");
+    return t.replace(a, t.find('\n', a) - a, "size " + n);
+  };
+  auto refused = [&](const std::string& name, const std::string& content, const char* says) {
+    std::ofstream(tmp(name), std::ios::binary) << content;
+    try {
+      Map::load(tmp(name), MapOptions{});
+      ADD_FAILURE() << name << " loaded";
+    } catch (const PlannerError& e) {
+      EXPECT_EQ(e.kind, PlannerError::Input);
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << name << ": " << e.what();
+    }
+  };
+  refused("cut.bt", b.substr(0, b.size() - 3), "ends inside its tree");
+  refused("cut.ot", o.substr(0, o.size() - 3), "ends inside its tree");
+  // every child an inner node, all the way down: past 16 levels (the fuzzer's: OctoMap read
+  // uninitialized bytes past the end and grew 1.3 GB of nodes)
+  refused("deep.bt", withSize(b.substr(0, data), "100000000") + std::string(64, '\xff'), "deeper than OctoMap's 16 levels");
+  std::string chain;
+  for (int k = 0; k < 40; ++k) chain += std::string("\0\0\0\0\x01", 5);
+  refused("deep.ot", withSize(o.substr(0, odata), "100000000") + chain, "deeper than OctoMap's 16 levels");
+  refused("size.bt", withSize(b, "1"), "more nodes than its header's size");
+  refused("size2.bt", withSize(b, "100000"), "its header says 100000");
+  std::string other = o;
+  other.replace(other.find("id OcTree"), 9, "id ColorOcTree");
+  refused("color.ot", other, "type 'ColorOcTree'");
+  refused("nodata.bt", "# Octomap OcTree binary file\nid OcTree\nsize 1\nres 0.05\n", "no 'data' line");
+  std::string res = b;
+  res.replace(res.find("res "), 4, "res -");
+  refused("res.bt", res, "resolution");
+}

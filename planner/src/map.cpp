@@ -26,6 +26,105 @@ namespace chore::planner {
 using Eigen::Vector3d;
 using nlohmann::json;
 
+
+// ---- checking an OctoMap file before OctoMap reads it -------------------------------------
+// OctoMap 1.9's readers trust the stream: past its end readBinaryNode goes on with whatever its
+// uninitialized bytes hold (a 18 KB file grew 1.3 GB of nodes in 16 s under the fuzzer), neither
+// reader bounds the depth (a full .ot of children bytes 0x01 recurses once per 5 bytes), and an
+// unknown tree id is read as that tree's node type. So the header is parsed as OctoMap parses it
+// and the node stream walked (an explicit stack, nothing allocated per node) first: the tree
+// ends inside the file, within OctoMap's 16 levels, with as many nodes as the header says.
+namespace {
+constexpr int kTreeDepth = 16;
+bool checkOctomapBytes(const std::string& b, bool full, std::string* why) {
+  const std::string first = full ? "# Octomap OcTree file" : "# Octomap OcTree binary file";
+  if (b.compare(0, first.size(), first) != 0) return *why = "does not begin with '" + first + "'", false;
+  size_t p = b.find('\n');
+  if (p == std::string::npos) return *why = "has no header", false;
+  ++p;
+  auto isSpace = [](char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v'; };
+  auto token = [&]() {
+    while (p < b.size() && isSpace(b[p])) ++p;
+    const size_t a = p;
+    while (p < b.size() && !isSpace(b[p])) ++p;
+    return b.substr(a, p - a);
+  };
+  auto skipLine = [&]() {
+    while (p < b.size() && b[p] != '\n') ++p;
+    if (p < b.size()) ++p;
+  };
+  std::string id;
+  long long size = -1;
+  double res = 0;
+  bool data = false;
+  for (int lines = 0; p < b.size() && !data && lines < 1000; ++lines) {
+    const std::string t = token();
+    if (t == "data") {
+      skipLine();
+      data = true;
+    } else if (t == "id") {
+      id = token();
+    } else if (t == "size") {
+      const std::string v = token();
+      char* end = nullptr;
+      size = std::strtoll(v.c_str(), &end, 10);
+      if (v.empty() || *end != '\0' || size < 0) return *why = "has a size that is not a count", false;
+    } else if (t == "res") {
+      const std::string v = token();
+      char* end = nullptr;
+      res = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0') return *why = "has a resolution that is not a number", false;
+    } else {
+      skipLine();  // a comment or a keyword OctoMap skips
+    }
+  }
+  if (!data) return *why = "has no 'data' line ending its header", false;
+  if (id != "OcTree") {
+    bool plain = id.size() <= 40;
+    for (char c : id) plain = plain && std::isalnum(static_cast<unsigned char>(c));
+    return *why = "holds a tree of type '" + (plain ? id : std::string("?")) + "', not an OcTree", false;
+  }
+  if (!(res >= 0.001 && res <= 10)) return *why = "has a resolution outside [0.001, 10] m", false;
+  if (size < 0) return *why = "gives no tree size", false;
+  // the node stream: .bt two bytes per inner node (2 bits a child: 01 occupied leaf, 10 free
+  // leaf, 11 inner), .ot a 4-byte value and a children byte per node
+  struct Todo {
+    int depth;
+  };
+  std::vector<Todo> stack = {{0}};
+  long long nodes = 1;
+  while (!stack.empty()) {
+    const int depth = stack.back().depth;
+    stack.pop_back();
+    if (full) {
+      if (p + 5 > b.size()) return *why = "ends inside its tree (node " + std::to_string(nodes) + ")", false;
+      const unsigned char children = static_cast<unsigned char>(b[p + 4]);
+      p += 5;
+      if (children && depth >= kTreeDepth) return *why = "has nodes deeper than OctoMap's 16 levels", false;
+      // (read depth first, child 0 first: the stack takes them in reverse)
+      for (int i = 7; i >= 0; --i)
+        if (children & (1u << i)) stack.push_back({depth + 1}), ++nodes;
+    } else {
+      if (p + 2 > b.size()) return *why = "ends inside its tree (node " + std::to_string(nodes) + ")", false;
+      const unsigned bits = static_cast<unsigned char>(b[p]) | (static_cast<unsigned>(static_cast<unsigned char>(b[p + 1])) << 8);
+      p += 2;
+      for (int i = 7; i >= 0; --i) {
+        const unsigned c = (bits >> (2 * i)) & 3u;
+        if (c == 0) continue;
+        ++nodes;
+        if (c == 3) {
+          if (depth + 1 >= kTreeDepth) return *why = "has nodes deeper than OctoMap's 16 levels", false;
+          stack.push_back({depth + 1});
+        }
+      }
+    }
+    if (nodes > size) return *why = "holds more nodes than its header's size " + std::to_string(size), false;
+  }
+  if (nodes != size) return *why = "holds " + std::to_string(nodes) + " nodes, its header says " + std::to_string(size), false;
+  return true;
+}
+}  // namespace
+
 std::string defaultScenePath() { return std::string(CHORE_SOURCE_DIR) + "/data/homes/home.json"; }
 
 SceneDescription loadSceneDescription(const std::string& path) {
@@ -591,6 +690,21 @@ Map Map::load(const std::string& path, double occupancy_threshold) {
   return load(path, o);
 }
 
+namespace {
+// the file's bytes, checked (checkOctomapBytes); PlannerError(Input) naming what is wrong
+std::string checkedOctomap(const std::string& path, bool full) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw PlannerError(PlannerError::Input, "cannot read map file '" + path + "'");
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  std::string why;
+  std::string b = ss.str();
+  if (!checkOctomapBytes(b, full, &why))
+    throw PlannerError(PlannerError::Input, "map file '" + path + "' is not a readable OctoMap (" + (full ? ".ot" : ".bt") + "): it " + why);
+  return b;
+}
+}  // namespace
+
 Map Map::load(const std::string& path, const MapOptions& opt) {
   const auto t_start = std::chrono::steady_clock::now();
   checkOptions(opt);
@@ -607,7 +721,7 @@ Map Map::load(const std::string& path, const MapOptions& opt) {
   const std::string ext = std::filesystem::path(path).extension();
   if (ext == ".bt") {
     auto t = std::make_shared<octomap::OcTree>(0.05);
-    std::ifstream f(path, std::ios::binary);
+    std::istringstream f(checkedOctomap(path, false));
     // octomap reports on std::cout; keep stdout for our output (JSON may go there)
     std::ostringstream sink;
     std::streambuf* old = std::cout.rdbuf(sink.rdbuf());
@@ -618,10 +732,13 @@ Map Map::load(const std::string& path, const MapOptions& opt) {
     if (!ok) throw PlannerError(PlannerError::Input, "map file '" + path + "' is not a readable OctoMap (.bt)");
     I.tree = t;
   } else if (ext == ".ot") {
+    std::istringstream in(checkedOctomap(path, true));
     std::ostringstream sink;
     std::streambuf* old = std::cout.rdbuf(sink.rdbuf());
-    std::unique_ptr<octomap::AbstractOcTree> a(octomap::AbstractOcTree::read(path));
+    std::streambuf* old_err = std::cerr.rdbuf(sink.rdbuf());
+    std::unique_ptr<octomap::AbstractOcTree> a(octomap::AbstractOcTree::read(in));
     std::cout.rdbuf(old);
+    std::cerr.rdbuf(old_err);
     auto* t = dynamic_cast<octomap::OcTree*>(a.get());
     if (!t) throw PlannerError(PlannerError::Input, "map file '" + path + "' is not a readable OcTree (.ot)");
     a.release();
