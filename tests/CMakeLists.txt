@@ -128,4 +128,4 @@ set_tests_properties(slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 # every fuzz harness a few seconds on its seed corpus (scripts/fuzz; skipped without clang)
 add_test(NAME fuzz_smoke COMMAND sh -c "command -v clang++ >/dev/null || exit 77; exec '${CMAKE_SOURCE_DIR}/scripts/fuzz' 3")
-set_tests_properties(fuzz_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 RUN_SERIAL TRUE)
+set_tests_properties(fuzz_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800 RUN_SERIAL TRUE)

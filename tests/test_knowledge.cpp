@@ -486,3 +486,17 @@ TEST(Text, EventsInWords) {
   // no JSON in any of them
   EXPECT_EQ(chore::inWords({{"a", {{"b", {{"c", 1}}}}}}).find("{\""), std::string::npos);
 }
+
+// What errors show of input: control characters and bytes that are not UTF-8 escaped (so the
+// text can go into JSON), well-formed UTF-8 kept, at most so many characters.
+TEST(Text, PrintableEscapesWhatIsNotUtf8) {
+  EXPECT_EQ(chore::printable("caf\xc3\xa9 \x1b[2J"), "caf\xc3\xa9 \\x1b[2J");
+  EXPECT_EQ(chore::printable("caf\xe9"), "caf\\xe9");                   // Latin-1
+  EXPECT_EQ(chore::printable("\xc0\xaf"), "\\xc0\\xaf");              // an overlong '/'
+  EXPECT_EQ(chore::printable("\xed\xa0\x80"), "\\xed\\xa0\\x80");  // a surrogate
+  EXPECT_EQ(chore::printable("\xe2\x82"), "\\xe2\\x82");              // cut short
+  EXPECT_EQ(chore::printable(std::string(100, 'a'), 10), std::string(10, 'a') + "...");
+  EXPECT_TRUE(chore::validUtf8("\xf0\x9f\xa7\xb9 sweep"));
+  EXPECT_FALSE(chore::validUtf8("\xf4\x90\x80\x80"));  // beyond U+10FFFF
+  EXPECT_NO_THROW((void)json(chore::printable("\xb5\xff\xfe")).dump());
+}
