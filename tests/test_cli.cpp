@@ -91,6 +91,26 @@ TEST(Cli, RunsThatDivergeOrNeverRunExitOne) {
   }
 }
 
+// chore sim takes chore run's fault settings: a tenth of the states and statuses lost, the push
+// still absorbed, the loss recorded; messages corrupted wholesale stop the controller (exit 1);
+// a world offset has no home to act on (exit 2).
+TEST(Cli, SimulationsTakeFaultSettings) {
+  const json r = sim("phri --faults loss10");
+  EXPECT_TRUE(r["success"].get<bool>());
+  EXPECT_EQ(r["faults"]["name"], "loss10");
+  const json& st = r["transport"]["CHORE_ROBOT_STATE"];
+  EXPECT_NEAR(st["dropped"].get<double>() / st["sent"].get<double>(), 0.1, 0.02) << st.dump();
+  EXPECT_NEAR(r["summary"]["controller_cycles"].get<double>(), st["delivered"].get<double>(), 1.0);
+  EXPECT_TRUE(r["summary"]["converged"].get<bool>());
+  EXPECT_LT(num(r["summary"], "final_pos_err"), 0.005);
+  const CmdResult bad = run("sim phri --quiet --faults '{\"transport\":[{\"channel\":\"*\",\"corrupt\":0.5}]}'");
+  EXPECT_EQ(bad.code, 1) << bad.err;
+  EXPECT_NE(bad.err.find("the controller ran"), std::string::npos) << bad.err;
+  const CmdResult world = run("sim phri --quiet --faults offset3cm");
+  EXPECT_EQ(world.code, 2);
+  EXPECT_NE(world.err.find("world offsets need a home"), std::string::npos) << world.err;
+}
+
 TEST(Cli, PhysicalInteractionPushIsAbsorbedAndReleased) {
   const json r = sim("phri");
   EXPECT_TRUE(r["summary"]["converged"].get<bool>());

@@ -56,13 +56,17 @@ const char* kTopHelp =
 
 const char* kSimHelp =
     "usage: chore sim SCENARIO [--duration S] [--set key=value]... [--json FILE|-] [--log FILE]\n"
-    "                          [--urdf FILE] [--quiet]\n"
+    "                          [--faults SETTING] [--urdf FILE] [--quiet]\n"
     "       chore sim --list          scenarios\n"
     "       chore sim --list-params   parameters for --set, with units and defaults\n"
     "\n"
     "Runs the controller and plant nodes in one process on memq:// at 1 kHz simulated time,\n"
     "prints progress and a summary; --json writes {scenario, params, series, summary},\n"
     "--log records every LCM message stamped with simulation time (an LCM log file).\n"
+    "--faults SETTING injects faults as chore run --faults does (a preset, a JSON file or object):\n"
+    "lost, late, duplicated, reordered or corrupted messages between the nodes, sensor noise and\n"
+    "bias, plant masses off (world offsets need a home: chore run); the JSON records the setting\n"
+    "and what the transport did.\n"
     "Exit: 0 the run ran, 1 it diverged (non-finite control output) or its controller ran fewer\n"
     "than 90 % of the cycles (the JSON's success and failure say so), 2 bad input.\n";
 
@@ -110,6 +114,8 @@ int cmdSim(int argc, char** argv) {
       req.log_path = needValue(i, argc, argv);
     } else if (a == "--urdf") {
       req.urdf = needValue(i, argc, argv);
+    } else if (a == "--faults") {
+      req.faults = needValue(i, argc, argv);
     } else if (a == "--quiet") {
       req.progress = false;
     } else if (!a.empty() && a[0] == '-') {

@@ -12,7 +12,9 @@
 #include <map>
 #include <sstream>
 
+#include "chore/bus.hpp"
 #include "chore/nodes.hpp"
+#include "faults.hpp"
 #include "sim_thesis.hpp"
 #include "chore_msgs/joint_command_t.hpp"
 #include "chore_msgs/plant_disturbance_t.hpp"
@@ -309,9 +311,19 @@ json runSim(const SimRequest& req) {
   if (model.n_base != 3 || model.frameId("right_tcp") < 0 || model.frameId("left_tcp") < 0)
     throw UsageError("URDF '" + model.urdf_path + "' lacks the planar base (base_x, base_y, base_theta) or the right_tcp/left_tcp frames");
 
+  // ---- faults (chore run's settings; a home's world offsets need a home)
+  FaultSpec faults;
+  if (!req.faults.empty()) {
+    faults = parseFaults(req.faults);
+    if (!faults.world.empty()) throw UsageError("--faults: world offsets need a home (chore run --faults); chore sim has none");
+    if (faults.mass_error > 0 && p.perturb_seed > 0)
+      throw UsageError("--faults: masses are off by the fault setting or by plant.perturb_seed, not both");
+    if (faults.seed == 0) faults.seed = 1;
+  }
   // ---- the plant, with its own (optionally perturbed) copy of the model
   Model plant_model = model;
   if (p.perturb_seed > 0) perturbModel(plant_model, static_cast<unsigned>(p.perturb_seed), p.mass_error, p.com_shift);
+  if (faults.mass_error > 0) perturbModel(plant_model, static_cast<unsigned>(faults.seed), faults.mass_error, 0.0);
   PlantParams pp;
   pp.base_lag = p.base_lag;
   pp.contact_stiffness = p.contact_stiffness;
@@ -385,15 +397,25 @@ json runSim(const SimRequest& req) {
     log = std::make_unique<lcm::LogFile>(req.log_path, "w");
     if (!log->good()) throw UsageError("cannot write log file '" + req.log_path + "'");
   }
-  ControllerNode ctrl_node(lcm, model);
-  PlantNode plant_node(lcm, plant);
+  Bus bus(lcm);
+  {
+    std::string why;
+    if (!bus.setFaults(faults.transport, faults.seed, &why)) throw UsageError("--faults: " + why);
+  }
+  ControllerNode ctrl_node(bus, model);
+  PlantNode plant_node(bus, plant);
+  if (faults.sensors.any()) {
+    SensorFaults sf = faults.sensors;
+    sf.seed = faults.seed;
+    plant_node.setSensorFaults(sf);
+  }
   Recorder rec(lcm);
   rec.log = log.get();
 
   auto publishConfig = [&](const ControllerConfig& c) {
     chore_msgs::controller_config_t m = configToMsg(c);
     m.utime = rec.now_us;
-    lcm.publish(channels::kConfig, &m);
+    bus.publish(channels::kConfig, &m);
   };
   auto drain = [&] {
     while (lcm.handleTimeout(0) > 0) {
@@ -424,7 +446,7 @@ json runSim(const SimRequest& req) {
                         dm.link = "right_tcp";
                         dm.force[0] = p.push_force;
                         dm.duration = p.push_duration;
-                        lcm.publish(channels::kDisturbance, &dm);
+                        bus.publish(channels::kDisturbance, &dm);
                       }});
   } else if (info->name == "wall-contact") {
     events.push_back({p.event_time, [&] {
@@ -449,6 +471,7 @@ json runSim(const SimRequest& req) {
         e.fire();
         e.done = true;
       }
+    bus.advance(rec.now_us);  // late messages due by now go out
     plant_node.publishState();
     drain();
     if (k == steps) break;
@@ -486,9 +509,22 @@ json runSim(const SimRequest& req) {
   summary["final_health_message"] = rec.last_message;
   summary["peak_rss_mb"] = peakRssMb();
   out["summary"] = summary;
+  long states_delivered = -1;
+  if (!req.faults.empty()) {
+    out["faults"] = faultsJson(faults);
+    json tr = json::object();
+    for (const auto& [ch, c] : bus.counters()) {
+      if (ch == channels::kState) states_delivered = c.delivered - c.corrupted;
+      if (c.dropped + c.duplicated + c.corrupted + c.delayed + c.reordered + c.overflow > 0)
+        tr[ch] = {{"sent", c.sent}, {"delivered", c.delivered}, {"dropped", c.dropped}, {"duplicated", c.duplicated},
+                  {"corrupted", c.corrupted}, {"delayed", c.delayed}, {"reordered", c.reordered}, {"overflow", c.overflow}};
+    }
+    out["transport"] = tr;
+  }
   // A run that diverged or never ran has failed (exit 1): the controller's last word was
   // non-finite output, or it ran fewer than 90 % of the cycles (its states dropped).
-  const long expected = static_cast<long>(std::floor(duration * 1000.0)) + 1;
+  // (with transport faults: of the states the transport delivered intact)
+  const long expected = states_delivered >= 0 ? states_delivered : static_cast<long>(std::floor(duration * 1000.0)) + 1;
   std::string failure;
   if (rec.last_health == chore_msgs::controller_status_t::HEALTH_NUMERIC)
     failure = "the run diverged: " + (rec.last_message.empty() ? std::string("non-finite control output") : rec.last_message);

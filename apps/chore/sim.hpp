@@ -17,6 +17,7 @@ struct SimRequest {
   std::vector<std::string> sets;
   std::string urdf;      // empty: the built-in robot
   std::string log_path;  // empty: no log
+  std::string faults;    // a fault setting (chore run --faults): transport, sensors, masses
   bool progress = true;
 };
 
