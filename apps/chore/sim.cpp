@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "chore/bus.hpp"
+#include "chore/executive.hpp"
 #include "chore/nodes.hpp"
 #include "faults.hpp"
 #include "sim_thesis.hpp"
@@ -512,14 +513,9 @@ json runSim(const SimRequest& req) {
   long states_delivered = -1;
   if (!req.faults.empty()) {
     out["faults"] = faultsJson(faults);
-    json tr = json::object();
-    for (const auto& [ch, c] : bus.counters()) {
+    for (const auto& [ch, c] : bus.counters())
       if (ch == channels::kState) states_delivered = c.delivered - c.corrupted;
-      if (c.dropped + c.duplicated + c.corrupted + c.delayed + c.reordered + c.overflow > 0)
-        tr[ch] = {{"sent", c.sent}, {"delivered", c.delivered}, {"dropped", c.dropped}, {"duplicated", c.duplicated},
-                  {"corrupted", c.corrupted}, {"delayed", c.delayed}, {"reordered", c.reordered}, {"overflow", c.overflow}};
-    }
-    out["transport"] = tr;
+    out["transport"] = transportReport(bus);
   }
   // A run that diverged or never ran has failed (exit 1): the controller's last word was
   // non-finite output, or it ran fewer than 90 % of the cycles (its states dropped).

@@ -60,6 +60,15 @@ using nlohmann::json;
 using Eigen::Vector3d;
 
 
+json transportReport(const Bus& bus) {
+  json tr = json::object();
+  for (const auto& [ch, c] : bus.counters())
+    if (c.dropped + c.duplicated + c.corrupted + c.delayed + c.reordered + c.overflow > 0)
+      tr[ch] = {{"sent", c.sent}, {"delivered", c.delivered}, {"dropped", c.dropped}, {"duplicated", c.duplicated},
+                {"corrupted", c.corrupted}, {"delayed", c.delayed}, {"reordered", c.reordered}, {"overflow", c.overflow}};
+  return tr;
+}
+
 // ---- the mission ------------------------------------------------------------------------
 namespace {
 
@@ -1817,11 +1826,7 @@ json Mission::run() {
   out["sim_time_s"] = sim;
   if (!req_.faults.is_null()) {
     out["faults"] = req_.faults;
-    json tr = json::object();  // what the transport did, channel by channel
-    for (const auto& [ch, c] : bus_.counters())
-      if (c.dropped + c.duplicated + c.corrupted + c.delayed + c.reordered + c.overflow > 0)
-        tr[ch] = {{"sent", c.sent}, {"delivered", c.delivered}, {"dropped", c.dropped}, {"duplicated", c.duplicated},
-                  {"corrupted", c.corrupted}, {"delayed", c.delayed}, {"reordered", c.reordered}, {"overflow", c.overflow}};
+    const json tr = transportReport(bus_);
     if (!tr.empty()) out["transport"] = tr;
   }
   // the plant's limits, as its last state counted them

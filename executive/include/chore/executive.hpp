@@ -41,6 +41,11 @@ struct ParsedCommand {
 // The chores come from the knowledge base, the objects from the home.
 ParsedCommand parseCommand(const std::string& text, const kb::KnowledgeBase& kb, const home::Home& home);
 
+// What a faulty transport did, channel by channel: the channels a fault touched, each with its
+// counters (sent, delivered, dropped, duplicated, corrupted, delayed, reordered, overflow); a
+// result's "transport".
+nlohmann::json transportReport(const Bus& bus);
+
 // The executive's world in lockstep: one process, simulated time, one 1 kHz cycle at a time.
 // The in-process host of chore run (plant, controller and planner nodes on memq://, the
 // command layer's SimHost) and a log's replay (chore replay) implement it; without one, the
