@@ -508,7 +508,7 @@ class Mission {
     post.params = {{"stiffness", 150}, {"damping_ratio", 0.7}};
     const VectorX& posture = posture_override ? *posture_override : holding_ ? q_carry_ : q_home_;
     // (0: over a time from the largest joint's way at 1 rad/s, at most 2 s: a posture sent as a
-    // step asked for 43 Nm on torso_1 in one cycle as the stow drive began after the work)
+    // step is a torque step of the joints' stiffness times their way)
     if (posture_T <= 0 && state_.q.size() == static_cast<size_t>(model_.nq)) {
       double far = 0;
       for (int k = 3; k < model_.nq; ++k) far = std::max(far, std::abs(posture[k] - state_.q[k]));
