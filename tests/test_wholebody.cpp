@@ -525,3 +525,62 @@ TEST(WholeBody, HeunPlantTracksTheRk4PlantInContact) {
   EXPECT_NEAR(b.f_max, a.f_max, 0.01 * a.f_max);
   EXPECT_NEAR(b.f_end, a.f_end, 0.01 * a.f_end);
 }
+
+// A streamed (linear) segment whose successor comes a few cycles late (delayed, lost or bunched
+// states step the executive's clock) runs on at its velocity for those cycles instead of
+// stopping: the tool is not braked by the damping and restarted, so the torque has no kink
+// at the late change. (Stopped, the window's force swung by 4 N at every segment change under
+// 2-5 ms delays.) After the grace the reference rests where it ran to.
+TEST(WholeBody, StreamedSegmentRunsOnWhenTheNextComesLate) {
+  const Model& m = robot();
+  const VectorX q0 = home(m);
+  auto run = [&](int late_cycles, double* ref_moved_late, double* largest_change) {
+    Loop L(m);
+    L.plant.setState(q0, VectorX::Zero(m.nq));
+    ControllerConfig c;
+    c.base_active = false;
+    c.transition_time = 0;
+    CartesianTaskConfig t = reach(m, q0, {0, 0, 0});
+    c.cartesian = {t};
+    std::string why;
+    EXPECT_TRUE(L.ctrl.configure(c, 0.0, q0, &why)) << why;
+    for (int k = 0; k < 200; ++k) L.step();
+    // ten streamed segments of 50 ms, 5 mm each along y, each late_cycles late
+    Eigen::Vector3d ref = t.ref_pos;
+    double worst = 0;
+    for (int s = 0; s < 10; ++s) {
+      ref += Eigen::Vector3d(0, 0.005, 0);
+      CartesianTaskConfig seg = t;
+      seg.ref_pos = ref;
+      seg.traj_duration = 0.05;
+      seg.traj_linear = s > 0;  // the first from rest
+      c.cartesian = {seg};
+      c.config_id = 2 + s;
+      EXPECT_TRUE(L.ctrl.configure(c, L.plant.time(), L.plant.q(), &why)) << why;
+      const int cycles = 50 + (s > 0 && s < 9 ? late_cycles : 0);
+      VectorX prev = L.ctrl.output().tau;
+      Eigen::Vector3d at_end = Eigen::Vector3d::Zero();
+      for (int k = 0; k < cycles; ++k) {
+        L.step();
+        const auto& o = L.ctrl.output();
+        if (k == 49) at_end = Eigen::Vector3d(o.tcp_ref[kRight][0], o.tcp_ref[kRight][1], o.tcp_ref[kRight][2]);
+        if (k == cycles - 1 && s == 5)
+          *ref_moved_late = (Eigen::Vector3d(o.tcp_ref[kRight][0], o.tcp_ref[kRight][1], o.tcp_ref[kRight][2]) - at_end).y();
+        // the torque's change from one cycle to the next: a step (the tool braked by the damping,
+        // then pushed on) stands out of a smooth streamed motion
+        if (s >= 2 && k >= 1) worst = std::max(worst, (o.tau - prev).cwiseAbs().maxCoeff());
+        prev = o.tau;
+      }
+    }
+    *largest_change = worst;
+  };
+  double moved_on = 0, kink_on_time = 0, moved_late = 0, kink_late = 0;
+  run(0, &moved_on, &kink_on_time);
+  run(4, &moved_late, &kink_late);
+  std::printf("largest one-cycle torque change: %.3f Nm on time, %.3f Nm with each segment 4 cycles late; the reference ran on %.2f mm\n",
+              kink_on_time, kink_late, 1e3 * moved_late);
+  // 5 mm in 50 ms is 0.1 m/s: 4 late cycles at it are at most 0.4 mm
+  EXPECT_GT(moved_late, 0.0003);  // (less: each segment starts where the last ran on to)
+  EXPECT_LT(moved_late, 0.0004 + 1e-9);
+  EXPECT_LT(kink_late, 1.5 * kink_on_time + 0.05);
+}

@@ -177,6 +177,17 @@ void CartesianTask::start(double t, const Vector3d& p_start, const Eigen::Quater
 }
 
 void CartesianTask::reference(double t, Vector3d& p_out, Eigen::Quaterniond& q_out) const {
+  // a streamed (linear) segment runs on at its velocity for up to kStreamGrace past its end: the
+  // next segment's configuration may come a few cycles late (states delayed, lost or bunched
+  // give the executive's clock steps), and a reference that stopped for those cycles braked the
+  // tool by the damping and restarted it at the next segment (under 2-5 ms delays the window's
+  // force swung by 4 N at every segment change, to 10.5 N). After it, the reference rests there.
+  if (traj_T > 0 && cfg.traj_linear && t > t_start + traj_T) {
+    const double s = 1.0 + std::min(t - t_start - traj_T, kStreamGrace) / traj_T;
+    p_out = p0 + s * (p1 - p0);
+    q_out = q0.slerp(s, q1);
+    return;
+  }
   if (traj_T <= 0 || t >= t_start + traj_T) {
     p_out = p1;
     q_out = q1;
@@ -197,7 +208,7 @@ Vector6d CartesianTask::referenceTwist(double t) const {
   Vector6d v = Vector6d::Zero();
   // at the end itself still the segment's twist: a streamed path's next segment starts then (a
   // zero twist for the one cycle stepped the damping force at every waypoint)
-  if (traj_T <= 0 || t < t_start || t > t_start + traj_T + 1e-9) return v;
+  if (traj_T <= 0 || t < t_start || t > t_start + traj_T + (cfg.traj_linear ? kStreamGrace : 0.0) + 1e-9) return v;
   const double tau = std::min(1.0, (t - t_start) / traj_T);
   const double sdot = (cfg.traj_linear ? 1.0 : 30 * tau * tau * (1 - tau) * (1 - tau)) / traj_T;
   v.head<3>() = sdot * (p1 - p0);

@@ -84,6 +84,7 @@ class CartesianTask : public Task {
   // the twist the damping works against at t (zero: it damps the velocity), and whether it does
   bool streamedTwist(double t, Vector6d& v) const;
   static constexpr double kDampingBlend = 0.02;  // [s]
+  static constexpr double kStreamGrace = 0.01;   // [s] a streamed segment runs on past its end (reference)
   void reference(double t, Eigen::Vector3d& p, Eigen::Quaterniond& q) const;
   // the reference's twist (linear, angular; world) at t: zero at rest
   Vector6d referenceTwist(double t) const;
