@@ -11,13 +11,11 @@
 #include <string>
 
 #include "chore/home.hpp"
+#include "fuzz_file.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  static const std::string path = "/tmp/chore_fuzz_home_" + std::to_string(getpid()) + ".json";
-  FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) return 0;
-  std::fwrite(data, 1, size, f);
-  std::fclose(f);
+  const std::string path = inputFile("home.json", data, size);
+  if (path.empty()) return 0;
   try {
     const chore::home::Home h = chore::home::loadHome(path);
     (void)chore::home::geometryProblems(h);

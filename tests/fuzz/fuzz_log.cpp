@@ -13,14 +13,12 @@
 #include "chore_msgs/controller_status_t.hpp"
 #include "chore_msgs/mission_event_t.hpp"
 #include "chore_msgs/robot_state_t.hpp"
+#include "fuzz_file.hpp"
 #include "log_reader.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  static const std::string path = "/tmp/chore_fuzz_log_" + std::to_string(getpid()) + ".lcm";
-  FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) return 0;
-  std::fwrite(data, 1, size, f);
-  std::fclose(f);
+  const std::string path = inputFile("log.lcm", data, size);
+  if (path.empty()) return 0;
   try {
     chore::cli::LogReader r(path);
     chore::cli::LogRecord rec;

@@ -12,16 +12,13 @@
 #include <string>
 
 #include "chore/planner.hpp"
+#include "fuzz_file.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size == 0) return 0;
   const bool full = data[0] & 1;
-  static const std::string base = "/tmp/chore_fuzz_map_" + std::to_string(getpid());
-  const std::string path = base + (full ? ".ot" : ".bt");
-  FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) return 0;
-  std::fwrite(data + 1, 1, size - 1, f);
-  std::fclose(f);
+  const std::string path = inputFile(full ? "map.ot" : "map.bt", data + 1, size - 1);
+  if (path.empty()) return 0;
   chore::planner::MapOptions o;
   o.unknown_occupied = data[0] & 2;
   if (data[0] & 4) o.floor_z = 0.0;  // else estimated
