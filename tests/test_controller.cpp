@@ -358,9 +358,10 @@ TEST(Plant, SphereOnBoxTopGivesSpringForce) {
   EXPECT_NEAR((R * w.head<3>() - c.force_w).norm(), 0.0, 0.05 * c.force_w.norm() + 1e-9);
 }
 
-// A cup (the mug's inside): the tool tip 1 mm into its wall is pushed toward the axis, 1 mm
-// into its bottom upward; outside the cup nothing touches.
-TEST(Plant, CupPushesInwardFromItsWallAndUpFromItsBottom) {
+// A cup (a mug, 5 mm wall and bottom): the tool tip 1 mm into its inner wall is pushed toward
+// the axis, 1 mm into its bottom upward, 1 mm into its rim upward, 1 mm into its outer wall
+// outward; 2 cm beside it nothing touches.
+TEST(Plant, CupPushesFromEachOfItsFaces) {
   TipAtHome h;
   const Eigen::Vector3d tip = h.tip;
   PlantParams pp;
@@ -371,24 +372,41 @@ TEST(Plant, CupPushesInwardFromItsWallAndUpFromItsBottom) {
     cup.type = Surface::Cup;
     cup.name = "mug";
     cup.half = Eigen::Vector3d(0.04, 0.04, 0.05);
+    cup.wall = 0.005;
     cup.point = cup_centre;
     plant.addSurface(cup);
     plant.setState(h.q, VectorX::Zero(h.m.nq));
     plant.setCommand(computeGravity(h.m, h.d, h.q), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
     plant.step();
-    return plant.contacts();
+    // the tip's contacts, on its sphere (the test's short tool takes the hand into the cup too)
+    std::vector<ContactInfo> tipc;
+    for (const auto& x : plant.contacts())
+      if ((x.point_w - tip).norm() < h.tool.tip_radius + 1e-3) tipc.push_back(x);
+    return tipc;
   };
-  // wall: the tip 1 mm into the wall on the cup's -y side, halfway up
-  auto c = contactWith(tip + Eigen::Vector3d(0, 0.04 - 0.02 + 0.001, 0));
+  const double k1mm = 0.5 * pp.contact_stiffness * 0.001;
+  // inner wall: the tip 1 mm into it on the cup's -y side, halfway up
+  auto c = contactWith(tip + Eigen::Vector3d(0, 0.035 - 0.02 + 0.001, 0));
   ASSERT_EQ(c.size(), 1u);
   EXPECT_EQ(c.front().surface, "mug");
-  EXPECT_GT(c.front().force_w.y(), 0.5 * pp.contact_stiffness * 0.001);  // toward the axis (+y)
+  EXPECT_GT(c.front().force_w.y(), k1mm);  // toward the axis (+y)
   EXPECT_LT(std::abs(c.front().force_w.z()), 0.5 * c.front().force_w.y());
-  // bottom: the tip on the axis, 1 mm into the bottom
-  c = contactWith(tip + Eigen::Vector3d(0, 0, 0.05 - 0.02 + 0.001));
+  // bottom: the tip on the axis, 1 mm into it
+  c = contactWith(tip + Eigen::Vector3d(0, 0, 0.045 - 0.02 + 0.001));
   ASSERT_EQ(c.size(), 1u);
-  EXPECT_GT(c.front().force_w.z(), 0.5 * pp.contact_stiffness * 0.001);
-  // outside the cup (beside it, 2 cm from its wall): no contact
+  EXPECT_GT(c.front().force_w.z(), k1mm);
+  EXPECT_LT(c.front().force_w.head<2>().norm(), 0.5 * c.front().force_w.z());
+  // rim: the tip over the middle of the wall, 1 mm into its top
+  c = contactWith(tip + Eigen::Vector3d(0, 0.0375, -(0.05 + 0.02 - 0.001)));
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_GT(c.front().force_w.z(), k1mm);
+  EXPECT_LT(c.front().force_w.head<2>().norm(), 0.5 * c.front().force_w.z());
+  // outer wall: the tip beside the cup (-y), 1 mm into it, pushed away (-y)
+  c = contactWith(tip + Eigen::Vector3d(0, 0.04 + 0.02 - 0.001, 0));
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_LT(c.front().force_w.y(), -k1mm);
+  EXPECT_LT(std::abs(c.front().force_w.z()), 0.5 * std::abs(c.front().force_w.y()));
+  // 2 cm beside its outer wall: no contact
   EXPECT_TRUE(contactWith(tip + Eigen::Vector3d(0, 0.08, 0)).empty());
 }
 

@@ -45,8 +45,9 @@ void buildHome(Plant& plant, const Model& model, const home::Home& h, const std:
     s.name = b.name;
     s.point = b.center;
     s.half = 0.5 * b.size;
-    if (cups.count(b.name)) {  // its inner wall and bottom
+    if (cups.count(b.name)) {  // a cup with a 5 mm wall, as the planner's mugCircles takes it
       s.type = Surface::Cup;
+      s.wall = 0.005;
       plant.addSurface(s);
       continue;
     }

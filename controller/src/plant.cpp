@@ -1,6 +1,7 @@
 #include "chore/plant.hpp"
 #include "chore/tasks.hpp"
 
+#include <array>
 #include <cmath>
 
 namespace chore {
@@ -176,17 +177,27 @@ void Plant::addContactForces(const VectorX& qd, bool record) {
         dist = n.dot(c - s.point);
         closest = c - dist * n;
       } else if (s.type == Surface::Cup) {
-        // inside the cup only: the wall (toward the axis) or the bottom (up), the nearer
+        // a solid of revolution: in the (r, z) half-plane the wall [R - w, R] x [-h, h] and the
+        // bottom [0, R] x [-h, -h + w]; the nearer of the two (signed distance)
         const Vector3d d = c - s.point;
-        const double r = std::hypot(d.x(), d.y()), R = s.half.x(), zb = -s.half.z();
-        if (r >= R || d.z() > s.half.z() || d.z() < zb) return;
-        const double dw = R - r, db = d.z() - zb;
-        if (dw <= db) {
-          n = r > 1e-9 ? Vector3d(-d.x() / r, -d.y() / r, 0) : Vector3d::UnitX();
-          dist = dw;
-        } else {
-          n = Vector3d::UnitZ();
-          dist = db;
+        const double r = std::hypot(d.x(), d.y()), R = s.half.x(), h = s.half.z(), w = s.wall;
+        if (r > R + cv.radius || d.z() > h + cv.radius || d.z() < -h - cv.radius) return;
+        const Vector3d radial = r > 1e-9 ? Vector3d(d.x() / r, d.y() / r, 0) : Vector3d::UnitX();
+        dist = INFINITY;
+        for (const auto& [r0, r1, z0, z1] : {std::array<double, 4>{R - w, R, -h, h}, std::array<double, 4>{0, R, -h, -h + w}}) {
+          const double qr = r - 0.5 * (r0 + r1), qz = d.z() - 0.5 * (z0 + z1);
+          const double ar = std::abs(qr) - 0.5 * (r1 - r0), az = std::abs(qz) - 0.5 * (z1 - z0);
+          double sd, nr, nz;
+          if (ar > 0 || az > 0) {
+            const double vr = std::max(ar, 0.0), vz = std::max(az, 0.0);
+            sd = std::hypot(vr, vz);
+            nr = std::copysign(vr, qr) / sd, nz = std::copysign(vz, qz) / sd;
+          } else if (ar > az) {
+            sd = ar, nr = std::copysign(1.0, qr), nz = 0;
+          } else {
+            sd = az, nr = 0, nz = std::copysign(1.0, qz);
+          }
+          if (sd < dist) dist = sd, n = nr * radial + nz * Vector3d::UnitZ();
         }
         closest = c - dist * n;
       } else {

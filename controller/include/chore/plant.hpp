@@ -49,14 +49,16 @@ struct PlantParams {
 };
 
 struct Surface {
-  // Cup: the inside of an open vertical cylinder (a mug): radius half.x, height 2 half.z, its
-  // wall and bottom push inward; the outside is not modelled
+  // Cup: an open vertical cylinder (a mug), outer radius half.x, height 2 half.z, its wall and
+  // bottom `wall` thick: the inner wall pushes toward the axis, the bottom up, the rim up, the
+  // outer wall outward (a tool that misses the opening lands on the rim or meets the side)
   enum Type { Plane, Box, Cup } type = Plane;
   std::string name;
   Eigen::Vector3d point = Eigen::Vector3d::Zero();   // plane: a point; box, cup: centre
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ(); // plane: outward unit normal
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();   // box orientation
   Eigen::Vector3d half = Eigen::Vector3d::Zero();    // box half extents
+  double wall = 0.005;                               // cup: wall and bottom thickness [m]
 };
 
 // A tool rigidly attached at a TCP: its mass changes the dynamics, its tip is a contact sphere.
