@@ -8,6 +8,10 @@
 #include <fstream>
 #include <string>
 
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <Eigen/Geometry>
 #include <octomap/OcTree.h>
 
@@ -292,6 +296,47 @@ TEST(ScannedMaps, BadOptionsAreInputErrors) {
   MapOptions occ;
   occ.unknown_occupied = true;
   EXPECT_THROW(Map::load(tmp("far.bt"), occ), PlannerError);
+}
+
+// Unknown space as occupied in a small file that spans a large box (20 x 20 x 8 m at 5 cm: 25.6
+// million voxels, all but 122 unknown) is filled as whole cubes: loaded in a child process
+// limited to 512 MB of address space, it fills every voxel of the box and keeps what was seen.
+// (Filled a voxel at a time, a 5 KB file of the fuzzer's took 1.4 GB.)
+TEST(ScannedMaps, UnknownSpaceOfALargeBoxFillsInBoundedMemory) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "an address-space limit and ASan's shadow memory do not mix";
+#endif
+  octomap::OcTree t(0.05);
+  t.updateNode(octomap::point3d(0.025f, 0.025f, 0.025f), false);
+  t.updateNode(octomap::point3d(19.975f, 19.975f, 7.975f), false);
+  for (int k = 20; k < 140; ++k) t.updateNode(octomap::point3d(10.025f, 10.025f, 0.025f + 0.05f * k), true);  // a pole: no floor
+  {
+    std::ofstream f(tmp("large_box.bt"), std::ios::binary);
+    ASSERT_TRUE(t.writeBinary(f));
+  }
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    rlimit lim{512u << 20, 512u << 20};
+    setrlimit(RLIMIT_AS, &lim);
+    try {
+      MapOptions occ;
+      occ.unknown_occupied = true;
+      const Map m = Map::load(tmp("large_box.bt"), occ);
+      const bool all = m.report().unknown_voxels == 400u * 400 * 160 - 2 - 120 && m.report().floor == "none";
+      const bool seen = !m.columnOccupied(0.025, 0.025, 0.0, 0.05) && m.columnOccupied(10.025, 10.025, 4.0, 4.05);
+      const bool filled = m.columnOccupied(5.0, 15.0, 2.0, 2.05) && m.columnOccupied(19.975, 0.025, 7.95, 8.0);
+      _exit(all && seen && filled ? 0 : 3);
+    } catch (const std::bad_alloc&) {
+      _exit(4);
+    } catch (...) {
+      _exit(5);
+    }
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "3: wrong fill, 4: out of memory, 5: another error";
 }
 
 // A map file is checked before OctoMap reads it (OctoMap 1.9 trusts its stream): a tree cut

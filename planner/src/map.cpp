@@ -646,21 +646,49 @@ size_t clearFloor(octomap::OcTree& t, double top) {
   return clear.size();
 }
 
-// Stage 5: every voxel of the box without a node set occupied.
+// Stage 5: the box's unknown space (where the tree has no node) set occupied, as whole cubes:
+// a missing child that lies inside the box becomes one occupied leaf of its size, one that
+// straddles the box's side is made and filled below. The nodes made grow with the box's
+// surface and with the known space's, not with the box's volume (a voxel at a time, a 5 KB
+// file declaring a large box took 8 s and 1.4 GB). Returns the voxels filled.
 size_t fillUnknown(octomap::OcTree& t, const Vector3d& lo, const Vector3d& hi) {
   const double res = t.getResolution();
   const float occ = t.getClampingThresMaxLog();
-  size_t filled = 0;
   const octomap::OcTreeKey a = t.coordToKey(lo.x() + res / 2, lo.y() + res / 2, lo.z() + res / 2);
   const octomap::OcTreeKey b = t.coordToKey(hi.x() - res / 2, hi.y() - res / 2, hi.z() - res / 2);
-  for (unsigned kz = a[2]; kz <= b[2]; ++kz)
-    for (unsigned ky = a[1]; ky <= b[1]; ++ky)
-      for (unsigned kx = a[0]; kx <= b[0]; ++kx) {
-        const octomap::OcTreeKey k(static_cast<octomap::key_type>(kx), static_cast<octomap::key_type>(ky), static_cast<octomap::key_type>(kz));
-        if (t.search(k)) continue;
-        t.setNodeValue(k, occ, true);  // (a key grid, not a tree iterator: setting as it goes is safe)
-        ++filled;
+  const unsigned depth_max = t.getTreeDepth();
+  size_t filled = 0;
+  // a node at depth d covers 2^(depth_max - d) keys an axis from key0
+  auto fill = [&](auto& self, octomap::OcTreeNode* node, unsigned d, const unsigned* key0) -> void {
+    const unsigned w = 1u << (depth_max - d - 1);  // the children's width in keys
+    for (unsigned i = 0; i < 8; ++i) {
+      unsigned c0[3];
+      bool inside = true, apart = false;
+      for (int ax = 0; ax < 3; ++ax) {
+        c0[ax] = key0[ax] + ((i >> ax) & 1u) * w;
+        const unsigned c1 = c0[ax] + w - 1;
+        apart |= c0[ax] > b[ax] || c1 < a[ax];
+        inside &= c0[ax] >= a[ax] && c1 <= b[ax];
       }
+      if (apart) continue;
+      if (!t.nodeChildExists(node, i)) {
+        octomap::OcTreeNode* c = t.createNodeChild(node, i);
+        if (inside) {
+          c->setLogOdds(occ);
+          filled += static_cast<size_t>(w) * w * w;
+        } else {
+          self(self, c, d + 1, c0);
+          t.pruneNode(c);
+        }
+      } else if (octomap::OcTreeNode* c = t.getNodeChild(node, i); t.nodeHasChildren(c)) {
+        self(self, c, d + 1, c0);
+        t.pruneNode(c);  // eight equal leaves into one, bottom up (OctoMap's prune() stops at
+                         // the first depth where nothing merges: the cubes filled merge higher)
+      }  // (a leaf: known space, whatever its size)
+    }
+  };
+  const unsigned root0[3] = {0, 0, 0};
+  if (t.getRoot() && a[0] <= b[0] && a[1] <= b[1] && a[2] <= b[2]) fill(fill, t.getRoot(), 0, root0);
   if (filled) t.updateInnerOccupancy();
   return filled;
 }
