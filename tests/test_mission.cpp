@@ -1158,6 +1158,30 @@ TEST(Mission, SurfaceInFrontOfTheMapIsRegisteredByTouch) {
   EXPECT_GT(j["coverage"].get<double>(), 0.95);
 }
 
+// The mug 3 cm off where the home has it (the brush enters it with 1.5 cm to spare): the locate
+// phase finds it by touching its outside, within 2 mm, and the brush cleans it there. Trusting
+// the home (locate.margin 0) the brush lands on the rim and the mug is not cleaned.
+TEST(Mission, CupFoundByTouchWhereTheHomeMisplacesIt) {
+  const CmdResult r = chore("run \"clean the mug\" --quiet --faults offset3cm --json -" + kbArg());
+  ASSERT_EQ(r.code, 0) << r.err << r.out.substr(0, 400);
+  const json j = json::parse(r.out);
+  const json& moved = j["faults"]["world_moved"][0]["offset_m"];
+  ASSERT_NEAR(std::hypot(moved[0].get<double>(), moved[1].get<double>()), 0.03, 1e-9);
+  const json* locate = nullptr;
+  for (const auto& p : j["phases"])
+    if (p["name"] == "locate") locate = &p;
+  ASSERT_NE(locate, nullptr);
+  EXPECT_EQ((*locate)["probes"].size(), 3u);
+  EXPECT_NEAR((*locate)["offset_m"][0].get<double>(), moved[0].get<double>(), 0.002);
+  EXPECT_NEAR((*locate)["offset_m"][1].get<double>(), moved[1].get<double>(), 0.002);
+  EXPECT_GE(j["coverage"].get<double>(), 0.90);
+  const std::string kb = std::string(CHORE_TEST_TMP) + "/kb_no_locate.sqlite";
+  std::filesystem::remove(kb);
+  ASSERT_EQ(chore("kb --kb " + kb + " set clean_mug.locate.margin 0").code, 0);
+  const CmdResult trusting = chore("run \"clean the mug\" --quiet --faults offset3cm --json - --kb " + kb);
+  EXPECT_EQ(trusting.code, 1) << trusting.out.substr(0, 400);
+}
+
 // The planner gone after 20 s: the mission stops with the reason, the robot held.
 TEST(Mission, PlannerCrashStopsTheMissionWithTheReason) {
   const CmdResult r = chore("run \"wipe the window\" --quiet --faults planner_crash --json -" + kbArg());

@@ -93,6 +93,13 @@ struct Waypoint {
 // the working tool's contact sphere at its TCP (the plant's tool tip) [m]
 constexpr double kTipRadius = 0.02;
 
+// v with `digits` decimals, for reasons people read
+std::string num(double v, int digits) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
 // A base pose's rate from the poses dt apart around it (x, y, heading the short way): a streamed
 // path's velocity at a waypoint, from its neighbours
 Vector3d poseRate(const Vector3d& before, const Vector3d& after, double dt) {
@@ -132,6 +139,7 @@ class Mission {
     max_retries_ = static_cast<int>(P("monitor.max_retries"));
     contact_loss_T_ = P("monitor.contact_loss_time");
     contact_min_ = P("monitor.contact_force_min");
+    locate_margin_ = rc_.params.count("locate.margin") ? P("locate.margin") : 0.0;
     press_scale_max_ = rc_.params.count("monitor.stiffness_scale_max") ? P("monitor.stiffness_scale_max") : 4.0;
     self_min_ = rc_.params.count("monitor.self_collision_min") ? P("monitor.self_collision_min") : 0.0;
     drive_force_max_ = rc_.params.count("monitor.drive_force_max") ? P("monitor.drive_force_max") : 0.0;
@@ -714,6 +722,22 @@ class Mission {
   bool stowTool();
   // the tool plan (placement, path, approach, retreat) from the planner; replan: the placement again
   bool planTool(bool replan);
+  void buildCoverage();
+  bool locateCup();
+  // the target, the tool's motions and the coverage raster moved by d (a cup found elsewhere)
+  void shiftTarget(const Vector3d& d) {
+    kb::Value& pos = target_.params.at("position");
+    for (int i = 0; i < 3; ++i) pos.vec[i] += d[i];
+    for (auto* list : {&approach_, &path_, &retreat_})
+      for (auto& w : *list) w.ref += d, w.contact += d;
+    buildCoverage();
+  }
+  // the measured TCP (the tool tip's centre) and the wrist sensor's force on the tool, world frame
+  Vector3d tcpMeas() const { return Vector3d(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]); }
+  Vector3d toolForce() const {
+    const Eigen::Quaterniond q(status_.tcp_pose[0][3], status_.tcp_pose[0][4], status_.tcp_pose[0][5], status_.tcp_pose[0][6]);
+    return q.normalized() * Vector3d(status_.wrench_estimate[0][0], status_.wrench_estimate[0][1], status_.wrench_estimate[0][2]);
+  }
   exec::MissionPlan plan_;
   json plan_tool_;                                   // the planner's answer
   std::vector<Waypoint> approach_, path_, retreat_;  // its motions as waypoints
@@ -860,6 +884,7 @@ class Mission {
   int max_retries_;
   bool monitoring_ = false, in_contact_expected_ = false, stroke_ = false;
   double hold_err_ = 0;   // monitor.hold_error
+  double locate_margin_ = 0;  // locate.margin
   int holds_ = 0;         // streamed waypoints the path waited at
   double hold_time_ = 0;  // and the time it waited [s]
   bool panel_switch_ = false;  // cartesianPhase stopped at the next panel of a window in panels
@@ -1483,16 +1508,7 @@ bool Mission::planTool(bool replan) {
       phaseEnd(true, {{"placement", plan_tool_["placement"]}, {"poses", path_.size()}});
       return true;
     }
-    cov_ = exec::Coverage();
-    cov_.n = surface_n_;
-    cov_.c = v3(target_.at("position"));
-    cov_.u = std::abs(surface_n_.z()) > 0.9 ? Vector3d::UnitX() : Vector3d(Vector3d::UnitZ().cross(surface_n_).normalized());
-    cov_.v = surface_n_.cross(cov_.u);
-    cov_.radius = 0.5 * tool_.at("footprint").vec[0];
-    if (rc_.target_class == "mug") cov_.cyl_radius = 0.5 * target_.at("size").vec[0];
-    for (size_t k = 1; k < path_.size(); ++k)
-      if (path_[k].in_contact && path_[k - 1].in_contact && path_[k].panel == path_[k - 1].panel)
-        cov_.plannedSegment(path_[k - 1].contact, path_[k].contact);
+    buildCoverage();
     const auto& sz = target_.at("size").vec;
     phaseEnd(true, {{"placement", plan_tool_["placement"]},
                     {"poses", path_.size()},
@@ -1507,6 +1523,21 @@ bool Mission::planTool(bool replan) {
                       // a cup's inner wall (the raster unrolled round its axis): the report draws no plane map of it
                       {"cylinder_radius_m", cov_.cyl_radius > 0 ? json(cov_.cyl_radius) : json(nullptr)}}}});
     return true;
+}
+
+// the coverage raster of the target's surface and the path's planned footprint on it (nothing
+// wiped yet)
+void Mission::buildCoverage() {
+  cov_ = exec::Coverage();
+  cov_.n = surface_n_;
+  cov_.c = v3(target_.at("position"));
+  cov_.u = std::abs(surface_n_.z()) > 0.9 ? Vector3d::UnitX() : Vector3d(Vector3d::UnitZ().cross(surface_n_).normalized());
+  cov_.v = surface_n_.cross(cov_.u);
+  cov_.radius = 0.5 * tool_.at("footprint").vec[0];
+  if (rc_.target_class == "mug") cov_.cyl_radius = 0.5 * target_.at("size").vec[0];
+  for (size_t k = 1; k < path_.size(); ++k)
+    if (path_[k].in_contact && path_[k - 1].in_contact && path_[k].panel == path_[k - 1].panel)
+      cov_.plannedSegment(path_[k - 1].contact, path_[k].contact);
 }
 
 // the step fetch_tool
@@ -1545,6 +1576,93 @@ bool Mission::placeBase() {
   return ok;
 }
 
+// A cup found by touch, before the tool goes in (locate.margin > 0): the brush enters with a
+// centimetre or two to spare, less than the map's cells and less than a cup may have been moved.
+// Its outside is probed at half height from either side across the line from the base (each
+// probe starts locate.margin beyond where the home has it and moves in at 3 cm/s until the
+// wrist sensor, tared at rest, feels the side push back), then from the near side on the line
+// through the centre the two found. Two opposite contacts on one line lie symmetric about the
+// centre whatever the cup's distance from that line; the near one gives the other coordinate,
+// the cup's radius and the tip's being known. The target, the tool's motions and the coverage
+// raster move to the cup found.
+bool Mission::locateCup() {
+  phaseBegin("locate");
+  monitoring_ = false;  // the probes' contacts are the phase's purpose
+  in_contact_expected_ = stroke_ = false;
+  const Vector3d c0 = v3(target_.at("position")), sz = v3(target_.at("size"));
+  const double m = locate_margin_, h = 0.5 * sz.z(), top = c0.z() + h;
+  const double rho = 0.5 * sz.x() + kTipRadius;  // the tip's centre from the axis when it touches the side
+  // half height, the tip clear of what the cup stands on and below the rim
+  const double z_probe = std::clamp(c0.z(), c0.z() - h + kTipRadius + 0.01, std::max(c0.z() - h + kTipRadius + 0.01, top - kTipRadius));
+  const double z_safe = top + kTipRadius + 0.03;  // over the rim with 3 cm to spare
+  const double force = std::max(2.0, 2 * contact_min_);
+  const Eigen::Quaterniond q = approach_.back().q;
+  Eigen::Vector2d fd = (c0 - place_).head<2>();
+  fd = fd.norm() > 1e-6 ? Eigen::Vector2d(fd.normalized()) : Eigen::Vector2d::UnitX();
+  const Vector3d f(fd.x(), fd.y(), 0), l(-fd.y(), fd.x(), 0);  // away from the base; across
+  auto moveTo = [&](const Vector3d& p, double v_max) {  // quintic: its peak speed 1.875 times the mean
+    const double T = std::max(0.5, 1.875 * (p - tcpMeas()).norm() / v_max);
+    sendWork(p, q, T, place_, T);
+    return settle(T + 0.3);
+  };
+  auto fail = [&](const std::string& why) {
+    phaseEnd(false);
+    return failed(why);
+  };
+  json probes = json::array();
+  // from `from` (at z_probe) along d until the side pushes back: 1 and the tip's centre there, 0
+  // nothing within the travel, -1 the run failed (the reason set)
+  auto probe = [&](const Vector3d& from, const Vector3d& d, Vector3d* hit) {
+    const Vector3d now = tcpMeas();
+    if (now.z() < z_safe - 0.01 && !moveTo(Vector3d(now.x(), now.y(), z_safe), 0.15)) return -1;
+    if (!moveTo(Vector3d(from.x(), from.y(), z_safe), 0.15) || !moveTo(from, 0.1) || !settle(0.3)) return -1;
+    const Vector3d tare = toolForce();
+    if (tare.norm() > force) {  // held on the way down
+      failed("locate: the tool met something on its way down beside where the home has the cup (" + num(tare.norm(), 1) + " N)");
+      return -1;
+    }
+    const double L = 2 * m + 0.01, T = 1.875 * L / 0.03;
+    sendWork(from + L * d, q, T, place_, T);
+    for (const double t0 = t_; t_ - t0 < T + 0.5;) {
+      if (!settle(0.002)) return -1;
+      const Vector3d fw = toolForce() - tare;
+      if (-fw.dot(d) >= force) {
+        *hit = tcpMeas();
+        probes.push_back({{"from", {from.x(), from.y(), from.z()}}, {"direction", {d.x(), d.y()}}, {"hit", {hit->x(), hit->y(), hit->z()}},
+                          {"force_N", -fw.dot(d)}});
+        sendWork(*hit - 0.01 * d, q, 0.5, place_, 0.5);  // off the side again
+        return settle(0.7) ? 1 : -1;
+      }
+    }
+    return 0;
+  };
+  const Vector3d a(c0.x(), c0.y(), z_probe);
+  Vector3d h1, h2, h3;
+  const std::string none = "locate: the cup is not within " + num(100 * m, 0) + " cm of where the home has it (no contact ";
+  int r = probe(a - (rho + m) * l, l, &h1);
+  if (r <= 0) return r < 0 ? fail(failure_) : fail(none + "from one side)");
+  r = probe(a + (rho + m) * l, -l, &h2);
+  if (r <= 0) return r < 0 ? fail(failure_) : fail(none + "from the other side)");
+  const double cl = 0.5 * (h1 + h2).dot(l);
+  const Vector3d a2 = a + (cl - a.dot(l)) * l;
+  r = probe(a2 - (rho + m) * f, f, &h3);
+  if (r <= 0) return r < 0 ? fail(failure_) : fail(none + "from the near side)");
+  const double cf = h3.dot(f) + rho;
+  const Vector3d c(cl * l.x() + cf * f.x(), cl * l.y() + cf * f.y(), c0.z());
+  // the side contacts' distance from the centre found: the cup's radius and the tip's if it is
+  // the cup they touched
+  const double half_chord = 0.5 * (h2 - h1).dot(l), e = (a - c).dot(f), rho_side = std::hypot(half_chord, e);
+  const Vector3d d = c - c0;
+  if (!moveTo(Vector3d(c.x(), c.y(), z_safe), 0.15)) return fail(failure_);
+  if (std::abs(rho_side - rho) > 0.01)
+    return fail("locate: the probes disagree: the side contacts lie " + num(100 * rho_side, 1) + " cm from the centre they give, the cup's side " +
+                num(100 * rho, 1) + " cm (something else touched?)");
+  event("decision", {{"action", "found the cup by touch"}, {"offset_m", {d.x(), d.y()}}, {"distance_m", d.norm()}});
+  shiftTarget(d);
+  phaseEnd(true, {{"offset_m", {d.x(), d.y()}}, {"distance_m", d.norm()}, {"side_radius_m", rho_side}, {"probes", probes}});
+  return true;
+}
+
 // the step approach
 bool Mission::approachSurface() {
   bool ok = true;
@@ -1556,7 +1674,17 @@ bool Mission::approachSurface() {
     left_hold_q_ = Eigen::Quaterniond(R);
   }
   size_t at = 0;
-  ok = cartesianPhase("approach", approach_, 0, &at);
+  if (rc_.target_class == "mug" && locate_margin_ > 0 && approach_.size() >= 2) {
+    // over the cup (the approach up to its pre-contact point), the cup found by touch, then in
+    const std::vector<Waypoint> over(approach_.begin(), approach_.end() - 1);
+    ok = cartesianPhase("approach", over, 0, &at);
+    phaseEnd(ok);
+    if (!ok || !locateCup()) return false;
+    const std::vector<Waypoint> in(approach_.end() - 2, approach_.end());
+    ok = cartesianPhase("approach", in, 0, &at);
+  } else {
+    ok = cartesianPhase("approach", approach_, 0, &at);
+  }
   // Held on the way in by a contact in front of where the home puts the surface (a pane that
   // stands proud, a table higher than drawn): the tool is on the surface, which is where it
   // touched it. Its plane, the path and the retreat move there along the normal, and the

@@ -469,6 +469,9 @@ void seed(State& st) {
        {"cartesian.stiffness.translational", "400,400,800"}, {"cartesian.stiffness.rotational", "30,30,60"},
        {"cartesian.force_limit.lower", "-20,-20,-20"}, {"cartesian.force_limit.upper", "20,20,20"},
        {"reference_offset", "0.02"}, {"path.lane_spacing", "0.02"}, {"path.overlap", "0.5"}, {"path.speed", "0.05"},
+       // the brush enters the cup with 1.5 cm to spare, less than a map cell: it finds the cup
+       // by touch first, anywhere within 4 cm of where the home has it
+       {"locate.margin", "0.04"},
        // a mug is done at 90 % of its planned wall: the brush's 1 cm cells along the rim and the
        // bottom edge are touched below the contact threshold in most homes (92-96 % reached)
        {"monitor.coverage_min", "0.90"}});
