@@ -1616,11 +1616,12 @@ bool Mission::locateCup() {
     const Vector3d now = tcpMeas();
     if (now.z() < z_safe - 0.01 && !moveTo(Vector3d(now.x(), now.y(), z_safe), 0.15)) return -1;
     if (!moveTo(Vector3d(from.x(), from.y(), z_safe), 0.15) || !moveTo(from, 0.1) || !settle(0.3)) return -1;
-    const Vector3d tare = toolForce();
-    if (tare.norm() > force) {  // held on the way down
-      failed("locate: the tool met something on its way down beside where the home has the cup (" + num(tare.norm(), 1) + " N)");
+    if (tcpMeas().z() > from.z() + 0.01) {  // held on the way down (a sensor's bias would not tell)
+      failed("locate: the tool met something on its way down beside where the home has the cup (held " +
+             num(100 * (tcpMeas().z() - from.z()), 1) + " cm above its probing height)");
       return -1;
     }
+    const Vector3d tare = toolForce();
     const double L = 2 * m + 0.01, T = 1.875 * L / 0.03;
     sendWork(from + L * d, q, T, place_, T);
     for (const double t0 = t_; t_ - t0 < T + 0.5;) {
@@ -1653,7 +1654,8 @@ bool Mission::locateCup() {
   // the cup they touched
   const double half_chord = 0.5 * (h2 - h1).dot(l), e = (a - c).dot(f), rho_side = std::hypot(half_chord, e);
   const Vector3d d = c - c0;
-  if (!moveTo(Vector3d(c.x(), c.y(), z_safe), 0.15)) return fail(failure_);
+  // up beside the cup, then over its centre (a straight line would cut the rim)
+  if (!moveTo(Vector3d(tcpMeas().x(), tcpMeas().y(), z_safe), 0.15) || !moveTo(Vector3d(c.x(), c.y(), z_safe), 0.15)) return fail(failure_);
   if (std::abs(rho_side - rho) > 0.01)
     return fail("locate: the probes disagree: the side contacts lie " + num(100 * rho_side, 1) + " cm from the centre they give, the cup's side " +
                 num(100 * rho, 1) + " cm (something else touched?)");
