@@ -1160,7 +1160,8 @@ TEST(Mission, SurfaceInFrontOfTheMapIsRegisteredByTouch) {
 
 // The mug 3 cm off where the home has it (the brush enters it with 1.5 cm to spare): the locate
 // phase finds it by touching its outside, within 2 mm, and the brush cleans it there. Trusting
-// the home (locate.margin 0) the brush lands on the rim and the mug is not cleaned.
+// the home (locate.margin 0) the brush lands on the rim and the mug is not cleaned; a mug
+// farther off than the margin is reported so.
 TEST(Mission, CupFoundByTouchWhereTheHomeMisplacesIt) {
   const CmdResult r = chore("run \"clean the mug\" --quiet --faults offset3cm --json -" + kbArg());
   ASSERT_EQ(r.code, 0) << r.err << r.out.substr(0, 400);
@@ -1180,6 +1181,10 @@ TEST(Mission, CupFoundByTouchWhereTheHomeMisplacesIt) {
   ASSERT_EQ(chore("kb --kb " + kb + " set clean_mug.locate.margin 0").code, 0);
   const CmdResult trusting = chore("run \"clean the mug\" --quiet --faults offset3cm --json - --kb " + kb);
   EXPECT_EQ(trusting.code, 1) << trusting.out.substr(0, 400);
+  // 6 cm off, beyond the margin: the locate phase says so and the mission stops (exit 1)
+  const CmdResult far = chore("run \"clean the mug\" --quiet --json - --faults '{\"world\":[{\"object\":\"mug\",\"distance_m\":0.06}]}'" + kbArg());
+  EXPECT_EQ(far.code, 1) << far.err;
+  EXPECT_EQ(json::parse(far.out).value("reason", "").rfind("locate: ", 0), 0u) << far.out.substr(0, 400);
 }
 
 // The planner gone after 20 s: the mission stops with the reason, the robot held.
