@@ -37,7 +37,7 @@ target_link_libraries(test_planner chore_planner ${OCTOMAP_LIBRARIES} nlohmann_j
 add_dependencies(test_planner chore)
 add_test(NAME planner COMMAND test_planner)
 add_executable(test_scanned_maps test_scanned_maps.cpp)
-target_compile_definitions(test_scanned_maps PRIVATE CHORE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
+target_compile_definitions(test_scanned_maps PRIVATE CHORE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}" CHORE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_include_directories(test_scanned_maps PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(test_scanned_maps chore_planner ${OCTOMAP_LIBRARIES} GTest::gtest_main)
 add_test(NAME scanned_maps COMMAND test_scanned_maps)

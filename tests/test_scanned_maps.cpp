@@ -339,6 +339,20 @@ TEST(ScannedMaps, UnknownSpaceOfALargeBoxFillsInBoundedMemory) {
   EXPECT_EQ(WEXITSTATUS(status), 0) << "3: wrong fill, 4: out of memory, 5: another error";
 }
 
+// The fuzzer's 4.8 KB .bt (tests/maps/fuzz_huge_leaf.bt): its floor estimated off z = 0, the map
+// moves into the home's frame, which re-inserts every occupied voxel, and a pruned leaf of it
+// holds billions (the release build ran for minutes). Refused, an input error, before the move.
+TEST(ScannedMaps, AMoveOfBillionsOfVoxelsIsRefused) {
+  const std::string path = std::string(CHORE_SOURCE_DIR) + "/tests/maps/fuzz_huge_leaf.bt";
+  try {
+    Map::load(path, MapOptions{});
+    ADD_FAILURE() << "loaded";
+  } catch (const PlannerError& e) {
+    EXPECT_EQ(e.kind, PlannerError::Input);
+    EXPECT_NE(std::string(e.what()).find("re-inserts more than 10000000 voxels"), std::string::npos) << e.what();
+  }
+}
+
 // A map file is checked before OctoMap reads it (OctoMap 1.9 trusts its stream): a tree cut
 // short, one deeper than 16 levels, a header size that disagrees, another tree type are input
 // errors in bounded time and memory; the same tree as .bt and as .ot reads the same.

@@ -510,8 +510,24 @@ bool hasFree(const octomap::OcTree& t) {
 // holds) is re-inserted at its moved centre, with 8 samples of it when the yaw is not a quarter
 // turn (a rotated wall keeps no gaps); free voxels only when unknown space counts occupied (then
 // what was seen free must stay free).
-TreePtr moved(const octomap::OcTree& t, double x, double y, double z, double yaw, bool with_free) {
+// (At most kMaxMovedVoxels re-inserted: a few bytes of a file can hold a leaf of billions.)
+constexpr double kMaxMovedVoxels = 1e7;
+TreePtr moved(const octomap::OcTree& t, double x, double y, double z, double yaw, bool with_free, const std::string& path) {
   const double res = t.getResolution();
+  {
+    const double q = yaw / (M_PI / 2);
+    const bool quarter = std::abs(q - std::round(q)) < 1e-9;
+    double voxels = 0;
+    for (auto it = t.begin_leafs(), e = t.end_leafs(); it != e && voxels <= kMaxMovedVoxels; ++it) {
+      const bool o = t.isNodeOccupied(*it);
+      if (!o && !with_free) continue;
+      voxels += std::pow(std::round(it.getSize() / res) * (quarter || !o ? 1 : 2), 3);
+    }
+    if (voxels > kMaxMovedVoxels)
+      throw PlannerError(PlannerError::Input, "map file '" + path + "': moving it into the home's frame re-inserts more than " +
+                                                  std::to_string(static_cast<long long>(kMaxMovedVoxels)) +
+                                                  " voxels: give its floor and origin so that it needs no move (--floor-z, --map-origin), or crop it");
+  }
   auto out = std::make_shared<octomap::OcTree>(res);
   out->setOccupancyThres(t.getOccupancyThres());
   const double q = yaw / (M_PI / 2);
@@ -813,7 +829,7 @@ Map Map::load(const std::string& path, const MapOptions& opt) {
   // 3. speckles (in the map's frame: moving it keeps the free space only when it is needed)
   clearSpeckles(*I.tree, opt.speckle_voxels, r);
   lap("speckle");
-  if (r.x != 0 || r.y != 0 || r.z != 0 || r.yaw != 0) I.tree = moved(*I.tree, r.x, r.y, r.z, r.yaw, opt.unknown_occupied);
+  if (r.x != 0 || r.y != 0 || r.z != 0 || r.yaw != 0) I.tree = moved(*I.tree, r.x, r.y, r.z, r.yaw, opt.unknown_occupied, path);
   lap("frame");
   // 4. the floor band
   r.floor_clearance = opt.floor_clearance ? *opt.floor_clearance : I.res + 0.04;
