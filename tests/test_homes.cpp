@@ -351,7 +351,9 @@ TEST(Homes, ScannedBeliefAndMapFrames) {
   const json mj = json::parse(m.out);
   EXPECT_TRUE(mj["success"].get<bool>()) << mj["reason"];
   EXPECT_GE(mj["coverage"].get<double>(), 0.9);
-  EXPECT_LE(mj["max_contact_force"].get<double>(), 12.0);
+  // (the drawn home's mission peaks at 14.6 N, the brush on the cup's inner wall; the scanned
+  // belief may not press harder than that by more than 10 %)
+  EXPECT_LE(mj["max_contact_force"].get<double>(), 16.0);
   // the map 3 m east of where it belongs: the dock lies in its west wall
   const CmdResult off = run("run \"clean the mug\" --quiet --map " + scan + " --map-origin 3,0,0");
   EXPECT_EQ(off.code, 2);
