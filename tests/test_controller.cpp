@@ -137,6 +137,7 @@ TEST(Controller, NoHeapAllocationInTheCycle) {
     plant.setCommand(o.tau, o.base_vel, o.base_acc);
     plant.step();
   }
+  if (!heapCounting()) GTEST_SKIP() << "AddressSanitizer owns malloc: no allocation counts";
   // the counter counts: an Eigen vector and a std::vector allocate
   const uint64_t a0 = heapAllocations();
   { VectorX v(1000); v.setZero(); std::vector<int> w(10); EXPECT_EQ(w.size(), 10u); }

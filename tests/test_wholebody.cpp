@@ -282,6 +282,7 @@ TEST(WholeBody, NoHeapAllocationInTheFullCycle) {
   const VectorX q = L.plant.q(), qd = L.plant.qd();
   Vector6d w = Vector6d::Zero();
   w[0] = -14;  // 4 N over the limit
+  if (!heapCounting()) GTEST_SKIP() << "AddressSanitizer owns malloc: no allocation counts";
   const auto a0 = heapAllocations();
   for (int k = 0; k < 1000; ++k) {
     L.ctrl.setMeasuredWrench(kRight, w);

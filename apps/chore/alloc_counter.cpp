@@ -12,6 +12,14 @@ void* __libc_realloc(void*, size_t);
 void* __libc_memalign(size_t, size_t);
 }
 
+#if defined(__SANITIZE_ADDRESS__)
+#define CHORE_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define CHORE_ASAN 1
+#endif
+#endif
+
 namespace {
 std::atomic<uint64_t> g_allocs{0};
 std::atomic<uint64_t> g_bytes{0};
@@ -20,6 +28,11 @@ std::atomic<uint64_t> g_bytes{0};
 namespace chore {
 uint64_t heapAllocations() { return g_allocs.load(std::memory_order_relaxed); }
 uint64_t heapBytesAllocated() { return g_bytes.load(std::memory_order_relaxed); }
+#ifdef CHORE_ASAN
+bool heapCounting() { return false; }
+}  // namespace chore
+#else
+bool heapCounting() { return true; }
 }  // namespace chore
 
 extern "C" {
@@ -55,3 +68,4 @@ void* aligned_alloc(size_t a, size_t n) {
   return __libc_memalign(a, n);
 }
 }
+#endif  // CHORE_ASAN (its allocator's chunks freed by glibc's free crashed every process)

@@ -4,6 +4,8 @@
 #include <cstdint>
 namespace chore {
 uint64_t heapAllocations();
+// false in a build with AddressSanitizer, which owns malloc: nothing is counted there
+bool heapCounting();
 // bytes requested from malloc since start (gross: frees are not subtracted)
 uint64_t heapBytesAllocated();
 }

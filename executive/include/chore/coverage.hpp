@@ -19,7 +19,9 @@ struct Coverage {
   double cell = 0.01, radius = 0.05;
   double cyl_radius = 0;  // > 0: the inner wall of a cup about n through c, unrolled (arc length, height)
   std::unordered_set<long> planned, done;
-  static long key(int i, int j) { return (static_cast<long>(i) << 32) ^ static_cast<unsigned>(j); }
+  static long key(int i, int j) {  // (i's bits shifted as unsigned: a negative i shifted is undefined)
+    return static_cast<long>((static_cast<unsigned long>(static_cast<unsigned>(i)) << 32) ^ static_cast<unsigned>(j));
+  }
   // the cell (i, j) of a key
   static std::pair<int, int> cellOf(long k) { return {static_cast<int>(k >> 32), static_cast<int>(static_cast<int32_t>(k & 0xffffffffL))}; }
   // the footprint's cells depend only on the cell of p: a stamp into `done` from the cell of the
