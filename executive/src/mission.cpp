@@ -244,7 +244,7 @@ class Mission {
     // the surface's coverage, where the wrist sensor measures contact
     const double t = status_.utime * 1e-6;
     if (coverage_on_ && mon_->lastForce() >= contact_min_)
-      cov_.stamp(cov_.done, Vector3d(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]));
+      cov_.stamp(cov_.done, tcpMeas());
     // the progress line at 4 Hz (the coverage fraction walks the raster)
     if (t < next_line_t_) return;
     next_line_t_ = t + 0.25;
@@ -635,17 +635,20 @@ class Mission {
   // The surface `d` further along its normal than it was taken to be: its plane, and every
   // waypoint of the approach, the path and the retreat
   void shiftSurface(double d) {
-    const Vector3d dn = d * surface_n_;
-    kb::Value& pos = target_.params.at("position");
-    for (int i = 0; i < 3; ++i) pos.vec[i] += dn[i];
-    for (auto* list : {&approach_, &path_, &retreat_})
-      for (auto& w : *list) w.ref += dn, w.contact += dn;
+    moveTarget(d * surface_n_);
     mon_->rearmStall();
+  }
+  // the target and the tool's motions moved by d
+  void moveTarget(const Vector3d& d) {
+    kb::Value& pos = target_.params.at("position");
+    for (int i = 0; i < 3; ++i) pos.vec[i] += d[i];
+    for (auto* list : {&approach_, &path_, &retreat_})
+      for (auto& w : *list) w.ref += d, w.contact += d;
   }
   // the TCP's distance in front of a plane target (window, floor) along its normal [m]; NaN for a mug
   double surfaceGap() const {
     if (rc_.target_class == "mug") return NAN;
-    const Vector3d p(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]);
+    const Vector3d p = tcpMeas();
     return (p - v3(target_.at("position"))).dot(surface_n_);
   }
   static bool has(const std::vector<std::string>& v, const char* x) { return std::find(v.begin(), v.end(), x) != v.end(); }
@@ -726,10 +729,7 @@ class Mission {
   bool locateCup();
   // the target, the tool's motions and the coverage raster moved by d (a cup found elsewhere)
   void shiftTarget(const Vector3d& d) {
-    kb::Value& pos = target_.params.at("position");
-    for (int i = 0; i < 3; ++i) pos.vec[i] += d[i];
-    for (auto* list : {&approach_, &path_, &retreat_})
-      for (auto& w : *list) w.ref += d, w.contact += d;
+    moveTarget(d);
     buildCoverage();
   }
   // the measured TCP (the tool tip's centre) and the wrist sensor's force on the tool, world frame
@@ -1134,7 +1134,7 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
     const Vector3d s0 = q0.head<3>();
     Vector3d esc = s0;
     const bool floor_tool = holding_ && rc_.target_class == "floor";
-    const Vector3d tip(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]);
+    const Vector3d tip = tcpMeas();
     const Eigen::Quaterniond q_tip(status_.tcp_pose[0][3], status_.tcp_pose[0][4], status_.tcp_pose[0][5], status_.tcp_pose[0][6]);
     const Vector3d half = floor_tool ? Vector3d(0.5 * tool_.at("footprint").vec[0] * (q_tip.normalized() * Vector3d::UnitY())) : Vector3d::Zero();
     auto headClear = [&](const Vector3d& to) {
@@ -1304,7 +1304,7 @@ bool Mission::cartesianPhase(const std::string& name, const std::vector<Waypoint
     double seg = std::max(T, cycle);
     if (k == start) {
       // from wherever the tool is now: at most 0.1 m/s and 0.4 rad/s
-      const Vector3d p(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]);
+      const Vector3d p = tcpMeas();
       const Eigen::Quaterniond q(status_.tcp_pose[0][3], status_.tcp_pose[0][4], status_.tcp_pose[0][5], status_.tcp_pose[0][6]);
       seg = std::max({seg, 1.0, (p - wps[k].ref).norm() / 0.1, q.angularDistance(wps[k].q) / 0.4});
     }
@@ -1412,7 +1412,7 @@ bool Mission::rewipe(const std::vector<Waypoint>& path) {
     for (const auto& [a, b] : runs) {
       if (path[a].panel != cur_panel_ && !movePanel(path[a])) return false;
       std::vector<Waypoint> wps;
-      const Vector3d here(status_.tcp_pose[0][0], status_.tcp_pose[0][1], status_.tcp_pose[0][2]);
+      const Vector3d here = tcpMeas();
       const Vector3d lift = here + 0.05 * surface_n_, over = path[a].contact + 0.05 * surface_n_;
       double t = 0;
       wps.push_back({t, lift, lift, path[a].base, path[a].q, false});

@@ -514,14 +514,15 @@ bool hasFree(const octomap::OcTree& t) {
 constexpr double kMaxMovedVoxels = 1e7;
 TreePtr moved(const octomap::OcTree& t, double x, double y, double z, double yaw, bool with_free, const std::string& path) {
   const double res = t.getResolution();
+  const double q = yaw / (M_PI / 2);
+  const bool quarter = std::abs(q - std::round(q)) < 1e-9;
+  auto samples = [&](bool occupied) { return quarter || !occupied ? 1 : 2; };  // an axis, per voxel
   {
-    const double q = yaw / (M_PI / 2);
-    const bool quarter = std::abs(q - std::round(q)) < 1e-9;
     double voxels = 0;
     for (auto it = t.begin_leafs(), e = t.end_leafs(); it != e && voxels <= kMaxMovedVoxels; ++it) {
       const bool o = t.isNodeOccupied(*it);
       if (!o && !with_free) continue;
-      voxels += std::pow(std::round(it.getSize() / res) * (quarter || !o ? 1 : 2), 3);
+      voxels += std::pow(std::round(it.getSize() / res) * samples(o), 3);
     }
     if (voxels > kMaxMovedVoxels)
       throw PlannerError(PlannerError::Input, "map file '" + path + "': moving it into the home's frame re-inserts more than " +
@@ -530,8 +531,6 @@ TreePtr moved(const octomap::OcTree& t, double x, double y, double z, double yaw
   }
   auto out = std::make_shared<octomap::OcTree>(res);
   out->setOccupancyThres(t.getOccupancyThres());
-  const double q = yaw / (M_PI / 2);
-  const bool quarter = std::abs(q - std::round(q)) < 1e-9;
   const double c = std::cos(yaw), s = std::sin(yaw);
   const float occ = out->getClampingThresMaxLog(), fr = out->getClampingThresMinLog();
   for (int pass = 0; pass < 2; ++pass)  // free first, occupied over it
@@ -540,7 +539,7 @@ TreePtr moved(const octomap::OcTree& t, double x, double y, double z, double yaw
       if ((pass == 0) == o || (!o && !with_free)) continue;
       const int n = static_cast<int>(std::lround(it.getSize() / res));
       const double h = it.getSize() / 2;
-      const int sub = quarter || !o ? 1 : 2;
+      const int sub = samples(o);
       for (int i = 0; i < n * sub; ++i)
         for (int j = 0; j < n * sub; ++j)
           for (int k = 0; k < n * sub; ++k) {
