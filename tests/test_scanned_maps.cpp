@@ -353,6 +353,53 @@ TEST(ScannedMaps, AMoveOfBillionsOfVoxelsIsRefused) {
   }
 }
 
+// A few hundred bytes of large occupied leaves stacked high: 1024 leaves of 12.8 m at 5 cm, a
+// 102.4 x 102.4 x 204.8 m block, cover 16 leaves in each of its 4.2 million columns (67 million
+// column pieces, 0.8 GB as the column summary first held them). Refused, an input error, before
+// anything is allocated for them. The tree is written as OctoMap's binary stream by hand (two bits
+// per child, bit 2i+1 alone an occupied leaf, both an inner node; depth first).
+TEST(ScannedMaps, LargeLeavesStackedHighAreRefused) {
+  std::string stream;
+  size_t nodes = 0;
+  auto node = [&](auto&& self, int depth, const std::vector<int>& inner, bool full) -> void {
+    ++nodes;
+    unsigned char b[2] = {0, 0};
+    auto set = [&](int i, int bits) { b[i / 4] |= static_cast<unsigned char>(bits << (2 * (i % 4))); };
+    std::vector<int> down;
+    if (full) {
+      for (int i = 0; i < 8; ++i) set(i, depth == 7 ? 2 : 3);
+      if (depth < 7) down = {0, 1, 2, 3, 4, 5, 6, 7};
+    } else {
+      for (int i : inner) set(i, 3);
+      down = inner;
+    }
+    stream.append(reinterpret_cast<char*>(b), 2);
+    for (int i : down) {
+      if (depth == 7) break;
+      if (!full && depth == 4) self(self, depth + 1, {}, true);                   // the two 102.4 m cubes, full
+      else if (!full) self(self, depth + 1, depth == 3 ? std::vector<int>{0, 4} : std::vector<int>{depth == 0 ? 7 : 0}, false);
+      else self(self, depth + 1, {}, true);
+      (void)i;
+    }
+    if (full && depth == 7) nodes += 8;  // the leaves
+  };
+  node(node, 0, {7}, false);
+  ASSERT_EQ(nodes, 5u + 2 + 16 + 128 + 1024);
+  {
+    std::ofstream f(tmp("stacked.bt"), std::ios::binary);
+    f << "# Octomap OcTree binary file\nid OcTree\nsize " << nodes << "\nres 0.05\ndata\n" << stream;
+  }
+  MapOptions o;
+  o.floor_z = 0.0;
+  try {
+    Map::load(tmp("stacked.bt"), o);
+    ADD_FAILURE() << "loaded";
+  } catch (const PlannerError& e) {
+    EXPECT_EQ(e.kind, PlannerError::Input);
+    EXPECT_NE(std::string(e.what()).find("1024 occupied leaves cover more than 40000000 column pieces"), std::string::npos) << e.what();
+  }
+}
+
 // A map file is checked before OctoMap reads it (OctoMap 1.9 trusts its stream): a tree cut
 // short, one deeper than 16 levels, a header size that disagrees, another tree type are input
 // errors in bounded time and memory; the same tree as .bt and as .ot reads the same.

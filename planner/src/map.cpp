@@ -243,11 +243,6 @@ struct Map::Impl {
     nx = static_cast<int>(std::ceil((hi.x() - lo.x()) / res));
     ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / res));
     const size_t n = static_cast<size_t>(nx) * ny;
-    struct Piece {
-      uint32_t k;
-      float z0, z1;
-    };
-    std::vector<Piece> pieces;
     leaves = 0;
     floor_known.assign(has_floor ? n : 0, 0);
     auto cells = [&](double x, double y, double s, int& i0, int& i1, int& j0, int& j1) {
@@ -256,15 +251,42 @@ struct Map::Impl {
       j0 = std::max(0, static_cast<int>(std::floor((y - s - lo.y()) / res + 1e-9)));
       j1 = std::min(ny - 1, static_cast<int>(std::ceil((y + s - lo.y()) / res - 1e-9)) - 1);
     };
-    forEachOccupiedLeaf(*tree, [&](const octomap::OcTreeKey&, unsigned, double size, double x, double y, double z) {
+    // each occupied leaf's z interval in every column it covers, bucketed by column: counted first
+    // (and bounded, before anything is allocated for them: a few hundred bytes of large leaves
+    // stacked high cover tens of millions of columns), then placed (a counting sort, linear in the
+    // pieces; one sort of them all took seconds for a map of large leaves), then each column's few
+    // by height
+    constexpr size_t kMaxPieces = 40'000'000;  // 320 MB; a 150 m square flat at 5 cm with floor and ceiling is 20 M
+    std::vector<uint32_t> at(n + 1, 0);
+    size_t total = 0;
+    forEachOccupiedLeaf(*tree, [&](const octomap::OcTreeKey&, unsigned, double size, double x, double y, double) {
       ++leaves;
-      const double s = size / 2;
       int i0, i1, j0, j1;
-      cells(x, y, s, i0, i1, j0, j1);
-      for (int i = i0; i <= i1; ++i)
-        for (int jj = j0; jj <= j1; ++jj)
-          pieces.push_back({static_cast<uint32_t>(static_cast<size_t>(jj) * nx + i), static_cast<float>(z - s), static_cast<float>(z + s)});
+      cells(x, y, size / 2, i0, i1, j0, j1);
+      if (i1 < i0 || j1 < j0 || total > kMaxPieces) return;
+      total += static_cast<size_t>(i1 - i0 + 1) * (j1 - j0 + 1);
+      if (total > kMaxPieces) return;
+      for (int jj = j0; jj <= j1; ++jj)
+        for (int i = i0; i <= i1; ++i) ++at[static_cast<size_t>(jj) * nx + i + 1];
     });
+    if (total > kMaxPieces) {
+      char b[200];
+      std::snprintf(b, sizeof b, "the map's %zu occupied leaves cover more than %zu column pieces at %.3g m (its leaves stack too high)", leaves,
+                    kMaxPieces, res);
+      throw PlannerError(PlannerError::Input, b);
+    }
+    for (size_t k = 0; k < n; ++k) at[k + 1] += at[k];
+    std::vector<std::pair<float, float>> byk(total);
+    {
+      std::vector<uint32_t> next(at.begin(), at.end() - 1);
+      forEachOccupiedLeaf(*tree, [&](const octomap::OcTreeKey&, unsigned, double size, double x, double y, double z) {
+        const double s = size / 2;
+        int i0, i1, j0, j1;
+        cells(x, y, s, i0, i1, j0, j1);
+        for (int jj = j0; jj <= j1; ++jj)
+          for (int i = i0; i <= i1; ++i) byk[next[static_cast<size_t>(jj) * nx + i]++] = {static_cast<float>(z - s), static_cast<float>(z + s)};
+      });
+    }
     if (has_floor) {  // a node at the floor's level, free or occupied: the floor seen there
       const octomap::point3d bmin(static_cast<float>(lo.x()), static_cast<float>(lo.y()), static_cast<float>(band_lo));
       const octomap::point3d bmax(static_cast<float>(hi.x()), static_cast<float>(hi.y()), static_cast<float>(band_hi));
@@ -277,19 +299,18 @@ struct Map::Impl {
           for (int jj = j0; jj <= j1; ++jj) floor_known[static_cast<size_t>(jj) * nx + i] = 1;
       }
     }
-    std::sort(pieces.begin(), pieces.end(), [](const Piece& a, const Piece& b) { return a.k != b.k ? a.k < b.k : a.z0 < b.z0; });
     begin.assign(n + 1, 0);
     iv.clear();
     // voxels that touch (within a thousandth of the resolution) make one interval
     const float touch = static_cast<float>(1e-3 * res);
-    size_t p = 0;
     for (size_t k = 0; k < n; ++k) {
       begin[k] = static_cast<uint32_t>(iv.size());
-      for (; p < pieces.size() && pieces[p].k == k; ++p) {
-        if (static_cast<uint32_t>(iv.size()) > begin[k] && pieces[p].z0 <= iv.back().second + touch)
-          iv.back().second = std::max(iv.back().second, pieces[p].z1);
+      if (at[k + 1] - at[k] > 1) std::sort(byk.begin() + at[k], byk.begin() + at[k + 1]);
+      for (uint32_t p = at[k]; p < at[k + 1]; ++p) {
+        if (static_cast<uint32_t>(iv.size()) > begin[k] && byk[p].first <= iv.back().second + touch)
+          iv.back().second = std::max(iv.back().second, byk[p].second);
         else
-          iv.emplace_back(pieces[p].z0, pieces[p].z1);
+          iv.emplace_back(byk[p].first, byk[p].second);
       }
     }
     begin[n] = static_cast<uint32_t>(iv.size());
