@@ -349,8 +349,42 @@ TEST(ScannedMaps, AMoveOfBillionsOfVoxelsIsRefused) {
     ADD_FAILURE() << "loaded";
   } catch (const PlannerError& e) {
     EXPECT_EQ(e.kind, PlannerError::Input);
-    EXPECT_NE(std::string(e.what()).find("re-inserts more than 10000000 voxels"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("sets more than 10000000 voxels"), std::string::npos) << e.what();
   }
+}
+
+// A quarter turn and a move by whole voxels take a leaf to a box of voxels, set as the nodes it
+// holds whole: one occupied leaf of 12.8 m (16.8 million voxels at 5 cm, more than a move may
+// re-insert one at a time) moved by (0.35, -0.1, 0.05) m and turned 90 degrees lands where it
+// should, face by face, and loads. (The stream written by hand: root child 7, then child 0 down to
+// the leaf at depth 8, the cube [0, 12.8) m on each axis.)
+TEST(ScannedMaps, AQuarterTurnMovesALargeLeafWhole) {
+  std::string stream;
+  for (int d = 0; d < 8; ++d) {
+    const unsigned char bits = d < 7 ? 3 : 2;  // the first child: an inner node, at depth 7 an occupied leaf
+    const unsigned char b[2] = {d == 0 ? static_cast<unsigned char>(0) : bits, d == 0 ? static_cast<unsigned char>(3u << 6) : static_cast<unsigned char>(0)};
+    stream.append(reinterpret_cast<const char*>(b), 2);
+  }
+  {
+    std::ofstream f(tmp("leaf.bt"), std::ios::binary);
+    f << "# Octomap OcTree binary file\nid OcTree\nsize 9\nres 0.05\ndata\n" << stream;
+  }
+  MapOptions o;
+  o.floor_z = 0.0, o.x = 0.35, o.y = -0.1, o.z = 0.05, o.yaw = M_PI / 2;
+  const Map m = Map::load(tmp("leaf.bt"), o);
+  // (x, y, z) -> (-y, x, z) + the move: x in [-12.45, 0.35), y in [-0.1, 12.7), z in [0.05, 12.85)
+  const double in = 0.025;
+  EXPECT_TRUE(m.columnOccupied(0.35 - in, 5.0, 1.0, 1.1));
+  EXPECT_FALSE(m.columnOccupied(0.35 + in, 5.0, 1.0, 1.1));
+  EXPECT_TRUE(m.columnOccupied(-12.45 + in, 5.0, 1.0, 1.1));
+  EXPECT_FALSE(m.columnOccupied(-12.45 - in, 5.0, 1.0, 1.1));
+  EXPECT_TRUE(m.columnOccupied(-5.0, -0.1 + in, 1.0, 1.1));
+  EXPECT_FALSE(m.columnOccupied(-5.0, -0.1 - in, 1.0, 1.1));
+  EXPECT_TRUE(m.columnOccupied(-5.0, 12.7 - in, 1.0, 1.1));
+  EXPECT_FALSE(m.columnOccupied(-5.0, 12.7 + in, 1.0, 1.1));
+  // (the bottom lies in the band above the floor at z = 0.05 that is cleared)
+  EXPECT_TRUE(m.columnOccupied(-5.0, 5.0, 12.84, 12.849));
+  EXPECT_FALSE(m.columnOccupied(-5.0, 5.0, 12.86, 13.0));
 }
 
 // A few hundred bytes of large occupied leaves stacked high: 1024 leaves of 12.8 m at 5 cm, a

@@ -527,26 +527,85 @@ bool hasFree(const octomap::OcTree& t) {
   return false;
 }
 
-// Stage 3: the tree moved into the home's frame. Each occupied voxel (a larger leaf: each voxel it
-// holds) is re-inserted at its moved centre, with 8 samples of it when the yaw is not a quarter
-// turn (a rotated wall keeps no gaps); free voxels only when unknown space counts occupied (then
-// what was seen free must stay free).
-// (At most kMaxMovedVoxels re-inserted: a few bytes of a file can hold a leaf of billions.)
+// Every voxel of the key box [a, b] (inclusive) set to value, as the largest nodes the box holds
+// whole (what was there overwritten, what lies outside kept); the tree must have a root.
+void setBox(octomap::OcTree& t, const octomap::OcTreeKey& a, const octomap::OcTreeKey& b, float value) {
+  const unsigned depth_max = t.getTreeDepth();
+  auto set = [&](auto& self, octomap::OcTreeNode* node, unsigned d, const unsigned* key0) -> void {
+    const unsigned w = 1u << (depth_max - d - 1);  // the children's width in keys
+    for (unsigned i = 0; i < 8; ++i) {
+      unsigned c0[3];
+      bool inside = true, apart = false;
+      for (int ax = 0; ax < 3; ++ax) {
+        c0[ax] = key0[ax] + ((i >> ax) & 1u) * w;
+        const unsigned c1 = c0[ax] + w - 1;
+        apart |= c0[ax] > b[ax] || c1 < a[ax];
+        inside &= c0[ax] >= a[ax] && c1 <= b[ax];
+      }
+      if (apart) continue;
+      if (inside) {
+        if (!t.nodeChildExists(node, i)) {
+          t.createNodeChild(node, i)->setLogOdds(value);
+        } else if (octomap::OcTreeNode* c = t.getNodeChild(node, i); !t.nodeHasChildren(c)) {
+          c->setLogOdds(value);
+        } else {  // its subtree set throughout, then merged into one leaf (OctoMap deletes no subtree)
+          self(self, c, d + 1, c0);
+          t.pruneNode(c);
+        }
+        continue;
+      }
+      octomap::OcTreeNode* c;
+      if (!t.nodeChildExists(node, i)) {
+        c = t.createNodeChild(node, i);  // unknown space: its children outside the box stay unknown
+      } else {
+        c = t.getNodeChild(node, i);
+        if (!t.nodeHasChildren(c)) t.expandNode(c);  // a leaf: its value stays outside the box
+      }
+      self(self, c, d + 1, c0);
+      t.pruneNode(c);
+    }
+  };
+  const unsigned root0[3] = {0, 0, 0};
+  set(set, t.getRoot(), 0, root0);
+}
+
+// Stage 3: the tree moved into the home's frame. A quarter turn and a move by whole voxels take
+// each leaf to a box of voxels, set as the largest nodes it holds whole (its faces cost, not its
+// volume); else each occupied voxel (a larger leaf: each voxel it holds) is re-inserted at its
+// moved centre, with 8 samples of it when the yaw is not a quarter turn (a rotated wall keeps no
+// gaps). Free voxels only when unknown space counts occupied (then what was seen free must stay
+// free).
+// (At most kMaxMovedVoxels voxels set: a few bytes of a file can hold a leaf of billions.)
 constexpr double kMaxMovedVoxels = 1e7;
 TreePtr moved(const octomap::OcTree& t, double x, double y, double z, double yaw, bool with_free, const std::string& path) {
   const double res = t.getResolution();
   const double q = yaw / (M_PI / 2);
   const bool quarter = std::abs(q - std::round(q)) < 1e-9;
+  const double off[3] = {x / res, y / res, z / res};
+  bool whole = quarter;
+  for (double o : off) whole &= std::abs(o - std::round(o)) < 1e-6 && std::abs(o) < 65536;
+  // whole: the move's alignment, the largest power of two dividing every offset (a box's faces lie
+  // on that grid: its nodes there and coarser)
+  long align = 1L << 16;
+  if (whole)
+    for (double o : off)
+      if (const long k = std::lround(o); k != 0) align = std::min(align, k & -k);
   auto samples = [&](bool occupied) { return quarter || !occupied ? 1 : 2; };  // an axis, per voxel
   {
     double voxels = 0;
     for (auto it = t.begin_leafs(), e = t.end_leafs(); it != e && voxels <= kMaxMovedVoxels; ++it) {
       const bool o = t.isNodeOccupied(*it);
       if (!o && !with_free) continue;
-      voxels += std::pow(std::round(it.getSize() / res) * samples(o), 3);
+      const double n = std::round(it.getSize() / res);
+      if (whole) {
+        const double f = n / std::min<double>(n, static_cast<double>(align));  // the box's width in its face nodes
+        voxels += f <= 1 ? 1 : 6 * f * f;
+      } else {
+        voxels += std::pow(n * samples(o), 3);
+      }
     }
     if (voxels > kMaxMovedVoxels)
-      throw PlannerError(PlannerError::Input, "map file '" + path + "': moving it into the home's frame re-inserts more than " +
+      throw PlannerError(PlannerError::Input, "map file '" + path + "': moving it into the home's frame sets more than " +
                                                   std::to_string(static_cast<long long>(kMaxMovedVoxels)) +
                                                   " voxels: give its floor and origin so that it needs no move (--floor-z, --map-origin), or crop it");
   }
@@ -554,12 +613,40 @@ TreePtr moved(const octomap::OcTree& t, double x, double y, double z, double yaw
   out->setOccupancyThres(t.getOccupancyThres());
   const double c = std::cos(yaw), s = std::sin(yaw);
   const float occ = out->getClampingThresMaxLog(), fr = out->getClampingThresMinLog();
+  const int turns = ((static_cast<int>(std::lround(q)) % 4) + 4) % 4;
   for (int pass = 0; pass < 2; ++pass)  // free first, occupied over it
     for (auto it = t.begin_leafs(), e = t.end_leafs(); it != e; ++it) {
       const bool o = t.isNodeOccupied(*it);
       if ((pass == 0) == o || (!o && !with_free)) continue;
       const int n = static_cast<int>(std::lround(it.getSize() / res));
       const double h = it.getSize() / 2;
+      if (whole) {
+        // the leaf's voxel indices (floor(coordinate / res)) turned a quarter at a time,
+        // (i, j) -> (-j - 1, i), and moved
+        long lo[3], hi[3];
+        for (int ax = 0; ax < 3; ++ax) {
+          const double cen = ax == 0 ? it.getX() : ax == 1 ? it.getY() : it.getZ();
+          lo[ax] = std::lround((cen - h) / res), hi[ax] = lo[ax] + n - 1;
+        }
+        for (int k = 0; k < turns; ++k) {
+          const long l0 = lo[0], h0 = hi[0];
+          lo[0] = -hi[1] - 1, hi[0] = -lo[1] - 1;
+          lo[1] = l0, hi[1] = h0;
+        }
+        octomap::OcTreeKey ka, kb;
+        bool inside = true;
+        for (int ax = 0; ax < 3; ++ax) {
+          const long k = std::lround(off[ax]);
+          const long a = std::max(0L, lo[ax] + k + 32768), b = std::min(65535L, hi[ax] + k + 32768);
+          inside &= a <= b;
+          ka[ax] = static_cast<octomap::key_type>(std::min(a, 65535L)), kb[ax] = static_cast<octomap::key_type>(std::max(b, 0L));
+        }
+        if (!inside) continue;
+        // (a voxel, and the first box's first voxel, which makes the root: set as OctoMap does)
+        if (!out->getRoot() || ka == kb) out->setNodeValue(ka, o ? occ : fr, true);
+        if (!(ka == kb)) setBox(*out, ka, kb, o ? occ : fr);
+        continue;
+      }
       const int sub = samples(o);
       for (int i = 0; i < n * sub; ++i)
         for (int j = 0; j < n * sub; ++j)
