@@ -439,6 +439,76 @@ TEST(Plant, PerturbedModelDiffersAndStaysControllable) {
   EXPECT_LT(o.pos_err[0], 0.05);
 }
 
+// The gravity identification: a plant whose link masses are 10 % off the controller's model rests
+// at three postures (the torso bent, an arm raised or out) under a soft posture spring; the fit of
+// the torques that held it predicts the model's gravity error at a fourth posture it never
+// visited (most of it), and where it rests its posture sags less than without (the same run).
+// The cycles, the samples and fits among them, allocate nothing.
+TEST(Controller, GravityIdentifiedAtRestPredictsTheModelsErrorElsewhere) {
+  const Model& m = robot();
+  Model pm = m;
+  perturbModel(pm, 2, 0.1, 0.0);  // the masses of mass10's seed 2
+  auto posture = [&](double t2, double t3, double r2, double l2, double l4) {
+    VectorX q = home(m);
+    q[m.coordId("torso_2")] = t2, q[m.coordId("torso_3")] = t3;
+    q[m.coordId("right_arm_2")] += r2, q[m.coordId("left_arm_2")] = l2, q[m.coordId("left_arm_4")] = l4;
+    return q;
+  };
+  const std::vector<VectorX> visit = {posture(0.3, 0.5, 0.0, 0.3, 0.8), posture(0.6, 0.2, -0.5, -0.4, 1.2), posture(0.1, 0.9, 0.3, 0.8, 0.4)};
+  const VectorX unseen = posture(0.5, 0.6, -0.2, 0.0, 1.5);
+  auto config = [&](const VectorX& q, bool identify) {
+    ControllerConfig c;
+    c.base_active = false;
+    c.gravity_identification = identify;
+    TaskSpec post;
+    post.name = "posture", post.type = "joint_impedance", post.level = 1, post.group = "upper";
+    post.params = {{"stiffness", 30}, {"damping_ratio", 0.7}, {"traj_duration", 1.0}};
+    post.target.assign(q.data() + 3, q.data() + m.nq);
+    c.tasks = {post};
+    return c;
+  };
+  uint64_t allocations = 0;
+  auto run = [&](bool identify, VectorX* fit, int* samples) {
+    Plant plant(pm, PlantParams{});
+    plant.setState(visit[0], VectorX::Zero(m.nq));
+    WholeBodyController ctrl(m);
+    std::string why;
+    for (const VectorX& q : visit) {
+      EXPECT_TRUE(ctrl.configure(config(q, identify), plant.time(), plant.q(), &why)) << why;
+      for (int k = 0; k < 7000; ++k) {  // 1 s to get there, 6 s to settle and rest
+        const uint64_t a = heapCounting() ? heapAllocations() : 0;
+        const auto& o = ctrl.update(plant.time(), plant.q(), plant.qd());
+        if (heapCounting()) allocations += heapAllocations() - a;
+        *samples = o.gravity_id_samples;
+        plant.setCommand(o.tau, o.base_vel, o.base_acc);
+        plant.step();
+      }
+    }
+    *fit = ctrl.gravityEstimate();
+    return (plant.q() - visit.back()).tail(m.nq - 3).cwiseAbs().maxCoeff();
+  };
+  VectorX fit, none;
+  int samples = 0, samples_off = 0;
+  const double sag_on = run(true, &fit, &samples), sag_off = run(false, &none, &samples_off);
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(samples_off, 0);
+  EXPECT_EQ(none.cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_GE(samples, 3);
+  // the fit's correction at the unseen posture against the model's error there
+  Data d(m), dp(pm);
+  const VectorX g_true = computeGravity(pm, dp, unseen);
+  crba(m, d, unseen);
+  const VectorX g_nom = computeGravityAfterCrba(m, d);
+  VectorX corr(m.nq);
+  gravityOfParamsAfterCrba(m, d, fit, corr);
+  const double before = (g_true - g_nom).tail(m.nq - 3).cwiseAbs().maxCoeff(), after = (g_true - g_nom - corr).tail(m.nq - 3).cwiseAbs().maxCoeff();
+  EXPECT_GT(before, 2.0) << "the perturbed masses change the gravity [Nm]";
+
+  EXPECT_LT(after, 0.35 * before) << "the model's error " << before << " Nm, with the fit " << after << " Nm";
+  EXPECT_GT(sag_off, 0.02) << "the soft posture sags [rad] (seed 2: the torso falls forward to its end stop, 1.48 rad)";
+  EXPECT_LT(sag_on, 0.3 * sag_off) << "identified, it sags " << sag_on << " rad (" << sag_off << " without)";
+}
+
 // lcm_coretypes.h decodes doubles through int64_t pointers; built with strict aliasing, GCC 12
 // -O2 returned the zeros of a value-initialized message (the project builds with
 // -fno-strict-aliasing)

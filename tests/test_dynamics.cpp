@@ -112,6 +112,39 @@ TEST(Dynamics, RneaEqualsMqddPlusCPlusG) {
   }
 }
 
+// The gravity regressor: g(q) = Y(q) pi with every body's mass and first moment in pi, at random
+// postures; and the gravity of a parameter change, without Y, is the change of g between two
+// models (a perturbed one: masses +-10 %, centres of mass shifted 3 cm), and leaves what crba
+// computed for the Coriolis terms as it was.
+TEST(Dynamics, GravityIsLinearInTheBodiesMassesAndFirstMoments) {
+  const Model& m = robot();
+  Model p = m;
+  perturbModel(p, 7, 0.1, 0.03);
+  Data d(m), dp(p);
+  std::mt19937 rng(11);
+  VectorX pi(4 * m.nu), dpi(4 * m.nu);
+  for (int i = 0; i < m.nu; ++i) {
+    pi[4 * i] = m.inertia[i].m, pi.segment<3>(4 * i + 1) = m.inertia[i].h;
+    dpi[4 * i] = p.inertia[i].m - m.inertia[i].m, dpi.segment<3>(4 * i + 1) = p.inertia[i].h - m.inertia[i].h;
+  }
+  MatrixX Y(m.nq, 4 * m.nu);
+  VectorX dg(m.nq), cb(m.nq), cb2(m.nq);
+  for (int k = 0; k < 20; ++k) {
+    const VectorX q = randomQ(m, rng), qd = randomV(m.nq, rng, 1.0), b = randomV(m.nq, rng, 1.0);
+    const VectorX g = computeGravity(m, d, q), gp = computeGravity(p, dp, q);
+    crba(m, d, q);
+    coriolisTimesAfterCrba(m, d, qd, b, cb);
+    gravityRegressorAfterCrba(m, d, Y);
+    EXPECT_LT((Y * pi - g).norm(), 1e-10 * (1.0 + g.norm())) << "sample " << k;
+    EXPECT_LT((Y * (pi + dpi) - gp).norm(), 1e-10 * (1.0 + g.norm())) << "sample " << k;
+    gravityOfParamsAfterCrba(m, d, dpi, dg);
+    EXPECT_LT((dg - (gp - g)).norm(), 1e-10 * (1.0 + g.norm())) << "sample " << k;
+    EXPECT_GT((gp - g).norm(), 0.5);  // the perturbation is not nothing [Nm]
+    coriolisTimesAfterCrba(m, d, qd, b, cb2);
+    EXPECT_EQ(cb2, cb);
+  }
+}
+
 TEST(Dynamics, MdotEqualsCPlusCTransposed) {
   const Model& m = robot();
   Data d(m);

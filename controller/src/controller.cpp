@@ -458,8 +458,89 @@ struct WholeBodyController::Impl {
   bool have_wrench = false;
   bool profiling = false;
   ControllerOutput out;
+  // the gravity identification (ControllerConfig::gravity_identification): the robot's, kept over
+  // configurations and tools (a tool's payload is the knowledge base's, the fit the robot's own
+  // bodies' errors), allocated at construction
+  struct GravityId {
+    MatrixX Y, H, Hreg;  // a sample's regressor (nq x P); the fit's normal equations (P x P)
+    VectorX b, prior, dpi, dpi_used, dpi_from, corr, r, qs, tau_last;
+    Eigen::LDLT<MatrixX> ldlt;
+    int samples = 0, dropped = 0;
+    double rest = 0, blend = 1;  // time at rest [s]; the blend to the last fit, 0 .. 1 over 1 s
+    bool have_qs = false, have_tau = false;
+  } gid;
 
-  explicit Impl(const Model& m) : base_model(m), model(m), data(m) { resize(); }
+  explicit Impl(const Model& m) : base_model(m), model(m), data(m) {
+    resize();
+    const int P = 4 * m.nu;
+    gid.Y = MatrixX::Zero(m.nq, P);
+    gid.H = MatrixX::Zero(P, P);
+    gid.Hreg = MatrixX::Zero(P, P);
+    gid.ldlt = Eigen::LDLT<MatrixX>(P);
+    gid.b = gid.dpi = gid.dpi_used = gid.dpi_from = VectorX::Zero(P);
+    gid.corr = VectorX::Zero(m.nq);
+    gid.r = VectorX::Zero(m.nq - m.n_base);
+    gid.qs = VectorX::Zero(m.nq);
+    gid.tau_last = VectorX::Zero(m.nq);
+    // the prior, as 1 / sigma^2 per parameter against a torque noise of 0.5 Nm: a CAD model's mass
+    // within 20 %, its centre of mass within 2 cm (first moment 0.2 |h| + 0.02 m per axis); a
+    // massless body's none
+    gid.prior.resize(P);
+    const double sig_tau = 0.5;
+    for (int i = 0; i < m.nu; ++i) {
+      const Inertia& in = m.inertia[i];
+      const double sm = in.m > 0 ? 0.2 * in.m : 1e-6;
+      gid.prior[4 * i] = sig_tau * sig_tau / (sm * sm);
+      for (int k = 0; k < 3; ++k) {
+        const double sh = in.m > 0 ? 0.2 * std::abs(in.h[k]) + 0.02 * in.m : 1e-6;
+        gid.prior[4 * i + 1 + k] = sig_tau * sig_tau / (sh * sh);
+      }
+    }
+  }
+
+  // One cycle of the identification, right after computeGravityAfterCrba (data's world quantities
+  // and g_cur, the model's gravity, are this q's): a sample where the robot rests at a new posture,
+  // a new fit from it, and g_cur corrected by the fit reached so far. No allocation.
+  void gravityIdentification(double dt, const VectorX& q, const VectorX& qd) {
+    GravityId& G = gid;
+    const bool still = qd.tail(nu).cwiseAbs().maxCoeff() < 0.01 && qd.head(nb).norm() < 0.01 && rdot_des.norm() < 0.01;
+    G.rest = still && have_prev ? G.rest + dt : 0.0;
+    bool unloaded = !have_wrench || (wrench[0].head<3>().norm() < 2.0 && wrench[1].head<3>().norm() < 2.0);
+    bool free = true;  // no joint at an end stop (it holds the robot there)
+    for (int k = nb; k < model.nq; ++k) free &= q[k] > model.lower[k] + 0.02 && q[k] < model.upper[k] - 0.02;
+    const bool moved = !G.have_qs || (q.tail(nu) - G.qs.tail(nu)).cwiseAbs().maxCoeff() > 0.05;
+    if (G.rest >= 0.3 && unloaded && free && moved && G.have_tau) {
+      G.qs = q;
+      G.have_qs = true;
+      G.r = G.tau_last.tail(nu) - g_cur.tail(nu);
+      bool plausible = G.r.allFinite();
+      for (int k = 0; k < nu; ++k) plausible &= std::abs(G.r[k]) <= std::max(5.0, 0.3 * std::abs(g_cur[nb + k]));
+      if (plausible) {
+        gravityRegressorAfterCrba(model, data, G.Y);
+        const auto Ya = G.Y.bottomRows(nu);
+        G.H.noalias() += Ya.transpose() * Ya;
+        G.b.noalias() += Ya.transpose() * G.r;
+        G.Hreg = G.H;
+        G.Hreg.diagonal() += G.prior;
+        G.ldlt.compute(G.Hreg);
+        if (G.ldlt.info() == Eigen::Success) {
+          G.dpi_from = G.dpi_used;
+          G.dpi = G.ldlt.solve(G.b);
+          G.blend = 0;
+          ++G.samples;
+        }
+      } else {
+        ++G.dropped;
+      }
+    }
+    if (G.samples == 0) return;
+    if (G.blend < 1) {
+      G.blend = std::min(1.0, G.blend + dt);
+      G.dpi_used = G.dpi_from + G.blend * (G.dpi - G.dpi_from);
+    }
+    gravityOfParamsAfterCrba(model, data, G.dpi_used, G.corr);
+    g_cur += G.corr;
+  }
 
   void resize() {
     nb = model.n_base;
@@ -518,6 +599,7 @@ bool WholeBodyController::configured() const { return impl_->configured; }
 const ControllerConfig& WholeBodyController::config() const { return impl_->cfg; }
 const ControllerOutput& WholeBodyController::output() const { return impl_->out; }
 const Model& WholeBodyController::model() const { return impl_->model; }
+const VectorX& WholeBodyController::gravityEstimate() const { return impl_->gid.dpi; }
 void WholeBodyController::setMeasuredWrench(int side, const Vector6d& w) {
   if (side < 0 || side > 1 || !w.allFinite()) return;
   impl_->wrench[side] = w;
@@ -710,6 +792,12 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   // gravity and the coupling's Coriolis term C(y, ydot) [rdot; 0] (5.14) from the CRBA's
   // world-frame quantities, before anything else uses data
   if (c.gravity_compensation) I.g_cur = computeGravityAfterCrba(m, d);
+  o.gravity_id_correction = 0;
+  if (c.gravity_compensation && c.gravity_identification) {
+    I.gravityIdentification(dt, q, qd);
+    if (I.gid.samples > 0) o.gravity_id_correction = I.gid.corr.tail(nu).cwiseAbs().maxCoeff();
+  }
+  o.gravity_id_samples = I.gid.samples;
   if (base && c.coupling_compensation) {
     I.yb.setZero();
     I.yb.head(nb) = qd.head(nb);
@@ -948,6 +1036,8 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   I.V_prev = o.V;
   I.t_prev = t;
   I.have_prev = true;
+  I.gid.tau_last = o.tau;  // what holds the robot, if it rests
+  I.gid.have_tau = o.finite;
   return o;
 }
 

@@ -115,7 +115,7 @@ double Model::totalMass() const {
 
 Data::Data(const Model& model)
     : X_up(model.nu), oR(model.nu), op(model.nu), v(model.nu), a(model.nu), f(model.nu),
-      Ic(model.nu), Iw(model.nu), Sw(model.nu), qu(model.nu), vu(model.nu), au(model.nu), tau_u(model.nu), tau(model.nq),
+      Ic(model.nu), Iw(model.nu), Ig(model.nu), Sw(model.nu), qu(model.nu), vu(model.nu), au(model.nu), tau_u(model.nu), tau(model.nq),
       Mu(model.nu, model.nu), M(model.nq, model.nq), J6(6, model.nq),
       g(model.nq), c(model.nq), h(model.nq), qdd(model.nq), tmp1(model.nq), tmp2(model.nq),
       tmp3(model.nq), llt(model.nq), llt_sub(model.nq), M_sub(model.nq, model.nq),
@@ -417,6 +417,51 @@ const VectorX& computeGravityAfterCrba(const Model& model, Data& data) {
   for (int i = 0; i < model.nu; ++i) data.tau_u[i] = data.Sw[i].dot(inertiaTimes(data.Ic[i], a0));
   fromUrdfForces(model, data.tau_u, data.g);
   return data.g;
+}
+
+void gravityRegressorAfterCrba(const Model& model, Data& data, Eigen::Ref<MatrixX> Y) {
+  // body i's parameters act on every joint j from i to the root: the spatial force of a first
+  // moment c (world) and a mass m under a0 = -gravity is [c x a0; m a0], tau_u[j] = S_j . that,
+  // with c = m op_i + oR_i h_i
+  const Vector3d a0 = -model.gravity;
+  Y.setZero();
+  for (int i = 0; i < model.nu; ++i) {
+    for (int k = 0; k < 4; ++k) {
+      Vector6d f;
+      if (k == 0) {
+        f.head<3>() = data.op[i].cross(a0);
+        f.tail<3>() = a0;
+      } else {
+        f.head<3>() = data.oR[i].col(k - 1).cross(a0);
+        f.tail<3>().setZero();
+      }
+      for (int j = i; j >= 0; j = model.parent[j]) {
+        const double t = data.Sw[j].dot(f);
+        for (const auto& tm : model.terms[j]) Y(tm.coord, 4 * i + k) += tm.coeff * t;
+      }
+    }
+  }
+}
+
+void gravityOfParamsAfterCrba(const Model& model, Data& data, const VectorX& dpi, Eigen::Ref<VectorX> out) {
+  // each body's parameters as a world first moment and a mass, summed over subtrees from the
+  // leaves (parent < child), in data.Ig (crba's composites and body inertias stay)
+  for (int i = 0; i < model.nu; ++i) {
+    data.Ig[i].m = dpi[4 * i];
+    data.Ig[i].h = dpi[4 * i] * data.op[i] + data.oR[i] * dpi.segment<3>(4 * i + 1);
+  }
+  const Vector3d a0 = -model.gravity;
+  for (int i = model.nu - 1; i >= 0; --i) {
+    Vector6d f;
+    f.head<3>() = data.Ig[i].h.cross(a0);
+    f.tail<3>() = data.Ig[i].m * a0;
+    data.tau_u[i] = data.Sw[i].dot(f);
+    const int p = model.parent[i];
+    if (p >= 0) data.Ig[p].m += data.Ig[i].m, data.Ig[p].h += data.Ig[i].h;
+  }
+  out.setZero();
+  for (int i = 0; i < model.nu; ++i)
+    for (const auto& tm : model.terms[i]) out[tm.coord] += tm.coeff * data.tau_u[i];
 }
 
 void coriolisTimesAfterCrba(const Model& model, Data& data, const VectorX& qd, const VectorX& b, Eigen::Ref<VectorX> out) {

@@ -54,6 +54,7 @@ chore_msgs::controller_config_t configToMsg(const ControllerConfig& c) {
   }
   m.coupling_compensation = c.coupling_compensation;
   m.gravity_compensation = c.gravity_compensation;
+  m.gravity_identification = c.gravity_identification;
   m.status_rate_hz = c.status_rate_hz;
   for (int s = 0; s < 2; ++s) {
     m.tool_mass[s] = c.tool_mass[s];
@@ -142,6 +143,7 @@ bool configFromMsg(const chore_msgs::controller_config_t& m, ControllerConfig* c
   }
   o.coupling_compensation = m.coupling_compensation != 0;
   o.gravity_compensation = m.gravity_compensation != 0;
+  o.gravity_identification = m.gravity_identification != 0;
   o.status_rate_hz = m.status_rate_hz;
   for (int s = 0; s < 2; ++s) {
     o.tool_mass[s] = m.tool_mass[s];
@@ -418,6 +420,8 @@ struct ControllerNode::Impl {
     status.d_min_self = o.d_min_self;
     status.self_pair[0] = o.self_pair[0], status.self_pair[1] = o.self_pair[1];
     status.d_min_env = o.d_min_env;
+    status.gravity_id_samples = o.gravity_id_samples;
+    status.gravity_id_correction = o.gravity_id_correction;
     for (int s = 0; s < 2; ++s) status.manipulability[s] = o.manipulability[s];
     status.icr[0] = o.icr.x();
     status.icr[1] = o.icr.y();

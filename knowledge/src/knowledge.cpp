@@ -910,6 +910,7 @@ ControllerConfig ResolvedChore::controllerConfig() const {
   };
   auto has = [&](const char* a) { return std::find(actuators.begin(), actuators.end(), a) != actuators.end(); };
   ControllerConfig c;
+  c.gravity_identification = !params.count("gravity.identify") || params.at("gravity.identify").num > 0.5;
   const std::string grasp = params.at("tool.grasp").str;
   for (int side : {kRight, kLeft}) {
     if (!has(side == kRight ? "right_arm" : "left_arm")) continue;

@@ -266,6 +266,8 @@ const std::vector<ParamSpec>& schema() {
        "protective stop (0: off): a drive whose body is pressed harder than this by an object the map does not hold stops, backs off and plans around it"},
       {"chore", "monitor.remember_drive_contacts", V::Number, 0, "-", mkNum(1), 0, 1, false, "integer",
        "1: an object the map does not hold that pressed the body on a drive (over 10 N) goes into the base planner's map, so later drives go round it; 0: only a stall or a protective stop learns it"},
+      {"chore", "gravity.identify", V::Number, 0, "-", mkNum(1), 0, 1, false, "integer",
+       "1: the controller identifies its gravity model's link masses and centres of mass where the robot rests (the torque that holds each new posture against the model's gravity) and corrects its gravity compensation by them: with masses 10 % off, a few Nm of model error drive the hierarchy's soft null space (a sweep's torso and wrist into the base); 0: the nominal model"},
       {"chore", "locate.margin", V::Number, 0, "m", mkNum(0), 0, 0.2, false, "",
        "a cup (a target the tool works inside) is found by touch before the tool goes in: its outside probed from either side and from the near side, each probe starting this far beyond where the home puts it, so that it finds a cup up to this far off (0: the home's pose is trusted)"},
       {"chore", "monitor.drive_posture_stop", V::Number, 0, "s", mkNum(0.1), 0, 10, false, "",

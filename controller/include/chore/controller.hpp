@@ -108,6 +108,15 @@ struct ControllerConfig {
   Eigen::Vector3d adm_damping{24, 24, 8};
   bool coupling_compensation = true;
   bool gravity_compensation = true;
+  // The gravity model's errors identified at rest (controller_config_t.gravity_identification):
+  // at each new posture where the robot rests (every joint slower than 0.01 rad/s and the base
+  // than 0.01 m/s for 0.3 s, the wrists unloaded, no joint at an end stop), the torque that holds
+  // it minus the model's gravity is a sample of Y(q) dpi, the bodies' mass and first-moment errors
+  // (gravityRegressorAfterCrba); dpi is the regularized least-squares fit of all samples (a prior of
+  // 20 % on each mass, 2 cm on each centre of mass), and the gravity compensation adds Y(q) dpi,
+  // reached over 1 s after each new fit. A sample more than 5 Nm and 30 % of a joint's gravity off
+  // is dropped (something holds the robot). Off: the nominal model (the fit is kept).
+  bool gravity_identification = false;
   double status_rate_hz = 100.0;
   std::array<double, 2> tool_mass{0.0, 0.0};
   std::array<Eigen::Vector3d, 2> tool_com{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
@@ -156,6 +165,8 @@ struct ControllerOutput {
   std::array<LevelStatus, kMaxLevels> levels;
   std::vector<TaskStatus> tasks;      // sized at configuration
   double d_min_self = INFINITY, d_min_env = INFINITY;  // [m], of the pairs the tasks looked at
+  int gravity_id_samples = 0;        // postures in the gravity identification's fit
+  double gravity_id_correction = 0;  // its correction of the gravity torque here, the largest joint's [Nm]
   int self_pair[2] = {-1, -1};  // the volumes (model.volumes indices) of d_min_self, -1: none
   std::array<double, 2> manipulability{0, 0};
   Eigen::Vector2d icr = Eigen::Vector2d::Zero();       // ICR in the base frame [m] (0 when not rotating)
@@ -187,6 +198,9 @@ class WholeBodyController {
   void setMeasuredWrench(int side, const Vector6d& w);
   const ControllerOutput& output() const;
   const Model& model() const;
+  // The gravity identification's fit (ControllerConfig::gravity_identification): the bodies' mass
+  // and first-moment errors, 4 a body as gravityRegressorAfterCrba lays them out (zero: none yet).
+  const VectorX& gravityEstimate() const;
   // time the stages of each cycle (steady_clock reads; no allocation)
   void setProfiling(bool on);
 

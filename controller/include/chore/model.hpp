@@ -130,6 +130,7 @@ struct Data {
   std::vector<Vector6d> v, a, f;
   std::vector<Inertia> Ic;         // composite inertia (world coordinates in crba)
   std::vector<Inertia> Iw;         // body inertias in world coordinates
+  std::vector<Inertia> Ig;         // scratch of gravityOfParamsAfterCrba (mass, first moment)
   std::vector<Vector6d> Sw;        // joint motion subspaces in world coordinates
   VectorX qu, vu, au, tau_u;       // URDF joint space
   VectorX tau;                     // reduced, output of rnea()
@@ -227,6 +228,14 @@ void coriolisTimes(const Model& model, Data& data, const VectorX& q, const Vecto
 // algorithm run on data at this q.
 const VectorX& computeGravityAfterCrba(const Model& model, Data& data);
 void coriolisTimesAfterCrba(const Model& model, Data& data, const VectorX& qd, const VectorX& b, Eigen::Ref<VectorX> out);
+// Gravity is linear in the bodies' inertial parameters: g(q) = Y(q) pi, with pi per body i the
+// four [m_i, h_i] (mass, first moment in the body frame: Model::inertia[i].m and .h) at
+// pi[4 i .. 4 i + 3] (the gravity regressor; the rotational inertias do not enter). Both read the
+// world quantities of the last crba(q), as computeGravityAfterCrba does. Y must be nq x 4 nu.
+void gravityRegressorAfterCrba(const Model& model, Data& data, Eigen::Ref<MatrixX> Y);
+// out = Y(q) dpi without forming Y, in O(nu): the gravity torque of parameters dpi (4 nu, the
+// layout above; an estimate's correction of the model). out has size nq.
+void gravityOfParamsAfterCrba(const Model& model, Data& data, const VectorX& dpi, Eigen::Ref<VectorX> out);
 // C(q, qd) as a matrix (nq x nq), n polarizations. For tests and analysis, not the hot loop.
 void coriolisMatrix(const Model& model, Data& data, const VectorX& q, const VectorX& qd, MatrixX& C);
 // World pose of a frame; forwardKinematics must have run.
