@@ -476,7 +476,7 @@ struct WholeBodyController::Impl {
     gid.Y = MatrixX::Zero(m.nq, P);
     gid.H = MatrixX::Zero(P, P);
     gid.Hreg = MatrixX::Zero(P, P);
-    gid.ldlt = Eigen::LDLT<MatrixX>(P);
+    gid.ldlt.compute(MatrixX::Identity(P, P));  // sized, and its ComputationInfo set (Eigen leaves it unset)
     gid.b = gid.dpi = gid.dpi_used = gid.dpi_from = VectorX::Zero(P);
     gid.corr = VectorX::Zero(m.nq);
     gid.r = VectorX::Zero(m.nq - m.n_base);

@@ -121,6 +121,10 @@ Data::Data(const Model& model)
       tmp3(model.nq), llt(model.nq), llt_sub(model.nq), M_sub(model.nq, model.nq),
       rhs_sub(model.nq) {
   qu.setZero();
+  // Eigen 3.4's LLT leaves its ComputationInfo unset until a compute(): a copy of a Data read it
+  // (UndefinedBehaviorSanitizer: not a valid value of the enum)
+  llt.compute(MatrixX::Identity(model.nq, model.nq));
+  llt_sub.compute(MatrixX::Identity(model.nq, model.nq));
   std::vector<char> anc(static_cast<size_t>(model.nu) * model.nu, 0);  // anc[i * nu + j]: j is i or an ancestor of i
   for (int i = 0; i < model.nu; ++i)
     for (int k = i; k >= 0; k = model.parent[k]) anc[static_cast<size_t>(i) * model.nu + k] = 1;
