@@ -57,6 +57,7 @@ const std::vector<ParamInfo>& paramRegistry() {
   static const std::vector<ParamInfo> reg = {
       {"controller.coupling_compensation", "-", "tau_comp (5.14): M_qr rddot + C_qr rdot on the upper body", P::Bool, F(&SimParams::coupling_compensation)},
       {"controller.gravity_compensation", "-", "gravity compensation of the upper body", P::Bool, F(&SimParams::gravity_compensation)},
+      {"controller.gravity_identification", "-", "the gravity model's masses fitted where the robot rests (the missions' gravity.identify; off in the thesis's scenarios)", P::Bool, F(&SimParams::gravity_identification)},
       {"controller.base_active", "-", "platform admittance (5.1) on; off holds the base still", P::Bool, F(&SimParams::base_active)},
       {"controller.k_tra", "N/m", "translational stiffness, tool frame x y z (1 or 3 values)", P::Vec3, F(&SimParams::k_tra), true},
       {"controller.k_rot", "Nm/rad", "rotational stiffness, tool frame x y z", P::Vec3, F(&SimParams::k_rot), true},

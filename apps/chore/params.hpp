@@ -18,6 +18,7 @@ struct SimParams {
   // controller (Table 5.2 defaults unless a scenario says otherwise)
   bool coupling_compensation = true;
   bool gravity_compensation = true;
+  bool gravity_identification = false;
   bool base_active = true;
   Eigen::Vector3d k_tra{500, 500, 500};
   Eigen::Vector3d k_rot{100, 100, 100};

@@ -382,6 +382,7 @@ json runSim(const SimRequest& req) {
   cfg.adm_damping = p.adm_damping;
   cfg.coupling_compensation = p.coupling_compensation;
   cfg.gravity_compensation = p.gravity_compensation;
+  cfg.gravity_identification = p.gravity_identification;
   cfg.status_rate_hz = p.status_rate;
   cfg.tool_mass[kRight] = p.tool_mass;
   cfg.tool_com[kRight] = tool.com;
