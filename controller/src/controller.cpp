@@ -463,7 +463,7 @@ struct WholeBodyController::Impl {
   // bodies' errors), allocated at construction
   struct GravityId {
     MatrixX Y, H, Hreg;  // a sample's regressor (nq x P); the fit's normal equations (P x P)
-    VectorX b, prior, dpi, dpi_used, dpi_from, corr, r, qs, tau_last;
+    VectorX b, prior, dpi, dpi_used, dpi_from, corr, r, qs, tau_last, qd_f, acc, Ma;
     Eigen::LDLT<MatrixX> ldlt;
     int samples = 0, dropped = 0;
     double rest = 0, blend = 1;  // time at rest [s]; the blend to the last fit, 0 .. 1 over 1 s
@@ -482,6 +482,7 @@ struct WholeBodyController::Impl {
     gid.r = VectorX::Zero(m.nq - m.n_base);
     gid.qs = VectorX::Zero(m.nq);
     gid.tau_last = VectorX::Zero(m.nq);
+    gid.qd_f = gid.acc = gid.Ma = VectorX::Zero(m.nq);
     // the prior, as 1 / sigma^2 per parameter against a torque noise of 0.5 Nm: a CAD model's mass
     // within 20 %, its centre of mass within 2 cm (first moment 0.2 |h| + 0.02 m per axis); a
     // massless body's none
@@ -503,16 +504,23 @@ struct WholeBodyController::Impl {
   // a new fit from it, and g_cur corrected by the fit reached so far. No allocation.
   void gravityIdentification(double dt, const VectorX& q, const VectorX& qd) {
     GravityId& G = gid;
+    // the acceleration, a dirty derivative of the velocity (20 ms): a robot slower than 0.01 rad/s
+    // may still swing slowly, and a torso's M qdd of 0.5 Nm is a sample's error
+    const double tf = 0.02;
+    if (!have_prev) G.qd_f = qd;
+    G.qd_f += std::min(1.0, dt / tf) * (qd - G.qd_f);
+    G.acc = (qd - G.qd_f) / tf;
     const bool still = qd.tail(nu).cwiseAbs().maxCoeff() < 0.01 && qd.head(nb).norm() < 0.01 && rdot_des.norm() < 0.01;
     G.rest = still && have_prev ? G.rest + dt : 0.0;
-    bool unloaded = !have_wrench || (wrench[0].head<3>().norm() < 2.0 && wrench[1].head<3>().norm() < 2.0);
+    bool unloaded = !have_wrench || (wrench[0].head<3>().norm() < 1.0 && wrench[1].head<3>().norm() < 1.0);
     bool free = true;  // no joint at an end stop (it holds the robot there)
     for (int k = nb; k < model.nq; ++k) free &= q[k] > model.lower[k] + 0.02 && q[k] < model.upper[k] - 0.02;
     const bool moved = !G.have_qs || (q.tail(nu) - G.qs.tail(nu)).cwiseAbs().maxCoeff() > 0.05;
     if (G.rest >= 0.3 && unloaded && free && moved && G.have_tau) {
       G.qs = q;
       G.have_qs = true;
-      G.r = G.tau_last.tail(nu) - g_cur.tail(nu);
+      G.Ma.noalias() = data.M * G.acc;  // (crba's, this q's)
+      G.r = G.tau_last.tail(nu) - g_cur.tail(nu) - G.Ma.tail(nu);
       bool plausible = G.r.allFinite();
       for (int k = 0; k < nu; ++k) plausible &= std::abs(G.r[k]) <= std::max(5.0, 0.3 * std::abs(g_cur[nb + k]));
       if (plausible) {
