@@ -527,6 +527,21 @@ bool hasFree(const octomap::OcTree& t) {
   return false;
 }
 
+// Child i of a node whose children are w keys wide from key0: its first keys (c0), and whether
+// it meets the key box [a, b] (inclusive; *inside: it lies in it whole).
+bool childInBox(const unsigned* key0, unsigned w, unsigned i, const octomap::OcTreeKey& a, const octomap::OcTreeKey& b, unsigned* c0,
+                bool* inside) {
+  bool apart = false;
+  *inside = true;
+  for (int ax = 0; ax < 3; ++ax) {
+    c0[ax] = key0[ax] + ((i >> ax) & 1u) * w;
+    const unsigned c1 = c0[ax] + w - 1;
+    apart |= c0[ax] > b[ax] || c1 < a[ax];
+    *inside &= c0[ax] >= a[ax] && c1 <= b[ax];
+  }
+  return !apart;
+}
+
 // Every voxel of the key box [a, b] (inclusive) set to value, as the largest nodes the box holds
 // whole (what was there overwritten, what lies outside kept); the tree must have a root.
 void setBox(octomap::OcTree& t, const octomap::OcTreeKey& a, const octomap::OcTreeKey& b, float value) {
@@ -535,14 +550,8 @@ void setBox(octomap::OcTree& t, const octomap::OcTreeKey& a, const octomap::OcTr
     const unsigned w = 1u << (depth_max - d - 1);  // the children's width in keys
     for (unsigned i = 0; i < 8; ++i) {
       unsigned c0[3];
-      bool inside = true, apart = false;
-      for (int ax = 0; ax < 3; ++ax) {
-        c0[ax] = key0[ax] + ((i >> ax) & 1u) * w;
-        const unsigned c1 = c0[ax] + w - 1;
-        apart |= c0[ax] > b[ax] || c1 < a[ax];
-        inside &= c0[ax] >= a[ax] && c1 <= b[ax];
-      }
-      if (apart) continue;
+      bool inside;
+      if (!childInBox(key0, w, i, a, b, c0, &inside)) continue;
       if (inside) {
         if (!t.nodeChildExists(node, i)) {
           t.createNodeChild(node, i)->setLogOdds(value);
@@ -786,14 +795,8 @@ size_t fillUnknown(octomap::OcTree& t, const Vector3d& lo, const Vector3d& hi) {
     const unsigned w = 1u << (depth_max - d - 1);  // the children's width in keys
     for (unsigned i = 0; i < 8; ++i) {
       unsigned c0[3];
-      bool inside = true, apart = false;
-      for (int ax = 0; ax < 3; ++ax) {
-        c0[ax] = key0[ax] + ((i >> ax) & 1u) * w;
-        const unsigned c1 = c0[ax] + w - 1;
-        apart |= c0[ax] > b[ax] || c1 < a[ax];
-        inside &= c0[ax] >= a[ax] && c1 <= b[ax];
-      }
-      if (apart) continue;
+      bool inside;
+      if (!childInBox(key0, w, i, a, b, c0, &inside)) continue;
       if (!t.nodeChildExists(node, i)) {
         octomap::OcTreeNode* c = t.createNodeChild(node, i);
         if (inside) {
