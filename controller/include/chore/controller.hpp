@@ -110,8 +110,9 @@ struct ControllerConfig {
   bool gravity_compensation = true;
   // The gravity model's errors identified at rest (controller_config_t.gravity_identification):
   // at each new posture where the robot rests (every joint slower than 0.01 rad/s and the base
-  // than 0.01 m/s for 0.3 s, the wrists unloaded, no joint at an end stop), the torque that holds
-  // it minus the model's gravity is a sample of Y(q) dpi, the bodies' mass and first-moment errors
+  // than 0.01 m/s for 0.3 s, both wrists below 1 N, no joint at an end stop), the torque that holds
+  // it minus the model's gravity and its inertial torque M qdd (a slow swing) is a sample of
+  // Y(q) dpi, the bodies' mass and first-moment errors
   // (gravityRegressorAfterCrba); dpi is the regularized least-squares fit of all samples (a prior of
   // 20 % on each mass, 2 cm on each centre of mass), and the gravity compensation adds Y(q) dpi,
   // reached over 1 s after each new fit. A sample more than 5 Nm and 30 % of a joint's gravity off
