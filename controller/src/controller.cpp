@@ -465,7 +465,7 @@ struct WholeBodyController::Impl {
     MatrixX Y, H, Hreg;  // a sample's regressor (nq x P); the fit's normal equations (P x P)
     VectorX b, prior, dpi, dpi_used, dpi_from, corr, r, qs, tau_last, qd_f, acc, Ma;
     Eigen::LDLT<MatrixX> ldlt;
-    int samples = 0, dropped = 0;
+    int samples = 0;
     double rest = 0, blend = 1;  // time at rest [s]; the blend to the last fit, 0 .. 1 over 1 s
     bool have_qs = false, have_tau = false;
   } gid;
@@ -512,11 +512,15 @@ struct WholeBodyController::Impl {
     G.acc = (qd - G.qd_f) / tf;
     const bool still = qd.tail(nu).cwiseAbs().maxCoeff() < 0.01 && qd.head(nb).norm() < 0.01 && rdot_des.norm() < 0.01;
     G.rest = still && have_prev ? G.rest + dt : 0.0;
-    bool unloaded = !have_wrench || (wrench[0].head<3>().norm() < 1.0 && wrench[1].head<3>().norm() < 1.0);
-    bool free = true;  // no joint at an end stop (it holds the robot there)
-    for (int k = nb; k < model.nq; ++k) free &= q[k] > model.lower[k] + 0.02 && q[k] < model.upper[k] - 0.02;
-    const bool moved = !G.have_qs || (q.tail(nu) - G.qs.tail(nu)).cwiseAbs().maxCoeff() > 0.05;
-    if (G.rest >= 0.3 && unloaded && free && moved && G.have_tau) {
+    // (the other conditions only where the robot has rested long enough)
+    auto unloaded = [&] { return !have_wrench || (wrench[0].head<3>().norm() < 1.0 && wrench[1].head<3>().norm() < 1.0); };
+    auto free = [&] {  // no joint at an end stop (it holds the robot there)
+      for (int k = nb; k < model.nq; ++k)
+        if (!(q[k] > model.lower[k] + 0.02 && q[k] < model.upper[k] - 0.02)) return false;
+      return true;
+    };
+    auto moved = [&] { return !G.have_qs || (q.tail(nu) - G.qs.tail(nu)).cwiseAbs().maxCoeff() > 0.05; };
+    if (G.rest >= 0.3 && G.have_tau && unloaded() && free() && moved()) {
       G.qs = q;
       G.have_qs = true;
       G.Ma.noalias() = data.M * G.acc;  // (crba's, this q's)
@@ -537,8 +541,6 @@ struct WholeBodyController::Impl {
           G.blend = 0;
           ++G.samples;
         }
-      } else {
-        ++G.dropped;
       }
     }
     if (G.samples == 0) return;

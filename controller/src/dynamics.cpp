@@ -28,7 +28,7 @@ inline void toUrdf(const Model& model, const VectorX& x, VectorX& xu) {
   }
 }
 
-inline void fromUrdfForces(const Model& model, const VectorX& tu, VectorX& t) {
+inline void fromUrdfForces(const Model& model, const VectorX& tu, Eigen::Ref<VectorX> t) {
   t.setZero();
   for (int i = 0; i < model.nu; ++i)
     for (const auto& tm : model.terms[i]) t[tm.coord] += tm.coeff * tu[i];
@@ -463,9 +463,7 @@ void gravityOfParamsAfterCrba(const Model& model, Data& data, const VectorX& dpi
     const int p = model.parent[i];
     if (p >= 0) data.Ig[p].m += data.Ig[i].m, data.Ig[p].h += data.Ig[i].h;
   }
-  out.setZero();
-  for (int i = 0; i < model.nu; ++i)
-    for (const auto& tm : model.terms[i]) out[tm.coord] += tm.coeff * data.tau_u[i];
+  fromUrdfForces(model, data.tau_u, out);
 }
 
 void coriolisTimesAfterCrba(const Model& model, Data& data, const VectorX& qd, const VectorX& b, Eigen::Ref<VectorX> out) {
