@@ -67,6 +67,12 @@ target_include_directories(test_wholebody PRIVATE ${CMAKE_SOURCE_DIR}/apps/chore
 target_link_libraries(test_wholebody chore_control GTest::gtest_main)
 add_test(NAME wholebody COMMAND test_wholebody)
 
+# the controller's own task objects (controller/src/wb_tasks.cpp): torque = -grad V, damping
+add_executable(test_wb_tasks test_wb_tasks.cpp)
+target_include_directories(test_wb_tasks PRIVATE ${CMAKE_SOURCE_DIR}/controller/src)
+target_link_libraries(test_wb_tasks chore_control GTest::gtest_main)
+add_test(NAME wb_tasks COMMAND test_wb_tasks)
+
 add_executable(test_scenarios test_scenarios.cpp)
 target_compile_definitions(test_scenarios PRIVATE CHORE_BIN="$<TARGET_FILE:chore>" CHORE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
 target_link_libraries(test_scenarios nlohmann_json::nlohmann_json GTest::gtest_main)

@@ -721,6 +721,39 @@ void boxClosest(const Vector3d& p, const Vector3d& h, Vector3d& s, Vector3d& n) 
   }
 }
 
+// Where the minimum over a segment of the box's signed distance lies inside the box (al: the
+// segment's start, u: its direction, box frame; t, ft: the golden section's minimizer and value):
+// inside, the distance is the largest of the faces' |p_k| - h_k, linear along the segment, so
+// its minimum is typically where two faces tie (the medial plane between them). The golden
+// section finds that kink only to 1.5e-6 of the segment, and the error is first order in V
+// there; and the gradient is not either face's normal but the blend l_i n_i + l_j n_j whose
+// derivative along the segment vanishes, l_i = b_j / (b_j - b_i) from the faces' slopes b
+// (one face's normal, boxClosest's, is wrong there by up to the whole force). So the tie is
+// solved exactly, t and ft set to it, and g is the gradient; false where one face is the
+// largest or the slopes do not bracket a tie (boxClosest's normal is right there).
+bool insideKink(const Vector3d& al, const Vector3d& u, const Vector3d& h, double& t, double& ft, Vector3d& g) {
+  const Vector3d pl = al + t * u;
+  const Vector3d q = pl.cwiseAbs() - h;
+  int i;
+  const double top = q.maxCoeff(&i);
+  const double tol = 1e-5 * std::max(u.norm(), 1e-3);  // faces this close to the top tie
+  int j = -1;
+  for (int k = 0; k < 3; ++k)
+    if (k != i && top - q[k] <= tol && (j < 0 || q[k] > q[j])) j = k;
+  if (j < 0) return false;
+  const double si = pl[i] >= 0 ? 1 : -1, sj = pl[j] >= 0 ? 1 : -1;
+  const double bi = si * u[i], bj = sj * u[j];
+  if (!(bi * bj < 0)) return false;
+  const double tk = t + (q[i] - q[j]) / (bj - bi);  // where the two lines meet
+  if (!(tk > 0 && tk < 1)) return false;
+  t = tk;
+  ft = boxSdf(al + t * u, h);
+  g.setZero();
+  g[i] = si * bj / (bj - bi);
+  g[j] = -sj * bi / (bj - bi);
+  return true;
+}
+
 class EnvCollisionTask : public CollisionTaskBase {
  public:
   EnvCollisionTask(const TaskSpec& s, const Model& m) : CollisionTaskBase(s, m, static_cast<int>(param(s, "max_rows"))) {
@@ -779,17 +812,23 @@ class EnvCollisionTask : public CollisionTaskBase {
             if (f0 < ft) t = 0, ft = f0;
             if (fe < ft) t = 1, ft = fe;
           }
+          Vector3d g;
+          const bool kink = ft < 0 && t > 0 && t < 1 && insideKink(al, bl - al, ob.half, t, ft, g);
           const double dist = ft - v.radius;
           if (dist >= d0_) {
             d_min = std::min(d_min, dist);
             continue;
           }
           Vector3d s, n;
-          boxClosest(al + t * (bl - al), ob.half, s, n);
+          const Vector3d pl = al + t * (bl - al);
+          boxClosest(pl, ob.half, s, n);
+          if (kink) n = g;
           const Vector3d nw = R * n, sw = R * s + ob.center;
           const Vector3d core = a + t * (b - a);
-          // a: the obstacle (fixed), b: the robot volume, pushed along +e = outward normal
-          addPair(c, {dist, -2, v.body, sw, core - v.radius * nw, nw, static_cast<int>(oi * 1000 + vi)});
+          // a: the obstacle (fixed), b: the robot volume, pushed along +e = the distance's
+          // gradient (the outward normal, or inside the box a blend of two); the point on the
+          // surface of the volume along it
+          addPair(c, {dist, -2, v.body, sw, core - v.radius * nw.normalized(), nw, static_cast<int>(oi * 1000 + vi)});
         }
       }
     finish();

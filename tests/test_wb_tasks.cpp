@@ -1,0 +1,186 @@
+// The unilateral tasks as the controller runs them (controller/src/wb_tasks.cpp, through
+// makeTask): each task's generalized force at rest is the negative gradient of the potential it
+// reports, by central finite differences over every coordinate (base included) at random
+// postures where the task is active, and its damping only takes energy out.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "chore/controller.hpp"
+#include "chore/self_collision.hpp"
+#include "wb_tasks.hpp"
+
+using namespace chore;
+
+namespace {
+
+const Model& robot() {
+  static Model m = loadUrdf(defaultUrdfPath());
+  return m;
+}
+
+// One cycle's context at q, as WholeBodyController::Impl::ctx builds it (the base active).
+struct Rig {
+  const Model& m;
+  Data d;
+  Eigen::LLT<MatrixX> llt;
+  MatrixX minv;
+  VectorX q, yd;
+  std::vector<BoxObstacle> obstacles;
+  explicit Rig(const Model& model) : m(model), d(model), q(VectorX::Zero(model.nq)), yd(VectorX::Zero(model.nq)) {}
+  wb::Ctx at(const VectorX& qq) {
+    q = qq;
+    crba(m, d, q);  // also forward kinematics
+    const int nb = m.n_base, nu = m.nq - nb;
+    llt.compute(d.M.bottomRightCorner(nu, nu));
+    minv = llt.solve(MatrixX::Identity(nu, nu));
+    wb::Ctx c;
+    c.m = &m, c.d = &d, c.t = 0, c.q = &q, c.yd = &yd, c.nb = nb, c.nu = nu, c.base = nb == 3;
+    c.llt_qq = &llt, c.minv_qq = &minv, c.adm_mass = Eigen::Vector3d(60, 60, 20);
+    c.obstacles = &obstacles;
+    return c;
+  }
+};
+
+TaskSpec spec(const std::string& type) {
+  TaskSpec s;
+  s.name = type, s.type = type, s.level = 1;
+  s.params = taskParamDefaults(type);
+  return s;
+}
+
+VectorX randomPosture(const Model& m, std::mt19937& rng) {
+  VectorX q(m.nq);
+  for (int i = 0; i < m.nq; ++i) {
+    const double lo = std::isfinite(m.lower[i]) ? m.lower[i] : -2.0, hi = std::isfinite(m.upper[i]) ? m.upper[i] : 2.0;
+    q[i] = std::uniform_real_distribution<double>(lo, hi)(rng);
+  }
+  return q;
+}
+
+struct Check {
+  int active = 0;      // postures where the task had a potential
+  double worst = 0;    // max |tau + dV/dq| / (1 + |tau|_inf)
+  double worst_power = -INFINITY;  // max of the damping's power tau_d . yd
+};
+
+// At q (yd = 0): tau = -dV/dq by central differences, then the damping's power at a random yd.
+void checkAt(Rig& r, wb::Task& task, const VectorX& q, std::mt19937& rng, Check& out) {
+  r.yd.setZero();
+  task.update(r.at(q));
+  if (!(task.V > 1e-9)) return;
+  ++out.active;
+  const VectorX tau = task.tau;
+  const double V0 = task.V;
+  VectorX grad(q.size());
+  const double h = 1e-6;
+  for (int k = 0; k < q.size(); ++k) {
+    VectorX qp = q, qm = q;
+    qp[k] += h, qm[k] -= h;
+    task.update(r.at(qp));
+    const double Vp = task.V;
+    task.update(r.at(qm));
+    grad[k] = (Vp - task.V) / (2 * h);
+  }
+  const double e = (tau + grad).cwiseAbs().maxCoeff() / (1 + tau.cwiseAbs().maxCoeff());
+  if (e > out.worst) out.worst = e;
+  EXPECT_LT(e, 1e-4) << task.type << ": V = " << V0 << ", tau = " << tau.transpose() << "\n-dV/dq = " << (-grad).transpose();
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int i = 0; i < r.yd.size(); ++i) r.yd[i] = u(rng);
+  task.update(r.at(q));
+  const double power = (task.tau - tau).dot(r.yd);
+  out.worst_power = std::max(out.worst_power, power);
+  EXPECT_LE(power, 1e-9 * (1 + tau.norm())) << task.type << ": the damping put energy in";
+}
+
+}  // namespace
+
+TEST(WbTasks, EndStopForceIsMinusTheGradientOfItsPotential) {
+  const Model& m = robot();
+  Rig r(m);
+  auto task = wb::makeTask(spec("end_stops"), m, VectorX::Zero(m.nq), nullptr);
+  ASSERT_TRUE(task);
+  std::mt19937 rng(1);
+  Check c;
+  for (int n = 0; n < 40; ++n) checkAt(r, *task, randomPosture(m, rng), rng, c);
+  EXPECT_GE(c.active, 30);  // 0.15 rad margins on 19 joints: nearly every random posture
+  std::printf("end_stops: %d active postures, worst relative gradient error %.2e\n", c.active, c.worst);
+}
+
+TEST(WbTasks, SingularityForceIsMinusTheGradientOfItsPotential) {
+  const Model& m = robot();
+  Rig r(m);
+  for (int side : {kRight, kLeft}) {
+    TaskSpec s = spec("singularity");
+    s.side = side;
+    auto task = wb::makeTask(s, m, VectorX::Zero(m.nq), nullptr);
+    ASSERT_TRUE(task);
+    std::mt19937 rng(2 + side);
+    Check c;
+    const std::string arm = side == kRight ? "right_arm_" : "left_arm_";
+    for (int n = 0; n < 200 && c.active < 20; ++n) {
+      VectorX q = randomPosture(m, rng);
+      // near the stretched elbow and an aligned wrist, where the manipulability is small
+      q[m.coordId(arm + "4")] = std::uniform_real_distribution<double>(-0.15, 0.15)(rng);
+      q[m.coordId(arm + "6")] = std::uniform_real_distribution<double>(-0.15, 0.15)(rng);
+      checkAt(r, *task, q, rng, c);
+    }
+    EXPECT_GE(c.active, 20) << "side " << side;
+    std::printf("singularity side %d: %d active postures, worst relative gradient error %.2e\n", side, c.active, c.worst);
+  }
+}
+
+TEST(WbTasks, SelfCollisionForceIsMinusTheGradientOfItsPotential) {
+  const Model& m = robot();
+  ASSERT_FALSE(m.volumes.empty());
+  Rig r(m);
+  SelfCollision sca(m);
+  auto task = wb::makeTask(spec("self_collision"), m, VectorX::Zero(m.nq), &sca);
+  ASSERT_TRUE(task);
+  std::mt19937 rng(4);
+  Check c;
+  for (int n = 0; n < 200 && c.active < 30; ++n) checkAt(r, *task, randomPosture(m, rng), rng, c);
+  EXPECT_GE(c.active, 30);
+  std::printf("self_collision: %d active postures, worst relative gradient error %.2e\n", c.active, c.worst);
+}
+
+TEST(WbTasks, EnvironmentCollisionForceIsMinusTheGradientOfItsPotential) {
+  const Model& m = robot();
+  Rig r(m);
+  auto task = wb::makeTask(spec("env_collision"), m, VectorX::Zero(m.nq), nullptr);
+  ASSERT_TRUE(task);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  Check c;
+  const int tcp = m.frameId("right_tcp");
+  for (int n = 0; n < 200 && c.active < 30; ++n) {
+    const VectorX q = randomPosture(m, rng);
+    Data d(m);
+    forwardKinematics(m, d, q);
+    Eigen::Matrix3d R;
+    Eigen::Vector3d p;
+    framePose(m, d, tcp, R, p);
+    // a turned box whose surface passes 0-25 cm from the hand
+    BoxObstacle b;
+    b.half = Eigen::Vector3d(0.2 + 0.1 * u(rng), 0.3 + 0.1 * u(rng), 0.25 + 0.1 * u(rng));
+    b.yaw = u(rng);
+    const Eigen::Vector3d dir = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    b.center = p + dir * (b.half.minCoeff() + 0.15 + 0.1 * u(rng));
+    r.obstacles = {b};
+    checkAt(r, *task, q, rng, c);
+  }
+  EXPECT_GE(c.active, 30);
+  std::printf("env_collision: %d active postures, worst relative gradient error %.2e\n", c.active, c.worst);
+}
+
+TEST(WbTasks, TorsoWorkspaceForceIsMinusTheGradientOfItsPotential) {
+  const Model& m = robot();
+  Rig r(m);
+  auto task = wb::makeTask(spec("torso_workspace"), m, VectorX::Zero(m.nq), nullptr);
+  ASSERT_TRUE(task);
+  std::mt19937 rng(6);
+  Check c;
+  for (int n = 0; n < 200 && c.active < 30; ++n) checkAt(r, *task, randomPosture(m, rng), rng, c);
+  EXPECT_GE(c.active, 30);
+  std::printf("torso_workspace: %d active postures, worst relative gradient error %.2e\n", c.active, c.worst);
+}
