@@ -11,6 +11,7 @@
 #include "chore/controller.hpp"
 #include "chore/plant.hpp"
 #include "chore/projectors.hpp"
+#include "chore/tasks.hpp"
 
 using namespace chore;
 
@@ -584,4 +585,63 @@ TEST(WholeBody, StreamedSegmentRunsOnWhenTheNextComesLate) {
   EXPECT_GT(moved_late, 0.0003);  // (less: each segment starts where the last ran on to)
   EXPECT_LT(moved_late, 0.0004 + 1e-9);
   EXPECT_LT(kink_late, 1.5 * kink_on_time + 0.05);
+}
+
+// The platform singularity avoidance as the cycle runs it (the admittance shaped by
+// platformSingularityAvoidance, controller.cpp): a base impedance toward a pose 0.6 rad turned
+// about a wheel (the straight path in x, y, theta keeps the ICR within 0.1 m of that wheel),
+// once with and once without a platform_singularity task. Without, the ICR comes within a few
+// mm of the wheel, where the wheel's steering axis is singular; with, the repulsion keeps it
+// beyond a quarter of the field's reach d0, and the status reports the ICR's distance.
+TEST(WholeBody, PlatformSingularityAvoidanceInTheCycleKeepsTheIcrOffTheWheels) {
+  const Model& m = robot();
+  const std::vector<Eigen::Vector2d> wheels = wheelPositions(m);
+  ASSERT_FALSE(wheels.empty());
+  const VectorX q0 = home(m);
+  const Eigen::Vector2d w = wheels[0];
+  const double dth = 0.6;
+  // the base after turning by dth about the wheel (base frame = world frame at q0: theta 0)
+  const Eigen::Vector2d p1 = w - Eigen::Rotation2Dd(dth) * w;
+  const double d0 = taskParamDefaults("platform_singularity").at("d0");
+  double dmin[2];
+  for (const bool sap : {false, true}) {
+    Loop L(m);
+    L.plant.setState(q0, VectorX::Zero(m.nq));
+    ControllerConfig c = defaultHierarchy(m, {});
+    c.adm_mass = Eigen::Vector3d(7.5, 7.5, 7.5);  // the same response on every axis: a straight path
+    c.adm_damping = Eigen::Vector3d(24, 24, 24);
+    TaskSpec b;
+    b.name = "base", b.type = "joint_impedance", b.group = "base", b.level = 6;
+    b.params = {{"stiffness", 40}, {"damping_ratio", 1.0}};
+    b.target = {p1.x(), p1.y(), dth};
+    c.tasks.push_back(b);
+    if (sap) {
+      TaskSpec s;
+      s.name = "sap", s.type = "platform_singularity", s.level = 6;
+      c.tasks.push_back(s);
+    }
+    std::string why;
+    ASSERT_TRUE(L.ctrl.configure(c, 0, q0, &why)) << why;
+    dmin[sap] = INFINITY;
+    int reported = 0;
+    for (int k = 0; k < 4000; ++k) {
+      const double th = L.plant.q()[2];  // the heading the cycle sees
+      L.step();
+      const ControllerOutput& o = L.ctrl.output();
+      // the ICR of the commanded base velocity, as the avoidance computes it
+      const SapResult r = platformSingularityAvoidance(o.base_vel, th, wheels, 0, d0, 0);
+      if (std::abs(o.base_vel.z()) > 0.2 && std::hypot(o.base_vel.x(), o.base_vel.y()) > 0.05) {
+        dmin[sap] = std::min(dmin[sap], r.d);
+        if (sap && std::isfinite(o.d_icr)) {
+          ++reported;
+          EXPECT_NEAR(o.d_icr, r.d, 1e-9);
+        }
+      }
+    }
+    if (sap) EXPECT_GT(reported, 100);
+    EXPECT_NEAR(L.plant.q()[2], dth, 0.05) << (sap ? "with" : "without") << " the avoidance";
+  }
+  std::printf("ICR to the wheel, closest: %.4f m without the avoidance, %.4f m with (d0 %.2f m)\n", dmin[0], dmin[1], d0);
+  EXPECT_LT(dmin[0], 0.01);
+  EXPECT_GT(dmin[1], 0.25 * d0);
 }
