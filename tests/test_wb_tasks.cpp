@@ -184,3 +184,31 @@ TEST(WbTasks, TorsoWorkspaceForceIsMinusTheGradientOfItsPotential) {
   EXPECT_GE(c.active, 30);
   std::printf("torso_workspace: %d active postures, worst relative gradient error %.2e\n", c.active, c.worst);
 }
+
+// The activation of the unilateral rows (4.68) as the cycle computes it: 1 below theta1, 0 above
+// theta2, C1 (zero slope at both ends), and with the singularity task's interval
+// theta2 - theta1 = 1.5 / N'_max its slope is at most N'_max (4.69), reached in the middle.
+TEST(WbTasks, ActivationIsC1WithTheSlopeBoundOf469) {
+  const double np = taskParamDefaults("singularity").at("n_prime_max"), m0 = taskParamDefaults("singularity").at("m0");
+  const double t1 = m0 - 1.5 / np, t2 = m0, w = t2 - t1;
+  EXPECT_EQ(wb::unilateralActivation(t1 - 1e-3, t1, t2, false), 1.0);
+  EXPECT_EQ(wb::unilateralActivation(t1, t1, t2, false), 1.0);
+  EXPECT_EQ(wb::unilateralActivation(t2, t1, t2, false), 0.0);
+  EXPECT_EQ(wb::unilateralActivation(t2 + 1e-3, t1, t2, false), 0.0);
+  double slope_max = 0;
+  const int n = 20000;
+  for (int k = 0; k < n; ++k) {
+    const double a = t1 + w * k / n, b = t1 + w * (k + 1) / n;
+    const double s = std::abs(wb::unilateralActivation(b, t1, t2, false) - wb::unilateralActivation(a, t1, t2, false)) / (b - a);
+    slope_max = std::max(slope_max, s);
+  }
+  EXPECT_LE(slope_max, np * (1 + 1e-6));
+  EXPECT_GT(slope_max, np * (1 - 1e-6));
+  // C1: the one-sided slopes at both ends vanish (1e-6 of the interval in: below 1e-5 N'_max)
+  const double h = 1e-6 * w;
+  EXPECT_LT(std::abs(wb::unilateralActivation(t1 + h, t1, t2, false) - 1.0) / h, 1e-5 * np);
+  EXPECT_LT(std::abs(wb::unilateralActivation(t2 - h, t1, t2, false)) / h, 1e-5 * np);
+  // the discontinuous variant (4.62) switches at theta2
+  EXPECT_EQ(wb::unilateralActivation(t2 - h, t1, t2, true), 1.0);
+  EXPECT_EQ(wb::unilateralActivation(t2 + h, t1, t2, true), 0.0);
+}

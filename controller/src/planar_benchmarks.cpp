@@ -342,6 +342,8 @@ UnilateralRun runPlanar3Unilateral(bool continuous, double n_prime_max, double m
       run.tau_rate_max = std::max(run.tau_rate_max, rate);
       run.bound_max = std::max(run.bound_max, bound);
       if (bound > 1e-9) run.bound_ratio_max = std::max(run.bound_ratio_max, rate / bound);
+      if (std::abs(th - theta_prev) > 1e-12)
+        run.activation_slope_max = std::max(run.activation_slope_max, std::abs(a - a_prev) / std::abs(th - theta_prev));
       if (k % 10 == 0) run.tau_rate.push_back(rate), run.bound.push_back(bound);
       if ((a >= 0.5) != (a_prev >= 0.5)) ++run.transitions;
     } else if (k % 10 == 0) {

@@ -64,6 +64,10 @@ struct UnilateralRun {
   double tau_rate_max = 0;      // max over time and joints of |d tau / dt| [Nm/s]
   double bound_max = 0;         // max over time of the (4.69) design bound [Nm/s]
   double bound_ratio_max = 0;   // max over time of |d tau/dt| / bound(t) (where bound > 0)
+  // max over the steps of |a - a_prev| / |theta - theta_prev|: the activation's slope along the
+  // run, which (4.69) bounds by N'_max (the torque-rate bound then follows by the triangle
+  // inequality, so the ratio above is a consistency check, not a test of the design)
+  double activation_slope_max = 0;
   double first_activation = NAN;  // time the constraint first becomes active [s]
   double final_manip = 0, manip_min = 0;
   int transitions = 0;          // full 0 -> 1 or 1 -> 0 switches of the activation
