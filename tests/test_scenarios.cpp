@@ -58,8 +58,17 @@ TEST(Scenarios, UnilateralContinuousVsDiscontinuous) {
     const json d = sim(std::string(sc) + " --set hierarchy.activation=discontinuous")["summary"];
     std::printf("%s: max |dtau/dt| continuous %.0f (bound %.0f), discontinuous %.0f Nm/s\n", sc,
                 c["tau_rate_max"].get<double>(), c["tau_rate_design_bound"].get<double>(), d["tau_rate_max"].get<double>());
-    EXPECT_LE(c["tau_rate_max"].get<double>(), 1.1 * c["tau_rate_design_bound"].get<double>()) << sc;
+    // (the design bound is printed, not asserted: its "rest" term is the run's own rate outside
+    // the transitions, so rate <= bound would hold by construction; the slope bound of (4.69)
+    // it rests on is tested where it can fail, WbTasks.ActivationIsC1WithTheSlopeBoundOf469 and
+    // HierarchyPlanar3.ContinuousActivationBoundsTheTorqueRate)
     EXPECT_LT(5 * c["tau_rate_max"].get<double>(), d["tau_rate_max"].get<double>()) << sc;
+    if (std::string(sc) == "table-unilateral") {
+      // on the full robot: the continuous activation keeps the torque within the robot's rate
+      // limit (libfranka's 1 Nm/ms, the plant's in the missions); switching exceeds it
+      EXPECT_LT(c["tau_rate_max"].get<double>(), 1000.0);
+      EXPECT_GT(d["tau_rate_max"].get<double>(), 1000.0);
+    }
   }
 }
 
