@@ -20,6 +20,16 @@ option(CHORE_FUZZ "libFuzzer harnesses (clang), with ASan and UBSan" OFF)
 if(CHORE_SANITIZE OR CHORE_FUZZ)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=address,undefined)
+  # Eigen stops trusting malloc's 16-byte alignment when GCC defines __SANITIZE_ADDRESS__ and
+  # allocates with its own offset scheme, while Debian's OMPL, FCL and OctoMap were built with
+  # plain malloc/free: a matrix our copy of Eigen allocates and OMPL frees is a "bad free" (OMPL's
+  # default projection, destroyed with its state space). ASan's malloc is 16-byte aligned.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC 12's vptr check misreads LCM's untyped subscription callback (a call through a pointer
+    # to member, lcm-cpp-impl.hpp:108) on every message; clang's check passes the same code.
+    add_compile_options(-fno-sanitize=vptr)
+  endif()
 endif()
 if(CHORE_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")

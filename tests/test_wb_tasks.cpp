@@ -160,7 +160,8 @@ TEST(WbTasks, EnvironmentCollisionForceIsMinusTheGradientOfItsPotential) {
     Eigen::Matrix3d R;
     Eigen::Vector3d p;
     framePose(m, d, tcp, R, p);
-    // a turned box whose surface passes 0-25 cm from the hand
+    // a turned box by the hand: its centre 5-25 cm farther from the hand than its smallest half
+    // extent, so the hand is near it, touching it or inside it (as deep as 24 cm)
     BoxObstacle b;
     b.half = Eigen::Vector3d(0.2 + 0.1 * u(rng), 0.3 + 0.1 * u(rng), 0.25 + 0.1 * u(rng));
     b.yaw = u(rng);
