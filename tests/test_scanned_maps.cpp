@@ -353,6 +353,26 @@ TEST(ScannedMaps, AMoveOfBillionsOfVoxelsIsRefused) {
   }
 }
 
+// The fuzzer's 151-byte .bt (tests/maps/fuzz_bbx_edge.bt) with the floor given: its leaves reach
+// the edge of OctoMap's key range, so the floor band's box, bounded by the map's metric maximum,
+// ends outside it, where OctoMap's metric-box iterator dereferences a null tree (SIGSEGV in the
+// release build); and past that, a leaf of it reaching down to the floor band held more voxels
+// than the band may clear (the loop over its whole cube ran for minutes). An input error now, at
+// once.
+TEST(ScannedMaps, ABoxToTheKeyRangesEdgeIsIteratedSafely) {
+  const std::string path = std::string(CHORE_SOURCE_DIR) + "/tests/maps/fuzz_bbx_edge.bt";
+  MapOptions o;
+  o.floor_z = 0.0;
+  try {
+    Map::load(path, o);
+    ADD_FAILURE() << "loaded";
+  } catch (const PlannerError& e) {
+    EXPECT_EQ(e.kind, PlannerError::Input);
+    EXPECT_NE(std::string(e.what()).find("clearing its floor band (up to z = 0.09 m) sets more than 10000000 voxels"), std::string::npos)
+        << e.what();
+  }
+}
+
 // A quarter turn and a move by whole voxels take a leaf to a box of voxels, set as the nodes it
 // holds whole: one occupied leaf of 12.8 m (16.8 million voxels at 5 cm, more than a move may
 // re-insert one at a time) moved by (0.35, -0.1, 0.05) m and turned 90 degrees lands where it

@@ -162,6 +162,26 @@ SceneDescription loadSceneDescription(const std::string& path) {
 }
 
 namespace {
+// The leaves in a metric box. OctoMap 1.9's leaf_bbx_iterator from metric bounds, when a bound
+// lies outside the tree's key range, sets its tree to null but keeps the root on its stack, so
+// it compares unequal to end and the first getSize() is a member call on null (SIGSEGV: a
+// 151-byte .bt whose metric maximum is the key range's edge, found by fuzz_map). The bounds as
+// keys clamped to the range, with the key constructor, which has no such path; inside the range
+// they are the keys the metric constructor takes.
+octomap::OcTreeKey clampedKey(const octomap::OcTree& t, const octomap::point3d& p) {
+  const double f = 1.0 / t.getResolution();
+  const double top = static_cast<double>((1u << t.getTreeDepth()) - 1), half = static_cast<double>(1u << (t.getTreeDepth() - 1));
+  octomap::OcTreeKey k;
+  for (unsigned i = 0; i < 3; ++i) {
+    const double v = std::floor(f * p(i)) + half;  // OcTreeBaseImpl::coordToKey before its cast
+    k[i] = static_cast<octomap::key_type>(v >= 0 ? (v <= top ? v : top) : 0.0);  // NaN: 0
+  }
+  return k;
+}
+octomap::OcTree::leaf_bbx_iterator leafsIn(const octomap::OcTree& t, const octomap::point3d& lo, const octomap::point3d& hi) {
+  return t.begin_leafs_bbx(clampedKey(t, lo), clampedKey(t, hi));
+}
+
 // Calls f(key, depth, size, x, y, z) for every occupied leaf, descending only into nodes whose
 // value (OctoMap keeps the largest of the children's in an inner node) is occupied: most leaves
 // of a scan are free space, and this visits none of them.
@@ -290,7 +310,7 @@ struct Map::Impl {
     if (has_floor) {  // a node at the floor's level, free or occupied: the floor seen there
       const octomap::point3d bmin(static_cast<float>(lo.x()), static_cast<float>(lo.y()), static_cast<float>(band_lo));
       const octomap::point3d bmax(static_cast<float>(hi.x()), static_cast<float>(hi.y()), static_cast<float>(band_hi));
-      for (auto it = tree->begin_leafs_bbx(bmin, bmax), end = tree->end_leafs_bbx(); it != end; ++it) {
+      for (auto it = leafsIn(*tree, bmin, bmax), end = tree->end_leafs_bbx(); it != end; ++it) {
         const double s = it.getSize() / 2, z = it.getZ();
         if (!(z - s < band_hi && z + s > band_lo)) continue;
         int i0, i1, j0, j1;
@@ -331,7 +351,7 @@ std::vector<SceneBox> Map::obstacleBoxes(const Eigen::Vector2d& center, double r
   auto idx = [&](int i, int j, int k) { return (static_cast<size_t>(k) * ny + j) * nx + i; };
   const octomap::point3d bmin(static_cast<float>(x0), static_cast<float>(y0), static_cast<float>(I.lo.z()));
   const octomap::point3d bmax(static_cast<float>(x1), static_cast<float>(y1), static_cast<float>(I.hi.z()));
-  for (auto it = I.tree->begin_leafs_bbx(bmin, bmax), end = I.tree->end_leafs_bbx(); it != end; ++it) {
+  for (auto it = leafsIn(*I.tree, bmin, bmax), end = I.tree->end_leafs_bbx(); it != end; ++it) {
     if (!I.tree->isNodeOccupied(*it)) continue;
     const double h = it.getSize() / 2;
     const int i0 = std::max(0, static_cast<int>(std::floor((it.getX() - h - x0) / r + 1e-6)));
@@ -751,27 +771,48 @@ void clearSpeckles(octomap::OcTree& t, int n, MapReport& r) {
 }
 
 // Stage 4: the occupied voxels whose top lies at most `top` (the floor plus its clearance) cleared.
-size_t clearFloor(octomap::OcTree& t, double top) {
+// A leaf clears the layers of its voxels below `top`, counted first and bounded (at most
+// kMaxMovedVoxels; a few bytes of a file can hold a leaf of billions of voxels reaching down
+// there), and only those layers are visited (the loop over a leaf's whole cube ran for minutes
+// on a 151-byte .bt).
+size_t clearFloor(octomap::OcTree& t, double top, const std::string& path) {
   double x0, y0, z0, x1, y1, z1;
   t.getMetricMin(x0, y0, z0);
   t.getMetricMax(x1, y1, z1);
   if (z0 >= top) return 0;
   const double res = t.getResolution();
-  std::vector<octomap::OcTreeKey> clear;
+  struct Part {
+    double x, y, z, h;  // the leaf's centre and half size
+    long n, layers;     // voxels an axis, layers below top
+  };
+  std::vector<Part> parts;
+  double voxels = 0;
   const octomap::point3d bmin(static_cast<float>(x0), static_cast<float>(y0), static_cast<float>(z0));
   const octomap::point3d bmax(static_cast<float>(x1), static_cast<float>(y1), static_cast<float>(top));
-  for (auto it = t.begin_leafs_bbx(bmin, bmax), e = t.end_leafs_bbx(); it != e; ++it) {
+  for (auto it = leafsIn(t, bmin, bmax), e = t.end_leafs_bbx(); it != e; ++it) {
     if (!t.isNodeOccupied(*it)) continue;
-    const int n = static_cast<int>(std::lround(it.getSize() / res));
+    const long n = std::lround(it.getSize() / res);
     const double h = it.getSize() / 2;
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j)
-        for (int k = 0; k < n; ++k) {
-          const double zc = it.getZ() - h + (k + 0.5) * res;
-          if (zc + res / 2 > top + 1e-6) continue;
-          clear.push_back(t.coordToKey(it.getX() - h + (i + 0.5) * res, it.getY() - h + (j + 0.5) * res, zc));
-        }
+    long layers = 0;  // the voxel centres zc rise with k: the first one above top ends them
+    while (layers < n && !(it.getZ() - h + (layers + 0.5) * res + res / 2 > top + 1e-6)) ++layers;
+    if (layers == 0) continue;
+    voxels += static_cast<double>(n) * static_cast<double>(n) * static_cast<double>(layers);
+    if (voxels > kMaxMovedVoxels) {
+      char b[200];
+      std::snprintf(b, sizeof b, "clearing its floor band (up to z = %.3g m) sets more than %lld voxels", top,
+                    static_cast<long long>(kMaxMovedVoxels));
+      throw PlannerError(PlannerError::Input, "map file '" + path + "': " + b +
+                                                  " (leaves far larger than its voxels reach down to it); check --floor-z");
+    }
+    parts.push_back({it.getX(), it.getY(), it.getZ(), h, n, layers});
   }
+  std::vector<octomap::OcTreeKey> clear;
+  clear.reserve(static_cast<size_t>(voxels));
+  for (const Part& p : parts)
+    for (long i = 0; i < p.n; ++i)
+      for (long j = 0; j < p.n; ++j)
+        for (long k = 0; k < p.layers; ++k)
+          clear.push_back(t.coordToKey(p.x - p.h + (i + 0.5) * res, p.y - p.h + (j + 0.5) * res, p.z - p.h + (k + 0.5) * res));
   const float fr = t.getClampingThresMinLog();
   for (const auto& k : clear) t.setNodeValue(k, fr, true);
   if (!clear.empty()) t.updateInnerOccupancy();
@@ -945,7 +986,7 @@ Map Map::load(const std::string& path, const MapOptions& opt) {
   r.floor_clearance = opt.floor_clearance ? *opt.floor_clearance : I.res + 0.04;
   const double floor_home = r.floor_z + r.z;
   if (floor) {
-    r.floor_voxels = clearFloor(*I.tree, floor_home + r.floor_clearance);
+    r.floor_voxels = clearFloor(*I.tree, floor_home + r.floor_clearance, path);
     I.has_floor = true;
     I.band_lo = floor_home - I.res, I.band_hi = floor_home + r.floor_clearance;
   }
