@@ -224,6 +224,24 @@ ob::PlannerPtr makePlanner(const std::string& name, const ob::SpaceInformationPt
   throw PlannerError(PlannerError::Input, "unknown planner '" + name + "' (rrtconnect, prmstar, bitstar, informedrrtstar)");
 }
 
+// OMPL 1.5's Benchmark reads each planner's progress properties from a thread of its own while
+// the planner runs. BIT*'s read its graph unguarded: bench planner --log crashed now and then on
+// a loaded machine (SIGSEGV in BITstar::ImplicitGraph::numSamples from
+// RunPlanner::collectProgressProperties, 1 run in 4 to 5 niced beside a campaign; OMPL issue
+// 779). The benchmark's planners carry no progress properties (its log has no progress series).
+template <class P>
+struct WithoutProgressProperties : P {
+  explicit WithoutProgressProperties(const ob::SpaceInformationPtr& si) : P(si) { this->plannerProgressProperties_.clear(); }
+};
+
+ob::PlannerPtr makeBenchmarkPlanner(const std::string& name, const ob::SpaceInformationPtr& si) {
+  if (name == "rrtconnect") return std::make_shared<WithoutProgressProperties<og::RRTConnect>>(si);
+  if (name == "prmstar") return std::make_shared<WithoutProgressProperties<og::PRMstar>>(si);
+  if (name == "bitstar") return std::make_shared<WithoutProgressProperties<og::BITstar>>(si);
+  if (name == "informedrrtstar") return std::make_shared<WithoutProgressProperties<og::InformedRRTstar>>(si);
+  return makePlanner(name, si);  // (its error)
+}
+
 // The OMPL problem: SE(2) over the map, the checker as validity checker, start and goal.
 std::shared_ptr<og::SimpleSetup> makeSetup(const CollisionChecker& checker, const BasePlanRequest& req) {
   auto space = std::make_shared<ob::SE2StateSpace>();
@@ -411,7 +429,7 @@ void writeOmplBenchmark(const CollisionChecker& checker, const BasePlanRequest& 
   }
   const std::shared_ptr<og::SimpleSetup> ss = makeSetup(checker, req);
   ompl::tools::Benchmark b(*ss, "chore base planning");
-  for (const auto& p : planners) b.addPlanner(makePlanner(p, ss->getSpaceInformation()));
+  for (const auto& p : planners) b.addPlanner(makeBenchmarkPlanner(p, ss->getSpaceInformation()));
   ompl::tools::Benchmark::Request r(max_time, 4096.0, runs, 0.05, false, false, false);
   b.benchmark(r);
   if (!b.saveResultsToFile(path.c_str())) throw PlannerError(PlannerError::Input, "cannot write benchmark log '" + path + "'");
