@@ -93,18 +93,24 @@ void checkAt(Rig& r, wb::Task& task, const VectorX& q, std::mt19937& rng, Check&
   EXPECT_LE(power, 1e-9 * (1 + tau.norm())) << task.type << ": the damping put energy in";
 }
 
+// checkAt at random postures (seeded) until `want` had the task active, at most `tries`
+Check atRandomPostures(const std::string& type, unsigned seed, int want, int tries, SelfCollision* sca = nullptr) {
+  const Model& m = robot();
+  Rig r(m);
+  auto task = wb::makeTask(spec(type), m, VectorX::Zero(m.nq), sca);
+  Check c;
+  if (!task) return ADD_FAILURE() << "no task of type " << type, c;
+  std::mt19937 rng(seed);
+  for (int n = 0; n < tries && c.active < want; ++n) checkAt(r, *task, randomPosture(m, rng), rng, c);
+  EXPECT_GE(c.active, want) << type;
+  std::printf("%s: %d active postures, worst relative gradient error %.2e\n", type.c_str(), c.active, c.worst);
+  return c;
+}
+
 }  // namespace
 
 TEST(WbTasks, EndStopForceIsMinusTheGradientOfItsPotential) {
-  const Model& m = robot();
-  Rig r(m);
-  auto task = wb::makeTask(spec("end_stops"), m, VectorX::Zero(m.nq), nullptr);
-  ASSERT_TRUE(task);
-  std::mt19937 rng(1);
-  Check c;
-  for (int n = 0; n < 40; ++n) checkAt(r, *task, randomPosture(m, rng), rng, c);
-  EXPECT_GE(c.active, 30);  // 0.15 rad margins on 19 joints: nearly every random posture
-  std::printf("end_stops: %d active postures, worst relative gradient error %.2e\n", c.active, c.worst);
+  atRandomPostures("end_stops", 1, 30, 40);  // 0.15 rad margins on 19 joints: nearly every posture
 }
 
 TEST(WbTasks, SingularityForceIsMinusTheGradientOfItsPotential) {
@@ -131,17 +137,9 @@ TEST(WbTasks, SingularityForceIsMinusTheGradientOfItsPotential) {
 }
 
 TEST(WbTasks, SelfCollisionForceIsMinusTheGradientOfItsPotential) {
-  const Model& m = robot();
-  ASSERT_FALSE(m.volumes.empty());
-  Rig r(m);
-  SelfCollision sca(m);
-  auto task = wb::makeTask(spec("self_collision"), m, VectorX::Zero(m.nq), &sca);
-  ASSERT_TRUE(task);
-  std::mt19937 rng(4);
-  Check c;
-  for (int n = 0; n < 200 && c.active < 30; ++n) checkAt(r, *task, randomPosture(m, rng), rng, c);
-  EXPECT_GE(c.active, 30);
-  std::printf("self_collision: %d active postures, worst relative gradient error %.2e\n", c.active, c.worst);
+  ASSERT_FALSE(robot().volumes.empty());
+  SelfCollision sca(robot());
+  atRandomPostures("self_collision", 4, 30, 200, &sca);
 }
 
 TEST(WbTasks, EnvironmentCollisionForceIsMinusTheGradientOfItsPotential) {
@@ -174,17 +172,7 @@ TEST(WbTasks, EnvironmentCollisionForceIsMinusTheGradientOfItsPotential) {
   std::printf("env_collision: %d active postures, worst relative gradient error %.2e\n", c.active, c.worst);
 }
 
-TEST(WbTasks, TorsoWorkspaceForceIsMinusTheGradientOfItsPotential) {
-  const Model& m = robot();
-  Rig r(m);
-  auto task = wb::makeTask(spec("torso_workspace"), m, VectorX::Zero(m.nq), nullptr);
-  ASSERT_TRUE(task);
-  std::mt19937 rng(6);
-  Check c;
-  for (int n = 0; n < 200 && c.active < 30; ++n) checkAt(r, *task, randomPosture(m, rng), rng, c);
-  EXPECT_GE(c.active, 30);
-  std::printf("torso_workspace: %d active postures, worst relative gradient error %.2e\n", c.active, c.worst);
-}
+TEST(WbTasks, TorsoWorkspaceForceIsMinusTheGradientOfItsPotential) { atRandomPostures("torso_workspace", 6, 30, 200); }
 
 // The activation of the unilateral rows (4.68) as the cycle computes it: 1 below theta1, 0 above
 // theta2, C1 (zero slope at both ends), and with the singularity task's interval
