@@ -802,7 +802,7 @@ size_t clearFloor(octomap::OcTree& t, double top, const std::string& path) {
       std::snprintf(b, sizeof b, "clearing its floor band (up to z = %.3g m) sets more than %lld voxels", top,
                     static_cast<long long>(kMaxMovedVoxels));
       throw PlannerError(PlannerError::Input, "map file '" + path + "': " + b +
-                                                  " (leaves far larger than its voxels reach down to it); check --floor-z");
+                                                  " (the map's leaves at the floor hold that many); give the floor's height (--floor-z) or crop the map");
     }
     parts.push_back({it.getX(), it.getY(), it.getZ(), h, n, layers});
   }
