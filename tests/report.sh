@@ -26,6 +26,8 @@ assert abs(kf["coverage"] - run["coverage"]) < 1e-12 and kf["replans"] == run["r
 assert kf["status_messages"] > 5000 and kf["contact_cells_2cm"] > 50 and kf["base_path_m"] > 1
 # the coverage map draws the footprint: its share of the pane within 5 points of the mission's coverage
 assert abs(kf["coverage_map_share"] - run["coverage"]) < 0.05, (kf["coverage_map_share"], run["coverage"])
+# the storage function of every level (5.64) is >= 0 at every status of the mission
+assert len(kf["S_min_per_level_J"]) >= 3 and min(kf["S_min_per_level_J"]) >= 0, kf["S_min_per_level_J"]
 print(f"ok: inspect: {len(r['timeline'])} timeline entries, {r['records']} records in {r['inspect_wall_time_s']:.2f} s")
 PY
 

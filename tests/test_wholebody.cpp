@@ -1,6 +1,6 @@
 // The whole-body hierarchy on the full robot: the default hierarchy of Fig. 6.3 in closed loop,
 // strictness of the runtime projectors against the reference implementation, per-level storage
-// functions that add up to V (5.21), online (de)activation without torque steps, rejection of
+// functions (5.64) against the reference, never negative and adding up to V, P_diss, online (de)activation without torque steps, rejection of
 // bad configurations as a whole, and no heap allocation in the cycle.
 #include <gtest/gtest.h>
 
@@ -9,6 +9,7 @@
 
 #include "alloc_counter.hpp"
 #include "chore/controller.hpp"
+#include "chore/multilevel.hpp"
 #include "chore/plant.hpp"
 #include "chore/projectors.hpp"
 #include "chore/tasks.hpp"
@@ -91,13 +92,16 @@ TEST(WholeBody, DefaultHierarchyConvergesAndLevelStorageAddsUpToV) {
   std::string why;
   ASSERT_TRUE(L.ctrl.configure(c, 0, q0, &why)) << why;
   EXPECT_GE(L.ctrl.output().n_levels, 6);
-  double max_sum_err = 0;
+  double max_sum_err = 0, s_min = INFINITY;
   for (int k = 0; k < 4000; ++k) {
     L.step();
     const auto& o = L.ctrl.output();
     ASSERT_TRUE(o.finite) << "cycle " << k;
     double sum = 0;
-    for (int l = 0; l < o.n_levels; ++l) sum += o.levels[l].S;
+    for (int l = 0; l < o.n_levels; ++l) {
+      sum += o.levels[l].S;
+      s_min = std::min(s_min, o.levels[l].S);
+    }
     max_sum_err = std::max(max_sum_err, std::abs(sum - o.V));
   }
   const auto& o = L.ctrl.output();
@@ -106,7 +110,9 @@ TEST(WholeBody, DefaultHierarchyConvergesAndLevelStorageAddsUpToV) {
     std::printf("  level %d: S %.5f T %.5f V %.5f r %.3f err %.4f act %.2f\n", l + 1, o.levels[l].S, o.levels[l].T,
                 o.levels[l].V, o.levels[l].r, o.levels[l].err, o.levels[l].activation);
   EXPECT_LT(o.pos_err[0], 0.01);
-  EXPECT_LT(max_sum_err, 1e-9);  // sum of S_i is the storage function (5.21)
+  // the levels' kinetic parts partition E_kin (the last one's is computed, not the remainder)
+  EXPECT_LT(max_sum_err, 1e-9);
+  EXPECT_GE(s_min, 0.0);
   EXPECT_GT(o.d_min_self, 0.0);
 }
 
@@ -168,6 +174,166 @@ TEST(WholeBody, RuntimeProjectorsMatchTheReference) {
       EXPECT_GT((J1 * Mbar.ldlt().solve(tau)).norm(), 1e-3 * tau.norm());
     }
   }
+}
+
+// The levels' storage functions (5.64) against the reference implementation of Sec. 5.2
+// (multilevel.cpp: Z_i (5.51), Jbar_i (5.44), Lambda_i (5.56), dense, from the model's frame
+// Jacobians) on the full robot with its base: at random states, every level's kinetic part
+// T_i = S_i - V_i is 1/2 v_i^T Lambda_i v_i with v_i = Jbar_i ydot, ydot = [admittance
+// velocity; joint velocities] and the metric Mbar = blkdiag(M_adm, M_qq) (5.17). Then, while a
+// task fades out (its rows partially active, the rows below no longer orthonormal), every T_i
+// stays >= 0 and they add up to E_kin: the last level's share is not a remainder but the
+// kinetic energy of what the rows above leave, so the sum is a check. Seen to fail: with
+// 1/2 a v^2 a row instead of 1/2 a (2 - a) v^2 (the sum), and with the remainder E_kin - sum
+// the last level took before (S_i down to -0.24 J here).
+TEST(WholeBody, LevelStorageIsTheReferenceKineticEnergyAndNeverNegative) {
+  const Model& m = robot();
+  const int nu = m.nq - 3;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (const std::string kind : {"augmented-dynamic", "successive-static"}) {
+    double worst = 0, worst_sum = 0, t_min = INFINITY;
+    int partial = 0;
+    for (int trial = 0; trial < 8; ++trial) {
+      VectorX q = home(m), qd(m.nq);
+      for (int i = 3; i < m.nq; ++i) q[i] += 0.2 * u(rng);
+      for (int i = 0; i < m.nq; ++i) qd[i] = 0.6 * u(rng);
+      ControllerConfig c;
+      c.projector = kind;
+      CartesianTaskConfig r = reach(m, q, {0.05, 0.02, -0.03});
+      CartesianTaskConfig l = r;
+      Data d0(m);
+      forwardKinematics(m, d0, q);
+      Eigen::Matrix3d Rl;
+      Eigen::Vector3d pl;
+      framePose(m, d0, m.frameId("left_tcp"), Rl, pl);
+      l.ref_pos = pl + Eigen::Vector3d(0.03, 0, 0.02), l.ref_quat = Eigen::Quaterniond(Rl);
+      l.name = "cartesian_left", l.side = kLeft, l.level = 2;
+      c.cartesian = {r, l};
+      TaskSpec torso, posture;
+      torso.name = "torso", torso.type = "torso_impedance", torso.level = 3;
+      posture.name = "posture", posture.type = "joint_impedance", posture.level = 4, posture.group = "upper";
+      c.tasks = {torso, posture};
+      WholeBodyController ctrl(m);
+      std::string why;
+      ASSERT_TRUE(ctrl.configure(c, 0, q, &why)) << why;
+      // three cycles at the state: the springs give the admittance a velocity
+      for (int k = 0; k < 3; ++k) ctrl.update(1e-3 * k, q, qd);
+      const ControllerOutput& o = ctrl.output();
+      ASSERT_EQ(o.n_levels, 4);
+      ASSERT_GT(o.base_vel.norm(), 1e-6);
+      // the reference
+      Data d(m);
+      const MatrixX M = crba(m, d, q);
+      MatrixX Mbar = MatrixX::Zero(m.nq, m.nq);
+      Mbar.diagonal().head(3) = c.adm_mass;
+      Mbar.bottomRightCorner(nu, nu) = M.bottomRightCorner(nu, nu);
+      VectorX yd(m.nq);
+      yd << o.base_vel, qd.tail(nu);
+      std::vector<Level> lv(4);
+      lv[0].J.resize(6, m.nq), lv[1].J.resize(6, m.nq);
+      frameJacobian(m, d, m.frameId("right_tcp"), lv[0].J);
+      frameJacobian(m, d, m.frameId("left_tcp"), lv[1].J);
+      const std::vector<int> tc = groupCoords(m, "torso"), uc = groupCoords(m, "upper");
+      lv[2].J = MatrixX::Zero(tc.size(), m.nq);
+      for (size_t k = 0; k < tc.size(); ++k) lv[2].J(k, tc[k]) = 1;
+      lv[3].J = MatrixX::Zero(uc.size(), m.nq);
+      for (size_t k = 0; k < uc.size(); ++k) lv[3].J(k, uc[k]) = 1;
+      for (auto& x : lv) x.grad = VectorX::Zero(x.J.rows()), x.D = MatrixX::Zero(x.J.rows(), x.J.rows());
+      const MultiLevelOutput ref =
+          multiLevelCompliance(lv, Mbar, MatrixX::Zero(m.nq, m.nq), q, yd, [](const VectorX&, std::vector<MatrixX>&, MatrixX&) {}, false);
+      double e_kin = 0.5 * yd.dot(Mbar * yd);
+      EXPECT_NEAR(o.E_kin, e_kin, 1e-10 * e_kin);
+      for (int i = 0; i < 4; ++i) {
+        const double T_ref = 0.5 * ref.v[i].dot(ref.Lambda[i] * ref.v[i]);
+        EXPECT_NEAR(o.levels[i].T, T_ref, 1e-9 * e_kin) << kind << " trial " << trial << " level " << i + 1;
+        EXPECT_NEAR(o.levels[i].S - o.levels[i].V, o.levels[i].T, 1e-12 * (1 + o.levels[i].S));
+        worst = std::max(worst, std::abs(o.levels[i].T - T_ref) / e_kin);
+      }
+      // the left task leaves: it fades out over the transition time
+      ControllerConfig c2 = c;
+      c2.cartesian = {r};
+      c2.tasks[0].level = 2, c2.tasks[1].level = 3;  // the tasks below move up: they fade over too
+      c2.transition_time = 0.5;
+      ASSERT_TRUE(ctrl.configure(c2, 3e-3, q, &why)) << why;
+      for (int k = 0; k < 12; ++k) {
+        VectorX qk = q, qdk = qd;
+        for (int i = 3; i < m.nq; ++i) qk[i] += 0.05 * u(rng);
+        for (int i = 0; i < m.nq; ++i) qdk[i] += 0.3 * u(rng);
+        const ControllerOutput& ok = ctrl.update(3e-3 + 0.04 * (k + 1), qk, qdk);
+        double sum = 0;
+        for (int i = 0; i < ok.n_levels; ++i) {
+          sum += ok.levels[i].T;
+          t_min = std::min(t_min, ok.levels[i].T);
+          EXPECT_GE(ok.levels[i].T, 0.0) << kind << " level " << i + 1 << " cycle " << k;
+          EXPECT_GE(ok.levels[i].S, 0.0) << kind << " level " << i + 1 << " cycle " << k;
+        }
+        for (const auto& ts : ok.tasks)
+          if (*ts.name == "cartesian_left" && ts.activation > 0.05 && ts.activation < 0.95) ++partial;
+        EXPECT_NEAR(sum, ok.E_kin, 1e-10 * ok.E_kin) << kind << " cycle " << k;
+        worst_sum = std::max(worst_sum, std::abs(sum - ok.E_kin) / ok.E_kin);
+      }
+    }
+    std::printf("%-18s T_i against the reference: %.1e of E_kin at most; while a task fades (%d partial cycles): "
+                "sum of T_i off E_kin by %.1e, smallest T_i %.2e J\n",
+                kind.c_str(), worst, partial, worst_sum, t_min);
+    EXPECT_GT(partial, 40);
+  }
+}
+
+// P_diss counts every damping term: without projections (projector none), the base held and
+// no velocity-dependent compensation, the damping torques are what the torque changes by when
+// the velocities do (every damping is linear in them), so -qd^T (tau(q, qd) - tau(q, 0)) is the
+// power they take out. The default hierarchy with an end stop, a torso-workspace bound and an
+// obstacle at the hand in range. Seen to fail with the joint tasks' or the end stops' share
+// left out.
+TEST(WholeBody, DissipatedPowerCountsEveryDampingTerm) {
+  const Model& m = robot();
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  VectorX q0 = home(m);
+  const int e = m.coordId("right_arm_4");
+  q0[e] = m.upper[e] - 0.06;  // inside the end stop's margin
+  ControllerConfig c = defaultHierarchy(m, {reach(m, q0, {0.02, 0.01, 0.0})});
+  c.projector = "none";
+  c.base_active = false;
+  c.coupling_compensation = false;
+  {
+    Data d(m);
+    forwardKinematics(m, d, q0);
+    Eigen::Matrix3d R;
+    Eigen::Vector3d p;
+    framePose(m, d, m.frameId("right_tcp"), R, p);
+    BoxObstacle b;
+    b.name = "shelf", b.center = p + Eigen::Vector3d(0, 0, -0.2), b.half = {0.2, 0.2, 0.05};
+    c.obstacles = {b};
+  }
+  double worst = 0, p_min = INFINITY;
+  int damped_tasks_min = 1000;
+  for (int trial = 0; trial < 6; ++trial) {
+    VectorX q = q0, qd(m.nq);
+    for (int i = 3; i < m.nq; ++i) q[i] += 0.01 * u(rng);
+    for (int i = 0; i < m.nq; ++i) qd[i] = 0.5 * u(rng);
+    qd.head(3).setZero();
+    WholeBodyController a(m), b(m);
+    std::string why;
+    ASSERT_TRUE(a.configure(c, 0, q, &why)) << why;
+    ASSERT_TRUE(b.configure(c, 0, q, &why)) << why;
+    const ControllerOutput& oa = a.update(0, q, qd);
+    const ControllerOutput& ob = b.update(0, q, VectorX::Zero(m.nq));
+    const double P = -qd.dot(oa.tau - ob.tau);
+    EXPECT_NEAR(oa.P_diss, P, 1e-9 * P) << "trial " << trial;
+    worst = std::max(worst, std::abs(oa.P_diss - P) / P);
+    p_min = std::min(p_min, P);
+    int damped = 0;
+    for (const auto& ts : oa.tasks)
+      if (ts.activation > 0 && ts.tau_norm > 0 && *ts.name != "torso_impedance") ++damped;
+    damped_tasks_min = std::min(damped_tasks_min, damped);
+  }
+  std::printf("P_diss against -qd^T (tau(qd) - tau(0)): %.1e relative at most (P %.2f W at least, %d tasks with a "
+              "torque at least)\n",
+              worst, p_min, damped_tasks_min);
+  EXPECT_GE(damped_tasks_min, 4);
 }
 
 TEST(WholeBody, BadConfigurationsAreRejectedWholeAndTheLastGoodOneKeepsRunning) {

@@ -502,6 +502,7 @@ json inspectLog(const InspectRequest& req) {
   Vector3d n = md.have_surface ? md.sn : Vector3d::UnitZ();
   double max_fn = 0, max_fn_t = 0, d_min_self = INFINITY;
   long statuses = 0;
+  std::vector<double> S_min;  // per level, over the mission's statuses
   while (lr.next(&r)) {
     if (r.is(channels::kConfig)) {
       chore_msgs::controller_config_t cfg;
@@ -531,6 +532,10 @@ json inspectLog(const InspectRequest& req) {
         md.Sdot = md.lerr = md.S;
       }
       md.t.push_back(t);
+      for (int l = 0; l < st.n_levels && l < 64; ++l) {
+        if (static_cast<int>(S_min.size()) <= l) S_min.resize(l + 1, INFINITY);
+        S_min[l] = std::min(S_min[l], st.S[l]);
+      }
       for (int l = 0; l < md.levels; ++l) {
         const bool have = l < st.n_levels;
         md.S[l].push_back(have ? st.S[l] : NAN);
@@ -589,6 +594,7 @@ json inspectLog(const InspectRequest& req) {
   kf["detections"] = n_det;
   kf["decisions"] = n_dec;
   kf["status_messages"] = statuses;
+  kf["S_min_per_level_J"] = S_min;  // (5.64) is >= 0: a negative one is a defect
   double len = 0;
   for (size_t i = 1; i < md.base.size(); ++i) len += (md.base[i] - md.base[i - 1]).head<2>().norm();
   kf["base_path_m"] = len;

@@ -112,6 +112,7 @@ struct Recorder {
   }
   void onAny(const lcm::ReceiveBuffer* rb, const std::string& ch) { logMessage(log, now_us, rb, ch); }
   long saturated_cycles = 0;
+  std::vector<double> S_min;  // the smallest S_i of each level over the run
   void onState(const lcm::ReceiveBuffer* rb, const std::string&) {
     if (!wire::decode(state, rb->data, rb->data_size)) return;
     // the plant applies the last command; a difference is a torque limit at work
@@ -138,6 +139,10 @@ struct Recorder {
     if (!wire::decode(s, rb->data, rb->data_size)) return;
     ++status_count;
     last_health = s.health;
+    for (int l = 0; l < s.n_levels && l < 64; ++l) {
+      if (static_cast<int>(S_min.size()) <= l) S_min.resize(l + 1, INFINITY);
+      S_min[l] = std::min(S_min[l], s.S[l]);
+    }
     last_message = s.message;
     const char* side[2] = {"right", "left"};
     series.add("t", s.utime * 1e-6);
@@ -510,6 +515,7 @@ json runSim(const SimRequest& req) {
   summary["final_health"] = rec.last_health;
   summary["final_health_message"] = rec.last_message;
   summary["peak_rss_mb"] = peakRssMb();
+  summary["S_min_per_level"] = rec.S_min;
   out["summary"] = summary;
   long states_delivered = -1;
   if (!req.faults.empty()) {

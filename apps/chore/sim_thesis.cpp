@@ -747,6 +747,17 @@ json runThesisScenario(const SimRequest& req) {
   else if (n == "wholebody-trajectory") r = wholebodyTrajectory(req);
   else throw UsageError("unknown scenario '" + n + "'");
   r["summary"]["wall_time_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  // the smallest storage function of each level the run recorded ((5.64) is >= 0)
+  if (r.contains("series") && r["series"].is_object()) {
+    json smin = json::array();
+    for (int l = 1; r["series"].contains("S." + std::to_string(l)); ++l) {
+      double m = INFINITY;
+      for (const auto& v : r["series"]["S." + std::to_string(l)])
+        if (v.is_number()) m = std::min(m, v.get<double>());
+      smin.push_back(m);
+    }
+    if (!smin.empty()) r["summary"]["S_min_per_level"] = smin;
+  }
   return r;
 }
 

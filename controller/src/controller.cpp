@@ -448,7 +448,7 @@ struct WholeBodyController::Impl {
   int nb = 0, nu = 0;
   MatrixX Mqq, Minv_qq, Linv_qq;  // M_qq and its inverse, once per cycle (every Mbar^-1 x is then a product)
   Eigen::LLT<MatrixX> llt_qq;
-  VectorX tau, yb, cvec, g_cur, tmp_u, yd, tau_lvl, tmp_n;
+  VectorX tau, yb, cvec, g_cur, tmp_u, yd, yrem, tau_lvl, tmp_n;
   int tcp_frame[2] = {-1, -1};
   Eigen::Vector3d rdot_des = Eigen::Vector3d::Zero(), rddot_prev = Eigen::Vector3d::Zero();
   double t_prev = 0, V_prev = 0;
@@ -566,6 +566,7 @@ struct WholeBodyController::Impl {
     g_cur = VectorX::Zero(model.nq);
     tmp_u = VectorX::Zero(nu);
     yd = VectorX::Zero(model.nq);
+    yrem = VectorX::Zero(model.nq);
     tau_lvl = VectorX::Zero(model.nq);
     tmp_n = VectorX::Zero(model.nq);
     for (int s = 0; s < 2; ++s) {
@@ -835,9 +836,11 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   for (size_t k = 0; k < I.tasks.size(); ++k) {
     wb::Task& tk = *I.tasks[k];
     tk.stepActivation(t);
+    tk.P_diss = 0;
     tk.update(cx);
     lap(tk.stage);
     V_pot += tk.a * tk.V;
+    P_diss += tk.a * tk.P_diss;
     TaskStatus& ts = o.tasks[k];
     ts.activation = tk.a;
     ts.err = tk.err;
@@ -858,7 +861,6 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   bool has_task[2] = {false, false};
   for (const auto* ct : I.cart) {
     const int s = ct->cfg.side;
-    P_diss += ct->a * ct->P_diss;
     if (ct->fading_out && has_task[s]) continue;
     has_task[s] = true;
     o.tcp_pose[s] << ct->p, Eigen::Quaterniond(ct->R).w(), Eigen::Quaterniond(ct->R).vec();
@@ -929,9 +931,22 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   const std::vector<int>& EE = sep_energy ? I.erow_end : I.row_end;
   // kinetic energy of the closed loop: 1/2 ydot^T Mbar ydot
   const auto qd_u = qd.tail(nu);
-  I.tmp_u.noalias() = I.Mqq * qd_u;
-  const double E_kin = 0.5 * I.rdot_des.dot(c.adm_mass.cwiseProduct(I.rdot_des)) + 0.5 * qd_u.dot(I.tmp_u);
-  double T_sum = 0;
+  auto kinetic = [&](const VectorX& y) {
+    double e = 0;
+    for (int i = 0; i < nb; ++i) e += c.adm_mass[i] * y[i] * y[i];
+    I.tmp_u.noalias() = I.Mqq * y.tail(nu);
+    return 0.5 * (e + y.tail(nu).dot(I.tmp_u));
+  };
+  const double E_kin = kinetic(I.yd);
+  // The levels' kinetic parts (5.64) partition E_kin: the velocity is taken apart row by row in
+  // priority order. Row k (U_k Mbar^-1 U_k^T = 1, Y_k = U_k Mbar^-1) with activation a_k takes
+  // a_k of its component v_k = U_k y_rem off y_rem (y_rem -= a_k v_k Y_k^T), which lowers
+  // 1/2 y_rem^T Mbar y_rem by exactly 1/2 a_k (2 - a_k) v_k^2: that is the row's share. With
+  // every activation 1 the rows are orthonormal, v_k = U_k ydot, and a level's share is
+  // 1/2 v_i^T Lambda_i v_i of (5.64); in between, every share is >= 0 and they and the rest
+  // (the kinetic energy of what y_rem keeps, which the level that takes the remaining null space
+  // gets) add up to E_kin without a remainder taken by subtraction.
+  I.yrem = I.yd;
   for (int l = 1; l <= r; ++l) {
     I.tau_lvl.setZero();
     double Vl = 0, errl = 0, actl = 0;
@@ -964,27 +979,20 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
     // level takes the rest (the remaining null space)
     double Tl = 0;
     if (full_level && l >= full_level) {
-      Tl = l == full_level ? E_kin - T_sum : 0.0;  // the rest, then nothing
-      T_sum += Tl;
+      Tl = l == full_level ? kinetic(I.yrem) : 0.0;  // the rest, then nothing
     } else if (l < last) {
       for (int k = (l >= 2 ? EE[l - 1] : 0); k < EE[l]; ++k) {
-        const double v = EB.U.row(k).dot(I.yd);
-        Tl += 0.5 * EB.act[k] * v * v;
+        const double v = EB.U.row(k).dot(I.yrem), a = EB.act[k];
+        I.yrem.noalias() -= (a * v) * EB.Y.row(k).transpose();
+        Tl += 0.5 * a * (2 - a) * v * v;
       }
-      T_sum += Tl;
     } else if (l == last) {
-      Tl = E_kin - T_sum;
-      T_sum += Tl;
-    } else {
-      Tl = 0.0;
+      Tl = kinetic(I.yrem);
     }
     ls.T = Tl;
     ls.S = Tl + Vl;
     ls.Sdot = I.have_S_prev ? (ls.S - I.S_prev[l - 1]) / dt : 0.0;
     I.S_prev[l - 1] = ls.S;
-  }
-  if (r == 0) {
-    T_sum = 0;
   }
   I.have_S_prev = r > 0;
   o.n_levels = r;
@@ -1021,10 +1029,11 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   I.tau.head(nb).setZero();
   lap(6);
 
-  // storage function (5.21) with the admittance inertia for the base
+  // (5.21) with the admittance inertia for the base, or the levels' sum (see ControllerOutput)
   o.E_kin = E_kin;
   o.V_imp = V_pot;
   o.V = E_kin + V_pot;
+  o.V_is_level_sum = !none && r > 1;
   o.Vdot = I.have_prev ? (o.V - I.V_prev) / dt : 0.0;
   o.P_diss = P_diss;
   o.base_vel = I.rdot_des;

@@ -427,6 +427,8 @@ struct ControllerNode::Impl {
     status.icr[1] = o.icr.y();
     status.d_icr = o.d_icr;
     for (int w = 0; w < 4; ++w) status.steer_rate[w] = state.steer_rate[w];
+    status.storage_kind = o.V_is_level_sum ? chore_msgs::controller_status_t::STORAGE_LEVEL_SUM
+                                           : chore_msgs::controller_status_t::STORAGE_SUPERPOSITION;
     status.V = o.V;
     status.Vdot = o.Vdot;
     status.V_inc_max = std::isfinite(V_inc_max) ? V_inc_max : 0.0;

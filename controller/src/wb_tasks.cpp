@@ -368,6 +368,7 @@ class JointTask : public Task {
     t_last_ = c.t;
     seg_.at(c.t, 0.0, cur_, vel_);
     tau.setZero();
+    P_diss = 0;
     V = 0;
     double e2 = 0, v2 = 0;
     for (int r = 0; r < rows; ++r) {
@@ -378,10 +379,12 @@ class JointTask : public Task {
         const double e = (*c.q)[k] - cur_[r];
         const double d = 2 * xi_ * std::sqrt(k_ * c.mbarDiag(k));
         tau[k] = -k_ * e - d * (qd - vel_[r]);
+        P_diss += d * (qd - vel_[r]) * (qd - vel_[r]);
         V += 0.5 * k_ * e * e;
         e2 += e * e;
       } else {
         tau[k] = -d_ * qd;
+        P_diss += d_ * qd * qd;
         v2 += qd * qd;
       }
     }
@@ -438,6 +441,7 @@ class EndStopTask : public Task {
   bool unilateral() const override { return true; }
   void update(const Ctx& c) override {
     tau.setZero();
+    P_diss = 0;
     V = 0;
     err = 0;
     rows = 0;
@@ -456,6 +460,7 @@ class EndStopTask : public Task {
       const double fade = unilateralActivation(margin_ - depth, 0.5 * margin_, margin_, false);
       const double d = fade * 2 * xi_ * std::sqrt(kk * c.mbarDiag(k));
       tau[k] = -2 * k_ * e - d * qd;  // (3.59) with damping
+      P_diss += d * qd * qd;
       err = std::max(err, depth);
       J.row(rows).setZero();
       J(rows, k) = 1.0;
@@ -509,6 +514,7 @@ class SingularityTask : public Task {
     const Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(G);
     manip = llt.info() == Eigen::Success ? std::abs(llt.matrixLLT().diagonal().prod()) : 0.0;
     tau.setZero();
+    P_diss = 0;
     V = 0;
     rows = 0;
     err = std::max(0.0, m0_ - manip);
@@ -553,7 +559,9 @@ class SingularityTask : public Task {
     const double kk = 2 * k_ * gn * gn;  // local stiffness along the direction
     const double fade = unilateralActivation(manip, m0_ - 1.5 / n_prime_, m0_, false);  // see EndStopTask
     const double dmp = fade * 2 * xi_ * std::sqrt(kk / std::max(minv, 1e-9));
-    tau -= dmp * J.row(0).transpose() * J.row(0).dot(*c.yd);
+    const double xd = J.row(0).dot(*c.yd);
+    tau -= dmp * xd * J.row(0).transpose();
+    P_diss = dmp * xd * xd;
     rows = 1;
     // activation from the manipulability: full below m0 - 1.5 / N'_max (4.69)
     row_act[0] = unilateralActivation(manip, m0_ - 1.5 / n_prime_, m0_, disc_);
@@ -619,7 +627,9 @@ class CollisionTaskBase : public Task {
       const double k = 2 * f_ / (d0_ * d0_) * (d0_ - p.d);
       const double fade = unilateralActivation(p.d, d0_ - 0.25 * (d0_ - d1_), d0_, false);  // outer quarter
       const double dmp = fade * 2 * xi_ * std::sqrt(k / minv);
-      tau.noalias() -= dmp * row_.dot(*c.yd) * row_;
+      const double xd = row_.dot(*c.yd);
+      tau.noalias() -= dmp * xd * row_;
+      P_diss += dmp * xd * xd;
     }
     err = std::max(err, d0_ - p.d);
     // keep the K closest pairs as rows (insertion into a sorted fixed array)
@@ -641,6 +651,7 @@ class CollisionTaskBase : public Task {
   }
   void begin() {
     tau.setZero();
+    P_diss = 0;
     V = 0;
     err = 0;
     d_min = INFINITY;
@@ -902,6 +913,7 @@ class TorsoWorkspaceTask : public Task {
       else d3 = m2 * l3_, g3 = Eigen::Vector2d(-sg * l3_, -sg * l3_);
     }
     tau.setZero();
+    P_diss = 0;
     V = 0;
     err = 0;
     rows = 0;
@@ -918,7 +930,11 @@ class TorsoWorkspaceTask : public Task {
       c.minv(row_, y_);
       const double minv = row_.dot(y_);
       const double fade = unilateralActivation(d, 0.5 * d0_, d0_, false);  // see EndStopTask
-      if (minv > 1e-12) tau.noalias() -= fade * 2 * xi_ * std::sqrt(k_ / minv) * row_.dot(*c.yd) * row_;
+      if (minv > 1e-12) {
+        const double dmp = fade * 2 * xi_ * std::sqrt(k_ / minv), xd = row_.dot(*c.yd);
+        tau.noalias() -= dmp * xd * row_;
+        P_diss += dmp * xd * xd;
+      }
       err = std::max(err, d0_ - d);
       if (rows < max_rows && row_.norm() > 1e-9) {
         J.row(rows) = row_.transpose() / row_.norm();
@@ -945,6 +961,7 @@ class PlatformSingularityTask : public Task {
   }
   void update(const Ctx&) override {
     tau.setZero();
+    P_diss = 0;
     V = 0;
   }
 };

@@ -64,6 +64,10 @@ class Task {
   VectorX row_act; // per row activation in [0, 1] (unilateral constraints), before `a`
   VectorX tau;     // generalized force of the task (n), before activation and projection
   double V = 0, err = 0;
+  // the power the task's damping takes out this cycle, the sum of d (row . ydot_err)^2 over its
+  // damped rows (the velocity error to a moving reference where it tracks one), before
+  // activation and projection [W]; 0 for a task without damping
+  double P_diss = 0;
   double a = 1, a0 = 1, a1 = 1, t0 = 0, T = 0;  // task activation and its ramp
   bool fading_out = false;  // removed or moved: delete when a reaches 0
   double d_min = INFINITY;  // collision and workspace tasks: the smallest distance seen [m]
@@ -100,7 +104,6 @@ class CartesianTask : public Task {
   bool from_streamed = false;
   Vector6d twist_from = Vector6d::Zero();
   SpringWrench sw;
-  double P_diss = 0;
   Eigen::Vector3d f_int = Eigen::Vector3d::Zero();  // force-limit feedback, integral part [N]
   Eigen::Vector3d f_fb = Eigen::Vector3d::Zero();   // the reduction applied this cycle [N]
 

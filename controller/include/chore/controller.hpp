@@ -156,6 +156,9 @@ struct ControllerOutput {
   VectorX tau;                  // nq; base rows are zero (the base is velocity-controlled)
   Eigen::Vector3d base_vel = Eigen::Vector3d::Zero(), base_acc = Eigen::Vector3d::Zero();
   double V = 0, Vdot = 0, P_diss = 0, E_kin = 0, V_imp = 0;
+  // V = E_kin + V_imp: without projections the closed loop's storage function (5.21); with
+  // them the sum of the levels' S_i (5.64), which is not one (thesis Sec. 5.2.4)
+  bool V_is_level_sum = false;
   // pose of the controlled frame (TCP + tool tip) and its reference: p, quat (w x y z)
   std::array<Eigen::Matrix<double, 7, 1>, 2> tcp_pose, tcp_ref;
   std::array<double, 2> pos_err{0, 0}, rot_err{0, 0};
