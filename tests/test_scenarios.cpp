@@ -107,6 +107,32 @@ TEST(Scenarios, TorsoWorkspaceAndWholeBodyTrajectory) {
   EXPECT_TRUE(w["series"].contains("task_tau.cartesian_right") && w["series"].contains("task_tau.joint_damping"));
 }
 
+// Fig. 5.21-5.23 on the full robot: a step of the right TCP with the default hierarchy, tau_mu
+// (5.60) on and off. As on Justin, tau_mu is small against the level-1 torque (1.8 against
+// 28.4 Nm there) and the storage functions are nearly the same both ways (Fig. 5.23; here within
+// 0.11 % of the step's energy, the lowest levels differing most); S_1 does not rise
+// after the step (Sdot_1 <= 0, (5.67)) but by the simulation's round-off and the plant's base lag
+// (1e-7 J of 2.5 J, the same without tau_mu); tau_mu feeds no power in.
+TEST(Scenarios, TauMuSmallAgainstTheLevelTorqueAndTheStorageFunctionsAlike) {
+  const json s = sim("tau-mu")["summary"];
+  const json &on = s["tau_mu_on"], &off = s["tau_mu_off"];
+  std::printf("|tau_mu| %.3f Nm against the level-1 torque %.1f Nm; S_1 rises %.2e J at most (%.2e J without)\n",
+              on["tau_mu_max_Nm"].get<double>(), on["level1_torque_max_Nm"].get<double>(), on["S1_max_rise_J"].get<double>(),
+              off["S1_max_rise_J"].get<double>());
+  EXPECT_GT(on["tau_mu_max_Nm"].get<double>(), 0.01);  // it is on
+  EXPECT_EQ(off["tau_mu_max_Nm"].get<double>(), 0.0);
+  EXPECT_LT(on["tau_mu_max_Nm"].get<double>(), 0.1 * on["level1_torque_max_Nm"].get<double>());
+  EXPECT_LT(on["P_mu_max_abs_W"].get<double>(), 1e-9);
+  // every level's S_i within 1 % of the step's energy (level 1's peak) of its run without tau_mu
+  const double E = s["S_difference_per_level"][0]["peak_J"].get<double>();
+  EXPECT_GT(E, 1.0);  // the step loads level 1
+  for (const auto& l : s["S_difference_per_level"]) EXPECT_LE(l["max_abs_diff_J"].get<double>(), 0.01 * E) << l.dump();
+  EXPECT_LT(on["S1_max_rise_J"].get<double>(), 1e-6);
+  for (const auto& v : s["S_min_per_level"]) EXPECT_GE(v.get<double>(), 0.0);
+  // the throw with tau_mu: the avoidance still keeps the hands apart
+  EXPECT_GT(sim("sca-throw --set tau_mu=true")["summary"]["d_min"].get<double>(), 0.0);
+}
+
 TEST(Scenarios, UnknownSetKeyIsAUsageError) {
   const CmdResult r = sh(std::string(CHORE_BIN) + " sim icr --set sap.enabld=true");
   EXPECT_EQ(r.code, 2);

@@ -336,6 +336,112 @@ TEST(WholeBody, DissipatedPowerCountsEveryDampingTerm) {
   EXPECT_GE(damped_tasks_min, 4);
 }
 
+// tau_mu (5.60) in the 1 kHz hierarchy against the dense reference (multilevel.cpp: mu (5.57)
+// from Jbar-dot by central differences along ydot, Z_i (5.51), Jbar_i (5.44)) on the full robot:
+// four levels (the right TCP, the left TCP, the torso, every upper-body joint), random states, the
+// runtime's row rates from a cycle 1 us before at q - 1e-6 ydot. The reference's tau_mu is
+// power-conserving by itself (tau_mu^T ydot = 0: mu is skew); the runtime removes what power
+// its tau_mu has (partly active rows, the rates' discretization), so its match with the
+// reference shows that there was none to remove. Off (ControllerConfig::tau_mu = false) it is
+// zero and the torque differs by exactly it; tau_mu_max scales it, its direction kept. Seen to
+// fail with the complement level's (Mbar - sum U^T U) w term left out (21 % off the reference).
+// The reference's last-level basis had to be made smooth in q for this (a kernel from a
+// decomposition at q +- h turned within the null space: 42 % off, its own power not conserved).
+TEST(WholeBody, TauMuMatchesTheReferenceAndConservesPower) {
+  const Model& m = robot();
+  const int nu = m.nq - 3;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  double worst = 0, worst_p = 0, mu_min = INFINITY;
+  for (int trial = 0; trial < 6; ++trial) {
+    VectorX q = home(m), qd = VectorX::Zero(m.nq);
+    for (int i = 3; i < m.nq; ++i) q[i] += 0.2 * u(rng), qd[i] = 1.0 * u(rng);
+    ControllerConfig c;
+    c.base_active = false;
+    c.tau_mu_max = 1e6;  // unbounded here; the bound below
+    CartesianTaskConfig r = reach(m, q, {0.05, 0.02, -0.03});
+    CartesianTaskConfig l = r;
+    {
+      Data d0(m);
+      forwardKinematics(m, d0, q);
+      Eigen::Matrix3d Rl;
+      Eigen::Vector3d pl;
+      framePose(m, d0, m.frameId("left_tcp"), Rl, pl);
+      l.ref_pos = pl + Eigen::Vector3d(0.03, 0, 0.02), l.ref_quat = Eigen::Quaterniond(Rl);
+    }
+    l.name = "cartesian_left", l.side = kLeft, l.level = 2;
+    c.cartesian = {r, l};
+    TaskSpec torso, posture;
+    torso.name = "torso", torso.type = "torso_impedance", torso.level = 3;
+    posture.name = "posture", posture.type = "joint_impedance", posture.level = 4, posture.group = "upper";
+    c.tasks = {torso, posture};
+    const double h = 1e-6;
+    WholeBodyController on(m), off(m), bounded(m);
+    std::string why;
+    ASSERT_TRUE(on.configure(c, 0, q, &why)) << why;
+    ControllerConfig c_off = c, c_b = c;
+    c_off.tau_mu = false;
+    c_b.tau_mu_max = 1.0;
+    ASSERT_TRUE(off.configure(c_off, 0, q, &why)) << why;
+    ASSERT_TRUE(bounded.configure(c_b, 0, q, &why)) << why;
+    on.update(0, q - h * qd, qd);
+    off.update(0, q - h * qd, qd);
+    bounded.update(0, q - h * qd, qd);
+    const ControllerOutput& o = on.update(h, q, qd);
+    const ControllerOutput& of = off.update(h, q, qd);
+    const ControllerOutput& ob = bounded.update(h, q, qd);
+    // the bound scales tau_mu down to tau_mu_max, its direction kept
+    const VectorX mu_b = ob.tau - of.tau;
+    EXPECT_NEAR(mu_b.norm(), std::min(1.0, o.tau_mu_norm), 1e-9);
+    EXPECT_NEAR(mu_b.dot(o.tau - of.tau), mu_b.norm() * o.tau_mu_norm, 1e-9 * o.tau_mu_norm);
+    ASSERT_EQ(o.n_levels, 4);
+    EXPECT_EQ(of.tau_mu_norm, 0.0);
+    // the reference
+    auto jacobians = [&](const VectorX& x, std::vector<MatrixX>& J, MatrixX& Mb) {
+      Data d(m);
+      const MatrixX M = crba(m, d, x);
+      Mb = MatrixX::Zero(m.nq, m.nq);
+      Mb.diagonal().head(3) = c.adm_mass;
+      Mb.bottomRightCorner(nu, nu) = M.bottomRightCorner(nu, nu);
+      J.assign(4, MatrixX());
+      J[0].resize(6, m.nq), J[1].resize(6, m.nq);
+      frameJacobian(m, d, m.frameId("right_tcp"), J[0]);
+      frameJacobian(m, d, m.frameId("left_tcp"), J[1]);
+      J[0].leftCols(3).setZero(), J[1].leftCols(3).setZero();  // the base is held
+      const std::vector<int> tc = groupCoords(m, "torso"), uc = groupCoords(m, "upper");
+      J[2] = MatrixX::Zero(tc.size(), m.nq);
+      for (size_t k = 0; k < tc.size(); ++k) J[2](k, tc[k]) = 1;
+      J[3] = MatrixX::Zero(uc.size(), m.nq);
+      for (size_t k = 0; k < uc.size(); ++k) J[3](k, uc[k]) = 1;
+    };
+    std::vector<MatrixX> J;
+    MatrixX Mbar;
+    jacobians(q, J, Mbar);
+    Data d(m);
+    MatrixX C;
+    coriolisMatrix(m, d, q, qd, C);
+    MatrixX Cbar = MatrixX::Zero(m.nq, m.nq);
+    Cbar.bottomRightCorner(nu, nu) = C.bottomRightCorner(nu, nu);
+    std::vector<Level> lv(4);
+    for (int i = 0; i < 4; ++i)
+      lv[i].J = J[i], lv[i].grad = VectorX::Zero(J[i].rows()), lv[i].D = MatrixX::Zero(J[i].rows(), J[i].rows());
+    const MultiLevelOutput ref = multiLevelCompliance(
+        lv, Mbar, Cbar, q, qd, [&](const VectorX& x, std::vector<MatrixX>& Jx, MatrixX& Mx) { jacobians(x, Jx, Mx); }, true);
+    const VectorX mu_ref = ref.tau_mu.tail(nu);
+    const VectorX mu = o.tau - of.tau;  // what tau_mu adds to the torque
+    const double rel = (mu.tail(nu) - mu_ref).norm() / mu_ref.norm();
+    EXPECT_LT(rel, 1e-4) << "trial " << trial;
+    EXPECT_NEAR(o.tau_mu_norm, mu.tail(nu).norm(), 1e-9 * o.tau_mu_norm);
+    const double p_rel = std::abs(ref.tau_mu.dot(qd)) / (ref.tau_mu.norm() * qd.norm());
+    EXPECT_LT(p_rel, 1e-4) << "trial " << trial;
+    worst = std::max(worst, rel), worst_p = std::max(worst_p, p_rel), mu_min = std::min(mu_min, mu_ref.norm());
+  }
+  std::printf("tau_mu against the reference: %.1e relative at most (|tau_mu| %.2f Nm at least); "
+              "the reference's |tau_mu^T ydot| / (|tau_mu| |ydot|) %.1e at most\n",
+              worst, mu_min, worst_p);
+  EXPECT_GT(mu_min, 0.05);
+}
+
 TEST(WholeBody, BadConfigurationsAreRejectedWholeAndTheLastGoodOneKeepsRunning) {
   const Model& m = robot();
   const VectorX q0 = home(m);

@@ -278,6 +278,36 @@ int benchController(long cycles, const std::string& json_path) {
                     {"self_collision_median_us", 30}, {"allocations_per_cycle", 0}, {"workspace_mb", 20}};
   std::printf("  heap allocations per cycle %.3f; bytes allocated to build and configure %.2f MB (gross)\n",
               double(allocs) / cycles, workspace_bytes / 1e6);
+  // the same cycles without tau_mu (5.60), right after: what the levels' Coriolis coupling costs
+  {
+    ControllerConfig c0 = c;
+    c0.tau_mu = false;
+    rig.cfg = c0;  // stepReference configures from it
+    rig.plant.setState(rig.q0, VectorX::Zero(rig.model.nq));
+    rig.ctrl.configure(c0, rig.plant.time(), rig.q0, &why);
+    for (int k = 0; k < 500; ++k) rig.cycle();
+    rig.stepReference(rig.plant.time());
+    std::vector<double> t0c, h0;
+    t0c.reserve(cycles), h0.reserve(cycles);
+    for (long k = 0; k < cycles; ++k) {
+      const auto t0 = clk::now();
+      const ControllerOutput& o = rig.ctrl.update(rig.plant.time(), rig.plant.q(), rig.plant.qd());
+      t0c.push_back(std::chrono::duration<double, std::micro>(clk::now() - t0).count());
+      h0.push_back(o.stage_us[5]);
+      rig.plant.setCommand(o.tau, o.base_vel, o.base_acc);
+      rig.plant.step();
+      if ((k + 1) % 2000 == 0) {
+        rig.plant.setState(rig.q0, VectorX::Zero(rig.model.nq));
+        rig.ctrl.configure(c0, rig.plant.time(), rig.q0, &why);
+        rig.stepReference(rig.plant.time());
+      }
+    }
+    const Stats a = stats(t0c), b = stats(h0), h1 = stats(ts[5]);
+    out["without_tau_mu"] = {{"cycle_us", statsJson(a)}, {"hierarchy_us", statsJson(b)}};
+    std::printf("  without tau_mu (5.60), the same cycles after: full cycle %.2f us median (%.2fx with it), hierarchy %.2f us "
+                "(%.2fx)\n",
+                a.median, st.median / a.median, b.median, h1.median / b.median);
+  }
   std::printf("  closest self-collision pair %.3f m, closest obstacle %.3f m\n", dmin_self, dmin_env);
   if (!json_path.empty()) writeJson(json_path, out);
   return 0;

@@ -285,10 +285,12 @@ struct WbRig {
   // series from the recorded status messages
   json series() const {
     json s = json::object();
-    std::vector<double> t, e, dself, denv, trate, V;
+    std::vector<double> t, e, dself, denv, trate, V, tmu, pmu;
     for (size_t i = 0; i < statuses.size(); ++i) {
       const auto& st = statuses[i];
       t.push_back(st.utime * 1e-6);
+      tmu.push_back(st.tau_mu_norm);
+      pmu.push_back(st.P_mu);
       e.push_back(st.tcp_pos_err[0]);
       dself.push_back(std::isfinite(st.d_min_self) ? st.d_min_self : 1.0);
       denv.push_back(std::isfinite(st.d_min_env) ? st.d_min_env : 1.0);
@@ -301,6 +303,8 @@ struct WbRig {
     s["d_min_env"] = denv;
     s["tau_rate_max"] = trate;
     s["V"] = V;
+    s["tau_mu"] = tmu;
+    s["P_mu"] = pmu;
     if (!statuses.empty()) {
       const auto& last = statuses.back();
       for (int l = 0; l < last.n_levels; ++l) {
@@ -364,7 +368,7 @@ ControllerConfig fixedBaseConfig(double status_rate_hz = 100) {
 }
 
 json scaThrow(const SimRequest& req) {
-  Sets sets("sca-throw", req.sets, {{"sca.damping_ratio", "0.7"}, {"sca.enabled", "true"}, {"throw_stiffness", "800"}});
+  Sets sets("sca-throw", req.sets, {{"sca.damping_ratio", "0.7"}, {"sca.enabled", "true"}, {"throw_stiffness", "800"}, {"tau_mu", "false"}});
   const double xi = sets.num("sca.damping_ratio", 0, 2), kthrow = sets.num("throw_stiffness", 1, 2000);
   const bool on = sets.flag("sca.enabled");
   WbRig rig(PlantParams{}, req.log_path);
@@ -374,6 +378,9 @@ json scaThrow(const SimRequest& req) {
   // Cartesian impedance steps to the right TCP's position, stiff and lightly damped; the right
   // hand holds its pose.
   ControllerConfig c = fixedBaseConfig(1000);
+  // Sec. 3.1's experiment has no multi-level law: tau_mu (5.60) off unless asked for (with it,
+  // the throw without the avoidance misses the right hand by 4 mm instead of reaching 8 mm into it)
+  c.tau_mu = sets.flag("tau_mu");
   if (on) c.tasks.push_back(task("sca", "self_collision", 1, {{"f_max", 25}, {"d0", 0.15}, {"d1", 0.075}, {"damping_ratio", xi}}));
   const int l2 = on ? 2 : 1;
   {
@@ -567,7 +574,7 @@ json torsoWorkspace(const SimRequest& req) {
 }
 
 json wholebodyTrajectory(const SimRequest& req) {
-  Sets sets("wholebody-trajectory", req.sets, {{"distance", "1.0"}, {"duration_out", "4.0"}});
+  Sets sets("wholebody-trajectory", req.sets, {{"distance", "1.0"}, {"duration_out", "4.0"}, {"tau_mu", "true"}});
   const double dist = sets.num("distance", 0, 3), Tout = sets.num("duration_out", 0.5, 30);
   WbRig rig(PlantParams{}, req.log_path);
   const Model& m = rig.model;
@@ -576,6 +583,7 @@ json wholebodyTrajectory(const SimRequest& req) {
   c.config_id = 1;
   c.adm_mass = Eigen::Vector3d(15, 15, 2.5);
   c.adm_damping = Eigen::Vector3d(250, 250, 20);
+  c.tau_mu = sets.flag("tau_mu");
   ControllerConfig out = c, back = c;
   out.config_id = 2;
   out.cartesian[0] = holdRight(m, q0, Eigen::Vector3d(dist, 0, 0), Tout, 500);
@@ -611,6 +619,83 @@ json wholebodyTrajectory(const SimRequest& req) {
           {"params", sets.params()},
           {"series", series},
           {"summary", s}};
+}
+
+// Fig. 5.21-5.23 on the full robot: the default hierarchy (wholebody-trajectory's), the right
+// TCP's reference steps at 0.5 s; the same run with tau_mu (5.60) on and off. Reported: the
+// storage functions both ways and their largest difference, the largest rise of S_1 after the
+// step (one status to the next: Sdot_1 <= 0 by (5.67) for the main task), |tau_mu| against the
+// level-1 torque (the thesis: 1.8 Nm against 28.4 Nm), and the power tau_mu feeds in.
+json tauMuComparison(const SimRequest& req) {
+  Sets sets("tau-mu", req.sets, {{"step", "0.1"}});
+  const double step = sets.num("step", 0, 0.5);
+  json runs = json::object(), summary = json::object();
+  std::vector<std::vector<double>> S[2];
+  for (int on = 1; on >= 0; --on) {
+    WbRig rig(PlantParams{}, on ? req.log_path : std::string());
+    const Model& m = rig.model;
+    const VectorX q0 = startAtHome(rig);
+    ControllerConfig c = defaultHierarchy(m, {holdRight(m, q0, Eigen::Vector3d::Zero(), 0, 500)});
+    c.config_id = 1;
+    c.adm_mass = Eigen::Vector3d(15, 15, 2.5);
+    c.adm_damping = Eigen::Vector3d(250, 250, 20);
+    c.tau_mu = on != 0;
+    ControllerConfig st = c;
+    st.config_id = 2;
+    st.cartesian[0] = holdRight(m, q0, Eigen::Vector3d(step, 0, 0), 0, 500);
+    int phase = 0;
+    const double T = req.duration > 0 ? req.duration : 3.0;
+    rig.run(T, on ? "tau-mu (on)" : "tau-mu (off)", req.progress, [&](double t) {
+      if (phase == 0) rig.configure(c), phase = 1;
+      if (phase == 1 && t >= 0.5) rig.configure(st), phase = 2;
+    });
+    double mu_max = 0, l1_max = 0, p_max = 0, s1_rise = 0, s1_rise_sum = 0;
+    const int L = rig.statuses.empty() ? 0 : rig.statuses.back().n_levels;
+    S[on].assign(L, {});
+    for (size_t i = 0; i < rig.statuses.size(); ++i) {
+      const auto& s = rig.statuses[i];
+      mu_max = std::max(mu_max, s.tau_mu_norm);
+      if (s.n_levels > 0) l1_max = std::max(l1_max, s.level_tau[0]);
+      p_max = std::max(p_max, std::abs(s.P_mu));
+      for (int l = 0; l < L && l < s.n_levels; ++l) S[on][l].push_back(s.S[l]);
+      // after the step's configuration took effect (0.52 s: the status of the next cycles)
+      if (i > 0 && s.utime * 1e-6 > 0.52 && s.n_levels > 0 && rig.statuses[i - 1].n_levels > 0) {
+        const double d = s.S[0] - rig.statuses[i - 1].S[0];
+        if (d > 0) s1_rise = std::max(s1_rise, d), s1_rise_sum += d;
+      }
+    }
+    const json ser = rig.series();
+    json r;
+    r["tau_mu_max_Nm"] = mu_max;
+    r["level1_torque_max_Nm"] = l1_max;
+    r["P_mu_max_abs_W"] = p_max;
+    r["S1_max_rise_J"] = s1_rise;
+    r["S1_rises_sum_J"] = s1_rise_sum;
+    r["S1_after_step_J"] = ser.contains("S.1") && !ser["S.1"].empty() ? json(ser["S.1"].back()) : json(nullptr);
+    r["tcp_error_final"] = rig.statuses.empty() ? NAN : rig.statuses.back().tcp_pos_err[0];
+    r["health"] = rig.health();
+    runs[on ? "on" : "off"] = {{"summary", r}, {"series", ser}};
+    summary[on ? "tau_mu_on" : "tau_mu_off"] = r;
+  }
+  // the largest difference of each level's storage function between the two runs, against its peak
+  json diff = json::array();
+  for (size_t l = 0; l < S[0].size() && l < S[1].size(); ++l) {
+    double dmax = 0, peak = 0;
+    for (size_t i = 0; i < S[0][l].size() && i < S[1][l].size(); ++i)
+      dmax = std::max(dmax, std::abs(S[1][l][i] - S[0][l][i])), peak = std::max(peak, S[1][l][i]);
+    diff.push_back({{"level", l + 1}, {"max_abs_diff_J", dmax}, {"peak_J", peak}});
+  }
+  summary["S_difference_per_level"] = diff;
+  summary["step_m"] = step;
+  summary["health"] = runs["on"]["summary"]["health"];
+  json series = runs["on"]["series"];
+  for (const auto& [k, v] : runs["off"]["series"].items())
+    if (k.rfind("S.", 0) == 0 || k == "tau_mu" || k == "t") series[k + ".off"] = v;
+  return {{"scenario", "tau-mu"},
+          {"description", "Fig. 5.21-5.23: the right TCP's reference steps; the default hierarchy with tau_mu (5.60) on and off"},
+          {"params", sets.params()},
+          {"series", series},
+          {"summary", summary}};
 }
 
 // Sec. 3.2.6: the platform alone on a trajectory whose ICR passes a wheel at 2.1 rad/s; a
@@ -718,11 +803,12 @@ const std::vector<ScenarioInfo>& thesisScenarios() {
       {"planar4-projectors", "planar 4-DOF (Fig. 4.1), Table 4.1 hierarchy, Table 4.2 gains: every projector variant", 4.0},
       {"planar4-stability", "multi-level compliance, Tables 5.4/5.5, --set sim=1|2|3 tau_mu=true|false", 5.0},
       {"planar3-unilateral", "Sec. 4.4.3 singularity avoidance as unilateral constraint, --set hierarchy.activation=continuous|discontinuous", 6.0},
-      {"sca-throw", "Table 3.1: the left hand thrown onto the right one, --set sca.damping_ratio=0|0.7|1.0|1.3", 2.0},
+      {"sca-throw", "Table 3.1: the left hand thrown onto the right one, --set sca.damping_ratio=0|0.7|1.0|1.3 tau_mu=false|true", 2.0},
       {"table-unilateral", "Fig. 4.20/4.21: TCP 0.3 m down toward a table, --set hierarchy.activation=...", 5.0},
       {"icr", "Sec. 3.2.6: 2.1 rad/s base rotation passing the ICR near a wheel, --set sap.enabled=true|false", 4.0},
       {"torso-workspace", "Sec. 3.3.5: a push moving the torso toward its workspace boundaries", 5.0},
-      {"wholebody-trajectory", "Fig. 6.5: right TCP 1 m forward and back with the default hierarchy", 11.0},
+      {"wholebody-trajectory", "Fig. 6.5: right TCP 1 m forward and back with the default hierarchy, --set tau_mu=true|false", 11.0},
+      {"tau-mu", "Fig. 5.21-5.23: a step of the right TCP with the default hierarchy, tau_mu (5.60) on and off, --set step=0.1", 6.0},
   };
   return s;
 }
@@ -745,6 +831,7 @@ json runThesisScenario(const SimRequest& req) {
   else if (n == "icr") r = icr(req);
   else if (n == "torso-workspace") r = torsoWorkspace(req);
   else if (n == "wholebody-trajectory") r = wholebodyTrajectory(req);
+  else if (n == "tau-mu") r = tauMuComparison(req);
   else throw UsageError("unknown scenario '" + n + "'");
   r["summary"]["wall_time_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   // the smallest storage function of each level the run recorded ((5.64) is >= 0)

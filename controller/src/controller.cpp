@@ -158,6 +158,7 @@ std::string validateConfig(const ControllerConfig& c, const Model& model) {
       return "obstacles[" + std::to_string(i) + "] '" + o.name + "': centre, yaw must be finite and half extents > 0";
   }
   if (!std::isfinite(c.joint_damping) || c.joint_damping < 0) return "joint_damping must be finite and >= 0 [Nm s/rad]";
+  if (!(c.tau_mu_max >= 0) || !std::isfinite(c.tau_mu_max)) return "tau_mu_max must be finite and >= 0 [Nm]";
   if (!std::isfinite(c.damping_floor) || c.damping_floor < 0) return "damping_floor must be finite and >= 0 [1/s^2]";
   if (!finiteVec(c.adm_mass) || (c.adm_mass.array() <= 0).any()) return "adm_mass must be finite and > 0 [kg, kg m^2]";
   if (!finiteVec(c.adm_damping) || (c.adm_damping.array() < 0).any()) return "adm_damping must be finite and >= 0 [kg/s]";
@@ -229,6 +230,14 @@ void gramSchmidtKernel(const double* U, const double* Y, const double* act, int 
   }
 }
 
+// a hierarchy row's identity from cycle to cycle: its task (name, level) and the task's row key
+uint64_t rowKey(const wb::Task& tk, int row) {
+  uint64_t h = tk.name_key;
+  h ^= static_cast<uint64_t>(tk.level) + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
+  h ^= static_cast<uint64_t>(static_cast<uint32_t>(tk.row_key[row])) + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
+  return h;
+}
+
 // Orthonormal rows of the stacked task Jacobians in the W^-1 metric (modified Gram-Schmidt in
 // priority order): U W^-1 U^T = I, Y = U W^-1. With activations a_k in {0, 1} the projector
 // N = I - U^T diag(a) Y is exactly (4.9) (augmented) of the active rows; in between, rows are
@@ -238,7 +247,9 @@ void gramSchmidtKernel(const double* U, const double* Y, const double* act, int 
 struct RowBasis {
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   RowMajor U, Y;  // rows, stored contiguously: the projections run along them
+  RowMajor Uraw, Yraw;  // each row as it came (J row, Mbar^-1 J row^T), before Gram-Schmidt
   VectorX act;
+  std::vector<uint64_t> key;  // what each row is (its task's and the task's row key)
   int count = 0;
   // while every row has activation 1: the coordinates the rows touch (n <= 64); once there are
   // as many rows as coordinates they span every vector on those, and a further row on them
@@ -254,14 +265,17 @@ struct RowBasis {
   void resize(int rows, int n) {
     U = RowMajor::Zero(std::max(rows, 1), n);
     Y = RowMajor::Zero(std::max(rows, 1), n);
+    Uraw = Y;
+    Yraw = Y;
     act = VectorX::Zero(std::max(rows, 1));
+    key.assign(std::max(rows, 1), 0);
     u = VectorX::Zero(n);
     y = VectorX::Zero(n);
     clear();
   }
   // y_row: Mbar^-1 row^T where the task has it (a Cartesian task's rows), else null
   void append(const Eigen::Ref<const Eigen::RowVectorXd, 0, Eigen::InnerStride<>>& row, double a, int from, bool dynamic, const wb::Ctx& c,
-              const double* y_row = nullptr) {
+              const double* y_row = nullptr, uint64_t row_key = 0) {
     if (a <= 0 || count >= U.rows()) return;
     const bool track = U.cols() <= 64;
     uint64_t rs = 0;
@@ -294,6 +308,8 @@ struct RowBasis {
     }
     const double orig = u.dot(y);
     if (!(orig > 1e-18)) return;
+    Uraw.row(count) = u.transpose();
+    Yraw.row(count) = y.transpose();
     // modified Gram-Schmidt, in priority order: with fractional activations the rows before are
     // not orthonormal to each other, so the order matters (a classical one would differ)
     gramSchmidtKernel(U.data(), Y.data(), act.data(), from, count, u.size(), u.data(), y.data());
@@ -310,6 +326,7 @@ struct RowBasis {
     U.row(count) = inv * u.transpose();
     Y.row(count) = inv * y.transpose();
     act[count] = a * s;
+    key[count] = row_key;
     all_full = all_full && act[count] == 1.0;
     support |= rs;
     ++count;
@@ -445,6 +462,13 @@ struct WholeBodyController::Impl {
   std::vector<Eigen::Vector2d> wheels;
   RowBasis basis, ebasis;  // projector basis; energy basis (W = Mbar) when the projector is another
   std::vector<int> row_end, erow_end;  // basis rows after each level
+  // tau_mu (5.60): the previous cycle's rows as they came (matched by key), the basis they give
+  // with this cycle's activations, the rows' rates, work vectors; sized at configuration
+  RowBasis::RowMajor U_prev, Y_prev, U_b, Y_b, U_dot, Y_dot;
+  std::vector<uint64_t> key_prev;
+  int count_prev = 0;
+  double t_basis_prev = -1;
+  VectorX tau_mu, mu_yi, mu_x, mu_cx, mu_b, mu_w, mu_yE, mu_t;
   int nb = 0, nu = 0;
   MatrixX Mqq, Minv_qq, Linv_qq;  // M_qq and its inverse, once per cycle (every Mbar^-1 x is then a product)
   Eigen::LLT<MatrixX> llt_qq;
@@ -569,6 +593,7 @@ struct WholeBodyController::Impl {
     yrem = VectorX::Zero(model.nq);
     tau_lvl = VectorX::Zero(model.nq);
     tmp_n = VectorX::Zero(model.nq);
+    tau_mu = mu_yi = mu_x = mu_cx = mu_b = mu_w = mu_yE = mu_t = VectorX::Zero(model.nq);
     for (int s = 0; s < 2; ++s) {
       tcp_frame[s] = model.frameId(std::string(sideName(s)) + "_tool");
       if (tcp_frame[s] < 0) tcp_frame[s] = model.frameId(std::string(sideName(s)) + "_tcp");
@@ -579,6 +604,127 @@ struct WholeBodyController::Impl {
     for (auto& w : out.wrench_spring) w.setZero();
     sca = model.volumes.empty() ? nullptr : std::make_unique<SelfCollision>(model);
     wheels = wheelPositions(model);
+  }
+
+  // tau_mu (5.60) in the hierarchy's coordinates: rows U_k (U Mbar^-1 U^T = I, Y = U Mbar^-1)
+  // give v = U ydot, Lambda = I, and the closed loop Mbar yddot + Cbar ydot = tau (5.16), with
+  // Cbar = blkdiag(0, C_qq) (5.18), reads vdot = Y tau - mu v with mu = (Y Cbar - Udot) Y^T
+  // (5.57). A level i's coupling to the others is then mu_i,. (v - v_i) = (Y_i Cbar - Udot_i) x_i
+  // with x_i = ydot - ydot_i, its own velocity ydot_i = sum_k a_k v_k Y_k^T; tau_mu adds
+  // U_i^T of it. The level `lc` that takes the remaining null space has no rows; with
+  // U_c^T Y_c = N (the projector of the rows above) and U_c Y_k^T = 0 (so Udot_c Y_k^T =
+  // -U_c Ydot_k^T and U_c^T U_c = Mbar - sum U_k^T U_k) its share is
+  // N Cbar x_c + (Mbar - sum_k a_k U_k^T U_k) w, x_c = sum_k a_k v_k Y_k^T, w = sum_k a_k v_k Ydot_k^T.
+  // Udot, Ydot: the rows' rates at this cycle's activations, by a backward difference against
+  // the basis the previous cycle's rows (each matched by key; a row that was not there counts
+  // as it is now) give with this cycle's activations: the rate of the decomposition as the
+  // robot moves (5.57), not of the activations (a unilateral row fading in at N'_max turned
+  // the rows below it by up to 92 /s and tau_mu to 355 Nm). The activations weigh each row;
+  // with all of them 1 the coupling is cancelled exactly and tau_mu^T ydot = 0
+  // (mu is skew, Mbar-dot = Cbar + Cbar^T). Only for the augmented dynamically consistent
+  // projector (the thesis's); else zero. No allocation: everything is sized at configuration.
+  void levelCoupling(const ControllerConfig& c, double dt, double t, int lc, bool applies) {
+    tau_mu.setZero();
+    out.tau_mu_norm = 0, out.P_mu = 0;
+    const int ne = lc >= 2 && lc - 1 < static_cast<int>(row_end.size()) ? row_end[lc - 1] : 0;
+    const bool on = c.tau_mu && applies && ne > 0;
+    const Eigen::Index n = model.nq;
+    const bool rates = on && t_basis_prev >= 0 && t > t_basis_prev && t - t_basis_prev <= 0.011;
+    if (on) {
+      const double idt = rates ? 1.0 / dt : 0.0;
+      for (int k = 0; k < ne; ++k) {
+        if (!rates) {
+          U_dot.row(k).setZero();
+          Y_dot.row(k).setZero();
+          continue;
+        }
+        int j = -1;
+        if (k < count_prev && key_prev[k] == basis.key[k]) j = k;
+        for (int i = 0; i < count_prev && j < 0; ++i)
+          if (key_prev[i] == basis.key[k]) j = i;
+        if (j >= 0) {
+          mu_x = U_prev.row(j).transpose();
+          mu_t = Y_prev.row(j).transpose();
+        } else {
+          mu_x = basis.Uraw.row(k).transpose();
+          mu_t = basis.Yraw.row(k).transpose();
+        }
+        gramSchmidtKernel(U_b.data(), Y_b.data(), basis.act.data(), 0, k, n, mu_x.data(), mu_t.data());
+        const double n2 = mu_x.dot(mu_t);
+        if (n2 > 1e-18) {
+          const double inv = 1.0 / std::sqrt(n2);
+          U_b.row(k) = inv * mu_x.transpose();
+          Y_b.row(k) = inv * mu_t.transpose();
+        } else {
+          U_b.row(k) = basis.U.row(k);
+          Y_b.row(k) = basis.Y.row(k);
+        }
+        U_dot.row(k) = idt * (basis.U.row(k) - U_b.row(k));
+        Y_dot.row(k) = idt * (basis.Y.row(k) - Y_b.row(k));
+      }
+      auto cbar = [&](const VectorX& x) {  // mu_cx = Cbar x = [0; C_qq(q, ydot) x_q]
+        mu_b.setZero();
+        mu_b.tail(nu) = x.tail(nu);
+        coriolisTimesAfterCrba(model, data, yd, mu_b, mu_cx);
+        mu_cx.head(nb).setZero();
+      };
+      mu_w.setZero();
+      mu_yE.setZero();
+      for (int l = 1; l < lc; ++l) {
+        const int b = l >= 2 ? row_end[l - 1] : 0, e = row_end[l];
+        if (b == e) continue;
+        mu_yi.setZero();
+        for (int k = b; k < e; ++k) {
+          const double av = basis.act[k] * basis.U.row(k).dot(yd);
+          mu_yi.noalias() += av * basis.Y.row(k).transpose();
+          mu_w.noalias() += av * Y_dot.row(k).transpose();
+        }
+        mu_yE += mu_yi;
+        mu_x = yd - mu_yi;
+        cbar(mu_x);
+        for (int k = b; k < e; ++k)
+          tau_mu.noalias() += (basis.act[k] * (basis.Y.row(k).dot(mu_cx) - U_dot.row(k).dot(mu_x))) * basis.U.row(k).transpose();
+      }
+      if (lc <= n_levels) {  // the level with the remaining null space
+        cbar(mu_yE);
+        basis.project(mu_cx, 0, ne);
+        tau_mu += mu_cx;
+        for (int i = 0; i < nb; ++i) mu_t[i] = c.adm_mass[i] * mu_w[i];
+        mu_t.tail(nu).noalias() = Mqq * mu_w.tail(nu);
+        for (int k = 0; k < ne; ++k) mu_t.noalias() -= (basis.act[k] * basis.U.row(k).dot(mu_w)) * basis.U.row(k).transpose();
+        tau_mu += mu_t;
+      }
+      if (!c.base_active || nb != 3) tau_mu.head(nb).setZero();
+      // Partly active rows: the rows are orthonormal only with every activation 0 or 1; in
+      // between mu is not skew and tau_mu not power-conserving (it fed up to 1.7 kW into
+      // sca-throw's fast throw). What power it has (that, and the rates' discretization) is
+      // taken out along Mbar ydot: tau_mu^T ydot = 0 exactly, tau_mu never feeds energy in, and
+      // it stays continuous in the activations (a row of activation 0 adds nothing).
+      for (int i = 0; i < nb; ++i) mu_t[i] = c.adm_mass[i] * yd[i];
+      mu_t.tail(nu).noalias() = Mqq * yd.tail(nu);
+      if (!c.base_active || nb != 3) mu_t.head(nb).setZero();
+      const double e2 = mu_t.dot(yd);
+      if (e2 > 1e-12) tau_mu -= (tau_mu.dot(yd) / e2) * mu_t;
+      // A collision pair's row turns at v_rel / d as the volumes pass close and fast, and its
+      // direction is only continuous where the closest points change feature: sca-throw's
+      // undamped throw asked for 4 kNm. Scaled down to tau_mu_max (the power stays zero).
+      const double nm = tau_mu.norm();
+      if (nm > c.tau_mu_max) tau_mu *= c.tau_mu_max / nm;
+      out.tau_mu_norm = tau_mu.norm();
+      out.P_mu = tau_mu.dot(yd);
+    }
+    // this cycle's rows for the next one's rates
+    const int keep = std::min<int>(basis.count, static_cast<int>(U_prev.rows()));
+    if (applies && c.tau_mu && keep > 0) {
+      U_prev.topRows(keep) = basis.Uraw.topRows(keep);
+      Y_prev.topRows(keep) = basis.Yraw.topRows(keep);
+      for (int k = 0; k < keep; ++k) key_prev[k] = basis.key[k];
+      count_prev = keep;
+      t_basis_prev = t;
+    } else {
+      count_prev = 0;
+      t_basis_prev = -1;
+    }
   }
 
   wb::Ctx ctx(double t, const VectorX& q) {
@@ -649,6 +795,7 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
                              cfg.tool_tip != I.cfg.tool_tip || cfg.tool_rot[0].coeffs() != I.cfg.tool_rot[0].coeffs() ||
                              cfg.tool_rot[1].coeffs() != I.cfg.tool_rot[1].coeffs();
   if (tools_changed) {
+    I.t_basis_prev = -1;  // the rows' frames and inertias change: no rates across the change
     I.model = I.base_model;
     for (int s = 0; s < 2; ++s) {
       const int tcp = I.model.frameId(std::string(sideName(s)) + "_tcp");
@@ -758,6 +905,17 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
   for (int l = r; l >= 1; --l) I.level_first[l] = std::min(I.level_first[l], I.level_first[l + 1]);
   projectorFromName(cfg.projector, &I.proj);
   I.basis.resize(total_rows, I.model.nq);
+  // the previous cycle's rows stay (matched by key, a reconfiguration keeps the rows' rates)
+  if (I.U_prev.rows() < std::max(total_rows, 1) || I.U_prev.cols() != I.model.nq) {
+    const int keep = I.U_prev.cols() == I.model.nq ? std::min<int>(I.count_prev, I.U_prev.rows()) : 0;
+    RowBasis::RowMajor Up = RowBasis::RowMajor::Zero(std::max(total_rows, 1), I.model.nq), Yp = Up;
+    if (keep > 0) Up.topRows(keep) = I.U_prev.topRows(keep), Yp.topRows(keep) = I.Y_prev.topRows(keep);
+    I.U_prev = std::move(Up), I.Y_prev = std::move(Yp);
+    I.key_prev.resize(std::max(total_rows, 1), 0);
+    I.count_prev = keep;
+  }
+  I.U_dot = RowBasis::RowMajor::Zero(std::max(total_rows, 1), I.model.nq);
+  I.Y_dot = I.U_b = I.Y_b = I.U_dot;
   I.ebasis.resize(I.proj == ProjectorKind::AugmentedDynamic ? 0 : total_rows, I.model.nq);
   I.row_end.assign(r + 1, 0);
   I.erow_end.assign(r + 1, 0);
@@ -915,7 +1073,8 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
         const wb::Task& tk = *I.tasks[k];
         const MatrixX* Y = tk.minvRows();
         for (int row = 0; row < tk.rows; ++row)
-          I.basis.append(tk.J.row(row), tk.a * tk.row_act[row], lb, dyn, cx, Y ? Y->col(row).data() : nullptr);
+          I.basis.append(tk.J.row(row), tk.a * tk.row_act[row], lb, dyn, cx, Y ? Y->col(row).data() : nullptr,
+                         rowKey(tk, row));
       }
     I.row_end[l] = I.basis.count;
     if (sep_energy && l < last)
@@ -996,6 +1155,9 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   }
   I.have_S_prev = r > 0;
   o.n_levels = r;
+  // ---- tau_mu (5.60): cancels the Coriolis coupling between the levels, power-conserving
+  I.levelCoupling(c, dt, t, full_level ? full_level : last, dyn && !successive && r > 1);
+  I.tau += I.tau_mu;
   lap(5);
 
   // upper-body joint damping (5.11)

@@ -7,8 +7,14 @@ namespace chore {
 
 namespace {
 
-// Z_i (5.51) and Jbar_i (5.44) for all levels at (J, M).
-void hierarchyBases(const std::vector<MatrixX>& J, const MatrixX& M, std::vector<MatrixX>& Z, std::vector<MatrixX>& Jbar) {
+// Z_i (5.51) and Jbar_i (5.44) for all levels at (J, M). The last level's Z is a basis of the
+// remaining null space, which only the levels' coordinates fix up to a change of basis; Kref
+// (n x (n - rank), or null) picks it: the null-space projection of Kref's columns,
+// orthonormalized (Gram-Schmidt), a basis smooth in q near where Kref was taken, so that
+// Jbar-dot by differences sees no jump of the basis (a kernel from a decomposition at q +- h can
+// turn within the null space: mu off by 40 % on the full robot).
+void hierarchyBases(const std::vector<MatrixX>& J, const MatrixX& M, std::vector<MatrixX>& Z, std::vector<MatrixX>& Jbar,
+                    const MatrixX* Kref = nullptr) {
   const size_t r = J.size();
   const Eigen::Index n = M.rows();
   const MatrixX Minv = M.ldlt().solve(MatrixX::Identity(n, n));
@@ -24,10 +30,21 @@ void hierarchyBases(const std::vector<MatrixX>& J, const MatrixX& M, std::vector
         Z[i] = J[i] * Minv * taskProjector(Ja, M);  // J_i M^-1 N_i, N_i of (4.9) with W = M
       } else {
         // the last level: an orthonormal basis Y of the remaining null space of Ja
-        Eigen::FullPivLU<MatrixX> lu(Ja);
-        MatrixX K = lu.kernel();  // n x (n - rank)
-        Eigen::HouseholderQR<MatrixX> qr(K);
-        Z[i] = (qr.householderQ() * MatrixX::Identity(K.rows(), K.cols())).transpose();
+        MatrixX K;
+        if (Kref) {
+          const MatrixX P = MatrixX::Identity(n, n) - Ja.completeOrthogonalDecomposition().pseudoInverse() * Ja;
+          K = P * *Kref;
+          for (Eigen::Index c = 0; c < K.cols(); ++c) {
+            for (Eigen::Index b = 0; b < c; ++b) K.col(c) -= K.col(b).dot(K.col(c)) * K.col(b);
+            K.col(c).normalize();
+          }
+          Z[i] = K.transpose();
+        } else {
+          Eigen::FullPivLU<MatrixX> lu(Ja);
+          K = lu.kernel();  // n x (n - rank)
+          Eigen::HouseholderQR<MatrixX> qr(K);
+          Z[i] = (qr.householderQ() * MatrixX::Identity(K.rows(), K.cols())).transpose();
+        }
       }
     }
     const MatrixX A = Z[i] * M * Z[i].transpose();
@@ -75,8 +92,9 @@ MultiLevelOutput multiLevelCompliance(const std::vector<Level>& levels, const Ma
     MatrixX Mp, Mm;
     jacobians(q + h * qd, Jp, Mp);
     jacobians(q - h * qd, Jm, Mm);
-    hierarchyBases(Jp, Mp, Zp, Bp);
-    hierarchyBases(Jm, Mm, Zm, Bm);
+    const MatrixX Kref = Z.back().transpose();  // the last level's basis at q: kept at q +- h
+    hierarchyBases(Jp, Mp, Zp, Bp, &Kref);
+    hierarchyBases(Jm, Mm, Zm, Bm, &Kref);
     const MatrixX Jb = stackAll(Jbar), Jbdot = (stackAll(Bp) - stackAll(Bm)) / (2 * h);
     MatrixX Jbinv(n, n);
     Eigen::Index c = 0;

@@ -53,6 +53,7 @@ chore_msgs::controller_config_t configToMsg(const ControllerConfig& c) {
     m.adm_damping[i] = c.adm_damping[i];
   }
   m.coupling_compensation = c.coupling_compensation;
+  m.tau_mu = c.tau_mu;
   m.gravity_compensation = c.gravity_compensation;
   m.gravity_identification = c.gravity_identification;
   m.status_rate_hz = c.status_rate_hz;
@@ -142,6 +143,7 @@ bool configFromMsg(const chore_msgs::controller_config_t& m, ControllerConfig* c
     o.adm_damping[i] = m.adm_damping[i];
   }
   o.coupling_compensation = m.coupling_compensation != 0;
+  o.tau_mu = m.tau_mu != 0;
   o.gravity_compensation = m.gravity_compensation != 0;
   o.gravity_identification = m.gravity_identification != 0;
   o.status_rate_hz = m.status_rate_hz;
@@ -429,6 +431,8 @@ struct ControllerNode::Impl {
     for (int w = 0; w < 4; ++w) status.steer_rate[w] = state.steer_rate[w];
     status.storage_kind = o.V_is_level_sum ? chore_msgs::controller_status_t::STORAGE_LEVEL_SUM
                                            : chore_msgs::controller_status_t::STORAGE_SUPERPOSITION;
+    status.tau_mu_norm = o.tau_mu_norm;
+    status.P_mu = o.P_mu;
     status.V = o.V;
     status.Vdot = o.Vdot;
     status.V_inc_max = std::isfinite(V_inc_max) ? V_inc_max : 0.0;

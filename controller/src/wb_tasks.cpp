@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 
 #include "chore/tasks.hpp"
 
@@ -135,7 +136,10 @@ double unilateralActivation(double theta, double theta1, double theta2, bool dis
 
 Task::Task(std::string n, std::string ty, int lvl, int mr, int nq)
     : name(std::move(n)), type(std::move(ty)), level(lvl), max_rows(mr), J(MatrixX::Zero(std::max(mr, 1), nq)),
-      row_act(VectorX::Ones(std::max(mr, 1))), tau(VectorX::Zero(nq)) {}
+      row_act(VectorX::Ones(std::max(mr, 1))), row_key(std::max(mr, 1)), name_key(std::hash<std::string>{}(name)),
+      tau(VectorX::Zero(nq)) {
+  for (size_t r = 0; r < row_key.size(); ++r) row_key[r] = static_cast<int>(r);
+}
 
 void Task::rampTo(double target, double t, double dur) {
   a0 = a;
@@ -466,6 +470,7 @@ class EndStopTask : public Task {
       J(rows, k) = 1.0;
       // activation variable: the distance to the hard limit, fully active in the outer half
       row_act[rows] = unilateralActivation(margin_ - depth, 0.5 * margin_, margin_, disc_);
+      row_key[rows] = r;
       ++rows;
     }
   }
@@ -669,7 +674,10 @@ class CollisionTaskBase : public Task {
         J.row(k) = row_.transpose();
         Yb_.col(k - 1).swap(Yb_.col(k));
       }
-    for (int k = 0; k < rows; ++k) row_act[k] = unilateralActivation(best_[k].d, d1_, d0_, disc_);
+    for (int k = 0; k < rows; ++k) {
+      row_act[k] = unilateralActivation(best_[k].d, d1_, d0_, disc_);
+      row_key[k] = best_[k].id;
+    }
   }
   double f_, d0_, d1_, xi_;
   bool disc_;
@@ -918,7 +926,7 @@ class TorsoWorkspaceTask : public Task {
     err = 0;
     rows = 0;
     d_min = INFINITY;
-    auto add = [&](double d, const Eigen::Vector2d& g) {
+    auto add = [&](double d, const Eigen::Vector2d& g, int key) {
       d_min = std::min(d_min, d);
       if (d >= d0_) return;
       row_.setZero();
@@ -939,11 +947,12 @@ class TorsoWorkspaceTask : public Task {
       if (rows < max_rows && row_.norm() > 1e-9) {
         J.row(rows) = row_.transpose() / row_.norm();
         row_act[rows] = unilateralActivation(d, 0.5 * d0_, d0_, disc_);
+        row_key[rows] = key;
         ++rows;
       }
     };
-    for (int i = 0; i < nc; ++i) add(cn[i].d, cn[i].g);
-    if (std::isfinite(d3)) add(d3, g3);
+    for (int i = 0; i < nc; ++i) add(cn[i].d, cn[i].g, i);
+    if (std::isfinite(d3)) add(d3, g3, 1000);
   }
 
  private:

@@ -62,6 +62,11 @@ class Task {
   int rows = 0;
   MatrixX J;       // max_rows x n; the first `rows` are valid
   VectorX row_act; // per row activation in [0, 1] (unilateral constraints), before `a`
+  // what each row is from cycle to cycle (a collision pair, a joint past its limit; else the
+  // row's index), with name_key and level: the hierarchy's rows are matched to the previous
+  // cycle's by it for their time derivative (tau_mu (5.60))
+  std::vector<int> row_key;
+  uint64_t name_key = 0;
   VectorX tau;     // generalized force of the task (n), before activation and projection
   double V = 0, err = 0;
   // the power the task's damping takes out this cycle, the sum of d (row . ydot_err)^2 over its

@@ -107,6 +107,13 @@ struct ControllerConfig {
   Eigen::Vector3d adm_mass{7.5, 7.5, 2.5};   // Table 5.2
   Eigen::Vector3d adm_damping{24, 24, 8};
   bool coupling_compensation = true;
+  // tau_mu (5.60): cancels the Coriolis/centrifugal coupling between the priority levels
+  // (power-conserving; the augmented dynamically consistent projector only). Off: the thesis's
+  // Fig. 5.23 comparison
+  bool tau_mu = true;
+  // its largest norm [Nm]: a bound for fast-turning rows (collision pairs passing close), not
+  // reached by the missions (0.5 Nm at most) or the thesis's experiment (1.8 Nm)
+  double tau_mu_max = 10.0;
   bool gravity_compensation = true;
   // The gravity model's errors identified at rest (controller_config_t.gravity_identification):
   // at each new posture where the robot rests (every joint slower than 0.01 rad/s and the base
@@ -159,6 +166,7 @@ struct ControllerOutput {
   // V = E_kin + V_imp: without projections the closed loop's storage function (5.21); with
   // them the sum of the levels' S_i (5.64), which is not one (thesis Sec. 5.2.4)
   bool V_is_level_sum = false;
+  double tau_mu_norm = 0, P_mu = 0;  // |tau_mu| (5.60) [Nm] and its power tau_mu^T ydot [W]
   // pose of the controlled frame (TCP + tool tip) and its reference: p, quat (w x y z)
   std::array<Eigen::Matrix<double, 7, 1>, 2> tcp_pose, tcp_ref;
   std::array<double, 2> pos_err{0, 0}, rot_err{0, 0};
