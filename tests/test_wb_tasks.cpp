@@ -201,3 +201,74 @@ TEST(WbTasks, ActivationIsC1WithTheSlopeBoundOf469) {
   EXPECT_EQ(wb::unilateralActivation(t2 - h, t1, t2, true), 1.0);
   EXPECT_EQ(wb::unilateralActivation(t2 + h, t1, t2, true), 0.0);
 }
+
+// The force feedback's energy tank (CartesianTaskConfig::force_feedback_tank): the wrist
+// sensor reads 20 N against a 5 N limit along the reference's x while the TCP moves away along
+// -x at 5 cm/s, so the feedback (gain 2, integral 60 /s) keeps lowering the spring's force in
+// the direction of the motion: energy the spring's V does not account for. Over 2 s the energy
+// it puts in, the sum of -(Rd f_fb) . v dt, stays within the tank's start plus what the task's
+// damping took out; with a tank that never empties the same motion puts in several times more,
+// so the bound is the tank's doing. Seen to fail with the tank's scaling left out.
+TEST(CartesianForceFeedback, EnergyItPutsInIsBoundedByTheTank) {
+  const Model& m = robot();
+  auto run = [&](double tank0, double& put_in, double& damped, bool& limited, double& tank_min) {
+    Rig r(m);
+    VectorX q = VectorX::Zero(m.nq);
+    q[m.coordId("torso_2")] = 0.15, q[m.coordId("torso_3")] = 0.3;
+    const double arm[7] = {-0.5203, 1.4253, -0.8111, 1.2768, -0.2249, -1.5844, -0.2236};
+    for (int i = 0; i < 7; ++i) q[m.coordId("right_arm_" + std::to_string(i + 1))] = arm[i];
+    const int frame = m.frameId("right_tcp");
+    wb::Ctx c = r.at(q);
+    Eigen::Matrix3d R;
+    Eigen::Vector3d p;
+    framePose(m, r.d, frame, R, p);
+    CartesianTaskConfig cfg;
+    cfg.ref_pos = p, cfg.ref_quat = Eigen::Quaterniond(R);
+    cfg.wrench_upper[0] = 5.0;
+    cfg.force_feedback = 2.0, cfg.force_feedback_i = 60.0;
+    cfg.force_feedback_tank = tank0;
+    wb::CartesianTask ct(cfg, frame, m.nq);
+    ct.start(0, p, Eigen::Quaterniond(R));
+    std::array<Vector6d, 2> wrench = {Vector6d::Zero(), Vector6d::Zero()};
+    std::vector<int> arm_c;
+    for (int i = 0; i < 7; ++i) arm_c.push_back(m.coordId("right_arm_" + std::to_string(i + 1)));
+    put_in = damped = 0, limited = false, tank_min = INFINITY;
+    const double dt = 1e-3;
+    for (int k = 0; k < 2000; ++k) {
+      c = r.at(q);
+      c.t = k * dt, c.dt = dt;
+      framePose(m, r.d, frame, R, p);
+      const Eigen::Matrix3d Rd = ct.qdes.toRotationMatrix();
+      // the contact wrench on the robot in the TCP frame: the tool pushes with 20 N along Rd x
+      wrench[kRight].head<3>() = R.transpose() * (-20.0 * Rd.col(0));
+      c.wrench = &wrench;
+      // the arm's joint velocities that move the TCP along -Rd x at 5 cm/s
+      MatrixX J(6, m.nq);
+      frameJacobian(m, r.d, frame, J);
+      MatrixX Ja(3, 7);
+      for (int i = 0; i < 7; ++i) Ja.col(i) = J.block<3, 1>(0, arm_c[i]);
+      const Eigen::VectorXd qa = Ja.completeOrthogonalDecomposition().solve(Eigen::Vector3d(-0.05 * Rd.col(0)));
+      r.yd.setZero();
+      for (int i = 0; i < 7; ++i) r.yd[arm_c[i]] = qa[i];
+      ct.update(c);
+      const Eigen::Vector3d v = J.topRows<3>() * r.yd;
+      put_in += -(Rd * ct.f_fb).dot(v) * dt;
+      damped += ct.P_diss * dt;
+      limited = limited || ct.tank_limited;
+      tank_min = std::min(tank_min, ct.tank);
+      q += dt * r.yd;
+    }
+  };
+  double in_t, damped_t, tank_min_t, in_u, damped_u, tank_min_u;
+  bool lim_t, lim_u;
+  run(0.2, in_t, damped_t, lim_t, tank_min_t);
+  run(1e6, in_u, damped_u, lim_u, tank_min_u);
+  std::printf("energy the feedback put in over 2 s: %.3f J with a 0.2 J tank (its damping took out %.3f J, the tank "
+              "at least %.2e J), %.3f J with an endless one\n",
+              in_t, damped_t, tank_min_t, in_u);
+  EXPECT_LE(in_t, 0.2 + damped_t + 1e-9);
+  EXPECT_GE(tank_min_t, -1e-12);
+  EXPECT_TRUE(lim_t);
+  EXPECT_FALSE(lim_u);
+  EXPECT_GT(in_u, 3 * (0.2 + damped_t));
+}

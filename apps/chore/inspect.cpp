@@ -503,7 +503,8 @@ json inspectLog(const InspectRequest& req) {
   double max_fn = 0, max_fn_t = 0, d_min_self = INFINITY;
   long statuses = 0;
   std::vector<double> S_min;  // per level, over the mission's statuses
-  double tau_mu_max = 0;
+  double tau_mu_max = 0, tank_min = INFINITY;
+  long tank_limited = 0, tank_limited_first = -1;
   while (lr.next(&r)) {
     if (r.is(channels::kConfig)) {
       chore_msgs::controller_config_t cfg;
@@ -534,6 +535,10 @@ json inspectLog(const InspectRequest& req) {
       }
       md.t.push_back(t);
       if (std::isfinite(st.tau_mu_norm)) tau_mu_max = std::max(tau_mu_max, st.tau_mu_norm);
+      for (int s = 0; s < 2; ++s)
+        if (std::isfinite(st.ff_tank[s])) tank_min = std::min(tank_min, st.ff_tank[s]);
+      if (tank_limited_first < 0) tank_limited_first = st.ff_tank_limited;
+      tank_limited = st.ff_tank_limited - tank_limited_first;  // in this mission
       for (int l = 0; l < st.n_levels && l < 64; ++l) {
         if (static_cast<int>(S_min.size()) <= l) S_min.resize(l + 1, INFINITY);
         S_min[l] = std::min(S_min[l], st.S[l]);
@@ -598,6 +603,8 @@ json inspectLog(const InspectRequest& req) {
   kf["status_messages"] = statuses;
   kf["S_min_per_level_J"] = S_min;  // (5.64) is >= 0: a negative one is a defect
   kf["tau_mu_max_Nm"] = tau_mu_max;  // the largest |tau_mu| (5.60) at the statuses
+  kf["force_feedback_tank_min_J"] = std::isfinite(tank_min) ? json(tank_min) : json(nullptr);
+  kf["force_feedback_tank_limited_cycles"] = tank_limited;
   double len = 0;
   for (size_t i = 1; i < md.base.size(); ++i) len += (md.base[i] - md.base[i - 1]).head<2>().norm();
   kf["base_path_m"] = len;

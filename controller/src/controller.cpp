@@ -54,6 +54,8 @@ std::string validateConfig(const ControllerConfig& c, const Model& model) {
       return tag + "force_feedback must be in [0, 20]";
     if (!std::isfinite(t.force_feedback_i) || t.force_feedback_i < 0 || t.force_feedback_i > 1000)
       return tag + "force_feedback_i must be in [0, 1000] [1/s]";
+    if (!std::isfinite(t.force_feedback_tank) || t.force_feedback_tank < 0)
+      return tag + "force_feedback_tank must be finite and >= 0 [J]";
   }
   bool have_sap = false;
   for (size_t i = 0; i < c.tasks.size(); ++i) {
@@ -623,7 +625,7 @@ struct WholeBodyController::Impl {
   // with all of them 1 the coupling is cancelled exactly and tau_mu^T ydot = 0
   // (mu is skew, Mbar-dot = Cbar + Cbar^T). Only for the augmented dynamically consistent
   // projector (the thesis's); else zero. No allocation: everything is sized at configuration.
-  void levelCoupling(const ControllerConfig& c, double dt, double t, int lc, bool applies) {
+  void levelCoupling(const ControllerConfig& c, double dt, double t, int lc, bool applies, double fade) {
     tau_mu.setZero();
     out.tau_mu_norm = 0, out.P_mu = 0;
     const int ne = lc >= 2 && lc - 1 < static_cast<int>(row_end.size()) ? row_end[lc - 1] : 0;
@@ -708,6 +710,7 @@ struct WholeBodyController::Impl {
       // A collision pair's row turns at v_rel / d as the volumes pass close and fast, and its
       // direction is only continuous where the closest points change feature: sca-throw's
       // undamped throw asked for 4 kNm. Scaled down to tau_mu_max (the power stays zero).
+      tau_mu *= fade;
       const double nm = tau_mu.norm();
       if (nm > c.tau_mu_max) tau_mu *= c.tau_mu_max / nm;
       out.tau_mu_norm = tau_mu.norm();
@@ -780,6 +783,7 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
   std::array<Vector6d, 2> twist_prev = {Vector6d::Zero(), Vector6d::Zero()};
   std::array<bool, 2> streamed_prev = {false, false};
   std::array<Eigen::Vector3d, 2> f_int_prev = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  std::array<double, 2> tank_prev = {NAN, NAN};
   for (const auto* ct : I.cart) {
     Eigen::Vector3d p;
     Eigen::Quaterniond qq;
@@ -787,6 +791,7 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
     current.push_back({ct->cfg.side, {p, qq}});
     streamed_prev[ct->cfg.side] = ct->streamedTwist(t, twist_prev[ct->cfg.side]);
     f_int_prev[ct->cfg.side] = ct->f_int;  // the force-limit feedback goes on where it was
+    if (!ct->fading_out) tank_prev[ct->cfg.side] = ct->tank;  // and so does its energy tank
   }
   std::vector<std::unique_ptr<wb::Task>> old = std::move(I.tasks);
   I.tasks.clear();
@@ -831,6 +836,7 @@ bool WholeBodyController::configure(const ControllerConfig& cfg, double t, const
       ct->start(t, p, Eigen::Quaterniond(R));
     }
     if (tc.force_feedback_i > 0) ct->f_int = f_int_prev[tc.side];
+    if (std::isfinite(tank_prev[tc.side])) ct->tank = std::min(tank_prev[tc.side], tc.force_feedback_tank);
     fresh.push_back(std::move(ct));
   }
   for (const auto& ts : cfg.tasks) fresh.push_back(wb::makeTask(ts, I.model, q, I.sca.get()));
@@ -1017,16 +1023,21 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
     }
   }
   bool has_task[2] = {false, false};
+  o.ff_tank = {NAN, NAN};
+  bool limited = false;
   for (const auto* ct : I.cart) {
     const int s = ct->cfg.side;
+    limited = limited || ct->tank_limited;
     if (ct->fading_out && has_task[s]) continue;
     has_task[s] = true;
+    o.ff_tank[s] = ct->tank;
     o.tcp_pose[s] << ct->p, Eigen::Quaterniond(ct->R).w(), Eigen::Quaterniond(ct->R).vec();
     o.tcp_ref[s] << ct->pd, ct->qdes.w(), ct->qdes.vec();
     o.pos_err[s] = (ct->p - ct->pd).norm();
     o.rot_err[s] = ct->sw.angle;
     o.wrench_spring[s] << ct->sw.force_ref, ct->sw.torque_tool;
   }
+  if (limited) ++o.ff_tank_limited;
   // TCP poses of sides without a task, for the status
   for (int s = 0; s < 2; ++s) {
     const int f = I.tcp_frame[s];
@@ -1156,7 +1167,14 @@ const ControllerOutput& WholeBodyController::update(double t, const VectorX& q, 
   I.have_S_prev = r > 0;
   o.n_levels = r;
   // ---- tau_mu (5.60): cancels the Coriolis coupling between the levels, power-conserving
-  I.levelCoupling(c, dt, t, full_level ? full_level : last, dyn && !successive && r > 1);
+  // a reconfiguration's fade (tasks added, removed or moved over transition_time) passes
+  // between two hierarchies: tau_mu goes from the one's to the other's through zero, times
+  // prod (2 a - 1)^2 over the fading tasks (1 at both ends: continuous). In a mission's fade
+  // every task is partly active and tau_mu, not derived for that, reached its 10 Nm bound.
+  double fade = 1.0;
+  for (const auto& tk : I.tasks)
+    if (tk->a > 0 && tk->a < 1 && tk->max_rows > 0) fade *= (2 * tk->a - 1) * (2 * tk->a - 1);
+  I.levelCoupling(c, dt, t, full_level ? full_level : last, dyn && !successive && r > 1, fade);
   I.tau += I.tau_mu;
   lap(5);
 

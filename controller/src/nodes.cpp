@@ -432,6 +432,8 @@ struct ControllerNode::Impl {
     status.storage_kind = o.V_is_level_sum ? chore_msgs::controller_status_t::STORAGE_LEVEL_SUM
                                            : chore_msgs::controller_status_t::STORAGE_SUPERPOSITION;
     status.tau_mu_norm = o.tau_mu_norm;
+    for (int s = 0; s < 2; ++s) status.ff_tank[s] = o.ff_tank[s];
+    status.ff_tank_limited = o.ff_tank_limited;
     status.P_mu = o.P_mu;
     status.V = o.V;
     status.Vdot = o.Vdot;

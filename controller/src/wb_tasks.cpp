@@ -165,6 +165,7 @@ void Task::stepActivation(double t) {
 // ---- Cartesian impedance (3.54), (5.9), damping by Double Diagonalization, (5.11) ----------
 CartesianTask::CartesianTask(const CartesianTaskConfig& c, int f, int n)
     : Task(c.name, "cartesian", c.level, 6, n), cfg(c), frame(f), J6_(6, n), X_(n, 6), moved_(n) {
+  tank = c.force_feedback_tank;
   p1 = c.ref_pos;
   q1 = c.ref_quat.normalized();
   traj_T = c.traj_duration;
@@ -234,6 +235,7 @@ void CartesianTask::update(const Ctx& c) {
   sw = cartesianSpring(Rd, pd, R, p, cfg);
   V = sw.potential;
   f_fb.setZero();
+  tank_limited = false;
   if ((cfg.force_feedback > 0 || cfg.force_feedback_i > 0) && c.wrench) {
     // the force the tool applies (minus the contact force on the robot), in the reference frame
     const Vector3d a = -(Rd.transpose() * (R * (*c.wrench)[cfg.side].head<3>()));
@@ -250,6 +252,15 @@ void CartesianTask::update(const Ctx& c) {
       // at most cancelling the limit it holds (100 N where only one side is limited)
       f_int[i] = std::clamp(f_int[i], std::isfinite(lo) ? lo : -100.0, std::isfinite(hi) ? hi : 100.0);
       f_fb[i] = cfg.force_feedback * excess + f_int[i];
+    }
+    // the energy tank: the power the feedback puts in, -(Rd f_fb) . v at the TCP
+    const Vector3d v_tcp = J6_.topRows<3>() * *c.yd;
+    const double P_fb = -(Rd * f_fb).dot(v_tcp);
+    double g = 1.0;
+    if (P_fb * c.dt > tank) g = tank > 0 ? tank / (P_fb * c.dt) : 0.0, tank_limited = true;
+    tank = std::min(cfg.force_feedback_tank, tank - g * P_fb * c.dt);
+    for (int i = 0; i < 3; ++i) {
+      f_fb[i] *= g;
       sw.force_ref[i] -= f_fb[i];
     }
   }
@@ -307,6 +318,7 @@ void CartesianTask::update(const Ctx& c) {
   const Vector6d Fd = -D * xd;
   tau.tail(c.nu).noalias() += J6_.rightCols(c.nu).transpose() * Fd;
   P_diss = xd.dot(D * xd);
+  tank = std::min(cfg.force_feedback_tank, tank + P_diss * c.dt);  // what the damping takes out
   err = (p - pd).norm();
 }
 

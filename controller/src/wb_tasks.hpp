@@ -111,6 +111,8 @@ class CartesianTask : public Task {
   SpringWrench sw;
   Eigen::Vector3d f_int = Eigen::Vector3d::Zero();  // force-limit feedback, integral part [N]
   Eigen::Vector3d f_fb = Eigen::Vector3d::Zero();   // the reduction applied this cycle [N]
+  double tank = 0;         // the force feedback's energy tank [J] (cfg.force_feedback_tank full)
+  bool tank_limited = false;  // this cycle the tank scaled the feedback down
 
  private:
   MatrixX J6_, X_;

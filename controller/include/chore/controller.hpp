@@ -43,6 +43,13 @@ struct CartesianTaskConfig {
   // alone, which bounds the force only quasi-statically (inertia and damping add to it).
   double force_feedback = 0.0;    // proportional gain [-]
   double force_feedback_i = 0.0;  // integral gain [1/s]
+  // The feedback lowers the spring's force after V is taken from the spring, so what it does is
+  // not in V: an energy tank bounds it. The tank starts full at force_feedback_tank [J], takes in
+  // the power the task's damping dissipates (up to full) and what the feedback takes out, and
+  // pays what it puts in (the feedback's force times the TCP's velocity); where a cycle would
+  // take more than the tank holds, the feedback is scaled down to what is left. V + the tank
+  // then never rises by the feedback.
+  double force_feedback_tank = 1.0;
 };
 
 // One task of the hierarchy other than a Cartesian impedance (those are CartesianTaskConfig).
@@ -167,6 +174,10 @@ struct ControllerOutput {
   // them the sum of the levels' S_i (5.64), which is not one (thesis Sec. 5.2.4)
   bool V_is_level_sum = false;
   double tau_mu_norm = 0, P_mu = 0;  // |tau_mu| (5.60) [Nm] and its power tau_mu^T ydot [W]
+  // the force feedback's energy tank per side (CartesianTaskConfig::force_feedback_tank) [J]
+  // (NaN: no Cartesian task), and the cycles so far in which an empty tank scaled it down
+  std::array<double, 2> ff_tank{NAN, NAN};
+  long ff_tank_limited = 0;
   // pose of the controlled frame (TCP + tool tip) and its reference: p, quat (w x y z)
   std::array<Eigen::Matrix<double, 7, 1>, 2> tcp_pose, tcp_ref;
   std::array<double, 2> pos_err{0, 0}, rot_err{0, 0};
