@@ -1,5 +1,5 @@
-// Task-library pieces: potentials with exact gradients, the C^1 activation with its slope bound,
-// the (1 x n) projector.
+// Task-library pieces: the C^1 activation with its slope bound, the (1 x n) projector, the
+// self-collision distances (the tasks themselves, as the controller runs them: test_wb_tasks.cpp).
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -9,60 +9,6 @@
 #include "chore/tasks.hpp"
 
 using namespace chore;
-
-TEST(Tasks, EndStopGradientAndShape) {
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<double> u(-2, 2);
-  const VectorX lo = VectorX::Constant(5, -1.0), hi = VectorX::Constant(5, 1.0);
-  for (int k = 0; k < 50; ++k) {
-    VectorX q(5);
-    for (int i = 0; i < 5; ++i) q[i] = u(rng);
-    VectorX g;
-    const double V = endStopPotential(q, lo, hi, 200, g);
-    EXPECT_GE(V, 0);
-    for (int i = 0; i < 5; ++i) {
-      VectorX a = q, b = q, ga, gb;
-      a[i] += 1e-6;
-      b[i] -= 1e-6;
-      const double fd = (endStopPotential(a, lo, hi, 200, ga) - endStopPotential(b, lo, hi, 200, gb)) / 2e-6;
-      EXPECT_NEAR(g[i], fd, 1e-4 * (1 + std::abs(fd)));
-      if (std::abs(q[i]) < 1) {
-        EXPECT_EQ(g[i], 0.0);
-      }
-    }
-  }
-}
-
-TEST(Tasks, SingularityPotentialActsOnlyNearSingularities) {
-  const Model m = loadUrdf(defaultUrdfPath());
-  Data d(m);
-  const int tcp = m.frameId("right_tcp");
-  std::vector<int> arm;
-  for (int i = 1; i <= 7; ++i) arm.push_back(m.coordId("right_arm_" + std::to_string(i)));
-  // the home posture with the elbow almost straight: close to the arm's elbow singularity
-  VectorX q = VectorX::Zero(m.nq);
-  const double home[7] = {-0.5203, 1.4253, -0.8111, 0.15, -0.2249, -1.5844, -0.2236};
-  for (int i = 0; i < 7; ++i) q[arm[i]] = home[i];
-  auto manip = [&](const VectorX& x) {
-    forwardKinematics(m, d, x);
-    MatrixX J(6, m.nq);
-    frameJacobian(m, d, tcp, J);
-    MatrixX Js(6, 7);
-    for (int c = 0; c < 7; ++c) Js.col(c) = J.col(arm[c]);
-    return manipulability(Js);
-  };
-  const double m_here = manip(q);
-  VectorX g;
-  const double V = singularityPotential(m, d, tcp, q, m_here + 0.01, 10, g, arm);
-  EXPECT_GT(V, 0);
-  ASSERT_GT(g.norm(), 0);
-  // descending the potential's gradient raises the manipulability, mostly by bending the elbow
-  EXPECT_GT(manip(q - 1e-3 * g / g.norm()), m_here);
-  EXPECT_GT(std::abs(g[arm[3]]), 0.0);
-  // above the threshold nothing acts
-  EXPECT_EQ(singularityPotential(m, d, tcp, q, 0.5 * m_here, 10, g, arm), 0.0);
-  EXPECT_EQ(g.norm(), 0.0);
-}
 
 TEST(Tasks, SmoothActivationIsC1WithTheSlopeBound) {
   const double npmax = 30;  // Sec. 4.4.3
@@ -107,9 +53,9 @@ TEST(Tasks, RowProjectorInterpolatesBetweenFreeAndLocked) {
 
 #include "chore/self_collision.hpp"
 
-// Self-collision avoidance: enough pairs (Fig. 3.2 has 302), distances that agree with the
-// swept-sphere geometry, and a torque that is the negative gradient of the potential (3.8).
-TEST(SelfCollision, PairsDistancesAndGradient) {
+// Self-collision avoidance: enough pairs (Fig. 3.2 has 302) and distances that agree with the
+// swept-sphere geometry (the task's force as the potential's gradient: test_wb_tasks.cpp).
+TEST(SelfCollision, PairsAndDistances) {
   const Model m = loadUrdf(defaultUrdfPath());
   Data d(m);
   SelfCollision sc(m);
@@ -139,28 +85,6 @@ TEST(SelfCollision, PairsDistancesAndGradient) {
       EXPECT_NEAR(p.d, (ca - cb).norm() - a.radius - b.radius, 1e-6) << a.name << " " << b.name;
     }
   }
-  SelfCollisionParams par;
-  const double V = sc.potential(m, d, par);
-  ASSERT_GT(V, 0) << "no pair within d0: move the arms closer in the test";
-  const MatrixX M = crba(m, d, q);
-  forwardKinematics(m, d, q);
-  const VectorX tau = sc.torque(m, d, VectorX::Zero(m.nq), M, par);
-  for (int j = 0; j < m.nq; ++j) {
-    VectorX a = q, b = q;
-    a[j] += 1e-6;
-    b[j] -= 1e-6;
-    forwardKinematics(m, d, a);
-    const double Va = sc.potential(m, d, par);
-    forwardKinematics(m, d, b);
-    const double Vb = sc.potential(m, d, par);
-    EXPECT_NEAR(tau[j], -(Va - Vb) / 2e-6, 1e-3 * (1 + std::abs(tau[j]))) << m.coord_name[j];
-  }
-  // damping opposes the approach velocity
-  VectorX qd = VectorX::Zero(m.nq);
-  qd[m.coordId("left_arm_1")] = 0.5;  // further inward
-  forwardKinematics(m, d, q);
-  const VectorX tau_d = sc.torque(m, d, qd, M, par) - tau;
-  EXPECT_LT(tau_d.dot(qd), 0.0);
 }
 
 // nearDistances (the controller's cycle) against distances: the pairs within the cutoff the

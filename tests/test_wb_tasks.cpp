@@ -113,6 +113,61 @@ TEST(WbTasks, EndStopForceIsMinusTheGradientOfItsPotential) {
   atRandomPostures("end_stops", 1, 30, 40);  // 0.15 rad margins on 19 joints: nearly every posture
 }
 
+// (3.58): zero with every joint inside its limits by more than the margin; past the margin,
+// V = k e^2 of each joint's excursion e beyond it and a row for that joint only.
+TEST(WbTasks, EndStopPotentialIsZeroInsideTheMarginsAndQuadraticBeyond) {
+  const Model& m = robot();
+  Rig r(m);
+  const TaskSpec s = spec("end_stops");
+  const double k = s.params.at("stiffness"), margin = s.params.at("margin");
+  auto task = wb::makeTask(s, m, VectorX::Zero(m.nq), nullptr);
+  ASSERT_TRUE(task);
+  VectorX q = VectorX::Zero(m.nq);  // inside: every limited joint at its range's middle
+  for (int i = 3; i < m.nq; ++i)
+    if (std::isfinite(m.lower[i]) && std::isfinite(m.upper[i])) q[i] = 0.5 * (m.lower[i] + m.upper[i]);
+  task->update(r.at(q));
+  EXPECT_EQ(task->V, 0.0);
+  EXPECT_EQ(task->tau.norm(), 0.0);
+  EXPECT_EQ(task->rows, 0);
+  const int j = m.coordId("right_arm_4");
+  const double e = 0.04;
+  q[j] = m.upper[j] - margin + e;  // 0.04 rad past the upper margin
+  task->update(r.at(q));
+  EXPECT_NEAR(task->V, k * e * e, 1e-12);
+  EXPECT_NEAR(task->tau[j], -2 * k * e, 1e-9);
+  ASSERT_EQ(task->rows, 1);
+  EXPECT_EQ(task->J(0, j), 1.0);
+}
+
+// (3.56): nothing acts while the manipulability is above m0; below it the force raises it.
+TEST(WbTasks, SingularityTaskActsOnlyBelowM0AndRaisesTheManipulability) {
+  const Model& m = robot();
+  Rig r(m);
+  VectorX q = VectorX::Zero(m.nq);
+  const double home[7] = {-0.5203, 1.4253, -0.8111, 0.15, -0.2249, -1.5844, -0.2236};  // the elbow almost straight
+  for (int i = 0; i < 7; ++i) q[m.coordId("right_arm_" + std::to_string(i + 1))] = home[i];
+  TaskSpec s = spec("singularity");
+  s.side = kRight;
+  auto probe = wb::makeTask(s, m, q, nullptr);
+  probe->update(r.at(q));
+  const double m_here = wb::taskManipulability(*probe);
+  ASSERT_GT(m_here, 0.0);
+  s.params["m0"] = 0.5 * m_here;
+  auto above = wb::makeTask(s, m, q, nullptr);
+  above->update(r.at(q));
+  EXPECT_EQ(above->V, 0.0);
+  EXPECT_EQ(above->tau.norm(), 0.0);
+  s.params["m0"] = m_here + 0.01;
+  auto below = wb::makeTask(s, m, q, nullptr);
+  below->update(r.at(q));
+  EXPECT_GT(below->V, 0.0);
+  const VectorX f = below->tau;  // at rest: the spring's force alone
+  ASSERT_GT(f.norm(), 0.0);
+  EXPECT_GT(std::abs(f[m.coordId("right_arm_4")]), 0.0);  // it bends the elbow
+  probe->update(r.at(q + 1e-3 * f / f.norm()));
+  EXPECT_GT(wb::taskManipulability(*probe), m_here);
+}
+
 TEST(WbTasks, SingularityForceIsMinusTheGradientOfItsPotential) {
   const Model& m = robot();
   Rig r(m);

@@ -182,43 +182,4 @@ double SelfCollision::minDistance(const Data& data) {
   return m;
 }
 
-double SelfCollision::potential(const Model& model, const Data& data, const SelfCollisionParams& p) {
-  double V = 0;
-  for (const auto& pd : distances(data))
-    if (pd.d < p.d0) V += -p.f_max / (3 * p.d0 * p.d0) * std::pow(pd.d - p.d0, 3);  // (3.8)
-  return V;
-}
-
-VectorX SelfCollision::torque(const Model& model, Data& data, const VectorX& qd, const MatrixX& M,
-                              const SelfCollisionParams& p, bool with_damping) {
-  VectorX tau = VectorX::Zero(model.nq);
-  MatrixX Ja(3, model.nq), Jb(3, model.nq);
-  for (const auto& pd : distances(data)) {
-    if (pd.d >= p.d0) continue;
-    const Volume& vb = model.volumes[pd.b];
-    const Vector3d e = pd.e;
-    // Jacobians of the body points at the closest points (the floor does not move)
-    if (pd.a >= 0) {
-      const Volume& va = model.volumes[pd.a];
-      pointJacobian(model, data, va.body, data.oR[va.body].transpose() * (pd.pa - data.op[va.body]), Ja);
-    } else {
-      Ja.setZero();
-    }
-    pointJacobian(model, data, vb.body, data.oR[vb.body].transpose() * (pd.pb - data.op[vb.body]), Jb);
-    const Eigen::RowVectorXd Jd = e.transpose() * (Jb - Ja);  // d(distance)/dq
-    const double F = p.f_max / (p.d0 * p.d0) * (pd.d - p.d0) * (pd.d - p.d0);  // (3.10)
-    tau += F * Jd.transpose();                                                 // pushes the pair apart
-    if (with_damping) {
-      // the pair's reflected inertia along e and the local stiffness of (3.10)
-      const double minv = Jd * M.ldlt().solve(Jd.transpose());
-      if (minv > 1e-12) {
-        const double k = 2 * p.f_max / (p.d0 * p.d0) * (p.d0 - pd.d);
-        const double c = 2 * p.damping_ratio * std::sqrt(k / minv);
-        tau -= c * Jd.transpose() * (Jd * qd);
-      }
-    }
-  }
-  return tau;
-}
-
 }  // namespace chore

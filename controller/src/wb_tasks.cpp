@@ -128,10 +128,7 @@ double Ctx::mbarDiag(int k) const {
 
 double unilateralActivation(double theta, double theta1, double theta2, bool discontinuous) {
   if (discontinuous) return theta < theta2 ? 1.0 : 0.0;
-  if (theta <= theta1) return 1;
-  if (theta >= theta2) return 0;
-  const double s = (theta - theta1) / (theta2 - theta1);
-  return 1.0 - s * s * (3 - 2 * s);  // a = 1 - N_des (4.65), (4.68)
+  return 1.0 - SmoothActivation{theta1, theta2}.N(theta);  // a = 1 - N_des (4.65), (4.68)
 }
 
 Task::Task(std::string n, std::string ty, int lvl, int mr, int nq)

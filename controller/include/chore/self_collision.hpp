@@ -14,12 +14,6 @@
 
 namespace chore {
 
-struct SelfCollisionParams {
-  double f_max = 25;     // [N] at contact (Table 3.1)
-  double d0 = 0.15;      // [m] activation distance (Table 3.1)
-  double damping_ratio = 0.7;
-};
-
 struct PairDistance {
   int a, b;                  // indices into model.volumes; a = -1: the floor (z = 0)
   double d;                  // surface distance [m] (negative: penetration depth)
@@ -49,10 +43,6 @@ class SelfCollision {
   // is the same; those pairs come first, in order, then the floor's, then the rest.
   const std::vector<PairDistance>& nearDistances(const Data& data, double cutoff, double* far_min,
                                                  double field = INFINITY);
-  // potential (3.8) summed over the pairs; torque = -dV/dq + damping (needs M for the damping)
-  double potential(const Model& model, const Data& data, const SelfCollisionParams& p);
-  VectorX torque(const Model& model, Data& data, const VectorX& qd, const MatrixX& M, const SelfCollisionParams& p,
-                 bool with_damping = true);
   double minDistance(const Data& data);
 
  private:

@@ -1,8 +1,7 @@
-// Pieces of the task library (thesis Ch. 3, Sec. 4.4), each a potential with its exact gradient
-// so that it can enter a storage function: mechanical end stops (3.58), manipulator singularity
-// avoidance by manipulability (3.55)-(3.56), and the smooth activation of unilateral
-// constraints (4.68) with the (1 x n) projector (4.72). Reference implementations, allocating;
-// the hierarchy controller will wrap them as tasks.
+// Pieces of the task library (thesis Ch. 3, Sec. 4.4) that the tasks of the 1 kHz hierarchy
+// (controller/src/wb_tasks.cpp, the one implementation of each task) and the planar benchmarks
+// share: the manipulability (3.55), the smooth activation of unilateral constraints (4.68) with
+// its slope bound (4.69), the (1 x n) projector (4.72), and the platform singularity avoidance.
 #pragma once
 
 #include <vector>
@@ -11,17 +10,8 @@
 
 namespace chore {
 
-// (3.58): per joint k (q - q_lower)^2 below the lower activation limit, k (q - q_upper)^2 above
-// the upper one, zero between. Returns V and writes dV/dq.
-double endStopPotential(const VectorX& q, const VectorX& lower, const VectorX& upper, double k, VectorX& grad);
-
 // (3.55): m = sqrt(det(J J^T)) of a task Jacobian (m x n, m <= n).
 double manipulability(const MatrixX& J);
-// (3.56): k (m - m0)^2 below m0, else 0, for the frame's Jacobian; the gradient by central
-// differences of the kinematics (h = 1e-6).
-// coords: the Jacobian columns that count (an arm's joints); empty: all.
-double singularityPotential(const Model& model, Data& data, int frame, const VectorX& q, double m0, double k,
-                            VectorX& grad, const std::vector<int>& coords = {});
 
 // (4.68) with Table 4.4: N_des = 0 below theta1 (constraint fully active), 1 above theta2, and
 // the cubic 3 s^2 - 2 s^3, s = (theta - theta1) / (theta2 - theta1), between: C^1, its largest
