@@ -35,17 +35,41 @@ VectorX home(const Model& m) {
   return q;
 }
 
-CartesianTaskConfig reach(const Model& m, const VectorX& q, const Eigen::Vector3d& dp, double T = 0.0) {
+// a frame's world pose at q
+void poseAt(const Model& m, const VectorX& q, const char* frame, Eigen::Matrix3d& R, Eigen::Vector3d& p) {
   Data d(m);
   forwardKinematics(m, d, q);
+  framePose(m, d, m.frameId(frame), R, p);
+}
+
+CartesianTaskConfig reach(const Model& m, const VectorX& q, const Eigen::Vector3d& dp, double T = 0.0) {
   Eigen::Matrix3d R;
   Eigen::Vector3d p;
-  framePose(m, d, m.frameId("right_tcp"), R, p);
+  poseAt(m, q, "right_tcp", R, p);
   CartesianTaskConfig t;
   t.ref_pos = p + dp;
   t.ref_quat = Eigen::Quaterniond(R);
   t.traj_duration = T;
   return t;
+}
+
+// Four bilateral levels: the right TCP a little off, the left TCP a little off, the torso,
+// every upper-body joint (the last level takes the remaining null space)
+ControllerConfig fourLevels(const Model& m, const VectorX& q) {
+  ControllerConfig c;
+  CartesianTaskConfig r = reach(m, q, {0.05, 0.02, -0.03});
+  CartesianTaskConfig l = r;
+  Eigen::Matrix3d Rl;
+  Eigen::Vector3d pl;
+  poseAt(m, q, "left_tcp", Rl, pl);
+  l.ref_pos = pl + Eigen::Vector3d(0.03, 0, 0.02), l.ref_quat = Eigen::Quaterniond(Rl);
+  l.name = "cartesian_left", l.side = kLeft, l.level = 2;
+  c.cartesian = {r, l};
+  TaskSpec torso, posture;
+  torso.name = "torso", torso.type = "torso_impedance", torso.level = 3;
+  posture.name = "posture", posture.type = "joint_impedance", posture.level = 4, posture.group = "upper";
+  c.tasks = {torso, posture};
+  return c;
 }
 
 struct Loop {
@@ -198,22 +222,8 @@ TEST(WholeBody, LevelStorageIsTheReferenceKineticEnergyAndNeverNegative) {
       VectorX q = home(m), qd(m.nq);
       for (int i = 3; i < m.nq; ++i) q[i] += 0.2 * u(rng);
       for (int i = 0; i < m.nq; ++i) qd[i] = 0.6 * u(rng);
-      ControllerConfig c;
+      ControllerConfig c = fourLevels(m, q);
       c.projector = kind;
-      CartesianTaskConfig r = reach(m, q, {0.05, 0.02, -0.03});
-      CartesianTaskConfig l = r;
-      Data d0(m);
-      forwardKinematics(m, d0, q);
-      Eigen::Matrix3d Rl;
-      Eigen::Vector3d pl;
-      framePose(m, d0, m.frameId("left_tcp"), Rl, pl);
-      l.ref_pos = pl + Eigen::Vector3d(0.03, 0, 0.02), l.ref_quat = Eigen::Quaterniond(Rl);
-      l.name = "cartesian_left", l.side = kLeft, l.level = 2;
-      c.cartesian = {r, l};
-      TaskSpec torso, posture;
-      torso.name = "torso", torso.type = "torso_impedance", torso.level = 3;
-      posture.name = "posture", posture.type = "joint_impedance", posture.level = 4, posture.group = "upper";
-      c.tasks = {torso, posture};
       WholeBodyController ctrl(m);
       std::string why;
       ASSERT_TRUE(ctrl.configure(c, 0, q, &why)) << why;
@@ -252,7 +262,7 @@ TEST(WholeBody, LevelStorageIsTheReferenceKineticEnergyAndNeverNegative) {
       }
       // the left task leaves: it fades out over the transition time
       ControllerConfig c2 = c;
-      c2.cartesian = {r};
+      c2.cartesian.pop_back();
       c2.tasks[0].level = 2, c2.tasks[1].level = 3;  // the tasks below move up: they fade over too
       c2.transition_time = 0.5;
       ASSERT_TRUE(ctrl.configure(c2, 3e-3, q, &why)) << why;
@@ -299,11 +309,9 @@ TEST(WholeBody, DissipatedPowerCountsEveryDampingTerm) {
   c.base_active = false;
   c.coupling_compensation = false;
   {
-    Data d(m);
-    forwardKinematics(m, d, q0);
     Eigen::Matrix3d R;
     Eigen::Vector3d p;
-    framePose(m, d, m.frameId("right_tcp"), R, p);
+    poseAt(m, q0, "right_tcp", R, p);
     BoxObstacle b;
     b.name = "shelf", b.center = p + Eigen::Vector3d(0, 0, -0.2), b.half = {0.2, 0.2, 0.05};
     c.obstacles = {b};
@@ -356,25 +364,9 @@ TEST(WholeBody, TauMuMatchesTheReferenceAndConservesPower) {
   for (int trial = 0; trial < 6; ++trial) {
     VectorX q = home(m), qd = VectorX::Zero(m.nq);
     for (int i = 3; i < m.nq; ++i) q[i] += 0.2 * u(rng), qd[i] = 1.0 * u(rng);
-    ControllerConfig c;
+    ControllerConfig c = fourLevels(m, q);
     c.base_active = false;
     c.tau_mu_max = 1e6;  // unbounded here; the bound below
-    CartesianTaskConfig r = reach(m, q, {0.05, 0.02, -0.03});
-    CartesianTaskConfig l = r;
-    {
-      Data d0(m);
-      forwardKinematics(m, d0, q);
-      Eigen::Matrix3d Rl;
-      Eigen::Vector3d pl;
-      framePose(m, d0, m.frameId("left_tcp"), Rl, pl);
-      l.ref_pos = pl + Eigen::Vector3d(0.03, 0, 0.02), l.ref_quat = Eigen::Quaterniond(Rl);
-    }
-    l.name = "cartesian_left", l.side = kLeft, l.level = 2;
-    c.cartesian = {r, l};
-    TaskSpec torso, posture;
-    torso.name = "torso", torso.type = "torso_impedance", torso.level = 3;
-    posture.name = "posture", posture.type = "joint_impedance", posture.level = 4, posture.group = "upper";
-    c.tasks = {torso, posture};
     const double h = 1e-6;
     WholeBodyController on(m), off(m), bounded(m);
     std::string why;

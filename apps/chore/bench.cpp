@@ -226,6 +226,17 @@ int benchController(long cycles, const std::string& json_path) {
   for (auto& v : ts) v.reserve(cycles);
   for (int k = 0; k < 500; ++k) rig.cycle();
   rig.stepReference(rig.plant.time());
+  // the plant steps on the cycle's output; the transient restarts every 2 s so that the timed
+  // cycles keep moving
+  auto stepAndRestart = [&](const ControllerConfig& cc, long k, const ControllerOutput& o) {
+    rig.plant.setCommand(o.tau, o.base_vel, o.base_acc);
+    rig.plant.step();
+    if ((k + 1) % 2000 == 0) {
+      rig.plant.setState(rig.q0, VectorX::Zero(rig.model.nq));
+      rig.ctrl.configure(cc, rig.plant.time(), rig.q0, &why);
+      rig.stepReference(rig.plant.time());
+    }
+  };
   uint64_t allocs = 0;
   using clk = std::chrono::steady_clock;
   double dmin_self = INFINITY, dmin_env = INFINITY;
@@ -239,14 +250,7 @@ int benchController(long cycles, const std::string& json_path) {
     for (int s = 0; s < 7; ++s) ts[s].push_back(o.stage_us[s]);
     dmin_self = std::min(dmin_self, o.d_min_self);
     dmin_env = std::min(dmin_env, o.d_min_env);
-    rig.plant.setCommand(o.tau, o.base_vel, o.base_acc);
-    rig.plant.step();
-    // restart the transient every 2 s so that the timed cycles keep moving
-    if ((k + 1) % 2000 == 0) {
-      rig.plant.setState(rig.q0, VectorX::Zero(rig.model.nq));
-      rig.ctrl.configure(c, rig.plant.time(), rig.q0, &why);
-      rig.stepReference(rig.plant.time());
-    }
+    stepAndRestart(c, k, o);
   }
   const Stats st = stats(tc);
   const auto& out_levels = rig.ctrl.output();
@@ -294,13 +298,7 @@ int benchController(long cycles, const std::string& json_path) {
       const ControllerOutput& o = rig.ctrl.update(rig.plant.time(), rig.plant.q(), rig.plant.qd());
       t0c.push_back(std::chrono::duration<double, std::micro>(clk::now() - t0).count());
       h0.push_back(o.stage_us[5]);
-      rig.plant.setCommand(o.tau, o.base_vel, o.base_acc);
-      rig.plant.step();
-      if ((k + 1) % 2000 == 0) {
-        rig.plant.setState(rig.q0, VectorX::Zero(rig.model.nq));
-        rig.ctrl.configure(c0, rig.plant.time(), rig.q0, &why);
-        rig.stepReference(rig.plant.time());
-      }
+      stepAndRestart(c0, k, o);
     }
     const Stats a = stats(t0c), b = stats(h0), h1 = stats(ts[5]);
     out["without_tau_mu"] = {{"cycle_us", statsJson(a)}, {"hierarchy_us", statsJson(b)}};

@@ -573,17 +573,24 @@ json torsoWorkspace(const SimRequest& req) {
           {"summary", s}};
 }
 
+// the default hierarchy around the right TCP held where it is, with wholebody-trajectory's
+// admittance (heavier and better damped than Table 5.2, as `step`'s)
+ControllerConfig holdWithTheDefaultHierarchy(const Model& m, const VectorX& q0, bool tau_mu) {
+  ControllerConfig c = defaultHierarchy(m, {holdRight(m, q0, Eigen::Vector3d::Zero(), 0, 500)});
+  c.config_id = 1;
+  c.adm_mass = Eigen::Vector3d(15, 15, 2.5);
+  c.adm_damping = Eigen::Vector3d(250, 250, 20);
+  c.tau_mu = tau_mu;
+  return c;
+}
+
 json wholebodyTrajectory(const SimRequest& req) {
   Sets sets("wholebody-trajectory", req.sets, {{"distance", "1.0"}, {"duration_out", "4.0"}, {"tau_mu", "true"}});
   const double dist = sets.num("distance", 0, 3), Tout = sets.num("duration_out", 0.5, 30);
   WbRig rig(PlantParams{}, req.log_path);
   const Model& m = rig.model;
   const VectorX q0 = startAtHome(rig);
-  ControllerConfig c = defaultHierarchy(m, {holdRight(m, q0, Eigen::Vector3d::Zero(), 0, 500)});
-  c.config_id = 1;
-  c.adm_mass = Eigen::Vector3d(15, 15, 2.5);
-  c.adm_damping = Eigen::Vector3d(250, 250, 20);
-  c.tau_mu = sets.flag("tau_mu");
+  const ControllerConfig c = holdWithTheDefaultHierarchy(m, q0, sets.flag("tau_mu"));
   ControllerConfig out = c, back = c;
   out.config_id = 2;
   out.cartesian[0] = holdRight(m, q0, Eigen::Vector3d(dist, 0, 0), Tout, 500);
@@ -635,11 +642,7 @@ json tauMuComparison(const SimRequest& req) {
     WbRig rig(PlantParams{}, on ? req.log_path : std::string());
     const Model& m = rig.model;
     const VectorX q0 = startAtHome(rig);
-    ControllerConfig c = defaultHierarchy(m, {holdRight(m, q0, Eigen::Vector3d::Zero(), 0, 500)});
-    c.config_id = 1;
-    c.adm_mass = Eigen::Vector3d(15, 15, 2.5);
-    c.adm_damping = Eigen::Vector3d(250, 250, 20);
-    c.tau_mu = on != 0;
+    const ControllerConfig c = holdWithTheDefaultHierarchy(m, q0, on != 0);
     ControllerConfig st = c;
     st.config_id = 2;
     st.cartesian[0] = holdRight(m, q0, Eigen::Vector3d(step, 0, 0), 0, 500);
