@@ -93,6 +93,15 @@ TEST(Scenarios, PlatformSingularityAvoidance) {
   EXPECT_LE(on["steer_rate_peak"].get<double>(), 0.5 * off["steer_rate_peak"].get<double>());
   EXPECT_TRUE(on["within_7cm_15deg"].get<bool>());
   EXPECT_LT(off["d_icr_min"].get<double>(), on["d_icr_min"].get<double>());
+  // through the whole-body controller (the platform_singularity task in the admittance): the
+  // ICR keeps off the wheel and the steering slows down, with the kinematic loop's parameters
+  const json con = sim("icr --set loop=controller")["summary"], coff = sim("icr --set loop=controller --set sap.enabled=false")["summary"];
+  std::printf("through the controller: ICR to the wheel %.3f m with, %.3f m without; steering peak %.1f / %.1f rad/s\n",
+              con["d_icr_min"].get<double>(), coff["d_icr_min"].get<double>(), con["steer_rate_peak"].get<double>(),
+              coff["steer_rate_peak"].get<double>());
+  EXPECT_GT(con["d_icr_min"].get<double>(), 3 * coff["d_icr_min"].get<double>());
+  EXPECT_LT(con["steer_rate_peak"].get<double>(), coff["steer_rate_peak"].get<double>());
+  EXPECT_EQ(con["health"].get<std::string>(), "");
 }
 
 TEST(Scenarios, TorsoWorkspaceAndWholeBodyTrajectory) {

@@ -701,11 +701,124 @@ json tauMuComparison(const SimRequest& req) {
           {"summary", summary}};
 }
 
+// icr with loop=controller: the same trajectory through the whole-body controller (nodes over
+// memq://, the default plant with its base lag). The base follows a streamed joint-impedance
+// reference (base.stiffness, 20 ms cubic segments) through the admittance (5.1), the upper
+// body holds its posture; the avoidance is the platform_singularity task, which shapes the
+// admittance's acceleration (3.31)-(3.36).
+json icrThroughController(const SimRequest& req, const Sets& sets) {
+  const bool on = sets.flag("sap.enabled");
+  const double omega = sets.num("omega", 0.1, 5), d0 = sets.num("sap.d0", 0.01, 2), fmax = sets.num("sap.f_max", 0, 1000),
+               gain = sets.num("sap.gain", 0, 10), kb = sets.num("base.stiffness", 1, 1e5);
+  WbRig rig(PlantParams{}, req.log_path);
+  const Model& m = rig.model;
+  const VectorX q0 = startAtHome(rig);
+  const auto wheels = wheelPositions(m);
+  if (wheels.empty()) throw UsageError("the robot model has no wheel frames");
+  const Eigen::Vector2d w0 = wheels[0];
+  const double T = req.duration > 0 ? req.duration : 4.0, dt = rig.plant.params().dt, seg = 0.02;
+  // reference: the ICR (base frame) moves along a line through wheel 0 while the base turns at
+  // omega (smooth ramps at both ends); body twist from the ICR: v = (omega y, -omega x)
+  auto twist_body = [&](double t) {
+    const double s = std::clamp(t / 0.8, 0.0, 1.0), e = std::clamp((T - t) / 0.8, 0.0, 1.0);
+    const double w = omega * s * s * (3 - 2 * s) * e * e * (3 - 2 * e);
+    const Eigen::Vector2d dir = Eigen::Vector2d(-w0.y(), w0.x()).normalized();  // across the wheel's leg
+    const Eigen::Vector2d icr = w0 + (0.8 - 1.6 * t / T) * dir;
+    return Eigen::Vector3d(w * icr.y(), -w * icr.x(), w);
+  };
+  // the reference pose and its world twist on the 1 kHz grid, ahead of time (a segment's end)
+  const long steps = std::lround(T / dt) + std::lround(seg / dt) + 1;
+  std::vector<Eigen::Vector3d> refs(steps + 1), vrefs(steps + 1);
+  refs[0] = q0.head<3>();
+  for (long k = 0; k <= steps; ++k) {
+    const Eigen::Vector3d tb = twist_body(std::min(k * dt, T));
+    const double c = std::cos(refs[k].z()), s = std::sin(refs[k].z());
+    vrefs[k] = Eigen::Vector3d(c * tb.x() - s * tb.y(), s * tb.x() + c * tb.y(), tb.z());
+    if (k < steps) refs[k + 1] = refs[k] + dt * vrefs[k];
+  }
+  ControllerConfig c;
+  c.config_id = 1;
+  TaskSpec base, posture, sap;
+  base.name = "base", base.type = "joint_impedance", base.group = "base", base.level = 1;
+  base.params = {{"stiffness", kb}, {"damping_ratio", 1.0}, {"traj_duration", seg}};
+  posture.name = "posture", posture.type = "joint_impedance", posture.group = "upper", posture.level = 2;
+  posture.params = {{"stiffness", 200}, {"damping_ratio", 0.7}};
+  sap.name = "sap", sap.type = "platform_singularity", sap.level = 1;
+  sap.params = {{"f_max", fmax}, {"d0", d0}, {"gain", gain}};
+  double steer_peak = 0, pos_err_max = 0, ang_err_max = 0, dmin = INFINITY, t_peak = 0;
+  int w_peak = -1;
+  std::vector<double> ts, pe, ae, dicr;
+  std::array<std::vector<double>, 4> sr;
+  long k = 0;
+  size_t seen = 0;
+  rig.run(T, "icr", req.progress, [&](double t) {
+    if (k % std::lround(seg / dt) == 0) {  // the next segment: where the reference is at its end
+      const long e = std::min(steps, k + std::lround(seg / dt));
+      base.target = {refs[e].x(), refs[e].y(), refs[e].z(), vrefs[e].x(), vrefs[e].y(), vrefs[e].z()};
+      c.tasks = {base, posture};
+      if (on) c.tasks.push_back(sap);
+      ++c.config_id;
+      rig.configure(c);
+    }
+    const Eigen::Vector3d pose = rig.plant.q().head<3>();
+    Eigen::Vector3d err = refs[k] - pose;
+    err.z() = std::remainder(err.z(), 2 * M_PI);
+    // in the omega phase (during the ramps at both ends the wheels turn at walking pace toward
+    // directions that small velocities dominate)
+    if (t >= 0.8 && t <= T - 0.8)
+      for (int w = 0; w < 4; ++w)
+        if (std::abs(rig.plant.steerRate(w)) > steer_peak) steer_peak = std::abs(rig.plant.steerRate(w)), t_peak = t, w_peak = w;
+    if (t > 0.05) {
+      pos_err_max = std::max(pos_err_max, err.head<2>().norm());
+      ang_err_max = std::max(ang_err_max, std::abs(err.z()));
+    }
+    // the ICR of the admittance's velocity (the base's command), as the avoidance computes it
+    for (; seen < rig.statuses.size(); ++seen) {
+      const auto& st = rig.statuses[seen];
+      const Eigen::Vector3d v(st.base_vel_des[0], st.base_vel_des[1], st.base_vel_des[2]);
+      const double d = platformSingularityAvoidance(v, pose.z(), wheels, 0, d0, 0).d;
+      if (std::abs(v.z()) > 0.2) dmin = std::min(dmin, d);
+      dicr.push_back(std::isfinite(d) ? d : 10.0);
+    }
+    if (k % 10 == 0) {
+      ts.push_back(t);
+      pe.push_back(err.head<2>().norm());
+      ae.push_back(err.z());
+      for (int w = 0; w < 4; ++w) sr[w].push_back(rig.plant.steerRate(w));
+    }
+    ++k;
+  });
+  json series = {{"t", ts}, {"base_pos_err", pe}, {"base_ang_err", ae}, {"d_icr", dicr}};
+  for (int w = 0; w < 4; ++w) series["steer_rate." + std::to_string(w)] = sr[w];
+  json s;
+  s["sap_enabled"] = on;
+  s["omega_max"] = omega;
+  s["steer_rate_peak"] = steer_peak;
+  s["steer_rate_peak_time_s"] = t_peak;
+  s["steer_rate_peak_wheel"] = w_peak;
+  s["d_icr_min"] = dmin;
+  s["base_pos_err_max"] = pos_err_max;
+  s["base_ang_err_max_deg"] = ang_err_max * 180 / M_PI;
+  s["within_7cm_15deg"] = pos_err_max <= 0.07 && ang_err_max <= 15 * M_PI / 180;
+  s["health"] = rig.health();
+  s["loop"] = "controller";
+  return {{"scenario", "icr"},
+          {"description", "Sec. 3.2.6: 2.1 rad/s base rotation whose ICR passes a wheel; platform singularity avoidance"},
+          {"params", sets.params()},
+          {"series", series},
+          {"summary", s}};
+}
+
 // Sec. 3.2.6: the platform alone on a trajectory whose ICR passes a wheel at 2.1 rad/s; a
 // kinematic base controller (feed-forward + return loop, Fig. 3.10) with the avoidance's
-// acceleration (3.36) integrated into an offset that the return loop pulls back.
+// acceleration (3.36) integrated into an offset that the return loop pulls back (loop=kinematic,
+// the thesis's setup); loop=controller runs it through the whole-body controller.
 json icr(const SimRequest& req) {
-  Sets sets("icr", req.sets, {{"sap.enabled", "true"}, {"omega", "2.1"}, {"sap.d0", "0.12"}, {"sap.f_max", "40"}, {"sap.gain", "0.25"}});
+  Sets sets("icr", req.sets, {{"sap.enabled", "true"}, {"omega", "2.1"}, {"sap.d0", "0.12"}, {"sap.f_max", "40"}, {"sap.gain", "0.25"},
+                              {"loop", "kinematic"}, {"base.stiffness", "600"}});
+  const std::string loop = sets.v.at("loop");
+  if (loop == "controller") return icrThroughController(req, sets);
+  if (loop != "kinematic") throw UsageError("loop: expects kinematic or controller, got '" + loop + "'");
   const bool on = sets.flag("sap.enabled");
   const double omega = sets.num("omega", 0.1, 5), d0 = sets.num("sap.d0", 0.01, 2), fmax = sets.num("sap.f_max", 0, 1000),
                gain = sets.num("sap.gain", 0, 10);
@@ -792,6 +905,7 @@ json icr(const SimRequest& req) {
   s["base_pos_err_max"] = pos_err_max;
   s["base_ang_err_max_deg"] = ang_err_max * 180 / M_PI;
   s["within_7cm_15deg"] = pos_err_max <= 0.07 && ang_err_max <= 15 * M_PI / 180;
+  s["loop"] = "kinematic";
   return {{"scenario", "icr"},
           {"description", "Sec. 3.2.6: 2.1 rad/s base rotation whose ICR passes a wheel; platform singularity avoidance"},
           {"params", sets.params()},
@@ -808,7 +922,7 @@ const std::vector<ScenarioInfo>& thesisScenarios() {
       {"planar3-unilateral", "Sec. 4.4.3 singularity avoidance as unilateral constraint, --set hierarchy.activation=continuous|discontinuous", 6.0},
       {"sca-throw", "Table 3.1: the left hand thrown onto the right one, --set sca.damping_ratio=0|0.7|1.0|1.3 tau_mu=false|true", 2.0},
       {"table-unilateral", "Fig. 4.20/4.21: TCP 0.3 m down toward a table, --set hierarchy.activation=...", 5.0},
-      {"icr", "Sec. 3.2.6: 2.1 rad/s base rotation passing the ICR near a wheel, --set sap.enabled=true|false", 4.0},
+      {"icr", "Sec. 3.2.6: 2.1 rad/s base rotation passing the ICR near a wheel, --set sap.enabled=true|false loop=kinematic|controller", 4.0},
       {"torso-workspace", "Sec. 3.3.5: a push moving the torso toward its workspace boundaries", 5.0},
       {"wholebody-trajectory", "Fig. 6.5: right TCP 1 m forward and back with the default hierarchy, --set tau_mu=true|false", 11.0},
       {"tau-mu", "Fig. 5.21-5.23: a step of the right TCP with the default hierarchy, tau_mu (5.60) on and off, --set step=0.1", 6.0},
