@@ -366,6 +366,7 @@ TEST(WholeBody, TauMuMatchesTheReferenceAndConservesPower) {
     for (int i = 3; i < m.nq; ++i) q[i] += 0.2 * u(rng), qd[i] = 1.0 * u(rng);
     ControllerConfig c = fourLevels(m, q);
     c.base_active = false;
+    c.tau_mu = true;
     c.tau_mu_max = 1e6;  // unbounded here; the bound below
     const double h = 1e-6;
     WholeBodyController on(m), off(m), bounded(m);
@@ -541,6 +542,7 @@ TEST(WholeBody, NoHeapAllocationInTheFullCycle) {
   t.force_feedback_i = 60;
   ControllerConfig c = defaultHierarchy(m, {t});
   c.obstacles.push_back({"table", {0.9, -0.3, 0.4}, {0.3, 0.4, 0.02}, 0.2});
+  c.tau_mu = true;  // its cycles too
   std::string why;
   ASSERT_TRUE(L.ctrl.configure(c, 0, q0, &why)) << why;
   for (int k = 0; k < 100; ++k) L.step();

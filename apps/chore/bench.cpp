@@ -214,6 +214,7 @@ int benchController(long cycles, const std::string& json_path) {
   // a table in front of the right hand and a wall behind the robot's left
   c.obstacles.push_back({"table", rig.p0 + Eigen::Vector3d(0.15, 0, -0.25), {0.4, 0.6, 0.02}, 0.0});
   c.obstacles.push_back({"wall", Eigen::Vector3d(-0.6, 0.9, 1.0), {1.5, 0.05, 1.0}, 0.0});
+  c.tau_mu = true;  // timed with it; the pass after without
   rig.cfg = c;
   std::string why;
   if (!rig.ctrl.configure(c, 0.0, rig.plant.q(), &why)) throw std::runtime_error(why);

@@ -707,10 +707,10 @@ struct WholeBodyController::Impl {
       if (!c.base_active || nb != 3) mu_t.head(nb).setZero();
       const double e2 = mu_t.dot(yd);
       if (e2 > 1e-12) tau_mu -= (tau_mu.dot(yd) / e2) * mu_t;
+      tau_mu *= fade;  // a reconfiguration's fade (see update())
       // A collision pair's row turns at v_rel / d as the volumes pass close and fast, and its
       // direction is only continuous where the closest points change feature: sca-throw's
       // undamped throw asked for 4 kNm. Scaled down to tau_mu_max (the power stays zero).
-      tau_mu *= fade;
       const double nm = tau_mu.norm();
       if (nm > c.tau_mu_max) tau_mu *= c.tau_mu_max / nm;
       out.tau_mu_norm = tau_mu.norm();

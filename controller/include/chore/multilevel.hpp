@@ -3,8 +3,8 @@
 // Lambda_i (5.56) and the Coriolis coupling mu (5.57); the control law (5.58)-(5.60) and the
 // per-level storage functions S_i = 1/2 v_i^T Lambda_i v_i + V_i (5.64).
 //
-// Reference implementation (allocating, Jbar-dot by finite differences along qd); the 1 kHz
-// hierarchy will use a preallocated workspace.
+// The dense reference (allocating, Jbar-dot by central differences along qd) that the 1 kHz
+// hierarchy's S_i and tau_mu (controller.cpp, preallocated) are tested against.
 #pragma once
 
 #include <functional>
