@@ -701,6 +701,54 @@ json tauMuComparison(const SimRequest& req) {
           {"summary", summary}};
 }
 
+// What the icr scenario records, either loop: the steering rates' peak in the omega phase
+// (during the ramps at both ends the wheels turn at walking pace toward directions that small
+// velocities dominate), the tracking errors, the ICR's distance to the wheel, 100 Hz series.
+struct IcrRecord {
+  double T;
+  double steer_peak = 0, pos_err_max = 0, ang_err_max = 0, dmin = INFINITY, t_peak = 0;
+  int w_peak = -1;
+  std::vector<double> ts, pe, ae, dicr;
+  std::array<std::vector<double>, 4> sr;
+  // one 1 kHz step: k, t, the pose error (reference - base), the plant's steering rates
+  void step(long k, double t, const Eigen::Vector3d& err, const Plant& plant) {
+    if (t >= 0.8 && t <= T - 0.8)
+      for (int w = 0; w < 4; ++w)
+        if (std::abs(plant.steerRate(w)) > steer_peak) steer_peak = std::abs(plant.steerRate(w)), t_peak = t, w_peak = w;
+    if (t > 0.05) {
+      pos_err_max = std::max(pos_err_max, err.head<2>().norm());
+      ang_err_max = std::max(ang_err_max, std::abs(err.z()));
+    }
+    if (k % 10 == 0) {
+      ts.push_back(t);
+      pe.push_back(err.head<2>().norm());
+      ae.push_back(err.z());
+      for (int w = 0; w < 4; ++w) sr[w].push_back(plant.steerRate(w));
+    }
+  }
+  json result(const Sets& sets, bool on, double omega, const std::string& loop, const std::string& health) const {
+    json series = {{"t", ts}, {"base_pos_err", pe}, {"base_ang_err", ae}, {"d_icr", dicr}};
+    for (int w = 0; w < 4; ++w) series["steer_rate." + std::to_string(w)] = sr[w];
+    json s;
+    s["sap_enabled"] = on;
+    s["omega_max"] = omega;
+    s["steer_rate_peak"] = steer_peak;
+    s["steer_rate_peak_time_s"] = t_peak;
+    s["steer_rate_peak_wheel"] = w_peak;
+    s["d_icr_min"] = dmin;
+    s["base_pos_err_max"] = pos_err_max;
+    s["base_ang_err_max_deg"] = ang_err_max * 180 / M_PI;
+    s["within_7cm_15deg"] = pos_err_max <= 0.07 && ang_err_max <= 15 * M_PI / 180;
+    s["loop"] = loop;
+    if (!health.empty() || loop == "controller") s["health"] = health;
+    return {{"scenario", "icr"},
+            {"description", "Sec. 3.2.6: 2.1 rad/s base rotation whose ICR passes a wheel; platform singularity avoidance"},
+            {"params", sets.params()},
+            {"series", series},
+            {"summary", s}};
+  }
+};
+
 // icr with loop=controller: the same trajectory through the whole-body controller (nodes over
 // memq://, the default plant with its base lag). The base follows a streamed joint-impedance
 // reference (base.stiffness, 20 ms cubic segments) through the admittance (5.1), the upper
@@ -745,10 +793,7 @@ json icrThroughController(const SimRequest& req, const Sets& sets) {
   posture.params = {{"stiffness", 200}, {"damping_ratio", 0.7}};
   sap.name = "sap", sap.type = "platform_singularity", sap.level = 1;
   sap.params = {{"f_max", fmax}, {"d0", d0}, {"gain", gain}};
-  double steer_peak = 0, pos_err_max = 0, ang_err_max = 0, dmin = INFINITY, t_peak = 0;
-  int w_peak = -1;
-  std::vector<double> ts, pe, ae, dicr;
-  std::array<std::vector<double>, 4> sr;
+  IcrRecord rec{T};
   long k = 0;
   size_t seen = 0;
   rig.run(T, "icr", req.progress, [&](double t) {
@@ -763,50 +808,18 @@ json icrThroughController(const SimRequest& req, const Sets& sets) {
     const Eigen::Vector3d pose = rig.plant.q().head<3>();
     Eigen::Vector3d err = refs[k] - pose;
     err.z() = std::remainder(err.z(), 2 * M_PI);
-    // in the omega phase (during the ramps at both ends the wheels turn at walking pace toward
-    // directions that small velocities dominate)
-    if (t >= 0.8 && t <= T - 0.8)
-      for (int w = 0; w < 4; ++w)
-        if (std::abs(rig.plant.steerRate(w)) > steer_peak) steer_peak = std::abs(rig.plant.steerRate(w)), t_peak = t, w_peak = w;
-    if (t > 0.05) {
-      pos_err_max = std::max(pos_err_max, err.head<2>().norm());
-      ang_err_max = std::max(ang_err_max, std::abs(err.z()));
-    }
+    rec.step(k, t, err, rig.plant);
     // the ICR of the admittance's velocity (the base's command), as the avoidance computes it
     for (; seen < rig.statuses.size(); ++seen) {
       const auto& st = rig.statuses[seen];
       const Eigen::Vector3d v(st.base_vel_des[0], st.base_vel_des[1], st.base_vel_des[2]);
       const double d = platformSingularityAvoidance(v, pose.z(), wheels, 0, d0, 0).d;
-      if (std::abs(v.z()) > 0.2) dmin = std::min(dmin, d);
-      dicr.push_back(std::isfinite(d) ? d : 10.0);
-    }
-    if (k % 10 == 0) {
-      ts.push_back(t);
-      pe.push_back(err.head<2>().norm());
-      ae.push_back(err.z());
-      for (int w = 0; w < 4; ++w) sr[w].push_back(rig.plant.steerRate(w));
+      if (std::abs(v.z()) > 0.2) rec.dmin = std::min(rec.dmin, d);
+      rec.dicr.push_back(std::isfinite(d) ? d : 10.0);
     }
     ++k;
   });
-  json series = {{"t", ts}, {"base_pos_err", pe}, {"base_ang_err", ae}, {"d_icr", dicr}};
-  for (int w = 0; w < 4; ++w) series["steer_rate." + std::to_string(w)] = sr[w];
-  json s;
-  s["sap_enabled"] = on;
-  s["omega_max"] = omega;
-  s["steer_rate_peak"] = steer_peak;
-  s["steer_rate_peak_time_s"] = t_peak;
-  s["steer_rate_peak_wheel"] = w_peak;
-  s["d_icr_min"] = dmin;
-  s["base_pos_err_max"] = pos_err_max;
-  s["base_ang_err_max_deg"] = ang_err_max * 180 / M_PI;
-  s["within_7cm_15deg"] = pos_err_max <= 0.07 && ang_err_max <= 15 * M_PI / 180;
-  s["health"] = rig.health();
-  s["loop"] = "controller";
-  return {{"scenario", "icr"},
-          {"description", "Sec. 3.2.6: 2.1 rad/s base rotation whose ICR passes a wheel; platform singularity avoidance"},
-          {"params", sets.params()},
-          {"series", series},
-          {"summary", s}};
+  return rec.result(sets, on, omega, "controller", rig.health());
 }
 
 // Sec. 3.2.6: the platform alone on a trajectory whose ICR passes a wheel at 2.1 rad/s; a
@@ -844,10 +857,7 @@ json icr(const SimRequest& req) {
   Eigen::Vector3d ref = q0.head<3>(), offset = Eigen::Vector3d::Zero();
   VectorX tau = VectorX::Zero(m.nq);
   Data d(m);
-  double steer_peak = 0, pos_err_max = 0, ang_err_max = 0, dmin = INFINITY, t_peak = 0;
-  int w_peak = -1;
-  std::vector<double> ts, pe, ae, dicr;
-  std::array<std::vector<double>, 4> sr;
+  IcrRecord rec{T};
   const long steps = std::lround(T / dt);
   for (long k = 0; k <= steps; ++k) {
     const double t = k * dt;
@@ -862,13 +872,13 @@ json icr(const SimRequest& req) {
     if (on) {
       const SapResult r = platformSingularityAvoidance(vcmd, pose.z(), wheels, fmax, d0, gain);
       offset += dt * (r.rddot - 3.0 * offset);
-      dmin = std::min(dmin, r.d);
+      rec.dmin = std::min(rec.dmin, r.d);
       vcmd = vref + 4.0 * err + offset;
-      if (k % 10 == 0) dicr.push_back(std::isfinite(r.d) ? r.d : 10.0);
+      if (k % 10 == 0) rec.dicr.push_back(std::isfinite(r.d) ? r.d : 10.0);
     } else {
       const SapResult r = platformSingularityAvoidance(vcmd, pose.z(), wheels, 0, d0, 0);
-      dmin = std::min(dmin, r.d);
-      if (k % 10 == 0) dicr.push_back(std::isfinite(r.d) ? r.d : 10.0);
+      rec.dmin = std::min(rec.dmin, r.d);
+      if (k % 10 == 0) rec.dicr.push_back(std::isfinite(r.d) ? r.d : 10.0);
     }
     // the upper body holds its posture with gravity compensation
     computeGravity(m, d, plant.q());
@@ -877,40 +887,9 @@ json icr(const SimRequest& req) {
     plant.setCommand(tau, vcmd, Eigen::Vector3d::Zero());
     plant.step();
     ref += dt * vref;
-    // in the 2.1 rad/s phase (during the ramps at both ends the wheels turn at walking pace
-    // toward directions that the small return-loop velocities dominate)
-    if (t >= 0.8 && t <= T - 0.8)
-      for (int w = 0; w < 4; ++w)
-        if (std::abs(plant.steerRate(w)) > steer_peak) steer_peak = std::abs(plant.steerRate(w)), t_peak = t, w_peak = w;
-    if (t > 0.05) {
-      pos_err_max = std::max(pos_err_max, err.head<2>().norm());
-      ang_err_max = std::max(ang_err_max, std::abs(err.z()));
-    }
-    if (k % 10 == 0) {
-      ts.push_back(t);
-      pe.push_back(err.head<2>().norm());
-      ae.push_back(err.z());
-      for (int w = 0; w < 4; ++w) sr[w].push_back(plant.steerRate(w));
-    }
+    rec.step(k, t, err, plant);
   }
-  json series = {{"t", ts}, {"base_pos_err", pe}, {"base_ang_err", ae}, {"d_icr", dicr}};
-  for (int w = 0; w < 4; ++w) series["steer_rate." + std::to_string(w)] = sr[w];
-  json s;
-  s["sap_enabled"] = on;
-  s["omega_max"] = omega;
-  s["steer_rate_peak"] = steer_peak;
-  s["steer_rate_peak_time_s"] = t_peak;
-  s["steer_rate_peak_wheel"] = w_peak;
-  s["d_icr_min"] = dmin;
-  s["base_pos_err_max"] = pos_err_max;
-  s["base_ang_err_max_deg"] = ang_err_max * 180 / M_PI;
-  s["within_7cm_15deg"] = pos_err_max <= 0.07 && ang_err_max <= 15 * M_PI / 180;
-  s["loop"] = "kinematic";
-  return {{"scenario", "icr"},
-          {"description", "Sec. 3.2.6: 2.1 rad/s base rotation whose ICR passes a wheel; platform singularity avoidance"},
-          {"params", sets.params()},
-          {"series", series},
-          {"summary", s}};
+  return rec.result(sets, on, omega, "kinematic", "");
 }
 
 }  // namespace
