@@ -1476,18 +1476,22 @@ bool Mission::planTool(bool replan) {
       double t = 0;
       Vector3d prev = jv3(m["points"][0]);
       const size_t npts = m["points"].size();
+      // A guarded approach: the tool stops and settles for 1 s (the soft normal stiffness lets it
+      // lag centimetres behind a moving reference, then hit at speed), then goes on slowly
+      // (2 cm/s). Onto a surface that is the whole way from the ready point: a surface standing
+      // proud of the map by more than the pre-contact's stand-off (5 cm less the tip) was met at
+      // the end of the fast piece (10.3 N against the window's 10 N, 3 cm proud). Into a cup,
+      // the last piece (over the cup the tool is clear of it).
+      const size_t guard_from = rc_.target_class == "mug" ? npts - 1 : 1;
       for (size_t i = 0; i < npts; ++i) {
         const Vector3d p = jv3(m["points"][i]);
         const Waypoint& ref = approaching ? path_.front() : path_.back();
-        const bool last = approaching && i + 1 == npts;
-        // before the last piece onto the surface the tool stops and settles for 1 s (the soft
-        // normal stiffness lets it lag centimetres behind a moving reference, then hit at
-        // speed), then goes on slowly (2 cm/s)
-        if (last) {
+        const bool guarded = approaching && i > 0 && i >= guard_from;
+        if (guarded && i == guard_from) {
           t += 1.0;
           out.push_back({t, prev, prev, ref.base, ref.q, false});
         }
-        t += (p - prev).norm() / (last ? std::min(speed, 0.02) : speed);
+        t += (p - prev).norm() / (guarded ? std::min(speed, 0.02) : speed);
         prev = p;
         out.push_back({t, p, p, ref.base, ref.q, false});
       }
