@@ -94,6 +94,27 @@ TEST(Cli, RunsThatDivergeOrNeverRunExitOne) {
 // chore sim takes chore run's fault settings: a tenth of the states and statuses lost, the push
 // still absorbed, the loss recorded; messages corrupted wholesale stop the controller (exit 1);
 // a world offset has no home to act on (exit 2).
+// Table 5.2 without coupling compensation, on the default plant: the robot oscillates visibly
+// and the oscillation decays, as on Rollin' Justin (Sec. 5.1.4, Fig. 5.5-5.8); with it, no
+// oscillation. The plant's base loop decides it: with a 30 ms lag the same run grows, exit 1
+// (that was the default, and the scenarios contradicted the thesis).
+TEST(Cli, TableTwoWithoutCompensationOscillatesAndDecays) {
+  const json without = sim("phri --set controller.coupling_compensation=false")["summary"];
+  EXPECT_GE(num(without, "oscillation_half_cycles"), 6);
+  EXPECT_GT(num(without, "oscillation_hz"), 1.0);
+  EXPECT_LT(num(without, "oscillation_hz"), 4.0);
+  EXPECT_LT(num(without, "oscillation_decay_per_period"), 0.95);
+  EXPECT_LT(num(without, "V_ratio_5s"), 0.1);
+  EXPECT_LT(num(without, "final_pos_err"), 0.005);
+  const json with = sim("phri")["summary"];
+  EXPECT_LE(num(with, "oscillation_half_cycles"), 2);
+  EXPECT_TRUE(with["converged"].get<bool>());
+  const CmdResult slow = run("sim phri --set controller.coupling_compensation=false --set plant.base_lag=0.03 --quiet --json -");
+  EXPECT_EQ(slow.code, 1) << slow.err;
+  EXPECT_NE(slow.err.find("the oscillation after the push grows"), std::string::npos) << slow.err;
+  EXPECT_GT(num(json::parse(slow.out)["summary"], "oscillation_decay_per_period"), 1.0);
+}
+
 TEST(Cli, SimulationsTakeFaultSettings) {
   const json r = sim("phri --faults loss10");
   EXPECT_TRUE(r["success"].get<bool>());

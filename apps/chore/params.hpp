@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "chore/error.hpp"
+#include "chore/plant.hpp"
 
 namespace chore::cli {
 
@@ -33,7 +34,7 @@ struct SimParams {
   Eigen::Vector3d adm_damping{24, 24, 8};
   double status_rate = 100;
   // plant
-  double base_lag = 0.03;
+  double base_lag = PlantParams().base_lag;
   double contact_stiffness = 2e4;
   double contact_damping = 150;
   double friction = 0.3;

@@ -264,6 +264,35 @@ json summarize(const std::string& name, const SimParams& p, const Series& s, con
     out["V_ratio_5s"] = num(vpeak > 0 ? v5 / vpeak : NAN);
     out["V_max_after_5s_ratio"] = vpeak > 0 && t.back() >= tr + 5.0 ? json(vmax_late / vpeak) : json(nullptr);
     out["base_vel_sign_changes_after_release"] = sign_changes;
+    // the oscillation after the release, from the base's x velocity: its frequency from the zero
+    // crossings, its decay as the amplitude ratio one period apart (< 1: it decays); over the
+    // half cycles whose peak exceeds 1 mm/s
+    std::vector<double> cross, peak;
+    double seg_peak = 0, prev_vx = NAN, prev_t = NAN;
+    for (size_t i = 0; i < t.size(); ++i) {
+      if (t[i] <= tr) continue;
+      const double vx = s["base_vel"][i][0].get<double>();
+      if (std::isfinite(prev_vx) && (vx > 0) != (prev_vx > 0)) {
+        if (seg_peak > 1e-3) {
+          cross.push_back(prev_t + (t[i] - prev_t) * prev_vx / (prev_vx - vx));
+          peak.push_back(seg_peak);
+        }
+        seg_peak = 0;
+      }
+      seg_peak = std::max(seg_peak, std::abs(vx));
+      prev_vx = vx, prev_t = t[i];
+    }
+    const size_t nc = cross.size();
+    out["oscillation_hz"] = nc >= 3 ? json((nc - 1) / (2 * (cross.back() - cross.front()))) : json(nullptr);
+    // (the first half cycle after the release is the push's own return: from the second on)
+    if (peak.size() >= 4) {
+      double lr = 0;
+      for (size_t k = 1; k + 2 < peak.size(); ++k) lr += std::log(peak[k + 2] / peak[k]);
+      out["oscillation_decay_per_period"] = std::exp(lr / static_cast<double>(peak.size() - 3));
+    } else {
+      out["oscillation_decay_per_period"] = nullptr;
+    }
+    out["oscillation_half_cycles"] = static_cast<int>(peak.size());
     out["converged"] = vpeak > 0 && std::isfinite(v5) && v5 < 0.01 * vpeak && vmax_late < 0.01 * vpeak;
   } else if (name == "wall-contact") {
     const double tend = t.empty() ? 0 : t.back();
@@ -525,12 +554,21 @@ json runSim(const SimRequest& req) {
     out["transport"] = transportReport(bus);
   }
   // A run that diverged or never ran has failed (exit 1): the controller's last word was
-  // non-finite output, or it ran fewer than 90 % of the cycles (its states dropped).
+  // non-finite output, its oscillation after a push grew (phri, admittance-critical: the
+  // amplitude one period on larger), or it ran fewer than 90 % of the cycles (its states dropped).
   // (with transport faults: of the states the transport delivered intact)
   const long expected = states_delivered >= 0 ? states_delivered : static_cast<long>(std::floor(duration * 1000.0)) + 1;
   std::string failure;
   if (rec.last_health == chore_msgs::controller_status_t::HEALTH_NUMERIC)
     failure = "the run diverged: " + (rec.last_message.empty() ? std::string("non-finite control output") : rec.last_message);
+  else if (summary.contains("oscillation_decay_per_period") && summary["oscillation_decay_per_period"].is_number() &&
+           summary["oscillation_decay_per_period"].get<double>() > 1.0)
+  {
+    char b[128];
+    std::snprintf(b, sizeof b, "the run diverged: the oscillation after the push grows %.2f times a period (%.2f Hz)",
+                  summary["oscillation_decay_per_period"].get<double>(), summary["oscillation_hz"].get<double>());
+    failure = b;
+  }
   else if (ctrl_node.cycles() < 0.9 * expected)
     failure = "the controller ran " + std::to_string(ctrl_node.cycles()) + " of " + std::to_string(expected) + " cycles (" +
               std::to_string(ctrl_node.droppedMessages() + plant_node.droppedMessages()) + " messages dropped)";

@@ -837,7 +837,6 @@ json icr(const SimRequest& req) {
                gain = sets.num("sap.gain", 0, 10);
   const Model m = loadUrdf(defaultUrdfPath());
   PlantParams pp;
-  pp.base_lag = 0.03;
   Plant plant(m, pp);
   const VectorX q0 = homePosture(m);
   plant.setState(q0, VectorX::Zero(m.nq));

@@ -116,12 +116,10 @@ struct ControllerConfig {
   bool coupling_compensation = true;
   // tau_mu (5.60): cancels the Coriolis/centrifugal coupling between the priority levels
   // (power-conserving; the augmented dynamically consistent projector only; scenario tau-mu is
-  // the thesis's Fig. 5.23 comparison). Off by default: with it the window standing 3 cm proud
-  // of the map is met at 10.89 N on the approach (10.27 N without; the chore's bound 10.5 N),
-  // though tau_mu stays below 1 Nm there; the fault-free missions end as without it
-  bool tau_mu = false;
+  // the thesis's Fig. 5.23 comparison, off against on)
+  bool tau_mu = true;
   // its largest norm [Nm]: a bound for fast-turning rows (collision pairs passing close), not
-  // reached by the missions (0.5 Nm at most) or the thesis's experiment (1.8 Nm)
+  // reached by the missions (2.7 Nm at most, the window) or the thesis's experiment (1.8 Nm)
   double tau_mu_max = 10.0;
   bool gravity_compensation = true;
   // The gravity model's errors identified at rest (controller_config_t.gravity_identification):

@@ -20,7 +20,10 @@ namespace chore {
 
 struct PlantParams {
   double dt = 1e-3;                // integration step [s]
-  double base_lag = 0.03;          // time constant of the base velocity loop [s]; 0: ideal
+  // time constant of the base velocity loop [s]; 0: ideal. 10 ms, a high-gain velocity loop as
+  // the thesis's platform has (Sec. 5.1.4): Table 5.2 without coupling compensation oscillates
+  // and settles, the critical set diverges (Fig. 5.5-5.10); with 30 ms both diverged
+  double base_lag = 0.01;
   bool base_free = false;          // base coordinates unactuated (energy checks only)
   bool torque_limits = true;
   // a joint torque's commanded change is clipped to this rate and counted; infinite: no limit
