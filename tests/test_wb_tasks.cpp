@@ -229,6 +229,39 @@ TEST(WbTasks, EnvironmentCollisionForceIsMinusTheGradientOfItsPotential) {
 
 TEST(WbTasks, TorsoWorkspaceForceIsMinusTheGradientOfItsPotential) { atRandomPostures("torso_workspace", 6, 30, 200); }
 
+// F_load 0 (the default) is the weight joint 3 carries in the controller's model: 39.5 kg in
+// justin.urdf (torso_3_link and everything beyond it, summed from the file), 387.5 N, and a
+// tool's payload adds its weight. The task with the default matches the one given that weight,
+// and differs from the thesis's specified 470 N where a torque line is near. Seen to fail with
+// the weight scaled by 0.924 (torso_4's subtree, 358 N).
+TEST(WbTasks, TorsoWorkspaceLoadIsTheWeightTheModelsTorsoCarries) {
+  Model tooled = robot();
+  attachPayload(tooled, tooled.frameId("right_tcp"), 1.0, Eigen::Vector3d::Zero());
+  const double g = robot().gravity.norm();
+  for (const auto& [model, kg] : {std::pair<const Model*, double>{&robot(), 39.5}, {&tooled, 40.5}}) {
+    Rig r(*model);
+    std::mt19937 rng(5);
+    TaskSpec def = spec("torso_workspace"), given = def, thesis = def;
+    given.params["f_load"] = kg * g;
+    thesis.params["f_load"] = 470;
+    const VectorX q0 = VectorX::Zero(model->nq);
+    auto a = wb::makeTask(def, *model, q0, nullptr), b = wb::makeTask(given, *model, q0, nullptr),
+         c = wb::makeTask(thesis, *model, q0, nullptr);
+    int active = 0, differ = 0;
+    for (int k = 0; k < 400; ++k) {
+      const VectorX q = randomPosture(*model, rng);
+      a->update(r.at(q)), b->update(r.at(q)), c->update(r.at(q));
+      if (!(a->V > 1e-9)) continue;
+      ++active;
+      EXPECT_NEAR(a->V, b->V, 1e-9 * (1 + b->V));
+      EXPECT_LT((a->tau - b->tau).norm(), 1e-9 * (1 + b->tau.norm()));
+      if ((a->tau - c->tau).norm() > 1e-3 * (1 + c->tau.norm())) ++differ;
+    }
+    EXPECT_GE(active, 30);
+    EXPECT_GE(differ, 5);
+  }
+}
+
 // The activation of the unilateral rows (4.68) as the cycle computes it: 1 below theta1, 0 above
 // theta2, C1 (zero slope at both ends), and with the singularity task's interval
 // theta2 - theta1 = 1.5 / N'_max its slope is at most N'_max (4.69), reached in the middle.

@@ -94,7 +94,7 @@ std::string validateConfig(const ControllerConfig& c, const Model& model) {
       return tag + "max_rows must be an integer in 1..32";
     if (defaults.count("m0") && !(P("m0") > 0)) return tag + "m0 must be > 0";
     if (defaults.count("n_prime_max") && !(P("n_prime_max") > 0)) return tag + "n_prime_max must be > 0";
-    if (defaults.count("f_load") && !(P("f_load") > 0)) return tag + "f_load must be > 0 [N]";
+    if (defaults.count("f_load") && !(P("f_load") >= 0)) return tag + "f_load must be >= 0 [N] (0: the model's)";
     if (defaults.count("margin") && !(P("margin") > 0)) return tag + "margin must be > 0 [rad]";
     const bool joint_task = t.type == "joint_impedance" || t.type == "torso_impedance" || t.type == "joint_damping" ||
                             t.type == "end_stops";

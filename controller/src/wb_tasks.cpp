@@ -29,7 +29,7 @@ std::map<std::string, double> taskParamDefaults(const std::string& type) {
   if (type == "self_collision" || type == "env_collision")
     return {{"f_max", 25}, {"d0", 0.15}, {"d1", 0.075}, {"damping_ratio", 0.7}, {"max_rows", 6}, {"discontinuous", 0}};
   if (type == "torso_workspace")
-    return {{"stiffness", 1000}, {"d0", 0.1}, {"damping_ratio", 0.3}, {"f_load", 470}, {"alpha", M_PI / 2},
+    return {{"stiffness", 1000}, {"d0", 0.1}, {"damping_ratio", 0.3}, {"f_load", 0}, {"alpha", M_PI / 2},
             {"tau_limit", 140}, {"discontinuous", 0}};
   if (type == "platform_singularity") return {{"f_max", 40}, {"d0", 0.12}, {"gain", 0.25}};
   return {};
@@ -885,6 +885,19 @@ class TorsoWorkspaceTask : public Task {
     c3_ = m.coordId("torso_3");
     const int b3 = m.urdf_of_coord[c3_].front().coord;
     l2_ = m.X_tree[b3].r.norm();  // torso_2 axis to torso_3 axis
+    // F_load 0: the weight joint 3 carries, from the model (its subtree, the tools in hand
+    // included: the controller's model carries their payloads), all of it taken at p_t, which
+    // overestimates the lever of torso_3's own link (on the safe side). The thesis's experiment
+    // specified 470 N (Sec. 3.3.2); this model's upper body weighs 387 N.
+    if (!(F_ > 0)) {
+      double mass = 0;
+      std::vector<char> in(m.nu, 0);
+      for (int b = 0; b < m.nu; ++b) {
+        in[b] = b == b3 || (m.parent[b] >= 0 && in[m.parent[b]]);
+        if (in[b]) mass += m.inertia[b].m;
+      }
+      F_ = mass * m.gravity.norm();
+    }
     for (int b = 0; b < m.nu; ++b)
       if (m.joint_name[b] == "torso_4") l3_ = m.X_tree[b].r.norm();
     lo2_ = m.lower[c2_];

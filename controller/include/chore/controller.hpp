@@ -66,7 +66,8 @@ struct CartesianTaskConfig {
 //   singularity                       side; m0, stiffness                             (3.55)-(3.57)
 //   self_collision                    f_max [N], d0, d1 [m], damping_ratio, max_rows  (3.8)-(3.24)
 //   env_collision                     the same, against ControllerConfig::obstacles
-//   torso_workspace                   stiffness [N/m], d0 [m], damping_ratio, f_load [N], alpha [rad],
+//   torso_workspace                   stiffness [N/m], d0 [m], damping_ratio, f_load [N] (0: the
+//                                     weight the model's torso_3 carries), alpha [rad],
 //                                     tau_limit [Nm]                                   (3.42)-(3.53)
 //   platform_singularity              f_max, d0 [m], gain [m/(N s)]: repels the ICR from the wheels
 //                                     in the admittance (3.25)-(3.36); no rows in the hierarchy
