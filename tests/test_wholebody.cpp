@@ -904,7 +904,9 @@ TEST(WholeBody, PlatformSingularityAvoidanceInTheCycleKeepsTheIcrOffTheWheels) {
         }
       }
     }
-    if (sap) EXPECT_GT(reported, 100);
+    if (sap) {
+      EXPECT_GT(reported, 100);
+    }
     EXPECT_NEAR(L.plant.q()[2], dth, 0.05) << (sap ? "with" : "without") << " the avoidance";
   }
   std::printf("ICR to the wheel, closest: %.4f m without the avoidance, %.4f m with (d0 %.2f m)\n", dmin[0], dmin[1], d0);

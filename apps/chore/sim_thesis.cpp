@@ -705,6 +705,7 @@ json tauMuComparison(const SimRequest& req) {
 // (during the ramps at both ends the wheels turn at walking pace toward directions that small
 // velocities dominate), the tracking errors, the ICR's distance to the wheel, 100 Hz series.
 struct IcrRecord {
+  explicit IcrRecord(double duration) : T(duration) {}
   double T;
   double steer_peak = 0, pos_err_max = 0, ang_err_max = 0, dmin = INFINITY, t_peak = 0;
   int w_peak = -1;
@@ -793,7 +794,7 @@ json icrThroughController(const SimRequest& req, const Sets& sets) {
   posture.params = {{"stiffness", 200}, {"damping_ratio", 0.7}};
   sap.name = "sap", sap.type = "platform_singularity", sap.level = 1;
   sap.params = {{"f_max", fmax}, {"d0", d0}, {"gain", gain}};
-  IcrRecord rec{T};
+  IcrRecord rec(T);
   long k = 0;
   size_t seen = 0;
   rig.run(T, "icr", req.progress, [&](double t) {
@@ -856,7 +857,7 @@ json icr(const SimRequest& req) {
   Eigen::Vector3d ref = q0.head<3>(), offset = Eigen::Vector3d::Zero();
   VectorX tau = VectorX::Zero(m.nq);
   Data d(m);
-  IcrRecord rec{T};
+  IcrRecord rec(T);
   const long steps = std::lround(T / dt);
   for (long k = 0; k <= steps; ++k) {
     const double t = k * dt;

@@ -888,7 +888,7 @@ class TorsoWorkspaceTask : public Task {
     // F_load 0: the weight joint 3 carries, from the model (its subtree, the tools in hand
     // included: the controller's model carries their payloads), all of it taken at p_t, which
     // overestimates the lever of torso_3's own link (on the safe side). The thesis's experiment
-    // specified 470 N (Sec. 3.3.2); this model's upper body weighs 387 N.
+    // specified 470 N (Sec. 3.3.5); this model's upper body weighs 387 N.
     if (!(F_ > 0)) {
       double mass = 0;
       std::vector<char> in(m.nu, 0);
