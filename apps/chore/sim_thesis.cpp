@@ -527,17 +527,21 @@ json tableUnilateral(const SimRequest& req) {
 
 json torsoWorkspace(const SimRequest& req) {
   Sets sets("torso-workspace", req.sets,
-            {{"torso_workspace.enabled", "true"}, {"push_force", "40"}, {"torso_stiffness", "30"}, {"torso_workspace.tau_limit", "140"}});
+            {{"torso_workspace.enabled", "true"}, {"push_force", "40"}, {"torso_stiffness", "30"}, {"torso_workspace.tau_limit", "140"},
+             {"torso_workspace.f_load", "0"}});
   const bool on = sets.flag("torso_workspace.enabled");
   const double F = sets.num("push_force", 0, 1000), kt = sets.num("torso_stiffness", 0, 5000);
   // the torque-limit lines' bound for joint 2 (3.48): Sec. 3.3.5's 230 Nm drive with a 90 Nm margin
   const double tau_limit = sets.num("torso_workspace.tau_limit", 1, 230);
+  // the load the constraints assume at the torso centre point: 0, the weight the model's
+  // torso_3 carries (387.5 N); Sec. 3.3.5's experiment specified 470 N
+  const double f_load = sets.num("torso_workspace.f_load", 0, 5000);
   WbRig rig(PlantParams{}, req.log_path);
   const Model& m = rig.model;
   const VectorX q0 = startAtHome(rig);
   ControllerConfig c = fixedBaseConfig();
   int lvl = 1;
-  if (on) c.tasks.push_back(task("torso_workspace", "torso_workspace", lvl++, {{"tau_limit", tau_limit}}));
+  if (on) c.tasks.push_back(task("torso_workspace", "torso_workspace", lvl++, {{"tau_limit", tau_limit}, {"f_load", f_load}}));
   c.tasks.push_back(task("arms", "joint_impedance", lvl, {{"stiffness", 80}}, "arms"));
   c.tasks.push_back(task("torso", "torso_impedance", lvl + 1, {{"stiffness", kt}, {"damping_ratio", 0.7}}));
   c.tasks.push_back(task("damping", "joint_damping", lvl + 2, {{"damping", 2.0}}, "upper"));
@@ -561,7 +565,8 @@ json torsoWorkspace(const SimRequest& req) {
   s["push_force_N"] = F;
   s["torso_2_torque_max"] = tau2_max;
   s["torso_2_torque_saturated"] = tau2_max >= m.effort[t2] - 1e-6;  // the drive's limit
-  s["settings"] = {{"torso_workspace.tau_limit_Nm", tau_limit}};  // what the task was given (not a measurement)
+  // what the task was given (not measurements)
+  s["settings"] = {{"torso_workspace.tau_limit_Nm", tau_limit}, {"torso_workspace.f_load_N", f_load}};
   s["torso_2_max_rad"] = q2_max;
   s["torso_2_plus_3_max_rad"] = phi_max;
   s["field_penetration_max_m"] = err_max;
