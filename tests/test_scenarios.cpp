@@ -119,9 +119,9 @@ TEST(Scenarios, TorsoWorkspaceAndWholeBodyTrajectory) {
 // Fig. 5.21-5.23 on the full robot: a step of the right TCP with the default hierarchy, tau_mu
 // (5.60) on and off. As on Justin, tau_mu is small against the level-1 torque (1.8 against
 // 28.4 Nm there) and the storage functions are nearly the same both ways (Fig. 5.23; here within
-// 0.11 % of the step's energy, the lowest levels differing most); S_1 does not rise
+// 0.04 % of the step's energy, the lowest levels differing most); S_1 does not rise
 // after the step (Sdot_1 <= 0, (5.67)) but by the simulation's round-off and the plant's base lag
-// (1e-7 J of 2.5 J, the same without tau_mu); tau_mu feeds no power in.
+// (6e-9 J of 2.5 J, 5e-9 J without tau_mu); tau_mu feeds no power in.
 TEST(Scenarios, TauMuSmallAgainstTheLevelTorqueAndTheStorageFunctionsAlike) {
   const json s = sim("tau-mu")["summary"];
   const json &on = s["tau_mu_on"], &off = s["tau_mu_off"];
