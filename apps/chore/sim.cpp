@@ -558,17 +558,17 @@ json runSim(const SimRequest& req) {
   // amplitude one period on larger), or it ran fewer than 90 % of the cycles (its states dropped).
   // (with transport faults: of the states the transport delivered intact)
   const long expected = states_delivered >= 0 ? states_delivered : static_cast<long>(std::floor(duration * 1000.0)) + 1;
+  const json& decay = summary.contains("oscillation_decay_per_period") ? summary["oscillation_decay_per_period"] : json();
+  const bool grows = decay.is_number() && decay.get<double>() > 1.0;
+  char grows_msg[128] = "";
+  if (grows)
+    std::snprintf(grows_msg, sizeof grows_msg, "the run diverged: the oscillation after the push grows %.2f times a period (%.2f Hz)",
+                  decay.get<double>(), summary["oscillation_hz"].get<double>());
   std::string failure;
   if (rec.last_health == chore_msgs::controller_status_t::HEALTH_NUMERIC)
     failure = "the run diverged: " + (rec.last_message.empty() ? std::string("non-finite control output") : rec.last_message);
-  else if (summary.contains("oscillation_decay_per_period") && summary["oscillation_decay_per_period"].is_number() &&
-           summary["oscillation_decay_per_period"].get<double>() > 1.0)
-  {
-    char b[128];
-    std::snprintf(b, sizeof b, "the run diverged: the oscillation after the push grows %.2f times a period (%.2f Hz)",
-                  summary["oscillation_decay_per_period"].get<double>(), summary["oscillation_hz"].get<double>());
-    failure = b;
-  }
+  else if (grows)
+    failure = grows_msg;
   else if (ctrl_node.cycles() < 0.9 * expected)
     failure = "the controller ran " + std::to_string(ctrl_node.cycles()) + " of " + std::to_string(expected) + " cycles (" +
               std::to_string(ctrl_node.droppedMessages() + plant_node.droppedMessages()) + " messages dropped)";

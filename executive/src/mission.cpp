@@ -1478,10 +1478,10 @@ bool Mission::planTool(bool replan) {
       const size_t npts = m["points"].size();
       // A guarded approach: the tool stops and settles for 1 s (the soft normal stiffness lets it
       // lag centimetres behind a moving reference, then hit at speed), then goes on slowly
-      // (2 cm/s). Onto a surface that is the whole way from the ready point: a surface standing
-      // proud of the map by more than the pre-contact's stand-off (5 cm less the tip) was met at
-      // the end of the fast piece (10.3 N against the window's 10 N, 3 cm proud). Into a cup,
-      // the last piece (over the cup the tool is clear of it).
+      // (2 cm/s). Onto a surface that is the whole way from the ready point: a pane standing 3 cm
+      // proud of the map (the pre-contact's 5 cm stand-off less the tip's 2 cm) was met at the
+      // end of the fast piece, 10.3 N against the window's 10 N. Into a cup, the last piece
+      // (over the cup the tool is clear of it).
       const size_t guard_from = rc_.target_class == "mug" ? npts - 1 : 1;
       for (size_t i = 0; i < npts; ++i) {
         const Vector3d p = jv3(m["points"][i]);
