@@ -91,9 +91,6 @@ TEST(Cli, RunsThatDivergeOrNeverRunExitOne) {
   }
 }
 
-// chore sim takes chore run's fault settings: a tenth of the states and statuses lost, the push
-// still absorbed, the loss recorded; messages corrupted wholesale stop the controller (exit 1);
-// a world offset has no home to act on (exit 2).
 // Table 5.2 without coupling compensation, on the default plant: the robot oscillates visibly
 // and the oscillation decays, as on Rollin' Justin (Sec. 5.1.4, Fig. 5.5-5.8); with it, no
 // oscillation. The plant's base loop decides it: with a 30 ms lag the same run grows, exit 1
@@ -115,6 +112,9 @@ TEST(Cli, TableTwoWithoutCompensationOscillatesAndDecays) {
   EXPECT_GT(num(json::parse(slow.out)["summary"], "oscillation_decay_per_period"), 1.0);
 }
 
+// chore sim takes chore run's fault settings: a tenth of the states and statuses lost, the push
+// still absorbed, the loss recorded; messages corrupted wholesale stop the controller (exit 1);
+// a world offset has no home to act on (exit 2).
 TEST(Cli, SimulationsTakeFaultSettings) {
   const json r = sim("phri --faults loss10");
   EXPECT_TRUE(r["success"].get<bool>());
