@@ -119,8 +119,9 @@ struct ControllerConfig {
   // (power-conserving; the augmented dynamically consistent projector only; scenario tau-mu is
   // the thesis's Fig. 5.23 comparison, off against on)
   bool tau_mu = true;
-  // its largest norm [Nm]: a bound for fast-turning rows (collision pairs passing close), not
-  // reached by the missions (2.7 Nm at most, the window) or the thesis's experiment (1.8 Nm)
+  // its largest norm [Nm]: a bound for fast-turning rows (collision pairs passing close). The
+  // built-in home's missions stay below 2.7 Nm and the thesis's experiment at 1.8 Nm; in the
+  // campaign it was reached in 48 of 558 missions (every self-colliding sweep among them)
   double tau_mu_max = 10.0;
   bool gravity_compensation = true;
   // The gravity model's errors identified at rest (controller_config_t.gravity_identification):
