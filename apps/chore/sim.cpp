@@ -240,6 +240,11 @@ json summarize(const std::string& name, const SimParams& p, const Series& s, con
     const auto& b0 = s["base_pose"].front();
     int sign_changes = 0;
     double last_sign = 0;
+    // the oscillation after the release, from the base's x velocity: its frequency from the zero
+    // crossings, its decay as the amplitude ratio one period apart (< 1: it decays); over the
+    // half cycles whose peak exceeds 1 mm/s
+    std::vector<double> cross, peak;
+    double seg_peak = 0, prev_vx = NAN, prev_t = NAN;
     for (size_t i = 0; i < t.size(); ++i) {
       if (t[i] >= te && t[i] <= tr + 0.5) dev = std::max(dev, err[i]);
       if (t[i] >= te) vpeak = std::max(vpeak, V[i]);
@@ -254,6 +259,15 @@ json summarize(const std::string& name, const SimParams& p, const Series& s, con
           if (last_sign != 0 && sg != last_sign) ++sign_changes;
           last_sign = sg;
         }
+        if (std::isfinite(prev_vx) && (vx > 0) != (prev_vx > 0)) {
+          if (seg_peak > 1e-3) {
+            cross.push_back(prev_t + (t[i] - prev_t) * prev_vx / (prev_vx - vx));
+            peak.push_back(seg_peak);
+          }
+          seg_peak = 0;
+        }
+        seg_peak = std::max(seg_peak, std::abs(vx));
+        prev_vx = vx, prev_t = t[i];
       }
     }
     out["max_deviation_m"] = dev;
@@ -264,24 +278,6 @@ json summarize(const std::string& name, const SimParams& p, const Series& s, con
     out["V_ratio_5s"] = num(vpeak > 0 ? v5 / vpeak : NAN);
     out["V_max_after_5s_ratio"] = vpeak > 0 && t.back() >= tr + 5.0 ? json(vmax_late / vpeak) : json(nullptr);
     out["base_vel_sign_changes_after_release"] = sign_changes;
-    // the oscillation after the release, from the base's x velocity: its frequency from the zero
-    // crossings, its decay as the amplitude ratio one period apart (< 1: it decays); over the
-    // half cycles whose peak exceeds 1 mm/s
-    std::vector<double> cross, peak;
-    double seg_peak = 0, prev_vx = NAN, prev_t = NAN;
-    for (size_t i = 0; i < t.size(); ++i) {
-      if (t[i] <= tr) continue;
-      const double vx = s["base_vel"][i][0].get<double>();
-      if (std::isfinite(prev_vx) && (vx > 0) != (prev_vx > 0)) {
-        if (seg_peak > 1e-3) {
-          cross.push_back(prev_t + (t[i] - prev_t) * prev_vx / (prev_vx - vx));
-          peak.push_back(seg_peak);
-        }
-        seg_peak = 0;
-      }
-      seg_peak = std::max(seg_peak, std::abs(vx));
-      prev_vx = vx, prev_t = t[i];
-    }
     const size_t nc = cross.size();
     out["oscillation_hz"] = nc >= 3 ? json((nc - 1) / (2 * (cross.back() - cross.front()))) : json(nullptr);
     // (the first half cycle after the release is the push's own return: from the second on)
