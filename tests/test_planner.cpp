@@ -218,6 +218,62 @@ TEST(Planner, BasePathsBetweenRandomFreePosesAreCollisionFree) {
   EXPECT_EQ(collisions, 0);
 }
 
+// With the short-way search (short_way_iterations > 0) a base path turns the short way: its net
+// turn from the start's heading to the goal's is the one of at most pi. In SE(2) alone a path
+// turns whichever way its samples led (from the living room into the kitchen, 90 deg from
+// heading 0, it turned 270 deg clockwise).
+namespace {
+double netTurn(const BasePlan& p) {
+  double net = 0;
+  for (size_t k = 1; k < p.path.size(); ++k) net += std::remainder(p.path[k].z() - p.path[k - 1].z(), 2 * M_PI);
+  return net;
+}
+}  // namespace
+
+TEST(Planner, BasePathsTurnTheShortWay) {
+  const Map& m = home();
+  const CollisionChecker c(m, Footprint::justinDriving(0.03));
+  for (unsigned seed : {1u, 2u, 3u}) {
+    restartRandomSequence(seed);
+    BasePlanRequest req;
+    req.start = {3.5, 3.0, 0.0};
+    req.goal = {2.0, 6.8, M_PI / 2};
+    req.short_way_iterations = 20000;
+    const BasePlan p = planBase(c, req, seed);
+    ASSERT_TRUE(p.success) << p.reason;
+    EXPECT_NEAR(netTurn(p), M_PI / 2, 1e-6) << "seed " << seed << ", " << p.rotation << " rad turned";
+    for (const auto& q : p.path) EXPECT_TRUE(q.z() > -M_PI && q.z() <= M_PI) << q.z();
+  }
+  // between random free poses: none turns the long way; in SE(2) alone some do (the check can fail)
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> ux(0.2, 7.8), ut(-M_PI, M_PI);
+  std::vector<Eigen::Vector3d> poses;
+  while (poses.size() < 21) {
+    const Eigen::Vector3d q(ux(rng), ux(rng), ut(rng));
+    if (c.free(q)) poses.push_back(q);
+  }
+  int long_way = 0, long_way_se2 = 0, ok = 0;
+  for (long budget : {20000L, 0L}) {
+    restartRandomSequence(5);
+    for (size_t i = 0; i + 1 < poses.size(); ++i) {
+      BasePlanRequest req;
+      req.start = poses[i];
+      req.goal = poses[i + 1];
+      req.short_way_iterations = budget;
+      const BasePlan p = planBase(c, req, 5);
+      if (!p.success) continue;
+      const double turn = std::remainder(req.goal.z() - req.start.z(), 2 * M_PI);
+      const bool lw = std::abs(netTurn(p) - turn) > M_PI;
+      (budget > 0 ? long_way : long_way_se2) += lw;
+      ok += budget > 0;
+      EXPECT_FALSE(budget > 0 && lw) << "from " << req.start.transpose() << " to " << req.goal.transpose() << ": " << netTurn(p) << " rad";
+    }
+  }
+  EXPECT_GE(ok, 19);
+  EXPECT_EQ(long_way, 0);
+  EXPECT_GT(long_way_se2, 0);
+}
+
 TEST(Planner, CliIsDeterministicAndRejectsBadInput) {
   const std::string dir = CHORE_TEST_TMP;
   const std::string bin = CHORE_BIN;

@@ -51,7 +51,8 @@ namespace {
 const char* kBenchHelp =
     "usage: chore bench controller [--json FILE|-] [--cycles N]\n"
     "       chore bench controller-core [--json FILE|-] [--cycles N] [--gbench]\n"
-    "       chore bench planner [--map FILE] [--home FILE] [--pairs N] [map options] [--seed N] [--log FILE] [--json FILE|-]\n"
+    "       chore bench planner [--map FILE] [--home FILE] [--pairs N] [--short-way N] [map options] [--seed N] [--log FILE]\n"
+    "                           [--json FILE|-]\n"
     "       chore bench scanned [--homes FILE,...] [--seeds A-B] [--pairs N] [--step RAD] [--out DIR] [--json FILE|-]\n"
     "       chore bench mission [--cpu fastest|any|N] [--home FILE] [--json FILE|-]\n"
     "       chore bench logs [--json FILE|-]\n"
@@ -62,7 +63,9 @@ const char* kBenchHelp =
     "default the built-in home); the map's load time, memory and leaves, success, planning time\n"
     "and state-check time. With the home known (no --map, or --home with it: the map is then that\n"
     "home's) every path is re-checked against the home's solids every 1 cm with the robot's\n"
-    "footprint without margin (truth.paths_colliding). Exit 0 with >= 99 % success and none colliding.\n"
+    "footprint without margin (truth.paths_colliding). How far paths turn beyond the short way, and\n"
+    "how many turn the long way round (turn.long_way); --short-way N searches the short way first,\n"
+    "N iterations a solve (0, the default: SE(2) alone). Exit 0 with >= 99 % success and none colliding.\n"
     "\n"
     "scanned: each home (--homes FILE,..., and one generated per --seeds; default: the built-in home\n"
     "and generated homes 1-10) scanned as chore scene scan does (--step 0.01 rad, 1 cm noise, into\n"
@@ -328,6 +331,7 @@ int cmdBench(int argc, char** argv) {
   std::string name, json_path, map_path, log_path, home_path, homes, out_dir = "bench_scanned";
   unsigned seed = 1;
   long pairs = 0;  // 0: 20 (planner), 100 (scanned)
+  long short_way = 0;  // bench planner --short-way
   double step = 0.01;
   home::BeliefOptions read;
   std::vector<unsigned long long> seeds;
@@ -354,6 +358,10 @@ int cmdBench(int argc, char** argv) {
     } else if (a == "--home") {
       home_path = needValue(i, argc, argv);
     } else if (mapReadOption(i, argc, argv, read)) {
+    } else if (a == "--short-way") {
+      const std::vector<double> v = parseNumberList(a, needValue(i, argc, argv));
+      if (v.size() != 1 || !(v[0] >= 0 && v[0] <= 1e6) || v[0] != std::floor(v[0])) throw UsageError("--short-way: expects iterations in [0, 1000000]");
+      short_way = static_cast<long>(v[0]);
     } else if (a == "--pairs" || a == "--step") {
       const std::vector<double> v = parseNumberList(a, needValue(i, argc, argv));
       if (a == "--pairs") {
@@ -403,6 +411,7 @@ int cmdBench(int argc, char** argv) {
   if (name != "scanned" && (seeds_given || !homes.empty())) throw UsageError("chore bench: --seeds and --homes are for chore bench scanned (and bench homes)");
   PlannerBench pb;
   pb.map_path = map_path, pb.home_path = home_path, pb.read = read, pb.pairs = pairs ? pairs : 20, pb.seed = seed;
+  pb.short_way = short_way;
   pb.ompl_log = log_path.empty() ? "planner_benchmark.log" : log_path;
   std::vector<std::string> home_files;
   if (name == "scanned") {

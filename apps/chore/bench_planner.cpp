@@ -134,13 +134,15 @@ json benchPlannerRun(const PlannerBench& a, bool print) {
   }
   std::vector<double> tplan;
   int ok = 0;
-  long collide_paths = 0, samples = 0;
+  long collide_paths = 0, samples = 0, long_way = 0;
+  std::vector<double> excess;  // [rad] how much farther each path turns than the short way
   json failures = json::array(), collisions = json::array();
   const double radius = footprintRadius(bare);
   for (long i = 0; i < a.pairs; ++i) {
     BasePlanRequest req;
     req.start = poses[i];
     req.goal = poses[i + 1];
+    req.short_way_iterations = a.short_way;
     const BasePlan plan = planBase(checker, req, a.seed);
     tplan.push_back(plan.time_ms);
     if (!plan.success) {
@@ -148,6 +150,11 @@ json benchPlannerRun(const PlannerBench& a, bool print) {
       continue;
     }
     ++ok;
+    const double turn = std::remainder(req.goal.z() - req.start.z(), 2 * M_PI);
+    double net = 0;
+    for (size_t k = 1; k < plan.path.size(); ++k) net += std::remainder(plan.path[k].z() - plan.path[k - 1].z(), 2 * M_PI);
+    long_way += std::abs(net - turn) > M_PI;
+    excess.push_back(plan.rotation - std::abs(turn));
     if (!truth) continue;
     bool hit = false;
     for (const Vector3d& p : densify(plan.path, 0.01, radius)) {
@@ -170,16 +177,18 @@ json benchPlannerRun(const PlannerBench& a, bool print) {
     writeOmplBenchmark(checker, q, {"rrtconnect", "prmstar", "bitstar", "informedrrtstar"}, 3, 0.5, a.seed, a.ompl_log);
   }
   const double rate = double(ok) / a.pairs;
-  const Stats sp = stats(tplan), sc = stats(tcheck);
+  const Stats sp = stats(tplan), sc = stats(tcheck), se = stats(excess.empty() ? std::vector<double>{0.0} : excess);
   const std::string what = a.map_path.empty() ? "home '" + h->name + "'" : a.map_path;
   json out = {{"benchmark", "planner"},
               {"map", a.map_path.empty() ? "" : a.map_path},
               {"home", h ? h->name : ""},
               {"seed", a.seed},
               {"pairs", a.pairs},
+              {"short_way_iterations", a.short_way},
               {"success_rate", rate},
               {"plan_ms", {{"median", sp.median}, {"p99", sp.p99}, {"max", sp.max}}},
               {"state_check_us", {{"median", sc.median}, {"p99", sc.p99}}},
+              {"turn", {{"long_way", long_way}, {"excess_rad", {{"median", se.median}, {"p99", se.p99}, {"max", se.max}}}}},
               {"map_load_ms", load_ms},
               {"map_memory_mb", map_mb},
               {"occupied_leaves", map.occupiedLeaves()},
@@ -201,6 +210,8 @@ json benchPlannerRun(const PlannerBench& a, bool print) {
     std::printf("  %-30s %9s %9s\n", "", "median", "p99");
     std::printf("  %-30s %9.1f %9.1f\n", "plan incl. simplification [ms]", sp.median, sp.p99);
     std::printf("  %-30s %9.2f %9.2f\n", "state check [us]", sc.median, sc.p99);
+    std::printf("  %-30s %9.2f %9.2f\n", "turn beyond the short way [rad]", se.median, se.p99);
+    std::printf("  turned the long way round: %ld of %d paths\n", long_way, ok);
     std::printf("  peak memory %.0f MB%s\n", out["peak_rss_mb"].get<double>(), a.ompl_log.empty() ? "" : ("; OMPL benchmark log: " + a.ompl_log).c_str());
     if (truth)
       std::printf("  re-checked against the home's solids every 1 cm without margin: %ld of %d paths collide (%ld poses)\n", collide_paths, ok,

@@ -277,6 +277,65 @@ std::shared_ptr<og::SimpleSetup> makeSetup(const CollisionChecker& checker, cons
   return ss;
 }
 
+// The same problem with the heading a real number kept within [lo, hi] (hi - lo < 2 pi), the
+// goal's heading the start's plus the short way's turn: no path of this space turns the long way.
+// Its metric is SE(2)'s, |dp| + r |dtheta|.
+std::shared_ptr<og::SimpleSetup> makeShortWaySetup(const CollisionChecker& checker, const BasePlanRequest& req,
+                                                   double goal_heading, double lo, double hi) {
+  auto space = std::make_shared<ob::CompoundStateSpace>();
+  auto xy = std::make_shared<ob::RealVectorStateSpace>(2);
+  ob::RealVectorBounds bounds(2);
+  const Vector3d mlo = checker.map().min(), mhi = checker.map().max();
+  bounds.setLow(0, mlo.x());
+  bounds.setHigh(0, mhi.x());
+  bounds.setLow(1, mlo.y());
+  bounds.setHigh(1, mhi.y());
+  xy->setBounds(bounds);
+  auto heading = std::make_shared<ob::RealVectorStateSpace>(1);
+  heading->setBounds(lo, hi);
+  space->addSubspace(xy, 1.0);
+  space->addSubspace(heading, footprintRadius(checker.footprint()));
+  space->lock();
+  auto ss = std::make_shared<og::SimpleSetup>(space);
+  const ob::SpaceInformationPtr si = ss->getSpaceInformation();
+  ss->setStateValidityChecker([&checker](const ob::State* st) {
+    const auto* c = st->as<ob::CompoundStateSpace::StateType>();
+    const double* p = c->as<ob::RealVectorStateSpace::StateType>(0)->values;
+    return checker.free(Vector3d(p[0], p[1], c->as<ob::RealVectorStateSpace::StateType>(1)->values[0]));
+  });
+  si->setStateValidityCheckingResolution(req.check_resolution / space->getMaximumExtent());
+  ob::ScopedState<> start(space), goal(space);
+  start[0] = req.start.x(), start[1] = req.start.y(), start[2] = req.start.z();
+  goal[0] = req.goal.x(), goal[1] = req.goal.y(), goal[2] = goal_heading;
+  ss->setStartAndGoalStates(start, goal);
+  ss->getProblemDefinition()->setOptimizationObjective(std::make_shared<ob::PathLengthOptimizationObjective>(si));
+  return ss;
+}
+
+// A solved path's waypoints, headings unwrapped along it (an SE(2) path's turn between two
+// waypoints is the short one, as OMPL's SO(2) interpolates)
+std::vector<Vector3d> waypoints(const og::PathGeometric& path, bool se2) {
+  std::vector<Vector3d> out;
+  for (size_t i = 0; i < path.getStateCount(); ++i) {
+    if (se2) {
+      const auto* s = path.getState(i)->as<ob::SE2StateSpace::StateType>();
+      const double th = out.empty() ? s->getYaw() : out.back().z() + std::remainder(s->getYaw() - out.back().z(), 2 * M_PI);
+      out.emplace_back(s->getX(), s->getY(), th);
+    } else {
+      const auto* c = path.getState(i)->as<ob::CompoundStateSpace::StateType>();
+      const double* p = c->as<ob::RealVectorStateSpace::StateType>(0)->values;
+      out.emplace_back(p[0], p[1], c->as<ob::RealVectorStateSpace::StateType>(1)->values[0]);
+    }
+  }
+  return out;
+}
+
+double pathCost(const std::vector<Vector3d>& w, double r) {
+  double c = 0;
+  for (size_t i = 1; i < w.size(); ++i) c += (w[i] - w[i - 1]).head<2>().norm() + r * std::abs(w[i].z() - w[i - 1].z());
+  return c;
+}
+
 }  // namespace
 
 BasePlan planBase(const CollisionChecker& checker, const BasePlanRequest& req, unsigned seed) {
@@ -287,6 +346,8 @@ BasePlan planBase(const CollisionChecker& checker, const BasePlanRequest& req, u
   if (!checker.free(req.goal)) throw PlannerError(PlannerError::Input, "goal is in collision");
   if (!(req.time_limit > 0 && req.time_limit <= 600)) throw PlannerError(PlannerError::Input, "time limit must be in (0, 600] s");
   if (!(req.check_resolution > 0 && req.check_resolution <= 0.2)) throw PlannerError(PlannerError::Input, "check resolution must be in (0, 0.2] m");
+  if (req.short_way_iterations < 0 || req.short_way_solves < 1 || req.short_way_solves > 16)
+    throw PlannerError(PlannerError::Input, "short-way search: iterations must be >= 0, solves in [1, 16]");
   ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
   if (!g_seeded) {  // OMPL seeds every RNG from this one, before any planner exists
     ompl::RNG::setSeed(seed);
@@ -304,19 +365,57 @@ BasePlan planBase(const CollisionChecker& checker, const BasePlanRequest& req, u
   const ob::PlannerTerminationCondition ptc([&] {
     return ++calls > req.max_iterations || std::chrono::steady_clock::now() > deadline;
   });
-  const ob::PlannerStatus status = ss.solve(ptc);
-  if (status != ob::PlannerStatus::EXACT_SOLUTION) {
-    out.reason = std::chrono::steady_clock::now() > deadline ? "no path within the time limit" : "no path found";
-    out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    return out;
+  const double r = footprintRadius(checker.footprint());
+  std::vector<Vector3d> best;
+  // First in the short-way space: the start's heading plus the turn of at most pi to the goal's,
+  // headings kept within that range widened by a quarter turn each side. RRT-Connect's paths are
+  // feasible, not short: of its solves the cheapest is kept.
+  if (req.short_way_iterations > 0) {
+    const double th0 = req.start.z(), turn = std::remainder(req.goal.z() - req.start.z(), 2 * M_PI);
+    const std::shared_ptr<og::SimpleSetup> sw =
+        makeShortWaySetup(checker, req, th0 + turn, th0 + std::min(0.0, turn) - M_PI / 2, th0 + std::max(0.0, turn) + M_PI / 2);
+    sw->setPlanner(makePlanner(req.planner, sw->getSpaceInformation()));
+    sw->setup();
+    const ob::PlannerTerminationCondition sw_ptc([&] {
+      return ++calls > req.short_way_iterations || std::chrono::steady_clock::now() > deadline;
+    });
+    const int solves = req.planner == "rrtconnect" ? req.short_way_solves : 1;  // the others optimize
+    for (int k = 0; k < solves; ++k) {
+      if (k > 0) sw->clear();  // the tree and the solution; the planner's random generator draws on
+      calls = 0;
+      if (sw->solve(sw_ptc) != ob::PlannerStatus::EXACT_SOLUTION) break;  // none within the budget
+      og::PathGeometric p = sw->getSolutionPath();
+      og::PathSimplifier(sw->getSpaceInformation()).simplifyMax(p);
+      std::vector<Vector3d> w = waypoints(p, false);
+      if (best.empty() || pathCost(w, r) < pathCost(best, r)) best = std::move(w);
+    }
   }
-  og::PathGeometric path = ss.getSolutionPath();
-  og::PathSimplifier ps(si);
-  ps.simplifyMax(path);  // no wall clock: the same seed gives the same path
+  // Else any way round (a way through that needs the robot turned farther, or the long way).
+  if (best.empty()) {
+    calls = 0;
+    if (ss.solve(ptc) != ob::PlannerStatus::EXACT_SOLUTION) {
+      out.reason = std::chrono::steady_clock::now() > deadline ? "no path within the time limit" : "no path found";
+      out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      return out;
+    }
+    og::PathGeometric path = ss.getSolutionPath();
+    og::PathSimplifier(si).simplifyMax(path);  // no wall clock: the same seed gives the same path
+    best = waypoints(path, true);
+  }
   out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  for (size_t i = 0; i < path.getStateCount(); ++i) {
-    const auto* s = path.getState(i)->as<ob::SE2StateSpace::StateType>();
-    out.path.emplace_back(s->getX(), s->getY(), s->getYaw());
+  // headings in (-pi, pi]; a segment of the short-way space that turns pi or more split in
+  // quarter turns, so that every segment's short turn (what densify and the executive take) is
+  // the one that was checked
+  out.path.push_back(best.front());
+  for (size_t i = 1; i < best.size(); ++i) {
+    const Vector3d a = best[i - 1], b = best[i];
+    const double dth = std::abs(b.z() - a.z());
+    const int n = dth < M_PI - 1e-9 ? 1 : static_cast<int>(std::ceil(dth / (M_PI / 2)));
+    for (int k = 1; k <= n; ++k) out.path.push_back(a + (double(k) / n) * (b - a));
+  }
+  for (auto& p : out.path) {
+    p.z() = std::remainder(p.z(), 2 * M_PI);
+    if (p.z() <= -M_PI) p.z() += 2 * M_PI;
   }
   out.success = true;
   // time parameterization: stop at each waypoint, trapezoidal in the slower of translation and
