@@ -42,7 +42,9 @@ TEST(Cli, StepSettlesWithinHalfASecondAndIsPassiveWithIdealBase) {
   EXPECT_LT(num(s, "settle_time_1cm"), 0.5);
   EXPECT_LT(num(s, "V_increase_max_per_step"), 1e-6);
   EXPECT_EQ(num(s, "torque_saturated_cycles"), 0);
+#if !defined(__SANITIZE_ADDRESS__)  // (ASan's shadow memory and quarantine: 175 MB)
   EXPECT_LT(num(s, "peak_rss_mb"), 100);
+#endif
   // the series the issue names, at >= 100 Hz
   const json& se = r["series"];
   for (const char* k : {"t", "tcp_pos_err.right", "tcp_rot_err.right", "F_contact.right", "V", "Vdot", "E_kin",
