@@ -27,6 +27,18 @@ const Map& home() {
   return m;
 }
 
+// n seeded random poses of the built-in home that are free for the checker
+std::vector<Eigen::Vector3d> freePoses(const CollisionChecker& c, size_t n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> ux(0.2, 7.8), ut(-M_PI, M_PI);
+  std::vector<Eigen::Vector3d> poses;
+  while (poses.size() < n) {
+    const Eigen::Vector3d p(ux(rng), ux(rng), ut(rng));
+    if (c.free(p)) poses.push_back(p);
+  }
+  return poses;
+}
+
 }  // namespace
 
 TEST(Planner, MapOfTheHome) {
@@ -184,13 +196,7 @@ TEST(Planner, BasePathsBetweenRandomFreePosesAreCollisionFree) {
   const CollisionChecker planning(m, Footprint::justinDriving(0.03));
   const Footprint physical = Footprint::justinDriving(0.0);
   const CollisionChecker recheck(m, physical);
-  std::mt19937 rng(2026);
-  std::uniform_real_distribution<double> ux(0.2, 7.8), ut(-M_PI, M_PI);
-  std::vector<Eigen::Vector3d> poses;
-  while (poses.size() < 20) {
-    const Eigen::Vector3d p(ux(rng), ux(rng), ut(rng));
-    if (planning.free(p)) poses.push_back(p);
-  }
+  const std::vector<Eigen::Vector3d> poses = freePoses(planning, 20, 2026);
   int ok = 0, total = 0, collisions = 0;
   for (size_t i = 0; i < poses.size(); ++i)
     for (size_t j = i + 1; j < poses.size(); j += 3) {
@@ -245,13 +251,7 @@ TEST(Planner, BasePathsTurnTheShortWay) {
     for (const auto& q : p.path) EXPECT_TRUE(q.z() > -M_PI && q.z() <= M_PI) << q.z();
   }
   // between random free poses: none turns the long way; in SE(2) alone some do (the check can fail)
-  std::mt19937 rng(11);
-  std::uniform_real_distribution<double> ux(0.2, 7.8), ut(-M_PI, M_PI);
-  std::vector<Eigen::Vector3d> poses;
-  while (poses.size() < 21) {
-    const Eigen::Vector3d q(ux(rng), ux(rng), ut(rng));
-    if (c.free(q)) poses.push_back(q);
-  }
+  const std::vector<Eigen::Vector3d> poses = freePoses(c, 21, 11);
   int long_way = 0, long_way_se2 = 0, ok = 0;
   for (long budget : {20000L, 0L}) {
     restartRandomSequence(5);

@@ -242,16 +242,21 @@ ob::PlannerPtr makeBenchmarkPlanner(const std::string& name, const ob::SpaceInfo
   return makePlanner(name, si);  // (its error)
 }
 
-// The OMPL problem: SE(2) over the map, the checker as validity checker, start and goal.
-std::shared_ptr<og::SimpleSetup> makeSetup(const CollisionChecker& checker, const BasePlanRequest& req) {
-  auto space = std::make_shared<ob::SE2StateSpace>();
+// The map's extent in x and y
+ob::RealVectorBounds planarBounds(const CollisionChecker& checker) {
   ob::RealVectorBounds bounds(2);
   const Vector3d lo = checker.map().min(), hi = checker.map().max();
   bounds.setLow(0, lo.x());
   bounds.setHigh(0, hi.x());
   bounds.setLow(1, lo.y());
   bounds.setHigh(1, hi.y());
-  space->setBounds(bounds);
+  return bounds;
+}
+
+// The OMPL problem: SE(2) over the map, the checker as validity checker, start and goal.
+std::shared_ptr<og::SimpleSetup> makeSetup(const CollisionChecker& checker, const BasePlanRequest& req) {
+  auto space = std::make_shared<ob::SE2StateSpace>();
+  space->setBounds(planarBounds(checker));
   // distance = |dp| + r |dtheta|: an upper bound on how far any footprint point moves
   space->setSubspaceWeight(1, footprintRadius(checker.footprint()));
   auto ss = std::make_shared<og::SimpleSetup>(space);
@@ -284,13 +289,7 @@ std::shared_ptr<og::SimpleSetup> makeShortWaySetup(const CollisionChecker& check
                                                    double goal_heading, double lo, double hi) {
   auto space = std::make_shared<ob::CompoundStateSpace>();
   auto xy = std::make_shared<ob::RealVectorStateSpace>(2);
-  ob::RealVectorBounds bounds(2);
-  const Vector3d mlo = checker.map().min(), mhi = checker.map().max();
-  bounds.setLow(0, mlo.x());
-  bounds.setHigh(0, mhi.x());
-  bounds.setLow(1, mlo.y());
-  bounds.setHigh(1, mhi.y());
-  xy->setBounds(bounds);
+  xy->setBounds(planarBounds(checker));
   auto heading = std::make_shared<ob::RealVectorStateSpace>(1);
   heading->setBounds(lo, hi);
   space->addSubspace(xy, 1.0);
