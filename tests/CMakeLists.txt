@@ -1,3 +1,12 @@
+# A script test's time limit in seconds; under the sanitizers (CHORE_SANITIZE, scripts/sanitize)
+# everything runs several times slower, and the limit with it (the replay test took over 400 s).
+function(chore_test_timeout name seconds)
+  if(CHORE_SANITIZE)
+    math(EXPR seconds "${seconds} * 8")
+  endif()
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${seconds})
+endfunction()
+
 add_executable(test_dynamics test_dynamics.cpp)
 target_link_libraries(test_dynamics chore_control GTest::gtest_main)
 add_test(NAME dynamics COMMAND test_dynamics)
@@ -89,14 +98,17 @@ add_test(NAME mission COMMAND test_mission)
 add_test(NAME multiprocess COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/multiprocess.sh $<TARGET_FILE:chore> ${CMAKE_CURRENT_BINARY_DIR}/multiprocess)
 # alone: its processes talk UDP and race the wall clock (lcm-logger dropped early events, a
 # "stop" was answered idle) when the long mission test loaded the second core
-set_tests_properties(multiprocess PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(multiprocess PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+chore_test_timeout(multiprocess 300)
 # chore up / chore send / chore down in a network namespace: a mission, nothing left behind
 add_test(NAME up COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/up.sh $<TARGET_FILE:chore> ${CMAKE_CURRENT_BINARY_DIR}/up)
-set_tests_properties(up PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(up PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+chore_test_timeout(up 300)
 
 # chore inspect on a mission log, damaged logs, the HTML report rendered in headless Chromium
 add_test(NAME report COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/report.sh $<TARGET_FILE:chore> ${CMAKE_CURRENT_BINARY_DIR}/report)
-set_tests_properties(report PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+set_tests_properties(report PROPERTIES SKIP_RETURN_CODE 77)
+chore_test_timeout(report 300)
 
 # the Python (and, where javac and lcm.jar are, Java) LCM types decode a mission log
 if(TARGET chore_msgs_java)
@@ -106,11 +118,11 @@ else()
 endif()
 add_test(NAME lcm_types COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lcm_types.sh $<TARGET_FILE:chore> ${CMAKE_BINARY_DIR}/messages/python
          "${CHORE_MSG_JAR}" ${CMAKE_CURRENT_BINARY_DIR}/lcm_types)
-set_tests_properties(lcm_types PROPERTIES TIMEOUT 120)
+chore_test_timeout(lcm_types 120)
 
 # chore replay --check and chore diff on mission logs
 add_test(NAME replay COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/replay.sh $<TARGET_FILE:chore> ${CMAKE_CURRENT_BINARY_DIR}/replay)
-set_tests_properties(replay PROPERTIES TIMEOUT 400)
+chore_test_timeout(replay 400)
 
 add_executable(test_homes test_homes.cpp)
 target_compile_definitions(test_homes PRIVATE CHORE_BIN="$<TARGET_FILE:chore>" CHORE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}" CHORE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
@@ -130,8 +142,10 @@ add_test(NAME bus COMMAND test_bus)
 # chore campaign --slurm through a one-node Slurm cluster the test starts (skipped without Slurm
 # or root)
 add_test(NAME slurm COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm.sh $<TARGET_FILE:chore> ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/slurm)
-set_tests_properties(slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+set_tests_properties(slurm PROPERTIES SKIP_RETURN_CODE 77)
+chore_test_timeout(slurm 300)
 
 # every fuzz harness a few seconds on its seed corpus (scripts/fuzz; skipped without clang)
 add_test(NAME fuzz_smoke COMMAND sh -c "command -v clang++ >/dev/null || exit 77; exec '${CMAKE_SOURCE_DIR}/scripts/fuzz' 3")
-set_tests_properties(fuzz_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800 RUN_SERIAL TRUE)
+set_tests_properties(fuzz_smoke PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+chore_test_timeout(fuzz_smoke 1800)
