@@ -248,7 +248,7 @@ TEST(Planner, BasePathsTurnTheShortWay) {
     const BasePlan p = planBase(c, req, seed);
     ASSERT_TRUE(p.success) << p.reason;
     EXPECT_NEAR(netTurn(p), M_PI / 2, 1e-6) << "seed " << seed << ", " << p.rotation << " rad turned";
-    for (const auto& q : p.path) EXPECT_TRUE(q.z() > -M_PI && q.z() <= M_PI) << q.z();
+    for (const auto& q : p.path) EXPECT_TRUE(q.z() >= -M_PI && q.z() < M_PI) << q.z();  // as SE(2)'s
   }
   // between random free poses: none turns the long way; in SE(2) alone some do (the check can fail)
   const std::vector<Eigen::Vector3d> poses = freePoses(c, 21, 11);

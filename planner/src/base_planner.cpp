@@ -311,20 +311,13 @@ std::shared_ptr<og::SimpleSetup> makeShortWaySetup(const CollisionChecker& check
   return ss;
 }
 
-// A solved path's waypoints, headings unwrapped along it (an SE(2) path's turn between two
-// waypoints is the short one, as OMPL's SO(2) interpolates)
-std::vector<Vector3d> waypoints(const og::PathGeometric& path, bool se2) {
+// A path of the short-way space as waypoints, its headings as they are (not wrapped)
+std::vector<Vector3d> waypoints(const og::PathGeometric& path) {
   std::vector<Vector3d> out;
   for (size_t i = 0; i < path.getStateCount(); ++i) {
-    if (se2) {
-      const auto* s = path.getState(i)->as<ob::SE2StateSpace::StateType>();
-      const double th = out.empty() ? s->getYaw() : out.back().z() + std::remainder(s->getYaw() - out.back().z(), 2 * M_PI);
-      out.emplace_back(s->getX(), s->getY(), th);
-    } else {
-      const auto* c = path.getState(i)->as<ob::CompoundStateSpace::StateType>();
-      const double* p = c->as<ob::RealVectorStateSpace::StateType>(0)->values;
-      out.emplace_back(p[0], p[1], c->as<ob::RealVectorStateSpace::StateType>(1)->values[0]);
-    }
+    const auto* c = path.getState(i)->as<ob::CompoundStateSpace::StateType>();
+    const double* p = c->as<ob::RealVectorStateSpace::StateType>(0)->values;
+    out.emplace_back(p[0], p[1], c->as<ob::RealVectorStateSpace::StateType>(1)->values[0]);
   }
   return out;
 }
@@ -385,7 +378,7 @@ BasePlan planBase(const CollisionChecker& checker, const BasePlanRequest& req, u
       if (sw->solve(sw_ptc) != ob::PlannerStatus::EXACT_SOLUTION) break;  // none within the budget
       og::PathGeometric p = sw->getSolutionPath();
       og::PathSimplifier(sw->getSpaceInformation()).simplifyMax(p);
-      std::vector<Vector3d> w = waypoints(p, false);
+      std::vector<Vector3d> w = waypoints(p);
       if (best.empty() || pathCost(w, r) < pathCost(best, r)) best = std::move(w);
     }
   }
@@ -399,23 +392,27 @@ BasePlan planBase(const CollisionChecker& checker, const BasePlanRequest& req, u
     }
     og::PathGeometric path = ss.getSolutionPath();
     og::PathSimplifier(si).simplifyMax(path);  // no wall clock: the same seed gives the same path
-    best = waypoints(path, true);
+    for (size_t i = 0; i < path.getStateCount(); ++i) {
+      const auto* s = path.getState(i)->as<ob::SE2StateSpace::StateType>();
+      out.path.emplace_back(s->getX(), s->getY(), s->getYaw());
+    }
+  } else {
+    // headings in [-pi, pi), as SE(2)'s; a segment that turns pi or more split in quarter turns,
+    // so that every segment's short turn (what densify and the executive take) is the one that
+    // was checked
+    out.path.push_back(best.front());
+    for (size_t i = 1; i < best.size(); ++i) {
+      const Vector3d a = best[i - 1], b = best[i];
+      const double dth = std::abs(b.z() - a.z());
+      const int n = dth < M_PI - 1e-9 ? 1 : static_cast<int>(std::ceil(dth / (M_PI / 2)));
+      for (int k = 1; k <= n; ++k) out.path.push_back(a + (double(k) / n) * (b - a));
+    }
+    for (auto& p : out.path) {
+      p.z() = std::remainder(p.z(), 2 * M_PI);
+      if (p.z() >= M_PI) p.z() -= 2 * M_PI;
+    }
   }
   out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  // headings in (-pi, pi]; a segment of the short-way space that turns pi or more split in
-  // quarter turns, so that every segment's short turn (what densify and the executive take) is
-  // the one that was checked
-  out.path.push_back(best.front());
-  for (size_t i = 1; i < best.size(); ++i) {
-    const Vector3d a = best[i - 1], b = best[i];
-    const double dth = std::abs(b.z() - a.z());
-    const int n = dth < M_PI - 1e-9 ? 1 : static_cast<int>(std::ceil(dth / (M_PI / 2)));
-    for (int k = 1; k <= n; ++k) out.path.push_back(a + (double(k) / n) * (b - a));
-  }
-  for (auto& p : out.path) {
-    p.z() = std::remainder(p.z(), 2 * M_PI);
-    if (p.z() <= -M_PI) p.z() += 2 * M_PI;
-  }
   out.success = true;
   // time parameterization: stop at each waypoint, trapezoidal in the slower of translation and
   // rotation, the other axis scaled to the same duration (so both stay within their limits)
