@@ -242,6 +242,13 @@ ob::PlannerPtr makeBenchmarkPlanner(const std::string& name, const ob::SpaceInfo
   return makePlanner(name, si);  // (its error)
 }
 
+// A heading in OMPL's SO(2) range [-pi, pi): a heading of exactly +pi (a base facing west) lay
+// outside it, and no sampled state ever met such a goal ("no path within the time limit")
+double so2(double th) {
+  const double t = std::remainder(th, 2 * M_PI);
+  return t >= M_PI ? t - 2 * M_PI : t;
+}
+
 // The map's extent in x and y
 ob::RealVectorBounds planarBounds(const CollisionChecker& checker) {
   ob::RealVectorBounds bounds(2);
@@ -267,12 +274,6 @@ std::shared_ptr<og::SimpleSetup> makeSetup(const CollisionChecker& checker, cons
   });
   si->setStateValidityCheckingResolution(req.check_resolution / space->getMaximumExtent());
   ob::ScopedState<ob::SE2StateSpace> start(space), goal(space);
-  // OMPL's SO(2) holds [-pi, pi): a heading of exactly +pi (a base facing west) lay outside it,
-  // and no sampled state ever met such a goal ("no path within the time limit")
-  auto so2 = [](double th) {
-    const double t = std::remainder(th, 2 * M_PI);
-    return t >= M_PI ? t - 2 * M_PI : t;
-  };
   start->setXY(req.start.x(), req.start.y());
   start->setYaw(so2(req.start.z()));
   goal->setXY(req.goal.x(), req.goal.y());
@@ -407,10 +408,7 @@ BasePlan planBase(const CollisionChecker& checker, const BasePlanRequest& req, u
       const int n = dth < M_PI - 1e-9 ? 1 : static_cast<int>(std::ceil(dth / (M_PI / 2)));
       for (int k = 1; k <= n; ++k) out.path.push_back(a + (double(k) / n) * (b - a));
     }
-    for (auto& p : out.path) {
-      p.z() = std::remainder(p.z(), 2 * M_PI);
-      if (p.z() >= M_PI) p.z() -= 2 * M_PI;
-    }
+    for (auto& p : out.path) p.z() = so2(p.z());
   }
   out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   out.success = true;
