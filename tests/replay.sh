@@ -12,9 +12,8 @@ mkdir -p "$WORK"
 cd "$WORK" || exit 1
 fail() { echo "FAIL: $*"; exit 1; }
 
-# (seed 3: the blocked variant's arm stalls at the chair and the executive replans)
-"$CHORE" run "wipe the window" --seed 3 --quiet --log normal.lcm --json normal.json >/dev/null 2>normal.err || fail "normal mission: $(tail -3 normal.err)"
-"$CHORE" run "wipe the window" --seed 3 --scene-variant blocked --quiet --log blocked.lcm >/dev/null 2>blocked.err || fail "blocked mission"
+"$CHORE" run "wipe the window" --quiet --log normal.lcm --json normal.json >/dev/null 2>normal.err || fail "normal mission: $(tail -3 normal.err)"
+"$CHORE" run "wipe the window" --scene-variant blocked --quiet --log blocked.lcm >/dev/null 2>blocked.err || fail "blocked mission"
 "$CHORE" run "wipe the window" --kill-controller-at 15 --quiet --log killed.lcm >/dev/null 2>&1
 [ $? = 1 ] || fail "the killed mission should fail"
 

@@ -517,11 +517,10 @@ TEST(Mission, OutcomesDoNotDependOnThePlannerSeed) {
 
 // A chair the map does not know stops the arm: the executive detects the local minimum from
 // the storage function and kinetic energy, learns the obstacle from the contact sensing,
-// re-places the base and finishes. (Seed 3: of seeds 1-30, 3, 5, 6, 13-15, 21, 22, 27 and 29
-// stall so; in the others the drive in touches the chair and the placement keeps off it.)
+// re-places the base and finishes.
 TEST(Mission, BlockedWindowReplansFromTheStorageFunctions) {
   const std::string log = std::string(CHORE_TEST_TMP) + "/mission_blocked.lcmlog";
-  const CmdResult r = chore("run \"wipe the kitchen window\" --scene-variant blocked --seed 3 --quiet --json - --log " + log + kbArg());
+  const CmdResult r = chore("run \"wipe the kitchen window\" --scene-variant blocked --quiet --json - --log " + log + kbArg());
   ASSERT_EQ(r.code, 0) << r.err << r.out;
   const json j = json::parse(r.out);
   EXPECT_TRUE(j["success"].get<bool>());
@@ -547,7 +546,7 @@ TEST(Mission, BlockedWindowReplansFromTheStorageFunctions) {
   // on another machine plans on them too), and the same command and seed give the same log:
   // every message of a second run equal to the first's but the summary, which has wall times
   const std::string log2 = std::string(CHORE_TEST_TMP) + "/mission_blocked2.lcmlog";
-  const CmdResult r2 = chore("run \"wipe the kitchen window\" --scene-variant blocked --seed 3 --quiet --log " + log2 + kbArg());
+  const CmdResult r2 = chore("run \"wipe the kitchen window\" --scene-variant blocked --quiet --log " + log2 + kbArg());
   ASSERT_EQ(r2.code, 0) << r2.err;
   lcm::LogFile f1(log, "r"), f2(log2, "r");
   ASSERT_TRUE(f1.good() && f2.good());
@@ -600,15 +599,15 @@ TEST(Mission, ControllerSilentIsDetectedWithinTheWatchdog) {
   EXPECT_LE(t_silent - 20.0, 0.1 + 0.011);
 }
 
-// The protective stop of a drive (monitor.drive_force_max, off by default): with seed 4 of the
-// blocked variant the drive in touches the unmapped chair and, that not remembered, the stow
-// drive meets it again (118 N when the stop comes). With the stop at 100 N the drive holds,
-// backs off, learns the chair and plans the rest around it.
+// The protective stop of a drive (monitor.drive_force_max, off by default): with seed 7 of the
+// blocked variant the stow drive drags the left wrist along the unmapped chair, then folds the
+// torso and presses the chest into the kitchen table (peaks 1398 N and 547 N, posture lost). With
+// the stop at 100 N the drive holds, backs off, learns the chair and plans the rest around it.
 TEST(Mission, ProtectiveStopBacksOffAndPlansTheDriveAroundTheObject) {
   // the drive-in's contacts with the chair not remembered: the stow drive meets it again
   const std::string kb = windowKbWith("mission_stop_kb.sqlite", "monitor.drive_force_max", "-5", "100");
   ASSERT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.remember_drive_contacts 0").code, 0);
-  const CmdResult r = chore("run \"wipe the window\" --scene-variant blocked --seed 4 --quiet --json - --kb " + kb);
+  const CmdResult r = chore("run \"wipe the window\" --scene-variant blocked --seed 7 --quiet --json - --kb " + kb);
   ASSERT_EQ(r.code, 0) << r.err << r.out;
   const json j = json::parse(r.out);
   EXPECT_TRUE(j["success"].get<bool>());
@@ -649,20 +648,21 @@ TEST(Mission, ProtectiveStopBacksOffAndPlansTheDriveAroundTheObject) {
 }
 
 // The drive's posture stop (monitor.drive_posture_stop, on by default): an upper-body joint at
-// its end stop while an object the map does not hold presses the body stops the drive. Seed 25
+// its end stop while an object the map does not hold presses the body stops the drive. Seed 7
 // of the blocked variant, force stop off, the drive-in's contacts with the chair not remembered
-// (monitor.remember_drive_contacts 0): the stow drive drags the arms along the chair; with
+// (monitor.remember_drive_contacts 0): the stow drive drags the left arm along the chair; with
 // the stop on, the drive stops once the torso is forced to its end stop, backs off and learns
 // the chair. The folded torso then stays at its stop (torso_2's 230 Nm do not lift the upper
 // body from there), and no drive starts so: the robot holds and the mission fails with the
-// reason, exit 1. Without the stop the drag goes on to the storage (620 N, the posture lost).
+// reason, exit 1 (driving on folded, the chest, head and arms met the kitchen table with up to
+// 1412 N). Without the stop the drag goes on to the storage.
 TEST(Mission, PostureStopEndsTheDragAlongAnUnknownObject) {
   double peak = 0;
   for (int on = 0; on < 2; ++on) {
     const std::string kb = windowKbWith(on ? "mission_posture_on.sqlite" : "mission_posture_off.sqlite", "monitor.drive_posture_stop", "-1",
                                         on ? "0.1" : "0");
     ASSERT_EQ(chore("kb --kb " + kb + " set wipe_window.monitor.remember_drive_contacts 0").code, 0);
-    const CmdResult r = chore("run \"wipe the window\" --scene-variant blocked --seed 25 --quiet --json - --kb " + kb);
+    const CmdResult r = chore("run \"wipe the window\" --scene-variant blocked --seed 7 --quiet --json - --kb " + kb);
     ASSERT_EQ(r.code, on ? 1 : 0) << r.err << r.out;
     const json j = json::parse(r.out);
     EXPECT_EQ(j["success"].get<bool>(), !on);
@@ -694,15 +694,12 @@ TEST(Mission, PostureStopEndsTheDragAlongAnUnknownObject) {
   EXPECT_GT(peak, 100.0);  // a drag, not a touch
 }
 
-// No drive starts with an upper-body joint at its end stop. The blocked variant's seed 19, the
-// drive-in's contacts with the chair not remembered (with every default none of seeds 1-50 does
-// this): its stow drive meets the unmapped chair, the posture stop (the default) halts it, the
-// torso stays folded at its stop; the robot holds, exit 1 with the reason. (Driving on folded,
-// the chest, head and arms met the kitchen table with up to 785 N, and the mission reported
-// success.)
+// No drive starts with an upper-body joint at its end stop. The blocked variant's seed 6 (every
+// default): its stow drive meets the unmapped chair, the posture stop halts it, the torso stays
+// folded at its stop; the robot holds, exit 1 with the reason. (Driving on folded, the chest,
+// head and arms met the kitchen table with up to 785 N, and the mission reported success.)
 TEST(Mission, NoDriveWithTheTorsoFolded) {
-  const std::string kb = windowKbWith("mission_folded_kb.sqlite", "monitor.remember_drive_contacts", "2", "0");
-  const CmdResult r = chore("run \"wipe the window\" --scene-variant blocked --seed 19 --quiet --json - --kb " + kb);
+  const CmdResult r = chore("run \"wipe the kitchen window\" --scene-variant blocked --seed 6 --quiet --json -" + kbArg());
   ASSERT_EQ(r.code, 1) << r.err << r.out;
   const json j = json::parse(r.out);
   EXPECT_FALSE(j["success"].get<bool>());

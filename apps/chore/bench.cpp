@@ -65,7 +65,7 @@ const char* kBenchHelp =
     "home's) every path is re-checked against the home's solids every 1 cm with the robot's\n"
     "footprint without margin (truth.paths_colliding). How far paths turn beyond the short way, and\n"
     "how many turn the long way round (turn.long_way); --short-way N searches the short way first,\n"
-    "N iterations a solve (default 20000, as the planner's; 0: SE(2) alone). Exit 0 with >= 99 % success and none colliding.\n"
+    "N iterations a solve (0, the default: SE(2) alone). Exit 0 with >= 99 % success and none colliding.\n"
     "\n"
     "scanned: each home (--homes FILE,..., and one generated per --seeds; default: the built-in home\n"
     "and generated homes 1-10) scanned as chore scene scan does (--step 0.01 rad, 1 cm noise, into\n"
@@ -331,7 +331,7 @@ int cmdBench(int argc, char** argv) {
   std::string name, json_path, map_path, log_path, home_path, homes, out_dir = "bench_scanned";
   unsigned seed = 1;
   long pairs = 0;  // 0: 20 (planner), 100 (scanned)
-  long short_way = planner::BasePlanRequest{}.short_way_iterations;  // bench planner --short-way
+  long short_way = 0;  // bench planner --short-way
   double step = 0.01;
   home::BeliefOptions read;
   std::vector<unsigned long long> seeds;

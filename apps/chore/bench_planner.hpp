@@ -15,7 +15,7 @@ struct PlannerBench {
   home::BeliefOptions read;
   long pairs = 20;
   unsigned seed = 1;
-  long short_way = 20000;  // BasePlanRequest::short_way_iterations (0: SE(2) alone)
+  long short_way = 0;  // BasePlanRequest::short_way_iterations (0: SE(2) alone, the default)
   std::string ompl_log;  // non-empty: OMPL's Benchmark of four planners on the first pair, saved there
 };
 // Base paths between pairs of seeded random free poses; the JSON of chore bench planner, its

@@ -1084,91 +1084,24 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
   json p = plan(r, &why);
   if (name == "fetch_tool" && !p.is_null() && std::find(rc_.steps.begin(), rc_.steps.end(), "drive") != rc_.steps.end())
     prepareToolPlan();
-  const Vector3d s0 = q0.head<3>();
-  const bool floor_tool = holding_ && rc_.target_class == "floor";
-  const Vector3d tip = tcpMeas();
-  const Eigen::Quaterniond q_tip(status_.tcp_pose[0][3], status_.tcp_pose[0][4], status_.tcp_pose[0][5], status_.tcp_pose[0][6]);
-  const Vector3d half = floor_tool ? Vector3d(0.5 * tool_.at("footprint").vec[0] * (q_tip.normalized() * Vector3d::UnitY())) : Vector3d::Zero();
-  auto headClear = [&](const Vector3d& to) {
-    const Vector3d d((to - s0).x(), (to - s0).y(), 0.0);
-    const int n = std::max(1, static_cast<int>(std::ceil(d.norm() / 0.02)));
-    constexpr double m = 0.015;
-    for (int i = 0; i <= n; ++i) {
-      // the margin from 1.5 cm of the way on (the last stroke may end closer: the head moves away)
-      const double mi = d.norm() * i / n >= m ? m : 0.0;
-      for (const Vector3d& c : {Vector3d(tip + d * (double(i) / n)), Vector3d(tip + d * (double(i) / n) + half), Vector3d(tip + d * (double(i) / n) - half)})
-        for (const auto& o : {Vector3d(0, 0, 0), Vector3d(mi, 0, 0), Vector3d(-mi, 0, 0), Vector3d(0, mi, 0), Vector3d(0, -mi, 0)})
-          if (currentMap().columnOccupied(c.x() + o.x(), c.y() + o.y(), std::max(0.0, c.z() - m), c.z() + m)) return false;
-    }
-    return true;
+  // A floor tool after its last stroke (the broom held forward, its head 10 cm up) where the drive
+  // starts free: the carrying posture is taken in place, the base still, before it drives. Taken
+  // while driving, the head swept sideways as the base set off, onto a low table's corner (46 N)
+  // or a wall; in place it comes back along its own shaft, which the strokes keep clear. (Not a
+  // window's wiper: swung in place it pressed its own pane, 22-48 N in four generated homes.)
+  // (Where the start is in collision and the broom cannot back out held as it is, below, the same
+  // in place before it backs out: swung while backing out, it met the furniture beside it, 38 N.)
+  auto carryInPlace = [&]() {
+    if (!(holding_ && rc_.target_class == "floor" && name == "stow_tool")) return true;
+    double off = 0;
+    for (int k = 3; k < model_.nq; ++k) off = std::max(off, std::abs(q0[k] - q_carry_[k]));
+    if (off <= 0.1) return true;
+    event("decision", {{"action", "take the carrying posture before driving"}, {"posture_off_rad", off}});
+    sendDrive(q0.head<3>(), 0.0);
+    return settle(2.5);
   };
-  // and the body, held as it is, keeps clear of the map on that way (seed 3's last stroke ends
-  // facing south by the east wall, the torso twisted: backing out north-east took the left
-  // elbow into the wall, 77 N)
-  // (3 cm from the map once it has moved 3 cm: the base and the held arms follow with errors of
-  // their own; seed 3's elbow, checked without the margin, touched that wall again, 13 N)
-  std::unique_ptr<planner::VolumeChecker> body, body_padded;
-  auto bodyChecker = [&](bool padded = false) -> const planner::VolumeChecker& {
-    auto& b = padded ? body_padded : body;
-    planner::VolumeChecker::Options o;
-    o.body_pad = padded ? 0.03 : 0.0;
-    if (!b) b = std::make_unique<planner::VolumeChecker>(model_, currentMap(), o);
-    return *b;
-  };
-  auto wayClear = [&](const Vector3d& to) {
-    if (!headClear(to)) return false;
-    const double len = (to - s0).head<2>().norm();
-    const int n = std::max(1, static_cast<int>(std::ceil(len / 0.02)));
-    VectorX q = q0;
-    for (int i = 1; i <= n; ++i) {
-      q.head<3>() = s0 + (to - s0) * (double(i) / n);
-      if (!bodyChecker(len * i / n >= 0.03).free(q)) return false;
-    }
-    return true;
-  };
-  // The swing from the posture held now into the carrying posture, the base at `at` (the joint
-  // target reached along the joints' straight line, 25 steps): the head (its centre and both
-  // ends, 1.5 cm from the map once it has moved 1.5 cm), the shaft from the hand to the head and
-  // the body keep clear of the map. Swung in place beside a low table after the last stroke, the
-  // head met the table's side (10.7 N).
-  const Vector3d tcp_off = floor_tool ? v3(tool_.at("tcp_offset")) : Vector3d::Zero();
-  const int hand = model_.frameId("right_tcp");
-  Data fk(model_);
-  auto handAt = [&](const VectorX& q, Eigen::Matrix3d* R, Vector3d* x) {
-    forwardKinematics(model_, fk, q);
-    framePose(model_, fk, hand, *R, *x);
-  };
-  Vector3d axis_hand = Vector3d::Zero();  // the head's width axis in the hand's frame, half its width long
-  if (floor_tool) {
-    Eigen::Matrix3d R;
-    Vector3d x;
-    handAt(q0, &R, &x);
-    axis_hand = R.transpose() * half;
-  }
-  const double shaft_radius = floor_tool && tool_.params.count("shaft_radius") ? tool_.at("shaft_radius").num : 0.02;
-  const double shaft_end_free = floor_tool ? std::max(0.05, tool_.at("footprint").vec[1]) : 0.05;
-  auto swingClear = [&](const Vector3d& at) {
-    constexpr int n = 25;
-    constexpr double m = 0.015;
-    VectorX q = q0;
-    q.head<3>() = at;
-    Eigen::Matrix3d R;
-    Vector3d x;
-    handAt(q, &R, &x);
-    const Vector3d head0 = x + R * tcp_off;
-    for (int i = 1; i <= n; ++i) {
-      q.tail(model_.nq - 3) = q0.tail(model_.nq - 3) + (double(i) / n) * (q_carry_ - q0).tail(model_.nq - 3);
-      handAt(q, &R, &x);
-      const Vector3d c = x + R * tcp_off, a = R * axis_hand;
-      const double mi = (c - head0).norm() >= m ? m : 0.0;
-      for (const Vector3d& e : {c, Vector3d(c + a), Vector3d(c - a)})
-        for (const auto& o : {Vector3d(0, 0, 0), Vector3d(mi, 0, 0), Vector3d(-mi, 0, 0), Vector3d(0, mi, 0), Vector3d(0, -mi, 0)})
-          if (currentMap().columnOccupied(e.x() + o.x(), e.y() + o.y(), std::max(0.0, e.z() - mi), e.z() + mi)) return false;
-      if (!planner::shaftFree(currentMap(), x, c, shaft_radius, shaft_end_free)) return false;
-      if (!bodyChecker().free(q)) return false;
-    }
-    return true;
-  };
+  const bool start_blocked = p.is_null() && (why.find("start is in collision") != std::string::npos || why.find("no path") != std::string::npos);
+  if (!start_blocked && !carryInPlace()) return false;
   // the nearest pose around c (behind it first: 0.15-0.6 m, eight directions, same heading) that
   // gives a plan with it as the request's start or goal (xy); the request is left as it was
   // when none does
@@ -1188,51 +1121,6 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
     if (found.is_null()) xy[0] = c.x(), xy[1] = c.y();
     return found;
   };
-  // A floor tool after its last stroke (the broom held forward, its head 10 cm up) where the drive
-  // starts free: the carrying posture is taken in place, the base still, before it drives. Taken
-  // while driving, the head swept sideways as the base set off, onto a low table's corner (46 N)
-  // or a wall. In place it mostly comes back along its own shaft, which the strokes keep clear;
-  // where a last stroke ends beside furniture the swing is checked (swingClear) and the base
-  // backs out first. (Not a window's wiper: swung in place it pressed its own pane, 22-48 N in
-  // four generated homes.)
-  // (Where the start is in collision and the broom cannot back out held as it is, below, the same
-  // in place before it backs out: swung while backing out, it met the furniture beside it, 38 N.)
-  auto carryInPlace = [&]() {
-    if (!(floor_tool && name == "stow_tool")) return true;
-    double off = 0;
-    for (int k = 3; k < model_.nq; ++k) off = std::max(off, std::abs(q0[k] - q_carry_[k]));
-    if (off <= 0.1) return true;
-    // where the swing in place meets the map: first back out with the posture held, its way
-    // clear as below, to the nearest pose where the swing is clear
-    Vector3d at = s0;
-    if (!swingClear(s0)) {
-      Vector3d esc;
-      const json pe = planAround(s0, r.start, &esc, [&](const Vector3d& to) { return wayClear(to) && swingClear(to); });
-      if (!pe.is_null() && !pe.contains("start_only")) {
-        const double T = std::max(1.0, (esc - s0).head<2>().norm() / 0.15);
-        event("decision", {{"action", "back out before the carrying posture"}, {"reason", "swung in place, the tool would meet the map"},
-                           {"to", {esc.x(), esc.y(), esc.z()}}});
-        sendDrive(esc, T, &q0);
-        if (!settle(T + 0.5)) return false;
-        p = pe;
-        at = esc;
-      } else {
-        r.start[0] = s0.x(), r.start[1] = s0.y();
-      }
-    }
-    event("decision", {{"action", "take the carrying posture before driving"}, {"posture_off_rad", off}});
-    // the posture's reference first where the joints are: the work's posture task, which the
-    // tool's task overrode, had it elsewhere, and the swing's reference starts from that (the
-    // arm leapt toward it, the head 2 cm toward the table it was checked clear of)
-    if (at == s0) {
-      sendDrive(s0, 0.0, &q0);
-      if (!settle(0.3)) return false;
-    }
-    sendDrive(at, 0.0);
-    return settle(2.5);
-  };
-  const bool start_blocked = p.is_null() && (why.find("start is in collision") != std::string::npos || why.find("no path") != std::string::npos);
-  if (!start_blocked && !carryInPlace()) return false;
   // The base ended a floor stroke closer to the furniture than the driving footprint allows (the
   // strokes check the platform alone), or the arms stand around an obstacle the robot learned
   // where it works (no path out): back out first, straight, to the nearest pose (behind first)
@@ -1243,10 +1131,41 @@ bool Mission::drivePhase(const std::string& name, const Vector3d& goal, int atte
   // swung from the last stroke, beside the coffee table's corner, along the table's side and
   // onto its top (57 N); held while backing out straight behind, it slid along the table's side.
   if (p.is_null() && (why.find("start is in collision") != std::string::npos || why.find("no path") != std::string::npos)) {
+    const Vector3d s0 = q0.head<3>();
     Vector3d esc = s0;
-    // (where a pose there also clears the swing into the carrying posture, that one)
-    json pe = floor_tool ? planAround(s0, r.start, &esc, [&](const Vector3d& to) { return wayClear(to) && swingClear(to); }) : json();
-    if (floor_tool && pe.is_null()) pe = planAround(s0, r.start, &esc, wayClear);
+    const bool floor_tool = holding_ && rc_.target_class == "floor";
+    const Vector3d tip = tcpMeas();
+    const Eigen::Quaterniond q_tip(status_.tcp_pose[0][3], status_.tcp_pose[0][4], status_.tcp_pose[0][5], status_.tcp_pose[0][6]);
+    const Vector3d half = floor_tool ? Vector3d(0.5 * tool_.at("footprint").vec[0] * (q_tip.normalized() * Vector3d::UnitY())) : Vector3d::Zero();
+    auto headClear = [&](const Vector3d& to) {
+      const Vector3d d((to - s0).x(), (to - s0).y(), 0.0);
+      const int n = std::max(1, static_cast<int>(std::ceil(d.norm() / 0.02)));
+      constexpr double m = 0.015;
+      for (int i = 0; i <= n; ++i) {
+        // the margin from 1.5 cm of the way on (the last stroke may end closer: the head moves away)
+        const double mi = d.norm() * i / n >= m ? m : 0.0;
+        for (const Vector3d& c : {Vector3d(tip + d * (double(i) / n)), Vector3d(tip + d * (double(i) / n) + half), Vector3d(tip + d * (double(i) / n) - half)})
+          for (const auto& o : {Vector3d(0, 0, 0), Vector3d(mi, 0, 0), Vector3d(-mi, 0, 0), Vector3d(0, mi, 0), Vector3d(0, -mi, 0)})
+            if (currentMap().columnOccupied(c.x() + o.x(), c.y() + o.y(), std::max(0.0, c.z() - m), c.z() + m)) return false;
+      }
+      return true;
+    };
+    // and the body, held as it is, keeps clear of the map on that way (seed 3's last stroke ends
+    // facing south by the east wall, the torso twisted: backing out north-east took the left
+    // elbow into the wall, 77 N)
+    std::unique_ptr<planner::VolumeChecker> body;
+    if (floor_tool) body = std::make_unique<planner::VolumeChecker>(model_, currentMap());
+    auto wayClear = [&](const Vector3d& to) {
+      if (!headClear(to)) return false;
+      const int n = std::max(1, static_cast<int>(std::ceil((to - s0).head<2>().norm() / 0.02)));
+      VectorX q = q0;
+      for (int i = 1; i <= n; ++i) {
+        q.head<3>() = s0 + (to - s0) * (double(i) / n);
+        if (!body->free(q)) return false;
+      }
+      return true;
+    };
+    json pe = floor_tool ? planAround(s0, r.start, &esc, wayClear) : json();
     const bool held = !pe.is_null();
     if (pe.is_null()) pe = planAround(s0, r.start, &esc);
     if (!pe.is_null() && !held && !carryInPlace()) return false;

@@ -461,19 +461,9 @@ ToolPath floorStrokes(const Surface& floor, const PatternParams& p, const Map& m
     req.start = from.base, req.goal = to.base;
     req.time_limit = 1.0;
     req.max_iterations = 20000;
-    // Three short-way paths first, then three any way round: a path that turns farther passes
-    // the broom by other places (with the short way alone 90.8 % of the built-in living room's
-    // floor was planned, with both 92.9 %).
-    for (int attempt = 0; attempt < 6; ++attempt) {
-      if (attempt == 3) req.short_way_iterations = 0;
+    for (int attempt = 0; attempt < 3; ++attempt) {
       const BasePlan bp = planBase(platform, req, 1000 + static_cast<unsigned>(relocations));
-      if (!bp.success) {
-        if (attempt < 3) {
-          attempt = 2;  // on to the paths any way round
-          continue;
-        }
-        break;
-      }
+      if (!bp.success) break;
       ++relocations;
       std::vector<Vector3d> bases = bp.path;
       bases.front() = from.base, bases.back() = to.base;

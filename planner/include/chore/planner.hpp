@@ -186,8 +186,11 @@ struct BasePlanRequest {
   // widened by a quarter turn each side, where no path turns the long way; RRT-Connect's paths
   // there are feasible, not short: of short_way_solves solves the cheapest (|dp| + r |dtheta|,
   // r the footprint's radius) is kept. Only when none is found within short_way_iterations
-  // (per solve) does it search SE(2), any way round. 0 iterations: SE(2) alone.
-  long short_way_iterations = 20000;
+  // (per solve) does it search SE(2), any way round. 0 iterations: SE(2) alone, the default
+  // for now: with 20000 the missions' drives change, the mission tests' seeded scenarios (drags
+  // along the blocked variant's chair) no longer happen, and the sweep's stow phase meets
+  // something with the broom (10.7 N, not yet looked into); the campaign has not run on it.
+  long short_way_iterations = 0;
   int short_way_solves = 3;
   // [m] the farthest footprint point moves between checks; with a clearance margin >= half of
   // it, the swept robot without margin is collision-free (no obstacle is thinner than 0)
