@@ -187,9 +187,9 @@ struct BasePlanRequest {
   // there are feasible, not short: of short_way_solves solves the cheapest (|dp| + r |dtheta|,
   // r the footprint's radius) is kept. Only when none is found within short_way_iterations
   // (per solve) does it search SE(2), any way round. 0 iterations: SE(2) alone, the default
-  // for now: with 20000 the missions' drives change, the mission tests' seeded scenarios (drags
-  // along the blocked variant's chair) no longer happen, and the sweep's stow phase meets
-  // something with the broom (10.7 N, not yet looked into); the campaign has not run on it.
+  // for now: with 20000 the sweep's last strokes end elsewhere and the broom's swing into the
+  // carrying posture there meets the furniture (the built-in coffee table, 10.7 N) or, swung
+  // from where the joints are, the floor; the campaign's sweep fell from 31 to 26 of 33.
   long short_way_iterations = 0;
   int short_way_solves = 3;
   // [m] the farthest footprint point moves between checks; with a clearance margin >= half of
